@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.22)
+project(tessera VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+# Sanitizers: one enum-like option rather than several booleans.
+set(TESSERA_SANITIZE "none" CACHE STRING "Sanitizer build: none, address (ASan+UBSan) or thread (TSan)")
+set_property(CACHE TESSERA_SANITIZE PROPERTY STRINGS none address thread)
+option(TESSERA_FUZZ "Build libFuzzer targets (needs clang++)" OFF)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(TESSERA_SANITIZE STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+elseif(TESSERA_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(NOT TESSERA_SANITIZE STREQUAL "none")
+  message(FATAL_ERROR "TESSERA_SANITIZE must be none, address or thread, got '${TESSERA_SANITIZE}'")
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_package(civetweb REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(GTest REQUIRED)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+
+include(CTest)
+enable_testing()
+
+# Data beside the clone (never copied into the repository).
+set(TESSERA_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Real datasets (shared/data)")
+
+add_subdirectory(core)
+add_subdirectory(idl)
+add_subdirectory(dds)
+add_subdirectory(components)
+add_subdirectory(fusion)
+add_subdirectory(gateway)
+add_subdirectory(app)
+add_subdirectory(tests)

@@ -1,0 +1,18 @@
+#pragma once
+// Each role of the `tessera` command registers itself on the CLI11 app.
+#include <CLI/CLI.hpp>
+
+namespace tessera {
+
+class ShutdownSignal;
+
+void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown);
+void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown);
+void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown);
+void AddGatewayCommand(CLI::App& app, ShutdownSignal& shutdown);
+
+// Monotonic and wall-clock time in nanoseconds.
+int64_t NowNs();
+int64_t MonotonicNs();
+
+}  // namespace tessera

@@ -1,0 +1,24 @@
+#pragma once
+// Options every DDS role shares, and the WaitSet loop they all run.
+#include <CLI/CLI.hpp>
+#include <string>
+
+#include "dds/DdsContext.h"
+
+namespace tessera {
+
+inline void AddDdsOptions(CLI::App& cmd, DdsOptions& o) {
+  cmd.add_option("--domain", o.domain_id, "DDS domain id")->check(CLI::Range(0, 232));
+  cmd.add_option("--transport", o.transport, "udp (default; hosts and containers) or shm (shared memory on one host)")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, TransportKind>{{"udp", TransportKind::kUdp},
+                                                                             {"shm", TransportKind::kSharedMemory}},
+                                          CLI::ignore_case));
+}
+
+// Exit with a message for an environment failure (used by the command adapters only).
+[[noreturn]] inline void Fail(const std::string& role, const Error& e) {
+  std::fprintf(stderr, "tessera %s: %s\n", role.c_str(), e.ToString().c_str());
+  throw CLI::RuntimeError(2);
+}
+
+}  // namespace tessera

@@ -1,0 +1,142 @@
+// `tessera demo`: a full deployment on loopback, every role its own OS process.
+// Default: the simulated car park with four SICK LMS-291, one per corner of the
+// car (the GPU paper's experiment). --log replays a real CARMEN log instead.
+#include <poll.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <thread>
+
+#include "app/ChildProcess.h"
+#include "app/Commands.h"
+#include "app/ShutdownSignal.h"
+
+namespace tessera {
+
+namespace {
+
+enum class ReplayMode { kFast, kRecorded };
+
+struct DemoOptions {
+  int port = 8080;
+  std::string log_path;
+  double duration_s = 0.0;  // 0: until Ctrl-C / SIGTERM
+  int domain_id = 0;
+  double sim_rate_hz = 10.0;
+  ReplayMode replay = ReplayMode::kFast;
+  std::string transport = "udp";
+};
+
+// Reads one line from fd within timeout_s; empty on timeout or EOF.
+std::string ReadLine(int fd, double timeout_s) {
+  std::string line;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 100) <= 0) continue;
+    char c;
+    if (read(fd, &c, 1) != 1) break;
+    if (c == '\n') return line;
+    line += c;
+  }
+  return {};
+}
+
+void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
+  const std::string domain = std::to_string(o.domain_id);
+  std::vector<std::unique_ptr<ChildProcess>> children;
+  auto spawn = [&](const std::string& name, std::vector<std::string> args, ChildStdout out) -> ChildProcess* {
+    args.insert(args.begin(), "tessera");
+    auto c = ChildProcess::Spawn(name, args, out);
+    if (!c) {
+      std::fprintf(stderr, "tessera demo: cannot start %s: %s\n", name.c_str(), c.error().ToString().c_str());
+      throw CLI::RuntimeError(2);
+    }
+    children.push_back(std::make_unique<ChildProcess>(std::move(*c)));
+    return children.back().get();
+  };
+  const std::vector<std::string> dds = {"--domain", domain, "--transport", o.transport};
+  auto with = [](std::vector<std::string> a, const std::vector<std::string>& b) {
+    a.insert(a.end(), b.begin(), b.end());
+    return a;
+  };
+  spawn("fusion", with({"fusion"}, dds), ChildStdout::kInherit);
+  ChildProcess* gateway =
+      spawn("gateway", with({"gateway", "--port", std::to_string(o.port)}, dds), ChildStdout::kPipe);
+  const std::string url = ReadLine(gateway->stdoutFd(), 10.0);
+  if (url.empty()) {
+    std::fprintf(stderr, "tessera demo: the gateway did not start (port %d in use?)\n", o.port);
+    throw CLI::RuntimeError(2);
+  }
+  if (o.log_path.empty()) {
+    const char* names[4] = {"front-left", "rear-left", "rear-right", "front-right"};
+    const std::string epoch = std::to_string(NowNs());  // one vehicle clock for all four sensors
+    for (int i = 0; i < 4; ++i)
+      spawn(std::string("laser ") + names[i],
+            with({"laser", "--source", "sim", "--corner", std::to_string(i), "--sensor-id", std::string("sick-") + names[i],
+                  "--epoch-ns", epoch, "--rate-hz", std::to_string(o.sim_rate_hz)},
+                 dds),
+            ChildStdout::kInherit);
+  } else {
+    spawn("laser log",
+          with({"laser", "--source", "log", "--log", o.log_path, "--sensor-id", "log-laser", "--replay",
+                o.replay == ReplayMode::kFast ? "fast" : "recorded"},
+               dds),
+          ChildStdout::kInherit);
+  }
+  std::printf("%s\n", url.c_str());
+  std::fflush(stdout);
+  std::fprintf(stderr, "tessera demo: %zu processes running on domain %d; Ctrl-C stops them\n", children.size(),
+               o.domain_id);
+
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<bool> reported(children.size(), false);
+  while (!shutdown.requested()) {
+    if (o.duration_s > 0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= o.duration_s)
+      break;
+    for (size_t i = 0; i < children.size(); ++i) {
+      if (!reported[i] && children[i]->poll()) {
+        reported[i] = true;
+        std::fprintf(stderr, "tessera demo: %s exited with status %d\n", children[i]->name().c_str(),
+                     children[i]->exitStatus());
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  // Sensors first, so fusion publishes their last models; the gateway last.
+  int worst = 0;
+  auto is_sensor = [](const ChildProcess& c) { return c.name() != "gateway" && c.name() != "fusion"; };
+  for (auto& c : children)
+    if (is_sensor(*c)) c->terminate();
+  for (auto& c : children)
+    if (is_sensor(*c)) worst = std::max(worst, c->waitOrKill(5.0));
+  for (const char* last : {"fusion", "gateway"})
+    for (auto& c : children)
+      if (c->name() == last) worst = std::max(worst, c->stop(5.0));
+  std::fprintf(stderr, "tessera demo: stopped (%s)\n", worst == 0 ? "all processes exited cleanly" : "some process failed");
+  if (worst != 0) throw CLI::RuntimeError(1);
+}
+
+}  // namespace
+
+void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown) {
+  auto o = std::make_shared<DemoOptions>();
+  CLI::App* cmd = app.add_subcommand("demo", "Run a full deployment on this host (simulated sensors by default)");
+  cmd->add_option("--port", o->port, "gateway HTTP port")->check(CLI::Range(1, 65535));
+  cmd->add_option("--log", o->log_path, "replay this CARMEN log (.log or .log.gz) instead of the simulator")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--duration", o->duration_s, "stop after this many seconds (0: run until Ctrl-C)")
+      ->check(CLI::Range(0.0, 1e7));
+  cmd->add_option("--domain", o->domain_id, "DDS domain id")->check(CLI::Range(0, 232));
+  cmd->add_option("--rate-hz", o->sim_rate_hz, "scan rate of each simulated sensor (Hz)")->check(CLI::Range(0.1, 75.0));
+  cmd->add_option("--replay", o->replay, "log replay: fast (as fast as fusion takes it) or recorded (recorded rate)")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
+  cmd->add_option("--transport", o->transport, "DDS transport: udp or shm")->check(CLI::IsMember({"udp", "shm"}));
+  cmd->callback([o, &shutdown] { RunDemo(*o, shutdown); });
+}
+
+}  // namespace tessera

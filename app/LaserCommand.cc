@@ -1,0 +1,212 @@
+// `tessera laser`: one process per laser. Takes scans from the simulator or a
+// CARMEN log, turns each into its Dirac inverse sensor model and publishes it on
+// tessera/sensor_model.
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <thread>
+
+#include "SensorModelPubSubTypes.h"
+#include "app/Commands.h"
+#include "app/DdsCli.h"
+#include "app/ShutdownSignal.h"
+#include "components/CarmenLogReader.h"
+#include "components/DiracModel.h"
+#include "components/SimWorld.h"
+#include "components/SimulatedLaser.h"
+#include "components/VehiclePath.h"
+#include "dds/SensorModelCodec.h"
+
+namespace tessera {
+
+namespace {
+
+enum class SourceKind { kSim, kLog };
+enum class ReplayMode { kFast, kRecorded };
+
+struct LaserCliOptions {
+  DdsOptions dds;
+  SourceKind source = SourceKind::kSim;
+  std::string log_path;
+  std::string sensor_id;
+  int corner = 0;
+  int64_t epoch_ns = 0;  // vehicle clock origin shared by the simulated sensors of one car
+  double rate_hz = 10.0;
+  ReplayMode replay = ReplayMode::kRecorded;
+  int64_t max_scans = 0;  // 0: no limit
+  double wait_match_s = 30.0;
+  DiracModelOptions model;
+  SensorModelCodecOptions codec;
+};
+
+// Live sensors drop (and count) a model fusion cannot take in time: a stale scan is
+// worth less than the next one. A log replayed fast retries: every scan gets in.
+enum class WritePolicy { kDropOnTimeout, kRetryUntilWritten };
+
+struct LaserCounters {
+  uint64_t published = 0, scans_rejected = 0, beams_invalid = 0, beams_no_return = 0, write_failures = 0;
+};
+
+class Publisher {
+ public:
+  Publisher(const LaserCliOptions& o, dds::DataWriter* w, const ShutdownSignal& shutdown, WritePolicy policy)
+      : o_(o), writer_(w), shutdown_(shutdown), policy_(policy) {}
+  // Builds, encodes and writes one scan's model. Bad scans are counted and dropped.
+  void publish(const LaserScan& scan) {
+    ModelBuildStats stats;
+    auto model = BuildDiracModel(scan, o_.model, &stats);
+    c_.beams_invalid += static_cast<uint64_t>(stats.beams_invalid);
+    c_.beams_no_return += static_cast<uint64_t>(stats.beams_no_return);
+    if (!model) {
+      ++c_.scans_rejected;
+      std::fprintf(stderr, "tessera laser %s: scan dropped: %s\n", o_.sensor_id.c_str(), model.error().ToString().c_str());
+      return;
+    }
+    SensorModelSample s;
+    s.sensor_id = o_.sensor_id;
+    s.sequence = ++sequence_;
+    s.stamp_ns = NowNs();
+    s.T_vehicle_sensor = scan.T_vehicle_sensor;
+    s.T_world_vehicle = scan.T_world_vehicle;
+    s.model = std::move(*model);
+    if (auto st = EncodeSensorModel(s, o_.codec, msg_); !st) {
+      ++c_.scans_rejected;
+      std::fprintf(stderr, "tessera laser %s: scan dropped: %s\n", o_.sensor_id.c_str(), st.error().ToString().c_str());
+      return;
+    }
+    while (!writer_->write(&msg_)) {
+      ++c_.write_failures;
+      if (policy_ == WritePolicy::kDropOnTimeout || shutdown_.requested()) return;
+    }
+    ++c_.published;
+  }
+  const LaserCounters& counters() const { return c_; }
+
+ private:
+  const LaserCliOptions& o_;
+  dds::DataWriter* writer_;
+  const ShutdownSignal& shutdown_;
+  WritePolicy policy_;
+  msg::SensorModel msg_;
+  uint64_t sequence_ = 0;
+  LaserCounters c_;
+};
+
+void SleepUntilOrShutdown(std::chrono::steady_clock::time_point t, const ShutdownSignal& shutdown) {
+  while (!shutdown.requested() && std::chrono::steady_clock::now() < t)
+    std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
+        t - std::chrono::steady_clock::now(), std::chrono::milliseconds(50)));
+}
+
+void RunSim(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) {
+  static const SimWorld world = SimWorld::ParkingLot();
+  const VehiclePath path = VehiclePath::DefaultLoop();
+  SimulatedLaserOptions lo;
+  lo.seed = 1 + static_cast<uint64_t>(o.corner);  // fixed per sensor: replays are deterministic
+  SimulatedLaser laser(world, lo, CornerMounts()[static_cast<size_t>(o.corner)]);
+  const int64_t period_ns = static_cast<int64_t>(1e9 / o.rate_hz);
+  const int64_t epoch = o.epoch_ns != 0 ? o.epoch_ns : NowNs();
+  std::fprintf(stderr, "tessera laser %s: simulated SICK LMS-291 at corner %d, %.1f Hz, seed %llu\n",
+               o.sensor_id.c_str(), o.corner, o.rate_hz, static_cast<unsigned long long>(lo.seed));
+  int64_t k = std::max<int64_t>(0, (NowNs() - epoch) / period_ns + 1);
+  while (!shutdown.requested() && (o.max_scans == 0 || static_cast<int64_t>(pub.counters().published) < o.max_scans)) {
+    const int64_t tick_ns = epoch + k * period_ns;
+    const int64_t wait = tick_ns - NowNs();
+    if (wait > 0) SleepUntilOrShutdown(std::chrono::steady_clock::now() + std::chrono::nanoseconds(wait), shutdown);
+    if (shutdown.requested()) break;
+    const double t_s = static_cast<double>(tick_ns - epoch) * 1e-9;
+    pub.publish(laser.scan(path.at(t_s), t_s));
+    // Skip ticks we are late for rather than bunching up (a real sensor does not wait).
+    k = std::max(k + 1, (NowNs() - epoch) / period_ns + 1);
+  }
+}
+
+void RunLog(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) {
+  auto reader = CarmenLogReader::Open(o.log_path);
+  if (!reader) Fail("laser", reader.error());
+  std::fprintf(stderr, "tessera laser %s: replaying %s (%s)\n", o.sensor_id.c_str(), o.log_path.c_str(),
+               o.replay == ReplayMode::kFast ? "as fast as fusion takes it" : "at the recorded rate");
+  std::optional<double> first_stamp;
+  const auto wall0 = std::chrono::steady_clock::now();
+  uint64_t errors_reported = 0;
+  while (!shutdown.requested() && (o.max_scans == 0 || static_cast<int64_t>(pub.counters().published) < o.max_scans)) {
+    std::optional<CarmenScan> s = reader->nextScan();
+    for (; errors_reported < reader->errors().size(); ++errors_reported)
+      std::fprintf(stderr, "tessera laser %s: %s: %s\n", o.sensor_id.c_str(), o.log_path.c_str(),
+                   reader->errors()[errors_reported].error.ToString().c_str());
+    if (!s) break;
+    if (o.replay == ReplayMode::kRecorded) {
+      if (!first_stamp) first_stamp = s->scan.stamp_s;
+      SleepUntilOrShutdown(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                       std::chrono::duration<double>(s->scan.stamp_s - *first_stamp)),
+                           shutdown);
+    }
+    // Fast replay is paced by back-pressure: write() blocks while fusion's queue is full.
+    pub.publish(s->scan);
+  }
+  if (reader->readError()) std::fprintf(stderr, "tessera laser %s: %s\n", o.sensor_id.c_str(), reader->readError()->ToString().c_str());
+  const CarmenStats& st = reader->stats();
+  std::fprintf(stderr, "tessera laser %s: log done: %llu lines, %llu scans, %llu malformed\n", o.sensor_id.c_str(),
+               static_cast<unsigned long long>(st.lines), static_cast<unsigned long long>(st.scans),
+               static_cast<unsigned long long>(st.malformed));
+}
+
+void RunLaser(const LaserCliOptions& o, ShutdownSignal& shutdown) {
+  const char* role = "laser";
+  if (o.sensor_id.empty() || o.sensor_id.size() > 64)
+    Fail(role, MakeError(ErrorKind::kInvalidArgument, "--sensor-id must have 1..64 characters"));
+  if (auto s = o.model.validate(); !s) Fail(role, s.error());
+  if (o.source == SourceKind::kLog && o.log_path.empty())
+    Fail(role, MakeError(ErrorKind::kInvalidArgument, "--source log needs --log PATH"));
+  auto ctx = DdsContext::Create(o.dds);
+  if (!ctx) Fail(role, ctx.error());
+  auto writer = (*ctx)->createWriter(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()));
+  if (!writer) Fail(role, writer.error());
+  if (!WaitForMatch(*writer, 1, o.wait_match_s))
+    std::fprintf(stderr, "tessera laser %s: no fusion process matched within %.0f s; publishing anyway\n",
+                 o.sensor_id.c_str(), o.wait_match_s);
+  Publisher pub(o, *writer, shutdown,
+                o.source == SourceKind::kLog && o.replay == ReplayMode::kFast ? WritePolicy::kRetryUntilWritten
+                                                                               : WritePolicy::kDropOnTimeout);
+  if (o.source == SourceKind::kSim) RunSim(o, pub, shutdown);
+  else RunLog(o, pub, shutdown);
+  // Let reliable delivery finish before the participant goes away (bounded: fusion may be gone).
+  (*writer)->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(shutdown.requested() ? 1 : 5, 0));
+  const LaserCounters& c = pub.counters();
+  std::fprintf(stderr,
+               "tessera laser %s: stopping (published %llu, scans rejected %llu, invalid beams %llu, no-return beams "
+               "%llu, write timeouts %llu)\n",
+               o.sensor_id.c_str(), static_cast<unsigned long long>(c.published),
+               static_cast<unsigned long long>(c.scans_rejected), static_cast<unsigned long long>(c.beams_invalid),
+               static_cast<unsigned long long>(c.beams_no_return), static_cast<unsigned long long>(c.write_failures));
+}
+
+}  // namespace
+
+void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
+  auto o = std::make_shared<LaserCliOptions>();
+  CLI::App* cmd = app.add_subcommand("laser", "One laser range-finder: scans in, sensor models out on DDS");
+  AddDdsOptions(*cmd, o->dds);
+  cmd->add_option("--source", o->source, "sim (built-in car park) or log (CARMEN log)")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, SourceKind>{{"sim", SourceKind::kSim}, {"log", SourceKind::kLog}}));
+  cmd->add_option("--log", o->log_path, "CARMEN log (.log or .log.gz)")->check(CLI::ExistingFile);
+  cmd->add_option("--sensor-id", o->sensor_id, "unique id of this sensor (DDS key)")->required();
+  cmd->add_option("--corner", o->corner, "sim: mount corner 0 front-left, 1 rear-left, 2 rear-right, 3 front-right")
+      ->check(CLI::Range(0, 3));
+  cmd->add_option("--epoch-ns", o->epoch_ns, "sim: vehicle clock origin (ns since the Unix epoch; default now)");
+  cmd->add_option("--rate-hz", o->rate_hz, "sim: scan rate (Hz)")->check(CLI::Range(0.1, 75.0));
+  cmd->add_option("--replay", o->replay, "log: recorded (recorded rate) or fast (paced by fusion)")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
+  cmd->add_option("--max-scans", o->max_scans, "stop after this many published scans (0: no limit)");
+  cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing");
+  cmd->add_option("--prior-empty", o->model.prior_empty, "Dirac model: prior probability that a cell is empty (u)");
+  cmd->add_option("--p-on", o->model.p_on, "Dirac model: probability that a reading is correct");
+  cmd->add_option("--range-cell-m", o->model.range_cell_m, "radial cell size of the model (m)");
+  cmd->add_option("--no-return", o->model.no_return, "discard (unknown) or no-impact (free along the beam)")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, NoReturnPolicy>{
+          {"discard", NoReturnPolicy::kDiscard}, {"no-impact", NoReturnPolicy::kNoImpact}}));
+  cmd->callback([o, &shutdown] { RunLaser(*o, shutdown); });
+}
+
+}  // namespace tessera

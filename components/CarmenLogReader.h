@@ -1,0 +1,258 @@
+#pragma once
+// Reader for CARMEN 2D laser logs (the Radish/Freiburg *.log and *.log.gz files in
+// shared/data, README §1). Two layers:
+//   - ParseCarmenLine: a pure parser that turns one text line into one record, or an
+//     Error naming the line and what is wrong. It never allocates more than the line's
+//     own size suggests, so it is safe on hostile input (tests/fuzz/fuzz_carmen_line.cc).
+//   - CarmenLogReader: streams a file (plain or gzipped), keeps the state that spans
+//     lines (laser offset PARAM, previous stamp, the log's no-return code) and turns
+//     FLASER / ROBOTLASER1 records into LaserScans. Malformed lines are skipped and
+//     counted rather than ending the read, because real logs carry the odd bad line.
+//
+// Conventions resolved here so that consumers need not know the logs' quirks:
+//   - Beam geometry (FLASER, CARMEN readlog): beams run counter-clockwise from -pi/2.
+//     Odd n: 180 deg field of view, step pi/(n-1) (181 -> 1 deg, 361 -> 0.5 deg).
+//     Even n: step pi/n (180 -> -90..+89 deg, 360 -> -90..+89.5 deg).
+//     beam_aperture_rad = step. ROBOTLASER1 carries its own start angle and step.
+//   - Poses: FLASER x y theta -> T_world_vehicle; T_vehicle_sensor = (offset, 0, 0) with
+//     offset from the most recent PARAM robot_frontlaser_offset (0 before any).
+//     ROBOTLASER1: T_world_vehicle = robot pose, T_vehicle_sensor = robot^-1 * laser.
+//   - No return: see NoReturnRule and the max_range_m rule on CarmenLogReader::nextScan.
+//   - Stamps: see StampSource and the stamp rule on CarmenLogReader::nextScan.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include "components/LaserScan.h"
+#include "core/Expected.h"
+#include "core/Pose2.h"
+
+struct gzFile_s;  // zlib's handle; kept out of this header so users need not include zlib.h
+
+namespace tessera {
+
+// --- Known no-return codes of the shared logs (README §1 "No-return values") -------------
+// SICK 8191 cm overflow, written as 81.91 or 81.83 (and never a real return above 81.80).
+inline constexpr double kCarmenSickOverflowMinM = 81.80;
+// ACES logs write exactly 50.0 m.
+inline constexpr double kCarmenAcesNoReturnM = 50.0;
+// Edmonton, FHW and Infinite Corridor write a code between 51.05 and 51.16 m (it wanders
+// with the laser's settings). The band starts at 51.00 rather than 51.09 because FHW
+// (607 readings of 51.05) and Infinite Corridor (3,720 of 51.06) mostly use codes below
+// 51.09. Cost of one rule for all logs: fr-campus, whose laser reaches 81 m, has 373 real
+// returns in this band and 26 at exactly 50.0 (of 722,880); use kAtOrAbove 81.80 there.
+inline constexpr double kCarmen51BandMinM = 51.00;
+inline constexpr double kCarmen51BandMaxM = 51.26;
+// max_range_m of a scan before the log has shown any no-return code.
+inline constexpr double kCarmenDefaultMaxRangeM = 81.91;
+
+// A recorded stamp whose text carries a resolution coarser than 10^this seconds is unusable.
+inline constexpr int kCarmenCoarsestStampResolutionExp10 = -2;  // 0.01 s
+// Largest beam count accepted; matches BeamGeometry::validate.
+inline constexpr int64_t kCarmenMaxBeamCount = 65535;
+
+enum class NoReturnRule {
+  kKnownCodes,  // >= kCarmenSickOverflowMinM, == kCarmenAcesNoReturnM, or in the 51 m band
+  kAtOrAbove,   // >= CarmenReaderOptions::no_return_at_or_above_m
+};
+
+struct CarmenReaderOptions {
+  NoReturnRule no_return_rule = NoReturnRule::kKnownCodes;
+  double no_return_at_or_above_m = 81.80;     // used by NoReturnRule::kAtOrAbove only
+  double nominal_scan_period_s = 0.2;         // step between synthesised stamps
+  int64_t max_line_bytes = int64_t{1} << 20;  // longer lines are reported malformed
+
+  Status validate() const;
+};
+
+// --- Records: one per line type --------------------------------------------------------
+
+// A timestamp token with the resolution its text can be trusted to carry.
+// resolution_exp10 = min(place of the last written digit, place of the leading digit - 5):
+// writers print at least 6 significant digits (C's %g), and %g strips trailing zeros, so
+// "2683.8" is credited with 0.01 s while "1.13486e+09" is 10^4 s.
+struct CarmenStamp {
+  double value_s = 0.0;
+  int resolution_exp10 = 0;
+};
+
+struct CarmenComment {
+  std::string_view text;  // after '#', points into the parsed line
+};
+struct CarmenBlank {};
+struct CarmenParam {
+  std::string name;
+  std::string value;
+};
+struct CarmenOdom {
+  Pose2 pose;  // corrected trajectory in these logs, not raw wheel odometry
+  double tv_mps = 0.0;
+  double rv_radps = 0.0;
+  double accel_mps2 = 0.0;
+  CarmenStamp ipc_stamp;
+};
+struct CarmenFlaser {
+  std::vector<double> ranges_m;
+  Pose2 robot_pose;  // T_world_vehicle (SLAM-corrected in these logs)
+  Pose2 odom_pose;
+  CarmenStamp ipc_stamp;
+};
+struct CarmenRobotLaser {
+  int laser_type = 0;
+  BeamGeometry geometry;
+  double field_of_view_rad = 0.0;
+  double maximum_range_m = 0.0;  // readings at or above are no return when > 0
+  double accuracy_m = 0.0;
+  int remission_mode = 0;
+  std::vector<double> ranges_m;
+  std::vector<double> remissions;
+  Pose2 laser_pose;  // T_world_sensor
+  Pose2 robot_pose;  // T_world_vehicle
+  double laser_tv_mps = 0.0;
+  double laser_rv_radps = 0.0;
+  double forward_safety_dist_m = 0.0;
+  double side_safety_dist_m = 0.0;
+  double turn_axis_m = 0.0;
+  CarmenStamp ipc_stamp;
+};
+struct CarmenNeff {
+  double value = 0.0;  // GMapping's effective particle count after the previous scan
+};
+// A well-formed record type this reader does not use (RLASER, TRUEPOS, SYNC, ...).
+struct CarmenUnknown {
+  std::string_view type;  // points into the parsed line
+};
+
+using CarmenLine = std::variant<CarmenBlank, CarmenComment, CarmenParam, CarmenOdom, CarmenFlaser, CarmenRobotLaser,
+                                CarmenNeff, CarmenUnknown>;
+
+struct CarmenParseContext {
+  int64_t line_number = 0;  // 1-based; every error message starts "line N: "
+};
+
+// Parses one line (without its '\n'). Pure: no state, no I/O. Errors: kParse (not a
+// number, not a record), kInconsistent (field counts contradict the declared counts,
+// trailing fields), kOutOfRange (negative/NaN/inf range, non-finite pose, beam count
+// outside 2..65535, bad ROBOTLASER1 geometry). Views in the result point into `line`.
+Expected<CarmenLine> ParseCarmenLine(std::string_view line, const CarmenParseContext& ctx);
+
+// --- Scans -------------------------------------------------------------------------
+
+enum class StampSource {
+  kRecorded,     // stamp_s is the line's ipc timestamp
+  kSynthesised,  // the recorded one was unusable; stamp_s = previous + nominal period
+};
+
+enum class CarmenLaserRecord { kFlaser, kRobotLaser1 };
+
+struct CarmenScan {
+  LaserScan scan;
+  int64_t line_number = 0;
+  StampSource stamp_source = StampSource::kRecorded;
+  double recorded_stamp_s = 0.0;  // the ipc timestamp as written, usable or not
+  CarmenLaserRecord record = CarmenLaserRecord::kFlaser;
+  int no_return_count = 0;  // readings set to max_range_m
+};
+
+struct CarmenStats {
+  int64_t lines = 0;
+  int64_t blank = 0;
+  int64_t comments = 0;
+  int64_t params = 0;
+  int64_t odom = 0;
+  int64_t neff = 0;
+  int64_t scans = 0;  // FLASER + ROBOTLASER1 returned by nextScan
+  int64_t skipped_unknown = 0;
+  int64_t malformed = 0;
+  int64_t stamps_synthesised = 0;
+};
+
+struct CarmenLineError {
+  int64_t line_number = 0;
+  Error error;  // message starts "line N: "
+};
+
+class CarmenLogReader {
+ public:
+  // At most this many line errors are kept; stats().malformed counts all of them.
+  static constexpr size_t kMaxKeptErrors = 100;
+
+  // Opens a plain or gzipped log (zlib reads both). Errors: kInvalidArgument (options),
+  // kIo (missing or unreadable file; the message names the path).
+  static Expected<CarmenLogReader> Open(const std::string& path, CarmenReaderOptions options = {});
+
+  // A moved-from reader may only be destroyed or assigned to.
+  CarmenLogReader(CarmenLogReader&&) noexcept;
+  CarmenLogReader& operator=(CarmenLogReader&&) noexcept;
+  CarmenLogReader(const CarmenLogReader&) = delete;
+  CarmenLogReader& operator=(const CarmenLogReader&) = delete;
+  ~CarmenLogReader();
+
+  // The next FLASER or ROBOTLASER1 scan; std::nullopt at the end of the input, or when
+  // reading failed (then readError() says why). Other records update the state and the
+  // counters; malformed lines are counted, kept in errors() and skipped.
+  //
+  // No return and max_range_m: a reading is "no return" by options.no_return_rule, or
+  // (ROBOTLASER1 with maximum_range > 0) when it is >= that maximum_range. Every
+  // no-return reading is replaced by max_range_m exactly (as a float, and max_range_m is
+  // that float widened), and every other reading is < max_range_m, so consumers test
+  // `range >= max_range_m`. max_range_m is, in order of preference:
+  //   ROBOTLASER1 with maximum_range > 0: max(maximum_range, largest no-return reading);
+  //   kAtOrAbove: no_return_at_or_above_m;
+  //   kKnownCodes: the largest no-return reading of this scan, else the code seen last in
+  //   this log, else kCarmenDefaultMaxRangeM;
+  // each rounded to the nearest float, then raised just above the largest other reading
+  // if that is not already below it (so the invariant holds for any rule).
+  //
+  // Stamps: the ipc timestamp is used when it is > 0, its text resolution is 0.01 s or
+  // finer (CarmenStamp), and it is greater than the previous scan's stamp_s. That last
+  // test compares with the previous scan's stamp as emitted (its recorded stamp when that
+  // was usable), so emitted stamps strictly increase. Otherwise stamp_s = previous
+  // stamp_s + nominal_scan_period_s, or 0 for the first scan, and the scan is
+  // StampSource::kSynthesised.
+  std::optional<CarmenScan> nextScan();
+
+  const CarmenStats& stats() const { return stats_; }
+  const std::vector<CarmenLineError>& errors() const { return errors_; }
+  // Set when the input could not be read to its end (I/O error, truncated gzip).
+  const std::optional<Error>& readError() const { return read_error_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  struct GzCloser {
+    void operator()(gzFile_s* file) const;
+  };
+  enum class LineStatus { kLine, kTooLong, kEnd };
+
+  CarmenLogReader(std::string path, CarmenReaderOptions options, gzFile_s* file);
+  LineStatus readLine();
+  bool refill();
+  void recordError(Error error);
+  CarmenScan makeScan(const std::vector<double>& ranges_m, const BeamGeometry& geometry, const Pose2& T_world_vehicle,
+                      const Pose2& T_vehicle_sensor, const CarmenStamp& stamp,
+                      std::optional<double> declared_max_range_m, CarmenLaserRecord record);
+
+  std::string path_;
+  CarmenReaderOptions options_;
+  std::unique_ptr<gzFile_s, GzCloser> file_;
+  std::vector<char> buffer_;
+  size_t buffer_pos_ = 0;
+  size_t buffer_end_ = 0;
+  bool input_done_ = false;
+  std::string line_;
+  int64_t line_number_ = 0;
+
+  double frontlaser_offset_m_ = 0.0;
+  float log_no_return_code_m_ = static_cast<float>(kCarmenDefaultMaxRangeM);
+  std::optional<double> previous_stamp_s_;
+
+  CarmenStats stats_;
+  std::vector<CarmenLineError> errors_;
+  std::optional<Error> read_error_;
+};
+
+}  // namespace tessera

@@ -1,0 +1,71 @@
+#pragma once
+// RAII over Fast DDS entities. Every process gets its participant here; QoS for
+// every Tessera topic comes from one place (TopicQos below), never from XML, so a
+// profile file given with --profile sets transports and discovery only.
+#include <fastdds/dds/core/condition/GuardCondition.hpp>
+#include <fastdds/dds/core/condition/WaitSet.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <memory>
+#include <string>
+
+#include "core/Expected.h"
+
+namespace tessera {
+
+namespace dds = eprosima::fastdds::dds;
+
+// Topic names (DESIGN.md contracts).
+inline constexpr const char* kSensorModelTopic = "tessera/sensor_model";
+inline constexpr const char* kGridTopic = "tessera/grid";
+inline constexpr const char* kFusionStatusTopic = "tessera/fusion_status";
+
+enum class TopicKind {
+  kSensorModel,   // reliable, volatile, keep all (bounded: 64 per sensor): back-pressure, never overwritten
+  kGrid,          // reliable, transient local, keep last 1 per chunk: late joiners get the whole map
+  kFusionStatus,  // reliable, transient local, keep last 1
+};
+
+enum class TransportKind {
+  kUdp,           // UDPv4 only (loopback and LAN; works across hosts and containers)
+  kSharedMemory,  // Fast DDS builtins: shared memory on one host, UDP beyond
+};
+
+struct DdsOptions {
+  int domain_id = 0;
+  TransportKind transport = TransportKind::kUdp;
+  int socket_buffer_bytes = 4 << 20;  // UDP loses large samples with the kernel defaults
+  std::string participant_name = "tessera";
+  Status validate() const;
+};
+
+class DdsContext {
+ public:
+  static Expected<std::unique_ptr<DdsContext>> Create(const DdsOptions& options);
+  ~DdsContext();
+  DdsContext(const DdsContext&) = delete;
+  DdsContext& operator=(const DdsContext&) = delete;
+
+  // The types are registered once per name; the writer/reader belong to this context.
+  Expected<dds::DataWriter*> createWriter(TopicKind kind, dds::TypeSupport type);
+  Expected<dds::DataReader*> createReader(TopicKind kind, dds::TypeSupport type);
+  dds::DomainParticipant* participant() { return participant_; }
+
+ private:
+  DdsContext() = default;
+  Expected<dds::Topic*> topic(TopicKind kind, dds::TypeSupport& type);
+  dds::DomainParticipant* participant_ = nullptr;
+  dds::Publisher* publisher_ = nullptr;
+  dds::Subscriber* subscriber_ = nullptr;
+};
+
+// Blocks until `writer` has matched at least `count` readers or the timeout passes.
+bool WaitForMatch(dds::DataWriter* writer, int count, double timeout_s);
+
+}  // namespace tessera

@@ -1,0 +1,140 @@
+#include "dds/SensorModelCodec.h"
+
+#include <cmath>
+
+
+namespace tessera {
+
+Status SensorModelCodecOptions::validate() const {
+  if (!(value_quantum > 0.0f && value_quantum <= 1.0f))
+    return MakeError(ErrorKind::kInvalidArgument, "value_quantum must be in ]0, 1]");
+  return OkStatus();
+}
+
+namespace {
+int16_t Quantise(float v, float quantum) {
+  if (std::isnan(v)) return 0;
+  const double q = std::round(static_cast<double>(v) / quantum);
+  return static_cast<int16_t>(std::clamp(q, -double{kSaturatedQ}, double{kSaturatedQ}));
+}
+float Dequantise(int16_t q, float quantum) {
+  if (q >= kSaturatedQ) return INFINITY;
+  if (q <= -kSaturatedQ) return -INFINITY;
+  return static_cast<float>(q) * quantum;
+}
+msg::Pose2D ToMsg(const Pose2& p) {
+  msg::Pose2D m;
+  m.x_m(p.x_m);
+  m.y_m(p.y_m);
+  m.yaw_rad(p.yaw_rad);
+  return m;
+}
+Pose2 FromMsg(const msg::Pose2D& m) { return {m.x_m(), m.y_m(), m.yaw_rad()}; }
+}  // namespace
+
+Status EncodeSensorModel(const SensorModelSample& s, const SensorModelCodecOptions& options, msg::SensorModel& out) {
+  if (auto st = options.validate(); !st) return st;
+  if (s.sensor_id.empty() || s.sensor_id.size() > 64)
+    return MakeError(ErrorKind::kInvalidArgument, "sensor_id must have 1..64 characters");
+  const BeamGeometry& g = s.model.beams();
+  const RadialGeometry& r = s.model.radial();
+  if (auto st = g.validate(); !st) return st;
+  if (auto st = r.validate(); !st) return st;
+  out.sensor_id(s.sensor_id);
+  out.sequence_number(s.sequence);
+  out.stamp_ns(s.stamp_ns);
+  out.T_vehicle_sensor(ToMsg(s.T_vehicle_sensor));
+  out.T_world_vehicle(ToMsg(s.T_world_vehicle));
+  out.first_angle_rad(g.first_angle_rad);
+  out.angle_increment_rad(g.angle_increment_rad);
+  out.beam_count(static_cast<uint32_t>(g.beam_count));
+  out.beam_aperture_rad(g.beam_aperture_rad);
+  out.first_range_m(r.first_range_m);
+  out.range_cell_m(r.cell_m);
+  out.cell_count(static_cast<uint32_t>(r.cell_count));
+  out.value_quantum(options.value_quantum);
+  auto& counts = out.beam_run_count();
+  auto& lengths = out.run_length();
+  auto& values = out.run_value_q();
+  counts.clear();
+  lengths.clear();
+  values.clear();
+  counts.reserve(static_cast<size_t>(g.beam_count));
+  for (int b = 0; b < g.beam_count; ++b) {
+    const float* v = s.model.beam(b);
+    // Truncate after the last cell that is non-zero once quantised.
+    int n = r.cell_count;
+    while (n > 0 && Quantise(v[n - 1], options.value_quantum) == 0) --n;
+    uint16_t runs = 0;
+    int i = 0;
+    while (i < n) {
+      const int16_t q = Quantise(v[i], options.value_quantum);
+      int j = i + 1;
+      while (j < n && Quantise(v[j], options.value_quantum) == q) ++j;
+      lengths.push_back(static_cast<uint16_t>(j - i));
+      values.push_back(q);
+      ++runs;
+      i = j;
+    }
+    counts.push_back(runs);
+  }
+  return OkStatus();
+}
+
+Expected<SensorModelSample> DecodeSensorModel(const msg::SensorModel& in) {
+  auto bad = [](ErrorKind k, const std::string& m) { return MakeError(k, "sensor model sample: " + m); };
+  SensorModelSample s;
+  s.sensor_id = in.sensor_id().to_string();
+  if (s.sensor_id.empty()) return bad(ErrorKind::kInvalidArgument, "empty sensor_id");
+  s.sequence = in.sequence_number();
+  s.stamp_ns = in.stamp_ns();
+  s.T_vehicle_sensor = FromMsg(in.T_vehicle_sensor());
+  s.T_world_vehicle = FromMsg(in.T_world_vehicle());
+  if (!s.T_vehicle_sensor.isFinite() || !s.T_world_vehicle.isFinite())
+    return bad(ErrorKind::kInvalidArgument, "non-finite pose");
+  BeamGeometry g{in.first_angle_rad(), in.angle_increment_rad(), static_cast<int>(std::min<uint32_t>(in.beam_count(), 1u << 20)),
+                 in.beam_aperture_rad()};
+  RadialGeometry r{in.first_range_m(), in.range_cell_m(), static_cast<int>(std::min<uint32_t>(in.cell_count(), 1u << 20))};
+  if (auto st = g.validate(); !st) return bad(st.error().kind, st.error().message);
+  if (auto st = r.validate(); !st) return bad(st.error().kind, st.error().message);
+  const float quantum = in.value_quantum();
+  if (!(quantum > 0.0f && quantum <= 1.0f)) return bad(ErrorKind::kInvalidArgument, "value_quantum must be in ]0, 1]");
+  const auto& counts = in.beam_run_count();
+  const auto& lengths = in.run_length();
+  const auto& values = in.run_value_q();
+  if (counts.size() != static_cast<size_t>(g.beam_count))
+    return bad(ErrorKind::kInconsistent, "beam_count is " + std::to_string(g.beam_count) + " but beam_run_count has " +
+                                             std::to_string(counts.size()) + " entries");
+  if (lengths.size() != values.size())
+    return bad(ErrorKind::kInconsistent, "run_length has " + std::to_string(lengths.size()) + " entries, run_value_q " +
+                                             std::to_string(values.size()));
+  size_t total_runs = 0;
+  for (uint16_t c : counts) total_runs += c;
+  if (total_runs != lengths.size())
+    return bad(ErrorKind::kInconsistent, "beam_run_count sums to " + std::to_string(total_runs) + " runs but " +
+                                             std::to_string(lengths.size()) + " are present");
+  s.model = PolarModel(g, r);
+  size_t j = 0;
+  for (int b = 0; b < g.beam_count; ++b) {
+    float* v = s.model.beam(b);
+    int cell = 0;
+    for (uint16_t k = 0; k < counts[static_cast<size_t>(b)]; ++k, ++j) {
+      const int len = lengths[j];
+      if (len == 0) return bad(ErrorKind::kInconsistent, "zero-length run in beam " + std::to_string(b));
+      if (cell + len > r.cell_count)
+        return bad(ErrorKind::kInconsistent, "beam " + std::to_string(b) + " runs cover more than cell_count = " +
+                                                 std::to_string(r.cell_count) + " cells");
+      const float val = Dequantise(values[j], quantum);
+      std::fill(v + cell, v + cell + len, val);
+      cell += len;
+    }
+  }
+  return s;
+}
+
+size_t SerializedSize(const msg::SensorModel& in) {
+  // The 4-byte encapsulation header precedes the CDR body on the wire.
+  return 4 + msg::SensorModel::getCdrSerializedSize(in);
+}
+
+}  // namespace tessera

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Installs everything Tessera's build and tests need on a fresh Debian 12 (bookworm)
+# machine, as root. Idempotent: packages already present are skipped by apt.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake ninja-build pkg-config git ca-certificates
+  # DDS: Fast DDS 2.9 (XCDR1), its code generator and tools (discovery server).
+  libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
+  # Pure core and image I/O.
+  libeigen3-dev libpng-dev zlib1g-dev
+  libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+  # Headless GL: EGL + OpenGL with Mesa's llvmpipe as the software device.
+  libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
+  # Adapters and tooling.
+  # civetweb: its CMake config references /usr/bin/civetweb, so the binary package too.
+  libcivetweb-dev civetweb nlohmann-json3-dev libcli11-dev
+  # Tests.
+  libgtest-dev libgmock-dev curl python3
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#PACKAGES[@]} packages present"
+  exit 0
+fi
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq
+apt-get install -y -qq --no-install-recommends "${missing[@]}"

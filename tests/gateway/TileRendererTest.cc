@@ -1,0 +1,262 @@
+#include "gateway/TileRenderer.h"
+
+#include <gtest/gtest.h>
+#include <png.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <set>
+
+#include "core/LogOdds.h"
+
+namespace tessera {
+namespace {
+
+constexpr int kN = TilePyramid::kTilePx;
+constexpr float kClamp = 100.0f;
+constexpr Rgb kWhite{255, 255, 255}, kBlack{0, 0, 0};
+
+struct Decoded {
+  uint32_t width = 0, height = 0;
+  int bit_depth = 0, color_type = 0;
+  std::vector<uint8_t> rgb;  // width * height * 3
+  Rgb at(int px, int py) const {
+    const size_t i = (static_cast<size_t>(py) * width + static_cast<size_t>(px)) * 3;
+    return {rgb[i], rgb[i + 1], rgb[i + 2]};
+  }
+};
+
+// Decodes with libpng directly (tests only): IHDR fields, then RGB via the
+// simplified API so the palette is applied by libpng, not by this test.
+Decoded DecodePng(const std::vector<uint8_t>& png) {
+  Decoded d;
+  EXPECT_GE(png.size(), 33u);
+  EXPECT_EQ(png_sig_cmp(png.data(), 0, 8), 0) << "not a PNG";
+  EXPECT_EQ(std::memcmp(png.data() + 12, "IHDR", 4), 0);
+  d.bit_depth = png[24];
+  d.color_type = png[25];
+  png_image image;
+  std::memset(&image, 0, sizeof image);
+  image.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_memory(&image, png.data(), png.size())) {
+    ADD_FAILURE() << "libpng: " << image.message;
+    return d;
+  }
+  image.format = PNG_FORMAT_RGB;
+  d.width = image.width;
+  d.height = image.height;
+  d.rgb.resize(PNG_IMAGE_SIZE(image));
+  if (!png_image_finish_read(&image, nullptr, d.rgb.data(), 0, nullptr)) ADD_FAILURE() << "libpng: " << image.message;
+  return d;
+}
+
+Decoded RenderAndDecode(const WorldGrid& g, const TilePyramid& p, int z, int x, int y) {
+  auto png = RenderTilePng(g, p, z, x, y);
+  EXPECT_TRUE(png.ok()) << (png.ok() ? "" : png.error().ToString());
+  if (!png.ok()) return {};
+  return DecodePng(*png);
+}
+
+void Set(WorldGrid& g, int64_t ix, int64_t iy, float l) {
+  g.add(ix, iy, l == 0.0f ? 1.0f : l, kClamp);
+  if (l == 0.0f) g.add(ix, iy, -1.0f, kClamp);  // known, log-odds exactly 0
+}
+
+Rgb Grey(int index) { return TilePalette()[static_cast<size_t>(index)]; }
+
+TEST(TilePalette, ColourMap) {
+  const auto& p = TilePalette();
+  ASSERT_EQ(p.size(), 251u);
+  EXPECT_EQ(p[0], kWhite);
+  EXPECT_EQ(p[249], kBlack);
+  EXPECT_EQ(p[kUnknownIndex], (Rgb{196, 214, 236}));
+  std::set<int> greys;
+  for (int i = 0; i < kGreyLevels; ++i) {
+    EXPECT_EQ(p[i].r, p[i].g);
+    EXPECT_EQ(p[i].r, p[i].b);
+    if (i > 0) {
+      EXPECT_LT(p[i].r, p[i - 1].r) << "darker as p grows";
+    }
+    greys.insert(p[i].r);
+  }
+  EXPECT_EQ(greys.size(), 250u);
+  EXPECT_EQ(p[125].r, 127);  // p = 0.5
+}
+
+TEST(TilePalette, IndexOfLogOdds) {
+  EXPECT_EQ(PaletteIndexOf(std::numeric_limits<float>::quiet_NaN()), kUnknownIndex);
+  EXPECT_EQ(PaletteIndexOf(0.0f), 125);
+  EXPECT_EQ(PaletteIndexOf(-30.0f), 0);
+  EXPECT_EQ(PaletteIndexOf(30.0f), 249);
+  EXPECT_EQ(PaletteIndexOf(-std::numeric_limits<float>::infinity()), 0);
+  EXPECT_EQ(PaletteIndexOf(std::numeric_limits<float>::infinity()), 249);
+  EXPECT_EQ(PaletteIndexOf(1.0f), std::lround(ProbabilityFromLogOdds(1.0) * 249));  // 182
+  EXPECT_EQ(PaletteIndexOf(1.0f), 182);
+  for (float l = -10; l < 10; l += 0.25f) EXPECT_LE(PaletteIndexOf(l), PaletteIndexOf(l + 0.25f));
+}
+
+TEST(TileRenderer, FinestZoomExactColours) {
+  WorldGrid g(0.1);
+  Set(g, 1, 2, -20.0f);  // free
+  Set(g, 3, 4, 20.0f);   // occupied
+  Set(g, 5, 6, 0.0f);    // observed, p = 0.5
+  Set(g, 63, 63, 1.0f);  // north-east corner of the chunk
+  // One chunk [0, 64)^2: Z = 0, origin (0, 64), pixel (px, py) = cell (px, 63 - py).
+  const TilePyramid p = TilePyramid::FitTo(g.bounds());
+  ASSERT_EQ(p.maxZoom(), 0);
+  const Decoded d = RenderAndDecode(g, p, 0, 0, 0);
+  ASSERT_EQ(d.width, 256u);
+  ASSERT_EQ(d.height, 256u);
+  EXPECT_EQ(d.bit_depth, 8);
+  EXPECT_EQ(d.color_type, PNG_COLOR_TYPE_PALETTE);
+  EXPECT_EQ(d.at(1, 63 - 2), kWhite);
+  EXPECT_EQ(d.at(3, 63 - 4), kBlack);
+  EXPECT_EQ(d.at(5, 63 - 6), (Rgb{127, 127, 127}));
+  EXPECT_EQ(d.at(63, 0), Grey(182));
+  EXPECT_EQ(d.at(0, 0), kUnknownRgb);      // in the chunk, never observed
+  EXPECT_EQ(d.at(2, 63 - 2), kUnknownRgb);  // neighbour of the free cell
+  EXPECT_EQ(d.at(100, 100), kUnknownRgb);   // outside every chunk
+  EXPECT_EQ(d.at(255, 255), kUnknownRgb);
+}
+
+TEST(TileRenderer, EmptyGridTileIsUnknown) {
+  WorldGrid g(0.05);
+  const TilePyramid p = TilePyramid::FitTo(g.bounds());
+  const Decoded d = RenderAndDecode(g, p, 0, 0, 0);
+  ASSERT_EQ(d.rgb.size(), 256u * 256u * 3u);
+  for (int py = 0; py < kN; py += 17)
+    for (int px = 0; px < kN; px += 13) {
+      ASSERT_EQ(d.at(px, py), kUnknownRgb);
+    }
+}
+
+TEST(TileRenderer, CoarseZoomTakesMaxOfKnownCells) {
+  WorldGrid g(0.1);
+  g.chunk({0, 0});
+  g.chunk({4, 0});  // bounds [0, 320) x [0, 64): Z = 1, origin (0, 64)
+  const TilePyramid p = TilePyramid::FitTo(g.bounds());
+  ASSERT_EQ(p.maxZoom(), 1);
+  // At zoom 0 pixel (px, py) covers cells x in [2px, 2px+2), y in [64-2py-2, 64-2py).
+  // Block of pixel (0, 0): cells (0..1, 62..63).
+  Set(g, 0, 63, -20.0f);
+  Set(g, 1, 62, 20.0f);  // free + occupied -> occupied (the wall stays visible)
+  // Pixel (1, 0): cells (2..3, 62..63): one free cell, three unknown -> free.
+  Set(g, 3, 62, -20.0f);
+  // Pixel (2, 0): cells (4..5, 62..63): L = -1 and L = 1 -> max 1.
+  Set(g, 4, 63, -1.0f);
+  Set(g, 5, 63, 1.0f);
+  // Pixel (3, 0): cells (6..7, 62..63): all unknown.
+  // Pixel (0, 31): cells (0..1, 0..1) at the bottom of the chunk row.
+  Set(g, 1, 0, 20.0f);
+  // Pixel (159, 0): cells (318..319, 62..63) in chunk (4, 0).
+  Set(g, 318, 62, -20.0f);
+
+  const Decoded d = RenderAndDecode(g, p, 0, 0, 0);
+  EXPECT_EQ(d.at(0, 0), kBlack);
+  EXPECT_EQ(d.at(1, 0), kWhite);
+  EXPECT_EQ(d.at(2, 0), Grey(182));
+  EXPECT_EQ(d.at(3, 0), kUnknownRgb);
+  EXPECT_EQ(d.at(0, 31), kBlack);
+  EXPECT_EQ(d.at(0, 32), kUnknownRgb);  // below the map
+  EXPECT_EQ(d.at(159, 0), kWhite);
+  EXPECT_EQ(d.at(100, 0), kUnknownRgb);  // between the two chunks
+
+  // The same cells at the finest zoom, tile 1/0/0: one cell per pixel.
+  const Decoded f = RenderAndDecode(g, p, 1, 0, 0);
+  EXPECT_EQ(f.at(0, 0), kWhite);  // cell (0, 63)
+  EXPECT_EQ(f.at(1, 1), kBlack);  // cell (1, 62)
+  EXPECT_EQ(f.at(0, 1), kUnknownRgb);
+  // Cell (318, 62) is in tile 1/1/0 at pixel (318 - 256, 1).
+  const Decoded f2 = RenderAndDecode(g, p, 1, 1, 0);
+  EXPECT_EQ(f2.at(62, 1), kWhite);
+}
+
+// Chunk-wise rendering must equal the per-cell definition (get() per cell, max of
+// the known) on every tile of every zoom, over both iteration strategies.
+TEST(TileRenderer, MatchesPerCellReference) {
+  WorldGrid g(0.05);
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> chunk_pos(-8, 7);
+  std::uniform_real_distribution<float> val(-6.0f, 6.0f);
+  std::vector<float> values(WorldGrid::kChunkCells * WorldGrid::kChunkCells);
+  for (int c = 0; c < 40; ++c) {
+    for (float& v : values) v = (rng() % 3 == 0) ? WorldGrid::kUnknown : val(rng);
+    g.setChunk({chunk_pos(rng), chunk_pos(rng)}, values.data());
+  }
+  const TilePyramid p = TilePyramid::FitTo(g.bounds());
+  ASSERT_EQ(p.maxZoom(), 2);  // 16 chunks = 1024 cells wide
+  for (int z = 0; z <= p.maxZoom(); ++z) {
+    const int n = 1 << z;
+    for (int ty = 0; ty < n; ++ty) {
+      for (int tx = 0; tx < n; ++tx) {
+        auto got = RenderTileIndices(g, p, z, tx, ty);
+        ASSERT_TRUE(got.ok());
+        const TileRect r = *p.tileCells(z, tx, ty);
+        for (int py = 0; py < kN; ++py) {
+          for (int px = 0; px < kN; ++px) {
+            const CellBounds b = r.pixelCells(px, py);
+            float m = std::numeric_limits<float>::quiet_NaN();
+            for (int64_t iy = b.min_y; iy < b.max_y; ++iy)
+              for (int64_t ix = b.min_x; ix < b.max_x; ++ix) {
+                const float v = g.get(ix, iy);
+                if (!std::isnan(v) && (std::isnan(m) || v > m)) m = v;
+              }
+            ASSERT_EQ((*got)[static_cast<size_t>(py * kN + px)], PaletteIndexOf(m))
+                << "tile " << z << "/" << tx << "/" << ty << " pixel " << px << "," << py;
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(TileRenderer, Errors) {
+  WorldGrid g(0.1);
+  g.chunk({0, 0});
+  const TilePyramid p = TilePyramid::FitTo(g.bounds());
+  auto out = RenderTilePng(g, p, 1, 0, 0);
+  ASSERT_FALSE(out.ok());
+  EXPECT_EQ(out.error().kind, ErrorKind::kOutOfRange);
+  out = RenderTilePng(g, p, 0, 0, -1);
+  ASSERT_FALSE(out.ok());
+  EXPECT_EQ(out.error().kind, ErrorKind::kOutOfRange);
+
+  TileRenderOptions bad;
+  bad.zlib_level = 10;
+  out = RenderTilePng(g, p, 0, 0, 0, bad);
+  ASSERT_FALSE(out.ok());
+  EXPECT_EQ(out.error().kind, ErrorKind::kInvalidArgument);
+
+  auto enc = EncodeTilePng(std::vector<uint8_t>(10, 0));
+  ASSERT_FALSE(enc.ok());
+  EXPECT_EQ(enc.error().kind, ErrorKind::kInvalidArgument);
+  enc = EncodeTilePng(std::vector<uint8_t>(kN * kN, 251));  // past the palette
+  ASSERT_FALSE(enc.ok());
+  EXPECT_EQ(enc.error().kind, ErrorKind::kInvalidArgument);
+}
+
+// A dense tile encodes in a few milliseconds (the target is ~1 ms; the bound is
+// loose because test machines are shared).
+TEST(TileRenderer, DenseTileIsFast) {
+  WorldGrid g(0.05);
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<float> val(-4.0f, 4.0f);
+  for (int64_t iy = 0; iy < 256; ++iy)
+    for (int64_t ix = 0; ix < 256; ++ix) g.add(ix, iy, val(rng), kClamp);
+  const TilePyramid p = TilePyramid::FitTo(g.bounds());
+  auto best = std::chrono::steady_clock::duration::max();
+  for (int i = 0; i < 20; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto png = RenderTilePng(g, p, 0, 0, 0);
+    best = std::min(best, std::chrono::steady_clock::now() - t0);
+    ASSERT_TRUE(png.ok());
+  }
+  const double best_ms = std::chrono::duration<double, std::milli>(best).count();
+  EXPECT_LT(best_ms, 20.0);
+}
+
+}  // namespace
+}  // namespace tessera
