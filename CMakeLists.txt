@@ -37,6 +37,17 @@ find_package(CLI11 REQUIRED)
 find_package(GTest REQUIRED)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 
+# OpenCV from Debian's per-module -dev packages. Their CMake config ships only in
+# libopencv-dev, which pulls every module (about 1 GB), so the three we use are
+# found directly and wrapped as imported targets.
+find_path(OPENCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
+foreach(m core imgproc imgcodecs)
+  find_library(OPENCV_${m}_LIBRARY opencv_${m} REQUIRED)
+  add_library(opencv_${m} UNKNOWN IMPORTED)
+  set_target_properties(opencv_${m} PROPERTIES IMPORTED_LOCATION ${OPENCV_${m}_LIBRARY}
+    INTERFACE_INCLUDE_DIRECTORIES ${OPENCV_INCLUDE_DIR})
+endforeach()
+
 include(CTest)
 enable_testing()
 

@@ -1,4 +1,5 @@
 # The one command users learn: `tessera <role> ...`.
+find_package(octomap REQUIRED)
 add_executable(tessera
   main.cc
   ShutdownSignal.cc
@@ -8,5 +9,12 @@ add_executable(tessera
   FusionCommand.cc
   GatewayCommand.cc
   ModelCommand.cc
+  DepthCommand.cc
+  BenchCommand.cc
+  BenchWarpCommand.cc
+  BenchWaveletCommand.cc
+  BenchWireCommand.cc
 )
-target_link_libraries(tessera PRIVATE tessera_sensors tessera_fusion tessera_http tessera_dds CLI11::CLI11)
+target_include_directories(tessera SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(tessera PRIVATE tessera_sensors tessera_depth_io tessera_fusion tessera_warp_factory
+  tessera_wavelet tessera_http tessera_dds CLI11::CLI11 ${OCTOMAP_LIBRARIES} opencv_core opencv_imgproc)

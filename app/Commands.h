@@ -16,3 +16,12 @@ int64_t NowNs();
 int64_t MonotonicNs();
 
 }  // namespace tessera
+
+namespace tessera {
+// `tessera bench <what>`: benchmark commands that anyone can rerun.
+void AddBenchCommand(CLI::App& app);
+void AddBenchWarpCommand(CLI::App& bench);     // app/BenchWarpCommand.cc
+void AddBenchWaveletCommand(CLI::App& bench);  // app/BenchWaveletCommand.cc
+void AddBenchWireCommand(CLI::App& bench);     // app/BenchWireCommand.cc
+void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown);  // app/DepthCommand.cc
+}  // namespace tessera

@@ -165,6 +165,10 @@ void RunLaser(const LaserCliOptions& o, ShutdownSignal& shutdown) {
   if (!WaitForMatch(*writer, 1, o.wait_match_s))
     std::fprintf(stderr, "tessera laser %s: no fusion process matched within %.0f s; publishing anyway\n",
                  o.sensor_id.c_str(), o.wait_match_s);
+  // Discovery is two-sided: the writer may see the reader before the reader has
+  // matched the writer, and a volatile reader drops what arrives before that.
+  // Measured on loopback the gap is a few ms; 300 ms covers a loaded machine.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   Publisher pub(o, *writer, shutdown,
                 o.source == SourceKind::kLog && o.replay == ReplayMode::kFast ? WritePolicy::kRetryUntilWritten
                                                                                : WritePolicy::kDropOnTimeout);

@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   tessera::AddFusionCommand(app, shutdown);
   tessera::AddGatewayCommand(app, shutdown);
   tessera::AddModelCommand(app);
+  tessera::AddDepthCommand(app, shutdown);
+  tessera::AddBenchCommand(app);
   CLI11_PARSE(app, argc, argv);
   return 0;
 }

@@ -5,5 +5,13 @@ add_library(tessera_sensors
   SimulatedLaser.cc
   DiracModel.cc
   TelemetricModel.cc
+  DepthScan.cc
+  KinectModel.cc
 )
+
+# Depth image files (PNG via OpenCV, raw Kinect PGM): an adapter over the pure depth code.
+add_library(tessera_depth_io
+  DepthImageIo.cc
+)
+target_link_libraries(tessera_depth_io PUBLIC tessera_sensors opencv_core opencv_imgcodecs)
 target_link_libraries(tessera_sensors PUBLIC tessera_core ZLIB::ZLIB)

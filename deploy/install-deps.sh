@@ -10,6 +10,8 @@ PACKAGES=(
   # Pure core and image I/O.
   libeigen3-dev libpng-dev zlib1g-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+  # Polygon clipping for the exact overlay; OctoMap as the benchmark comparator.
+  libboost-dev liboctomap-dev
   # Headless GL: EGL + OpenGL with Mesa's llvmpipe as the software device.
   libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   # Adapters and tooling.

@@ -1,6 +1,23 @@
-# Warp backends and the fusion core: pure.
+# Warp backends and the fusion core: pure (core + Eigen + Boost.Geometry headers).
 add_library(tessera_fusion
   SamplingWarp.cc
   GridFuser.cc
+  ExactOverlayWarp.cc
+  LineWarp.cc
+  CpuWarp.cc
 )
 target_link_libraries(tessera_fusion PUBLIC tessera_core Threads::Threads)
+
+# The GPU path: headless EGL + OpenGL. An adapter: the only fusion code that sees GL.
+find_package(OpenGL REQUIRED COMPONENTS EGL OpenGL)
+add_library(tessera_gl
+  EglContext.cc
+  GlWarp.cc
+)
+target_link_libraries(tessera_gl PUBLIC tessera_fusion OpenGL::EGL OpenGL::OpenGL)
+
+# Backends by name, for the fusion service, the benchmarks and the shared test suite.
+add_library(tessera_warp_factory
+  WarpBackendFactory.cc
+)
+target_link_libraries(tessera_warp_factory PUBLIC tessera_fusion tessera_gl)

@@ -1,4 +1,10 @@
 # Tile pyramid and rendering (pure + libpng), and the HTTP adapter (civetweb).
+# The wavelet world map (paper 001): pure.
+add_library(tessera_wavelet
+  WaveletMap.cc
+)
+target_link_libraries(tessera_wavelet PUBLIC tessera_core)
+
 add_library(tessera_tiles
   TilePyramid.cc
   TileRenderer.cc

@@ -28,6 +28,22 @@ tessera_unit_test(telemetric_model_test
 tessera_unit_test(fusion_test
   SOURCES fusion/SamplingWarpTest.cc fusion/GridFuserTest.cc
   LIBS tessera_fusion tessera_sensors)
+tessera_unit_test(warp_suite_test
+  SOURCES fusion/WarpBackendSuiteTest.cc
+  LIBS tessera_warp_factory tessera_sensors)
+tessera_unit_test(cpu_warp_test
+  SOURCES fusion/CpuWarpTest.cc
+  LIBS tessera_fusion)
+tessera_unit_test(gl_warp_test
+  SOURCES fusion/GlWarpTest.cc
+  LIBS tessera_gl
+  LABELS gl)
+tessera_unit_test(depth_test
+  SOURCES components/DepthTest.cc
+  LIBS tessera_depth_io)
+tessera_unit_test(wavelet_test
+  SOURCES gateway/WaveletMapTest.cc
+  LIBS tessera_wavelet)
 tessera_unit_test(tiles_test
   SOURCES gateway/TilePyramidTest.cc gateway/TileRendererTest.cc
   LIBS tessera_tiles)
@@ -44,7 +60,8 @@ tessera_unit_test(dds_loopback_test
 
 # End to end: real processes, real DDS on loopback, HTTP tiles.
 add_executable(walking_skeleton_test integration/WalkingSkeletonTest.cc)
-target_link_libraries(walking_skeleton_test PRIVATE tessera_tiles GTest::gtest GTest::gtest_main PNG::PNG)
+target_link_libraries(walking_skeleton_test PRIVATE tessera_sensors tessera_dds nlohmann_json::nlohmann_json
+  GTest::gtest GTest::gtest_main PNG::PNG ZLIB::ZLIB)
 target_compile_definitions(walking_skeleton_test PRIVATE
   TESSERA_DATA_DIR="${TESSERA_DATA_DIR}" TESSERA_BIN="$<TARGET_FILE:tessera>")
 add_dependencies(walking_skeleton_test tessera)

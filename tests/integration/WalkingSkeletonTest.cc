@@ -1,1 +1,332 @@
-// placeholder: replaced by its owner
+// End to end, as deployed: three OS processes (laser, fusion, gateway) talking
+// Fast DDS on loopback, a real CARMEN log in, PNG tiles out over HTTP. The test
+// checks tiles against the scans themselves: hit points occupied, the middle of
+// each beam free, unseen space unknown; and that bad input at each boundary is
+// answered with an error and a counter while every process keeps running.
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <png.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "SensorModelPubSubTypes.h"
+#include "components/CarmenLogReader.h"
+#include "dds/DdsContext.h"
+#include "dds/SensorModelCodec.h"
+
+extern char** environ;
+
+namespace tessera {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const std::string kIntel = std::string(TESSERA_DATA_DIR) + "/intel-lab/intel-corrected.log.gz";
+constexpr int kScans = 50;
+
+// A child process with stdout and stderr in files; SIGTERM then SIGKILL on scope exit.
+class Proc {
+ public:
+  Proc(const std::string& name, std::vector<std::string> args, const fs::path& dir)
+      : out_(dir / (name + ".out")), err_(dir / (name + ".err")) {
+    args.insert(args.begin(), TESSERA_BIN);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, out_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&fa, 2, err_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    EXPECT_EQ(posix_spawn(&pid_, TESSERA_BIN, &fa, nullptr, argv.data(), environ), 0) << name;
+    posix_spawn_file_actions_destroy(&fa);
+  }
+  ~Proc() { stop(); }
+  bool running() {
+    if (exited_) return false;
+    int st = 0;
+    if (waitpid(pid_, &st, WNOHANG) == pid_) {
+      exited_ = true;
+      status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    }
+    return !exited_;
+  }
+  int waitExit(double timeout_s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (running() && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return running() ? -1 : status_;
+  }
+  int stop() {
+    if (!running()) return status_;
+    kill(pid_, SIGTERM);
+    if (waitExit(10.0) >= 0) return status_;
+    kill(pid_, SIGKILL);
+    return waitExit(5.0);
+  }
+  std::string out() const { return Slurp(out_); }
+  std::string err() const { return Slurp(err_); }
+
+ private:
+  static std::string Slurp(const fs::path& p) {
+    std::ifstream f(p);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+  }
+  fs::path out_, err_;
+  pid_t pid_ = -1;
+  bool exited_ = false;
+  int status_ = -1;
+};
+
+struct HttpReply {
+  int status = 0;
+  std::string body;
+};
+
+HttpReply HttpGet(int port, const std::string& path) {
+  HttpReply r;
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    close(fd);
+    return r;
+  }
+  const std::string req = "GET " + path + " HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n";
+  (void)!write(fd, req.data(), req.size());
+  std::string all;
+  char buf[65536];
+  ssize_t n;
+  while ((n = read(fd, buf, sizeof buf)) > 0) all.append(buf, static_cast<size_t>(n));
+  close(fd);
+  const size_t sp = all.find(' '), hdr_end = all.find("\r\n\r\n");
+  if (sp == std::string::npos || hdr_end == std::string::npos) return r;
+  r.status = std::atoi(all.c_str() + sp + 1);
+  r.body = all.substr(hdr_end + 4);
+  return r;
+}
+
+// Palette indices of an 8-bit palette PNG (the tile format, docs/tiles.md).
+std::vector<uint8_t> DecodeIndices(const std::string& png) {
+  png_image img{};
+  img.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_memory(&img, png.data(), png.size())) return {};
+  // Read the raw rows with the low-level API to keep the palette indices.
+  png_image_free(&img);
+  png_structp p = png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png_create_info_struct(p);
+  struct Src {
+    const std::string* s;
+    size_t pos;
+  } src{&png, 0};
+  png_set_read_fn(p, &src, [](png_structp pp, png_bytep out, png_size_t len) {
+    auto* s = static_cast<Src*>(png_get_io_ptr(pp));
+    std::memcpy(out, s->s->data() + s->pos, len);
+    s->pos += len;
+  });
+  std::vector<uint8_t> idx;
+  if (setjmp(png_jmpbuf(p)) == 0) {
+    png_read_info(p, info);
+    const png_uint_32 w = png_get_image_width(p, info), h = png_get_image_height(p, info);
+    if (png_get_color_type(p, info) == PNG_COLOR_TYPE_PALETTE && png_get_bit_depth(p, info) == 8) {
+      idx.resize(static_cast<size_t>(w) * h);
+      std::vector<png_bytep> rows(h);
+      for (png_uint_32 y = 0; y < h; ++y) rows[y] = idx.data() + static_cast<size_t>(y) * w;
+      png_read_image(p, rows.data());
+    }
+  }
+  png_destroy_read_struct(&p, &info, nullptr);
+  return idx;
+}
+
+class WalkingSkeleton : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(kIntel)) GTEST_SKIP() << "needs " << kIntel;
+    dir_ = fs::temp_directory_path() / ("tessera-skeleton-" + std::to_string(getpid()));
+    fs::create_directories(dir_);
+    domain_ = 150 + static_cast<int>(getpid() % 80);
+    std::printf("domain %d, logs in %s\n", domain_, dir_.c_str());
+  }
+  void TearDown() override {
+    if (!HasFailure() && !dir_.empty()) fs::remove_all(dir_);
+  }
+  // A copy of the first scans of the Intel log with one garbage line among them.
+  fs::path LogWithGarbage(int* garbage_line) {
+    gzFile in = gzopen(kIntel.c_str(), "rb");
+    const fs::path out_path = dir_ / "intel-50.log";
+    std::ofstream out(out_path);
+    char line[1 << 16];
+    int n = 0, scans = 0;
+    while (scans < kScans + 5 && gzgets(in, line, sizeof line) != nullptr) {
+      out << line;
+      ++n;
+      if (std::strncmp(line, "FLASER", 6) == 0 && ++scans == 10) {
+        out << "FLASER 180 1.0 2.0 this is not a scan\n";
+        *garbage_line = ++n;
+      }
+    }
+    gzclose(in);
+    return out_path;
+  }
+  json Status(int port) {
+    const HttpReply r = HttpGet(port, "/api/status");
+    if (r.status != 200) return {};
+    return json::parse(r.body, nullptr, false);
+  }
+  fs::path dir_;
+  int domain_ = 0;
+};
+
+TEST_F(WalkingSkeleton, ScansBecomeTilesAndBadInputIsCountedNotFatal) {
+  const std::string d = std::to_string(domain_);
+  Proc fusion("fusion", {"fusion", "--domain", d}, dir_);
+  Proc gateway("gateway", {"gateway", "--domain", d, "--port", "0"}, dir_);
+  // The gateway prints its URL on a line of its own.
+  int port = 0;
+  for (int i = 0; i < 200 && port == 0; ++i) {
+    const std::string o = gateway.out();
+    const size_t c = o.rfind(':');
+    if (o.rfind("http://127.0.0.1:", 0) == 0 && c != std::string::npos) port = std::atoi(o.c_str() + c + 1);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_GT(port, 0) << "gateway printed no URL; stderr:\n" << gateway.err();
+
+  int garbage_line = 0;
+  const fs::path log = LogWithGarbage(&garbage_line);
+  Proc laser("laser", {"laser", "--source", "log", "--log", log.string(), "--sensor-id", "intel", "--replay", "fast",
+                       "--max-scans", std::to_string(kScans), "--domain", d},
+             dir_);
+  ASSERT_EQ(laser.waitExit(120.0), 0) << laser.err();
+  // The malformed log line: a clear error naming the line, the replay goes on.
+  EXPECT_NE(laser.err().find("line " + std::to_string(garbage_line) + ":"), std::string::npos) << laser.err();
+  EXPECT_NE(laser.err().find("1 malformed"), std::string::npos) << laser.err();
+
+  json st;
+  for (int i = 0; i < 200; ++i) {
+    st = Status(port);
+    if (st.is_object() && st.value("samples_fused", 0) == kScans) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(st.is_object());
+  ASSERT_EQ(st["samples_fused"], kScans) << st.dump();
+  EXPECT_EQ(st["sensors_seen"], 1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the last grid publication (4 Hz)
+  st = Status(port);
+  const int z = st["pyramid"]["max_zoom"];
+  const double cell = st["pyramid"]["cell_m"];
+  const int64_t origin_x = std::llround(st["pyramid"]["origin_m"][0].get<double>() / cell);
+  const int64_t origin_top = std::llround(st["pyramid"]["origin_m"][1].get<double>() / cell);
+
+  // Tiles at the finest zoom, fetched once each.
+  std::map<std::pair<int64_t, int64_t>, std::vector<uint8_t>> tiles;
+  auto index_at = [&](double x_m, double y_m) -> int {
+    const int64_t ix = static_cast<int64_t>(std::floor(x_m / cell)) - origin_x;
+    const int64_t iy = origin_top - 1 - static_cast<int64_t>(std::floor(y_m / cell));  // rows down from the top
+    if (ix < 0 || iy < 0) return -1;
+    const std::pair<int64_t, int64_t> key{ix / 256, iy / 256};
+    if (!tiles.count(key)) {
+      const HttpReply r = HttpGet(port, "/tiles/" + std::to_string(z) + "/" + std::to_string(key.first) + "/" +
+                                            std::to_string(key.second) + ".png");
+      tiles[key] = r.status == 200 ? DecodeIndices(r.body) : std::vector<uint8_t>{};
+    }
+    const auto& t = tiles[key];
+    if (t.size() != 256u * 256u) return -1;
+    return t[static_cast<size_t>((iy % 256) * 256 + ix % 256)];
+  };
+  // Palette (docs/tiles.md): 0 white = free ... 249 black = occupied, 250 unknown.
+  constexpr int kUnknown = 250, kHalf = 125;
+  auto reader = CarmenLogReader::Open(kIntel);
+  ASSERT_TRUE(reader.ok());
+  int hits = 0, hits_occupied = 0, mids = 0, mids_free = 0;
+  for (int s = 0; s < kScans; ++s) {
+    auto scan = reader->nextScan();
+    ASSERT_TRUE(scan.has_value());
+    const LaserScan& ls = scan->scan;
+    const Pose2 T_world_sensor = ls.T_world_vehicle * ls.T_vehicle_sensor;
+    for (int b = 0; b < ls.geometry.beam_count; b += 7) {
+      const double r = ls.ranges_m[static_cast<size_t>(b)];
+      if (r >= ls.max_range_m || r < 0.5) continue;
+      const double a = ls.geometry.angleOf(b);
+      // The far edge of the hit's radial cell is the reading; its centre sits 2.5 cm in.
+      const Eigen::Vector2d hit = T_world_sensor * Eigen::Vector2d((r - 0.02) * std::cos(a), (r - 0.02) * std::sin(a));
+      const Eigen::Vector2d mid = T_world_sensor * Eigen::Vector2d(0.5 * r * std::cos(a), 0.5 * r * std::sin(a));
+      const int h = index_at(hit.x(), hit.y()), m = index_at(mid.x(), mid.y());
+      ++hits, ++mids;
+      hits_occupied += h > kHalf && h != kUnknown;
+      mids_free += m < kHalf;
+    }
+  }
+  ASSERT_GT(hits, 500);
+  // Later scans may see a hit cell as free from another angle (cells straddle a
+  // wall) and discretisation puts some hits in the neighbouring cell, so not all
+  // are occupied; but a map that put walls in the wrong place would score near 0.
+  EXPECT_GT(hits_occupied, hits * 6 / 10) << hits_occupied << " of " << hits;
+  EXPECT_GT(mids_free, mids * 9 / 10) << mids_free << " of " << mids;
+  // Far outside everything the robot saw: unknown.
+  EXPECT_EQ(index_at(origin_x * cell + 1.0, origin_top * cell - 1.0), kUnknown);
+
+  // Bad tile requests: 4xx and counted, the gateway stays up.
+  EXPECT_EQ(HttpGet(port, "/tiles/" + std::to_string(z + 1) + "/0/0.png").status, 404);
+  EXPECT_EQ(HttpGet(port, "/tiles/0/1/0.png").status, 404);
+  EXPECT_EQ(HttpGet(port, "/tiles/a/b/c.png").status, 400);
+  st = Status(port);
+  EXPECT_GE(st["gateway"]["not_found"].get<int>(), 2);
+  EXPECT_GE(st["gateway"]["bad_requests"].get<int>(), 1);
+
+  // A DDS sample with inconsistent sizes: rejected with a reason, counted, map untouched.
+  {
+    DdsOptions o;
+    o.domain_id = domain_;
+    auto ctx = DdsContext::Create(o);
+    ASSERT_TRUE(ctx.ok());
+    auto w = (*ctx)->createWriter(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()));
+    ASSERT_TRUE(w.ok());
+    ASSERT_TRUE(WaitForMatch(*w, 1, 10.0));
+    SensorModelSample bad;
+    bad.sensor_id = "intruder";
+    bad.sequence = 1;
+    bad.model = PolarModel({-M_PI / 2, M_PI / 180, 180, M_PI / 180}, {0.0, 0.05, 100});
+    bad.model.at(0, 10) = 5.0f;
+    msg::SensorModel m;
+    ASSERT_TRUE(EncodeSensorModel(bad, {}, m).ok());
+    m.beam_count(181);  // says 181 beams, carries run counts for 180
+    ASSERT_TRUE((*w)->write(&m));
+    (*w)->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+  }
+  for (int i = 0; i < 50; ++i) {
+    st = Status(port);
+    if (st.value("samples_rejected", 0) >= 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(st["samples_rejected"], 1) << st.dump();
+  EXPECT_EQ(st["samples_fused"], kScans);
+  EXPECT_NE(st["fusion_last_error"].get<std::string>().find("beam_run_count"), std::string::npos) << st.dump();
+  EXPECT_TRUE(fusion.running());
+  EXPECT_TRUE(gateway.running());
+
+  // Clean shutdown on SIGTERM.
+  EXPECT_EQ(fusion.stop(), 0) << fusion.err();
+  EXPECT_EQ(gateway.stop(), 0) << gateway.err();
+}
+
+}  // namespace
+}  // namespace tessera

@@ -1,0 +1,2 @@
+#include "app/Commands.h"
+namespace tessera { void AddBenchWaveletCommand(CLI::App&) {} }  // placeholder

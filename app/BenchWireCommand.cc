@@ -1,0 +1,2 @@
+#include "app/Commands.h"
+namespace tessera { void AddBenchWireCommand(CLI::App&) {} }  // placeholder

@@ -1,0 +1,2 @@
+#include "app/Commands.h"
+namespace tessera { void AddDepthCommand(CLI::App&, ShutdownSignal&) {} }  // placeholder
