@@ -6,6 +6,7 @@
 #include <memory>
 #include <thread>
 
+#include "Ros2LaserScanPubSubTypes.h"
 #include "SensorModelPubSubTypes.h"
 #include "app/Commands.h"
 #include "app/DdsCli.h"
@@ -15,13 +16,14 @@
 #include "components/SimWorld.h"
 #include "components/SimulatedLaser.h"
 #include "components/VehiclePath.h"
+#include "dds/Ros2ScanCodec.h"
 #include "dds/SensorModelCodec.h"
 
 namespace tessera {
 
 namespace {
 
-enum class SourceKind { kSim, kLog };
+enum class SourceKind { kSim, kLog, kRos2 };
 enum class ReplayMode { kFast, kRecorded };
 
 struct LaserCliOptions {
@@ -34,6 +36,9 @@ struct LaserCliOptions {
   double rate_hz = 10.0;
   ReplayMode replay = ReplayMode::kRecorded;
   int64_t max_scans = 0;  // 0: no limit
+  std::string ros_topic = kRos2ScanTopic;
+  std::vector<double> pose_world_vehicle = {0.0, 0.0, 0.0};  // ros2: x_m, y_m, yaw_rad (no tf here)
+  std::vector<double> mount_vehicle_sensor = {0.0, 0.0, 0.0};
   double wait_match_s = 30.0;
   DiracModelOptions model;
   SensorModelCodecOptions codec;
@@ -151,6 +156,43 @@ void RunLog(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) 
                static_cast<unsigned long long>(st.malformed));
 }
 
+// ROS 2 LaserScan in: every sample on the topic becomes one model. LaserScan has no
+// pose, so the vehicle pose and the mount are options (a tf listener is future work).
+void RunRos2(const LaserCliOptions& o, DdsContext& ctx, Publisher& pub, ShutdownSignal& shutdown) {
+  auto reader = ctx.createReaderOn(TopicKind::kRos2Scan, o.ros_topic,
+                                   dds::TypeSupport(new sensor_msgs::msg::dds_::LaserScan_PubSubType()));
+  if (!reader) Fail("laser", reader.error());
+  const Pose2 T_world_vehicle{o.pose_world_vehicle[0], o.pose_world_vehicle[1], o.pose_world_vehicle[2]};
+  const Pose2 T_vehicle_sensor{o.mount_vehicle_sensor[0], o.mount_vehicle_sensor[1], o.mount_vehicle_sensor[2]};
+  std::fprintf(stderr, "tessera laser %s: subscribed to ROS 2 LaserScan on %s\n", o.sensor_id.c_str(), o.ros_topic.c_str());
+  dds::GuardCondition stop;
+  shutdown.onShutdown([&stop] { stop.set_trigger_value(true); });
+  dds::WaitSet ws;
+  (*reader)->get_statuscondition().set_enabled_statuses(dds::StatusMask::data_available());
+  ws.attach_condition((*reader)->get_statuscondition());
+  ws.attach_condition(stop);
+  sensor_msgs::msg::dds_::LaserScan_ in;
+  uint64_t rejected = 0;
+  while (!shutdown.requested() && (o.max_scans == 0 || static_cast<int64_t>(pub.counters().published) < o.max_scans)) {
+    dds::ConditionSeq active;
+    ws.wait(active, eprosima::fastrtps::Duration_t(1, 0));
+    dds::SampleInfo info;
+    while ((*reader)->take_next_sample(&in, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      auto scan = LaserScanFromRos2(in);
+      if (!scan) {
+        ++rejected;
+        std::fprintf(stderr, "tessera laser %s: LaserScan rejected (%llu so far): %s\n", o.sensor_id.c_str(),
+                     static_cast<unsigned long long>(rejected), scan.error().ToString().c_str());
+        continue;
+      }
+      scan->T_world_vehicle = T_world_vehicle;
+      scan->T_vehicle_sensor = T_vehicle_sensor;
+      pub.publish(*scan);
+    }
+  }
+}
+
 void RunLaser(const LaserCliOptions& o, ShutdownSignal& shutdown) {
   const char* role = "laser";
   if (o.sensor_id.empty() || o.sensor_id.size() > 64)
@@ -172,8 +214,11 @@ void RunLaser(const LaserCliOptions& o, ShutdownSignal& shutdown) {
   Publisher pub(o, *writer, shutdown,
                 o.source == SourceKind::kLog && o.replay == ReplayMode::kFast ? WritePolicy::kRetryUntilWritten
                                                                                : WritePolicy::kDropOnTimeout);
-  if (o.source == SourceKind::kSim) RunSim(o, pub, shutdown);
-  else RunLog(o, pub, shutdown);
+  switch (o.source) {
+    case SourceKind::kSim: RunSim(o, pub, shutdown); break;
+    case SourceKind::kLog: RunLog(o, pub, shutdown); break;
+    case SourceKind::kRos2: RunRos2(o, **ctx, pub, shutdown); break;
+  }
   // Let reliable delivery finish before the participant goes away (bounded: fusion may be gone).
   (*writer)->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(shutdown.requested() ? 1 : 5, 0));
   const LaserCounters& c = pub.counters();
@@ -191,8 +236,12 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
   auto o = std::make_shared<LaserCliOptions>();
   CLI::App* cmd = app.add_subcommand("laser", "One laser range-finder: scans in, sensor models out on DDS");
   AddDdsOptions(*cmd, o->dds);
-  cmd->add_option("--source", o->source, "sim (built-in car park) or log (CARMEN log)")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, SourceKind>{{"sim", SourceKind::kSim}, {"log", SourceKind::kLog}}));
+  cmd->add_option("--source", o->source, "sim (built-in car park), log (CARMEN log) or ros2 (sensor_msgs/LaserScan)")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, SourceKind>{
+          {"sim", SourceKind::kSim}, {"log", SourceKind::kLog}, {"ros2", SourceKind::kRos2}}));
+  cmd->add_option("--ros-topic", o->ros_topic, "ros2: DDS topic of the LaserScan (ROS 2 /scan is rt/scan)");
+  cmd->add_option("--pose", o->pose_world_vehicle, "ros2: vehicle pose in the world: x_m y_m yaw_rad")->expected(3);
+  cmd->add_option("--mount", o->mount_vehicle_sensor, "ros2: sensor mount on the vehicle: x_m y_m yaw_rad")->expected(3);
   cmd->add_option("--log", o->log_path, "CARMEN log (.log or .log.gz)")->check(CLI::ExistingFile);
   cmd->add_option("--sensor-id", o->sensor_id, "unique id of this sensor (DDS key)")->required();
   cmd->add_option("--corner", o->corner, "sim: mount corner 0 front-left, 1 rear-left, 2 rear-right, 3 front-right")

@@ -4,5 +4,8 @@ add_library(tessera_dds
   SensorModelCodec.cc
   GridCodec.cc
   DdsContext.cc
+  Ros2ScanCodec.cc
 )
 target_link_libraries(tessera_dds PUBLIC tessera_core tessera_idl)
+# LaserScan (the ROS 2 input's target type) is a components type.
+target_include_directories(tessera_dds PUBLIC ${CMAKE_SOURCE_DIR})

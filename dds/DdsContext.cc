@@ -15,6 +15,7 @@ const char* TopicName(TopicKind k) {
     case TopicKind::kSensorModel: return kSensorModelTopic;
     case TopicKind::kGrid: return kGridTopic;
     case TopicKind::kFusionStatus: return kFusionStatusTopic;
+    case TopicKind::kRos2Scan: return kRos2ScanTopic;
   }
   return "";
 }
@@ -52,6 +53,12 @@ void ApplyTopicQos(TopicKind k, Side side, Qos& q) {
       q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
       q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
       q.history().depth = 1;
+      break;
+    case TopicKind::kRos2Scan:
+      q.reliability().kind = side == Side::kReader ? dds::BEST_EFFORT_RELIABILITY_QOS : dds::RELIABLE_RELIABILITY_QOS;
+      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = 10;
       break;
   }
 }
@@ -101,8 +108,7 @@ DdsContext::~DdsContext() {
   }
 }
 
-Expected<dds::Topic*> DdsContext::topic(TopicKind kind, dds::TypeSupport& type) {
-  const std::string name = TopicName(kind);
+Expected<dds::Topic*> DdsContext::topic(const std::string& name, dds::TypeSupport& type) {
   if (auto* existing = participant_->find_topic(name, eprosima::fastrtps::Duration_t(0, 0))) return existing;
   if (participant_->find_type(type.get_type_name()).empty() && type.register_type(participant_) != ReturnCode_t::RETCODE_OK)
     return MakeError(ErrorKind::kEnvironment, "cannot register DDS type " + type.get_type_name());
@@ -112,7 +118,16 @@ Expected<dds::Topic*> DdsContext::topic(TopicKind kind, dds::TypeSupport& type) 
 }
 
 Expected<dds::DataWriter*> DdsContext::createWriter(TopicKind kind, dds::TypeSupport type) {
-  auto t = topic(kind, type);
+  return createWriterOn(kind, TopicName(kind), type);
+}
+
+Expected<dds::DataReader*> DdsContext::createReader(TopicKind kind, dds::TypeSupport type) {
+  return createReaderOn(kind, TopicName(kind), type);
+}
+
+Expected<dds::DataWriter*> DdsContext::createWriterOn(TopicKind kind, const std::string& topic_name,
+                                                      dds::TypeSupport type) {
+  auto t = topic(topic_name, type);
   if (!t) return t.error();
   dds::DataWriterQos q = dds::DATAWRITER_QOS_DEFAULT;
   ApplyTopicQos(kind, Side::kWriter, q);
@@ -120,17 +135,18 @@ Expected<dds::DataWriter*> DdsContext::createWriter(TopicKind kind, dds::TypeSup
   // Large samples (grid chunks) go out asynchronously so a write never blocks on fragmentation.
   q.publish_mode().kind = dds::ASYNCHRONOUS_PUBLISH_MODE;
   dds::DataWriter* w = publisher_->create_datawriter(*t, q);
-  if (w == nullptr) return MakeError(ErrorKind::kEnvironment, std::string("cannot create DDS writer on ") + TopicName(kind));
+  if (w == nullptr) return MakeError(ErrorKind::kEnvironment, "cannot create DDS writer on " + topic_name);
   return w;
 }
 
-Expected<dds::DataReader*> DdsContext::createReader(TopicKind kind, dds::TypeSupport type) {
-  auto t = topic(kind, type);
+Expected<dds::DataReader*> DdsContext::createReaderOn(TopicKind kind, const std::string& topic_name,
+                                                      dds::TypeSupport type) {
+  auto t = topic(topic_name, type);
   if (!t) return t.error();
   dds::DataReaderQos q = dds::DATAREADER_QOS_DEFAULT;
   ApplyTopicQos(kind, Side::kReader, q);
   dds::DataReader* r = subscriber_->create_datareader(*t, q);
-  if (r == nullptr) return MakeError(ErrorKind::kEnvironment, std::string("cannot create DDS reader on ") + TopicName(kind));
+  if (r == nullptr) return MakeError(ErrorKind::kEnvironment, "cannot create DDS reader on " + topic_name);
   return r;
 }
 

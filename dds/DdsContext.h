@@ -30,7 +30,10 @@ enum class TopicKind {
   kSensorModel,   // reliable, volatile, keep all (bounded: 64 per sensor): back-pressure, never overwritten
   kGrid,          // reliable, transient local, keep last 1 per chunk: late joiners get the whole map
   kFusionStatus,  // reliable, transient local, keep last 1
+  kRos2Scan,      // ROS 2 sensor data: best effort (matches reliable and best-effort publishers), keep last 10
 };
+
+inline constexpr const char* kRos2ScanTopic = "rt/scan";
 
 enum class TransportKind {
   kUdp,           // UDPv4 only (loopback and LAN; works across hosts and containers)
@@ -55,11 +58,14 @@ class DdsContext {
   // The types are registered once per name; the writer/reader belong to this context.
   Expected<dds::DataWriter*> createWriter(TopicKind kind, dds::TypeSupport type);
   Expected<dds::DataReader*> createReader(TopicKind kind, dds::TypeSupport type);
+  // The same, on a topic name other than the kind's default (e.g. "rt/front/scan").
+  Expected<dds::DataReader*> createReaderOn(TopicKind kind, const std::string& topic_name, dds::TypeSupport type);
+  Expected<dds::DataWriter*> createWriterOn(TopicKind kind, const std::string& topic_name, dds::TypeSupport type);
   dds::DomainParticipant* participant() { return participant_; }
 
  private:
   DdsContext() = default;
-  Expected<dds::Topic*> topic(TopicKind kind, dds::TypeSupport& type);
+  Expected<dds::Topic*> topic(const std::string& name, dds::TypeSupport& type);
   dds::DomainParticipant* participant_ = nullptr;
   dds::Publisher* publisher_ = nullptr;
   dds::Subscriber* subscriber_ = nullptr;

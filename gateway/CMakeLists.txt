@@ -6,6 +6,7 @@ add_library(tessera_wavelet
 target_link_libraries(tessera_wavelet PUBLIC tessera_core)
 
 add_library(tessera_tiles
+  TilePath.cc
   TilePyramid.cc
   TileRenderer.cc
 )

@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "gateway/TilePath.h"
 #include "gateway/TilePyramid.h"
 
 namespace tessera {
@@ -53,30 +54,6 @@ Response TextResponse(int status, std::string body) {
   r.body = std::move(body);
   r.body += '\n';
   return r;
-}
-
-// A tile coordinate: plain decimal digits that fit an int. Signs, spaces, hex and
-// empty segments are malformed, and so is anything from_chars reports out of range.
-bool ParseIndex(std::string_view s, int& out) {
-  if (s.empty()) return false;
-  for (char c : s) {
-    if (c < '0' || c > '9') return false;
-  }
-  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
-  return ec == std::errc() && ptr == s.data() + s.size();
-}
-
-// `rest` is the path after "/tiles/": exactly "{z}/{x}/{y}.png".
-bool ParseTilePath(std::string_view rest, int& z, int& x, int& y) {
-  constexpr std::string_view kExt = ".png";
-  if (rest.size() < kExt.size() || rest.substr(rest.size() - kExt.size()) != kExt) return false;
-  rest.remove_suffix(kExt.size());
-  const size_t a = rest.find('/');
-  if (a == std::string_view::npos) return false;
-  const size_t b = rest.find('/', a + 1);
-  if (b == std::string_view::npos || rest.find('/', b + 1) != std::string_view::npos) return false;
-  return ParseIndex(rest.substr(0, a), z) && ParseIndex(rest.substr(a + 1, b - a - 1), x) &&
-         ParseIndex(rest.substr(b + 1), y);
 }
 
 void Send(mg_connection* conn, const Response& r, bool head_only) {
@@ -234,12 +211,13 @@ struct HttpServer::Impl {
     const std::string_view path = raw != nullptr ? raw : "";
     constexpr std::string_view kTiles = "/tiles/";
     if (path.substr(0, kTiles.size()) == kTiles || path == "/tiles") {
-      int z = 0, x = 0, y = 0;
-      if (path == "/tiles" || !ParseTilePath(path.substr(kTiles.size()), z, x, y)) {
+      const std::optional<TileAddress> t =
+          path == "/tiles" ? std::nullopt : ParseTilePath(path.substr(kTiles.size()));
+      if (!t) {
         ++bad_requests;
         return TextResponse(400, "bad tile path: expected /tiles/{z}/{x}/{y}.png with decimal z, x, y");
       }
-      return tile(z, x, y);
+      return tile(t->z, t->x, t->y);
     }
     if (path == "/api/status") return statusJson();
     if (path == "/" || path == "/index.html") {

@@ -1,5 +1,5 @@
 # DDS types: generated into the build tree by fastddsgen at build time.
-set(TESSERA_IDLS SensorModel Grid Status)
+set(TESSERA_IDLS SensorModel Grid Status Ros2LaserScan)
 set(GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${GEN_DIR})
 set(GEN_SOURCES)

@@ -51,7 +51,7 @@ tessera_unit_test(http_test
   SOURCES gateway/HttpServerTest.cc
   LIBS tessera_http)
 tessera_unit_test(dds_codec_test
-  SOURCES dds/SensorModelCodecTest.cc
+  SOURCES dds/SensorModelCodecTest.cc dds/Ros2ScanCodecTest.cc
   LIBS tessera_dds)
 tessera_unit_test(dds_loopback_test
   SOURCES dds/DdsLoopbackTest.cc
@@ -62,7 +62,15 @@ tessera_unit_test(dds_loopback_test
 add_executable(walking_skeleton_test integration/WalkingSkeletonTest.cc)
 target_link_libraries(walking_skeleton_test PRIVATE tessera_sensors tessera_dds nlohmann_json::nlohmann_json
   GTest::gtest GTest::gtest_main PNG::PNG ZLIB::ZLIB)
+target_include_directories(walking_skeleton_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(walking_skeleton_test PRIVATE
   TESSERA_DATA_DIR="${TESSERA_DATA_DIR}" TESSERA_BIN="$<TARGET_FILE:tessera>")
 add_dependencies(walking_skeleton_test tessera)
 gtest_discover_tests(walking_skeleton_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
+
+add_executable(ros2_scan_test integration/Ros2ScanTest.cc)
+target_link_libraries(ros2_scan_test PRIVATE tessera_dds GTest::gtest GTest::gtest_main)
+target_include_directories(ros2_scan_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(ros2_scan_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
+add_dependencies(ros2_scan_test tessera)
+gtest_discover_tests(ros2_scan_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,12 @@
+# libFuzzer targets, one per parser/decoder (built with -DTESSERA_FUZZ=ON and clang++).
+# Each takes libFuzzer's flags, e.g. `fuzz_carmen_line -max_total_time=60 tests/fuzz/corpus/carmen_line`.
+function(tessera_fuzz_target name)
+  cmake_parse_arguments(F "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${F_SOURCES})
+  target_link_libraries(${name} PRIVATE ${F_LIBS})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+endfunction()
+
+tessera_fuzz_target(fuzz_carmen_line SOURCES fuzz_carmen_line.cc LIBS tessera_sensors)
+tessera_fuzz_target(fuzz_tile_path SOURCES fuzz_tile_path.cc LIBS tessera_tiles)
+tessera_fuzz_target(fuzz_sensor_model SOURCES fuzz_sensor_model.cc LIBS tessera_dds)

@@ -1,0 +1,25 @@
+// libFuzzer target for what fusion does with bytes from the network: CDR
+// deserialisation of tessera::msg::SensorModel (Fast CDR, as the DDS reader does)
+// and DecodeSensorModel's validation. An accepted sample must be self-consistent.
+#include <cstdint>
+#include <cstdlib>
+#include <fastdds/rtps/common/SerializedPayload.h>
+
+#include "SensorModelPubSubTypes.h"
+#include "dds/SensorModelCodec.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size > (1u << 20)) return 0;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
+  std::memcpy(payload.data, data, size);
+  payload.length = static_cast<uint32_t>(size);
+  tessera::msg::SensorModelPubSubType type;
+  tessera::msg::SensorModel m;
+  if (!type.deserialize(&payload, &m)) return 0;
+  auto s = tessera::DecodeSensorModel(m);
+  if (s) {
+    if (s->model.beams().beam_count != static_cast<int>(m.beam_count())) std::abort();
+    if (!s->model.beams().validate().ok() || !s->model.radial().validate().ok()) std::abort();
+  }
+  return 0;
+}
