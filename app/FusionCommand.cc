@@ -65,10 +65,16 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
                                                         static_cast<uint32_t>(wait_ns % 1000000000)));
     dds::SampleInfo info;
     // Bounded: under load, publication and shutdown still get their turn.
-    while (MonotonicNs() < next_publish && !shutdown.requested() &&
-           (*reader)->take_next_sample(&in, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data) continue;
+    while (MonotonicNs() < next_publish && !shutdown.requested()) {
+      const TakeResult took = TakeNext(*reader, in, info);
+      if (took == TakeResult::kNone) break;
       ++received;
+      if (took == TakeResult::kMalformed) {
+        ++rejected_on_decode;
+        last_error = "sensor model sample: payload could not be deserialized";
+        std::fprintf(stderr, "tessera fusion: rejected sample: %s\n", last_error.c_str());
+        continue;
+      }
       auto sample = DecodeSensorModel(in);
       if (!sample) {  // malformed on the wire: never reaches the grid
         ++rejected_on_decode;

@@ -63,6 +63,11 @@ class GatewayMap final : public MapSource {
     ++chunks_received_;
     last_update_ns_ = NowNs();
   }
+  void countMalformed() {
+    std::lock_guard<std::mutex> lock(mu_);
+    ++chunks_rejected_;
+    last_error_ = "grid chunk: payload could not be deserialized";
+  }
   void setFusionStatus(const msg::FusionStatus& s) {
     std::lock_guard<std::mutex> lock(mu_);
     fusion_ = s;
@@ -107,10 +112,12 @@ void RunGateway(const GatewayCliOptions& o, ShutdownSignal& shutdown) {
     dds::ConditionSeq active;
     waitset.wait(active, eprosima::fastrtps::Duration_t(1, 0));
     dds::SampleInfo info;
-    while ((*grid_reader)->take_next_sample(&chunk, &info) == ReturnCode_t::RETCODE_OK)
-      if (info.valid_data) map.apply(chunk, o.max_abs_log_odds);
-    while ((*status_reader)->take_next_sample(&status, &info) == ReturnCode_t::RETCODE_OK)
-      if (info.valid_data) map.setFusionStatus(status);
+    for (TakeResult t; (t = TakeNext(*grid_reader, chunk, info)) != TakeResult::kNone;) {
+      if (t == TakeResult::kSample) map.apply(chunk, o.max_abs_log_odds);
+      else map.countMalformed();
+    }
+    for (TakeResult t; (t = TakeNext(*status_reader, status, info)) != TakeResult::kNone;)
+      if (t == TakeResult::kSample) map.setFusionStatus(status);
   }
   std::fprintf(stderr, "tessera gateway: stopping\n");
 }

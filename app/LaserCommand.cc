@@ -177,9 +177,10 @@ void RunRos2(const LaserCliOptions& o, DdsContext& ctx, Publisher& pub, Shutdown
     dds::ConditionSeq active;
     ws.wait(active, eprosima::fastrtps::Duration_t(1, 0));
     dds::SampleInfo info;
-    while ((*reader)->take_next_sample(&in, &info) == ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data) continue;
-      auto scan = LaserScanFromRos2(in);
+    for (TakeResult t; (t = TakeNext(*reader, in, info)) != TakeResult::kNone;) {
+      auto scan = t == TakeResult::kSample
+                      ? LaserScanFromRos2(in)
+                      : Expected<LaserScan>(MakeError(ErrorKind::kParse, "payload could not be deserialized"));
       if (!scan) {
         ++rejected;
         std::fprintf(stderr, "tessera laser %s: LaserScan rejected (%llu so far): %s\n", o.sensor_id.c_str(),

@@ -71,6 +71,22 @@ class DdsContext {
   dds::Subscriber* subscriber_ = nullptr;
 };
 
+enum class TakeResult { kSample, kNone, kMalformed };
+
+// take_next_sample, but a payload the generated code cannot deserialize (Fast CDR
+// throws from inside take for a bad encapsulation or truncated data) is reported
+// as kMalformed instead of unwinding through the caller: one bad packet from the
+// network must not end the process.
+template <class T>
+TakeResult TakeNext(dds::DataReader* reader, T& sample, dds::SampleInfo& info) {
+  try {
+    if (reader->take_next_sample(&sample, &info) != ReturnCode_t::RETCODE_OK) return TakeResult::kNone;
+    return info.valid_data ? TakeResult::kSample : TakeResult::kNone;
+  } catch (const std::exception&) {
+    return TakeResult::kMalformed;
+  }
+}
+
 // Blocks until `writer` has matched at least `count` readers or the timeout passes.
 bool WaitForMatch(dds::DataWriter* writer, int count, double timeout_s);
 

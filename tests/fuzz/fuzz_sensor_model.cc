@@ -9,13 +9,19 @@
 #include "dds/SensorModelCodec.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size > (1u << 20)) return 0;
+  if (size == 0 || size > (1u << 20)) return 0;
   eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
   std::memcpy(payload.data, data, size);
   payload.length = static_cast<uint32_t>(size);
   tessera::msg::SensorModelPubSubType type;
   tessera::msg::SensorModel m;
-  if (!type.deserialize(&payload, &m)) return 0;
+  // Fast CDR throws for some malformed payloads (bad encapsulation); the readers
+  // catch that (dds/DdsContext.h TakeNext), so the target does too.
+  try {
+    if (!type.deserialize(&payload, &m)) return 0;
+  } catch (const std::exception&) {
+    return 0;
+  }
   auto s = tessera::DecodeSensorModel(m);
   if (s) {
     if (s->model.beams().beam_count != static_cast<int>(m.beam_count())) std::abort();
