@@ -27,6 +27,7 @@ struct DemoOptions {
   double sim_rate_hz = 10.0;
   ReplayMode replay = ReplayMode::kFast;
   std::string transport = "udp";
+  std::string depth_path;  // TUM RGB-D folder: adds a depth sensor process
 };
 
 // Reads one line from fd within timeout_s; empty on timeout or EOF.
@@ -86,6 +87,12 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
                dds),
           ChildStdout::kInherit);
   }
+  if (!o.depth_path.empty())
+    spawn("depth kinect",
+          with({"depth", "--source", "tum", "--path", o.depth_path, "--sensor-id", "kinect", "--replay", "recorded",
+                "--loop"},
+               dds),
+          ChildStdout::kInherit);
   std::printf("%s\n", url.c_str());
   std::fflush(stdout);
   std::fprintf(stderr, "tessera demo: %zu processes running on domain %d; Ctrl-C stops them\n", children.size(),
@@ -135,6 +142,9 @@ void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--replay", o->replay, "log replay: fast (as fast as fusion takes it) or recorded (recorded rate)")
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
+  cmd->add_option("--depth", o->depth_path,
+                  "also run a depth sensor replaying this TUM RGB-D folder in a loop (e.g. ../shared/data/tum-rgbd-fr1-rpy)")
+      ->check(CLI::ExistingDirectory);
   cmd->add_option("--transport", o->transport, "DDS transport: udp or shm")->check(CLI::IsMember({"udp", "shm"}));
   cmd->callback([o, &shutdown] { RunDemo(*o, shutdown); });
 }
