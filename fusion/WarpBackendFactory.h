@@ -1,0 +1,29 @@
+#pragma once
+// Warp backends by name, for the fusion service, the benchmarks and the shared
+// test suite (tests/fusion/WarpBackendSuiteTest.cc runs over AllWarpBackendKinds()).
+#include <memory>
+#include <string_view>
+#include <vector>
+
+#include "core/Expected.h"
+#include "fusion/WarpBackend.h"
+
+namespace tessera {
+
+enum class WarpBackendKind {
+  kExact,     // ExactOverlayWarp: the map-overlay reference
+  kSampling,  // SamplingWarp: adaptive sampling (eq. 21)
+  kLine,      // LineWarp: DDA along each beam, summed
+  kCpu,       // CpuWarp: the CPU fast path
+  kGl,        // GlWarp: EGL/OpenGL texture mapping
+};
+
+// "exact", "sampling", "line", "cpu", "gl"; anything else is kInvalidArgument.
+Expected<WarpBackendKind> ParseWarpBackendKind(std::string_view name);
+std::string_view ToString(WarpBackendKind kind);
+// Every kind, in declaration order.
+std::vector<WarpBackendKind> AllWarpBackendKinds();
+// Fails with kEnvironment when the backend cannot run here (not built, no EGL device).
+Expected<std::unique_ptr<WarpBackend>> MakeWarpBackend(WarpBackendKind kind);
+
+}  // namespace tessera
