@@ -11,7 +11,8 @@
 #include "app/Commands.h"
 #include "components/CarmenLogReader.h"
 #include "components/DiracModel.h"
-#include "components/TelemetricModel.h"
+#include "components/TelemetricScanModel.h"
+#include <chrono>
 #include "dds/SensorModelCodec.h"
 
 namespace tessera {
@@ -27,12 +28,15 @@ struct WireOptions {
 
 struct SizeStats {
   std::vector<double> bytes;
+  std::vector<double> build_ms;  // scan -> polar model
   double max_err = 0.0;
   nlohmann::json summary(const std::string& name) {
     std::sort(bytes.begin(), bytes.end());
     const auto at = [&](double q) { return bytes.empty() ? 0.0 : bytes[static_cast<size_t>(q * (bytes.size() - 1))]; };
+    std::sort(build_ms.begin(), build_ms.end());
+    const double ms_median = build_ms.empty() ? 0.0 : build_ms[build_ms.size() / 2];
     return {{"name", name}, {"bytes_median", at(0.5)}, {"bytes_p90", at(0.9)}, {"bytes_max", at(1.0)},
-            {"max_quantisation_error", max_err}, {"scans", bytes.size()}};
+            {"max_quantisation_error", max_err}, {"scans", bytes.size()}, {"model_ms_median", ms_median}};
   }
 };
 
@@ -61,13 +65,33 @@ int RunBenchWire(const WireOptions& o) {
   DiracModelOptions dirac;
   dirac.range_cell_m = o.cell_m;
   SizeStats dirac_stats, gauss_stats;
-  std::unique_ptr<TelemetricModel> gauss;
+  // The general model with a Gaussian elementary model (σ = 0.027 m, the LMS-291's),
+  // as `tessera laser --elementary gaussian` runs it.
+  TelemetricModelOptions to;
+  to.elementary = ElementaryModel::kGaussian;
+  to.sigma_m = 0.027;
+  to.prior_empty = dirac.prior_empty;
+  to.p_on = dirac.p_on;
+  to.cell_m = o.cell_m;
+  to.cells = static_cast<int>(std::ceil(81.91 / o.cell_m));
+  auto gauss = TelemetricScanModel::Create(to, dirac.no_return);
+  if (!gauss) {
+    std::fprintf(stderr, "tessera bench wire: %s\n", gauss.error().ToString().c_str());
+    return 2;
+  }
+  using Clock = std::chrono::steady_clock;
+  const auto ms = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+  };
   int beams = 0, cells = 0;
   for (int n = 0; n < o.scans; ++n) {
     auto scan = reader->nextScan();
     if (!scan) break;
+    const auto t0 = Clock::now();
     auto model = BuildDiracModel(scan->scan, dirac);
+    const auto t1 = Clock::now();
     if (!model) continue;
+    dirac_stats.build_ms.push_back(ms(t0, t1));
     beams = model->beams().beam_count;
     cells = model->radial().cell_count;
     SensorModelSample s;
@@ -75,34 +99,12 @@ int RunBenchWire(const WireOptions& o) {
     s.sequence = static_cast<uint64_t>(n + 1);
     s.model = *model;
     Measure(s, dirac_stats);
-    // The same readings under the general model with a Gaussian elementary model
-    // (σ = 0.027 m, the LMS-291's), evaluated per beam.
-    if (!gauss) {
-      TelemetricModelOptions to;
-      to.elementary = ElementaryModel::kGaussian;
-      to.sigma_m = 0.027;
-      to.prior_empty = dirac.prior_empty;
-      to.p_on = dirac.p_on;
-      to.cell_m = o.cell_m;
-      to.cells = cells;
-      auto t = TelemetricModel::Create(to);
-      if (!t) {
-        std::fprintf(stderr, "tessera bench wire: %s\n", t.error().ToString().c_str());
-        return 2;
-      }
-      gauss = std::make_unique<TelemetricModel>(std::move(*t));
-    }
-    PolarModel g(model->beams(), model->radial());
-    std::vector<double> lo;
-    for (int b = 0; b < beams; ++b) {
-      const double r = scan->scan.ranges_m[static_cast<size_t>(b)];
-      if (!(r < scan->scan.max_range_m) || r < 0.0) continue;  // no-return beams: unknown, as for Dirac
-      auto z = gauss->readingFromRange(r);
-      if (!z) continue;
-      gauss->evaluate(*z, lo);
-      for (int i = 0; i < cells; ++i) g.at(b, i) = static_cast<float>(lo[static_cast<size_t>(i)]);
-    }
-    s.model = std::move(g);
+    const auto t2 = Clock::now();
+    auto g = gauss->build(scan->scan);
+    const auto t3 = Clock::now();
+    if (!g) continue;
+    gauss_stats.build_ms.push_back(ms(t2, t3));
+    s.model = std::move(*g);
     Measure(s, gauss_stats);
   }
   nlohmann::json out = {{"log", o.log_path},

@@ -13,6 +13,12 @@ inline void AddDdsOptions(CLI::App& cmd, DdsOptions& o) {
       ->transform(CLI::CheckedTransformer(std::map<std::string, TransportKind>{{"udp", TransportKind::kUdp},
                                                                              {"shm", TransportKind::kSharedMemory}},
                                           CLI::ignore_case));
+  cmd.add_option("--profile", o.profile_file,
+                 "Fast DDS XML profile file (deploy/profiles/): transports and discovery; replaces --transport "
+                 "(default: $FASTRTPS_DEFAULT_PROFILES_FILE if set)")
+      ->check(CLI::ExistingFile);
+  cmd.add_option("--profile-name", o.profile_name,
+                 "participant profile in that file (default: its is_default_profile=\"true\" one)");
 }
 
 // Exit with a message for an environment failure (used by the command adapters only).

@@ -28,6 +28,8 @@ struct DemoOptions {
   ReplayMode replay = ReplayMode::kFast;
   std::string transport = "udp";
   std::string depth_path;  // TUM RGB-D folder: adds a depth sensor process
+  std::string profile_file;  // Fast DDS profile file, passed to every child
+  std::string profile_name;
 };
 
 // Reads one line from fd within timeout_s; empty on timeout or EOF.
@@ -58,7 +60,9 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
     children.push_back(std::make_unique<ChildProcess>(std::move(*c)));
     return children.back().get();
   };
-  const std::vector<std::string> dds = {"--domain", domain, "--transport", o.transport};
+  std::vector<std::string> dds = {"--domain", domain, "--transport", o.transport};
+  if (!o.profile_file.empty()) dds.insert(dds.end(), {"--profile", o.profile_file});
+  if (!o.profile_name.empty()) dds.insert(dds.end(), {"--profile-name", o.profile_name});
   auto with = [](std::vector<std::string> a, const std::vector<std::string>& b) {
     a.insert(a.end(), b.begin(), b.end());
     return a;
@@ -146,6 +150,9 @@ void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown) {
                   "also run a depth sensor replaying this TUM RGB-D folder in a loop (e.g. ../shared/data/tum-rgbd-fr1-rpy)")
       ->check(CLI::ExistingDirectory);
   cmd->add_option("--transport", o->transport, "DDS transport: udp or shm")->check(CLI::IsMember({"udp", "shm"}));
+  cmd->add_option("--profile", o->profile_file, "Fast DDS XML profile file for every process (deploy/profiles/)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--profile-name", o->profile_name, "participant profile in that file (default: its default one)");
   cmd->callback([o, &shutdown] { RunDemo(*o, shutdown); });
 }
 

@@ -1,125 +1,562 @@
 // `tessera fusion`: subscribes to every sensor's models, fuses them into the world
-// grid and publishes the changed chunks and a status sample.
+// grid and publishes the changed chunks (tessera/grid), the rolling window around
+// the vehicle for ROS 2 tools (rt/map, rt/map_updates), and its health
+// (tessera/fusion_status, tessera/sensor_status). docs/fusion.md describes the
+// service; the pure parts are in fusion/ (SensorQueues, SensorHealth, RateMeter,
+// LatencyHistogram, RollingWindow, OccupancyRaster, GridFuser).
+//
+// One thread drains DDS, fuses and publishes, so the pure parts need no locks;
+// the DDS liveliness listener (a DDS thread) only hands events over under a mutex.
+// Between two fused samples the loop drains DDS again, so a sample waits in DDS
+// for at most one fuse.
+#include <algorithm>
 #include <cstdio>
+#include <fstream>
 #include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include <fastdds/dds/core/LoanableSequence.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
 
 #include "GridPubSubTypes.h"
+#include "Ros2OccupancyGridPubSubTypes.h"
 #include "SensorModelPubSubTypes.h"
 #include "StatusPubSubTypes.h"
 #include "app/Commands.h"
 #include "app/DdsCli.h"
 #include "app/ShutdownSignal.h"
 #include "dds/GridCodec.h"
+#include "dds/OccupancyGridCodec.h"
 #include "dds/SensorModelCodec.h"
 #include "fusion/GridFuser.h"
-#include "fusion/SamplingWarp.h"
+#include "fusion/LatencyHistogram.h"
+#include "fusion/OccupancyRaster.h"
+#include "fusion/RateMeter.h"
+#include "fusion/RollingWindow.h"
+#include "fusion/SensorHealth.h"
+#include "fusion/SensorQueues.h"
+#include "fusion/WarpBackendFactory.h"
 
 namespace tessera {
 
 namespace {
 
+// How fusion picks each sensor's overflow policy (fusion/SensorQueues.h).
+enum class OverflowMode {
+  // Every sensor starts lossless (back-pressure: a fast log replay is paced and
+  // loses nothing). A sensor whose sequence numbers skip, i.e. that dropped a model
+  // itself because its write() timed out (a live sensor, app/LaserCommand.cc), is
+  // switched to newest-wins: from then on its writer never blocks again.
+  kAuto,
+  kNewestWins,    // every sensor newest-wins
+  kBackPressure,  // every sensor lossless
+};
+
 struct FusionCliOptions {
   DdsOptions dds;
   GridFuserOptions fuser;
-  double publish_hz = 4.0;
+  SensorQueuesOptions queues;
+  OverflowMode overflow = OverflowMode::kAuto;
+  SensorHealthOptions health;
+  RollingWindowOptions window;
+  std::string backend = "sampling";
+  std::string follow_sensor;     // empty: the newest pose of any sensor
+  double evict_radius_m = 100.0;  // 0: never evict (memory grows with the area seen)
+  double publish_hz = 4.0;       // tessera/grid chunks and rt/map_updates
+  double map_hz = 1.0;           // full rt/map
   double status_hz = 1.0;
+  std::string map_frame = "map";
+  std::string stats_json;        // written at exit (the benchmark reads it)
+  std::string fusion_id = "fusion";
 };
+
+// A model as it waits for fusion: the wire form (a few KB; decoded only when fused).
+struct QueuedModel {
+  msg::SensorModel wire;
+  int64_t received_ns = 0;
+};
+
+WriterKey KeyOf(const dds::InstanceHandle_t& h) {
+  WriterKey k{};
+  const eprosima::fastrtps::rtps::octet* p = h.value;
+  std::copy(p, p + k.size(), k.begin());
+  return k;
+}
+
+// DDS reports liveliness on its own thread: events are queued for the fusion loop.
+class LivelinessListener final : public dds::DataReaderListener {
+ public:
+  struct Event {
+    WriterKey writer;
+    bool alive;
+  };
+  explicit LivelinessListener(dds::GuardCondition& wake) : wake_(wake) {}
+  void on_liveliness_changed(dds::DataReader*, const dds::LivelinessChangedStatus& s) override {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      // alive_count_change > 0: a writer started or reasserted; < 0: it lost its
+      // liveliness or was deleted. Either way the writer is last_publication_handle.
+      if (s.alive_count_change != 0) events_.push_back({KeyOf(s.last_publication_handle), s.alive_count_change > 0});
+    }
+    wake_.set_trigger_value(true);
+  }
+  std::vector<Event> take() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return std::exchange(events_, {});
+  }
+
+ private:
+  dds::GuardCondition& wake_;
+  std::mutex mu_;
+  std::vector<Event> events_;
+};
+
+// What fusion knows about one sensor beyond the fuser's counters.
+struct SensorRecord {
+  dds::InstanceHandle_t instance;
+  uint64_t received = 0, rejected = 0, source_gaps = 0;
+  uint64_t last_received_sequence = 0;
+  int64_t last_received_ns = 0;
+  RateMeter received_rate, fused_rate;
+  std::optional<bool> published_stale;  // last stale flag sent on tessera/sensor_status
+};
+
+using SensorModelSeq = dds::LoanableSequence<msg::SensorModel>;
+
+class FusionService {
+ public:
+  FusionService(const FusionCliOptions& o, std::unique_ptr<WarpBackend> backend)
+      : o_(o),
+        fuser_(o.fuser, std::move(backend)),
+        queues_(o.queues, o.overflow == OverflowMode::kNewestWins ? OverflowPolicy::kNewestWins
+                                                                   : OverflowPolicy::kBackPressure),
+        health_(o.health),
+        window_(o.window, o.fuser.cell_m) {
+    take_seq_.length(1);  // own one element: take copies into it (no loans to return)
+  }
+
+  void run(ShutdownSignal& shutdown);
+
+ private:
+  void setUp();
+  void drain();
+  void accept(msg::SensorModel& m, const dds::SampleInfo& info, int64_t now_wall, int64_t now_mono);
+  // Takes up to `max` samples of one instance; returns how many it took.
+  size_t takeInstance(const dds::InstanceHandle_t& h, size_t max, int64_t now_wall, int64_t now_mono);
+  void fuseOne(QueuedModel q, const std::string& id, int64_t now_mono);
+  void applyLiveliness();
+  void publishGrid();
+  void publishMap(int64_t stamp_ns);
+  void publishStatus(int64_t now_mono);
+  void checkHealth(int64_t now_mono);
+  msg::SensorStat statOf(const std::string& id, int64_t now_mono);
+  void writeStats() const;
+  void fail(const Error& e) const { Fail("fusion", e); }
+
+  const FusionCliOptions& o_;
+  GridFuser fuser_;
+  SensorQueues<QueuedModel> queues_;
+  SensorHealth health_;
+  RollingWindow window_;
+  std::map<std::string, SensorRecord> sensors_;
+  std::map<dds::InstanceHandle_t, std::string> instance_sensor_;
+  RateMeter received_rate_, fused_rate_;
+  LatencyHistogram latency_;
+  uint64_t received_ = 0, rejected_on_decode_ = 0, chunks_published_ = 0, revision_ = 0, maps_published_ = 0,
+           map_updates_published_ = 0;
+  std::string last_error_;
+  std::optional<Pose2> T_world_vehicle_;
+  int64_t vehicle_stamp_ns_ = 0;
+  bool window_moved_ = false;
+  std::vector<int8_t> raster_;
+  int64_t map_load_ns_ = 0;
+
+  std::unique_ptr<DdsContext> ctx_;
+  dds::GuardCondition wake_;
+  std::unique_ptr<LivelinessListener> listener_;
+  dds::DataReader* reader_ = nullptr;
+  dds::DataWriter *grid_writer_ = nullptr, *status_writer_ = nullptr, *sensor_status_writer_ = nullptr,
+                  *map_writer_ = nullptr, *map_update_writer_ = nullptr;
+  SensorModelSeq take_seq_;
+  dds::SampleInfoSeq take_infos_;
+  msg::GridChunk chunk_msg_;
+  nav_msgs::msg::dds_::OccupancyGrid_ map_msg_;
+  map_msgs::msg::dds_::OccupancyGridUpdate_ update_msg_;
+};
+
+void FusionService::setUp() {
+  auto ctx = DdsContext::Create(o_.dds);
+  if (!ctx) fail(ctx.error());
+  ctx_ = std::move(*ctx);
+  auto reader = ctx_->createReader(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()));
+  if (!reader) fail(reader.error());
+  reader_ = *reader;
+  listener_ = std::make_unique<LivelinessListener>(wake_);
+  reader_->set_listener(listener_.get(), dds::StatusMask::liveliness_changed());
+  auto writer = [&](TopicKind k, dds::TopicDataType* t) {
+    auto w = ctx_->createWriter(k, dds::TypeSupport(t));
+    if (!w) fail(w.error());
+    return *w;
+  };
+  grid_writer_ = writer(TopicKind::kGrid, new msg::GridChunkPubSubType());
+  status_writer_ = writer(TopicKind::kFusionStatus, new msg::FusionStatusPubSubType());
+  sensor_status_writer_ = writer(TopicKind::kSensorStatus, new msg::SensorStatusPubSubType());
+  map_writer_ = writer(TopicKind::kRos2Map, new nav_msgs::msg::dds_::OccupancyGrid_PubSubType());
+  map_update_writer_ = writer(TopicKind::kRos2MapUpdates, new map_msgs::msg::dds_::OccupancyGridUpdate_PubSubType());
+}
+
+size_t FusionService::takeInstance(const dds::InstanceHandle_t& h, size_t max, int64_t now_wall, int64_t now_mono) {
+  size_t taken = 0;
+  while (taken < max) {
+    ReturnCode_t rc;
+    try {
+      rc = reader_->take_instance(take_seq_, take_infos_, 1, h);
+    } catch (const std::exception&) {  // a payload the generated code cannot deserialize
+      ++received_;
+      ++rejected_on_decode_;
+      last_error_ = "sensor model sample: payload could not be deserialized";
+      ++taken;
+      continue;
+    }
+    if (rc != ReturnCode_t::RETCODE_OK || take_seq_.length() == 0) break;
+    accept(take_seq_[0], take_infos_[0], now_wall, now_mono);
+    ++taken;
+  }
+  return taken;
+}
+
+void FusionService::drain() {
+  const int64_t now_wall = NowNs(), now_mono = MonotonicNs();
+  // Sensors DDS has not shown us yet (or that came back): their queues are empty.
+  dds::InstanceHandle_t prev = dds::HANDLE_NIL;
+  for (size_t guard = 0; guard < 4096; ++guard) {
+    ReturnCode_t rc;
+    try {
+      rc = reader_->take_next_instance(take_seq_, take_infos_, 1, prev, dds::ANY_SAMPLE_STATE, dds::NEW_VIEW_STATE,
+                                       dds::ANY_INSTANCE_STATE);
+    } catch (const std::exception&) {
+      ++received_;
+      ++rejected_on_decode_;
+      last_error_ = "sensor model sample: payload could not be deserialized";
+      break;  // its instance is unknown: the known-instance pass below does not need it
+    }
+    if (rc != ReturnCode_t::RETCODE_OK || take_seq_.length() == 0) break;
+    prev = take_infos_[0].instance_handle;
+    accept(take_seq_[0], take_infos_[0], now_wall, now_mono);
+  }
+  // Known sensors: newest-wins ones are emptied (bounded per pass, for fairness);
+  // back-pressure ones only up to their queue's room, the rest stays in DDS.
+  constexpr size_t kNewestWinsPerPass = 256;
+  for (const auto& [h, id] : instance_sensor_) {
+    const size_t budget = queues_.policy(id) == OverflowPolicy::kNewestWins ? kNewestWinsPerPass : queues_.room(id);
+    if (budget > 0) takeInstance(h, budget, now_wall, now_mono);
+  }
+}
+
+void FusionService::accept(msg::SensorModel& m, const dds::SampleInfo& info, int64_t now_wall, int64_t now_mono) {
+  if (!info.valid_data) {
+    // An instance state change: the sensor's writers are gone (unregistered or
+    // lost liveliness). Samples already queued are still fused.
+    auto it = instance_sensor_.find(info.instance_handle);
+    if (it != instance_sensor_.end() && info.instance_state != dds::ALIVE_INSTANCE_STATE)
+      health_.onInstanceNotAlive(it->second);
+    return;
+  }
+  ++received_;
+  received_rate_.add(now_mono);
+  const std::string id = m.sensor_id().to_string();
+  instance_sensor_.emplace(info.instance_handle, id);
+  SensorRecord& r = sensors_[id];
+  r.instance = info.instance_handle;
+  ++r.received;
+  r.received_rate.add(now_mono);
+  r.last_received_ns = now_wall;
+  const uint64_t seq = m.sequence_number();
+  // Reliable DDS delivers each writer's samples in order: a skip means the sensor
+  // itself dropped models (its write timed out). Sequence 1 is a restart.
+  if (r.last_received_sequence > 0 && seq > r.last_received_sequence + 1 && seq != 1) {
+    r.source_gaps += seq - r.last_received_sequence - 1;
+    if (o_.overflow == OverflowMode::kAuto && queues_.policy(id) == OverflowPolicy::kBackPressure) {
+      queues_.setPolicy(id, OverflowPolicy::kNewestWins);
+      std::fprintf(stderr, "tessera fusion: sensor '%s' drops models itself (sequence %llu after %llu): newest-wins\n",
+                   id.c_str(), static_cast<unsigned long long>(seq),
+                   static_cast<unsigned long long>(r.last_received_sequence));
+    }
+  }
+  r.last_received_sequence = seq;
+  health_.onSample(id, KeyOf(info.publication_handle), now_mono);
+  QueuedModel q;
+  q.wire = std::move(m);
+  q.received_ns = now_wall;
+  queues_.push(id, std::move(q));
+}
+
+void FusionService::fuseOne(QueuedModel q, const std::string& id, int64_t now_mono) {
+  SensorRecord& r = sensors_[id];
+  auto sample = DecodeSensorModel(q.wire);
+  if (!sample) {  // malformed on the wire: never reaches the grid
+    ++rejected_on_decode_;
+    ++r.rejected;
+    last_error_ = sample.error().ToString();
+    std::fprintf(stderr, "tessera fusion: rejected sample: %s\n", last_error_.c_str());
+    return;
+  }
+  if (Status st = fuser_.fuse(*sample); !st) {
+    ++r.rejected;
+    last_error_ = st.error().ToString();
+    std::fprintf(stderr, "tessera fusion: rejected sample: %s\n", last_error_.c_str());
+    return;
+  }
+  r.fused_rate.add(now_mono);
+  fused_rate_.add(now_mono);
+  // Sensor stamp (wall clock, set just before its write) to the model in the grid.
+  if (sample->stamp_ns > 0) {
+    const double ms = static_cast<double>(NowNs() - sample->stamp_ns) * 1e-6;
+    if (ms >= 0.0) latency_.add(ms);
+  }
+  if ((o_.follow_sensor.empty() || o_.follow_sensor == id) && sample->stamp_ns >= vehicle_stamp_ns_) {
+    T_world_vehicle_ = sample->T_world_vehicle;
+    vehicle_stamp_ns_ = sample->stamp_ns;
+    if (window_.follow(T_world_vehicle_->x_m, T_world_vehicle_->y_m) == WindowChange::kMoved) window_moved_ = true;
+  }
+}
+
+void FusionService::applyLiveliness() {
+  for (const auto& e : listener_->take()) health_.onLiveliness(e.writer, e.alive);
+}
+
+void FusionService::publishGrid() {
+  const int64_t stamp = NowNs();
+  const std::vector<ChunkKey> dirty = fuser_.grid().takeDirty();
+  for (const ChunkKey& key : dirty) {
+    EncodeGridChunk(key, *fuser_.grid().findChunk(key), fuser_.grid().cellSize(), ++revision_, stamp, chunk_msg_);
+    if (grid_writer_->write(&chunk_msg_)) ++chunks_published_;
+  }
+  if (window_.placed()) {
+    if (window_moved_ || raster_.empty()) {
+      raster_ = RasterizeOccupancy(fuser_.grid(), window_.bounds());
+      map_load_ns_ = stamp;
+      publishMap(stamp);  // updates are offsets into this geometry
+      window_moved_ = false;
+    } else {
+      for (const ChunkKey& key : dirty) {
+        bool changed = false;
+        const RasterRect r = UpdateRasterChunk(fuser_.grid(), window_.bounds(), key, raster_, &changed);
+        if (!changed) continue;
+        EncodeOccupancyGridUpdate(CropRaster(raster_, window_.widthCells(), r), r.x, r.y, r.width, r.height, stamp,
+                                  o_.map_frame, update_msg_);
+        if (map_update_writer_->write(&update_msg_)) ++map_updates_published_;
+      }
+    }
+  }
+  // Chunks far from the vehicle are published and the gateway keeps them: drop
+  // them here and in the writer's transient-local history, so memory stays bounded.
+  if (o_.evict_radius_m > 0.0 && T_world_vehicle_) {
+    const size_t min_evictable = std::max<size_t>(16, fuser_.grid().chunkCount() / 10);  // amortise the rebuild
+    for (const ChunkKey& k : fuser_.evictChunksFarFrom(T_world_vehicle_->x_m, T_world_vehicle_->y_m, o_.evict_radius_m,
+                                                       min_evictable)) {
+      chunk_msg_.cx(k.cx);
+      chunk_msg_.cy(k.cy);
+      grid_writer_->unregister_instance(&chunk_msg_, dds::HANDLE_NIL);
+    }
+  }
+}
+
+void FusionService::publishMap(int64_t stamp_ns) {
+  if (!window_.placed()) return;
+  OccupancyGridGeometry g;
+  g.origin_x_m = window_.originX_m();
+  g.origin_y_m = window_.originY_m();
+  g.cell_m = window_.cellSize();
+  g.width_cells = static_cast<uint32_t>(window_.widthCells());
+  g.height_cells = static_cast<uint32_t>(window_.heightCells());
+  EncodeOccupancyGrid(raster_, g, stamp_ns, map_load_ns_, o_.map_frame, map_msg_);
+  if (map_writer_->write(&map_msg_)) ++maps_published_;
+}
+
+msg::SensorStat FusionService::statOf(const std::string& id, int64_t now_mono) {
+  msg::SensorStat s;
+  SensorRecord& r = sensors_[id];
+  s.sensor_id(id.substr(0, 64));
+  auto fc = fuser_.sensors().find(id);
+  if (fc != fuser_.sensors().end()) {
+    s.samples_fused(fc->second.fused);
+    s.last_sequence(fc->second.last_sequence);
+    s.last_stamp_ns(fc->second.last_stamp_ns);
+  }
+  s.last_received_ns(r.last_received_ns);
+  s.stale(health_.stale(id, now_mono));
+  s.alive(health_.alive(id));
+  s.samples_received(r.received);
+  s.samples_rejected(r.rejected);
+  s.source_gaps(r.source_gaps);
+  s.received_per_s(static_cast<float>(r.received_rate.ratePerSecond(now_mono)));
+  s.fused_per_s(static_cast<float>(r.fused_rate.ratePerSecond(now_mono)));
+  if (const SensorQueueCounters* q = queues_.counters(id)) {
+    s.samples_dropped(q->dropped);
+    s.queue_depth(static_cast<uint16_t>(q->depth));
+  }
+  s.overflow(ToString(queues_.policy(id)));
+  return s;
+}
+
+void FusionService::checkHealth(int64_t now_mono) {
+  msg::SensorStatus m;
+  m.fusion_id(o_.fusion_id.substr(0, 64));
+  for (auto& [id, r] : sensors_) {
+    if (const SensorQueueCounters* q = queues_.counters(id); q != nullptr && q->depth > 0) health_.onBacklog(id, now_mono);
+    const bool stale = health_.stale(id, now_mono);
+    if (r.published_stale == stale) continue;
+    r.published_stale = stale;
+    std::fprintf(stderr, "tessera fusion: sensor '%s' is %s\n", id.c_str(),
+                 stale ? ToString(health_.staleReason(id, now_mono)) : "live");
+    m.sensor_id(id.substr(0, 64));
+    m.stamp_ns(NowNs());
+    m.stat(statOf(id, now_mono));
+    sensor_status_writer_->write(&m);
+  }
+}
+
+void FusionService::publishStatus(int64_t now_mono) {
+  msg::FusionStatus st;
+  st.fusion_id(o_.fusion_id.substr(0, 64));
+  st.stamp_ns(NowNs());
+  st.samples_received(received_);
+  st.samples_fused(fuser_.counters().fused);
+  st.samples_rejected(fuser_.counters().rejected + rejected_on_decode_);
+  st.chunks_published(chunks_published_);
+  st.last_error(last_error_.substr(0, 255));
+  st.samples_dropped(queues_.totalDropped());
+  st.received_per_s(static_cast<float>(received_rate_.ratePerSecond(now_mono)));
+  st.fused_per_s(static_cast<float>(fused_rate_.ratePerSecond(now_mono)));
+  st.latency_p50_ms(static_cast<float>(latency_.quantileMs(0.5)));
+  st.latency_p99_ms(static_cast<float>(latency_.quantileMs(0.99)));
+  st.chunks_resident(fuser_.grid().chunkCount());
+  st.window_origin_x_m(window_.originX_m());
+  st.window_origin_y_m(window_.originY_m());
+  msg::SensorStatus per;
+  per.fusion_id(o_.fusion_id.substr(0, 64));
+  per.stamp_ns(st.stamp_ns());
+  uint32_t stale = 0;
+  for (const auto& [id, r] : sensors_) {
+    msg::SensorStat s = statOf(id, now_mono);
+    stale += s.stale() ? 1 : 0;
+    st.sensors().push_back(s);
+    per.sensor_id(id.substr(0, 64));
+    per.stat(s);
+    sensor_status_writer_->write(&per);
+  }
+  st.sensors_stale(stale);
+  status_writer_->write(&st);
+}
+
+void FusionService::writeStats() const {
+  if (o_.stats_json.empty()) return;
+  nlohmann::json sensors = nlohmann::json::object();
+  for (const auto& [id, r] : sensors_) {
+    const SensorQueueCounters* q = queues_.counters(id);
+    auto fc = fuser_.sensors().find(id);
+    sensors[id] = {{"received", r.received},
+                   {"fused", fc == fuser_.sensors().end() ? 0 : fc->second.fused},
+                   {"dropped", q ? q->dropped : 0},
+                   {"rejected", r.rejected},
+                   {"source_gaps", r.source_gaps},
+                   {"max_queue_depth", q ? q->max_depth : 0},
+                   {"overflow", ToString(queues_.policy(id))}};
+  }
+  const nlohmann::json j = {{"received", received_},
+                            {"fused", fuser_.counters().fused},
+                            {"dropped", queues_.totalDropped()},
+                            {"rejected", fuser_.counters().rejected + rejected_on_decode_},
+                            {"latency_ms", {{"p50", latency_.quantileMs(0.5)}, {"p99", latency_.quantileMs(0.99)},
+                                            {"count", latency_.count()}}},
+                            {"chunks_resident", fuser_.grid().chunkCount()},
+                            {"chunks_evicted", fuser_.counters().chunks_evicted},
+                            {"maps_published", maps_published_},
+                            {"map_updates_published", map_updates_published_},
+                            {"backend", std::string(fuser_.backend().name())},
+                            {"sensors", sensors}};
+  std::ofstream(o_.stats_json) << j.dump(2) << "\n";
+}
+
+void FusionService::run(ShutdownSignal& shutdown) {
+  setUp();
+  dds::GuardCondition stop;
+  shutdown.onShutdown([&stop] { stop.set_trigger_value(true); });
+  dds::WaitSet waitset;
+  reader_->get_statuscondition().set_enabled_statuses(dds::StatusMask::data_available());
+  waitset.attach_condition(reader_->get_statuscondition());
+  waitset.attach_condition(stop);
+  waitset.attach_condition(wake_);
+
+  const int64_t publish_period_ns = static_cast<int64_t>(1e9 / o_.publish_hz);
+  const int64_t map_period_ns = static_cast<int64_t>(1e9 / o_.map_hz);
+  const int64_t status_period_ns = static_cast<int64_t>(1e9 / o_.status_hz);
+  constexpr int64_t kHealthPeriodNs = 50 * 1000 * 1000;  // stale flags go out within 50 ms of the cause
+  int64_t next_publish = MonotonicNs() + publish_period_ns, next_map = MonotonicNs() + map_period_ns,
+          next_status = MonotonicNs(), next_health = MonotonicNs();
+  std::fprintf(stderr,
+               "tessera fusion: domain %d, cell %.3f m, clamp ±%.1f, backend %s, queue %d per sensor, window %.0f x %.0f m\n",
+               o_.dds.domain_id, o_.fuser.cell_m, o_.fuser.clamp_log_odds, std::string(fuser_.backend().name()).c_str(),
+               o_.queues.capacity_per_sensor, o_.window.width_m, o_.window.height_m);
+
+  while (!shutdown.requested()) {
+    const int64_t now = MonotonicNs();
+    if (queues_.totalDepth() == 0) {
+      const int64_t next = std::min({next_publish, next_map, next_status, next_health});
+      const int64_t wait_ns = std::clamp<int64_t>(next - now, 0, 100 * 1000 * 1000);
+      dds::ConditionSeq active;
+      waitset.wait(active, eprosima::fastrtps::Duration_t(0, static_cast<uint32_t>(wait_ns)));
+      wake_.set_trigger_value(false);
+    }
+    applyLiveliness();
+    drain();
+    if (auto p = queues_.popRoundRobin()) fuseOne(std::move(p->sample), p->sensor_id, MonotonicNs());
+    const int64_t t = MonotonicNs();
+    if (t >= next_publish) {
+      next_publish = t + publish_period_ns;
+      publishGrid();
+    }
+    if (t >= next_map) {
+      next_map = t + map_period_ns;
+      publishMap(NowNs());
+    }
+    if (t >= next_health) {
+      next_health = t + kHealthPeriodNs;
+      checkHealth(t);
+    }
+    if (t >= next_status) {
+      next_status = t + status_period_ns;
+      publishStatus(t);
+    }
+  }
+  // What is queued is fused and published before going (bounded: N x capacity).
+  while (auto p = queues_.popRoundRobin()) fuseOne(std::move(p->sample), p->sensor_id, MonotonicNs());
+  publishGrid();
+  publishMap(NowNs());
+  publishStatus(MonotonicNs());
+  writeStats();
+  reader_->set_listener(nullptr);
+  std::fprintf(stderr, "tessera fusion: stopping (received %llu, fused %llu, rejected %llu, dropped %llu)\n",
+               static_cast<unsigned long long>(received_), static_cast<unsigned long long>(fuser_.counters().fused),
+               static_cast<unsigned long long>(fuser_.counters().rejected + rejected_on_decode_),
+               static_cast<unsigned long long>(queues_.totalDropped()));
+}
 
 void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   const char* role = "fusion";
   if (auto s = o.fuser.validate(); !s) Fail(role, s.error());
-  auto ctx = DdsContext::Create(o.dds);
-  if (!ctx) Fail(role, ctx.error());
-  auto reader = (*ctx)->createReader(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()));
-  if (!reader) Fail(role, reader.error());
-  auto grid_writer = (*ctx)->createWriter(TopicKind::kGrid, dds::TypeSupport(new msg::GridChunkPubSubType()));
-  if (!grid_writer) Fail(role, grid_writer.error());
-  auto status_writer = (*ctx)->createWriter(TopicKind::kFusionStatus, dds::TypeSupport(new msg::FusionStatusPubSubType()));
-  if (!status_writer) Fail(role, status_writer.error());
-
-  GridFuser fuser(o.fuser, std::make_unique<SamplingWarp>());
-  dds::GuardCondition stop;
-  shutdown.onShutdown([&stop] { stop.set_trigger_value(true); });
-  dds::WaitSet waitset;
-  (*reader)->get_statuscondition().set_enabled_statuses(dds::StatusMask::data_available());
-  waitset.attach_condition((*reader)->get_statuscondition());
-  waitset.attach_condition(stop);
-
-  uint64_t received = 0, chunks_published = 0, revision = 0, rejected_on_decode = 0;
-  std::string last_error;
-  const int64_t publish_period_ns = static_cast<int64_t>(1e9 / o.publish_hz);
-  const int64_t status_period_ns = static_cast<int64_t>(1e9 / o.status_hz);
-  int64_t next_publish = MonotonicNs() + publish_period_ns, next_status = MonotonicNs();
-  std::fprintf(stderr, "tessera fusion: domain %d, cell %.3f m, clamp ±%.1f, backend %s\n", o.dds.domain_id,
-               o.fuser.cell_m, o.fuser.clamp_log_odds, "sampling");
-
-  msg::SensorModel in;
-  msg::GridChunk chunk_msg;
-  msg::FusionStatus status_msg;
-  status_msg.fusion_id("fusion");
-  while (!shutdown.requested()) {
-    const int64_t now = MonotonicNs();
-    const int64_t wait_ns = std::max<int64_t>(0, std::min(next_publish, next_status) - now);
-    dds::ConditionSeq active;
-    waitset.wait(active, eprosima::fastrtps::Duration_t(static_cast<int32_t>(wait_ns / 1000000000),
-                                                        static_cast<uint32_t>(wait_ns % 1000000000)));
-    dds::SampleInfo info;
-    // Bounded: under load, publication and shutdown still get their turn.
-    while (MonotonicNs() < next_publish && !shutdown.requested()) {
-      const TakeResult took = TakeNext(*reader, in, info);
-      if (took == TakeResult::kNone) break;
-      ++received;
-      if (took == TakeResult::kMalformed) {
-        ++rejected_on_decode;
-        last_error = "sensor model sample: payload could not be deserialized";
-        std::fprintf(stderr, "tessera fusion: rejected sample: %s\n", last_error.c_str());
-        continue;
-      }
-      auto sample = DecodeSensorModel(in);
-      if (!sample) {  // malformed on the wire: never reaches the grid
-        ++rejected_on_decode;
-        last_error = sample.error().ToString();
-        std::fprintf(stderr, "tessera fusion: rejected sample: %s\n", last_error.c_str());
-        continue;
-      }
-      if (Status st = fuser.fuse(*sample); !st) {
-        last_error = st.error().ToString();
-        std::fprintf(stderr, "tessera fusion: rejected sample: %s\n", last_error.c_str());
-      }
-    }
-    const int64_t t = MonotonicNs();
-    if (t >= next_publish) {
-      next_publish = t + publish_period_ns;
-      const int64_t stamp = NowNs();
-      for (const ChunkKey& key : fuser.grid().takeDirty()) {
-        EncodeGridChunk(key, *fuser.grid().findChunk(key), fuser.grid().cellSize(), ++revision, stamp, chunk_msg);
-        if ((*grid_writer)->write(&chunk_msg)) ++chunks_published;
-      }
-    }
-    if (t >= next_status) {
-      next_status = t + status_period_ns;
-      status_msg.stamp_ns(NowNs());
-      status_msg.samples_received(received);
-      status_msg.samples_fused(fuser.counters().fused);
-      status_msg.samples_rejected(fuser.counters().rejected + rejected_on_decode);
-      status_msg.chunks_published(chunks_published);
-      status_msg.last_error(last_error.substr(0, 255));
-      status_msg.sensors().clear();
-      for (const auto& [id, c] : fuser.sensors()) {
-        msg::SensorStat s;
-        s.sensor_id(id.substr(0, 64));
-        s.samples_fused(c.fused);
-        s.last_sequence(c.last_sequence);
-        s.last_stamp_ns(c.last_stamp_ns);
-        s.last_received_ns(0);
-        status_msg.sensors().push_back(s);
-      }
-      (*status_writer)->write(&status_msg);
-    }
-  }
-  std::fprintf(stderr, "tessera fusion: stopping (received %llu, fused %llu, rejected %llu)\n",
-               static_cast<unsigned long long>(received), static_cast<unsigned long long>(fuser.counters().fused),
-               static_cast<unsigned long long>(fuser.counters().rejected + rejected_on_decode));
+  if (auto s = o.queues.validate(); !s) Fail(role, s.error());
+  if (auto s = o.health.validate(); !s) Fail(role, s.error());
+  if (auto s = o.window.validate(o.fuser.cell_m); !s) Fail(role, s.error());
+  auto kind = ParseWarpBackendKind(o.backend);
+  if (!kind) Fail(role, kind.error());
+  auto backend = MakeWarpBackend(*kind);
+  if (!backend) Fail(role, backend.error());
+  FusionService service(o, std::move(*backend));
+  service.run(shutdown);
 }
 
 }  // namespace
@@ -130,7 +567,30 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
   AddDdsOptions(*cmd, o->dds);
   cmd->add_option("--cell-m", o->fuser.cell_m, "grid cell size (m)");
   cmd->add_option("--clamp", o->fuser.clamp_log_odds, "log-odds clamp |L| (paper 002: 7)");
-  cmd->add_option("--publish-hz", o->publish_hz, "rate of grid chunk publication (Hz)")->check(CLI::Range(0.1, 100.0));
+  cmd->add_option("--safety-radius-m", o->fuser.safety_radius_m,
+                  "cells this close to a sensor take the worst-case occupancy (m; 0: off)");
+  cmd->add_option("--backend", o->backend, "warp backend: exact, sampling, line, cpu or gl");
+  cmd->add_option("--publish-hz", o->publish_hz, "rate of grid chunk and rt/map_updates publication (Hz)")
+      ->check(CLI::Range(0.1, 100.0));
+  cmd->add_option("--map-hz", o->map_hz, "rate of full rt/map publication (Hz)")->check(CLI::Range(0.01, 100.0));
+  cmd->add_option("--status-hz", o->status_hz, "rate of fusion and sensor status publication (Hz)")
+      ->check(CLI::Range(0.1, 100.0));
+  cmd->add_option("--queue", o->queues.capacity_per_sensor, "samples queued per sensor in fusion");
+  cmd->add_option("--overflow", o->overflow,
+                  "auto (lossless until a sensor drops models itself, then newest-wins), newest-wins or back-pressure")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, OverflowMode>{{"auto", OverflowMode::kAuto},
+                                                                              {"newest-wins", OverflowMode::kNewestWins},
+                                                                              {"back-pressure", OverflowMode::kBackPressure}}));
+  cmd->add_option("--stale-after-s", o->health.silence_stale_s, "a sensor silent this long is stale (s)");
+  cmd->add_option("--window-m", o->window.width_m, "rolling window width along x (m)");
+  cmd->add_option("--window-height-m", o->window.height_m, "rolling window height along y (m)");
+  cmd->add_option("--window-step-cells", o->window.shift_step_cells, "the window moves in steps of this many cells");
+  cmd->add_option("--follow", o->follow_sensor, "the window follows this sensor's vehicle pose (default: any, newest)");
+  cmd->add_option("--evict-radius-m", o->evict_radius_m,
+                  "published chunks farther than this from the vehicle leave fusion's memory (m; 0: never)")
+      ->check(CLI::Range(0.0, 1e6));
+  cmd->add_option("--map-frame", o->map_frame, "frame_id of rt/map");
+  cmd->add_option("--stats-json", o->stats_json, "write counters and latency percentiles here at exit");
   cmd->callback([o, &shutdown] { RunFusion(*o, shutdown); });
 }
 

@@ -39,9 +39,23 @@ class GatewayMap final : public MapSource {
       sensors.push_back({{"sensor_id", s.sensor_id().to_string()},
                          {"samples_fused", s.samples_fused()},
                          {"last_sequence", s.last_sequence()},
-                         {"last_stamp_ns", s.last_stamp_ns()}});
+                         {"last_stamp_ns", s.last_stamp_ns()},
+                         // --- fusion at scale (issue 4): health and rates per sensor ---
+                         {"stale", s.stale()},
+                         {"alive", s.alive()},
+                         {"received_per_s", s.received_per_s()},
+                         {"fused_per_s", s.fused_per_s()},
+                         {"samples_dropped", s.samples_dropped()},
+                         {"queue_depth", s.queue_depth()},
+                         {"overflow", s.overflow().to_string()}});
     return {{"sensors", sensors},
             {"sensors_seen", fusion_.sensors().size()},
+            {"sensors_stale", fusion_.sensors_stale()},
+            {"received_per_s", fusion_.received_per_s()},
+            {"fused_per_s", fusion_.fused_per_s()},
+            {"samples_dropped", fusion_.samples_dropped()},
+            {"latency_ms", {{"p50", fusion_.latency_p50_ms()}, {"p99", fusion_.latency_p99_ms()}}},
+            // --- end fusion at scale ---
             {"samples_received", fusion_.samples_received()},
             {"samples_fused", fusion_.samples_fused()},
             {"samples_rejected", fusion_.samples_rejected()},

@@ -15,6 +15,7 @@
 #include "components/DiracModel.h"
 #include "components/SimWorld.h"
 #include "components/SimulatedLaser.h"
+#include "components/TelemetricScanModel.h"
 #include "components/VehiclePath.h"
 #include "dds/Ros2ScanCodec.h"
 #include "dds/SensorModelCodec.h"
@@ -41,6 +42,10 @@ struct LaserCliOptions {
   std::vector<double> mount_vehicle_sensor = {0.0, 0.0, 0.0};
   double wait_match_s = 30.0;
   DiracModelOptions model;
+  // dirac: the closed form (eq. 7-8); gaussian / short-reflection: the general model
+  // (eq. 4, 6) with sigma_m, for sensors whose noise matters at the cell size.
+  std::string elementary = "dirac";
+  double sigma_m = 0.027;
   SensorModelCodecOptions codec;
 };
 
@@ -54,12 +59,13 @@ struct LaserCounters {
 
 class Publisher {
  public:
-  Publisher(const LaserCliOptions& o, dds::DataWriter* w, const ShutdownSignal& shutdown, WritePolicy policy)
-      : o_(o), writer_(w), shutdown_(shutdown), policy_(policy) {}
+  Publisher(const LaserCliOptions& o, dds::DataWriter* w, const ShutdownSignal& shutdown, WritePolicy policy,
+            std::unique_ptr<TelemetricScanModel> general)
+      : o_(o), writer_(w), shutdown_(shutdown), policy_(policy), general_(std::move(general)) {}
   // Builds, encodes and writes one scan's model. Bad scans are counted and dropped.
   void publish(const LaserScan& scan) {
     ModelBuildStats stats;
-    auto model = BuildDiracModel(scan, o_.model, &stats);
+    auto model = general_ ? general_->build(scan, &stats) : BuildDiracModel(scan, o_.model, &stats);
     c_.beams_invalid += static_cast<uint64_t>(stats.beams_invalid);
     c_.beams_no_return += static_cast<uint64_t>(stats.beams_no_return);
     if (!model) {
@@ -92,6 +98,7 @@ class Publisher {
   dds::DataWriter* writer_;
   const ShutdownSignal& shutdown_;
   WritePolicy policy_;
+  std::unique_ptr<TelemetricScanModel> general_;  // null: Dirac closed form
   msg::SensorModel msg_;
   uint64_t sequence_ = 0;
   LaserCounters c_;
@@ -212,9 +219,26 @@ void RunLaser(const LaserCliOptions& o, ShutdownSignal& shutdown) {
   // matched the writer, and a volatile reader drops what arrives before that.
   // Measured on loopback the gap is a few ms; 300 ms covers a loaded machine.
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  std::unique_ptr<TelemetricScanModel> general;
+  if (o.elementary != "dirac") {
+    TelemetricModelOptions to;
+    auto kind = ParseElementaryModel(o.elementary);
+    if (!kind) Fail(role, kind.error());
+    to.elementary = *kind;
+    to.sigma_m = o.sigma_m;
+    to.prior_empty = o.model.prior_empty;
+    to.p_on = o.model.p_on;
+    to.cell_m = o.model.range_cell_m;
+    // Long enough for any sensor here (the SICK's 81.91 m; logs' codes are below).
+    to.cells = static_cast<int>(std::ceil(81.91 / o.model.range_cell_m));
+    auto m = TelemetricScanModel::Create(to, o.model.no_return);
+    if (!m) Fail(role, m.error());
+    general = std::make_unique<TelemetricScanModel>(std::move(*m));
+  }
   Publisher pub(o, *writer, shutdown,
                 o.source == SourceKind::kLog && o.replay == ReplayMode::kFast ? WritePolicy::kRetryUntilWritten
-                                                                               : WritePolicy::kDropOnTimeout);
+                                                                               : WritePolicy::kDropOnTimeout,
+                std::move(general));
   switch (o.source) {
     case SourceKind::kSim: RunSim(o, pub, shutdown); break;
     case SourceKind::kLog: RunLog(o, pub, shutdown); break;
@@ -257,6 +281,9 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--prior-empty", o->model.prior_empty, "Dirac model: prior probability that a cell is empty (u)");
   cmd->add_option("--p-on", o->model.p_on, "Dirac model: probability that a reading is correct");
   cmd->add_option("--range-cell-m", o->model.range_cell_m, "radial cell size of the model (m)");
+  cmd->add_option("--elementary", o->elementary, "elementary model: dirac (closed form), gaussian or short-reflection")
+      ->check(CLI::IsMember({"dirac", "gaussian", "short-reflection"}));
+  cmd->add_option("--sigma-m", o->sigma_m, "gaussian models: range noise sigma (m)");
   cmd->add_option("--no-return", o->model.no_return, "discard (unknown) or no-impact (free along the beam)")
       ->transform(CLI::CheckedTransformer(std::map<std::string, NoReturnPolicy>{
           {"discard", NoReturnPolicy::kDiscard}, {"no-impact", NoReturnPolicy::kNoImpact}}));

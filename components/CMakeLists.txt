@@ -5,6 +5,7 @@ add_library(tessera_sensors
   SimulatedLaser.cc
   DiracModel.cc
   TelemetricModel.cc
+  TelemetricScanModel.cc
   DepthScan.cc
   KinectModel.cc
 )

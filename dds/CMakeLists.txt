@@ -5,6 +5,7 @@ add_library(tessera_dds
   GridCodec.cc
   DdsContext.cc
   Ros2ScanCodec.cc
+  OccupancyGridCodec.cc  # rt/map, rt/map_updates (issue 4)
 )
 target_link_libraries(tessera_dds PUBLIC tessera_core tessera_idl)
 # LaserScan (the ROS 2 input's target type) is a components type.

@@ -1,10 +1,14 @@
 #include "dds/DdsContext.h"
 
+#include <cctype>
 #include <chrono>
+#include <cstdlib>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fstream>
+#include <sstream>
 #include <thread>
 
 namespace tessera {
@@ -16,6 +20,9 @@ const char* TopicName(TopicKind k) {
     case TopicKind::kGrid: return kGridTopic;
     case TopicKind::kFusionStatus: return kFusionStatusTopic;
     case TopicKind::kRos2Scan: return kRos2ScanTopic;
+    case TopicKind::kSensorStatus: return kSensorStatusTopic;
+    case TopicKind::kRos2Map: return kRos2MapTopic;
+    case TopicKind::kRos2MapUpdates: return kRos2MapUpdatesTopic;
   }
   return "";
 }
@@ -38,6 +45,15 @@ void ApplyTopicQos(TopicKind k, Side side, Qos& q) {
       q.resource_limits().max_instances = side == Side::kWriter ? 1 : 4096;
       q.resource_limits().max_samples = 64 * q.resource_limits().max_instances;
       q.resource_limits().allocated_samples = 64;
+      // --- fusion at scale (issue 4): sensor health ---
+      // AUTOMATIC liveliness with a 1 s lease, asserted every 250 ms by the
+      // writer's participant: fusion hears within about 1 s that a sensor process
+      // died (even by SIGKILL) and marks it stale (fusion/SensorHealth.h). Offered
+      // and requested leases are equal, so every sensor matches every fusion.
+      q.liveliness().kind = dds::AUTOMATIC_LIVELINESS_QOS;
+      q.liveliness().lease_duration = eprosima::fastrtps::Duration_t(1, 0);
+      q.liveliness().announcement_period = eprosima::fastrtps::Duration_t(0, 250 * 1000 * 1000);
+      // --- end sensor health ---
       break;
     case TopicKind::kGrid:
       q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
@@ -60,6 +76,28 @@ void ApplyTopicQos(TopicKind k, Side side, Qos& q) {
       q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
       q.history().depth = 10;
       break;
+    // --- fusion at scale (issue 4) ---
+    case TopicKind::kSensorStatus:
+      q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = 1;
+      q.resource_limits().max_instances = 4096;  // sensors
+      q.resource_limits().max_samples_per_instance = 1;
+      q.resource_limits().max_samples = 4096;
+      q.resource_limits().allocated_samples = 64;
+      break;
+    case TopicKind::kRos2Map:
+      // REP 2003 map QoS: a late rviz2/nav2 gets the current map at once.
+      q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = 1;
+      break;
+    case TopicKind::kRos2MapUpdates:
+      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = 64;
+      break;
+    // --- end fusion at scale ---
   }
 }
 
@@ -77,23 +115,98 @@ Status DdsOptions::validate() const {
   return OkStatus();
 }
 
+namespace {
+// The value of attribute `key` in one start tag, or empty.
+std::string TagAttribute(const std::string& tag, const std::string& key) {
+  for (size_t at = tag.find(key); at != std::string::npos; at = tag.find(key, at + 1)) {
+    size_t q = at + key.size();
+    if (at == 0 || !std::isspace(static_cast<unsigned char>(tag[at - 1]))) continue;
+    while (q < tag.size() && std::isspace(static_cast<unsigned char>(tag[q]))) ++q;
+    if (q >= tag.size() || tag[q] != '=') continue;
+    for (++q; q < tag.size() && std::isspace(static_cast<unsigned char>(tag[q]));) ++q;
+    if (q >= tag.size() || (tag[q] != '"' && tag[q] != '\'')) continue;
+    const size_t close = tag.find(tag[q], q + 1);
+    if (close != std::string::npos) return tag.substr(q + 1, close - q - 1);
+  }
+  return {};
+}
+
+// The profile_name of the participant marked is_default_profile="true" in an XML
+// text that Fast DDS has already accepted (so its tags are well formed). Fast DDS
+// keeps one default across every file a process loads, the last one parsed; this
+// takes the file's own, so which file was loaded first does not matter.
+std::string DefaultParticipantProfile(const std::string& xml) {
+  for (size_t pos = xml.find('<'); pos != std::string::npos; pos = xml.find('<', pos)) {
+    if (xml.compare(pos, 4, "<!--") == 0) {
+      pos = xml.find("-->", pos);
+      continue;
+    }
+    const size_t end = xml.find('>', pos);
+    if (end == std::string::npos) break;
+    const std::string tag = xml.substr(pos, end - pos);
+    pos = end;
+    if (tag.rfind("<participant", 0) != 0 || tag.size() < 13 || !std::isspace(static_cast<unsigned char>(tag[12])))
+      continue;
+    if (TagAttribute(tag, "is_default_profile") == "true") return TagAttribute(tag, "profile_name");
+  }
+  return {};
+}
+
+// The participant QoS of a profile file: transports and discovery as the file says.
+// Topic QoS never comes from here (ApplyTopicQos decides it), so a file that also
+// carries publisher or subscriber profiles changes nothing else.
+Expected<dds::DomainParticipantQos> ProfileQos(const std::string& file, const std::string& name) {
+  std::ifstream in(file);
+  if (!in) return MakeError(ErrorKind::kEnvironment, "cannot read the DDS profile file " + file);
+  auto* factory = dds::DomainParticipantFactory::get_instance();
+  if (factory->load_XML_profiles_file(file) != ReturnCode_t::RETCODE_OK)
+    return MakeError(ErrorKind::kEnvironment, "the DDS profile file " + file + " is not a valid Fast DDS profile file");
+  std::string profile = name;
+  if (profile.empty()) {
+    std::stringstream text;
+    text << in.rdbuf();
+    profile = DefaultParticipantProfile(text.str());
+    if (profile.empty())
+      return MakeError(ErrorKind::kEnvironment, "the DDS profile file " + file +
+                                                    " has no participant profile with is_default_profile=\"true\"; "
+                                                    "give a profile name");
+  }
+  dds::DomainParticipantQos q;
+  if (factory->get_participant_qos_from_profile(profile, q) != ReturnCode_t::RETCODE_OK)
+    return MakeError(ErrorKind::kEnvironment, "no participant profile '" + profile + "' in the DDS profile file " + file);
+  return q;
+}
+}  // namespace
+
 Expected<std::unique_ptr<DdsContext>> DdsContext::Create(const DdsOptions& options) {
   if (auto s = options.validate(); !s) return s.error();
   dds::DomainParticipantQos pqos = dds::PARTICIPANT_QOS_DEFAULT;
-  pqos.name(options.participant_name);
-  if (options.transport == TransportKind::kUdp) {
-    pqos.transport().use_builtin_transports = false;
-    auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
-    udp->sendBufferSize = static_cast<uint32_t>(options.socket_buffer_bytes);
-    udp->receiveBufferSize = static_cast<uint32_t>(options.socket_buffer_bytes);
-    pqos.transport().user_transports.push_back(udp);
+  std::string profile_file = options.profile_file;
+  if (const char* env = std::getenv("FASTRTPS_DEFAULT_PROFILES_FILE"); profile_file.empty() && env != nullptr)
+    profile_file = env;
+  if (!profile_file.empty()) {
+    auto q = ProfileQos(profile_file, options.profile_name);
+    if (!q) return q.error();
+    pqos = std::move(*q);
+    if (pqos.name() == dds::DomainParticipantQos().name()) pqos.name(options.participant_name);  // unnamed in the file
+  } else {
+    pqos.name(options.participant_name);
+    if (options.transport == TransportKind::kUdp) {
+      pqos.transport().use_builtin_transports = false;
+      auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+      udp->sendBufferSize = static_cast<uint32_t>(options.socket_buffer_bytes);
+      udp->receiveBufferSize = static_cast<uint32_t>(options.socket_buffer_bytes);
+      pqos.transport().user_transports.push_back(udp);
+    }
+    pqos.transport().send_socket_buffer_size = static_cast<uint32_t>(options.socket_buffer_bytes);
+    pqos.transport().listen_socket_buffer_size = static_cast<uint32_t>(options.socket_buffer_bytes);
   }
-  pqos.transport().send_socket_buffer_size = static_cast<uint32_t>(options.socket_buffer_bytes);
-  pqos.transport().listen_socket_buffer_size = static_cast<uint32_t>(options.socket_buffer_bytes);
   std::unique_ptr<DdsContext> ctx(new DdsContext());
   ctx->participant_ = dds::DomainParticipantFactory::get_instance()->create_participant(options.domain_id, pqos);
   if (ctx->participant_ == nullptr)
-    return MakeError(ErrorKind::kEnvironment, "cannot create a DDS participant on domain " + std::to_string(options.domain_id));
+    return MakeError(ErrorKind::kEnvironment, "cannot create a DDS participant on domain " +
+                                                  std::to_string(options.domain_id) +
+                                                  (profile_file.empty() ? "" : " with the profiles of " + profile_file));
   ctx->publisher_ = ctx->participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
   ctx->subscriber_ = ctx->participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
   if (ctx->publisher_ == nullptr || ctx->subscriber_ == nullptr)

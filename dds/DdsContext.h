@@ -25,12 +25,22 @@ namespace dds = eprosima::fastdds::dds;
 inline constexpr const char* kSensorModelTopic = "tessera/sensor_model";
 inline constexpr const char* kGridTopic = "tessera/grid";
 inline constexpr const char* kFusionStatusTopic = "tessera/fusion_status";
+// --- fusion at scale (issue 4) ---
+inline constexpr const char* kSensorStatusTopic = "tessera/sensor_status";
+inline constexpr const char* kRos2MapTopic = "rt/map";                 // ROS 2 /map
+inline constexpr const char* kRos2MapUpdatesTopic = "rt/map_updates";  // ROS 2 /map_updates
+// --- end fusion at scale ---
 
 enum class TopicKind {
   kSensorModel,   // reliable, volatile, keep all (bounded: 64 per sensor): back-pressure, never overwritten
   kGrid,          // reliable, transient local, keep last 1 per chunk: late joiners get the whole map
   kFusionStatus,  // reliable, transient local, keep last 1
   kRos2Scan,      // ROS 2 sensor data: best effort (matches reliable and best-effort publishers), keep last 10
+  // --- fusion at scale (issue 4) ---
+  kSensorStatus,   // reliable, transient local, keep last 1 per sensor (keyed by sensor_id)
+  kRos2Map,        // nav_msgs/OccupancyGrid: reliable, transient local, keep last 1 (what ROS 2 map users expect)
+  kRos2MapUpdates, // map_msgs/OccupancyGridUpdate: reliable, volatile, keep last 64 (a map's worth of blocks)
+  // --- end fusion at scale ---
 };
 
 inline constexpr const char* kRos2ScanTopic = "rt/scan";
@@ -45,6 +55,13 @@ struct DdsOptions {
   TransportKind transport = TransportKind::kUdp;
   int socket_buffer_bytes = 4 << 20;  // UDP loses large samples with the kernel defaults
   std::string participant_name = "tessera";
+  // A Fast DDS XML profile file (deploy/profiles/): its participant profile sets the
+  // transports and discovery, and then `transport` and `socket_buffer_bytes` above
+  // are not used. Empty: the file named by FASTRTPS_DEFAULT_PROFILES_FILE, as any
+  // Fast DDS program does; neither: the built-in transport above.
+  std::string profile_file;
+  // The participant profile in that file; empty: its is_default_profile="true" one.
+  std::string profile_name;
   Status validate() const;
 };
 

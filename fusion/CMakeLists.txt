@@ -5,6 +5,12 @@ add_library(tessera_fusion
   ExactOverlayWarp.cc
   LineWarp.cc
   CpuWarp.cc
+  # Fusion at scale (issue 4): queues, rates, health, rolling window, ROS raster.
+  RateMeter.cc
+  LatencyHistogram.cc
+  SensorHealth.cc
+  RollingWindow.cc
+  OccupancyRaster.cc
 )
 target_link_libraries(tessera_fusion PUBLIC tessera_core Threads::Threads)
 

@@ -2,10 +2,29 @@
 // The fusion core: validated sensor models in, a clamped world-aligned log-odds
 // grid out (MODELS.md §1: fusion across sensors and time is a sum of log-ratios).
 // Pure: the DDS service feeds it samples and publishes what it marks dirty.
+//
+// Dynamic scenes: every cell is clamped to [-clamp_log_odds, +clamp_log_odds]
+// (paper 002's +-7), so evidence never piles up beyond what a few scans can undo:
+// a cell at +clamp becomes free (L < 0) after floor(clamp/|l_emp|) + 1 scans that see
+// through it and reaches -clamp after ceil(2 clamp/|l_emp|) (docs/fusion.md gives
+// the numbers for the default Dirac model; tests/fusion/GridFuserTest.cc checks them).
+//
+// Safety radius (GPU paper §IV): cells whose centre lies within safety_radius_m of
+// a sensor take the worst case, the most occupied value of the polar cells they
+// overlap, instead of the warp's area-weighted mean, so an obstacle right at the
+// sensor is never diluted by the free space around it in a large Cartesian cell.
+// Off (0) by default: the paper's radius is lost in its OCR, and near the sensor
+// the polar cells are far smaller than a 5 cm cell only within ~ cell / angle step
+// (5.7 m for 0.5 degree beams), where the Dirac model is almost all free space.
+//
+// Memory: the grid holds only chunks something was seen in. evictChunksFarFrom()
+// drops published chunks far from the vehicle (the gateway keeps the world map),
+// which bounds fusion's memory by the eviction disc (docs/fusion.md).
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "core/PolarModel.h"
 #include "core/WorldGrid.h"
@@ -17,6 +36,7 @@ struct GridFuserOptions {
   double cell_m = 0.05;
   float clamp_log_odds = 7.0f;        // |L| limit so the map stays responsive (paper 002)
   double max_footprint_cells = 16e6;  // refuses models whose footprint would exceed this
+  double safety_radius_m = 0.0;       // worst-case occupancy within this radius of each sensor; 0 = off
   Status validate() const;
 };
 
@@ -26,12 +46,14 @@ struct SensorCounters {
   uint64_t out_of_order = 0;  // sequence not above the last fused one (dropped)
   uint64_t last_sequence = 0;
   int64_t last_stamp_ns = 0;
+  Pose2 last_T_world_vehicle;  // of the last fused sample (the rolling window follows it)
 };
 
 struct FuserCounters {
   uint64_t fused = 0;
   uint64_t rejected = 0;
   uint64_t cells_updated = 0;
+  uint64_t chunks_evicted = 0;
 };
 
 class GridFuser {
@@ -43,12 +65,21 @@ class GridFuser {
   // untouched) with an error saying why; counters say how many.
   Status fuse(const SensorModelSample& sample);
 
+  // Drops the chunks whose centre is farther than radius_m from (x_m, y_m) in the
+  // world frame, except chunks changed since the last grid().takeDirty() (they
+  // are not published yet). Returns the chunks dropped. Cheap to call often: the
+  // grid is only rebuilt once min_evictable chunks qualify.
+  std::vector<ChunkKey> evictChunksFarFrom(double x_m, double y_m, double radius_m, size_t min_evictable = 1);
+
   WorldGrid& grid() { return grid_; }
   const WorldGrid& grid() const { return grid_; }
   const FuserCounters& counters() const { return counters_; }
   const std::map<std::string, SensorCounters>& sensors() const { return sensors_; }
+  const WarpBackend& backend() const { return *backend_; }
+  const GridFuserOptions& options() const { return options_; }
 
  private:
+  void applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor);
   GridFuserOptions options_;
   std::unique_ptr<WarpBackend> backend_;
   WorldGrid grid_;
@@ -56,5 +87,11 @@ class GridFuser {
   FuserCounters counters_;
   std::map<std::string, SensorCounters> sensors_;
 };
+
+// The worst case (largest log-odds) of the model's polar cells that a k x k
+// lattice of points in world cell (ix, iy) falls in; false when no point falls in
+// the model's field of view. Exposed for tests.
+bool WorstCaseInCell(const PolarModel& model, const Pose2& T_world_sensor, double cell_m, int64_t ix, int64_t iy,
+                     int lattice, float* worst);
 
 }  // namespace tessera

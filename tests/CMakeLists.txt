@@ -23,7 +23,7 @@ tessera_unit_test(dirac_model_test
   SOURCES components/DiracModelTest.cc
   LIBS tessera_sensors)
 tessera_unit_test(telemetric_model_test
-  SOURCES components/TelemetricModelTest.cc
+  SOURCES components/TelemetricModelTest.cc components/TelemetricScanModelTest.cc
   LIBS tessera_sensors)
 tessera_unit_test(fusion_test
   SOURCES fusion/SamplingWarpTest.cc fusion/GridFuserTest.cc
@@ -74,3 +74,44 @@ target_include_directories(ros2_scan_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(ros2_scan_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
 add_dependencies(ros2_scan_test tessera)
 gtest_discover_tests(ros2_scan_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
+
+# Deployment (deploy/, docs/deploy.md): the Fast DDS profiles as loaded by every
+# process, then the whole system across network namespaces and in containers.
+# The last two need root (and ip netns / podman); without them they report skipped.
+tessera_unit_test(deploy_profiles_test
+  SOURCES deploy/ProfilesTest.cc
+  LIBS tessera_dds
+  LABELS dds deploy)
+target_compile_definitions(deploy_profiles_test PRIVATE TESSERA_PROFILES_DIR="${PROJECT_SOURCE_DIR}/deploy/profiles")
+
+add_test(NAME multihost_namespaces
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/multihost_test.sh
+    --tessera $<TARGET_FILE:tessera> --profiles ${PROJECT_SOURCE_DIR}/deploy/profiles --data ${TESSERA_DATA_DIR})
+set_tests_properties(multihost_namespaces PROPERTIES LABELS "multihost" SKIP_RETURN_CODE 77 TIMEOUT 600
+  RUN_SERIAL TRUE)
+
+add_test(NAME containers_compose
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/container_test.sh
+    --source ${PROJECT_SOURCE_DIR} --data ${TESSERA_DATA_DIR})
+set_tests_properties(containers_compose PROPERTIES LABELS "containers" SKIP_RETURN_CODE 77 TIMEOUT 1800
+  RUN_SERIAL TRUE)
+
+# --- Fusion at scale (issue 4) ---
+tessera_unit_test(fusion_scale_test
+  SOURCES fusion/SensorQueuesTest.cc fusion/RateMeterTest.cc fusion/LatencyHistogramTest.cc
+          fusion/SensorHealthTest.cc fusion/RollingWindowTest.cc fusion/OccupancyRasterTest.cc
+  LIBS tessera_fusion)
+
+# Fusion service end to end: health (SIGKILL, join/leave) and the ROS 2 map.
+foreach(t fusion_health_test:FusionHealthTest fusion_ros2_map_test:FusionRos2MapTest)
+  string(REPLACE ":" ";" parts ${t})
+  list(GET parts 0 name)
+  list(GET parts 1 src)
+  add_executable(${name} integration/${src}.cc)
+  target_link_libraries(${name} PRIVATE tessera_dds GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
+  add_dependencies(${name} tessera)
+  gtest_discover_tests(${name} PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
+endforeach()
+# --- end fusion at scale ---

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include "components/DiracModel.h"
+#include "fusion/OccupancyRaster.h"
+#include "fusion/RollingWindow.h"
 #include "fusion/SamplingWarp.h"
 
 namespace tessera {
@@ -78,6 +81,147 @@ TEST(GridFuser, InfiniteUpdatesSaturateAtTheClamp) {
   GridFuser f = MakeFuser();
   ASSERT_TRUE(f.fuse(Sample("a", 1, -INFINITY)).ok());
   EXPECT_FLOAT_EQ(f.grid().get(4, 0), -7.0f);
+}
+
+// --- fusion at scale (issue 4) ---
+
+LaserScan StraightAhead(double range_m) {
+  LaserScan s;
+  s.geometry = {-10.0 * M_PI / 180, M_PI / 180, 21, M_PI / 180};  // 21 beams of 1 degree around +x
+  s.ranges_m.assign(21, static_cast<float>(range_m));
+  return s;
+}
+
+// A moved obstacle clears within a fixed number of scans thanks to the clamp:
+// cell (99, 0) (4.95..5.0 m ahead) is the hit of a wall at 5 m; the wall moves to
+// 10 m and every scan then adds the Dirac model's "before the hit" value d < 0 to it.
+// From +7 it reads free (L < 0) after floor(7/|d|) + 1 scans and fully free (-7)
+// after ceil(14/|d|). docs/fusion.md quotes the numbers this prints.
+TEST(GridFuser, AMovedObstacleClearsWithinTheClampedNumberOfScans) {
+  GridFuserOptions o;  // 5 cm cells, clamp 7
+  GridFuser f(o, std::make_unique<SamplingWarp>());
+  const DiracModelOptions mo;  // defaults: u = 0.999, p_on = 0.95, 5 cm radial cells
+  uint64_t seq = 0;
+  auto fuse = [&](double range) {
+    SensorModelSample s;
+    s.sensor_id = "front";
+    s.sequence = ++seq;
+    auto m = BuildDiracModel(StraightAhead(range), mo);
+    ASSERT_TRUE(m.ok());
+    s.model = std::move(*m);
+    ASSERT_TRUE(f.fuse(s).ok());
+  };
+  for (int i = 0; i < 20 && !(f.grid().get(99, 0) >= 7.0f); ++i) fuse(5.0);
+  ASSERT_FLOAT_EQ(f.grid().get(99, 0), 7.0f) << "the wall never saturated the cell";
+  // What one scan with the wall at 10 m writes into a cell well before its hit:
+  // the model's l_emp for a hit in radial cell 200 (the cell lies inside one polar cell
+  // radially and inside the fan angularly, so the warp's mean is that value).
+  GridFuser probe(o, std::make_unique<SamplingWarp>());
+  SensorModelSample ps;
+  ps.sensor_id = "probe";
+  ps.sequence = 1;
+  ps.model = *BuildDiracModel(StraightAhead(10.0), mo);
+  ASSERT_TRUE(probe.fuse(ps).ok());
+  const float d = probe.grid().get(99, 0);
+  const double l_emp = DiracLogOdds(200, ps.model.radial().cell_count, mo.prior_empty, mo.p_on).log_odds_before_hit;
+  EXPECT_NEAR(d, l_emp, 1e-4);  // float sums of equal values
+  ASSERT_LT(d, 0.0f);
+  int to_free = 0, to_clear = 0;
+  for (int n = 1; n <= 1000 && to_clear == 0; ++n) {
+    fuse(10.0);
+    if (to_free == 0 && f.grid().get(99, 0) < 0.0f) to_free = n;
+    if (f.grid().get(99, 0) <= -7.0f) to_clear = n;
+  }
+  EXPECT_EQ(to_free, static_cast<int>(std::floor(7.0 / std::abs(d))) + 1);
+  EXPECT_EQ(to_clear, static_cast<int>(std::ceil(14.0 / std::abs(d))));
+  std::printf("Dirac default: l_emp = %.4f; a cell at +7 is free after %d scans, at -7 after %d\n", d, to_free, to_clear);
+}
+
+// One wide beam: free up to 0.25 m, a hit in ]0.25, 0.30], nothing behind.
+SensorModelSample NearHit() {
+  SensorModelSample s;
+  s.sensor_id = "near";
+  s.sequence = 1;
+  s.model = PolarModel({0.0, 0.0, 1, M_PI}, {0.0, 0.05, 20});
+  for (int i = 0; i < 5; ++i) s.model.at(0, i) = -1.0f;
+  s.model.at(0, 5) = 4.0f;
+  return s;
+}
+
+TEST(GridFuser, SafetyRadiusGivesNearCellsTheWorstCase) {
+  GridFuserOptions o;
+  o.cell_m = 0.5;  // a coarse cell holds free space and the hit
+  GridFuser plain(o, std::make_unique<SamplingWarp>());
+  ASSERT_TRUE(plain.fuse(NearHit()).ok());
+  EXPECT_LT(plain.grid().get(0, 0), 1.0f);  // the hit is diluted by the area-weighted mean
+  o.safety_radius_m = 1.0;
+  GridFuser safe(o, std::make_unique<SamplingWarp>());
+  ASSERT_TRUE(safe.fuse(NearHit()).ok());
+  EXPECT_FLOAT_EQ(safe.grid().get(0, 0), 4.0f);  // the most occupied polar cell in it
+  float worst = 0.0f;
+  EXPECT_FALSE(WorstCaseInCell(NearHit().model, Pose2{}, 0.5, -2, 0, 4, &worst));  // behind the sensor
+  o.safety_radius_m = -1.0;
+  EXPECT_FALSE(o.validate().ok());
+}
+
+TEST(GridFuser, EvictsPublishedChunksFarFromTheVehicleOnly) {
+  GridFuser f = MakeFuser();  // 0.5 m cells: a chunk is 32 m
+  ASSERT_TRUE(f.fuse(Sample("a", 1, 1.0f)).ok());
+  const size_t near_origin = f.grid().chunkCount();
+  (void)f.grid().takeDirty();  // published
+  SensorModelSample far = Sample("a", 2, 1.0f);
+  far.T_world_vehicle = {1000.0, 0.0, 0.0};
+  ASSERT_TRUE(f.fuse(far).ok());  // not published yet
+  EXPECT_TRUE(f.evictChunksFarFrom(1000.0, 0.0, 100.0, /*min_evictable=*/near_origin + 1).empty());  // amortised
+  const auto evicted = f.evictChunksFarFrom(1000.0, 0.0, 100.0);
+  EXPECT_EQ(evicted.size(), near_origin);
+  EXPECT_TRUE(std::isnan(f.grid().get(4, 0)));
+  EXPECT_FLOAT_EQ(f.grid().get(2004, 0), 1.0f);
+  // Unpublished chunks are never evicted, even far away, and stay dirty.
+  EXPECT_TRUE(f.evictChunksFarFrom(0.0, 0.0, 10.0).empty());
+  EXPECT_FALSE(f.grid().takeDirty().empty());
+  EXPECT_EQ(f.counters().chunks_evicted, near_origin);
+}
+
+// A vehicle driving 56 m east: the window that follows it, read from a fuser that
+// evicts chunks behind it, equals the same cells of a fuser that keeps everything.
+TEST(GridFuser, MovingVehicleWindowEqualsAFixedBigGrid) {
+  GridFuserOptions o;
+  o.cell_m = 0.2;
+  GridFuser rolling(o, std::make_unique<SamplingWarp>()), fixed(o, std::make_unique<SamplingWarp>());
+  RollingWindow window({8.0, 4.0, 5}, o.cell_m);
+  size_t max_resident = 0;
+  for (int step = 0; step < 80; ++step) {
+    SensorModelSample s;
+    s.sensor_id = "front";
+    s.sequence = static_cast<uint64_t>(step + 1);
+    s.T_world_vehicle = {0.7 * step, 0.1 * std::sin(step), 0.05 * step};
+    s.T_vehicle_sensor = {1.0, 0.0, 0.0};
+    s.model = PolarModel({-M_PI / 2, M_PI / 90, 91, M_PI / 90}, {0.0, 0.2, 40});
+    for (int b = 0; b < 91; ++b) {
+      const int hit = 20 + (b + step) % 15;
+      for (int i = 0; i < hit; ++i) s.model.at(b, i) = -0.4f;
+      s.model.at(b, hit) = 2.0f;
+    }
+    ASSERT_TRUE(rolling.fuse(s).ok());
+    ASSERT_TRUE(fixed.fuse(s).ok());
+    window.follow(s.T_world_vehicle.x_m, s.T_world_vehicle.y_m);
+    (void)rolling.grid().takeDirty();  // published
+    // 20 m: beyond the fan's reach (9 m) plus a chunk's half diagonal (9.05 m), so
+    // no chunk the sensor can still touch is evicted (docs/fusion.md: the rule).
+    rolling.evictChunksFarFrom(s.T_world_vehicle.x_m, s.T_world_vehicle.y_m, 20.0);
+    max_resident = std::max(max_resident, rolling.grid().chunkCount());
+    const CellBounds& w = window.bounds();
+    ASSERT_EQ(RasterizeOccupancy(rolling.grid(), w), RasterizeOccupancy(fixed.grid(), w)) << "step " << step;
+    for (int64_t iy = w.min_y; iy < w.max_y; ++iy)
+      for (int64_t ix = w.min_x; ix < w.max_x; ++ix) {
+        const float a = rolling.grid().get(ix, iy), b = fixed.grid().get(ix, iy);
+        ASSERT_TRUE((std::isnan(a) && std::isnan(b)) || a == b) << ix << "," << iy << " step " << step;
+      }
+  }
+  // Chunks are 12.8 m: at most 4 x 4 chunk centres lie within 20 m of the vehicle.
+  EXPECT_LE(max_resident, 16u);
+  EXPECT_GT(fixed.grid().chunkCount(), rolling.grid().chunkCount());
 }
 
 }  // namespace
