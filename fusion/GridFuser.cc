@@ -38,8 +38,12 @@ bool WorstCaseInCell(const PolarModel& model, const Pose2& T_world_sensor, doubl
       const Eigen::Vector2d p = T_sensor_world * p_world;
       const double rho = p.norm();
       const double a = std::atan2(p.y(), p.x());
-      const int b = static_cast<int>(std::lround((a - bg.first_angle_rad) / bg.angle_increment_rad));
-      if (bg.angle_increment_rad == 0.0 || b < 0 || b >= bg.beam_count) continue;
+      // Angle from the first beam, in [-half a step, 2 pi - half a step): a fan of any width.
+      double d = a - bg.first_angle_rad;
+      while (d < -0.5 * std::abs(bg.angle_increment_rad)) d += 2.0 * M_PI;
+      while (d >= 2.0 * M_PI - 0.5 * std::abs(bg.angle_increment_rad)) d -= 2.0 * M_PI;
+      const int b = bg.angle_increment_rad == 0.0 ? 0 : static_cast<int>(std::lround(d / bg.angle_increment_rad));
+      if (b < 0 || b >= bg.beam_count) continue;
       if (std::abs(Pose2::NormalizeAngle(a - bg.angleOf(b))) > 0.5 * bg.beam_aperture_rad) continue;
       // Cell i covers ]first + i*dr, first + (i+1)*dr] (core/PolarModel.h).
       const int i = static_cast<int>(std::ceil((rho - rg.first_range_m) / rg.cell_m)) - 1;

@@ -115,3 +115,10 @@ foreach(t fusion_health_test:FusionHealthTest fusion_ros2_map_test:FusionRos2Map
   gtest_discover_tests(${name} PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
 endforeach()
 # --- end fusion at scale ---
+
+add_executable(demo_test integration/DemoTest.cc)
+target_link_libraries(demo_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+target_include_directories(demo_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(demo_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
+add_dependencies(demo_test tessera)
+gtest_discover_tests(demo_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)

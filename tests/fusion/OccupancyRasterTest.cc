@@ -41,7 +41,7 @@ TEST(OccupancyRaster, ChunkUpdatesMatchAFullRasterAndReportChanges) {
   const CellBounds win{-32, -32, 96, 32};  // 128 x 64
   auto r = RasterizeOccupancy(g, win);
   g.add(5, 5, 2.0f, 7.0f);
-  g.add(100, 5, 2.0f, 7.0f);  // outside the window
+  g.add(200, 5, 2.0f, 7.0f);  // outside the window
   bool changed = false;
   const RasterRect rect = UpdateRasterChunk(g, win, WorldGrid::ChunkOf(5, 5), r, &changed);
   EXPECT_TRUE(changed);
@@ -49,7 +49,7 @@ TEST(OccupancyRaster, ChunkUpdatesMatchAFullRasterAndReportChanges) {
   EXPECT_EQ(r, RasterizeOccupancy(g, win));
   UpdateRasterChunk(g, win, WorldGrid::ChunkOf(5, 5), r, &changed);
   EXPECT_FALSE(changed);
-  EXPECT_EQ(UpdateRasterChunk(g, win, WorldGrid::ChunkOf(100, 5), r, &changed).width, 0);
+  EXPECT_EQ(UpdateRasterChunk(g, win, WorldGrid::ChunkOf(200, 5), r, &changed).width, 0);
 }
 
 TEST(OccupancyRaster, ChangedBlocksAndCrops) {
