@@ -11,3 +11,4 @@ tessera_fuzz_target(fuzz_carmen_line SOURCES fuzz_carmen_line.cc LIBS tessera_se
 tessera_fuzz_target(fuzz_tile_path SOURCES fuzz_tile_path.cc LIBS tessera_tiles)
 tessera_fuzz_target(fuzz_sensor_model SOURCES fuzz_sensor_model.cc LIBS tessera_dds)
 tessera_fuzz_target(fuzz_kinect_pgm SOURCES fuzz_kinect_pgm.cc LIBS tessera_depth_io)
+tessera_fuzz_target(fuzz_wavelet_map SOURCES fuzz_wavelet_map.cc LIBS tessera_wavelet)
