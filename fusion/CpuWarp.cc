@@ -1,1 +1,606 @@
-// placeholder: work in progress
+#include "fusion/CpuWarp.h"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <condition_variable>
+#include <cstdint>
+#include <cstring>
+#include <functional>
+#include <limits>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+#include "core/FastAtan2.h"
+
+namespace tessera {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct Vec {
+  double x, y;
+};
+inline double Cross(const Vec& a, double px, double py) { return a.x * py - a.y * px; }
+inline Vec Dir(double angle) { return {std::cos(angle), std::sin(angle)}; }
+
+// Open interval of the row parameter t (t = cell index along the row).
+struct Span {
+  double lo, hi;
+  bool empty() const { return !(lo < hi); }
+};
+inline Span Intersect(Span a, Span b) { return {std::max(a.lo, b.lo), std::min(a.hi, b.hi)}; }
+// Where f0 + t * f1 > c.
+inline Span Above(double f0, double f1, double c) {
+  if (f1 > 0) return {(c - f0) / f1, kInf};
+  if (f1 < 0) return {-kInf, (c - f0) / f1};
+  return f0 > c ? Span{-kInf, kInf} : Span{kInf, -kInf};
+}
+
+// Number of leading cells up to the last non-zero one: models are mostly zeros past
+// the hit, and this scan is the one part of a warp that reads the whole model, so it
+// tests sixteen cells at a time (bit patterns with the sign masked: -0 counts as 0).
+int InformativeCells(const float* v, int n) {
+#if defined(__SSE2__)
+  const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+  while (n >= 16) {
+    const float* q = v + n - 16;
+    const __m128 any = _mm_or_ps(_mm_or_ps(_mm_loadu_ps(q), _mm_loadu_ps(q + 4)),
+                                 _mm_or_ps(_mm_loadu_ps(q + 8), _mm_loadu_ps(q + 12)));
+    if (_mm_movemask_epi8(_mm_cmpeq_epi32(_mm_castps_si128(_mm_and_ps(any, magnitude)), _mm_setzero_si128())) != 0xffff)
+      break;
+    n -= 16;
+  }
+#endif
+  while (n > 0 && v[n - 1] == 0.0f) --n;
+  return n;
+}
+
+}  // namespace
+
+Status CpuWarpOptions::validate() const {
+  if (thread_count < 0 || thread_count > 256)
+    return MakeError(ErrorKind::kInvalidArgument, "thread_count must be in 0..256 (0: one per hardware thread)");
+  if (rows_per_task < 1 || rows_per_task > 65536)
+    return MakeError(ErrorKind::kInvalidArgument, "rows_per_task must be in 1..65536");
+  if (!(near_radius_cells >= 0.0) || near_radius_cells > 64.0)
+    return MakeError(ErrorKind::kInvalidArgument, "near_radius_cells must be in [0, 64]");
+  if (max_samples_per_axis < 1 || max_samples_per_axis > 256)
+    return MakeError(ErrorKind::kInvalidArgument, "max_samples_per_axis must be in 1..256");
+  return OkStatus();
+}
+
+// A fixed set of worker threads that run one indexed task set at a time with the
+// caller. Tasks are handed out through an atomic counter, so a slow (preempted)
+// thread does not hold the others up.
+class CpuWarp::Pool {
+ public:
+  explicit Pool(int threads) {
+    for (int i = 1; i < threads; ++i) workers_.emplace_back([this] { loop(); });
+  }
+  ~Pool() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (std::thread& t : workers_) t.join();
+  }
+  int size() const { return static_cast<int>(workers_.size()) + 1; }
+
+  // Calls task(i) for every i in [0, count) and returns when all calls are done.
+  void run(int64_t count, const std::function<void(int64_t)>& task) {
+    if (workers_.empty() || count <= 1) {
+      for (int64_t i = 0; i < count; ++i) task(i);
+      return;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      task_ = &task;
+      count_ = count;
+      next_.store(0, std::memory_order_relaxed);
+      busy_ = static_cast<int>(workers_.size());
+      ++generation_;
+    }
+    wake_.notify_all();
+    drain();
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [this] { return busy_ == 0; });
+    task_ = nullptr;
+  }
+
+ private:
+  void drain() {
+    for (int64_t i; (i = next_.fetch_add(1, std::memory_order_relaxed)) < count_;) (*task_)(i);
+  }
+  void loop() {
+    uint64_t seen = 0;
+    for (;;) {
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+      }
+      drain();
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (--busy_ == 0) done_.notify_one();
+    }
+  }
+
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  uint64_t generation_ = 0;
+  bool stop_ = false;
+  int busy_ = 0;
+  const std::function<void(int64_t)>* task_ = nullptr;
+  int64_t count_ = 0;
+  std::atomic<int64_t> next_{0};
+};
+
+// Everything one warp precomputes, in the field-of-view frame (x axis on the middle
+// of the field of view, beams renumbered counter-clockwise as j = 0..count-1).
+struct CpuWarp::Scan {
+  int count = 0;
+  double inc = 0.0;         // angular slot of one beam (rad, > 0)
+  double half_width = 0.0;  // half of a beam's angular footprint (rad)
+  double first_centre = 0.0;
+  // What the inner loop reads per beam, packed into one cache line.
+  struct Beam {
+    Vec lo, hi;             // clockwise and counter-clockwise edge rays
+    const double* prefix;   // prefix[k] = sum of the first k cells, k = 0..cells
+    const double* padded;   // padded[k + 1] = cell k for k = -1..cells + 1 (0 outside)
+    int cells;              // informative cells (>= 1; the rest are 0)
+    double last;            // cells, as a double
+  };
+  std::vector<Beam> beam;
+  std::vector<Vec> lo_edge, hi_edge;  // per beam: its clockwise and counter-clockwise edge rays
+  std::vector<Vec> slot;              // count + 1 slot boundaries; slot s is [slot[s], slot[s+1])
+  std::vector<const float*> values;   // per beam: the model's cells
+  std::vector<int> cells;             // per beam: informative cells (the rest are 0)
+  std::vector<std::vector<double>> prefix;  // per beam: prefix[k] = sum of the first k cells
+  std::vector<std::vector<double>> padded;  // per beam: its cells with a 0 before and two after
+  std::vector<double> zero_r2;        // index s+1: a cell of slot s at rho^2 >= this is 0
+  std::vector<double> sat;            // near summed-area table, (near cells + 1) x (count + 1)
+  std::vector<Vec> edge_sum;          // count + 1 running sums of lo_edge - hi_edge
+  std::vector<Vec> poly;              // candidate polygon, in patch cell coordinates
+  std::vector<int> block_start, block_edges;  // polygon edges by row block (CSR)
+  int model_beam(int j) const { return ccw ? j : count - 1 - j; }
+  bool ccw = true;
+};
+
+CpuWarp::CpuWarp(CpuWarpOptions options) : options_(options), scan_(std::make_unique<Scan>()) {
+  if (!options_.validate()) return;
+  int threads = options_.thread_count;
+  if (threads == 0) threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  pool_ = std::make_unique<Pool>(threads);
+}
+
+CpuWarp::~CpuWarp() = default;
+
+int CpuWarp::threadCount() const { return pool_ ? pool_->size() : 0; }
+
+Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridPatch& out) {
+  if (auto s = options_.validate(); !s) return s;
+  if (auto s = model.beams().validate(); !s) return s;
+  if (auto s = model.radial().validate(); !s) return s;
+  if (!T_world_sensor.isFinite()) return MakeError(ErrorKind::kInvalidArgument, "T_world_sensor is not finite");
+  if (!(out.cell_m > 0.0) || !std::isfinite(out.cell_m))
+    return MakeError(ErrorKind::kInvalidArgument, "patch cell_m must be finite and > 0");
+  if (out.region.empty()) {
+    out.values.clear();
+    return OkStatus();
+  }
+  if (out.values.size() != static_cast<size_t>(out.width() * out.height()))
+    return MakeError(ErrorKind::kInconsistent, "patch values do not match its region");
+
+  const BeamGeometry& g = model.beams();
+  const RadialGeometry& rg = model.radial();
+  Scan& sc = *scan_;
+  const int count = g.beam_count;
+  sc.count = count;
+  sc.ccw = g.angle_increment_rad >= 0.0;
+  sc.inc = count > 1 ? std::abs(g.angle_increment_rad) : g.beam_aperture_rad;
+  // Footprints wider than the spacing overlap; like SamplingWarp, the nearer beam wins.
+  sc.half_width = 0.5 * std::min(g.beam_aperture_rad, sc.inc);
+  sc.first_centre = -0.5 * (count - 1) * sc.inc;
+  sc.lo_edge.resize(count);
+  sc.hi_edge.resize(count);
+  sc.slot.resize(count + 1);
+  for (int j = 0; j < count; ++j) {
+    const double c = sc.first_centre + j * sc.inc;
+    sc.lo_edge[j] = Dir(c - sc.half_width);
+    sc.hi_edge[j] = Dir(c + sc.half_width);
+    sc.slot[j] = Dir(c - 0.5 * sc.inc);
+  }
+  sc.slot[count] = Dir(sc.first_centre + (count - 0.5) * sc.inc);
+  sc.values.resize(count);
+  sc.cells.resize(count);
+  sc.prefix.resize(count);
+  sc.padded.resize(count);
+  sc.beam.resize(count);
+
+  // Per-beam prefix sums over the informative cells (in double: a difference of two
+  // large sums must still resolve a cell's value).
+  constexpr int kBeamsPerTask = 16;
+  pool_->run((count + kBeamsPerTask - 1) / kBeamsPerTask, [&](int64_t task) {
+    const int end = std::min<int>(count, static_cast<int>(task + 1) * kBeamsPerTask);
+    for (int j = static_cast<int>(task) * kBeamsPerTask; j < end; ++j) {
+      const float* v = model.beam(sc.model_beam(j));
+      const int n = InformativeCells(v, rg.cell_count);
+      sc.values[j] = v;
+      sc.cells[j] = n;
+      std::vector<double>& p = sc.prefix[j];
+      p.assign(static_cast<size_t>(std::max(n, 1)) + 1, 0.0);  // an empty beam is one cell of 0
+      double acc = 0.0;
+      for (int k = 0; k < n; ++k) p[k + 1] = (acc += v[k]);
+      std::vector<double>& q = sc.padded[j];
+      q.assign(static_cast<size_t>(std::max(n, 1)) + 3, 0.0);
+      std::copy(v, v + n, q.begin() + 1);
+      sc.beam[j] = {sc.lo_edge[j], sc.hi_edge[j], p.data(), q.data(), std::max(n, 1), static_cast<double>(std::max(n, 1))};
+    }
+  });
+
+  const double dx = out.cell_m;
+  const double h = 0.5 * dx;
+  const double r0 = rg.first_range_m, dr = rg.cell_m, inv_dr = 1.0 / rg.cell_m;
+  const double hu = h * inv_dr;  // half the cell, in radial cells
+  // Beyond rho1 a cell's footprint spans at most its own beam slot and the two beside it.
+  const double sin_inc = std::sin(std::min(sc.inc, 0.5 * M_PI));
+  const double rho1 = count > 1 ? h / sin_inc : 0.0;
+  std::vector<double> reach(count);
+  double reach_max = 0.0;
+  for (int j = 0; j < count; ++j) {
+    reach[j] = sc.cells[j] > 0 ? r0 + sc.cells[j] * dr + h : 0.0;  // cell centres past it see 0
+    reach_max = std::max(reach_max, reach[j]);
+  }
+  if (reach_max <= 0.0) {
+    std::fill(out.values.begin(), out.values.end(), 0.0f);
+    return OkStatus();
+  }
+  // Slots that tile the whole turn (a spinning lidar) have the first and the last
+  // beam as neighbours across the seam at +-pi.
+  const bool wrap = count > 1 && count * sc.inc >= 2.0 * M_PI - 1e-9;
+  auto wrapped = [&](int j) { return j < 0 ? j + count : (j >= count ? j - count : j); };
+  sc.zero_r2.resize(count + 2);
+  for (int s = -1; s <= count; ++s) {
+    double r = 0.0;
+    for (int j = s - 1; j <= s + 1; ++j) {
+      if (wrap) r = std::max(r, reach[wrapped(j)]);
+      else if (j >= 0 && j < count) r = std::max(r, reach[j]);
+    }
+    sc.zero_r2[s + 1] = std::max(rho1 * rho1, r * r);
+  }
+
+  // For cells nearer than rho1: per radial cell k the sum over beams b < j of their
+  // cumulative sums at k (a summed-area table), and the running sum of the beams'
+  // edge-difference vectors (cross(D[j1] - D[j0], p) = sum of their angular weights).
+  // Past the longest beam every cumulative sum is constant: that bounds the table (and
+  // run_cum clamps to it), whatever rho1 is for very fine beams.
+  const int longest = *std::max_element(sc.cells.begin(), sc.cells.end());
+  const int near_cells =
+      std::max(1, std::min(static_cast<int>(std::min(std::ceil((rho1 - r0) * inv_dr + hu), 1e9)) + 2, longest + 2));
+  sc.sat.resize(static_cast<size_t>(near_cells + 1) * (count + 1));
+  for (int k = 0; k <= near_cells; ++k) {
+    double* row = sc.sat.data() + static_cast<size_t>(k) * (count + 1);
+    row[0] = 0.0;
+    for (int j = 0; j < count; ++j) row[j + 1] = row[j] + sc.prefix[j][std::min(k, sc.cells[j])];
+  }
+  sc.edge_sum.resize(count + 1);
+  sc.edge_sum[0] = {0.0, 0.0};
+  for (int j = 0; j < count; ++j)
+    sc.edge_sum[j + 1] = {sc.edge_sum[j].x + sc.lo_edge[j].x - sc.hi_edge[j].x,
+                          sc.edge_sum[j].y + sc.lo_edge[j].y - sc.hi_edge[j].y};
+
+  // The field of view, edge to edge, for clipping rows.
+  const double fov = (count - 1) * sc.inc + 2.0 * sc.half_width;
+  const Vec fov_cw = Dir(-0.5 * fov), fov_ccw = Dir(0.5 * fov);
+  const double clip_margin = dx * M_SQRT2 + 1e-9;  // a cell whose square can touch the edge stays in
+  const double near_r = options_.near_radius_cells * dx;
+  const double near_r2 = near_r * near_r;
+  const bool check_aperture = sc.half_width < 0.5 * sc.inc - 1e-12;
+  const double slot0 = sc.first_centre - 0.5 * sc.inc;
+
+  const double mid = 0.5 * (g.first_angle_rad + g.angleOf(count - 1));
+  const Pose2 T_world_fov = T_world_sensor * Pose2{0.0, 0.0, mid};
+  const Pose2 T_fov_world = T_world_fov.inverse();
+  const Eigen::Matrix2d R = T_fov_world.rotation();
+  const Eigen::Vector2d tr = T_fov_world.translation();
+  const Vec ex{R(0, 0) * dx, R(1, 0) * dx};  // one cell east, in the FOV frame
+  const Vec ey{R(0, 1) * dx, R(1, 1) * dx};  // one cell north
+  const int64_t rows = out.height();
+  const int64_t per = options_.rows_per_task;
+  const int64_t blocks = (rows + per - 1) / per;
+
+  // Candidate cells, a superset of those that can be non-zero:
+  //  (a) near the sensor (rho < max(rho1, near radius)): the disc, clipped to the field of view;
+  //  (b) beyond rho1 a cell of slot s is non-zero only if rho < reach of beam s-1, s or s+1:
+  //      the star polygon over slots -1..count with slot s out to R_s = that reach + dx
+  //      (vertices pushed out by 1/cos(inc/2) so each chord lies outside its arc),
+  //      scan-converted per row from its edges, bucketed by row block.
+  // Slots too wide for chords, or a polygon that would wrap a full turn, fall back to
+  // the clipped disc of the largest reach.
+  const double near_clip_r = std::max(rho1, near_r) + 2.0 * dx;
+  const bool use_polygon = sc.inc <= 0.2 && (count + 2) * sc.inc < 2.0 * M_PI - 1e-9;
+  const double far_clip_r = reach_max + dx;
+  sc.poly.clear();
+  if (use_polygon) {
+    const double push = 1.0 / std::cos(0.5 * sc.inc);
+    // FOV frame -> patch cell coordinates (cell (min_x + i, min_y + r) has its centre at (i, r)).
+    const Eigen::Matrix2d R_world_fov = T_world_fov.rotation();
+    const Eigen::Vector2d t_world_fov = T_world_fov.translation();
+    auto add = [&](double angle, double radius) {
+      const Eigen::Vector2d w = R_world_fov * Eigen::Vector2d(radius * std::cos(angle), radius * std::sin(angle)) + t_world_fov;
+      sc.poly.push_back({w.x() / dx - 0.5 - out.region.min_x, w.y() / dx - 0.5 - out.region.min_y});
+    };
+    add(0.0, 0.0);
+    for (int s = -1; s <= count; ++s) {
+      const double r = (std::sqrt(sc.zero_r2[s + 1]) + dx) * push;
+      add(slot0 + s * sc.inc, r);
+      add(slot0 + (s + 1) * sc.inc, r);
+    }
+    // Edges by row block (CSR): an edge from a to b crosses rows ceil(min y) .. ceil(max y) - 1.
+    const size_t n = sc.poly.size();
+    auto edge_rows = [&](size_t e, int64_t& r0e, int64_t& r1e) {
+      const Vec& a = sc.poly[e];
+      const Vec& b = sc.poly[(e + 1) % n];
+      const double lo = std::max(std::min(a.y, b.y), -1.0), hi = std::min(std::max(a.y, b.y), rows + 1.0);
+      r0e = std::max<int64_t>(0, static_cast<int64_t>(std::ceil(lo)));
+      r1e = std::min<int64_t>(rows, static_cast<int64_t>(std::ceil(hi)));  // exclusive
+    };
+    sc.block_start.assign(blocks + 1, 0);
+    for (size_t e = 0; e < n; ++e) {
+      int64_t a, b;
+      edge_rows(e, a, b);
+      if (a >= b) continue;
+      for (int64_t k = a / per; k <= (b - 1) / per; ++k) ++sc.block_start[k + 1];
+    }
+    for (int64_t k = 0; k < blocks; ++k) sc.block_start[k + 1] += sc.block_start[k];
+    sc.block_edges.resize(sc.block_start[blocks]);
+    std::vector<int> fill(sc.block_start.begin(), sc.block_start.end() - 1);
+    for (size_t e = 0; e < n; ++e) {
+      int64_t a, b;
+      edge_rows(e, a, b);
+      if (a >= b) continue;
+      for (int64_t k = a / per; k <= (b - 1) / per; ++k) sc.block_edges[fill[k]++] = static_cast<int>(e);
+    }
+  }
+
+  // Value of the model at a point (point sampling, for the supersampled near cells).
+  auto point_value_of = [&](int j, double theta, double rho) -> double {
+    if (check_aperture && std::abs(theta - (sc.first_centre + j * sc.inc)) > sc.half_width + 1e-12) return 0.0;
+    const double v = (rho - r0) * inv_dr;
+    int i = static_cast<int>(v);
+    if (static_cast<double>(i) == v) --i;  // cell i covers ]i, i+1]
+    if (i < 0 || i >= sc.cells[j]) return 0.0;
+    return sc.values[j][i];
+  };
+  auto point_value = [&](double x, double y) -> double {
+    const double rho = std::sqrt(x * x + y * y);
+    if (rho <= r0) return 0.0;
+    const double theta = FastAtan2(y, x);
+    const double f = (theta - slot0) / sc.inc;
+    if (!(f >= 0.0) || f > count) return 0.0;
+    const int j = static_cast<int>(f);
+    if (j == count && !wrap) return 0.0;
+    if (j == count) return point_value_of(0, theta - 2.0 * M_PI, rho);
+    return point_value_of(j, theta, rho);
+  };
+  // A near cell: an m x m lattice, m large enough for eq. 21 (m^2 ~ Cartesian / polar
+  // cell area) and for a lattice step below one beam footprint and one radial cell at
+  // the cell's nearest point.
+  auto near_value = [&](double px, double py, double rho) -> float {
+    const double rho_min = std::max(rho - h * M_SQRT2, 0.5 * h);
+    const double want = std::max({std::sqrt(dx * dx / (std::max(rho, h) * dr * sc.inc)),
+                                  dx / (rho_min * 2.0 * sc.half_width), dx / dr});
+    const int m = static_cast<int>(std::clamp(std::ceil(want), 1.0, static_cast<double>(options_.max_samples_per_axis)));
+    double sum = 0.0;
+    for (int a = 0; a < m; ++a) {
+      const double fy = (a + 0.5) / m - 0.5;
+      for (int b = 0; b < m; ++b) {
+        const double fx = (b + 0.5) / m - 0.5;
+        sum += point_value(px + fx * ex.x + fy * ey.x, py + fx * ex.y + fy * ey.y);
+      }
+    }
+    return static_cast<float>(sum / (m * m));
+  };
+  // Integral of beam j's model over radial cells [u - hu, u + hu]: the cumulative sum is
+  // piecewise linear, so this is exact for a piecewise-constant model. Branch-free (the
+  // clamps are min/max): which side of a cell boundary a cell falls is not predictable.
+  auto box = [&](const Scan::Beam& b, double u) -> double {
+    const double n = b.cells;
+    auto cum = [&](double x) -> double {
+      x = std::min(std::max(x, 0.0), n);
+      const int k = std::min(static_cast<int>(x), b.cells - 1);
+      return b.prefix[k] + (x - k) * (b.prefix[k + 1] - b.prefix[k]);
+    };
+    return cum(u + hu) - cum(u - hu);
+  };
+  // Angular weight (times dx) of beam j for the cell at p, and that times its radial box.
+  auto beam_weight = [&](const Scan::Beam& b, double px, double py) -> double {
+    return std::min(h, Cross(b.lo, px, py)) + std::min(h, -Cross(b.hi, px, py));
+  };
+  // The same integral when the box is at most one radial cell wide (grid cells no
+  // larger than radial cells, the usual case): two cells, read straight from the values.
+  auto box_narrow = [&](const Scan::Beam& b, double u) -> double {
+    const double lo = std::min(std::max(u - hu, -1.0), b.last);
+    const int k = static_cast<int>(lo + 1.0) - 1;  // floor(lo), in -1..cells
+    const double split = k + 1.0, hi = u + hu;
+    return (std::min(split, hi) - lo) * b.padded[k + 1] + std::max(0.0, hi - split) * b.padded[k + 2];
+  };
+  const bool narrow = hu <= 0.5;
+  auto beam_term = [&](int j, double px, double py, double u) -> double {
+    const Scan::Beam& b = sc.beam[j];
+    return std::max(0.0, beam_weight(b, px, py)) * (narrow ? box_narrow(b, u) : box(b, u));
+  };
+  // Sum over beams [j0, j1) of their cumulative sums at radial position x (x < near_cells).
+  const size_t stride = static_cast<size_t>(count) + 1;
+  auto run_cum = [&](int j0, int j1, double x) -> double {
+    if (x <= 0.0) return 0.0;
+    x = std::min(x, near_cells - 1.0);
+    const int k = static_cast<int>(x);
+    const double* a = sc.sat.data() + k * stride;
+    const double* b = a + stride;
+    const double lo = a[j1] - a[j0];
+    return lo + (x - k) * ((b[j1] - b[j0]) - lo);
+  };
+  const double scale = 1.0 / (dx * 2.0 * hu);  // 1/dx for the angular weight, 1/(2 hu) for the box
+
+  // Beams either side of its slot that a cell at rho < rho1 can reach (one more for rounding).
+  auto near_k = [&](double rho) { return static_cast<int>(std::min<double>(count, h / (rho * sin_inc) + 2.0)); };
+  auto slot_of = [&](double px, double py) -> int {
+    const double f = std::floor((FastAtan2(py, px) - slot0) / sc.inc);
+    return static_cast<int>(std::clamp(f, -1.0, static_cast<double>(count)));
+  };
+
+  using Range = std::array<int64_t, 2>;  // [begin, end) cell indices of a row
+  const int64_t w = out.width();
+  const double wd = static_cast<double>(w);
+  auto to_index = [&](double t) { return static_cast<int64_t>(std::floor(std::clamp(t, -2.0, wd + 2.0))); };
+  // Cells of a row (first centre p0, FOV frame) within `radius` and the field of view.
+  auto clip_disc = [&](double p0x, double p0y, double radius, std::vector<Range>& ranges) {
+    const double a = dx * dx, b = p0x * ex.x + p0y * ex.y, c = p0x * p0x + p0y * p0y - radius * radius;
+    const double disc = b * b - a * c;
+    if (disc <= 0.0) return;
+    const double tc = -b / a, half = std::sqrt(disc) / a;
+    Span keep{tc - half, tc + half};
+    Span gap{kInf, -kInf};
+    if (fov <= M_PI) {
+      keep = Intersect(keep, Above(Cross(fov_cw, p0x, p0y), Cross(fov_cw, ex.x, ex.y), -clip_margin));
+      keep = Intersect(keep, Above(-Cross(fov_ccw, p0x, p0y), -Cross(fov_ccw, ex.x, ex.y), -clip_margin));
+    } else {  // the gap behind the sensor is the convex part
+      gap = Intersect(Above(Cross(fov_ccw, p0x, p0y), Cross(fov_ccw, ex.x, ex.y), clip_margin),
+                      Above(-Cross(fov_cw, p0x, p0y), -Cross(fov_cw, ex.x, ex.y), clip_margin));
+    }
+    if (keep.empty()) return;
+    Range r{std::max<int64_t>(0, to_index(keep.lo)), std::min<int64_t>(w, to_index(keep.hi) + 2)};
+    if (!gap.empty()) {  // drop only cells strictly inside the gap
+      const int64_t g0 = to_index(gap.lo + 1.0) + 1, g1 = to_index(gap.hi - 1.0) + 1;
+      if (g0 < g1) {
+        ranges.push_back({std::max(g1, r[0]), r[1]});
+        r[1] = std::min(g0, r[1]);
+      }
+    }
+    ranges.push_back(r);
+  };
+
+  // One row: collect the candidate ranges, then walk the beams across them.
+  auto do_row = [&](int64_t r, std::vector<Range>& ranges, std::vector<double>& xs) {
+    float* row = out.values.data() + r * w;
+    const Eigen::Vector2d c0 = R * Eigen::Vector2d((out.region.min_x + 0.5) * dx, (out.region.min_y + r + 0.5) * dx) + tr;
+    const double p0x = c0.x(), p0y = c0.y();
+    ranges.clear();
+    clip_disc(p0x, p0y, near_clip_r, ranges);
+    if (use_polygon) {
+      xs.clear();
+      const size_t n = sc.poly.size();
+      const double y = static_cast<double>(r);
+      for (int k = sc.block_start[r / per]; k < sc.block_start[r / per + 1]; ++k) {
+        const Vec& a = sc.poly[sc.block_edges[k]];
+        const Vec& b = sc.poly[(sc.block_edges[k] + 1) % n];
+        if ((a.y <= y && y < b.y) || (b.y <= y && y < a.y)) xs.push_back(a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y));
+      }
+      std::sort(xs.begin(), xs.end());
+      for (size_t k = 0; k + 1 < xs.size(); k += 2) {
+        const Range rg{std::max<int64_t>(0, to_index(xs[k])), std::min<int64_t>(w, to_index(xs[k + 1]) + 2)};
+        if (rg[0] < rg[1]) ranges.push_back(rg);
+      }
+    } else {
+      clip_disc(p0x, p0y, far_clip_r, ranges);
+    }
+    std::sort(ranges.begin(), ranges.end());
+    // The row crosses the ray behind the sensor (angle +-pi) at most once; the
+    // incremental walk resynchronises there.
+    int64_t seam = -1;
+    if (ex.y != 0.0) {
+      const double t = -p0y / ex.y;
+      if (p0x + t * ex.x < 0.0 && t > -1.0 && t < wd) seam = static_cast<int64_t>(std::floor(t)) + 1;
+    }
+    int64_t done = 0;  // cells [0, done) are written
+    for (const Range& range : ranges) {
+      const int64_t begin = std::max(range[0], done);
+      if (begin >= range[1]) continue;
+      std::fill(row + done, row + begin, 0.0f);
+      done = range[1];
+      bool resync = true;
+      int s = -1;
+      for (int64_t i = begin; i < range[1]; ++i) {
+        const double di = static_cast<double>(i);
+        const double px = p0x + di * ex.x, py = p0y + di * ex.y;
+        const double r2 = px * px + py * py;
+        if (r2 < near_r2) {
+          row[i] = near_value(px, py, std::sqrt(r2));
+          resync = true;
+          continue;
+        }
+        if (resync || i == seam) {
+          s = slot_of(px, py);
+          resync = false;
+        }
+        // Usually at most one slot per cell: one branch-free step, then loops that rarely run.
+        s += (s < count && Cross(sc.slot[s + 1], px, py) >= 0.0) ? 1 : 0;
+        while (s < count && Cross(sc.slot[s + 1], px, py) >= 0.0) ++s;
+        while (s >= 0 && Cross(sc.slot[s], px, py) < 0.0) --s;
+        if (r2 >= sc.zero_r2[s + 1]) {
+          row[i] = 0.0f;
+          continue;
+        }
+        const double rho = std::sqrt(r2);
+        const double u = (rho - r0) * inv_dr;
+        double sum = 0.0;
+        if (rho >= rho1) {
+          // The cell's own beam, and a neighbour only when the cell is within dx/2 of the
+          // slot boundary on that side (beyond rho1 no other beam can reach the cell).
+          if (wrap) {
+            const int c = wrapped(s);
+            sum = beam_term(c, px, py, u) + beam_term(wrapped(c - 1), px, py, u) + beam_term(wrapped(c + 1), px, py, u);
+          } else {
+            if (s >= 0 && s < count) sum += beam_term(s, px, py, u);
+            if (s >= 1 && Cross(sc.slot[s], px, py) < h) sum += beam_term(s - 1, px, py, u);
+            if (s + 1 < count && -Cross(sc.slot[s + 1], px, py) < h) sum += beam_term(s + 1, px, py, u);
+          }
+        } else if (wrap && (s - near_k(rho) < 0 || s + near_k(rho) >= count)) {
+          // Near the sensor, across the seam of a full turn: beam by beam.
+          const int k = std::min(near_k(rho), (count - 1) / 2);
+          for (int j = s - k; j <= s + k; ++j) sum += beam_term(wrapped(j), px, py, u);
+        } else {  // near the sensor a cell spans many beams: two partial ones and a run between
+          const int k = near_k(rho);
+          int ja = std::max(0, s - k), jb = std::min(count - 1, s + k);
+          while (ja <= jb && beam_weight(sc.beam[ja], px, py) <= 0.0) ++ja;
+          while (jb > ja && beam_weight(sc.beam[jb], px, py) <= 0.0) --jb;
+          if (ja <= jb) sum += beam_term(ja, px, py, u);
+          if (jb > ja) sum += beam_term(jb, px, py, u);
+          if (jb > ja + 1) {
+            // Whole beams: their weights sum to cross(D[jb] - D[ja+1], p); their mean box
+            // comes from the summed-area table.
+            const Vec d{sc.edge_sum[jb].x - sc.edge_sum[ja + 1].x, sc.edge_sum[jb].y - sc.edge_sum[ja + 1].y};
+            const double w_run = Cross(d, px, py);
+            const double boxes = run_cum(ja + 1, jb, u + hu) - run_cum(ja + 1, jb, u - hu);
+            sum += w_run * boxes / (jb - ja - 1);
+          }
+        }
+        row[i] = static_cast<float>(sum * scale);
+      }
+    }
+    std::fill(row + done, row + w, 0.0f);
+  };
+
+  pool_->run(blocks, [&](int64_t task) {
+    std::vector<Range> ranges;
+    std::vector<double> xs;
+    ranges.reserve(16);
+    xs.reserve(64);
+    const int64_t end = std::min(rows, (task + 1) * per);
+    for (int64_t r = task * per; r < end; ++r) do_row(r, ranges, xs);
+  });
+  return OkStatus();
+}
+
+}  // namespace tessera

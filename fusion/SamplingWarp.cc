@@ -17,8 +17,10 @@ CellBounds ModelFootprint(const PolarModel& model, const Pose2& T_world_sensor, 
   const double a1 = g.angleOf(g.beam_count - 1) + 0.5 * g.beam_aperture_rad * (g.angle_increment_rad >= 0 ? 1 : -1);
   const double lo = std::min(a0, a1), hi = std::max(a0, a1);
   std::vector<double> angles = {lo, hi};
+  // World axis directions, expressed in the sensor frame: where the arc reaches
+  // furthest in x or y.
   for (int k = -8; k <= 8; ++k) {
-    const double a = k * M_PI / 2;
+    const double a = k * M_PI / 2 - T_world_sensor.yaw_rad;
     if (a > lo && a < hi) angles.push_back(a);
   }
   double min_x = T_world_sensor.x_m, max_x = min_x, min_y = T_world_sensor.y_m, max_y = min_y;

@@ -3,6 +3,8 @@
 #include <string>
 
 #include "fusion/ExactOverlayWarp.h"
+#include "fusion/CpuWarp.h"
+#include "fusion/GlWarp.h"
 #include "fusion/LineWarp.h"
 #include "fusion/SamplingWarp.h"
 
@@ -38,11 +40,14 @@ Expected<std::unique_ptr<WarpBackend>> MakeWarpBackend(WarpBackendKind kind) {
     case WarpBackendKind::kExact: return std::unique_ptr<WarpBackend>(std::make_unique<ExactOverlayWarp>());
     case WarpBackendKind::kSampling: return std::unique_ptr<WarpBackend>(std::make_unique<SamplingWarp>());
     case WarpBackendKind::kLine: return std::unique_ptr<WarpBackend>(std::make_unique<LineWarp>());
-    case WarpBackendKind::kCpu:
-    case WarpBackendKind::kGl:
-      // TODO(integration): wire in CpuWarp (fusion/CpuWarp.h) and GlWarp (fusion/GlWarp.h,
-      // which must return kEnvironment itself when no EGL device is found).
-      return MakeError(ErrorKind::kEnvironment, "warp backend '" + std::string(ToString(kind)) + "': backend not built yet");
+    case WarpBackendKind::kCpu: return std::unique_ptr<WarpBackend>(std::make_unique<CpuWarp>());
+    case WarpBackendKind::kGl: {
+      // Its own EGL context (hardware device first, llvmpipe otherwise); kEnvironment
+      // when there is no EGL device at all, which the suite reports as a skip.
+      auto gl = GlWarp::Create(EglContextOptions{});
+      if (!gl) return gl.error();
+      return std::unique_ptr<WarpBackend>(std::move(*gl));
+    }
   }
   return MakeError(ErrorKind::kInvalidArgument, "unknown warp backend kind");
 }

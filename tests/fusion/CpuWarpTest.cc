@@ -1,1 +1,272 @@
-// placeholder: work in progress
+#include "fusion/CpuWarp.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "fusion/ExactOverlayWarp.h"
+#include "fusion/SamplingWarp.h"
+#include "tests/fusion/SyntheticScan.h"
+
+namespace tessera {
+namespace {
+
+using testing::Compare;
+using testing::Diff;
+using testing::Patch;
+using testing::SyntheticScan;
+
+CpuWarp OneThread() {
+  CpuWarpOptions o;
+  o.thread_count = 1;
+  return CpuWarp(o);
+}
+
+// One beam along the sensor's x axis with a 90° footprint (±45°), radial cells of
+// `radial_cell_m`, values given per radial cell.
+PolarModel Wedge(std::vector<float> values, double radial_cell_m) {
+  PolarModel m({0.0, 0.0, 1, M_PI / 2}, {0.0, radial_cell_m, static_cast<int>(values.size())});
+  for (size_t i = 0; i < values.size(); ++i) m.at(0, static_cast<int>(i)) = values[i];
+  return m;
+}
+
+TEST(CpuWarp, CellsInsideOneUniformRegionGetItsValue) {
+  CpuWarp warp = OneThread();
+  GridPatch p = Patch(-10, -10, 10, 10, 0.5);
+  ASSERT_TRUE(warp.warp(Wedge(std::vector<float>(10, 2.0f), 10.0 / 10), Pose2{}, p).ok());
+  // Angular weights sum to exactly dx and the radial box of a uniform beam is exact,
+  // so only float rounding remains.
+  EXPECT_FLOAT_EQ(p.at(6, 0), 2.0f);    // [3, 3.5] x [0, 0.5]
+  EXPECT_FLOAT_EQ(p.at(6, -1), 2.0f);   // mirrored below the axis
+  EXPECT_FLOAT_EQ(p.at(-6, 0), 0.0f);   // behind the sensor: exactly 0
+  EXPECT_FLOAT_EQ(p.at(1, 8), 0.0f);    // outside the ±45° footprint: exactly 0
+  EXPECT_FLOAT_EQ(p.at(-10, -10), 0.0f);
+}
+
+TEST(CpuWarp, CellAcrossARadialBoundaryGetsTheBoxAverage) {
+  // Sensor at (0.5, 0.5), 1 m cells, 1 m radial cells with values 0, 0, 1, 3. World
+  // cell (3, 0) is [3, 4] x [0, 1]: centred at rho = 3 on the beam axis, so its radial
+  // box [2.5, 3.5] takes half of radial cells 2 and 3: (1 + 3) / 2 = 2 (the tent of
+  // eq. 24-25). The exact overlay bends with the arc rho = 3: the part inside is
+  // ∫_{-1/2}^{1/2} (sqrt(9 - y²) - 5/2) dy = 0.48605, i.e. 0.48605 + 0.51395 * 3 = 2.0279:
+  // the box is within 0.03 of it (the sagitta of one arc across one cell).
+  CpuWarp warp = OneThread();
+  GridPatch p = Patch(0, -4, 6, 5, 1.0);
+  ASSERT_TRUE(warp.warp(Wedge({0.0f, 0.0f, 1.0f, 3.0f}, 1.0), Pose2{0.5, 0.5, 0.0}, p).ok());
+  EXPECT_NEAR(p.at(3, 0), 2.0f, 1e-6);
+  EXPECT_NEAR(p.at(3, 0), 2.0279f, 0.03);
+}
+
+TEST(CpuWarp, CellOnABeamBoundaryTakesHalfOfEach) {
+  // Two beams of 90° each: beam 0 covers [-90°, 0°] with 4, beam 1 [0°, 90°] with 8.
+  // A cell centred on the x axis is cut in two equal halves by the boundary ray.
+  PolarModel m({-M_PI / 4, M_PI / 2, 2, M_PI / 2}, {0.0, 1.0, 10});
+  for (int i = 0; i < 10; ++i) m.at(0, i) = 4.0f, m.at(1, i) = 8.0f;
+  CpuWarp warp = OneThread();
+  GridPatch p = Patch(-10, -10, 10, 10, 0.5);
+  ASSERT_TRUE(warp.warp(m, Pose2{0.0, 0.25, 0.0}, p).ok());  // cell (8, 0): centre (4.25, 0) in the sensor frame
+  EXPECT_NEAR(p.at(8, 0), 6.0f, 1e-5);
+  EXPECT_NEAR(p.at(8, 2), 8.0f, 1e-5);   // wholly in beam 1
+  EXPECT_NEAR(p.at(8, -2), 4.0f, 1e-5);  // wholly in beam 0
+}
+
+TEST(CpuWarp, CellOnTheFieldOfViewEdgeTakesItsInsideFraction) {
+  // The ±45° wedge's edge y = x passes through the centre of cell [3, 3.5] x [3, 3.5]
+  // (diagonally): half of its area is inside. The angular weight measures the
+  // perpendicular distance to the edge, which is exact for this symmetric cut.
+  CpuWarp warp = OneThread();
+  GridPatch p = Patch(0, 0, 20, 20, 0.5);
+  ASSERT_TRUE(warp.warp(Wedge(std::vector<float>(20, 4.0f), 1.0), Pose2{-0.25, -0.25, 0.0}, p).ok());
+  EXPECT_NEAR(p.at(7, 7), 2.0f, 1e-5);
+}
+
+TEST(CpuWarp, FollowsTheSensorPose) {
+  // Sensor at (10, 5) looking north.
+  CpuWarp warp = OneThread();
+  GridPatch p = Patch(0, 0, 60, 60, 0.5);
+  ASSERT_TRUE(warp.warp(Wedge(std::vector<float>(10, -1.5f), 1.0), Pose2{10.0, 5.0, M_PI / 2}, p).ok());
+  EXPECT_FLOAT_EQ(p.at(20, 16), -1.5f);  // (10.25, 8.25): 3.25 m ahead
+  EXPECT_FLOAT_EQ(p.at(26, 10), 0.0f);   // beside the sensor, outside ±45°
+  EXPECT_FLOAT_EQ(p.at(20, 6), 0.0f);    // behind
+}
+
+TEST(CpuWarp, ReversedBeamOrderIsTheSameModel) {
+  // The same scan listed clockwise (negative increment) must land identically.
+  const PolarModel ccw = SyntheticScan();
+  const BeamGeometry& g = ccw.beams();
+  PolarModel cw({g.angleOf(g.beam_count - 1), -g.angle_increment_rad, g.beam_count, g.beam_aperture_rad}, ccw.radial());
+  for (int b = 0; b < g.beam_count; ++b)
+    for (int i = 0; i < ccw.radial().cell_count; ++i) cw.at(b, i) = ccw.at(g.beam_count - 1 - b, i);
+  CpuWarp warp = OneThread();
+  const Pose2 pose{1.0, -2.0, 0.3};
+  GridPatch a, b;
+  a.reset(ModelFootprint(ccw, pose, 0.05), 0.05);
+  b.reset(a.region, 0.05);
+  ASSERT_TRUE(warp.warp(ccw, pose, a).ok());
+  ASSERT_TRUE(warp.warp(cw, pose, b).ok());
+  EXPECT_LT(Compare(a, b).max, 1e-4);  // the beam angles differ only by rounding
+}
+
+// The real test: a 361-beam scan at a pose with a non-axis yaw and negative
+// coordinates, against the exact overlay and against adaptive sampling.
+TEST(CpuWarp, SyntheticScanMatchesTheExactOverlay) {
+  const PolarModel m = SyntheticScan();
+  const Pose2 pose{-12.34, -4.71, 0.7};
+  // 20 m x 20 m centred on the sensor: the whole room.
+  const int64_t cx = static_cast<int64_t>(std::floor(pose.x_m / 0.05)), cy = static_cast<int64_t>(std::floor(pose.y_m / 0.05));
+  GridPatch cpu = Patch(cx - 200, cy - 200, cx + 200, cy + 200, 0.05), exact = cpu, sampling = cpu;
+  CpuWarp warp;
+  ASSERT_TRUE(warp.warp(m, pose, cpu).ok());
+  ASSERT_TRUE(ExactOverlayWarp().warp(m, pose, exact).ok());
+  ASSERT_TRUE(SamplingWarp().warp(m, pose, sampling).ok());
+  // Targets of the issue (Table I reports 0.15 / 18 for the GPU): mean <= 0.05 and
+  // max <= 5 over the 400 x 400 cells. Measured here: mean 0.002,
+  // max 2.0 (sampling: 0.031 and 15.3): the box filter reproduces area fractions except
+  // for the curvature of arcs and beam edges inside one cell.
+  const Diff to_exact = Compare(cpu, exact);
+  EXPECT_LE(to_exact.mean, 0.05);
+  EXPECT_LE(to_exact.max, 5.0);
+  // Sampling point-samples cells beyond ~6 m, so at hit cells it is off the exact
+  // value by up to |l_occ - l_emp|; only its mean is comparable (measured 0.032).
+  EXPECT_LE(Compare(cpu, sampling).mean, 0.05);
+  // Outside the field of view (behind the sensor) every cell is exactly 0.
+  const Eigen::Vector2d behind = pose * Eigen::Vector2d(-3.0, 0.4);
+  EXPECT_EQ(cpu.at(static_cast<int64_t>(std::floor(behind.x() / 0.05)), static_cast<int64_t>(std::floor(behind.y() / 0.05))),
+            0.0f);
+}
+
+TEST(CpuWarp, NearTheSensorCellsAverageTheBeamsTheyCover) {
+  // Within a few cells of the sensor a cell spans tens of beams (minification): the
+  // value must still be the area average. Compared with the exact overlay on the cells
+  // within 3 m (where rho < dx / sin(0.5°) and the summed-area path runs).
+  const PolarModel m = SyntheticScan();
+  const Pose2 pose{0.61, -0.37, -2.2};
+  GridPatch cpu, exact;
+  const int64_t cx = static_cast<int64_t>(std::floor(pose.x_m / 0.05)), cy = static_cast<int64_t>(std::floor(pose.y_m / 0.05));
+  cpu.reset({cx - 60, cy - 60, cx + 60, cy + 60}, 0.05);
+  exact.reset(cpu.region, 0.05);
+  ASSERT_TRUE(OneThread().warp(m, pose, cpu).ok());
+  ASSERT_TRUE(ExactOverlayWarp().warp(m, pose, exact).ok());
+  const Diff d = Compare(cpu, exact);
+  // Near cells mostly see l_emp of every beam; the error is at the field-of-view edges
+  // through the sensor and at the few supersampled cells (16 x 16 lattice: a straight
+  // edge misclassifies at most one lattice row, 1/16 of |l_emp|, and the polar-
+  // rectangle approximation of a cell a few cells away). Measured: mean 0.004, max 0.8.
+  EXPECT_LE(d.mean, 0.05);
+  EXPECT_LE(d.max, 1.0);
+}
+
+TEST(CpuWarp, SamePoseGivesTheSameBits) {
+  const PolarModel m = SyntheticScan();
+  const Pose2 pose{3.3, -7.1, 2.9};
+  GridPatch a, b;
+  a.reset(ModelFootprint(m, pose, 0.05), 0.05);
+  b.reset(a.region, 0.05);
+  CpuWarp warp;
+  ASSERT_TRUE(warp.warp(m, pose, a).ok());
+  ASSERT_TRUE(warp.warp(m, pose, b).ok());
+  EXPECT_EQ(a.values, b.values);
+}
+
+TEST(CpuWarp, ThreadCountDoesNotChangeTheResult) {
+  const PolarModel m = SyntheticScan();
+  const Pose2 pose{-0.8, 2.2, -1.1};
+  GridPatch one, four;
+  one.reset(ModelFootprint(m, pose, 0.05), 0.05);
+  four.reset(one.region, 0.05);
+  CpuWarpOptions o;
+  o.thread_count = 4;
+  o.rows_per_task = 3;  // many small tasks, interleaved between the threads
+  CpuWarp threaded(o);
+  EXPECT_EQ(threaded.threadCount(), 4);
+  ASSERT_TRUE(OneThread().warp(m, pose, one).ok());
+  ASSERT_TRUE(threaded.warp(m, pose, four).ok());
+  EXPECT_EQ(one.values, four.values);
+}
+
+TEST(CpuWarp, OverwritesWhatThePatchHeld) {
+  const PolarModel m = SyntheticScan();
+  GridPatch p;
+  p.reset(ModelFootprint(m, Pose2{}, 0.05), 0.05);
+  GridPatch fresh = p;
+  std::fill(p.values.begin(), p.values.end(), 123.0f);
+  CpuWarp warp = OneThread();
+  ASSERT_TRUE(warp.warp(m, Pose2{}, p).ok());
+  ASSERT_TRUE(warp.warp(m, Pose2{}, fresh).ok());
+  EXPECT_EQ(p.values, fresh.values);
+}
+
+TEST(CpuWarp, GapsBetweenNarrowBeamsStayEmpty) {
+  // Four beams 20° apart, each 5° wide: cells between beams get 0 (or the fraction of
+  // a beam edge crossing them), cells on a beam axis the beam's value.
+  PolarModel m({-0.5236, 0.3491, 4, 0.0873}, {0.0, 0.1, 100});
+  for (int b = 0; b < 4; ++b)
+    for (int i = 0; i < 100; ++i) m.at(b, i) = 1.0f;
+  CpuWarp warp = OneThread();
+  GridPatch p = Patch(0, -80, 100, 80, 0.1);
+  ASSERT_TRUE(warp.warp(m, Pose2{}, p).ok());
+  GridPatch exact = p;
+  ASSERT_TRUE(ExactOverlayWarp().warp(m, Pose2{}, exact).ok());
+  // At 8 m a 5° beam is 70 cm wide (7 cells) and the gaps 2.1 m.
+  const double a = -0.5236 + 0.3491;  // beam 1
+  EXPECT_FLOAT_EQ(p.at(static_cast<int64_t>(8 * std::cos(a) / 0.1), static_cast<int64_t>(std::floor(8 * std::sin(a) / 0.1))), 1.0f);
+  const double gap = a + 0.3491 / 2;
+  EXPECT_FLOAT_EQ(p.at(static_cast<int64_t>(8 * std::cos(gap) / 0.1), static_cast<int64_t>(std::floor(8 * std::sin(gap) / 0.1))), 0.0f);
+  const Diff d = Compare(p, exact);
+  // Area fraction vs the overlay's polygons: edges of a 5° beam are straight enough
+  // within a 10 cm cell; the largest difference is at the sensor's own cells, where a
+  // 16 x 16 lattice resolves a 5° beam to about 1/16 of the cell. Measured: mean 0.0007,
+  // max 0.054.
+  EXPECT_LE(d.mean, 0.01);
+  EXPECT_LE(d.max, 0.1);
+}
+
+TEST(CpuWarp, FullTurnScannerWrapsAround) {
+  // 360 beams of 1° (a spinning 2D lidar) in a uniform disc of 5 m: every cell within
+  // the disc gets the value, including across the ±180° seam behind the sensor.
+  PolarModel m({-M_PI, M_PI / 180, 360, M_PI / 180}, {0.0, 0.05, 100});
+  for (int b = 0; b < 360; ++b)
+    for (int i = 0; i < 100; ++i) m.at(b, i) = -2.0f;
+  CpuWarp warp = OneThread();
+  const Pose2 pose{0.3, 0.2, 0.4};
+  GridPatch p;
+  p.reset(ModelFootprint(m, pose, 0.05), 0.05);
+  ASSERT_TRUE(warp.warp(m, pose, p).ok());
+  double worst = 0.0;
+  for (int64_t iy = p.region.min_y; iy < p.region.max_y; ++iy)
+    for (int64_t ix = p.region.min_x; ix < p.region.max_x; ++ix) {
+      const double dx = (ix + 0.5) * 0.05 - pose.x_m, dy = (iy + 0.5) * 0.05 - pose.y_m;
+      const double rho = std::hypot(dx, dy);
+      if (rho > 0.15 && rho < 4.9) worst = std::max(worst, std::abs(p.at(ix, iy) + 2.0));
+      if (rho > 5.1) {
+        ASSERT_EQ(p.at(ix, iy), 0.0f);
+      }
+    }
+  // Inside, the angular weights of a full turn sum to dx (1e-5: rounding); the first
+  // and last beams meet at the seam, whose cells the walk covers from both sides.
+  EXPECT_LT(worst, 1e-4);
+}
+
+TEST(CpuWarp, RejectsBadInput) {
+  CpuWarpOptions o;
+  o.thread_count = -1;
+  CpuWarp bad(o);
+  GridPatch p = Patch(0, 0, 4, 4, 1.0);
+  const PolarModel m = Wedge({1.0f}, 1.0);
+  auto s = bad.warp(m, Pose2{}, p);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.error().kind, ErrorKind::kInvalidArgument);
+  CpuWarp warp = OneThread();
+  p.values.resize(3);
+  s = warp.warp(m, Pose2{}, p);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.error().kind, ErrorKind::kInconsistent);
+  p = Patch(0, 0, 4, 4, 1.0);
+  s = warp.warp(m, Pose2{std::nan(""), 0.0, 0.0}, p);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.error().kind, ErrorKind::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace tessera

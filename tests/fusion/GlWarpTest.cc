@@ -1,1 +1,311 @@
-// placeholder: work in progress
+#include "fusion/GlWarp.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <string>
+
+#include "fusion/EglContext.h"
+#include "fusion/ExactOverlayWarp.h"
+#include "fusion/SamplingWarp.h"
+#include "tests/fusion/SyntheticScan.h"
+
+namespace tessera {
+namespace {
+
+using testing::Compare;
+using testing::Diff;
+using testing::Patch;
+using testing::SyntheticScan;
+
+// One context for the suite (creating one costs about 100 ms on llvmpipe). A machine
+// without any EGL device skips every test with the reason; it never passes silently.
+class GlWarpTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    auto ctx = EglContext::Create({});
+    if (ctx) {
+      context_ = std::move(*ctx).release();
+    } else {
+      skip_reason_ = new std::string(ctx.error().ToString());
+    }
+  }
+  static void TearDownTestSuite() {
+    delete context_;
+    context_ = nullptr;
+    delete skip_reason_;
+    skip_reason_ = nullptr;
+  }
+  void SetUp() override {
+    if (context_ == nullptr) GTEST_SKIP() << "no EGL device for a headless GL context: " << *skip_reason_;
+  }
+  std::unique_ptr<GlWarp> Make(GlFilter filter, int max_tile_cells = 4096, float max_anisotropy = 16.0f) {
+    GlWarpOptions o;
+    o.filter = filter;
+    o.max_tile_cells = max_tile_cells;
+    o.max_anisotropy = max_anisotropy;
+    auto w = GlWarp::Create(*context_, o);
+    EXPECT_TRUE(w.ok()) << (w.ok() ? "" : w.error().ToString());
+    return w.ok() ? std::move(*w) : nullptr;
+  }
+  static EglContext* context_;
+  static std::string* skip_reason_;
+};
+EglContext* GlWarpTest::context_ = nullptr;
+std::string* GlWarpTest::skip_reason_ = nullptr;
+
+// One beam along the sensor's x axis with a 90° footprint, uniform value v.
+PolarModel Wedge(float v, double range_m, double radial_cell_m) {
+  const int n = static_cast<int>(std::lround(range_m / radial_cell_m));
+  PolarModel m({0.0, 0.0, 1, M_PI / 2}, {0.0, radial_cell_m, n});
+  for (int i = 0; i < n; ++i) m.at(0, i) = v;
+  return m;
+}
+
+TEST_F(GlWarpTest, ContextReportsItsRenderer) {
+  const EglDeviceInfo& info = context_->info();
+  EXPECT_FALSE(info.gl_renderer.empty());
+  EXPECT_FALSE(info.gl_version.empty());
+  EXPECT_NE(context_->description().find(info.gl_renderer), std::string::npos);
+  RecordProperty("gl_device", context_->description());
+  std::printf("GL: %s\n", context_->description().c_str());
+  // Where the hardware-first choice fell back to software, asking for software only
+  // must find the same renderer (here: llvmpipe).
+  if (info.software) {
+    EglContextOptions o;
+    o.device = EglDevicePreference::kSoftwareOnly;
+    auto soft = EglContext::Create(o);
+    ASSERT_TRUE(soft.ok()) << soft.error().ToString();
+    EXPECT_TRUE((*soft)->info().software);
+    EXPECT_EQ((*soft)->info().gl_renderer, info.gl_renderer);
+    ASSERT_TRUE(context_->makeCurrent().ok());  // Create made the new one current
+  }
+}
+
+TEST_F(GlWarpTest, RejectsBadOptions) {
+  GlWarpOptions o;
+  o.max_anisotropy = 0.5f;
+  auto w = GlWarp::Create(*context_, o);
+  ASSERT_FALSE(w.ok());
+  EXPECT_EQ(w.error().kind, ErrorKind::kInvalidArgument);
+  EglContextOptions c;
+  c.gl_major = 2;
+  EXPECT_EQ(EglContext::Create(c).error().kind, ErrorKind::kInvalidArgument);
+}
+
+TEST_F(GlWarpTest, UniformWedgeAndExactZerosOutside) {
+  for (GlFilter filter : {GlFilter::kBox, GlFilter::kTexture}) {
+    auto warp = Make(filter);
+    ASSERT_NE(warp, nullptr);
+    GridPatch p = Patch(-20, -20, 20, 20, 0.5);
+    // 91 beams of 1° over ±45°: the texture filter's bilinear tent blurs one beam at
+    // the edges of the field of view, so the wedge has many narrow ones.
+    PolarModel m({-M_PI / 4, M_PI / 180, 91, M_PI / 180}, {0.0, 0.5, 20});
+    for (int b = 0; b < 91; ++b)
+      for (int i = 0; i < 20; ++i) m.at(b, i) = 2.0f;
+    ASSERT_TRUE(warp->warp(m, Pose2{}, p).ok());
+    // Inside one uniform region both filters return the value (float shader maths).
+    EXPECT_NEAR(p.at(6, 0), 2.0f, 1e-5);
+    EXPECT_NEAR(p.at(10, 3), 2.0f, 1e-5);
+    // Behind the sensor, outside the ±45° footprint and beyond 10 m: exactly 0.
+    EXPECT_EQ(p.at(-6, 0), 0.0f);
+    EXPECT_EQ(p.at(1, 8), 0.0f);
+    EXPECT_EQ(p.at(19, 19), 0.0f);
+    EXPECT_EQ(p.at(-20, -20), 0.0f);
+  }
+}
+
+TEST_F(GlWarpTest, BoxFilterTakesAreaFractionsOfHandMadeModels) {
+  auto warp = Make(GlFilter::kBox);
+  ASSERT_NE(warp, nullptr);
+  // Radial cells of 1 m with 0, 0, 1, 3: cell [3, 4] x [0, 1] seen from (0.5, 0.5) is
+  // centred at rho = 3, its box [2.5, 3.5] takes half of each (see CpuWarpTest).
+  PolarModel radial({0.0, 0.0, 1, M_PI / 2}, {0.0, 1.0, 4});
+  radial.at(0, 2) = 1.0f, radial.at(0, 3) = 3.0f;
+  GridPatch p = Patch(0, -4, 6, 5, 1.0);
+  ASSERT_TRUE(warp->warp(radial, Pose2{0.5, 0.5, 0.0}, p).ok());
+  EXPECT_NEAR(p.at(3, 0), 2.0f, 1e-5);
+  // Two beams of 90° (4 below the x axis, 8 above): a cell centred on the boundary
+  // ray takes half of each; one wholly inside a beam takes its value.
+  PolarModel two({-M_PI / 4, M_PI / 2, 2, M_PI / 2}, {0.0, 1.0, 10});
+  for (int i = 0; i < 10; ++i) two.at(0, i) = 4.0f, two.at(1, i) = 8.0f;
+  GridPatch q = Patch(-10, -10, 10, 10, 0.5);
+  ASSERT_TRUE(warp->warp(two, Pose2{0.0, 0.25, 0.0}, q).ok());
+  EXPECT_NEAR(q.at(8, 0), 6.0f, 1e-4);
+  EXPECT_NEAR(q.at(8, 2), 8.0f, 1e-5);
+  EXPECT_NEAR(q.at(8, -2), 4.0f, 1e-5);
+}
+
+TEST_F(GlWarpTest, TextureFilterInterpolatesBilinearly) {
+  // eq. 24-25. Radial cells of 1 m with values 1..8 on a 0.25 m grid, sensor at
+  // (0, 0.125): cell (12, 0) = [3, 3.25] x [0, 0.25] is centred at rho = 3.125 on the
+  // beam axis, between the texel centres 2.5 (value 3) and 3.5 (value 4) with weight
+  // 0.625 on the second: 3.625. Magnified (a cell moves 1/4 texel), so level 0 alone.
+  // Without anisotropic filtering: llvmpipe's samples along the major axis even when
+  // magnifying (3.616 here).
+  auto warp = Make(GlFilter::kTexture, 4096, 1.0f);
+  ASSERT_NE(warp, nullptr);
+  PolarModel m({0.0, 0.0, 1, M_PI / 2}, {0.0, 1.0, 8});
+  for (int i = 0; i < 8; ++i) m.at(0, i) = static_cast<float>(i + 1);
+  GridPatch p = Patch(0, -4, 40, 4, 0.25);
+  ASSERT_TRUE(warp->warp(m, Pose2{0.0, 0.125, 0.0}, p).ok());
+  // GPU filtering weights are fixed point (8 bits on most hardware): 1/256 of the step.
+  EXPECT_NEAR(p.at(12, 0), 3.625f, 1.0 / 256 + 1e-5);
+}
+
+// The synthetic 361-beam scan at poses with non-axis yaws and negative coordinates.
+TEST_F(GlWarpTest, SyntheticScanAgainstSamplingAndExact) {
+  // Box filter: CpuWarp's mathematics in float; measured mean 0.002, max 2.0 against
+  // the exact overlay (as CpuWarp). Texture filter (the paper's method): measured mean
+  // 0.03, max 14: the bilinear tent spreads each hit cell (l_occ = 16.97 next to
+  // l_emp = -5.46) over two texels in both directions; Table I reports 0.15 / 18.
+  struct Case {
+    GlFilter filter;
+    double exact_mean, exact_max, sampling_mean;
+  };
+  const PolarModel m = SyntheticScan();
+  for (const Pose2& pose : {Pose2{-12.34, -4.71, 0.7}, Pose2{3.21, -8.8, -1.082}}) {
+    // 20 m x 20 m centred on the sensor holds the whole room at any yaw (the draw is
+    // scissored to the sector's bounding box, which must follow the yaw).
+    const int64_t cx = static_cast<int64_t>(std::floor(pose.x_m / 0.05));
+    const int64_t cy = static_cast<int64_t>(std::floor(pose.y_m / 0.05));
+    GridPatch exact = Patch(cx - 200, cy - 200, cx + 200, cy + 200, 0.05), sampling = exact;
+    ASSERT_TRUE(ExactOverlayWarp().warp(m, pose, exact).ok());
+    ASSERT_TRUE(SamplingWarp().warp(m, pose, sampling).ok());
+    for (const Case& c : {Case{GlFilter::kBox, 0.05, 5.0, 0.05}, Case{GlFilter::kTexture, 0.1, 20.0, 0.1}}) {
+      auto warp = Make(c.filter);
+      ASSERT_NE(warp, nullptr);
+      GridPatch gl = exact;
+      ASSERT_TRUE(warp->warp(m, pose, gl).ok());
+      const Diff to_exact = Compare(gl, exact), to_sampling = Compare(gl, sampling);
+      std::printf("%s, yaw %.3f: vs exact mean %.4f max %.2f; vs sampling mean %.4f max %.2f\n",
+                  c.filter == GlFilter::kBox ? "box" : "texture", pose.yaw_rad, to_exact.mean, to_exact.max,
+                  to_sampling.mean, to_sampling.max);
+      EXPECT_LE(to_exact.mean, c.exact_mean);
+      EXPECT_LE(to_exact.max, c.exact_max);
+      EXPECT_LE(to_sampling.mean, c.sampling_mean);
+      // Behind the sensor: exactly 0.
+      const Eigen::Vector2d behind = pose * Eigen::Vector2d(-3.0, 0.4);
+      EXPECT_EQ(gl.at(static_cast<int64_t>(std::floor(behind.x() / 0.05)),
+                      static_cast<int64_t>(std::floor(behind.y() / 0.05))),
+                0.0f);
+    }
+  }
+}
+
+TEST_F(GlWarpTest, EveryCellOutsideTheFieldOfViewIsExactlyZero) {
+  const PolarModel m = SyntheticScan();
+  const Pose2 pose{5.5, -2.25, -2.4};
+  for (GlFilter filter : {GlFilter::kBox, GlFilter::kTexture}) {
+    auto warp = Make(filter);
+    ASSERT_NE(warp, nullptr);
+    GridPatch p;
+    p.reset(ModelFootprint(m, pose, 0.05), 0.05);
+    ASSERT_TRUE(warp->warp(m, pose, p).ok());
+    int checked = 0;
+    const Pose2 T_sensor_world = pose.inverse();
+    for (int64_t iy = p.region.min_y; iy < p.region.max_y; ++iy) {
+      for (int64_t ix = p.region.min_x; ix < p.region.max_x; ++ix) {
+        const Eigen::Vector2d c = T_sensor_world * Eigen::Vector2d((ix + 0.5) * 0.05, (iy + 0.5) * 0.05);
+        // The field of view spans ±90.25° (beam centres ±90° plus half a beam): a cell
+        // whose centre is further from it than half a diagonal can subtend cannot meet it.
+        const double rho = c.norm(), reach = 0.05 * M_SQRT2 / 2;
+        const double beyond = std::abs(std::atan2(c.y(), c.x())) - (M_PI / 2 + M_PI / 720);
+        if (rho > reach && beyond > std::asin(std::min(1.0, reach / rho)) + 1e-5) {
+          ASSERT_EQ(p.at(ix, iy), 0.0f) << "cell (" << ix << ", " << iy << ")";
+          ++checked;
+        }
+      }
+    }
+    EXPECT_GT(checked, 1000);
+  }
+}
+
+TEST_F(GlWarpTest, TilesJoinSeamlessly) {
+  // Framebuffers of 64 cells: the patch is drawn in tiles whose results must match the
+  // one-tile draw (the tile origin moves the float positions by rounding only).
+  const PolarModel m = SyntheticScan();
+  const Pose2 pose{1.0, 2.0, 0.3};
+  auto whole = Make(GlFilter::kBox);
+  auto tiled = Make(GlFilter::kBox, 64);
+  ASSERT_NE(whole, nullptr);
+  ASSERT_NE(tiled, nullptr);
+  GridPatch a, b;
+  a.reset(ModelFootprint(m, pose, 0.05), 0.05);
+  b.reset(a.region, 0.05);
+  ASSERT_TRUE(whole->warp(m, pose, a).ok());
+  ASSERT_TRUE(tiled->warp(m, pose, b).ok());
+  const Diff d = Compare(a, b);
+  EXPECT_LT(d.max, 0.01);  // float rounding of positions moved by up to 20 m
+}
+
+TEST_F(GlWarpTest, AccumulatingTwiceIsTwiceOnce) {
+  // Additive blending of negative and positive floats on the persistent grid: twice the
+  // same model is exactly twice its values (x + x = 2x in floating point), and once is
+  // what warp() returns.
+  const PolarModel m = SyntheticScan();
+  const Pose2 pose{-3.0, 1.5, 1.9};
+  for (GlFilter filter : {GlFilter::kBox, GlFilter::kTexture}) {
+    auto warp = Make(filter);
+    ASSERT_NE(warp, nullptr);
+    const CellBounds region = ModelFootprint(m, pose, 0.05);
+    GridPatch once, twice, direct;
+    once.reset(region, 0.05);
+    twice.reset(region, 0.05);
+    direct.reset(region, 0.05);
+    ASSERT_TRUE(warp->setGrid(region, 0.05).ok());
+    ASSERT_TRUE(warp->accumulate(m, pose).ok());
+    ASSERT_TRUE(warp->readBack(once).ok());
+    ASSERT_TRUE(warp->accumulate(m, pose).ok());
+    ASSERT_TRUE(warp->readBack(twice).ok());
+    ASSERT_TRUE(warp->warp(m, pose, direct).ok());
+    int negative = 0;
+    for (size_t i = 0; i < once.values.size(); ++i) {
+      ASSERT_EQ(twice.values[i], 2.0f * once.values[i]) << i;
+      negative += once.values[i] < 0.0f;
+    }
+    EXPECT_GT(negative, 10000);  // the free space is negative log-odds
+    EXPECT_LT(Compare(once, direct).max, 1e-6);
+    ASSERT_TRUE(warp->clearGrid().ok());
+    ASSERT_TRUE(warp->readBack(once).ok());
+    EXPECT_EQ(*std::max_element(once.values.begin(), once.values.end()), 0.0f);
+  }
+}
+
+TEST_F(GlWarpTest, AccumulateClipsToTheGridAndReadBackChecksItsRegion) {
+  auto warp = Make(GlFilter::kBox);
+  ASSERT_NE(warp, nullptr);
+  GridPatch p = Patch(0, 0, 40, 40, 0.5);
+  EXPECT_EQ(warp->accumulate(Wedge(1.0f, 10.0, 0.5), Pose2{}).error().kind, ErrorKind::kInvalidArgument);  // no grid yet
+  ASSERT_TRUE(warp->setGrid(p.region, 0.5).ok());
+  // The sensor at (-5, 10) looking east: only part of its footprint is in the grid.
+  ASSERT_TRUE(warp->accumulate(Wedge(1.0f, 10.0, 0.5), Pose2{-5.0, 10.0, 0.0}).ok());
+  ASSERT_TRUE(warp->readBack(p).ok());
+  EXPECT_NEAR(p.at(2, 20), 1.0f, 1e-5);  // (1.25, 10.25): 6.25 m ahead
+  EXPECT_EQ(p.at(20, 20), 0.0f);         // 15 m ahead: beyond the 10 m model
+  GridPatch outside = Patch(30, 30, 50, 50, 0.5);
+  EXPECT_EQ(warp->readBack(outside).error().kind, ErrorKind::kOutOfRange);
+}
+
+TEST_F(GlWarpTest, FullTurnScannerWrapsAround) {
+  PolarModel m({-M_PI, M_PI / 180, 360, M_PI / 180}, {0.0, 0.05, 100});
+  for (int b = 0; b < 360; ++b)
+    for (int i = 0; i < 100; ++i) m.at(b, i) = -2.0f;
+  const Pose2 pose{0.3, 0.2, 0.4};
+  auto warp = Make(GlFilter::kBox);
+  ASSERT_NE(warp, nullptr);
+  GridPatch p;
+  p.reset(ModelFootprint(m, pose, 0.05), 0.05);
+  ASSERT_TRUE(warp->warp(m, pose, p).ok());
+  double worst = 0.0;
+  for (int64_t iy = p.region.min_y; iy < p.region.max_y; ++iy)
+    for (int64_t ix = p.region.min_x; ix < p.region.max_x; ++ix) {
+      const double rho = std::hypot((ix + 0.5) * 0.05 - pose.x_m, (iy + 0.5) * 0.05 - pose.y_m);
+      if (rho > 0.15 && rho < 4.9) worst = std::max(worst, std::abs(p.at(ix, iy) + 2.0));
+    }
+  EXPECT_LT(worst, 1e-3);  // across the seam too (float shader maths: 5e-5 relative)
+}
+
+}  // namespace
+}  // namespace tessera

@@ -79,5 +79,24 @@ TEST(SamplingWarp, FootprintBoundsTheSector) {
   EXPECT_TRUE(ModelFootprint(PolarModel({0, 0, 1, 0.1}, {0, 1, 5}), Pose2{}, 1.0).empty());
 }
 
+TEST(SamplingWarp, FootprintOfARotatedSensorHoldsItsWholeArc) {
+  // A 180° scan at an oblique yaw: its arc reaches furthest along world axes that are
+  // not the sensor's; every point of the arc must lie inside the footprint.
+  PolarModel m({-M_PI / 2, M_PI / 360, 361, M_PI / 360}, {0.0, 0.1, 100});
+  for (int b = 0; b < 361; ++b) m.at(b, 99) = 1.0f;
+  for (double yaw : {-1.08, 0.3, 2.5, -2.9}) {
+    const Pose2 T{3.0, -2.0, yaw};
+    const CellBounds fp = ModelFootprint(m, T, 0.05);
+    for (int b = 0; b < 361; ++b) {
+      const double a = m.beams().angleOf(b) + yaw;
+      const double x = 3.0 + 10.0 * std::cos(a), y = -2.0 + 10.0 * std::sin(a);
+      EXPECT_GE(std::floor(x / 0.05), fp.min_x) << "yaw " << yaw << " beam " << b;
+      EXPECT_LT(std::floor(x / 0.05), fp.max_x) << "yaw " << yaw << " beam " << b;
+      EXPECT_GE(std::floor(y / 0.05), fp.min_y) << "yaw " << yaw << " beam " << b;
+      EXPECT_LT(std::floor(y / 0.05), fp.max_y) << "yaw " << yaw << " beam " << b;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace tessera

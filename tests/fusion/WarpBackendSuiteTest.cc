@@ -30,6 +30,7 @@ struct Expectations {
   InteriorRule interior;
   float interior_tolerance;       // |g - v| allowed inside a uniform region
   double symmetry_mismatch_share; // share of cells allowed to differ under a grid symmetry
+  double symmetry_tolerance;      // |Δ| under which two cells count as equal there
   double mean_abs_err_max;        // against exact, real scan (cells touched by either)
   double max_abs_err_max;
   double far_mean_abs_err_max;    // the same, cells at least 3 m from the sensor only
@@ -43,7 +44,11 @@ struct Expectations {
 //   vertices by 1e-16 m). sampling, line, cpu and gl decide "which beam, which radial
 //   cell" per point, and a point on a boundary in one pose can fall on the other side
 //   after rounding in the mapped pose, so a few cells may differ (0.5 % of the touched
-//   cells; none was measured).
+//   cells; none was measured). Equal means |Δ| <= 1e-5 (rounding of vertex positions
+//   and float sums), except for gl: texture units compute filter weights and
+//   coordinates in reduced precision (llvmpipe: 8-bit sub-texel weights), so the same
+//   texel read from two poses differs by a fraction of its neighbours' difference;
+//   measured worst 9e-5 on llvmpipe, bound 5e-4, still far below any model value.
 // - Against exact on the CSAIL scans (20 m x 20 m at 5 cm; "far" = cells >= 3 m away):
 //   * cpu, gl: the issue's target, mean <= 0.05, max <= 5.
 //   * sampling: misses that target (measured mean 0.17, max 7.9, far mean 0.21).
@@ -62,13 +67,13 @@ struct Expectations {
 //     they are not a target.
 Expectations ExpectationsFor(WarpBackendKind kind) {
   switch (kind) {
-    case WarpBackendKind::kExact: return {InteriorRule::kEveryCellInside, 0.0f, 0.0, 1e-9, 1e-9, 1e-9};
-    case WarpBackendKind::kSampling: return {InteriorRule::kEveryCellInside, 0.0f, 0.005, 0.25, 14.0, 0.3};
-    case WarpBackendKind::kLine: return {InteriorRule::kCellsOnTheRay, 0.0f, 0.005, 10.0, 361 * 4.0, 2.0};
-    case WarpBackendKind::kCpu: return {InteriorRule::kEveryCellInside, 1e-4f, 0.005, 0.05, 5.0, 0.05};
-    case WarpBackendKind::kGl: return {InteriorRule::kEveryCellInside, 1e-4f, 0.005, 0.05, 5.0, 0.05};
+    case WarpBackendKind::kExact: return {InteriorRule::kEveryCellInside, 0.0f, 0.0, 1e-5, 1e-9, 1e-9, 1e-9};
+    case WarpBackendKind::kSampling: return {InteriorRule::kEveryCellInside, 0.0f, 0.005, 1e-5, 0.25, 14.0, 0.3};
+    case WarpBackendKind::kLine: return {InteriorRule::kCellsOnTheRay, 0.0f, 0.005, 1e-5, 10.0, 361 * 4.0, 2.0};
+    case WarpBackendKind::kCpu: return {InteriorRule::kEveryCellInside, 1e-4f, 0.005, 1e-5, 0.05, 5.0, 0.05};
+    case WarpBackendKind::kGl: return {InteriorRule::kEveryCellInside, 1e-4f, 0.005, 5e-4, 0.05, 5.0, 0.05};
   }
-  return {InteriorRule::kEveryCellInside, 0.0f, 0.0, 0.0, 0.0, 0.0};
+  return {InteriorRule::kEveryCellInside, 0.0f, 0.0, 0.0, 0.0, 0.0, 0.0};
 }
 
 GridPatch Patch(int64_t min_x, int64_t min_y, int64_t max_x, int64_t max_y, double cell_m) {
@@ -193,10 +198,9 @@ TEST_P(WarpBackendSuite, RotatingAndTranslatingTheSensorMovesTheResultWithIt) {
     for (int64_t iy = -50; iy < 50; ++iy)
       for (int64_t ix = -50; ix < 50; ++ix) {
         const auto [jx, jy] = map_cell(ix, iy);
-        // 1e-5: rounding of vertex positions and float sums, far below any model value.
         const double d = std::abs(static_cast<double>(p0.at(ix, iy)) - p1.at(jx, jy));
         worst = std::max(worst, d);
-        mismatches += d > 1e-5;
+        mismatches += d > expect_.symmetry_tolerance;
       }
     EXPECT_LE(static_cast<double>(mismatches), expect_.symmetry_mismatch_share * static_cast<double>(touched))
         << mv.quarter_turns << " quarter turns, shift (" << mv.kx << ", " << mv.ky << "): worst " << worst;

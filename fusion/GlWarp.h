@@ -1,0 +1,107 @@
+#pragma once
+// The GPU warp ("gl"): the polar model as a texture, mapped onto the Cartesian grid
+// by a fragment shader (MODELS.md §3, paper 000 §IV), headless through EglContext.
+//
+// Each model is uploaded as one R32F texture (x: radial cell, y: beam, in the model's
+// beam order), only as wide as its informative cells (rounded up to a power of two).
+// One fragment per Cartesian cell computes the cell centre's (theta, rho) in the
+// sensor frame and samples the texture:
+//   - GlFilter::kTexture, the paper's texture mapping: the log-ratios with a full mip
+//     chain (glGenerateMipmap), sampled by textureGrad with the analytic Jacobian of
+//     the Cartesian-to-polar map (eq. 27: d(rho) = dx, d(theta) = dx/rho), so the GPU
+//     picks lambda = log2(nu) and blends the two nearest mip levels (trilinear),
+//     anisotropically where GL_EXT/ARB_texture_filter_anisotropic is there; bilinear
+//     (eq. 24-25) in magnification.
+//   - GlFilter::kBox (default): the cell's footprint as a polar rectangle, dx wide
+//     across the beams and along them, integrated like CpuWarp: per beam the angular
+//     overlap of the footprint, times the exact radial integral. The texture holds per
+//     beam the cumulative sums C[k] of its cells (texelFetch, interpolated in the
+//     shader), so a box of any width costs two look-ups per end. No mip chain: near
+//     the sensor, where a cell spans many beams, the beams are summed in a loop (up
+//     to 1,024).
+// Texture mapping smears a piecewise-constant model: the bilinear tent is two texels
+// wide, so the hit cell of a Dirac model bleeds into its neighbours, and trilinear mip
+// levels average over 2^lambda texels in both directions although only the angular
+// one is minified near the sensor. The box filter reproduces area fractions; docs/gpu.md
+// gives the measured errors of both against the exact overlay.
+//
+// Cells whose square cannot meet the field of view, or lie beyond the informative
+// range, are written as exactly 0 (an explicit test, not the filter's border).
+//
+// Two ways to use it:
+//   - warp() (WarpBackend): renders into a float framebuffer sized to the patch (tiled
+//     when larger than the GPU allows) and reads it back with glReadPixels.
+//   - setGrid() / accumulate() / readBack(): a persistent R32F grid on the GPU to which
+//     each model is added with additive blending (glBlendFunc(GL_ONE, GL_ONE)); only
+//     readBack() copies to the host. This is the "grid kept on the GPU" path.
+// All calls make the context current on the calling thread first.
+#include <cstdint>
+#include <memory>
+
+#include "fusion/EglContext.h"
+#include "fusion/WarpBackend.h"
+
+namespace tessera {
+
+enum class GlFilter {
+  kBox,      // footprint-exact box filter (area fractions), default
+  kTexture,  // the paper's bilinear + trilinear mipmapping (anisotropic where available)
+};
+
+struct GlWarpOptions {
+  GlFilter filter = GlFilter::kBox;
+  float max_anisotropy = 16.0f;  // kTexture: cap of anisotropic filtering (1: off)
+  int max_tile_cells = 4096;     // warp(): largest framebuffer side; larger patches are tiled
+  Status validate() const;
+};
+
+class GlWarp final : public WarpBackend {
+ public:
+  // Compiles the shaders and creates the GL objects in `context` (which must outlive
+  // the GlWarp). Failures: kInvalidArgument (options), kEnvironment (GL).
+  static Expected<std::unique_ptr<GlWarp>> Create(EglContext& context, GlWarpOptions options = {});
+  // Same, with a context of its own (for the backend factory).
+  static Expected<std::unique_ptr<GlWarp>> Create(const EglContextOptions& context_options,
+                                                  GlWarpOptions options = {});
+  ~GlWarp() override;
+  GlWarp(const GlWarp&) = delete;
+  GlWarp& operator=(const GlWarp&) = delete;
+
+  std::string_view name() const override { return "gl"; }
+  Status warp(const PolarModel& model, const Pose2& T_world_sensor, GridPatch& out) override;
+
+  // The persistent grid: `region` at `cell_m`, all 0. At most the GPU's largest texture
+  // per side (kOutOfRange otherwise). Replaces any previous grid.
+  Status setGrid(const CellBounds& region, double cell_m);
+  // Adds the model's update to the grid (cells outside the grid are dropped). Does not
+  // wait for the GPU.
+  Status accumulate(const PolarModel& model, const Pose2& T_world_sensor);
+  // Copies out.region (inside the grid; out sized by the caller, out.cell_m the grid's)
+  // to the host. Waits for the GPU.
+  Status readBack(GridPatch& out);
+  // Zeroes the grid.
+  Status clearGrid();
+  // Waits until the GPU has done everything asked so far (for timing).
+  Status finish();
+
+  const EglContext& context() const { return *context_; }
+  bool anisotropic() const;
+
+ private:
+  struct Gl;
+  GlWarp(EglContext& context, GlWarpOptions options);
+  Status init();
+  Status upload(const PolarModel& model);
+  // Draws the model into the bound framebuffer's viewport, whose cell (0, 0) is world
+  // cell (min_x, min_y).
+  void draw(const PolarModel& model, const Pose2& T_world_sensor, int64_t min_x, int64_t min_y, double cell_m);
+  // Cells the uploaded model can touch (its sector's bounding box, a cell of margin).
+  CellBounds footprint(const PolarModel& model, const Pose2& T_world_sensor, double cell_m) const;
+
+  std::unique_ptr<EglContext> owned_context_;  // declared first: destroyed after the GL objects
+  EglContext* context_;
+  GlWarpOptions options_;
+  std::unique_ptr<Gl> gl_;
+};
+
+}  // namespace tessera
