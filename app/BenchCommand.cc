@@ -8,6 +8,7 @@ void AddBenchCommand(CLI::App& app) {
   AddBenchWarpCommand(*bench);
   AddBenchWaveletCommand(*bench);
   AddBenchWireCommand(*bench);
+  AddBenchFusionCommand(*bench);
 }
 
 }  // namespace tessera

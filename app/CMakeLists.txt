@@ -14,6 +14,7 @@ add_executable(tessera
   BenchWarpCommand.cc
   BenchWaveletCommand.cc
   BenchWireCommand.cc
+  BenchFusionCommand.cc
 )
 target_include_directories(tessera SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(tessera PRIVATE tessera_sensors tessera_depth_io tessera_fusion tessera_warp_factory

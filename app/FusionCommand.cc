@@ -120,7 +120,7 @@ struct SensorRecord {
   uint64_t last_received_sequence = 0;
   int64_t last_received_ns = 0;
   RateMeter received_rate, fused_rate;
-  std::optional<bool> published_stale;  // last stale flag sent on tessera/sensor_status
+  std::optional<std::pair<bool, bool>> published_health;  // (stale, alive) last sent on tessera/sensor_status
 };
 
 using SensorModelSeq = dds::LoanableSequence<msg::SensorModel>;
@@ -134,13 +134,21 @@ class FusionService {
                                                                    : OverflowPolicy::kBackPressure),
         health_(o.health),
         window_(o.window, o.fuser.cell_m) {
-    take_seq_.length(1);  // own one element: take copies into it (no loans to return)
+    // Own one element: take copies into it (no loans to return). Fast DDS appends
+    // after the current length, so every take starts from length 0 (resetTake).
+    take_seq_.length(1);
+    take_infos_.length(1);
+    resetTake();
   }
 
   void run(ShutdownSignal& shutdown);
 
  private:
   void setUp();
+  void resetTake() {
+    take_seq_.length(0);
+    take_infos_.length(0);
+  }
   void drain();
   void accept(msg::SensorModel& m, const dds::SampleInfo& info, int64_t now_wall, int64_t now_mono);
   // Takes up to `max` samples of one instance; returns how many it took.
@@ -211,6 +219,7 @@ size_t FusionService::takeInstance(const dds::InstanceHandle_t& h, size_t max, i
   size_t taken = 0;
   while (taken < max) {
     ReturnCode_t rc;
+    resetTake();
     try {
       rc = reader_->take_instance(take_seq_, take_infos_, 1, h);
     } catch (const std::exception&) {  // a payload the generated code cannot deserialize
@@ -229,22 +238,34 @@ size_t FusionService::takeInstance(const dds::InstanceHandle_t& h, size_t max, i
 
 void FusionService::drain() {
   const int64_t now_wall = NowNs(), now_mono = MonotonicNs();
-  // Sensors DDS has not shown us yet (or that came back): their queues are empty.
+  // Instances fusion has not looked at (a new sensor, or one that came back after
+  // losing its writers): read one sample (not taken: its queue's room decides
+  // below) to learn which sensor the instance is.
   dds::InstanceHandle_t prev = dds::HANDLE_NIL;
   for (size_t guard = 0; guard < 4096; ++guard) {
     ReturnCode_t rc;
+    resetTake();
     try {
-      rc = reader_->take_next_instance(take_seq_, take_infos_, 1, prev, dds::ANY_SAMPLE_STATE, dds::NEW_VIEW_STATE,
+      rc = reader_->read_next_instance(take_seq_, take_infos_, 1, prev, dds::ANY_SAMPLE_STATE, dds::NEW_VIEW_STATE,
                                        dds::ANY_INSTANCE_STATE);
     } catch (const std::exception&) {
+      // The instance's first sample cannot be deserialized: take it out (Fast DDS
+      // drops a sample whose deserialization throws during a take), count it, and
+      // look at the same instance again, so it does not hide the instances after it.
       ++received_;
       ++rejected_on_decode_;
       last_error_ = "sensor model sample: payload could not be deserialized";
-      break;  // its instance is unknown: the known-instance pass below does not need it
+      resetTake();
+      try {
+        (void)reader_->take_next_instance(take_seq_, take_infos_, 1, prev, dds::ANY_SAMPLE_STATE, dds::NEW_VIEW_STATE,
+                                          dds::ANY_INSTANCE_STATE);
+      } catch (const std::exception&) {
+      }
+      continue;
     }
     if (rc != ReturnCode_t::RETCODE_OK || take_seq_.length() == 0) break;
     prev = take_infos_[0].instance_handle;
-    accept(take_seq_[0], take_infos_[0], now_wall, now_mono);
+    if (take_infos_[0].valid_data) instance_sensor_.emplace(prev, take_seq_[0].sensor_id().to_string());
   }
   // Known sensors: newest-wins ones are emptied (bounded per pass, for fairness);
   // back-pressure ones only up to their queue's room, the rest stays in DDS.
@@ -407,11 +428,12 @@ void FusionService::checkHealth(int64_t now_mono) {
   m.fusion_id(o_.fusion_id.substr(0, 64));
   for (auto& [id, r] : sensors_) {
     if (const SensorQueueCounters* q = queues_.counters(id); q != nullptr && q->depth > 0) health_.onBacklog(id, now_mono);
-    const bool stale = health_.stale(id, now_mono);
-    if (r.published_stale == stale) continue;
-    r.published_stale = stale;
-    std::fprintf(stderr, "tessera fusion: sensor '%s' is %s\n", id.c_str(),
-                 stale ? ToString(health_.staleReason(id, now_mono)) : "live");
+    const bool stale = health_.stale(id, now_mono), alive = health_.alive(id);
+    if (r.published_health == std::make_pair(stale, alive)) continue;
+    if (!r.published_health || r.published_health->first != stale)
+      std::fprintf(stderr, "tessera fusion: sensor '%s' is %s\n", id.c_str(),
+                   stale ? (std::string("stale: ") + ToString(health_.staleReason(id, now_mono))).c_str() : "live");
+    r.published_health = std::make_pair(stale, alive);
     m.sensor_id(id.substr(0, 64));
     m.stamp_ns(NowNs());
     m.stat(statOf(id, now_mono));
@@ -498,9 +520,9 @@ void FusionService::run(ShutdownSignal& shutdown) {
   int64_t next_publish = MonotonicNs() + publish_period_ns, next_map = MonotonicNs() + map_period_ns,
           next_status = MonotonicNs(), next_health = MonotonicNs();
   std::fprintf(stderr,
-               "tessera fusion: domain %d, cell %.3f m, clamp ±%.1f, backend %s, queue %d per sensor, window %.0f x %.0f m\n",
+               "tessera fusion: domain %d, cell %.3f m, clamp ±%.1f, backend %s, queue %d/%d per sensor, window %.0f x %.0f m\n",
                o_.dds.domain_id, o_.fuser.cell_m, o_.fuser.clamp_log_odds, std::string(fuser_.backend().name()).c_str(),
-               o_.queues.capacity_per_sensor, o_.window.width_m, o_.window.height_m);
+               o_.queues.capacity_per_sensor, o_.queues.newest_wins_capacity, o_.window.width_m, o_.window.height_m);
 
   while (!shutdown.requested()) {
     const int64_t now = MonotonicNs();
@@ -575,7 +597,9 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--map-hz", o->map_hz, "rate of full rt/map publication (Hz)")->check(CLI::Range(0.01, 100.0));
   cmd->add_option("--status-hz", o->status_hz, "rate of fusion and sensor status publication (Hz)")
       ->check(CLI::Range(0.1, 100.0));
-  cmd->add_option("--queue", o->queues.capacity_per_sensor, "samples queued per sensor in fusion");
+  cmd->add_option("--queue", o->queues.capacity_per_sensor, "samples queued in fusion per back-pressure sensor");
+  cmd->add_option("--queue-newest-wins", o->queues.newest_wins_capacity,
+                  "samples queued in fusion per newest-wins sensor (older ones are dropped)");
   cmd->add_option("--overflow", o->overflow,
                   "auto (lossless until a sensor drops models itself, then newest-wins), newest-wins or back-pressure")
       ->transform(CLI::CheckedTransformer(std::map<std::string, OverflowMode>{{"auto", OverflowMode::kAuto},

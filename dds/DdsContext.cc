@@ -37,20 +37,26 @@ void ApplyTopicQos(TopicKind k, Side side, Qos& q) {
     case TopicKind::kSensorModel:
       // KEEP_ALL on both sides: a reader whose history is full stops acknowledging,
       // and the writer's write() then blocks (up to max_blocking_time) and fails
-      // visibly, so no accepted model is overwritten unread. 64 models per sensor
-      // bound the memory (about 6 s of a 10 Hz sensor).
+      // visibly, so no accepted model is overwritten unread. 16 models per sensor
+      // on each side (fusion queues more itself, fusion/SensorQueues.h): enough to
+      // keep a fast replay streaming, and a live sensor that fusion cannot keep up
+      // with times out after ~3 s of a 10 Hz sensor instead of 13 s, so fusion
+      // learns sooner to treat it newest-wins (app/FusionCommand.cc, issue 4).
       q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
       q.history().kind = dds::KEEP_ALL_HISTORY_QOS;
-      q.resource_limits().max_samples_per_instance = 64;
+      q.resource_limits().max_samples_per_instance = 16;
       q.resource_limits().max_instances = side == Side::kWriter ? 1 : 4096;
-      q.resource_limits().max_samples = 64 * q.resource_limits().max_instances;
-      q.resource_limits().allocated_samples = 64;
+      q.resource_limits().max_samples = 16 * q.resource_limits().max_instances;
+      q.resource_limits().allocated_samples = 16;
       // --- fusion at scale (issue 4): sensor health ---
-      // AUTOMATIC liveliness with a 1 s lease, asserted every 250 ms by the
-      // writer's participant: fusion hears within about 1 s that a sensor process
-      // died (even by SIGKILL) and marks it stale (fusion/SensorHealth.h). Offered
-      // and requested leases are equal, so every sensor matches every fusion.
-      q.liveliness().kind = dds::AUTOMATIC_LIVELINESS_QOS;
+      // MANUAL_BY_TOPIC liveliness with a 1 s lease: every write asserts it, so
+      // fusion hears within about 1 s that a sensor stopped writing or its process
+      // died (even by SIGKILL), and marks it stale (fusion/SensorHealth.h).
+      // Not AUTOMATIC: in Fast DDS 2.9 any live AUTOMATIC writer asserts every
+      // other AUTOMATIC writer's liveliness (eProsima/Fast-DDS#4373, fixed in 2.10+
+      // by #4501), so with two sensors a killed one never lost liveliness here.
+      // Offered and requested leases are equal, so every sensor matches every fusion.
+      q.liveliness().kind = dds::MANUAL_BY_TOPIC_LIVELINESS_QOS;
       q.liveliness().lease_duration = eprosima::fastrtps::Duration_t(1, 0);
       q.liveliness().announcement_period = eprosima::fastrtps::Duration_t(0, 250 * 1000 * 1000);
       // --- end sensor health ---

@@ -10,16 +10,17 @@
 //
 // Two overflow policies, per sensor (fusion decides which; docs/fusion.md):
 //  - kNewestWins (live sensors): the drain always takes the sensor's samples from
-//    DDS promptly, so its writer never blocks; a push into a full queue drops the
-//    OLDEST queued sample and counts it. A fresh scan is worth more than a stale one.
+//    DDS promptly, so its writer never blocks; a push into a full queue (bound
+//    newest_wins_capacity) drops the OLDEST queued sample and counts it. A fresh
+//    scan is worth more than a stale one.
 //  - kBackPressure (log replays, nothing may be lost): the drain takes at most
-//    room() samples, so while the queue is full the sensor's samples stay in DDS,
+//    room() samples (bound capacity_per_sensor), so while the queue is full the sensor's samples stay in DDS,
 //    its KEEP_ALL history fills and its writer's write() blocks: the replay is
 //    paced by fusion and loses nothing. Pushing into a full back-pressure queue is
 //    a broken invariant (the drain asked room() first).
 //
 // Memory: at most capacity_per_sensor samples per sensor, whatever arrives (a burst
-// of 10,000 leaves `capacity` samples; tests/fusion/SensorQueuesTest.cc).
+// of 10,000 leaves newest_wins_capacity samples; tests/fusion/SensorQueuesTest.cc).
 // Not thread-safe: the fusion service drains and fuses in one thread.
 #include <algorithm>
 #include <cstddef>
@@ -39,10 +40,18 @@ enum class OverflowPolicy { kNewestWins, kBackPressure };
 inline const char* ToString(OverflowPolicy p) { return p == OverflowPolicy::kNewestWins ? "newest-wins" : "back-pressure"; }
 
 struct SensorQueuesOptions {
-  int capacity_per_sensor = 8;  // samples; 8 x ~4 KB encoded Dirac scans = 32 KB per sensor
+  // Back-pressure sensors: enough to keep a replay streaming between two drains
+  // (8 x ~4 KB encoded Dirac scans = 32 KB per sensor).
+  int capacity_per_sensor = 8;
+  // Newest-wins sensors: under overload each sensor is served once per round of
+  // the round robin, so every queued sample adds a round of latency; 2 absorbs
+  // the jitter of two scans arriving together without holding stale ones.
+  int newest_wins_capacity = 2;
   Status validate() const {
     if (capacity_per_sensor < 1 || capacity_per_sensor > 4096)
       return MakeError(ErrorKind::kInvalidArgument, "capacity_per_sensor must be in 1..4096");
+    if (newest_wins_capacity < 1 || newest_wins_capacity > capacity_per_sensor)
+      return MakeError(ErrorKind::kInvalidArgument, "newest_wins_capacity must be in 1..capacity_per_sensor");
     return OkStatus();
   }
 };
@@ -71,7 +80,11 @@ class SensorQueues {
     TESSERA_CHECK(options_.validate().ok());
   }
 
-  size_t capacity() const { return static_cast<size_t>(options_.capacity_per_sensor); }
+  // The bound of a sensor's queue under its policy.
+  size_t capacity(OverflowPolicy p) const {
+    return static_cast<size_t>(p == OverflowPolicy::kNewestWins ? options_.newest_wins_capacity
+                                                               : options_.capacity_per_sensor);
+  }
   // A sensor's policy; unknown sensors get the default and appear on first use.
   OverflowPolicy policy(const std::string& id) const {
     auto it = queues_.find(id);
@@ -81,13 +94,16 @@ class SensorQueues {
   // How many samples the drain may take for this sensor now (back-pressure sensors).
   size_t room(const std::string& id) const {
     auto it = queues_.find(id);
-    return it == queues_.end() ? capacity() : capacity() - it->second.items.size();
+    if (it == queues_.end()) return capacity(default_policy_);
+    const size_t cap = capacity(it->second.counters.policy);
+    return it->second.items.size() >= cap ? 0 : cap - it->second.items.size();
   }
 
   PushOutcome push(const std::string& id, T sample) {
     Entry& e = entry(id);
     PushOutcome out = PushOutcome::kQueued;
-    if (e.items.size() >= capacity()) {
+    // A loop: a sensor switched to newest-wins may hold more than its new bound.
+    while (e.items.size() >= capacity(e.counters.policy)) {
       TESSERA_CHECK(e.counters.policy == OverflowPolicy::kNewestWins);
       e.items.pop_front();
       --total_depth_;

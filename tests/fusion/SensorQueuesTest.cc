@@ -12,6 +12,7 @@ using Q = SensorQueues<int>;
 SensorQueuesOptions Capacity(int n) {
   SensorQueuesOptions o;
   o.capacity_per_sensor = n;
+  o.newest_wins_capacity = n;
   return o;
 }
 
@@ -139,7 +140,23 @@ TEST(SensorQueues, PolicyIsPerSensor) {
   EXPECT_EQ(q.room("replay"), 1u);
   for (int i = 0; i < 5; ++i) q.push("live", i);
   EXPECT_EQ(q.counters("live")->dropped, 3u);
-  EXPECT_FALSE(SensorQueuesOptions{0}.validate().ok());
+  EXPECT_FALSE((SensorQueuesOptions{0, 1}).validate().ok());
+  EXPECT_FALSE((SensorQueuesOptions{4, 5}).validate().ok());
+}
+
+// The defaults: a replay may queue 8, a live sensor 2; a sensor switched from
+// back-pressure to newest-wins sheds what it held beyond 2 on its next push.
+TEST(SensorQueues, NewestWinsSensorsQueueLessAndShedOnSwitch) {
+  Q q(SensorQueuesOptions{});
+  for (int i = 0; i < 8; ++i) q.push("s", i);
+  EXPECT_EQ(q.room("s"), 0u);
+  q.setPolicy("s", OverflowPolicy::kNewestWins);
+  EXPECT_EQ(q.room("s"), 0u);
+  q.push("s", 8);
+  EXPECT_EQ(q.counters("s")->depth, 2u);
+  EXPECT_EQ(q.counters("s")->dropped, 7u);
+  EXPECT_EQ(q.popRoundRobin()->sample, 7);
+  EXPECT_EQ(q.popRoundRobin()->sample, 8);
 }
 
 }  // namespace

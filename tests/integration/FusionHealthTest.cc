@@ -87,7 +87,11 @@ TEST_F(FusionHealth, AKilledSensorIsStaleWithinTwoSecondsWhileTheOtherIsStillFus
   const double detected_s = SecondsSince(t_kill);
   std::printf("SIGKILLed sensor reported stale after %.2f s\n", detected_s);
   EXPECT_LE(detected_s, 2.0) << fusion.err();
-  EXPECT_FALSE(watch.get("right").alive());
+  // Silence (1 s) may flag it first; DDS liveliness (1 s lease) follows.
+  EXPECT_TRUE(WaitUntil(10.0, [&] { return !watch.get("right").alive(); }));
+  const double liveliness_s = SecondsSince(t_kill);
+  std::printf("SIGKILLed sensor's DDS liveliness lost after %.2f s\n", liveliness_s);
+  EXPECT_LE(liveliness_s, 2.0) << "liveliness not lost within 2 s; fusion stderr:\n" << fusion.err();
 
   // The other sensor goes on being fused (5 Hz: 5 more within ~1 s; 3 s allow for load).
   const uint64_t left_before = watch.get("left").samples_fused();

@@ -5,8 +5,14 @@
 // on rt/map_updates fit in it.
 #include <gtest/gtest.h>
 
+#include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include "Ros2OccupancyGridPubSubTypes.h"
 #include "integration/FusionTestSupport.h"
@@ -75,7 +81,7 @@ TEST(FusionRos2Map, APlainSubscriberDecodesTheRollingWindowAndItsUpdates) {
   ASSERT_NE(updates, nullptr);
   FusionChild fusion("fusion", {"fusion", "--domain", d, "--map-hz", "2"}, dir);
   FusionChild laser("laser", {"laser", "--source", "sim", "--corner", "0", "--sensor-id", "front-left", "--rate-hz", "5",
-                              "--max-scans", "10", "--domain", d},
+                              "--max-scans", "20", "--domain", d},
                     dir);
   ASSERT_EQ(laser.wait(90.0), 0) << laser.err();
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the last map (2 Hz) and updates (4 Hz)
@@ -104,10 +110,10 @@ TEST(FusionRos2Map, APlainSubscriberDecodesTheRollingWindowAndItsUpdates) {
   EXPECT_DOUBLE_EQ(map.info().origin().orientation().w(), 1.0);
   EXPECT_EQ(map.header().frame_id(), "map");
   // The simulated car starts at (9, 7.5) (VehiclePath::DefaultLoop) and drives 2 m/s
-  // for 2 s: the window is centred on it to within a step (3.2 m) plus the drive.
+  // for 4 s: the window is centred on it to within a step (3.2 m) plus the drive.
   const double cx = map.info().origin().position().x() + 30.0, cy = map.info().origin().position().y() + 15.0;
-  EXPECT_NEAR(cx, 9.0, 3.2 + 4.0);
-  EXPECT_NEAR(cy, 7.5, 3.2 + 4.0);
+  EXPECT_NEAR(cx, 9.0, 3.2 + 8.0);
+  EXPECT_NEAR(cy, 7.5, 3.2 + 8.0);
   const MapCounts c = Count(map.data());
   EXPECT_EQ(c.out_of_range, 0u);
   EXPECT_GT(c.unknown, 100000u);  // one 180-degree laser sees a part of 60 x 30 m
@@ -132,7 +138,8 @@ TEST(FusionRos2Map, APlainSubscriberDecodesTheRollingWindowAndItsUpdates) {
   }
   EXPECT_GT(n, 0) << "no rt/map_updates; fusion stderr:\n" << fusion.err();
   EXPECT_EQ(fusion.stop(), 0) << fusion.err();
-  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+  if (::testing::Test::HasFailure()) std::printf("fusion stderr:\n%s\n", fusion.err().c_str());
+  else fs::remove_all(dir);
 }
 
 }  // namespace
