@@ -61,7 +61,7 @@ struct FusionCliOptions {
   OverflowMode overflow = OverflowMode::kAuto;
   SensorHealthOptions health;
   RollingWindowOptions window;
-  std::string backend = "sampling";
+  std::string backend = "cpu";  // mean 0.02 / max 1.4 against exact, ~2 ms a scan (docs/warp.md)
   std::string follow_sensor;     // empty: the newest pose of any sensor
   double evict_radius_m = 100.0;  // 0: never evict (memory grows with the area seen)
   double publish_hz = 4.0;       // tessera/grid chunks and rt/map_updates
