@@ -21,6 +21,15 @@ PACKAGES=(
   libgtest-dev libgmock-dev curl python3
 )
 
+# --- Deployment tests (tests/deploy/, CTest labels multihost and containers) ---
+# Hosts as network namespaces with nftables faults; rootful daemonless podman
+# (runc, netavark, whose firewall needs iptables) with podman-compose; debootstrap
+# for the base image. TESSERA_DEPLOY_TESTS=no leaves them out (the image build
+# stage of deploy/containers/Containerfile does).
+if [ "${TESSERA_DEPLOY_TESTS:-yes}" != no ]; then
+  PACKAGES+=(iproute2 nftables util-linux podman podman-compose runc netavark aardvark-dns iptables debootstrap)
+fi
+
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -6,8 +6,13 @@ function(tessera_unit_test name)
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE TESSERA_DATA_DIR="${TESSERA_DATA_DIR}")
-  set(labels unit ${T_LABELS})
-  gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  # One label per target ("unit" unless given): a list would be split into
+  # separate PROPERTIES arguments by gtest_discover_tests.
+  set(label unit)
+  if(T_LABELS)
+    set(label ${T_LABELS})
+  endif()
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 tessera_unit_test(core_test
@@ -90,9 +95,13 @@ add_test(NAME multihost_namespaces
 set_tests_properties(multihost_namespaces PROPERTIES LABELS "multihost" SKIP_RETURN_CODE 77 TIMEOUT 600
   RUN_SERIAL TRUE)
 
+# Builds Debian images from scratch (debootstrap + apt inside podman): minutes of
+# downloads, so it runs only when asked: TESSERA_CONTAINER_TESTS=1 bash deploy/test.sh -L containers
 add_test(NAME containers_compose
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/container_test.sh
-    --source ${PROJECT_SOURCE_DIR} --data ${TESSERA_DATA_DIR})
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/run_if_enabled.sh TESSERA_CONTAINER_TESTS
+    "builds the images from deploy/containers with debootstrap and apt"
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/container_test.sh
+    --source ${PROJECT_SOURCE_DIR} --tessera $<TARGET_FILE:tessera> --data ${TESSERA_DATA_DIR})
 set_tests_properties(containers_compose PROPERTIES LABELS "containers" SKIP_RETURN_CODE 77 TIMEOUT 1800
   RUN_SERIAL TRUE)
 

@@ -23,9 +23,10 @@
         <interfaceWhiteList>
           <address>127.0.0.1</address>
         </interfaceWhiteList>
-        <!-- Unicast discovery probes participant ids 0..N-1 on each peer: a full
-             deployment (four lasers, a depth sensor, fusion, gateway, tools) needs
-             more than the default 4. -->
+        <!-- Unicast discovery probes participant ids 0..N-1 on each peer. Ids are
+             given per host in creation order (one per Tessera process): a full
+             deployment (four lasers, a depth sensor, fusion, gateway, tools) on
+             one host needs more than the default 4. -->
         <maxInitialPeersRange>16</maxInitialPeersRange>
       </transport_descriptor>
     </transport_descriptors>

@@ -123,6 +123,17 @@ bool HaveFastddsTool() {
   return false;
 }
 
+// First in this file: Fast DDS numbers the participants of a process 0, 1, 2, ...
+// and never reuses a number, and unicast discovery probes only participants 0..15
+// of each peer (maxInitialPeersRange), so this test must not come after a dozen
+// participants made by the others when the whole binary runs in one process.
+TEST_F(Profiles, LockedDownParticipantsMatchOverLoopbackPeers) {
+  auto a = DdsContext::Create(With("locked-down.xml"));
+  auto b = DdsContext::Create(With("locked-down.xml"));
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_TRUE(Match(**a, **b, 10.0));
+}
+
 TEST_F(Profiles, WithoutAProfileTheBuiltInUdpTransportStays) {
   auto ctx = DdsContext::Create(With(""));
   ASSERT_TRUE(ctx.ok()) << ctx.error().ToString();
@@ -256,13 +267,6 @@ TEST_F(Profiles, LockedDownIsUdpOnWhitelistedInterfacesWithUnicastPeersOnly) {
   EXPECT_EQ(IPLocator::toIPv4string(*b.initialPeersList.begin()), "127.0.0.1");
   ASSERT_EQ(q.wire_protocol().default_unicast_locator_list.size(), 1u);
   EXPECT_TRUE(q.wire_protocol().default_multicast_locator_list.empty());
-}
-
-TEST_F(Profiles, LockedDownParticipantsMatchOverLoopbackPeers) {
-  auto a = DdsContext::Create(With("locked-down.xml"));
-  auto b = DdsContext::Create(With("locked-down.xml"));
-  ASSERT_TRUE(a.ok() && b.ok());
-  EXPECT_TRUE(Match(**a, **b, 10.0));
 }
 
 TEST_F(Profiles, AMissingFileIsAnEnvironmentErrorNamingIt) {

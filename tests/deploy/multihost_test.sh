@@ -14,7 +14,10 @@
 #   3. discovery server (deploy/profiles/discovery-server.xml) with the same faults.
 # Faults (nftables; this kernel has no netem): 20% loss both ways on s1 while laser A
 # publishes, s1's link down for 3 s in the middle of it, and a partition
-# {s1, s2} | {fu, gw, ds} at the bridge for 3 s while laser B publishes, then healed.
+# {s1, s2} | {fu, gw, ds} at the bridge for 3 s while laser B publishes, then healed;
+# in run 3 the bridge also drops every multicast frame, so discovery must use the
+# server. Nothing may cross a fault, the sensor cut off must be reported stale in
+# /api/status and then recovered (when the status has per-sensor "stale" flags).
 # Reliable QoS must make the faulted maps equal to the reference, cell for cell:
 # the finest-zoom tiles (8-bit palette PNGs, deterministic encoding) must hash the
 # same. The lasers publish one after the other because fused log-odds are clamped
@@ -29,7 +32,7 @@
 #        --profiles deploy/profiles --data ../shared/data [--scans 40] [--keep-logs]
 set -euo pipefail
 
-TESSERA="" PROFILES="" DATA="" SCANS=40 RATE_HZ=8 KEEP_LOGS=0
+TESSERA="" PROFILES="" DATA="" SCANS=40 RATE_HZ=3 KEEP_LOGS=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --tessera) TESSERA="$2"; shift 2 ;;
@@ -91,6 +94,9 @@ teardown() {
   done
   # The hosts' /dev/shm were folders under $WORK (bind-mounted in their own mount
   # namespaces): Fast DDS's segments and locks go with them.
+  if [ "$rc" -ne 0 ]; then
+    for f in "$WORK"/*.log; do [ -f "$f" ] && { echo "== ${f##*/}"; tail -n 8 "$f"; }; done
+  fi
   if [ "$KEEP_LOGS" -eq 1 ] || [ "$rc" -ne 0 ]; then
     rm -rf "$WORK"/shm
     log "logs kept in $WORK"
@@ -163,6 +169,11 @@ sensor_fresh() { [ "$(json "[s.get('stale') for s in j.get('sensors',[]) if s['s
 # The first $SCANS scans of a CARMEN log with their stamps rewritten to $RATE_HZ, so
 # that `--replay recorded` publishes at a steady rate whatever the log's own stamps
 # (the Intel log keeps one scan every ~3 s). Derived data, in $WORK only.
+# Why 3 Hz: a recorded-rate laser is a live sensor, which drops a scan it cannot
+# write within its writer history (16 models, dds/DdsContext.cc), and fusion then
+# treats it newest-wins; 16 models at 3 Hz outlast a 3 s outage with 2 s to spare,
+# so reliable delivery alone has to bring every scan in. "write timeouts 0" in the
+# laser's summary is checked: a failure there means that margin was not enough.
 paced_log() {
   python3 - "$1" "$2" "$SCANS" "$RATE_HZ" <<'EOF'
 import gzip, sys
@@ -203,12 +214,15 @@ tile_hashes() {
 loss_on() {  # 20% of packets dropped each way on a host's eth0
   ip netns exec "$(ns "$1")" nft -f - <<EOF
 table inet tessera_loss {
-  chain out { type filter hook output priority 0; oifname "eth0" numgen random mod 100 < 20 drop; }
-  chain in { type filter hook input priority 0; iifname "eth0" numgen random mod 100 < 20 drop; }
+  chain out { type filter hook output priority 0; oifname "eth0" numgen random mod 100 < 20 counter drop; }
+  chain in { type filter hook input priority 0; iifname "eth0" numgen random mod 100 < 20 counter drop; }
 }
 EOF
 }
 loss_off() { ip netns exec "$(ns "$1")" nft delete table inet tessera_loss; }
+dropped() {  # dropped NS TABLE: packets its counters dropped
+  ip netns exec "$(ns "$1")" nft list table $2 | awk '/counter packets/ { for (i = 1; i < NF; i++) if ($i == "packets") n += $(i + 1) } END { print n + 0 }'
+}
 link_down() { ip -n "$(ns "$1")" link set eth0 down; }
 link_up() {
   ip -n "$(ns "$1")" link set eth0 up
@@ -217,15 +231,46 @@ link_up() {
 partition() {  # the sensors' side and the rest cannot reach each other; each side still works
   ip netns exec "$(ns sw)" nft -f - <<'EOF'
 table bridge tessera_partition {
-  chain fwd {
+  chain forward_between_sides {
     type filter hook forward priority 0;
-    iifname { "p-s1", "p-s2" } oifname { "p-fu", "p-gw", "p-ds" } drop
-    iifname { "p-fu", "p-gw", "p-ds" } oifname { "p-s1", "p-s2" } drop
+    iifname { "p-s1", "p-s2" } oifname { "p-fu", "p-gw", "p-ds" } counter drop
+    iifname { "p-fu", "p-gw", "p-ds" } oifname { "p-s1", "p-s2" } counter drop
   }
 }
 EOF
 }
 heal() { ip netns exec "$(ns sw)" nft delete table bridge tessera_partition; }
+no_multicast() {  # the switch forwards no multicast frame: discovery has to use the server
+  ip netns exec "$(ns sw)" nft -f - <<'EOF'
+table bridge tessera_no_multicast {
+  chain forward_multicast { type filter hook forward priority 0; meta pkttype { broadcast, multicast } ether type ip counter drop; }
+}
+EOF
+}
+fused() { json 'j.get("samples_fused",0)'; }
+now_ms() { date +%s%3N; }
+sleep_until_ms() { local d=$(( $1 - $(now_ms) )); [ "$d" -le 0 ] || sleep "$(printf '%d.%03d' $((d / 1000)) $((d % 1000)))"; }
+# outage SENSOR MS: watches /api/status while a fault already in place lasts MS
+# milliseconds from now, and returns at that moment (the caller then removes the
+# fault). FUSED_FROZEN=1 when fusion's count did not move between the first read
+# 1.3 s in and the last one (fusion publishes its status once a second, so both
+# describe moments inside the fault); STALE_SEEN=1 when SENSOR was reported stale.
+outage() {
+  local sensor="$1" t0 end f1="" f2="" st
+  t0="$(now_ms)" end=$(( $(now_ms) + $2 ))
+  STALE_SEEN=0 FUSED_FROZEN=0
+  sleep_until_ms $((t0 + 1300))
+  while [ $(( $(now_ms) + 400 )) -lt "$end" ]; do
+    st="$(json "[j.get('samples_fused'), [s.get('stale') for s in j.get('sensors',[]) if s['sensor_id']=='$sensor']]")"
+    [ -n "$f1" ] || f1="${st%%,*}"
+    f2="${st%%,*}"
+    [ "${st#*, }" = "[true]]" ] && STALE_SEEN=1
+    sleep 0.1
+  done
+  sleep_until_ms "$end"
+  [ -n "$f1" ] && [ "$f1" = "$f2" ] && FUSED_FROZEN=1
+  log "$sensor cut off: status ${f1#[} fused 1.3 s in, ${f2#[} at the end"
+}
 
 # ---------------------------------------------------------------- one run
 # run MODE FAULTS: MODE multicast|server, FAULTS none|all. Leaves the tile hashes
@@ -237,6 +282,7 @@ run() {
   if [ "$mode" = server ]; then
     profile=(--profile "$PROFILES/discovery-server.xml" --profile-name tessera-discovery-env)
     export ROS_DISCOVERY_SERVER=10.77.0.2:11811
+    no_multicast
     # setsid: the fastdds script and the fast-discovery-server it starts share a
     # group and a namespace; both are stopped by PID from `ip netns pids`.
     run_on ds "$tag-discovery" setsid fastdds discovery -i 0 -l 10.77.0.2 -p 11811
@@ -249,24 +295,27 @@ run() {
   run_on fu "$tag-fusion" "$TESSERA" fusion "${dds[@]}"
   run_on gw "$tag-gateway" "$TESSERA" gateway "${dds[@]}" --port 8080
   wait_for 20 grep -q "^http://" "$WORK/$tag-gateway.log" || { log "gateway did not start"; cat "$WORK/$tag-gateway.log"; return 1; }
+  # A trace of fusion's counters once a second, for the log of a failed run.
+  ( while sleep 1; do
+      printf '%s %s\n' "$(( $(date +%s) - t_start ))" \
+        "$(json '[j.get("samples_received"), j.get("samples_fused"), [(s["sensor_id"], s["samples_fused"], s.get("stale")) for s in j.get("sensors", [])]]')"
+    done ) >"$WORK/trace-$tag.log" 2>&1 &
+  local tracer=$!
 
   # Laser A on s1: with faults, 20% loss all along and the link down for 3 s.
   [ "$faults" = all ] && loss_on s1
   run_on s1 "$tag-laser-a" "$TESSERA" laser --source log --log "$WORK/a.log" --sensor-id laser-a \
     --replay recorded --max-scans "$SCANS" "${dds[@]}"
   if [ "$faults" = all ]; then
-    wait_for 60 fused_at_least 8 || { log "laser A: nothing fused"; return 1; }
+    wait_for 60 fused_at_least 6 || { log "laser A: nothing fused"; return 1; }
     log "run $tag: s1 link down for 3 s"
     link_down s1
-    local stale_seen=0 end=$(( $(date +%s) + 3 ))
-    while [ "$(date +%s)" -lt "$end" ]; do
-      sensor_stale laser-a && stale_seen=1
-      sleep 0.25
-    done
+    outage laser-a 3000
     link_up s1
     log "run $tag: s1 link up"
+    check "$tag: nothing from laser A reached fusion while s1's link was down" [ "$FUSED_FROZEN" -eq 1 ]
     if has_stale_field; then
-      check "$tag: laser-a reported stale while its link was down" [ "$stale_seen" -eq 1 ]
+      check "$tag: laser-a reported stale while its link was down" [ "$STALE_SEEN" -eq 1 ]
       check "$tag: laser-a reported recovered once its link was back" wait_for 15 sensor_fresh laser-a
     else
       log "note: /api/status has no per-sensor \"stale\" field yet: stale/recovered not checked"
@@ -275,7 +324,11 @@ run() {
   local pa; pa="$(cat "$WORK/$tag-laser-a.pid")"
   wait_for 90 exited "$pa" || { log "laser A did not finish"; return 1; }
   check "$tag: laser A exited with status 0" wait "$pa"
-  [ "$faults" = all ] && loss_off s1
+  if [ "$faults" = all ]; then
+    local lost; lost="$(dropped s1 "inet tessera_loss")"
+    check "$tag: the 20% loss rules dropped packets on s1 ($lost)" [ "$lost" -gt 0 ]
+    loss_off s1
+  fi
   check "$tag: laser A published $SCANS scans without a write timeout" \
     grep -q "published $SCANS, .*write timeouts 0)" "$WORK/$tag-laser-a.log"
   check "$tag: fusion fused laser A's $SCANS scans" wait_for 30 fused_at_least "$SCANS"
@@ -284,12 +337,19 @@ run() {
   run_on s2 "$tag-laser-b" "$TESSERA" laser --source log --log "$WORK/b.log" --sensor-id laser-b \
     --replay recorded --max-scans "$SCANS" "${dds[@]}"
   if [ "$faults" = all ]; then
-    wait_for 60 fused_at_least $((SCANS + 8)) || { log "laser B: nothing fused"; return 1; }
+    wait_for 60 fused_at_least $((SCANS + 6)) || { log "laser B: nothing fused"; return 1; }
     log "run $tag: partition {s1,s2} | {fu,gw,ds} for 3 s"
     partition
-    sleep 3
+    outage laser-b 3000
+    local cut; cut="$(dropped sw "bridge tessera_partition")"  # a few ms: nft only
     heal
     log "run $tag: partition healed"
+    check "$tag: nothing from laser B crossed the partition ($cut frames dropped)" \
+      test "$FUSED_FROZEN" -eq 1 -a "$cut" -gt 0
+    if has_stale_field; then
+      check "$tag: laser-b reported stale during the partition" [ "$STALE_SEEN" -eq 1 ]
+      check "$tag: laser-b reported recovered once it healed" wait_for 15 sensor_fresh laser-b
+    fi
   fi
   local pb; pb="$(cat "$WORK/$tag-laser-b.pid")"
   wait_for 90 exited "$pb" || { log "laser B did not finish"; return 1; }
@@ -312,8 +372,14 @@ run() {
   check "$tag: fusion rejected nothing" [ "$(json 'j.get("samples_rejected")')" = 0 ]
   check "$tag: two sensors seen" [ "$(json 'j.get("sensors_seen")')" = 2 ]
 
+  kill "$tracer" 2>/dev/null; wait "$tracer" 2>/dev/null || true
   for h in s1 s2 fu gw ds; do kill_host_processes "$h"; done
   check "$tag: fusion stopped cleanly" grep -q "tessera fusion: stopping" "$WORK/$tag-fusion.log"
+  if [ "$mode" = server ]; then
+    local mc; mc="$(dropped sw "bridge tessera_no_multicast")"
+    log "run $tag: the switch dropped $mc multicast frames: discovery went through the server"
+    ip netns exec "$(ns sw)" nft delete table bridge tessera_no_multicast
+  fi
   log "run $tag: done in $(( $(date +%s) - t0 )) s"
 }
 
@@ -330,8 +396,8 @@ log "hosts up: $(ip netns list | grep -c "^$P-") namespaces; $SCANS scans per la
 
 run multicast none
 known_cells() { python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["map"]["known_cells"])' "$1"; }
-check "the reference map is not empty (more than 100000 known cells)" \
-  test "$(known_cells "$WORK/status-multicast-none.json")" -gt 100000
+check "the reference map is not empty (more than 20000 known cells; 40 + 40 scans make about 80000)" \
+  test "$(known_cells "$WORK/status-multicast-none.json")" -gt 20000
 run multicast all
 check "multicast with faults: the map equals the fault-free one (every finest-zoom tile)" same_map multicast-all
 run server all
