@@ -130,4 +130,5 @@ target_link_libraries(demo_test PRIVATE nlohmann_json::nlohmann_json GTest::gtes
 target_include_directories(demo_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(demo_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
 add_dependencies(demo_test tessera)
-gtest_discover_tests(demo_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
+# RUN_SERIAL: it counts /dev/shm segments and processes, which tests running beside it would add.
+gtest_discover_tests(demo_test PROPERTIES LABELS "integration" RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
