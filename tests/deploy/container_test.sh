@@ -244,13 +244,17 @@ while [ "$(date +%s)" -lt "$end" ]; do sensor_stale "$SENSOR" && stale_seen=1; s
 g1="$(sensor_fused "$SENSOR")"
 other0="$(sensor_fused sick-rear-right)"
 nsenter -t "$VPID" -n ip link set eth0 up
+# /api/status describes fusion as it was up to 1 s ago (status at 1 Hz): a stale
+# flag raised near the end of the outage shows just after it.
+end=$(( $(date +%s) + 2 ))
+while [ "$stale_seen" -eq 0 ] && [ "$(date +%s)" -lt "$end" ]; do sensor_stale "$SENSOR" && stale_seen=1; sleep 0.2; done
 check "nothing from $SENSOR while its link was down ($g0 -> $g1)" test -n "$g0" -a "$g0" = "$g1"
 recovered() { local n; n="$(sensor_fused "$SENSOR")"; [ -n "$n" ] && [ "$n" -ge $((g1 + 10)) ]; }
 check "$SENSOR recovered: 10 more models fused within 20 s" wait_for 20 recovered
 check "the other sensors went on meanwhile (sick-rear-right: $other0 -> more)" \
   test "$(sensor_fused sick-rear-right)" -gt "${other0:-0}"
 if has_stale_field; then
-  check "$SENSOR reported stale while its link was down" test "$stale_seen" -eq 1
+  check "$SENSOR reported stale for its link-down (status up to 1 s late)" test "$stale_seen" -eq 1
   check "$SENSOR reported recovered" wait_for 15 sensor_fresh "$SENSOR"
 else
   log "note: /api/status has no per-sensor \"stale\" field yet: stale/recovered not checked"

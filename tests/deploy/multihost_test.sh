@@ -271,6 +271,16 @@ outage() {
   [ -n "$f1" ] && [ "$f1" = "$f2" ] && FUSED_FROZEN=1
   log "$sensor cut off: status ${f1#[} fused 1.3 s in, ${f2#[} at the end"
 }
+# stale_lag SENSOR: after the fault is gone, /api/status still describes fusion as
+# it was up to 1 s ago (status at 1 Hz): a stale flag raised near the end of the
+# fault shows there. Polls 1.5 s more for it.
+stale_lag() {
+  local end=$(( $(now_ms) + 1500 ))
+  while [ "$STALE_SEEN" -eq 0 ] && [ "$(now_ms)" -lt "$end" ]; do
+    sensor_stale "$1" && STALE_SEEN=1
+    sleep 0.1
+  done
+}
 
 # ---------------------------------------------------------------- one run
 # run MODE FAULTS: MODE multicast|server, FAULTS none|all. Leaves the tile hashes
@@ -313,9 +323,10 @@ run() {
     outage laser-a 3000
     link_up s1
     log "run $tag: s1 link up"
+    stale_lag laser-a
     check "$tag: nothing from laser A reached fusion while s1's link was down" [ "$FUSED_FROZEN" -eq 1 ]
     if has_stale_field; then
-      check "$tag: laser-a reported stale while its link was down" [ "$STALE_SEEN" -eq 1 ]
+      check "$tag: laser-a reported stale for its link-down (status up to 1 s late)" [ "$STALE_SEEN" -eq 1 ]
       check "$tag: laser-a reported recovered once its link was back" wait_for 15 sensor_fresh laser-a
     else
       log "note: /api/status has no per-sensor \"stale\" field yet: stale/recovered not checked"
@@ -344,10 +355,11 @@ run() {
     local cut; cut="$(dropped sw "bridge tessera_partition")"  # a few ms: nft only
     heal
     log "run $tag: partition healed"
+    stale_lag laser-b
     check "$tag: nothing from laser B crossed the partition ($cut frames dropped)" \
       test "$FUSED_FROZEN" -eq 1 -a "$cut" -gt 0
     if has_stale_field; then
-      check "$tag: laser-b reported stale during the partition" [ "$STALE_SEEN" -eq 1 ]
+      check "$tag: laser-b reported stale for the partition (status up to 1 s late)" [ "$STALE_SEEN" -eq 1 ]
       check "$tag: laser-b reported recovered once it healed" wait_for 15 sensor_fresh laser-b
     fi
   fi
