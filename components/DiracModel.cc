@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "core/LogOdds.h"
+
 namespace tessera {
 
 Status DiracModelOptions::validate() const {
@@ -13,16 +15,6 @@ Status DiracModelOptions::validate() const {
   return OkStatus();
 }
 
-namespace {
-// log(a + b) from log a and log b.
-double LogAdd(double la, double lb) {
-  if (la == -INFINITY) return lb;
-  if (lb == -INFINITY) return la;
-  const double m = std::max(la, lb);
-  return m + std::log1p(std::exp(-std::abs(la - lb)));
-}
-double LogOrNegInf(double x) { return x > 0.0 ? std::log(x) : -INFINITY; }
-}  // namespace
 
 DiracBeamValues DiracLogOdds(int z, int n, double u, double p_on) {
   const double log_u = std::log(u), log_1mu = std::log1p(-u);

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/Check.h"
+#include "core/LogOdds.h"
 
 namespace tessera {
 
@@ -20,15 +21,6 @@ constexpr double kNegInf = -INFINITY;
 // past t ≈ 38.5; 40 leaves margin for the cell's width.)
 constexpr double kWindowSigmas = 40.0;
 
-// ln(e^a + e^b) without overflow or underflow; -inf is the log of 0.
-double LogAdd(double a, double b) {
-  if (a == kNegInf) return b;
-  if (b == kNegInf) return a;
-  const double m = std::max(a, b);
-  return m + std::log1p(std::exp(-std::abs(a - b)));
-}
-
-double LogOrNegInf(double x) { return x > 0.0 ? std::log(x) : kNegInf; }
 
 // Mass of N(0, 1) on [alpha, beta] (alpha < beta, either may be infinite), accurate in
 // the tails: the erfc of the far side when both ends are on one side of the mean
