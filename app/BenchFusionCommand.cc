@@ -10,7 +10,10 @@
 // over the period, as unsynchronised sensors do) and drops a model whose write()
 // times out, as a live sensor does. The models are precomputed SICK LMS-291 Dirac
 // scans of the simulated car park (four corner mounts along the vehicle's loop),
-// so the publishers cost little; sensor i uses corner i mod 4.
+// so the publishers cost little; sensor i uses corner i mod 4. Precomputing (and
+// encoding) the samples once is legitimate: what is measured is fusion's side, and a
+// real sensor builds its model on its own host. The bench's own CPU is reported as
+// publishers_cpu_percent, so a reader can check it is not what limits the run.
 #include <sys/types.h>
 #include <unistd.h>
 
@@ -159,7 +162,7 @@ void RunBenchFusion(const BenchFusionOptions& o) {
   };
   std::this_thread::sleep_for(std::chrono::milliseconds(600));  // a status sample before the start
   const StatusSnapshot s0 = latest_status();
-  const double cpu0 = CpuSeconds(fusion->pid());
+  const double cpu0 = CpuSeconds(fusion->pid()), self_cpu0 = CpuSeconds(getpid());
   const int64_t period_ns = static_cast<int64_t>(1e9 / o.rate_hz);
   const int64_t start_ns = NowNs() + 100 * 1000 * 1000;
   const int64_t end_ns = start_ns + static_cast<int64_t>(o.duration_s * 1e9);
@@ -187,7 +190,7 @@ void RunBenchFusion(const BenchFusionOptions& o) {
   }
   for (auto& t : threads) t.join();
   const double wall_s = static_cast<double>(NowNs() - start_ns) * 1e-9;
-  const double cpu1 = CpuSeconds(fusion->pid());
+  const double cpu1 = CpuSeconds(fusion->pid()), self_cpu1 = CpuSeconds(getpid());
   std::this_thread::sleep_for(std::chrono::milliseconds(400));  // the status that covers the end
   const StatusSnapshot s1 = latest_status();
   const double rss_mb = PeakRssMb(fusion->pid());
@@ -208,10 +211,18 @@ void RunBenchFusion(const BenchFusionOptions& o) {
       {"dropped", fs["dropped"].get<uint64_t>() + write_failures.load()},
       {"latency_ms", {{"p50", fs["latency_ms"]["p50"]}, {"p99", fs["latency_ms"]["p99"]}}},
       {"cpu_percent", 100.0 * (cpu1 - cpu0) / wall_s},
-      {"rss_mb", rss_mb}};
-  std::fprintf(stderr, "tessera bench fusion: %s (fusion: %s received, %s fused, %s queue drops; %llu write timeouts)\n",
+      {"rss_mb", rss_mb},
+      // The simulated sensors (this process: N writers and their DDS threads), so a
+      // reader can see that publishing is not what limits the measurement.
+      {"publishers_cpu_percent", 100.0 * (self_cpu1 - self_cpu0) / wall_s}};
+  const double fused_total = fs.contains("fused") ? fs["fused"].get<double>() : 0.0;
+  const double cells_total = fs.contains("cells_updated") ? fs["cells_updated"].get<double>() : 0.0;
+  std::fprintf(stderr,
+               "tessera bench fusion: %s (fusion: %s received, %s fused, %s queue drops, %.0f cells updated per fused "
+               "model; %llu write timeouts)\n",
                result.dump().c_str(), fs["received"].dump().c_str(), fs["fused"].dump().c_str(),
-               fs["dropped"].dump().c_str(), static_cast<unsigned long long>(write_failures.load()));
+               fs["dropped"].dump().c_str(), fused_total > 0 ? cells_total / fused_total : 0.0,
+               static_cast<unsigned long long>(write_failures.load()));
   if (!o.json_path.empty()) std::ofstream(o.json_path) << result.dump(2) << "\n";
   std::printf("%s\n", result.dump().c_str());
 }

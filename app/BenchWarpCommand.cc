@@ -9,11 +9,18 @@
 //   - Error cells: per scan, every cell that any method (exact included) gave a
 //     non-zero value; mean and max over all scans' such cells. Errors compare one
 //     scan's update (not the fused grid).
-//   - Time per scan: the method's warp into the grid plus fusion, i.e. adding the
-//     update into a persistent dense float grid of the same size with clamping to
-//     ±7 (GridFuserOptions' default). The persistent grid does not scroll with the
-//     sensor: it measures the cost of the add, not a map. For exact the time is a
-//     weight-cache miss (every scan has a new pose), the cost a moving sensor pays.
+//   - Time per scan: the method's warp into the grid plus fusion. For Tessera's
+//     backends that is the fusion service's own path (GridFuser): warpSparse() with
+//     the grid as the clip (the backend writes only the cells it may touch, as row
+//     runs) and WorldGrid::addRuns into one persistent world-aligned sparse grid
+//     with clamping to ±7 (GridFuserOptions' default), so a larger grid costs more
+//     only where a scan informs more cells. For opencv-remap (which writes every
+//     cell of its destination) the add is into a persistent dense float grid of the
+//     grid's size. For exact the time is a weight-cache miss (every scan has a new
+//     pose), the cost a moving sensor pays.
+//   - median_cpu_ms (beside median_ms and p90_ms): the process CPU time of the same
+//     section, all threads (the cpu backend's pool, llvmpipe's threads): what the
+//     work costs whatever else the machine runs.
 //   - opencv-remap: the polar model as a CV_32F image (rows = radial cells up to the
 //     scan's informative range, cols = beams), cv::remap with INTER_LINEAR and
 //     BORDER_CONSTANT 0 through CV_32FC1 maps computed once per sensor geometry and
@@ -27,6 +34,7 @@
 //     fresh tree per scan, read back at the voxel layer z in [0, cell).
 #include <octomap/octomap.h>
 #include <sched.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -108,6 +116,15 @@ double Percentile(std::vector<double> v, double q) {
 
 double MsSince(int64_t t0_ns) { return static_cast<double>(MonotonicNs() - t0_ns) * 1e-6; }
 
+// CPU time of the whole process (all threads), ns: on a machine shared with other
+// work, wall times grow with the load while this measures the work itself.
+int64_t ProcessCpuNs() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<int64_t>(t.tv_sec) * 1000000000 + t.tv_nsec;
+}
+double CpuMsSince(int64_t t0_ns) { return static_cast<double>(ProcessCpuNs() - t0_ns) * 1e-6; }
+
 // The persistent grid every method fuses into.
 void FuseClamped(const std::vector<float>& update, std::vector<float>& grid) {
   for (size_t k = 0; k < grid.size(); ++k) grid[k] = std::clamp(grid[k] + update[k], -kClampLogOdds, kClampLogOdds);
@@ -117,13 +134,16 @@ void FuseClamped(const std::vector<float>& update, std::vector<float>& grid) {
 struct MethodResult {
   std::string name;
   std::vector<double> times_ms;
+  std::vector<double> cpu_ms;  // process CPU time of the same section (all threads)
   double err_sum = 0.0;
   double err_max = 0.0;
   int64_t err_cells = 0;
   double far_err_sum = 0.0;  // cells at least 3 m from the sensor (stdout only)
   int64_t far_err_cells = 0;
-  GridPatch patch;            // this scan's update
-  std::vector<float> fused;   // the persistent grid
+  GridPatch patch;            // this scan's update (dense, for the errors)
+  SparsePatch sparse;         // the same as a backend wrote it (Tessera's backends)
+  std::vector<float> fused;   // the persistent grid (opencv-remap)
+  std::unique_ptr<WorldGrid> world;  // the persistent grid (Tessera's backends)
 };
 
 // cv::remap of the polar image, maps cached per geometry and pose relative to the grid.
@@ -321,7 +341,8 @@ void RunBenchWarp(const BenchWarpCliOptions& o) {
   results.emplace_back().name = "octomap";
   MethodResult& remap_result = results[n_backends];
   MethodResult& octo_result = results[n_backends + 1];
-  for (MethodResult& r : results) r.fused.assign(static_cast<size_t>(gw * gh), 0.0f);
+  remap_result.fused.assign(static_cast<size_t>(gw * gh), 0.0f);
+  for (size_t m = 0; m < n_backends; ++m) results[m].world = std::make_unique<WorldGrid>(o.cell_m);
 
   auto reader = CarmenLogReader::Open(o.log);
   if (!reader) throw CLI::ValidationError("--log", reader.error().ToString());
@@ -348,12 +369,14 @@ void RunBenchWarp(const BenchWarpCliOptions& o) {
 
     for (size_t m = 0; m < n_backends; ++m) {
       MethodResult& r = results[m];
-      r.patch.reset(grid, o.cell_m);
-      const int64_t t0 = MonotonicNs();
-      if (auto s = backends[m]->warp(*model, T, r.patch); !s)
+      const int64_t t0 = MonotonicNs(), c0 = ProcessCpuNs();
+      if (auto s = backends[m]->warpSparse(*model, T, grid, o.cell_m, r.sparse); !s)
         Fail("tessera bench warp: " + r.name + ": " + s.error().ToString());
-      FuseClamped(r.patch.values, r.fused);
+      r.world->addRuns(r.sparse.runs.data(), r.sparse.runs.size(), r.sparse.values.data(), kClampLogOdds);
       r.times_ms.push_back(MsSince(t0));
+      r.cpu_ms.push_back(CpuMsSince(c0));
+      r.patch.reset(grid, o.cell_m);  // untimed: the dense form, for the errors
+      r.sparse.toDense(r.patch);
     }
     {
       // Exact again at the same pose: a cache hit, the cost of applying stored weights.
@@ -369,18 +392,20 @@ void RunBenchWarp(const BenchWarpCliOptions& o) {
     const double map_ms = remap.prepare(*model, T, remap_result.patch);
     if (map_ms > 0.0) remap_map_ms.push_back(map_ms);
     {
-      const int64_t t0 = MonotonicNs();
+      const int64_t t0 = MonotonicNs(), c0 = ProcessCpuNs();
       remap.warp(*model, remap_result.patch);
       FuseClamped(remap_result.patch.values, remap_result.fused);
       remap_result.times_ms.push_back(MsSince(t0));
+      remap_result.cpu_ms.push_back(CpuMsSince(c0));
     }
 
     const OctomapScan os = MakeOctomapScan(scan, *model, T, o.cell_m);
     {
-      const int64_t t0 = MonotonicNs();
+      const int64_t t0 = MonotonicNs(), c0 = ProcessCpuNs();
       ConfigureTree(persistent_tree, os);
       persistent_tree.insertPointCloud(os.points, os.origin);
       octo_result.times_ms.push_back(MsSince(t0));
+      octo_result.cpu_ms.push_back(CpuMsSince(c0));
     }
     {
       octomap::OcTree fresh(o.cell_m);
@@ -425,17 +450,23 @@ void RunBenchWarp(const BenchWarpCliOptions& o) {
   j["results"] = nlohmann::json::array();
   std::printf("%d scans from %s into %lld x %lld cells of %g m (%s)\n", done, o.log.c_str(),
               static_cast<long long>(gw), static_cast<long long>(gh), o.cell_m, o.grid_m.c_str());
-  std::printf("%-14s %14s %14s %11s %11s %15s\n", "method", "mean_abs_err", "max_abs_err", "median_ms", "p90_ms",
-              "mean_err_>=3m");
+  std::printf("%-14s %14s %14s %11s %11s %15s %15s\n", "method", "mean_abs_err", "max_abs_err", "median_ms", "p90_ms",
+              "mean_err_>=3m", "median_cpu_ms");
   for (size_t m = 0; m < results.size(); ++m) {
     const MethodResult& r = results[m];
     if (m == 0 && !exact_listed) continue;
     const double mean = r.err_cells > 0 ? r.err_sum / static_cast<double>(r.err_cells) : 0.0;
     const double median = Percentile(r.times_ms, 0.5), p90 = Percentile(r.times_ms, 0.9);
-    j["results"].push_back(
-        {{"name", r.name}, {"mean_abs_err", mean}, {"max_abs_err", r.err_max}, {"median_ms", median}, {"p90_ms", p90}});
+    const double median_cpu = Percentile(r.cpu_ms, 0.5);
+    j["results"].push_back({{"name", r.name},
+                            {"mean_abs_err", mean},
+                            {"max_abs_err", r.err_max},
+                            {"median_ms", median},
+                            {"p90_ms", p90},
+                            {"median_cpu_ms", median_cpu}});
     const double far_mean = r.far_err_cells > 0 ? r.far_err_sum / static_cast<double>(r.far_err_cells) : 0.0;
-    std::printf("%-14s %14.4f %14.3f %11.3f %11.3f %15.4f\n", r.name.c_str(), mean, r.err_max, median, p90, far_mean);
+    std::printf("%-14s %14.4f %14.3f %11.3f %11.3f %15.4f %15.3f\n", r.name.c_str(), mean, r.err_max, median, p90, far_mean,
+                median_cpu);
   }
   std::printf("error cells (touched by any method, all scans): %lld, of which %lld at 3 m or more\n",
               static_cast<long long>(results[0].err_cells), static_cast<long long>(results[0].far_err_cells));

@@ -19,6 +19,12 @@ inline void AddDdsOptions(CLI::App& cmd, DdsOptions& o) {
       ->check(CLI::ExistingFile);
   cmd.add_option("--profile-name", o.profile_name,
                  "participant profile in that file (default: its is_default_profile=\"true\" one)");
+  cmd.add_option("--security-dir", o.security.dir,
+                 "DDS Security: directory with identity_ca.pem, permissions_ca.pem, governance.p7s, permissions.p7s "
+                 "and NAME.cert.pem/NAME.key.pem (deploy/security/make-test-ca.sh; SECURITY.md); needs --security-name")
+      ->check(CLI::ExistingDirectory);
+  cmd.add_option("--security-name", o.security.name,
+                 "DDS Security: this participant's identity in --security-dir (e.g. sensor, fusion, gateway)");
 }
 
 // Exit with a message for an environment failure (used by the command adapters only).

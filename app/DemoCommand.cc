@@ -30,6 +30,7 @@ struct DemoOptions {
   std::string depth_path;  // TUM RGB-D folder: adds a depth sensor process
   std::string profile_file;  // Fast DDS profile file, passed to every child
   std::string profile_name;
+  std::string map_file;  // the gateway's --map-file (docs/persistence.md); empty: none
 };
 
 // Reads one line from fd within timeout_s; empty on timeout or EOF.
@@ -68,8 +69,9 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
     return a;
   };
   spawn("fusion", with({"fusion"}, dds), ChildStdout::kInherit);
-  ChildProcess* gateway =
-      spawn("gateway", with({"gateway", "--port", std::to_string(o.port)}, dds), ChildStdout::kPipe);
+  std::vector<std::string> gateway_args = {"gateway", "--port", std::to_string(o.port)};
+  if (!o.map_file.empty()) gateway_args.insert(gateway_args.end(), {"--map-file", o.map_file});
+  ChildProcess* gateway = spawn("gateway", with(gateway_args, dds), ChildStdout::kPipe);
   const std::string url = ReadLine(gateway->stdoutFd(), 10.0);
   if (url.empty()) {
     std::fprintf(stderr, "tessera demo: the gateway did not start (port %d in use?)\n", o.port);
@@ -153,6 +155,8 @@ void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--profile", o->profile_file, "Fast DDS XML profile file for every process (deploy/profiles/)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--profile-name", o->profile_name, "participant profile in that file (default: its default one)");
+  cmd->add_option("--map-file", o->map_file,
+                  "the gateway keeps the world map in this file: loaded at start, saved every 2 s and at exit");
   cmd->callback([o, &shutdown] { RunDemo(*o, shutdown); });
 }
 

@@ -1,5 +1,6 @@
 // `tessera fusion`: subscribes to every sensor's models, fuses them into the world
-// grid and publishes the changed chunks (tessera/grid), the rolling window around
+// grid and publishes the changed chunks (tessera/grid, and their deltas on
+// tessera/map_update for the gateway's world map), the rolling window around
 // the vehicle for ROS 2 tools (rt/map, rt/map_updates), and its health
 // (tessera/fusion_status, tessera/sensor_status). docs/fusion.md describes the
 // service; the pure parts are in fusion/ (SensorQueues, SensorHealth, RateMeter,
@@ -16,11 +17,13 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <random>
 
 #include <fastdds/dds/core/LoanableSequence.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 
 #include "GridPubSubTypes.h"
+#include "MapUpdatePubSubTypes.h"
 #include "Ros2OccupancyGridPubSubTypes.h"
 #include "SensorModelPubSubTypes.h"
 #include "StatusPubSubTypes.h"
@@ -28,6 +31,7 @@
 #include "app/DdsCli.h"
 #include "app/ShutdownSignal.h"
 #include "dds/GridCodec.h"
+#include "dds/MapUpdateCodec.h"
 #include "dds/OccupancyGridCodec.h"
 #include "dds/SensorModelCodec.h"
 #include "fusion/GridFuser.h"
@@ -156,6 +160,8 @@ class FusionService {
   void fuseOne(QueuedModel q, const std::string& id, int64_t now_mono);
   void applyLiveliness();
   void publishGrid();
+  void publishWorldUpdates(const std::vector<std::pair<ChunkKey, uint64_t>>& published, int64_t stamp_ns);
+  void writeWorldUpdate(MapUpdate& u);
   void publishMap(int64_t stamp_ns);
   void publishStatus(int64_t now_mono);
   void checkHealth(int64_t now_mono);
@@ -164,6 +170,7 @@ class FusionService {
   void fail(const Error& e) const { Fail("fusion", e); }
 
   const FusionCliOptions& o_;
+  SensorModelDecoder decoder_;  // reuses one dense model: no 2.4 MB allocation per sample
   GridFuser fuser_;
   SensorQueues<QueuedModel> queues_;
   SensorHealth health_;
@@ -190,6 +197,13 @@ class FusionService {
   SensorModelSeq take_seq_;
   dds::SampleInfoSeq take_infos_;
   msg::GridChunk chunk_msg_;
+  // --- tessera/map_update (issue 5): world map deltas for the gateway ---
+  MapDeltaTracker map_deltas_;  // what each chunk held at its last publication
+  uint64_t session_id_ = 0;     // random per process: the gateway tells restarts apart
+  uint64_t world_update_sequence_ = 0, world_update_bytes_ = 0, world_update_chunks_ = 0;
+  dds::DataWriter* world_update_writer_ = nullptr;
+  msg::MapUpdate world_update_msg_;
+  msg::MapUpdatePubSubType world_update_type_;  // serialized sizes for the stats
   nav_msgs::msg::dds_::OccupancyGrid_ map_msg_;
   map_msgs::msg::dds_::OccupancyGridUpdate_ update_msg_;
 };
@@ -213,6 +227,9 @@ void FusionService::setUp() {
   sensor_status_writer_ = writer(TopicKind::kSensorStatus, new msg::SensorStatusPubSubType());
   map_writer_ = writer(TopicKind::kRos2Map, new nav_msgs::msg::dds_::OccupancyGrid_PubSubType());
   map_update_writer_ = writer(TopicKind::kRos2MapUpdates, new map_msgs::msg::dds_::OccupancyGridUpdate_PubSubType());
+  world_update_writer_ = writer(TopicKind::kMapUpdate, new msg::MapUpdatePubSubType());
+  std::random_device rd;
+  while (session_id_ == 0) session_id_ = (static_cast<uint64_t>(rd()) << 32) ^ rd();
 }
 
 size_t FusionService::takeInstance(const dds::InstanceHandle_t& h, size_t max, int64_t now_wall, int64_t now_mono) {
@@ -316,14 +333,14 @@ void FusionService::accept(msg::SensorModel& m, const dds::SampleInfo& info, int
 
 void FusionService::fuseOne(QueuedModel q, const std::string& id, int64_t now_mono) {
   SensorRecord& r = sensors_[id];
-  auto sample = DecodeSensorModel(q.wire);
-  if (!sample) {  // malformed on the wire: never reaches the grid
+  if (Status st = decoder_.decode(q.wire); !st) {  // malformed on the wire: never reaches the grid
     ++rejected_on_decode_;
     ++r.rejected;
-    last_error_ = sample.error().ToString();
+    last_error_ = st.error().ToString();
     std::fprintf(stderr, "tessera fusion: rejected sample: %s\n", last_error_.c_str());
     return;
   }
+  const SensorModelSample* sample = &decoder_.sample();
   if (Status st = fuser_.fuse(*sample); !st) {
     ++r.rejected;
     last_error_ = st.error().ToString();
@@ -351,10 +368,14 @@ void FusionService::applyLiveliness() {
 void FusionService::publishGrid() {
   const int64_t stamp = NowNs();
   const std::vector<ChunkKey> dirty = fuser_.grid().takeDirty();
+  std::vector<std::pair<ChunkKey, uint64_t>> published;  // with their grid revision
+  published.reserve(dirty.size());
   for (const ChunkKey& key : dirty) {
     EncodeGridChunk(key, *fuser_.grid().findChunk(key), fuser_.grid().cellSize(), ++revision_, stamp, chunk_msg_);
     if (grid_writer_->write(&chunk_msg_)) ++chunks_published_;
+    published.emplace_back(key, revision_);
   }
+  publishWorldUpdates(published, stamp);
   if (window_.placed()) {
     if (window_moved_ || raster_.empty()) {
       raster_ = RasterizeOccupancy(fuser_.grid(), window_.bounds());
@@ -381,8 +402,41 @@ void FusionService::publishGrid() {
       chunk_msg_.cx(k.cx);
       chunk_msg_.cy(k.cy);
       grid_writer_->unregister_instance(&chunk_msg_, dds::HANDLE_NIL);
+      map_deltas_.forget(k);  // seen again later, it is published from unknown (docs/persistence.md)
     }
   }
+}
+
+// tessera/map_update: the deltas of the chunks just published on tessera/grid (same
+// revisions), at most kMaxChunksPerMapUpdate chunks a sample.
+void FusionService::publishWorldUpdates(const std::vector<std::pair<ChunkKey, uint64_t>>& published,
+                                        int64_t stamp_ns) {
+  MapUpdate u;
+  u.session_id = session_id_;
+  u.stamp_ns = stamp_ns;
+  u.cell_m = fuser_.grid().cellSize();
+  u.clamp_log_odds = o_.fuser.clamp_log_odds;
+  for (const auto& [key, revision] : published) {
+    ChunkDelta d;
+    if (!map_deltas_.diff(key, fuser_.grid().findChunk(key)->data(), revision, d)) continue;
+    u.chunks.push_back(std::move(d));
+    if (u.chunks.size() == kMaxChunksPerMapUpdate) writeWorldUpdate(u);
+  }
+  if (!u.chunks.empty()) writeWorldUpdate(u);
+}
+
+void FusionService::writeWorldUpdate(MapUpdate& u) {
+  u.sequence = ++world_update_sequence_;
+  EncodeMapUpdate(u, world_update_msg_);
+  world_update_chunks_ += u.chunks.size();
+  world_update_bytes_ += world_update_type_.getSerializedSizeProvider(&world_update_msg_)();
+  // Reliable, keep last: write() does not block on a slow gateway; a gateway that
+  // falls more than the history behind sees a sequence gap (counted there).
+  if (!world_update_writer_->write(&world_update_msg_)) {
+    last_error_ = "tessera/map_update: write failed for sequence " + std::to_string(u.sequence);
+    std::fprintf(stderr, "tessera fusion: %s\n", last_error_.c_str());
+  }
+  u.chunks.clear();
 }
 
 void FusionService::publishMap(int64_t stamp_ns) {
@@ -490,6 +544,7 @@ void FusionService::writeStats() const {
   }
   const nlohmann::json j = {{"received", received_},
                             {"fused", fuser_.counters().fused},
+                            {"cells_updated", fuser_.counters().cells_updated},
                             {"dropped", queues_.totalDropped()},
                             {"rejected", fuser_.counters().rejected + rejected_on_decode_},
                             {"latency_ms", {{"p50", latency_.quantileMs(0.5)}, {"p99", latency_.quantileMs(0.99)},
@@ -498,6 +553,9 @@ void FusionService::writeStats() const {
                             {"chunks_evicted", fuser_.counters().chunks_evicted},
                             {"maps_published", maps_published_},
                             {"map_updates_published", map_updates_published_},
+                            {"world_map_updates", {{"samples", world_update_sequence_},
+                                                   {"chunks", world_update_chunks_},
+                                                   {"serialized_bytes", world_update_bytes_}}},
                             {"backend", std::string(fuser_.backend().name())},
                             {"sensors", sensors}};
   std::ofstream(o_.stats_json) << j.dump(2) << "\n";

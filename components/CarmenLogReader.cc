@@ -354,10 +354,25 @@ Status CarmenReaderOptions::validate() const {
   if (!std::isfinite(nominal_scan_period_s) || !(nominal_scan_period_s > 0.0) || nominal_scan_period_s > 3600.0)
     return MakeError(ErrorKind::kInvalidArgument,
                      "nominal_scan_period_s must be in ]0, 3600] s, got " + std::to_string(nominal_scan_period_s));
+  if (!std::isfinite(max_stamp_step_s) || !(max_stamp_step_s > 0.0) || max_stamp_step_s > 1e9)
+    return MakeError(ErrorKind::kInvalidArgument,
+                     "max_stamp_step_s must be in ]0, 1e9] s, got " + std::to_string(max_stamp_step_s));
   if (max_line_bytes < 256 || max_line_bytes > (int64_t{64} << 20))
     return MakeError(ErrorKind::kInvalidArgument,
                      "max_line_bytes must be in 256..67108864, got " + std::to_string(max_line_bytes));
   return OkStatus();
+}
+
+const char* ToString(CarmenStampIssue issue) {
+  switch (issue) {
+    case CarmenStampIssue::kNone: return "none";
+    case CarmenStampIssue::kNotPositive: return "not positive";
+    case CarmenStampIssue::kTooCoarse: return "too coarse";
+    case CarmenStampIssue::kBeyondMax: return "beyond 2^32 s";
+    case CarmenStampIssue::kNotAfterPrevious: return "not after the previous scan";
+    case CarmenStampIssue::kStepTooLarge: return "too far after the previous scan";
+  }
+  return "unknown";
 }
 
 // --- Line parser ---------------------------------------------------------------------
@@ -519,9 +534,20 @@ CarmenScan CarmenLogReader::makeScan(const std::vector<double>& ranges_m, const 
     out.no_return_count += no_return[i] ? 1 : 0;
   }
 
-  const bool usable = stamp.value_s > 0.0 && stamp.resolution_exp10 <= kCarmenCoarsestStampResolutionExp10 &&
-                      (!previous_stamp_s_ || stamp.value_s > *previous_stamp_s_);
-  if (usable) {
+  CarmenStampIssue issue = CarmenStampIssue::kNone;
+  if (!(stamp.value_s > 0.0)) {
+    issue = CarmenStampIssue::kNotPositive;
+  } else if (stamp.value_s >= kCarmenMaxStampS) {
+    issue = CarmenStampIssue::kBeyondMax;
+  } else if (stamp.resolution_exp10 > kCarmenCoarsestStampResolutionExp10) {
+    issue = CarmenStampIssue::kTooCoarse;
+  } else if (previous_stamp_s_ && !(stamp.value_s > *previous_stamp_s_)) {
+    issue = CarmenStampIssue::kNotAfterPrevious;
+  } else if (previous_stamp_s_ && stamp.value_s - *previous_stamp_s_ > options_.max_stamp_step_s) {
+    issue = CarmenStampIssue::kStepTooLarge;
+  }
+  out.stamp_issue = issue;
+  if (issue == CarmenStampIssue::kNone) {
     scan.stamp_s = stamp.value_s;
     out.stamp_source = StampSource::kRecorded;
   } else {

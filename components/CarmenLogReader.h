@@ -52,6 +52,10 @@ inline constexpr double kCarmenDefaultMaxRangeM = 81.91;
 
 // A recorded stamp whose text carries a resolution coarser than 10^this seconds is unusable.
 inline constexpr int kCarmenCoarsestStampResolutionExp10 = -2;  // 0.01 s
+// Recorded stamps at or above 2^32 s (year 2106) are unusable: no shared log is that
+// late, and it is where a wrapped unsigned 32-bit clock lands (Infinite Corridor writes
+// 4.29497e+09 for most of its scans).
+inline constexpr double kCarmenMaxStampS = 4294967296.0;
 // Largest beam count accepted; matches BeamGeometry::validate.
 inline constexpr int64_t kCarmenMaxBeamCount = 65535;
 
@@ -65,6 +69,11 @@ struct CarmenReaderOptions {
   double no_return_at_or_above_m = 81.80;     // used by NoReturnRule::kAtOrAbove only
   double nominal_scan_period_s = 0.2;         // step between synthesised stamps
   int64_t max_line_bytes = int64_t{1} << 20;  // longer lines are reported malformed
+  // A recorded stamp more than this after the previous scan's is not trusted (a clock
+  // jump or a corrupt field): the scan gets a synthesised stamp instead, so one bad
+  // stamp cannot push every later (good) stamp "into the past". The largest real gap
+  // between consecutive scans in the shared logs is 229 s (fhw).
+  double max_stamp_step_s = 3600.0;
 
   Status validate() const;
 };
@@ -147,12 +156,24 @@ enum class StampSource {
   kSynthesised,  // the recorded one was unusable; stamp_s = previous + nominal period
 };
 
+// Why a recorded stamp was not used (StampSource::kSynthesised); kNone when it was.
+enum class CarmenStampIssue {
+  kNone,
+  kNotPositive,       // <= 0 (several logs write 0 or negative stamps)
+  kTooCoarse,         // text resolution coarser than 10^kCarmenCoarsestStampResolutionExp10 s
+  kBeyondMax,         // >= kCarmenMaxStampS: far in the future
+  kNotAfterPrevious,  // not after the previous scan's stamp: duplicate, out of order or far in the past
+  kStepTooLarge,      // more than max_stamp_step_s after the previous scan's stamp
+};
+const char* ToString(CarmenStampIssue issue);
+
 enum class CarmenLaserRecord { kFlaser, kRobotLaser1 };
 
 struct CarmenScan {
   LaserScan scan;
   int64_t line_number = 0;
   StampSource stamp_source = StampSource::kRecorded;
+  CarmenStampIssue stamp_issue = CarmenStampIssue::kNone;  // why it was synthesised
   double recorded_stamp_s = 0.0;  // the ipc timestamp as written, usable or not
   CarmenLaserRecord record = CarmenLaserRecord::kFlaser;
   int no_return_count = 0;  // readings set to max_range_m
@@ -208,12 +229,14 @@ class CarmenLogReader {
   // each rounded to the nearest float, then raised just above the largest other reading
   // if that is not already below it (so the invariant holds for any rule).
   //
-  // Stamps: the ipc timestamp is used when it is > 0, its text resolution is 0.01 s or
-  // finer (CarmenStamp), and it is greater than the previous scan's stamp_s. That last
-  // test compares with the previous scan's stamp as emitted (its recorded stamp when that
-  // was usable), so emitted stamps strictly increase. Otherwise stamp_s = previous
-  // stamp_s + nominal_scan_period_s, or 0 for the first scan, and the scan is
-  // StampSource::kSynthesised.
+  // Stamps: the ipc timestamp is used when it is > 0, below kCarmenMaxStampS, its text
+  // resolution is 0.01 s or finer (CarmenStamp), and it is greater than the previous
+  // scan's stamp_s by at most options.max_stamp_step_s. Those last tests compare with
+  // the previous scan's stamp as emitted (its recorded stamp when that was usable), so
+  // emitted stamps strictly increase and a single wild stamp does not shift the time
+  // base. Otherwise stamp_s = previous stamp_s + nominal_scan_period_s, or 0 for the
+  // first scan, the scan is StampSource::kSynthesised and stamp_issue says why. No rule
+  // uses the wall clock: logs are years old and replayed by their recorded stamps.
   std::optional<CarmenScan> nextScan();
 
   const CarmenStats& stats() const { return stats_; }

@@ -2,6 +2,7 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <zlib.h>
 
 #include <algorithm>
 #include <charconv>
@@ -22,6 +23,9 @@ Expected<std::vector<uint8_t>> ReadFileBytes(const std::string& path) {
   in.seekg(0, std::ios::end);
   const std::streamoff size = in.tellg();
   if (size < 0) return MakeError(ErrorKind::kIo, path + ": cannot determine the file size");
+  if (size > kMaxDepthInputFileBytes)
+    return MakeError(ErrorKind::kOutOfRange, path + ": " + std::to_string(size) + " bytes, more than the " +
+                                                 std::to_string(kMaxDepthInputFileBytes) + " accepted");
   in.seekg(0, std::ios::beg);
   std::vector<uint8_t> bytes(static_cast<size_t>(size));
   if (!in.read(reinterpret_cast<char*>(bytes.data()), size)) return MakeError(ErrorKind::kIo, path + ": read failed");
@@ -64,17 +68,67 @@ Expected<DepthImage> ReadTumDepthPng(const std::string& path, double depth_scale
     return MakeError(ErrorKind::kInvalidArgument, "depth_scale must be finite and > 0");
   auto bytes = ReadFileBytes(path);
   if (!bytes) return bytes.error();
+  return DecodeTumDepthPng(*bytes, path, depth_scale, expected);
+}
+
+Expected<DepthImage> DecodeTumDepthPng(std::span<const uint8_t> bytes, std::string_view source, double depth_scale,
+                                       ImageSize expected) {
+  const std::string path(source);
+  if (!(std::isfinite(depth_scale) && depth_scale > 0.0))
+    return MakeError(ErrorKind::kInvalidArgument, "depth_scale must be finite and > 0");
   // Checked here so that libpng never sees (and prints about) a non-PNG or cut file.
   static constexpr uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   static constexpr uint8_t kIend[8] = {'I', 'E', 'N', 'D', 0xae, 0x42, 0x60, 0x82};  // type + CRC of the last chunk
-  if (bytes->size() < 8 + 12 || !std::equal(kSignature, kSignature + 8, bytes->begin()))
+  if (bytes.size() < 8 + 25 + 12 || !std::equal(kSignature, kSignature + 8, bytes.begin()))
     return MakeError(ErrorKind::kParse, path + ": not a PNG file");
-  if (!std::equal(kIend, kIend + 8, bytes->end() - 8))
+  if (!std::equal(kIend, kIend + 8, bytes.end() - 8))
     return MakeError(ErrorKind::kParse, path + ": truncated PNG (no IEND chunk at the end)");
+  // The header chunk is read before decoding, so that a PNG declaring a huge image
+  // is refused without the decoder allocating for it.
+  static constexpr uint8_t kIhdr[8] = {0, 0, 0, 13, 'I', 'H', 'D', 'R'};
+  if (!std::equal(kIhdr, kIhdr + 8, bytes.begin() + 8))
+    return MakeError(ErrorKind::kParse, path + ": PNG does not start with its IHDR chunk");
+  const auto be32 = [&](size_t at) {
+    return (uint32_t{bytes[at]} << 24) | (uint32_t{bytes[at + 1]} << 16) | (uint32_t{bytes[at + 2]} << 8) |
+           uint32_t{bytes[at + 3]};
+  };
+  const uint32_t header_w = be32(16), header_h = be32(20);
+  const int bit_depth = bytes[24], colour_type = bytes[25];
+  if (bit_depth != 16 || colour_type != 0)
+    return MakeError(ErrorKind::kInconsistent, path + ": depth PNG must be 16-bit greyscale, header says bit depth " +
+                                                   std::to_string(bit_depth) + ", colour type " +
+                                                   std::to_string(colour_type));
+  if (header_w != static_cast<uint32_t>(expected.width) || header_h != static_cast<uint32_t>(expected.height))
+    return MakeError(ErrorKind::kInconsistent, path + ": depth image is " + std::to_string(header_w) + "x" +
+                                                   std::to_string(header_h) + ", expected " +
+                                                   std::to_string(expected.width) + "x" + std::to_string(expected.height));
+  // Every chunk must fit and carry its CRC, up to IEND at the very end: libpng then
+  // meets no cut or corrupted chunk (it would print about it on stderr).
+  for (size_t at = 8;;) {
+    if (bytes.size() - at < 12)
+      return MakeError(ErrorKind::kParse, path + ": truncated PNG (chunk header at byte " + std::to_string(at) + ")");
+    const uint32_t length = be32(at);
+    if (length > bytes.size() - at - 12)
+      return MakeError(ErrorKind::kParse, path + ": truncated PNG (chunk at byte " + std::to_string(at) + " declares " +
+                                              std::to_string(length) + " bytes, " +
+                                              std::to_string(bytes.size() - at - 12) + " follow)");
+    const uint32_t crc = static_cast<uint32_t>(
+        crc32(0L, reinterpret_cast<const Bytef*>(bytes.data() + at + 4), static_cast<uInt>(length + 4)));
+    if (crc != be32(at + 8 + length))
+      return MakeError(ErrorKind::kParse,
+                       path + ": corrupt PNG (CRC mismatch in the chunk at byte " + std::to_string(at) + ")");
+    const bool iend = std::equal(kIend, kIend + 4, bytes.begin() + static_cast<long>(at) + 4);
+    at += 12 + length;
+    if (iend) {
+      if (at != bytes.size()) return MakeError(ErrorKind::kParse, path + ": data after the PNG's IEND chunk");
+      break;
+    }
+  }
   cv::Mat img;
   try {
     // imdecode on bytes we read: no OpenCV "can't open" warning, one read of the file.
-    img = cv::imdecode(cv::Mat(1, static_cast<int>(bytes->size()), CV_8UC1, bytes->data()), cv::IMREAD_UNCHANGED);
+    img = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<uint8_t*>(bytes.data())),
+                       cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     return MakeError(ErrorKind::kParse, path + ": image decoder failed: " + e.what());
   }
@@ -242,7 +296,7 @@ Expected<DepthImage> ReadKinectRawDisparityPgm(const std::string& path, const Ki
 
 Expected<std::vector<TumFrame>> ParseTumAssociations(std::string_view text, std::string_view source) {
   std::vector<TumFrame> frames;
-  int64_t line_no = 0;
+  int64_t line_no = 0, previous_line_no = 0;
   while (!text.empty()) {
     const size_t nl = text.find('\n');
     std::string_view line = text.substr(0, nl);
@@ -250,8 +304,8 @@ Expected<std::vector<TumFrame>> ParseTumAssociations(std::string_view text, std:
     ++line_no;
     line = Trim(line);
     if (line.empty() || line.front() == '#') continue;
-    auto fail = [&](const std::string& why) {
-      return MakeError(ErrorKind::kParse, std::string(source) + ":" + std::to_string(line_no) + ": " + why);
+    auto fail = [&](const std::string& why, ErrorKind kind = ErrorKind::kParse) {
+      return MakeError(kind, std::string(source) + ":" + std::to_string(line_no) + ": " + why);
     };
     std::vector<std::string_view> f;
     while (!line.empty()) {
@@ -279,6 +333,23 @@ Expected<std::vector<TumFrame>> ParseTumAssociations(std::string_view text, std:
     fr.qx = num[6], fr.qy = num[7], fr.qz = num[8], fr.qw = num[9];
     const double norm = std::sqrt(fr.qx * fr.qx + fr.qy * fr.qy + fr.qz * fr.qz + fr.qw * fr.qw);
     if (std::abs(norm - 1.0) > 1e-3) return fail("quaternion norm " + std::to_string(norm) + " is not 1");
+    for (const double stamp : {fr.rgb_stamp_s, fr.depth_stamp_s, fr.gt_stamp_s})
+      if (stamp < 0.0 || stamp >= kTumMaxStampS)
+        return fail("timestamp " + std::to_string(stamp) + " s outside [0, 2^32[ s", ErrorKind::kOutOfRange);
+    if (!frames.empty()) {
+      const double previous = frames.back().depth_stamp_s;
+      const std::string previous_where = " (line " + std::to_string(previous_line_no) + ")";
+      if (!(fr.depth_stamp_s > previous))
+        return fail("depth timestamp " + std::to_string(fr.depth_stamp_s) + " is not after the previous frame's " +
+                        std::to_string(previous) + previous_where + ": duplicate or out of order",
+                    ErrorKind::kInconsistent);
+      if (fr.depth_stamp_s - previous > kTumMaxFrameStepS)
+        return fail("depth timestamp " + std::to_string(fr.depth_stamp_s) + " is " +
+                        std::to_string(fr.depth_stamp_s - previous) + " s after the previous frame's" + previous_where +
+                        ", more than " + std::to_string(kTumMaxFrameStepS) + " s",
+                    ErrorKind::kOutOfRange);
+    }
+    previous_line_no = line_no;
     frames.push_back(std::move(fr));
   }
   return frames;
@@ -380,6 +451,15 @@ Expected<TumCamera> ParseTumCameraYaml(std::string_view text, std::string_view s
   if (!IsWholeInRange(*w, 1, 16384) || !IsWholeInRange(*h, 1, 16384))
     return MakeError(ErrorKind::kParse, std::string(source) + ": image_width/image_height must be whole numbers in 1..16384");
   if (!(*scale > 0.0)) return MakeError(ErrorKind::kParse, std::string(source) + ": depth_scale must be > 0");
+  // A principal point outside the image contradicts the image size (a wrong file or a
+  // size for another resolution): every back-projected angle would be off.
+  if (!(cam.intrinsics.cx_px >= 0.0 && cam.intrinsics.cx_px <= *w && cam.intrinsics.cy_px >= 0.0 &&
+        cam.intrinsics.cy_px <= *h))
+    return MakeError(ErrorKind::kInconsistent, std::string(source) + ": principal point (" +
+                                                   std::to_string(cam.intrinsics.cx_px) + ", " +
+                                                   std::to_string(cam.intrinsics.cy_px) + ") px lies outside the " +
+                                                   std::to_string(static_cast<int>(*w)) + "x" +
+                                                   std::to_string(static_cast<int>(*h)) + " image");
   cam.size = {static_cast<int>(*w), static_cast<int>(*h)};
   cam.depth_scale = *scale;
   return cam;

@@ -27,6 +27,10 @@ inline constexpr ImageSize kKinectImageSize{640, 480};
 // a file that cannot be opened is kIo, one that does not decode kParse.
 Expected<DepthImage> ReadTumDepthPng(const std::string& path, double depth_scale = 5000.0,
                                      ImageSize expected = kKinectImageSize);
+// The same from bytes in memory (`source` names them in errors). The PNG header is
+// checked (16-bit greyscale of exactly `expected` size) before anything is decoded.
+Expected<DepthImage> DecodeTumDepthPng(std::span<const uint8_t> bytes, std::string_view source,
+                                       double depth_scale = 5000.0, ImageSize expected = kKinectImageSize);
 
 // Raw Kinect disparity d (11 bits) to metres: depth = p1 / (p2 − d) for d < p2,
 // no data for d = no_reading_value, d >= p2 or a depth beyond max_depth_m.
@@ -46,6 +50,11 @@ struct KinectRawFrame {
   int maxval = 0;
   std::vector<uint16_t> samples;
 };
+
+// Largest file any Read* function reads (a 640x480 depth PNG is about 0.4 MB, an
+// associations.txt of a whole TUM sequence about 0.3 MB): bounds memory for a
+// wrong or hostile path. Larger files are kOutOfRange before anything is read.
+inline constexpr int64_t kMaxDepthInputFileBytes = int64_t{64} << 20;
 
 // Largest accepted side of a raw frame (the Kinect's is 640): bounds allocation.
 inline constexpr int kMaxRawPgmSidePx = 4096;
@@ -86,9 +95,18 @@ struct TumFrame {
   double qx = 0.0, qy = 0.0, qz = 0.0, qw = 1.0;
 };
 
+// Stamps of associations.txt: seconds since the Unix epoch (TUM writes 1.3e9). The
+// rules are relative to the previous frame, never to the wall clock (the recordings
+// are years old): a depth stamp must be later than the previous line's, by at most
+// kTumMaxFrameStepS (one whole TUM sequence lasts minutes), and below kTumMaxStampS.
+inline constexpr double kTumMaxFrameStepS = 3600.0;
+inline constexpr double kTumMaxStampS = 4294967296.0;  // 2^32 s (year 2106), as for CARMEN logs
+
 // '#' lines and blank lines are skipped; any other line must have the 12 fields,
-// finite numbers and a quaternion of norm 1 ± 1e-3 (kParse, naming `source` and
-// the line number).
+// finite numbers and a quaternion of norm 1 ± 1e-3 (kParse), stamps >= 0 and below
+// kTumMaxStampS (kOutOfRange), and depth stamps that increase from line to line by
+// at most kTumMaxFrameStepS (kInconsistent when they repeat or go back, kOutOfRange
+// for a larger step). Every message names `source` and the line number.
 Expected<std::vector<TumFrame>> ParseTumAssociations(std::string_view text, std::string_view source);
 Expected<std::vector<TumFrame>> ReadTumAssociations(const std::string& path);
 
@@ -98,7 +116,8 @@ Expected<std::vector<TumFrame>> ReadTumAssociations(const std::string& path);
 Expected<Pose2> TumGroundPose(const TumFrame& frame);
 
 // camera.yaml (README §2): top-level fx, fy, cx, cy (required), image_width,
-// image_height and depth_scale (optional: 640, 480, 5000). A plain line scan, not
+// image_height and depth_scale (optional: 640, 480, 5000); the principal point must
+// lie in the image (0 <= cx <= width, 0 <= cy <= height: kInconsistent). A plain line scan, not
 // a YAML parser: a key counts only at column 0, so the indented ros_default block
 // is not read.
 struct TumCamera {

@@ -2,6 +2,10 @@
 
 #include <algorithm>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "core/Check.h"
 
 namespace tessera {
@@ -37,6 +41,87 @@ void WorldGrid::add(int64_t ix, int64_t iy, float delta, float clamp) {
   const float base = std::isnan(v) ? 0.0f : v;
   v = std::clamp(base + delta, -clamp, clamp);
   dirty_.emplace(k, true);
+}
+
+namespace {
+// Adds n deltas into n cells of a chunk row: unknown (NaN) cells start at 0, a zero
+// delta leaves its cell as it was (deltas are never NaN: the fuser rejects them).
+// Branch-free, four cells at a time where SSE2 is there (the default -O2 build does
+// not vectorise loops with a remainder).
+uint64_t AddClamped(float* cells, const float* delta, int64_t n, float clamp) {
+  uint64_t changed = 0;
+  int64_t k = 0;
+#if defined(__SSE2__)
+  const __m128 hi = _mm_set1_ps(clamp), lo = _mm_set1_ps(-clamp), zero = _mm_setzero_ps();
+  for (; k + 4 <= n; k += 4) {
+    const __m128 d = _mm_loadu_ps(delta + k), v = _mm_loadu_ps(cells + k);
+    const __m128 known = _mm_cmpord_ps(v, v);
+    const __m128 base = _mm_and_ps(v, known);  // NaN -> 0
+    const __m128 sum = _mm_min_ps(_mm_max_ps(_mm_add_ps(base, d), lo), hi);
+    const __m128 moved = _mm_cmpneq_ps(d, zero);
+    _mm_storeu_ps(cells + k, _mm_or_ps(_mm_and_ps(moved, sum), _mm_andnot_ps(moved, v)));
+    changed += static_cast<uint64_t>(__builtin_popcount(static_cast<unsigned>(_mm_movemask_ps(moved))));
+  }
+#endif
+  for (; k < n; ++k) {
+    const float d = delta[k], v = cells[k];
+    const float base = v == v ? v : 0.0f;
+    if (d != 0.0f) {
+      cells[k] = std::min(std::max(base + d, -clamp), clamp);
+      ++changed;
+    }
+  }
+  return changed;
+}
+
+bool AnyNonZero(const float* delta, int64_t n) {
+  for (int64_t k = 0; k < n; ++k)
+    if (delta[k] != 0.0f) return true;
+  return false;
+}
+}  // namespace
+
+uint64_t WorldGrid::addRuns(const CellRun* runs, size_t run_count, const float* values, float clamp) {
+  uint64_t changed = 0;
+  std::vector<Chunk*> row_chunks;  // chunks of the current band, by cx - band_cx0; null: not looked up yet
+  size_t a = 0;
+  while (a < run_count) {
+    // One band: the runs whose rows fall in the same chunk row.
+    const int32_t cy = ChunkOf(0, runs[a].iy).cy;
+    size_t b = a;
+    int64_t x_min = runs[a].x0, x_max = runs[a].x1;
+    while (b < run_count && ChunkOf(0, runs[b].iy).cy == cy) {
+      TESSERA_CHECK(runs[b].x0 <= runs[b].x1);
+      x_min = std::min(x_min, runs[b].x0), x_max = std::max(x_max, runs[b].x1);
+      ++b;
+    }
+    if (x_max <= x_min) {
+      a = b;
+      continue;
+    }
+    const int32_t cx0 = ChunkOf(x_min, 0).cx, cx1 = ChunkOf(x_max - 1, 0).cx;
+    row_chunks.assign(static_cast<size_t>(cx1 - cx0 + 1), nullptr);
+    for (size_t k = a; k < b; ++k) {
+      const CellRun& r = runs[k];
+      const int64_t ly = r.iy - int64_t{cy} * kChunkCells;
+      for (int64_t x = r.x0; x < r.x1;) {
+        const int32_t cx = ChunkOf(x, 0).cx;
+        const int64_t chunk_x0 = int64_t{cx} * kChunkCells;
+        const int64_t end = std::min(r.x1, chunk_x0 + kChunkCells);
+        const float* delta = values + r.offset + static_cast<size_t>(x - r.x0);
+        Chunk*& c = row_chunks[static_cast<size_t>(cx - cx0)];
+        // A chunk is created (and marked dirty) only for a non-zero delta, as add() does.
+        if (c == nullptr && AnyNonZero(delta, end - x)) {
+          c = &chunk({cx, cy});
+          dirty_.emplace(ChunkKey{cx, cy}, true);
+        }
+        if (c != nullptr) changed += AddClamped(c->data() + ly * kChunkCells + (x - chunk_x0), delta, end - x, clamp);
+        x = end;
+      }
+    }
+    a = b;
+  }
+  return changed;
 }
 
 void WorldGrid::setChunk(ChunkKey key, const float* values) {

@@ -32,6 +32,13 @@ struct CellBounds {  // half-open [min, max) in world cell indices
   bool empty() const { return max_x <= min_x || max_y <= min_y; }
 };
 
+// Cells [x0, x1) of world row iy, whose values start at values[offset] of an array
+// the run belongs to (a sparse update: fusion/WarpBackend.h's SparsePatch).
+struct CellRun {
+  int64_t iy = 0, x0 = 0, x1 = 0;
+  size_t offset = 0;
+};
+
 class WorldGrid {
  public:
   static constexpr int kChunkCells = 64;
@@ -49,6 +56,11 @@ class WorldGrid {
   // Adds a log-odds delta and clamps to [-clamp, clamp]; an unknown cell starts at 0.
   // A zero delta leaves the cell as it was (it carries no information).
   void add(int64_t ix, int64_t iy, float delta, float clamp);
+  // The same as add() for every cell of the runs (sorted by row, then x, not
+  // overlapping; cell ix of run r has delta values[r.offset + ix - r.x0]), but with one
+  // chunk lookup per chunk and 64-row band instead of one per cell, and a branch-free
+  // inner loop. Returns the number of non-zero deltas (cells changed).
+  uint64_t addRuns(const CellRun* runs, size_t run_count, const float* values, float clamp);
   // Replaces a whole chunk (kChunkCells^2 values, NaN for unknown).
   void setChunk(ChunkKey key, const float* values);
 

@@ -6,6 +6,7 @@ add_library(tessera_dds
   DdsContext.cc
   Ros2ScanCodec.cc
   OccupancyGridCodec.cc  # rt/map, rt/map_updates (issue 4)
+  MapUpdateCodec.cc  # tessera/map_update (issues 4 and 5)
 )
 target_link_libraries(tessera_dds PUBLIC tessera_core tessera_idl)
 # LaserScan (the ROS 2 input's target type) is a components type.

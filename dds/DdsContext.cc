@@ -3,6 +3,7 @@
 #include <cctype>
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
@@ -23,6 +24,7 @@ const char* TopicName(TopicKind k) {
     case TopicKind::kSensorStatus: return kSensorStatusTopic;
     case TopicKind::kRos2Map: return kRos2MapTopic;
     case TopicKind::kRos2MapUpdates: return kRos2MapUpdatesTopic;
+    case TopicKind::kMapUpdate: return kMapUpdateTopic;
   }
   return "";
 }
@@ -103,6 +105,18 @@ void ApplyTopicQos(TopicKind k, Side side, Qos& q) {
       q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
       q.history().depth = 64;
       break;
+    case TopicKind::kMapUpdate:
+      // Deltas must all arrive, in order (reliable); a restarted gateway gets the
+      // recent ones again (transient local, keep last), skips what its saved file
+      // already holds and applies the rest (docs/persistence.md).
+      q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = kMapUpdateHistoryDepth;
+      q.resource_limits().max_instances = 1;
+      q.resource_limits().max_samples_per_instance = kMapUpdateHistoryDepth;
+      q.resource_limits().max_samples = kMapUpdateHistoryDepth;
+      q.resource_limits().allocated_samples = 16;
+      break;
     // --- end fusion at scale ---
   }
 }
@@ -118,6 +132,17 @@ void ApplyWriterTimes(dds::DataWriterQos& q) {
 Status DdsOptions::validate() const {
   if (domain_id < 0 || domain_id > 232) return MakeError(ErrorKind::kInvalidArgument, "domain_id must be in 0..232");
   if (socket_buffer_bytes < 65536) return MakeError(ErrorKind::kInvalidArgument, "socket_buffer_bytes must be >= 65536");
+  return security.validate();
+}
+
+Status SecurityOptions::validate() const {
+  if (dir.empty() != name.empty())
+    return MakeError(ErrorKind::kInvalidArgument, "DDS Security needs both a directory and an identity name, or neither");
+  // The name becomes part of file names: no path separators or dot-dot tricks.
+  for (const char c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_')
+      return MakeError(ErrorKind::kInvalidArgument,
+                       "DDS Security identity name '" + name + "' may only hold letters, digits, '-' and '_'");
   return OkStatus();
 }
 
@@ -184,6 +209,55 @@ Expected<dds::DomainParticipantQos> ProfileQos(const std::string& file, const st
 }
 }  // namespace
 
+namespace {
+// DDS Security's participant properties (Fast DDS's builtin plugins; Debian's
+// libfastrtps 2.9 is built with them, SECURITY.md). Every file must be readable
+// here, so that a typo is a clear error rather than a participant Fast DDS refuses
+// with only a log line.
+Status ApplySecurity(const SecurityOptions& sec, dds::DomainParticipantQos& pqos) {
+  auto& props = pqos.properties().properties();
+  for (const auto& p : props)
+    if (p.name().rfind("dds.sec.", 0) == 0)
+      return MakeError(ErrorKind::kInvalidArgument, "the DDS profile sets " + p.name() +
+                                                        "; DDS Security comes from --security-dir only");
+  if (sec.dir.empty()) return OkStatus();
+  std::error_code ec;
+  const std::filesystem::path dir = std::filesystem::absolute(sec.dir, ec);
+  if (ec) return MakeError(ErrorKind::kEnvironment, "DDS Security directory " + sec.dir + ": " + ec.message());
+  auto file = [&](const std::string& leaf) -> Expected<std::string> {
+    const std::filesystem::path f = dir / leaf;
+    if (!std::ifstream(f))
+      return MakeError(ErrorKind::kEnvironment, "DDS Security: cannot read " + f.string() +
+                                                    " (deploy/security/make-test-ca.sh writes the layout)");
+    return "file://" + f.string();
+  };
+  const std::pair<const char*, std::string> files[] = {
+      {"dds.sec.auth.builtin.PKI-DH.identity_ca", "identity_ca.pem"},
+      {"dds.sec.auth.builtin.PKI-DH.identity_certificate", sec.name + ".cert.pem"},
+      {"dds.sec.auth.builtin.PKI-DH.private_key", sec.name + ".key.pem"},
+      {"dds.sec.access.builtin.Access-Permissions.permissions_ca", "permissions_ca.pem"},
+      {"dds.sec.access.builtin.Access-Permissions.governance", "governance.p7s"},
+      {"dds.sec.access.builtin.Access-Permissions.permissions", "permissions.p7s"},
+  };
+  props.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+  props.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
+  props.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+  for (const auto& [property, leaf] : files) {
+    auto uri = file(leaf);
+    if (!uri) return uri.error();
+    props.emplace_back(property, *uri);
+  }
+  // Optional: the identity CA's revocation list (make-test-ca.sh --revoke), checked
+  // against every peer's certificate during the handshake and against our own.
+  if (std::filesystem::exists(dir / "identity_crl.pem")) {
+    auto uri = file("identity_crl.pem");
+    if (!uri) return uri.error();
+    props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_crl", *uri);
+  }
+  return OkStatus();
+}
+}  // namespace
+
 Expected<std::unique_ptr<DdsContext>> DdsContext::Create(const DdsOptions& options) {
   if (auto s = options.validate(); !s) return s.error();
   dds::DomainParticipantQos pqos = dds::PARTICIPANT_QOS_DEFAULT;
@@ -207,12 +281,22 @@ Expected<std::unique_ptr<DdsContext>> DdsContext::Create(const DdsOptions& optio
     pqos.transport().send_socket_buffer_size = static_cast<uint32_t>(options.socket_buffer_bytes);
     pqos.transport().listen_socket_buffer_size = static_cast<uint32_t>(options.socket_buffer_bytes);
   }
+  if (auto s = ApplySecurity(options.security, pqos); !s) return s.error();
   std::unique_ptr<DdsContext> ctx(new DdsContext());
   ctx->participant_ = dds::DomainParticipantFactory::get_instance()->create_participant(options.domain_id, pqos);
   if (ctx->participant_ == nullptr)
-    return MakeError(ErrorKind::kEnvironment, "cannot create a DDS participant on domain " +
-                                                  std::to_string(options.domain_id) +
-                                                  (profile_file.empty() ? "" : " with the profiles of " + profile_file));
+    return MakeError(ErrorKind::kEnvironment,
+                     "cannot create a DDS participant on domain " + std::to_string(options.domain_id) +
+                         (profile_file.empty() ? "" : " with the profiles of " + profile_file) +
+                         (options.security.dir.empty()
+                              ? ""
+                              : " with DDS Security identity '" + options.security.name + "' from " +
+                                    options.security.dir +
+                                    ": Fast DDS refused a certificate, the key or a signed document (check them "
+                                    "with `openssl verify -CAfile identity_ca.pem " +
+                                    options.security.name +
+                                    ".cert.pem` and `openssl smime -verify -CAfile permissions_ca.pem -in "
+                                    "governance.p7s` and permissions.p7s)"));
   ctx->publisher_ = ctx->participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
   ctx->subscriber_ = ctx->participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
   if (ctx->publisher_ == nullptr || ctx->subscriber_ == nullptr)

@@ -29,6 +29,7 @@ inline constexpr const char* kFusionStatusTopic = "tessera/fusion_status";
 inline constexpr const char* kSensorStatusTopic = "tessera/sensor_status";
 inline constexpr const char* kRos2MapTopic = "rt/map";                 // ROS 2 /map
 inline constexpr const char* kRos2MapUpdatesTopic = "rt/map_updates";  // ROS 2 /map_updates
+inline constexpr const char* kMapUpdateTopic = "tessera/map_update";  // world map deltas (issue 5)
 // --- end fusion at scale ---
 
 enum class TopicKind {
@@ -40,14 +41,34 @@ enum class TopicKind {
   kSensorStatus,   // reliable, transient local, keep last 1 per sensor (keyed by sensor_id)
   kRos2Map,        // nav_msgs/OccupancyGrid: reliable, transient local, keep last 1 (what ROS 2 map users expect)
   kRos2MapUpdates, // map_msgs/OccupancyGridUpdate: reliable, volatile, keep last 64 (a map's worth of blocks)
+  kMapUpdate,      // world map deltas: reliable, transient local, keep last kMapUpdateHistoryDepth samples
   // --- end fusion at scale ---
 };
 
 inline constexpr const char* kRos2ScanTopic = "rt/scan";
 
+// tessera/map_update history kept by the writer (and asked by readers): about 4 min
+// of samples at fusion's default 4 Hz publication (one sample per publication of up
+// to 64 chunks), so a gateway restarted within that time gets every update it missed
+// (docs/persistence.md). Memory: at most this many samples in fusion's writer.
+inline constexpr int kMapUpdateHistoryDepth = 1024;
+
 enum class TransportKind {
   kUdp,           // UDPv4 only (loopback and LAN; works across hosts and containers)
   kSharedMemory,  // Fast DDS builtins: shared memory on one host, UDP beyond
+};
+
+// DDS Security (SECURITY.md, docs/deploy.md): with a directory, the participant
+// authenticates (builtin.PKI-DH), is access-controlled (builtin.Access-Permissions)
+// and encrypts (builtin.AES-GCM-GMAC) with the files of the layout that
+// deploy/security/make-test-ca.sh writes: identity_ca.pem, permissions_ca.pem,
+// governance.p7s, permissions.p7s, NAME.cert.pem and NAME.key.pem, and
+// identity_crl.pem if present (revoked identities). Security properties come from
+// here only, never from a --profile file.
+struct SecurityOptions {
+  std::string dir;   // empty: no DDS Security (a plain participant)
+  std::string name;  // the identity in dir (e.g. sensor, fusion, gateway)
+  Status validate() const;
 };
 
 struct DdsOptions {
@@ -62,6 +83,7 @@ struct DdsOptions {
   std::string profile_file;
   // The participant profile in that file; empty: its is_default_profile="true" one.
   std::string profile_name;
+  SecurityOptions security;
   Status validate() const;
 };
 

@@ -23,6 +23,12 @@ Expected<DecodedChunk> DecodeGridChunk(const msg::GridChunk& in, double expected
   const size_t n = static_cast<size_t>(WorldGrid::kChunkCells) * WorldGrid::kChunkCells;
   if (in.log_odds().size() != n)
     return bad(ErrorKind::kInconsistent, std::to_string(in.log_odds().size()) + " values, expected " + std::to_string(n));
+  const double chunk_m = WorldGrid::kChunkCells * expected_cell_m;
+  if (std::abs(static_cast<double>(in.cx())) * chunk_m > kMaxGridChunkDistanceM ||
+      std::abs(static_cast<double>(in.cy())) * chunk_m > kMaxGridChunkDistanceM)
+    return bad(ErrorKind::kOutOfRange, "chunk (" + std::to_string(in.cx()) + ", " + std::to_string(in.cy()) +
+                                           ") lies more than 2e7 m from the world origin");
+  if (in.stamp_ns() < 0) return bad(ErrorKind::kOutOfRange, "negative stamp_ns " + std::to_string(in.stamp_ns()));
   if (!(std::abs(in.cell_m() - expected_cell_m) <= 1e-9 * expected_cell_m))
     return bad(ErrorKind::kInconsistent, "cell_m " + std::to_string(in.cell_m()) + " differs from the map's " +
                                              std::to_string(expected_cell_m));

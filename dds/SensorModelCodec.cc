@@ -1,5 +1,6 @@
 #include "dds/SensorModelCodec.h"
 
+#include <algorithm>
 #include <cmath>
 
 
@@ -81,9 +82,12 @@ Status EncodeSensorModel(const SensorModelSample& s, const SensorModelCodecOptio
   return OkStatus();
 }
 
-Expected<SensorModelSample> DecodeSensorModel(const msg::SensorModel& in) {
+namespace {
+// Everything of a sample but its cells, checked; `written` says which cells of
+// s.model may hold values of an earlier sample (all of them when unknown) and is
+// updated as cells are written, so a decode that fails half-way leaves it true.
+Status DecodeInto(const msg::SensorModel& in, SensorModelSample& s, std::vector<int>& written) {
   auto bad = [](ErrorKind k, const std::string& m) { return MakeError(k, "sensor model sample: " + m); };
-  SensorModelSample s;
   s.sensor_id = in.sensor_id().to_string();
   if (s.sensor_id.empty()) return bad(ErrorKind::kInvalidArgument, "empty sensor_id");
   s.sequence = in.sequence_number();
@@ -97,6 +101,11 @@ Expected<SensorModelSample> DecodeSensorModel(const msg::SensorModel& in) {
   RadialGeometry r{in.first_range_m(), in.range_cell_m(), static_cast<int>(std::min<uint32_t>(in.cell_count(), 1u << 20))};
   if (auto st = g.validate(); !st) return bad(st.error().kind, st.error().message);
   if (auto st = r.validate(); !st) return bad(st.error().kind, st.error().message);
+  // Each count may be 65535 alone; together they would be a 17 GB dense model.
+  if (static_cast<uint64_t>(g.beam_count) * static_cast<uint64_t>(r.cell_count) > kMaxSensorModelCells)
+    return bad(ErrorKind::kOutOfRange, std::to_string(g.beam_count) + " beams x " + std::to_string(r.cell_count) +
+                                           " cells exceeds the " + std::to_string(kMaxSensorModelCells) +
+                                           " cells a model may have");
   const float quantum = in.value_quantum();
   if (!(quantum > 0.0f && quantum <= 1.0f)) return bad(ErrorKind::kInvalidArgument, "value_quantum must be in ]0, 1]");
   const auto& counts = in.beam_run_count();
@@ -113,7 +122,17 @@ Expected<SensorModelSample> DecodeSensorModel(const msg::SensorModel& in) {
   if (total_runs != lengths.size())
     return bad(ErrorKind::kInconsistent, "beam_run_count sums to " + std::to_string(total_runs) + " runs but " +
                                              std::to_string(lengths.size()) + " are present");
-  s.model = PolarModel(g, r);
+  const BeamGeometry& og = s.model.beams();
+  const RadialGeometry& orad = s.model.radial();
+  const bool same_shape = og.beam_count == g.beam_count && orad.cell_count == r.cell_count &&
+                          written.size() == static_cast<size_t>(g.beam_count);
+  if (same_shape && og.first_angle_rad == g.first_angle_rad && og.angle_increment_rad == g.angle_increment_rad &&
+      og.beam_aperture_rad == g.beam_aperture_rad && orad.first_range_m == r.first_range_m && orad.cell_m == r.cell_m) {
+    // Same geometry: clear what the previous sample wrote (below, beam by beam).
+  } else {
+    s.model = PolarModel(g, r);  // all 0
+    written.assign(static_cast<size_t>(g.beam_count), 0);
+  }
   size_t j = 0;
   for (int b = 0; b < g.beam_count; ++b) {
     float* v = s.model.beam(b);
@@ -127,10 +146,25 @@ Expected<SensorModelSample> DecodeSensorModel(const msg::SensorModel& in) {
       const float val = Dequantise(values[j], quantum);
       std::fill(v + cell, v + cell + len, val);
       cell += len;
+      written[static_cast<size_t>(b)] = std::max(written[static_cast<size_t>(b)], cell);
     }
+    // Cells past this beam's runs are 0: clear what an earlier sample left there.
+    int& w = written[static_cast<size_t>(b)];
+    if (w > cell) std::fill(v + cell, v + w, 0.0f);
+    w = cell;
   }
+  return OkStatus();
+}
+}  // namespace
+
+Expected<SensorModelSample> DecodeSensorModel(const msg::SensorModel& in) {
+  SensorModelSample s;
+  std::vector<int> written;
+  if (auto st = DecodeInto(in, s, written); !st) return st.error();
   return s;
 }
+
+Status SensorModelDecoder::decode(const msg::SensorModel& in) { return DecodeInto(in, sample_, written_); }
 
 size_t SerializedSize(const msg::SensorModel& in) {
   // The 4-byte encapsulation header precedes the CDR body on the wire.

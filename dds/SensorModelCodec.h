@@ -4,6 +4,7 @@
 // encodes each beam up to its last non-zero cell. Decoding validates every size and
 // field, so a malformed sample from the network is rejected whole with a reason.
 #include <cstddef>
+#include <vector>
 
 #include "SensorModel.h"
 #include "core/Expected.h"
@@ -20,9 +21,31 @@ struct SensorModelCodecOptions {
 // probability of exactly 0, possible with p_on = 1).
 inline constexpr int kSaturatedQ = 32767;
 
+// Decoding refuses models of more cells (beams x radial cells) than this, before
+// allocating: 64 MB dense; a SICK scan to 81.9 m at 5 cm is 0.6 M cells.
+inline constexpr uint64_t kMaxSensorModelCells = uint64_t{1} << 24;
+
 Status EncodeSensorModel(const SensorModelSample& sample, const SensorModelCodecOptions& options,
                          msg::SensorModel& out);
 Expected<SensorModelSample> DecodeSensorModel(const msg::SensorModel& in);
+
+// The same decoding for a stream of samples, without a dense model per sample: a
+// 361 x 1,639 model is 2.4 MB, and allocating and zeroing it for every sample cost
+// more than warping it (issue 4). The decoder keeps one sample and reuses its model
+// while the geometry repeats (every sample of a sensor type does): it zeroes only
+// the cells the previous sample wrote and writes only the cells this sample's runs
+// cover, i.e. work in proportion to the wire size, not to the dense model.
+class SensorModelDecoder {
+ public:
+  // Decodes into sample(); on error sample() holds nothing usable (the previous
+  // sample is gone too) until the next successful decode.
+  Status decode(const msg::SensorModel& in);
+  const SensorModelSample& sample() const { return sample_; }
+
+ private:
+  SensorModelSample sample_;
+  std::vector<int> written_;  // per beam of sample_.model: cells [0, written_[b]) may be non-zero
+};
 
 // Bytes of the serialized sample (CDR payload), for the wire-budget benchmark.
 size_t SerializedSize(const msg::SensorModel& in);

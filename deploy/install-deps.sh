@@ -19,7 +19,21 @@ PACKAGES=(
   libcivetweb-dev civetweb nlohmann-json3-dev libcli11-dev
   # Tests.
   libgtest-dev libgmock-dev curl python3
+  # Tile server load benchmark (deploy/bench/tiles_wrk.sh, docs/gateway.md).
+  wrk
+  # DDS Security test PKI (deploy/security/make-test-ca.sh, tests/security/).
+  openssl
+  # Fuzzing (tests/fuzz/fuzz_smoke.sh): clang with libFuzzer and the sanitizer runtimes.
+  clang libclang-rt-14-dev
+  # The viewer (gateway/web/, docs/viewer.md): npm fetches Leaflet at build time.
+  nodejs
 )
+# npm: Debian's package, unless the installed nodejs brings its own (NodeSource's
+# does, and conflicts with Debian's npm).
+command -v npm >/dev/null || PACKAGES+=(npm)
+# The viewer's end-to-end test drives chromium (tests/integration/viewer_test.mjs);
+# the image build stage, which only builds, leaves it out with the tests below.
+[ "${TESSERA_DEPLOY_TESTS:-yes}" != no ] && PACKAGES+=(chromium)
 
 # --- Deployment tests (tests/deploy/, CTest labels multihost and containers) ---
 # Hosts as network namespaces with nftables faults; rootful daemonless podman

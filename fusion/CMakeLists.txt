@@ -1,5 +1,7 @@
 # Warp backends and the fusion core: pure (core + Eigen + Boost.Geometry headers).
 add_library(tessera_fusion
+  ModelFootprint.cc
+  WarpBackend.cc
   SamplingWarp.cc
   GridFuser.cc
   ExactOverlayWarp.cc

@@ -13,11 +13,8 @@
 #include <thread>
 #include <vector>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-
 #include "core/FastAtan2.h"
+#include "fusion/ModelFootprint.h"
 
 namespace tessera {
 namespace {
@@ -41,25 +38,6 @@ inline Span Above(double f0, double f1, double c) {
   if (f1 > 0) return {(c - f0) / f1, kInf};
   if (f1 < 0) return {-kInf, (c - f0) / f1};
   return f0 > c ? Span{-kInf, kInf} : Span{kInf, -kInf};
-}
-
-// Number of leading cells up to the last non-zero one: models are mostly zeros past
-// the hit, and this scan is the one part of a warp that reads the whole model, so it
-// tests sixteen cells at a time (bit patterns with the sign masked: -0 counts as 0).
-int InformativeCells(const float* v, int n) {
-#if defined(__SSE2__)
-  const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
-  while (n >= 16) {
-    const float* q = v + n - 16;
-    const __m128 any = _mm_or_ps(_mm_or_ps(_mm_loadu_ps(q), _mm_loadu_ps(q + 4)),
-                                 _mm_or_ps(_mm_loadu_ps(q + 8), _mm_loadu_ps(q + 12)));
-    if (_mm_movemask_epi8(_mm_cmpeq_epi32(_mm_castps_si128(_mm_and_ps(any, magnitude)), _mm_setzero_si128())) != 0xffff)
-      break;
-    n -= 16;
-  }
-#endif
-  while (n > 0 && v[n - 1] == 0.0f) --n;
-  return n;
 }
 
 }  // namespace
@@ -172,6 +150,8 @@ struct CpuWarp::Scan {
   std::vector<Vec> edge_sum;          // count + 1 running sums of lo_edge - hi_edge
   std::vector<Vec> poly;              // candidate polygon, in patch cell coordinates
   std::vector<int> block_start, block_edges;  // polygon edges by row block (CSR)
+  std::vector<std::vector<std::array<int64_t, 2>>> row_ranges;  // sparse output: candidate ranges per row
+  std::vector<size_t> row_first_run;                             // sparse output: first run of each row
   int model_beam(int j) const { return ccw ? j : count - 1 - j; }
   bool ccw = true;
 };
@@ -188,18 +168,31 @@ CpuWarp::~CpuWarp() = default;
 int CpuWarp::threadCount() const { return pool_ ? pool_->size() : 0; }
 
 Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridPatch& out) {
+  if (!(out.cell_m > 0.0) || !std::isfinite(out.cell_m))
+    return MakeError(ErrorKind::kInvalidArgument, "patch cell_m must be finite and > 0");
+  if (!out.region.empty() && out.values.size() != static_cast<size_t>(out.width() * out.height()))
+    return MakeError(ErrorKind::kInconsistent, "patch values do not match its region");
+  return run(model, T_world_sensor, out.region, out.cell_m, &out, nullptr);
+}
+
+Status CpuWarp::warpSparse(const PolarModel& model, const Pose2& T_world_sensor, const CellBounds& clip, double cell_m,
+                           SparsePatch& out) {
+  out.clear(cell_m);
+  if (!(cell_m > 0.0) || !std::isfinite(cell_m))
+    return MakeError(ErrorKind::kInvalidArgument, "cell_m must be finite and > 0");
+  return run(model, T_world_sensor, clip, cell_m, nullptr, &out);
+}
+
+Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const CellBounds& clip, double cell_m,
+                    GridPatch* dense, SparsePatch* sparse) {
   if (auto s = options_.validate(); !s) return s;
   if (auto s = model.beams().validate(); !s) return s;
   if (auto s = model.radial().validate(); !s) return s;
   if (!T_world_sensor.isFinite()) return MakeError(ErrorKind::kInvalidArgument, "T_world_sensor is not finite");
-  if (!(out.cell_m > 0.0) || !std::isfinite(out.cell_m))
-    return MakeError(ErrorKind::kInvalidArgument, "patch cell_m must be finite and > 0");
-  if (out.region.empty()) {
-    out.values.clear();
+  if (clip.empty()) {
+    if (dense != nullptr) dense->values.clear();
     return OkStatus();
   }
-  if (out.values.size() != static_cast<size_t>(out.width() * out.height()))
-    return MakeError(ErrorKind::kInconsistent, "patch values do not match its region");
 
   const BeamGeometry& g = model.beams();
   const RadialGeometry& rg = model.radial();
@@ -248,7 +241,7 @@ Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridP
     }
   });
 
-  const double dx = out.cell_m;
+  const double dx = cell_m;
   const double h = 0.5 * dx;
   const double r0 = rg.first_range_m, dr = rg.cell_m, inv_dr = 1.0 / rg.cell_m;
   const double hu = h * inv_dr;  // half the cell, in radial cells
@@ -262,9 +255,14 @@ Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridP
     reach_max = std::max(reach_max, reach[j]);
   }
   if (reach_max <= 0.0) {
-    std::fill(out.values.begin(), out.values.end(), 0.0f);
+    if (dense != nullptr) std::fill(dense->values.begin(), dense->values.end(), 0.0f);
     return OkStatus();
   }
+  // The window walked: all of a dense patch; for sparse output only the part of the
+  // clip the sector can reach, so a large grid costs no more than a small one.
+  const CellBounds region =
+      dense != nullptr ? clip : Intersect(clip, SectorFootprint(g, reach_max, T_world_sensor, cell_m));
+  if (region.empty()) return OkStatus();
   // Slots that tile the whole turn (a spinning lidar) have the first and the last
   // beam as neighbours across the seam at +-pi.
   const bool wrap = count > 1 && count * sc.inc >= 2.0 * M_PI - 1e-9;
@@ -315,7 +313,7 @@ Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridP
   const Eigen::Vector2d tr = T_fov_world.translation();
   const Vec ex{R(0, 0) * dx, R(1, 0) * dx};  // one cell east, in the FOV frame
   const Vec ey{R(0, 1) * dx, R(1, 1) * dx};  // one cell north
-  const int64_t rows = out.height();
+  const int64_t rows = region.max_y - region.min_y;
   const int64_t per = options_.rows_per_task;
   const int64_t blocks = (rows + per - 1) / per;
 
@@ -338,7 +336,7 @@ Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridP
     const Eigen::Vector2d t_world_fov = T_world_fov.translation();
     auto add = [&](double angle, double radius) {
       const Eigen::Vector2d w = R_world_fov * Eigen::Vector2d(radius * std::cos(angle), radius * std::sin(angle)) + t_world_fov;
-      sc.poly.push_back({w.x() / dx - 0.5 - out.region.min_x, w.y() / dx - 0.5 - out.region.min_y});
+      sc.poly.push_back({w.x() / dx - 0.5 - region.min_x, w.y() / dx - 0.5 - region.min_y});
     };
     add(0.0, 0.0);
     for (int s = -1; s <= count; ++s) {
@@ -461,7 +459,7 @@ Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridP
   };
 
   using Range = std::array<int64_t, 2>;  // [begin, end) cell indices of a row
-  const int64_t w = out.width();
+  const int64_t w = region.max_x - region.min_x;
   const double wd = static_cast<double>(w);
   auto to_index = [&](double t) { return static_cast<int64_t>(std::floor(std::clamp(t, -2.0, wd + 2.0))); };
   // Cells of a row (first centre p0, FOV frame) within `radius` and the field of view.
@@ -491,10 +489,15 @@ Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridP
     ranges.push_back(r);
   };
 
-  // One row: collect the candidate ranges, then walk the beams across them.
-  auto do_row = [&](int64_t r, std::vector<Range>& ranges, std::vector<double>& xs) {
-    float* row = out.values.data() + r * w;
-    const Eigen::Vector2d c0 = R * Eigen::Vector2d((out.region.min_x + 0.5) * dx, (out.region.min_y + r + 0.5) * dx) + tr;
+  // Row origin (centre of the row's first cell) in the FOV frame.
+  auto row_origin = [&](int64_t r) -> Eigen::Vector2d {  // a value, not an Eigen expression of temporaries
+    return R * Eigen::Vector2d((region.min_x + 0.5) * dx, (region.min_y + r + 0.5) * dx) + tr;
+  };
+  // One row's candidate cells: sorted, disjoint ranges. (Gaps between them must stay
+  // out: the walk below is only valid on candidate cells, which is what makes the
+  // cells outside the field of view 0.)
+  auto row_ranges = [&](int64_t r, std::vector<Range>& ranges, std::vector<double>& xs) {
+    const Eigen::Vector2d c0 = row_origin(r);
     const double p0x = c0.x(), p0y = c0.y();
     ranges.clear();
     clip_disc(p0x, p0y, near_clip_r, ranges);
@@ -516,6 +519,21 @@ Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridP
       clip_disc(p0x, p0y, far_clip_r, ranges);
     }
     std::sort(ranges.begin(), ranges.end());
+    size_t kept = 0;
+    for (const Range& rg : ranges) {
+      if (rg[0] >= rg[1]) continue;
+      if (kept > 0 && rg[0] <= ranges[kept - 1][1]) {
+        ranges[kept - 1][1] = std::max(ranges[kept - 1][1], rg[1]);
+      } else {
+        ranges[kept++] = rg;
+      }
+    }
+    ranges.resize(kept);
+  };
+  // The cells [begin, end) of row r into dst[0 .. end - begin).
+  auto fill_cells = [&](int64_t r, int64_t begin, int64_t end, float* dst) {
+    const Eigen::Vector2d c0 = row_origin(r);
+    const double p0x = c0.x(), p0y = c0.y();
     // The row crosses the ray behind the sensor (angle +-pi) at most once; the
     // incremental walk resynchronises there.
     int64_t seam = -1;
@@ -523,20 +541,15 @@ Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridP
       const double t = -p0y / ex.y;
       if (p0x + t * ex.x < 0.0 && t > -1.0 && t < wd) seam = static_cast<int64_t>(std::floor(t)) + 1;
     }
-    int64_t done = 0;  // cells [0, done) are written
-    for (const Range& range : ranges) {
-      const int64_t begin = std::max(range[0], done);
-      if (begin >= range[1]) continue;
-      std::fill(row + done, row + begin, 0.0f);
-      done = range[1];
+    {
       bool resync = true;
       int s = -1;
-      for (int64_t i = begin; i < range[1]; ++i) {
+      for (int64_t i = begin; i < end; ++i) {
         const double di = static_cast<double>(i);
         const double px = p0x + di * ex.x, py = p0y + di * ex.y;
         const double r2 = px * px + py * py;
         if (r2 < near_r2) {
-          row[i] = near_value(px, py, std::sqrt(r2));
+          dst[i - begin] = near_value(px, py, std::sqrt(r2));
           resync = true;
           continue;
         }
@@ -549,7 +562,7 @@ Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridP
         while (s < count && Cross(sc.slot[s + 1], px, py) >= 0.0) ++s;
         while (s >= 0 && Cross(sc.slot[s], px, py) < 0.0) --s;
         if (r2 >= sc.zero_r2[s + 1]) {
-          row[i] = 0.0f;
+          dst[i - begin] = 0.0f;
           continue;
         }
         const double rho = std::sqrt(r2);
@@ -586,19 +599,59 @@ Status CpuWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, GridP
             sum += w_run * boxes / (jb - ja - 1);
           }
         }
-        row[i] = static_cast<float>(sum * scale);
+        dst[i - begin] = static_cast<float>(sum * scale);
       }
     }
-    std::fill(row + done, row + w, 0.0f);
   };
 
+  if (dense != nullptr) {
+    pool_->run(blocks, [&](int64_t task) {
+      std::vector<Range> ranges;
+      std::vector<double> xs;
+      ranges.reserve(16);
+      xs.reserve(64);
+      const int64_t end = std::min(rows, (task + 1) * per);
+      for (int64_t r = task * per; r < end; ++r) {
+        float* row = dense->values.data() + r * w;
+        row_ranges(r, ranges, xs);
+        int64_t done = 0;  // cells [0, done) are written
+        for (const Range& range : ranges) {
+          std::fill(row + done, row + range[0], 0.0f);
+          fill_cells(r, range[0], range[1], row + range[0]);
+          done = range[1];
+        }
+        std::fill(row + done, row + w, 0.0f);
+      }
+    });
+    return OkStatus();
+  }
+  // Sparse: the runs first (cheap, per row), then their values, both over row blocks.
+  sc.row_ranges.resize(static_cast<size_t>(rows));
   pool_->run(blocks, [&](int64_t task) {
-    std::vector<Range> ranges;
     std::vector<double> xs;
-    ranges.reserve(16);
     xs.reserve(64);
     const int64_t end = std::min(rows, (task + 1) * per);
-    for (int64_t r = task * per; r < end; ++r) do_row(r, ranges, xs);
+    for (int64_t r = task * per; r < end; ++r) row_ranges(r, sc.row_ranges[static_cast<size_t>(r)], xs);
+  });
+  size_t total = 0;
+  sc.row_first_run.resize(static_cast<size_t>(rows) + 1);
+  for (int64_t r = 0; r < rows; ++r) {
+    sc.row_first_run[static_cast<size_t>(r)] = sparse->runs.size();
+    for (const Range& range : sc.row_ranges[static_cast<size_t>(r)]) {
+      sparse->runs.push_back({region.min_y + r, region.min_x + range[0], region.min_x + range[1], total});
+      total += static_cast<size_t>(range[1] - range[0]);
+    }
+  }
+  sc.row_first_run[static_cast<size_t>(rows)] = sparse->runs.size();
+  sparse->values.resize(total);
+  pool_->run(blocks, [&](int64_t task) {
+    const int64_t end = std::min(rows, (task + 1) * per);
+    for (int64_t r = task * per; r < end; ++r) {
+      for (size_t k = sc.row_first_run[static_cast<size_t>(r)]; k < sc.row_first_run[static_cast<size_t>(r) + 1]; ++k) {
+        const CellRun& run = sparse->runs[k];
+        fill_cells(r, run.x0 - region.min_x, run.x1 - region.min_x, sparse->values.data() + run.offset);
+      }
+    }
   });
   return OkStatus();
 }

@@ -31,8 +31,9 @@
 // with one atan2 per row segment to (re)synchronise. Only candidate cells are walked:
 // per row, the intersection with a star polygon whose slot s reaches the informative
 // range of beams s-1..s+1 (scan-converted from its edges, bucketed by row block), plus
-// the near disc; the rest of the patch is only zero-filled. So the cost grows with the
-// cells a scan informs, not with the patch.
+// the near disc; the rest of a dense patch is only zero-filled, and warpSparse() writes
+// the candidate cells alone, as row runs. So the cost grows with the cells a scan
+// informs, not with the patch or the grid.
 //
 // Cells within near_radius_cells of the sensor, where a cell is no longer close to a
 // polar rectangle, are supersampled like SamplingWarp (eq. 21).
@@ -66,6 +67,10 @@ class CpuWarp final : public WarpBackend {
 
   std::string_view name() const override { return "cpu"; }
   Status warp(const PolarModel& model, const Pose2& T_world_sensor, GridPatch& out) override;
+  // Only the candidate cells (the near disc and the star polygon, per row), as runs:
+  // nothing else of `clip` is touched.
+  Status warpSparse(const PolarModel& model, const Pose2& T_world_sensor, const CellBounds& clip, double cell_m,
+                    SparsePatch& out) override;
 
   // Threads that share a warp (workers plus the caller).
   int threadCount() const;
@@ -73,6 +78,9 @@ class CpuWarp final : public WarpBackend {
  private:
   class Pool;
   struct Scan;
+  // Both outputs: exactly one of dense (its region is the clip) and sparse is set.
+  Status run(const PolarModel& model, const Pose2& T_world_sensor, const CellBounds& clip, double cell_m,
+             GridPatch* dense, SparsePatch* sparse);
   CpuWarpOptions options_;
   std::unique_ptr<Pool> pool_;
   std::unique_ptr<Scan> scan_;  // per-scan tables, kept to reuse their memory

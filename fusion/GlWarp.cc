@@ -214,22 +214,6 @@ Expected<GlName> Link(const std::string& vertex, const std::string& fragment) {
   return program;
 }
 
-// Number of leading cells up to the last non-zero one (sign masked: -0 is 0).
-int InformativeCells(const float* v, int n) {
-  while (n >= 16) {
-    uint64_t acc = 0;
-    for (int k = 0; k < 8; ++k) {
-      uint64_t bits;
-      std::memcpy(&bits, v + n - 16 + 2 * k, sizeof bits);
-      acc |= bits;
-    }
-    if ((acc & 0x7fffffff7fffffffull) != 0) break;
-    n -= 16;
-  }
-  while (n > 0 && v[n - 1] == 0.0f) --n;
-  return n;
-}
-
 // World cells that the sector (apex at the sensor, directions mid +- half_fov in the
 // world frame, radius range_m) can touch, with a cell of margin. (Written here rather
 // than taken from ModelFootprint, whose axis test ignores the sensor's yaw.)

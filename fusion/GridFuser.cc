@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <unordered_set>
 
 #include "core/Check.h"
@@ -15,8 +16,47 @@ Status GridFuserOptions::validate() const {
   if (!(max_footprint_cells >= 1.0)) return MakeError(ErrorKind::kInvalidArgument, "max_footprint_cells must be >= 1");
   if (!(safety_radius_m >= 0.0 && safety_radius_m <= 100.0))
     return MakeError(ErrorKind::kInvalidArgument, "safety_radius_m must be in [0, 100] m");
+  if (!(max_stamp_step_s > 0.0 && max_stamp_step_s <= 1e9))
+    return MakeError(ErrorKind::kInvalidArgument, "max_stamp_step_s must be in ]0, 1e9] s");
+  if (stamp_rebase_samples < 2) return MakeError(ErrorKind::kInvalidArgument, "stamp_rebase_samples must be >= 2");
   return OkStatus();
 }
+
+namespace {
+
+// The stamp rule (docs/reliability.md, "Timestamps"): relative to the sensor's own
+// last fused stamp, never to fusion's clock, so replays and sensors whose clock is
+// not synchronised work. A stamp may repeat but not go back, and may not jump ahead
+// by more than max_stamp_step_s. A run of stamp_rebase_samples samples that agree
+// with each other but not with the base means the sensor's clock was stepped (NTP
+// after boot): the last of them is fused and becomes the base, so a sensor is never
+// locked out, while a lone wild stamp is rejected.
+std::optional<Error> CheckStamp(SensorCounters& sc, int64_t stamp_ns, const GridFuserOptions& o) {
+  const double max_step_ns = o.max_stamp_step_s * 1e9;
+  const int64_t step = stamp_ns - sc.last_stamp_ns;  // both >= 0: no overflow
+  if (step >= 0 && static_cast<double>(step) <= max_step_ns) {
+    sc.stamp_streak = 0;
+    return std::nullopt;
+  }
+  const int64_t streak_step = stamp_ns - sc.streak_last_stamp_ns;
+  const bool continues = sc.stamp_streak > 0 && streak_step >= 0 && static_cast<double>(streak_step) <= max_step_ns;
+  sc.stamp_streak = continues ? sc.stamp_streak + 1 : 1;
+  sc.streak_last_stamp_ns = stamp_ns;
+  if (sc.stamp_streak >= o.stamp_rebase_samples) {
+    sc.stamp_streak = 0;
+    ++sc.stamp_rebases;
+    return std::nullopt;
+  }
+  ++sc.bad_stamp;
+  const std::string seconds = std::to_string(std::abs(static_cast<double>(step)) * 1e-9);
+  if (step < 0)
+    return MakeError(ErrorKind::kInconsistent, "stamp_ns " + std::to_string(stamp_ns) + " is " + seconds +
+                                                   " s before the sensor's last fused stamp: out of order");
+  return MakeError(ErrorKind::kOutOfRange, "stamp_ns " + std::to_string(stamp_ns) + " is " + seconds +
+                                               " s after the sensor's last fused stamp, more than max_stamp_step_s");
+}
+
+}  // namespace
 
 GridFuser::GridFuser(GridFuserOptions options, std::unique_ptr<WarpBackend> backend)
     : options_(options), backend_(std::move(backend)), grid_(options.cell_m) {
@@ -56,9 +96,8 @@ bool WorstCaseInCell(const PolarModel& model, const Pose2& T_world_sensor, doubl
   return any;
 }
 
-void GridFuser::applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor) {
+void GridFuser::applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor, const CellBounds& fp) {
   const double r = options_.safety_radius_m, cell = options_.cell_m;
-  const CellBounds& fp = scratch_.region;
   const int64_t x0 = std::max(fp.min_x, static_cast<int64_t>(std::floor((T_world_sensor.x_m - r) / cell)));
   const int64_t x1 = std::min(fp.max_x, static_cast<int64_t>(std::floor((T_world_sensor.x_m + r) / cell)) + 1);
   const int64_t y0 = std::max(fp.min_y, static_cast<int64_t>(std::floor((T_world_sensor.y_m - r) / cell)));
@@ -66,19 +105,38 @@ void GridFuser::applySafetyRadius(const SensorModelSample& sample, const Pose2& 
   // 4 x 4 points per cell: a polar cell narrower than a quarter of a grid cell can
   // be missed, which at 0.5 degree beams happens only within ~1.4 m at 5 cm cells.
   constexpr int kLattice = 4;
+  safety_.clear();
+  std::vector<CellRun>& runs = sparse_.runs;
   for (int64_t iy = y0; iy < y1; ++iy) {
+    // The runs of this row (sorted by row, then x).
+    auto first = std::lower_bound(runs.begin(), runs.end(), iy, [](const CellRun& a, int64_t y) { return a.iy < y; });
     for (int64_t ix = x0; ix < x1; ++ix) {
       const double dx = (static_cast<double>(ix) + 0.5) * cell - T_world_sensor.x_m;
       const double dy = (static_cast<double>(iy) + 0.5) * cell - T_world_sensor.y_m;
       if (dx * dx + dy * dy > r * r) continue;
       float worst = 0.0f;
-      if (WorstCaseInCell(sample.model, T_world_sensor, cell, ix, iy, kLattice, &worst))
-        scratch_.values[static_cast<size_t>((iy - fp.min_y) * scratch_.width() + (ix - fp.min_x))] = worst;
+      if (!WorstCaseInCell(sample.model, T_world_sensor, cell, ix, iy, kLattice, &worst)) continue;
+      // The worst case replaces the warp's value: in place inside a run, as an extra
+      // cell (whose warp value was 0) outside every run.
+      auto it = first;
+      while (it != runs.end() && it->iy == iy && it->x1 <= ix) ++it;
+      if (it != runs.end() && it->iy == iy && it->x0 <= ix) {
+        sparse_.values[it->offset + static_cast<size_t>(ix - it->x0)] = worst;
+      } else if (worst != 0.0f) {
+        safety_.push_back({ix, iy, worst});
+      }
     }
   }
 }
 
 Status GridFuser::fuse(const SensorModelSample& sample) {
+  // Validation (docs/reliability.md): a sample rejected here leaves the grid and its
+  // sensor's sequence and time base as they were; only counters change.
+  if (sample.sensor_id.empty() || sample.sensor_id.size() > kMaxSensorIdChars) {
+    ++counters_.rejected;  // before sensors_[]: a bad id must not become a sensor
+    return MakeError(ErrorKind::kInvalidArgument, "sensor id must have 1.." + std::to_string(kMaxSensorIdChars) +
+                                                      " characters, got " + std::to_string(sample.sensor_id.size()));
+  }
   SensorCounters& sc = sensors_[sample.sensor_id];
   auto reject = [&](Error e) -> Status {
     ++sc.rejected;
@@ -86,15 +144,27 @@ Status GridFuser::fuse(const SensorModelSample& sample) {
     e.message = "sensor '" + sample.sensor_id + "' seq " + std::to_string(sample.sequence) + ": " + e.message;
     return e;
   };
-  if (sample.sensor_id.empty()) return reject(MakeError(ErrorKind::kInvalidArgument, "empty sensor id"));
-  // Sequence 1 starts a new incarnation of the sensor process (it restarted).
-  if (sc.fused > 0 && sample.sequence <= sc.last_sequence && sample.sequence != 1) {
+  // Sequence 1 after a later one starts a new incarnation of the sensor process (it
+  // restarted), with a new time base. A 1 right after a 1 is a duplicate.
+  const bool restart = sc.fused > 0 && sample.sequence == 1 && sc.last_sequence > 1;
+  if (sc.fused > 0 && !restart && sample.sequence <= sc.last_sequence) {
     ++sc.out_of_order;
     return reject(MakeError(ErrorKind::kInconsistent, "sequence not above the last fused (" +
                                                           std::to_string(sc.last_sequence) + "): duplicate or out of order"));
   }
   if (!sample.T_world_vehicle.isFinite() || !sample.T_vehicle_sensor.isFinite())
     return reject(MakeError(ErrorKind::kInvalidArgument, "non-finite pose"));
+  // Beyond this the footprint's cell indices overflow (UB) and chunk keys wrap.
+  for (const Pose2& p : {sample.T_world_vehicle, sample.T_world_sensor()})
+    if (!(std::abs(p.x_m) <= kMaxWorldCoordinateM && std::abs(p.y_m) <= kMaxWorldCoordinateM))
+      return reject(MakeError(ErrorKind::kOutOfRange, "pose (" + std::to_string(p.x_m) + ", " + std::to_string(p.y_m) +
+                                                          ") m is more than 1e7 m from the world origin"));
+  if (sample.stamp_ns < 0) {
+    ++sc.bad_stamp;
+    return reject(MakeError(ErrorKind::kOutOfRange, "negative stamp_ns " + std::to_string(sample.stamp_ns)));
+  }
+  if (sc.fused > 0 && !restart)
+    if (auto e = CheckStamp(sc, sample.stamp_ns, options_)) return reject(*e);
   if (auto s = sample.model.beams().validate(); !s) return reject(s.error());
   if (auto s = sample.model.radial().validate(); !s) return reject(s.error());
 
@@ -105,21 +175,21 @@ Status GridFuser::fuse(const SensorModelSample& sample) {
     if (cells > options_.max_footprint_cells)
       return reject(MakeError(ErrorKind::kOutOfRange, "footprint of " + std::to_string(cells) +
                                                           " cells exceeds max_footprint_cells"));
-    scratch_.reset(fp, options_.cell_m);
-    if (auto s = backend_->warp(sample.model, T_world_sensor, scratch_); !s) return reject(s.error());
-    if (options_.safety_radius_m > 0.0) applySafetyRadius(sample, T_world_sensor);
+    // Sparse: the backend writes only the cells it may touch, and the add costs one
+    // chunk lookup per chunk and 64-row band (WorldGrid::addRuns), not one per cell.
+    if (auto s = backend_->warpSparse(sample.model, T_world_sensor, fp, options_.cell_m, sparse_); !s)
+      return reject(s.error());
+    safety_.clear();
+    if (options_.safety_radius_m > 0.0) applySafetyRadius(sample, T_world_sensor, fp);
     // Check everything before touching the grid: one bad value must not half-apply a scan.
-    for (float v : scratch_.values)
+    for (float v : sparse_.values)
       if (std::isnan(v)) return reject(MakeError(ErrorKind::kInvalidArgument, "model produced NaN updates"));
-    const int64_t w = scratch_.width();
-    for (int64_t iy = fp.min_y; iy < fp.max_y; ++iy) {
-      const float* row = scratch_.values.data() + (iy - fp.min_y) * w;
-      for (int64_t ix = fp.min_x; ix < fp.max_x; ++ix) {
-        const float v = row[ix - fp.min_x];
-        if (v == 0.0f) continue;
-        grid_.add(ix, iy, std::isinf(v) ? std::copysign(options_.clamp_log_odds, v) : v, options_.clamp_log_odds);
-        ++counters_.cells_updated;
-      }
+    // addRuns clamps, so +-inf (a probability of exactly 0 or 1) lands on +-clamp.
+    counters_.cells_updated +=
+        grid_.addRuns(sparse_.runs.data(), sparse_.runs.size(), sparse_.values.data(), options_.clamp_log_odds);
+    for (const SafetyCell& c : safety_) {
+      grid_.add(c.ix, c.iy, c.value, options_.clamp_log_odds);
+      ++counters_.cells_updated;
     }
   }
   ++sc.fused;

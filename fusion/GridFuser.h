@@ -37,13 +37,29 @@ struct GridFuserOptions {
   float clamp_log_odds = 7.0f;        // |L| limit so the map stays responsive (paper 002)
   double max_footprint_cells = 16e6;  // refuses models whose footprint would exceed this
   double safety_radius_m = 0.0;       // worst-case occupancy within this radius of each sensor; 0 = off
+  // Stamps are judged against the sensor's own last fused stamp (docs/reliability.md):
+  // one going back, or jumping ahead by more than max_stamp_step_s, is rejected,
+  // unless stamp_rebase_samples such samples in a row agree with each other (the
+  // sensor's clock was stepped): the last of them is fused and becomes the new base.
+  double max_stamp_step_s = 3600.0;
+  int stamp_rebase_samples = 5;
   Status validate() const;
 };
+
+// Sensor ids as on the wire (idl/SensorModel.idl: string<64>).
+inline constexpr size_t kMaxSensorIdChars = 64;
+// Poses farther from the world origin are rejected: 1e7 m holds UTM northings, and
+// beyond it cell indices overflow (UB) and 32-bit chunk keys wrap.
+inline constexpr double kMaxWorldCoordinateM = 1e7;
 
 struct SensorCounters {
   uint64_t fused = 0;
   uint64_t rejected = 0;
   uint64_t out_of_order = 0;  // sequence not above the last fused one (dropped)
+  uint64_t bad_stamp = 0;     // negative, going back or jumping ahead (dropped)
+  uint64_t stamp_rebases = 0; // times its clock was taken to have stepped (GridFuserOptions)
+  int stamp_streak = 0;       // samples in a row that failed the stamp rule
+  int64_t streak_last_stamp_ns = 0;
   uint64_t last_sequence = 0;
   int64_t last_stamp_ns = 0;
   Pose2 last_T_world_vehicle;  // of the last fused sample (the rolling window follows it)
@@ -79,11 +95,16 @@ class GridFuser {
   const GridFuserOptions& options() const { return options_; }
 
  private:
-  void applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor);
+  void applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor, const CellBounds& footprint);
+  struct SafetyCell {  // a worst-case value outside the warp's runs
+    int64_t ix, iy;
+    float value;
+  };
   GridFuserOptions options_;
   std::unique_ptr<WarpBackend> backend_;
   WorldGrid grid_;
-  GridPatch scratch_;
+  SparsePatch sparse_;               // this sample's update, kept for its memory
+  std::vector<SafetyCell> safety_;
   FuserCounters counters_;
   std::map<std::string, SensorCounters> sensors_;
 };

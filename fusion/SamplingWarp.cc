@@ -4,34 +4,9 @@
 #include <cmath>
 
 #include "core/FastAtan2.h"
+#include "fusion/ModelFootprint.h"
 
 namespace tessera {
-
-CellBounds ModelFootprint(const PolarModel& model, const Pose2& T_world_sensor, double cell_m) {
-  const double r = model.informativeRange();
-  if (r <= 0.0) return {};
-  const BeamGeometry& g = model.beams();
-  // The sector's bounding box: its apex, the two edge rays' ends, and every axis
-  // direction (0, 90, 180, 270 degrees) that lies inside the sector.
-  const double a0 = g.first_angle_rad - 0.5 * g.beam_aperture_rad * (g.angle_increment_rad >= 0 ? 1 : -1);
-  const double a1 = g.angleOf(g.beam_count - 1) + 0.5 * g.beam_aperture_rad * (g.angle_increment_rad >= 0 ? 1 : -1);
-  const double lo = std::min(a0, a1), hi = std::max(a0, a1);
-  std::vector<double> angles = {lo, hi};
-  // World axis directions, expressed in the sensor frame: where the arc reaches
-  // furthest in x or y.
-  for (int k = -8; k <= 8; ++k) {
-    const double a = k * M_PI / 2 - T_world_sensor.yaw_rad;
-    if (a > lo && a < hi) angles.push_back(a);
-  }
-  double min_x = T_world_sensor.x_m, max_x = min_x, min_y = T_world_sensor.y_m, max_y = min_y;
-  for (double a : angles) {
-    const double wa = a + T_world_sensor.yaw_rad;
-    const double x = T_world_sensor.x_m + r * std::cos(wa), y = T_world_sensor.y_m + r * std::sin(wa);
-    min_x = std::min(min_x, x), max_x = std::max(max_x, x), min_y = std::min(min_y, y), max_y = std::max(max_y, y);
-  }
-  return {static_cast<int64_t>(std::floor(min_x / cell_m)) - 1, static_cast<int64_t>(std::floor(min_y / cell_m)) - 1,
-          static_cast<int64_t>(std::floor(max_x / cell_m)) + 2, static_cast<int64_t>(std::floor(max_y / cell_m)) + 2};
-}
 
 Status SamplingWarpOptions::validate() const {
   if (max_samples_per_axis < 1 || max_samples_per_axis > 256)
@@ -53,7 +28,7 @@ Status SamplingWarp::warp(const PolarModel& model, const Pose2& T_world_sensor, 
   const Eigen::Vector2d t = T_fov_world.translation();
   const double dx = out.cell_m;
   const double dtheta = g.beam_count > 1 ? std::abs(g.angle_increment_rad) : g.beam_aperture_rad;
-  const double r_max = model.informativeRange();
+  const double r_max = InformativeRange(model);
   const double r_max_reach = r_max + dx * M_SQRT2;  // a cell whose centre is beyond cannot overlap
   const double half_ap = 0.5 * g.beam_aperture_rad;
   const double first_rel = g.first_angle_rad - mid;

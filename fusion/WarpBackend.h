@@ -1,9 +1,17 @@
 #pragma once
 // The seam between a polar sensor model and the Cartesian grid (MODELS.md §3).
-// A backend writes, for every cell of a world-aligned patch, the log-odds update
-// the model implies for that cell: g(r) = Σ_i area(i ∩ r)/area(r) · f(i) for the
+// A backend computes, for the cells of a world-aligned window, the log-odds update
+// the model implies for each cell: g(r) = Σ_i area(i ∩ r)/area(r) · f(i) for the
 // exact overlay, an approximation of it for every other backend. Cells the model
 // says nothing about get 0.
+//
+// Two output forms:
+//   - warp(): a dense GridPatch, every cell of the caller's region written (tests,
+//     comparisons);
+//   - warpSparse(): only the cells the model can touch, as runs along rows
+//     (SparsePatch). This is what the fuser and the benchmark use, so that the cost
+//     of a scan grows with the cells it informs, not with the grid (issue 8): a
+//     240 m x 120 m grid costs what a 60 m x 30 m one does for the same scan.
 #include <string_view>
 #include <vector>
 
@@ -11,6 +19,7 @@
 #include "core/PolarModel.h"
 #include "core/Pose2.h"
 #include "core/WorldGrid.h"
+#include "fusion/ModelFootprint.h"
 
 namespace tessera {
 
@@ -33,9 +42,29 @@ struct GridPatch {
   }
 };
 
-// World cells that a model seen from T_world_sensor can touch: the bounding box of
-// its field-of-view sector up to the model's informative range, one cell of margin.
-CellBounds ModelFootprint(const PolarModel& model, const Pose2& T_world_sensor, double cell_m);
+// A sparse, world-aligned update: runs of cells along rows (core/WorldGrid.h's
+// CellRun: cells [x0, x1) of world row iy, values from values[offset]). Runs are
+// sorted by row, then x, and do not overlap; every cell outside them is 0. A run may
+// hold zeros (a backend writes the cells it may touch, not only those it does).
+struct SparsePatch {
+  double cell_m = 0.05;
+  std::vector<CellRun> runs;
+  std::vector<float> values;
+
+  void clear(double cell) {
+    cell_m = cell;
+    runs.clear();
+    values.clear();
+  }
+  // Appends a run of n > 0 cells after the last one and returns its values (uninitialised).
+  float* appendRun(int64_t iy, int64_t x0, int64_t n);
+  // The value of one cell, 0 outside every run (binary search: for tests).
+  float at(int64_t ix, int64_t iy) const;
+  // Bounds of the runs; empty when there are none.
+  CellBounds bounds() const;
+  // Writes the runs into out over out.region (already sized), every other cell 0.
+  void toDense(GridPatch& out) const;
+};
 
 class WarpBackend {
  public:
@@ -43,6 +72,16 @@ class WarpBackend {
   virtual std::string_view name() const = 0;
   // Fills out.values for out.region (already sized by the caller).
   virtual Status warp(const PolarModel& model, const Pose2& T_world_sensor, GridPatch& out) = 0;
+  // Writes into out (cleared first, out.cell_m = cell_m) the update of the cells of
+  // `clip` that the model may touch. The default warps the model's footprint
+  // (ModelFootprint, clipped) with warp() and keeps each row from its first to its
+  // last non-zero cell; a backend that can bound its work per row (cpu) overrides it
+  // and never touches the rest of `clip`.
+  virtual Status warpSparse(const PolarModel& model, const Pose2& T_world_sensor, const CellBounds& clip, double cell_m,
+                            SparsePatch& out);
+
+ private:
+  GridPatch dense_scratch_;  // the default warpSparse's dense window, kept for its memory
 };
 
 }  // namespace tessera

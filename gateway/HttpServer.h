@@ -1,34 +1,57 @@
 #pragma once
-// The gateway's HTTP server (adapter over civetweb): XYZ PNG tiles, a JSON status
-// and the embedded viewer page, all read through a MapSource.
+// The gateway's HTTP server (adapter over civetweb): XYZ PNG tiles, map exports, a
+// WebSocket change feed, JSON status, Prometheus metrics and the embedded viewer,
+// all read through a MapSource. docs/gateway.md is the user's guide to all of it.
 //
-// Routes (GET and HEAD only; any other method -> 405 with "Allow: GET, HEAD"):
-//   /tiles/{z}/{x}/{y}.png  200 image/png, Cache-Control: no-cache. The pyramid is
-//                           TilePyramid::FitTo(grid.bounds()) at request time.
+// Routes (GET and HEAD only; any other method -> 405 with "Allow: GET, HEAD"; a
+// query string is ignored except for the parameters named here):
+//   /tiles/{z}/{x}/{y}.png  200 image/png. The pyramid is
+//                           TilePyramid::FitAligned(source.bounds()), so a tile is
+//                           one readLevel call (docs/tiles.md). Strong ETag (a hash
+//                           of the PNG) and If-None-Match -> 304 without a body.
 //                           Malformed path (non-decimal, signs, extra or empty
-//                           segments, numbers beyond int) -> 400; well-formed but
-//                           outside the pyramid -> 404. A query string is ignored
-//                           (viewers use one to bust caches).
+//                           segments, numbers beyond int, any '%') -> 400;
+//                           well-formed but outside the pyramid -> 404.
+//   /map.yaml, /map.pgm     the ROS map_server pair (gateway/MapExport.h); /map.png
+//   /map.png                the same raster in the tile palette. ?level=K (decimal,
+//                           0..40) exports a coarser level; more than
+//                           max_export_cells cells -> 413. One export runs at a
+//                           time (memory stays bounded); X-Map-Version names the
+//                           map version each was read at.
+//   /ws                     WebSocket, server -> client JSON (docs/gateway.md):
+//                           hello, then "tiles" (finest-zoom tiles changed) or
+//                           "pyramid" (reload all). At most max_websocket_clients
+//                           at once (503 beyond); a plain GET without the upgrade
+//                           -> 400.
 //   /api/status             200 application/json: "gateway" (counters, uptime_s),
 //                           "pyramid" (max_zoom, tile_px, cell_m, origin_m = the
 //                           top-left corner [x, y] in metres, size_m = the square's
-//                           side), "map" (chunks, known_cells, bounds_m = chunk
-//                           bounds [min_x, min_y, max_x, max_y] or null), plus the
-//                           MapSource's top-level keys. Where the source names one
-//                           of these three, the server's fields stand and the
-//                           source's other fields join that object.
-//   /, /index.html          200 text/html: the viewer (gateway/web/index.html,
-//                           embedded at build time).
+//                           side), "map" (version, bounds_m = observed bounds
+//                           [min_x, min_y, max_x, max_y] in metres or null),
+//                           "tile_cache", "websocket", plus the MapSource's keys.
+//                           Where the source names one of ours, the server's fields
+//                           stand and the source's other fields join that object.
+//   /metrics                200 Prometheus text format 0.0.4.
+//   /, /index.html          200 text/html: the viewer (gateway/web/index.html).
 //   anything else           404.
-// Errors carry a short text/plain body. Requests civetweb itself rejects before
-// routing (garbage request lines, unknown methods) get civetweb's 400 and are not
-// counted here.
+//
+// Hardening. Binds 127.0.0.1 by default; a non-loopback bind_address needs a
+// bearer_token, and with a token every route answers 401 (WWW-Authenticate:
+// Bearer) unless the request carries "Authorization: Bearer <token>" or a
+// "?token=<token>" query (browsers cannot set headers on <img> and WebSocket
+// requests); the comparison takes the same time wherever the strings differ.
+// civetweb does not URL-decode paths here (decode_url=no): the router sees the
+// path as sent, so %2e%2e or %2f never become a traversal or a valid tile. Request
+// heads above max_request_bytes, and clients slower than request_timeout_ms, are
+// cut by civetweb (counted in civetweb_errors by status). Errors carry a short
+// text/plain body.
 #include <cstdint>
 #include <memory>
 #include <string>
 
 #include "core/Expected.h"
 #include "gateway/MapSource.h"
+#include "gateway/TileCache.h"
 #include "gateway/TileRenderer.h"
 
 namespace tessera {
@@ -36,38 +59,66 @@ namespace tessera {
 struct HttpServerOptions {
   std::string bind_address = "127.0.0.1";  // numeric IPv4 ("0.0.0.0": all); IPv6 where civetweb has it
   int port = 8080;                         // 0: the system picks a free port (see port())
-  int num_threads = 4;                     // civetweb workers = concurrent connections
-  int request_timeout_ms = 10000;          // a stalled client frees its worker after this
+  // civetweb workers = connections served at once (a WebSocket client holds one).
+  int num_threads = 16;
+  int request_timeout_ms = 10000;   // a client that has not sent its whole request by then is cut
+  int keep_alive_timeout_ms = 500;  // an idle kept-alive connection frees its worker after this
+  int max_request_bytes = 16384;    // request line + headers; larger -> civetweb's 4xx
+  // Required when bind_address is not loopback; 16..256 characters of
+  // [A-Za-z0-9-._~+/=] (RFC 6750 b64token).
+  std::string bearer_token;
+  int max_websocket_clients = 4;         // < num_threads, so tiles are served meanwhile
+  int websocket_min_interval_ms = 250;   // at most one message per client per interval
+  int websocket_max_tiles = 4096;        // more changed tiles -> one "pyramid" message
+  int change_poll_interval_ms = 50;      // how often the background thread polls changesSince
+  uint64_t max_export_cells = uint64_t{64} << 20;  // /map.* larger than this -> 413
+  TileCacheOptions tile_cache;
   TileRenderOptions tiles;
   Status validate() const;
 };
 
 struct HttpCounters {
   uint64_t requests = 0;  // every request routed by the server (all outcomes)
-  uint64_t tiles_served = 0;
-  uint64_t bad_requests = 0;        // 400
-  uint64_t not_found = 0;           // 404
+  uint64_t tiles_served = 0;      // 200 tiles (cache hits included)
+  uint64_t not_modified = 0;      // 304
+  uint64_t bad_requests = 0;      // 400
+  uint64_t unauthorized = 0;      // 401
+  uint64_t not_found = 0;         // 404
   uint64_t method_not_allowed = 0;  // 405
-  uint64_t internal_errors = 0;     // 500 (a tile that failed to encode, ...)
+  uint64_t too_large = 0;         // 413 (exports above the limit)
+  uint64_t unavailable = 0;       // 503 (WebSocket clients at the limit)
+  uint64_t internal_errors = 0;   // 500 (a tile that failed to encode, ...)
+  uint64_t odd_paths = 0;         // paths with "..", '%', '\' or "//" (all rejected)
+  uint64_t civetweb_errors = 0;   // requests civetweb rejected before routing (oversized, timed out, garbage)
+  uint64_t exports = 0;           // /map.* answered 200
+  uint64_t websocket_clients = 0;  // connected now
+  uint64_t websocket_messages = 0;  // sent, hello included
+  uint64_t websocket_dropped = 0;   // clients cut because a send failed or timed out
 };
 
 class HttpServer {
  public:
-  // Binds and starts the workers. kInvalidArgument for bad options, kEnvironment
-  // (with the address and port) when the port cannot be bound. `source` must
-  // outlive the server.
+  // Binds and starts the workers and the change poller. kInvalidArgument for bad
+  // options (a non-loopback address without a bearer_token among them),
+  // kEnvironment (with the address and port) when the port cannot be bound.
+  // `source` must outlive the server.
   static Expected<std::unique_ptr<HttpServer>> Start(HttpServerOptions options, const MapSource& source);
-  ~HttpServer();  // stops civetweb: joins the workers, closes the port
+  ~HttpServer();  // stops the poller and civetweb: joins the workers, closes the port
   HttpServer(const HttpServer&) = delete;
   HttpServer& operator=(const HttpServer&) = delete;
 
   int port() const;  // the bound port (the chosen one when options.port was 0)
   HttpCounters counters() const;
+  TileCacheStats tileCacheStats() const;
 
  private:
   struct Impl;
   explicit HttpServer(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
+
+// Whether a numeric address is loopback (127.0.0.0/8, ::1); false for anything else,
+// names included.
+bool IsLoopbackAddress(const std::string& address);
 
 }  // namespace tessera

@@ -1,21 +1,56 @@
 #include "gateway/TilePyramid.h"
 
+#include <algorithm>
 #include <string>
 
 namespace tessera {
 
-TilePyramid TilePyramid::FitTo(const CellBounds& bounds) {
-  // Unsigned differences: exact for any max > min, even at the int64 extremes.
-  const uint64_t width = bounds.max_x > bounds.min_x
-                             ? static_cast<uint64_t>(bounds.max_x) - static_cast<uint64_t>(bounds.min_x)
-                             : 0;
-  const uint64_t height = bounds.max_y > bounds.min_y
-                              ? static_cast<uint64_t>(bounds.max_y) - static_cast<uint64_t>(bounds.min_y)
-                              : 0;
-  const uint64_t extent = width > height ? width : height;
-  int z = 0;
-  while (z < kMaxZoom && (uint64_t{kTilePx} << z) < extent) ++z;
-  return TilePyramid(z, bounds.min_x, bounds.max_y);
+namespace {
+int64_t FloorDiv(int64_t a, int64_t b) {
+  int64_t q = a / b;
+  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
+  return q;
+}
+int64_t CeilDiv(int64_t a, int64_t b) { return -FloorDiv(-a, b); }
+}  // namespace
+
+TilePyramid TilePyramid::FitAligned(const CellBounds& bounds) {
+  if (bounds.empty()) return TilePyramid(0, 0, 0);
+  // Bounds far beyond what the int32 chunk keys allow are clamped first so the
+  // arithmetic below cannot overflow (2^40 cells > 256 * 2^kMaxZoom).
+  constexpr int64_t kLim = int64_t{1} << 40;
+  const int64_t min_x = std::clamp(bounds.min_x, -kLim, kLim), max_x = std::clamp(bounds.max_x, -kLim, kLim);
+  const int64_t min_y = std::clamp(bounds.min_y, -kLim, kLim), max_y = std::clamp(bounds.max_y, -kLim, kLim);
+  for (int z = 0;; ++z) {
+    const int64_t a = int64_t{1} << z;
+    const int64_t ox = FloorDiv(min_x, a) * a, top = CeilDiv(max_y, a) * a;
+    const int64_t side = int64_t{kTilePx} << z;
+    if ((ox + side >= max_x && top - side <= min_y) || z == kMaxZoom) return TilePyramid(z, ox, top);
+  }
+}
+
+TilePyramid TilePyramid::Make(int max_zoom, int64_t origin_x, int64_t origin_top) {
+  return TilePyramid(std::clamp(max_zoom, 0, kMaxZoom), origin_x, origin_top);
+}
+
+bool TilePyramid::aligned() const {
+  const int64_t mask = (int64_t{1} << max_zoom_) - 1;
+  return (origin_x_ & mask) == 0 && (origin_top_ & mask) == 0;  // two's complement: exact for negatives
+}
+
+Expected<TilePyramid::Blocks> TilePyramid::tileBlocks(int z, int x, int y) const {
+  if (!aligned()) {
+    return MakeError(ErrorKind::kInvalidArgument, "pyramid origin (" + std::to_string(origin_x_) + ", " +
+                                                      std::to_string(origin_top_) + ") is not a multiple of 2^" +
+                                                      std::to_string(max_zoom_));
+  }
+  auto rect = tileCells(z, x, y);
+  if (!rect) return rect.error();
+  Blocks b;
+  b.level = max_zoom_ - z;
+  const int64_t s = rect->cells_per_px;  // 2^level; the rect's corners are multiples of it
+  b.blocks = {rect->cells.min_x / s, rect->cells.min_y / s, rect->cells.max_x / s, rect->cells.max_y / s};
+  return b;
 }
 
 Expected<TileRect> TilePyramid::tileCells(int z, int x, int y) const {

@@ -1,5 +1,5 @@
 #pragma once
-// The XYZ tile pyramid over a WorldGrid (pure: no I/O).
+// The XYZ tile pyramid over the world map (pure: no I/O).
 //
 // Geometry. Tiles are kTilePx x kTilePx pixels, numbered XYZ-style (x east, y DOWN,
 // so north is at the top). At the finest zoom Z one pixel is one world cell; at zoom
@@ -15,8 +15,15 @@
 // so pixel row py = 0 of tile y = 0 holds the northmost cells, and column px = 0 of
 // tile x = 0 the westmost. TileRect::pixelCells computes this.
 //
-// The pyramid follows the map: FitTo(grid.bounds()) is recomputed as the map grows,
-// so the origin and Z can change between requests (clients re-read /api/status).
+// Alignment. FitAligned puts the origin on a multiple of 2^Z cells, so every pixel
+// of every zoom is one block of the world-aligned level l = Z - z (MapSource.h):
+// tile (z, x, y) is exactly the 256 x 256 blocks tileBlocks(z, x, y) of level Z - z,
+// read with one MapSource::readLevel call; those are the wavelet tree's own scaling
+// coefficients (MODELS.md §4).
+//
+// The pyramid follows the map: FitAligned(source.bounds()) is recomputed as the map
+// grows, so the origin and Z can change between requests (clients re-read
+// /api/status, or get a "pyramid" WebSocket message).
 #include <cstdint>
 
 #include "core/Expected.h"
@@ -48,12 +55,18 @@ class TilePyramid {
   // Chunk keys are int32, so a grid spans at most 2^32 * 64 = 2^38 cells = 256 * 2^30.
   static constexpr int kMaxZoom = 30;
 
-  // The smallest Z with kTilePx * 2^Z >= max(width, height) of bounds (in cells),
-  // origin at the bounds' top-left (min_x, max_y). Empty bounds give Z = 0 with the
-  // origin at (min_x, max_y) as given (CellBounds{} -> tile 0/0/0 covers
-  // [0, 256) x [-256, 0), all unknown). Bounds wider than the int32 chunk range
-  // allows are capped at kMaxZoom.
-  static TilePyramid FitTo(const CellBounds& bounds);
+  // The smallest Z such that the square of kTilePx * 2^Z cells whose origin
+  // (origin_x, origin_top) is floor(min_x / 2^Z) * 2^Z, ceil(max_y / 2^Z) * 2^Z covers
+  // the bounds (those are the aligned origins that reach furthest east and south, so
+  // no other aligned square fits at a smaller Z). Empty bounds give Z = 0 with the
+  // origin at (0, 0): tile 0/0/0 covers [0, 256) x [-256, 0), all unknown. Bounds no
+  // pyramid up to kMaxZoom covers give kMaxZoom (the map's far parts are then
+  // outside every tile).
+  static TilePyramid FitAligned(const CellBounds& bounds);
+  // A pyramid with the given geometry (tests, tools); Z is clamped to [0, kMaxZoom].
+  static TilePyramid Make(int max_zoom, int64_t origin_x, int64_t origin_top);
+
+  bool operator==(const TilePyramid&) const = default;
 
   int maxZoom() const { return max_zoom_; }
   int64_t originX() const { return origin_x_; }
@@ -67,6 +80,17 @@ class TilePyramid {
   // The cells of tile (z, x, y); kOutOfRange for z outside [0, Z] or x, y outside
   // [0, 2^z).
   Expected<TileRect> tileCells(int z, int x, int y) const;
+
+  // Tile (z, x, y) as blocks of level Z - z (block indices in MapSource's sense,
+  // half-open; blocks.max_y is the northern edge). Exact only for an aligned
+  // pyramid (FitAligned): kInvalidArgument when the origin is not a multiple of
+  // 2^Z; kOutOfRange as tileCells.
+  struct Blocks {
+    int level = 0;
+    CellBounds blocks;
+  };
+  Expected<Blocks> tileBlocks(int z, int x, int y) const;
+  bool aligned() const;
 
   // The whole pyramid square in metres (what zoom 0 shows), for viewers.
   MetreRect boundsM(double cell_m) const;

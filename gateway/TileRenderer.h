@@ -1,5 +1,5 @@
 #pragma once
-// Tile rendering: a WorldGrid tile as an 8-bit palette PNG (pure + libpng).
+// Tile rendering: a MapSource tile as an 8-bit palette PNG (pure + libpng).
 //
 // Colour map (also in docs/tiles.md). Each pixel is one palette index:
 //   known cell, log-odds L:  p = 1 - 1/(1 + e^L)            (core/LogOdds.h)
@@ -12,17 +12,18 @@
 //                            distinct from both free and "observed, p = 0.5".
 // The palette has kPaletteSize = 251 entries; no transparency.
 //
-// Coarse zooms: a pixel covering s x s cells shows the MAXIMUM log-odds over the
-// known cells of its block (unknown when none is known). The maximum keeps thin
-// obstacles (a one-cell wall) visible when zoomed out; an average would wash them
-// into the free space beside them, and a map that hides walls misleads more than
-// one that shows free space a little darker.
+// Coarse zooms: a pixel covering s x s cells shows its block's value at level
+// log2(s) as the MapSource gives it: the MEAN log-odds over the block's observed
+// cells (unknown when none is observed). That is the wavelet map's own scaling
+// coefficient (MODELS.md §4), so a tile of any zoom is one readLevel call and costs
+// the same as a finest-zoom tile; docs/tiles.md says what this shows.
 #include <array>
 #include <cstdint>
 #include <vector>
 
 #include "core/Expected.h"
 #include "core/WorldGrid.h"
+#include "gateway/MapSource.h"
 #include "gateway/TilePyramid.h"
 
 namespace tessera {
@@ -47,18 +48,23 @@ struct TileRenderOptions {
   Status validate() const;
 };
 
-// 256 x 256 palette indices, row-major, row 0 = north (the pure part of a tile).
-// kOutOfRange when (z, x, y) is outside the pyramid.
-Expected<std::vector<uint8_t>> RenderTileIndices(const WorldGrid& grid, const TilePyramid& pyramid, int z, int x,
+// 256 x 256 palette indices, row-major, row 0 = north (the pure part of a tile):
+// one source.readLevel of the tile's blocks (TilePyramid::tileBlocks), rows flipped.
+// kOutOfRange when (z, x, y) is outside the pyramid, kInvalidArgument for a pyramid
+// that is not aligned; the source's error otherwise.
+Expected<std::vector<uint8_t>> RenderTileIndices(const MapSource& source, const TilePyramid& pyramid, int z, int x,
                                                  int y);
 
-// Encodes kTilePx^2 palette indices as a PNG (PNG_COLOR_TYPE_PALETTE, bit depth 8,
-// the palette above). kInvalidArgument for a wrong size or bad options, kIo if
-// libpng fails.
+// Encodes width x height palette indices (row 0 first) as a PNG
+// (PNG_COLOR_TYPE_PALETTE, bit depth 8, the palette above). kInvalidArgument for a
+// wrong size, an index outside the palette or bad options, kIo if libpng fails.
+Expected<std::vector<uint8_t>> EncodePalettePng(const std::vector<uint8_t>& indices, int width, int height,
+                                                const TileRenderOptions& options = {});
+// EncodePalettePng of one kTilePx x kTilePx tile.
 Expected<std::vector<uint8_t>> EncodeTilePng(const std::vector<uint8_t>& indices, const TileRenderOptions& options = {});
 
 // RenderTileIndices then EncodeTilePng.
-Expected<std::vector<uint8_t>> RenderTilePng(const WorldGrid& grid, const TilePyramid& pyramid, int z, int x, int y,
+Expected<std::vector<uint8_t>> RenderTilePng(const MapSource& source, const TilePyramid& pyramid, int z, int x, int y,
                                              const TileRenderOptions& options = {});
 
 }  // namespace tessera

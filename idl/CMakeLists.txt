@@ -1,5 +1,5 @@
 # DDS types: generated into the build tree by fastddsgen at build time.
-set(TESSERA_IDLS SensorModel Grid Status Ros2Common Ros2LaserScan Ros2OccupancyGrid)
+set(TESSERA_IDLS SensorModel Grid Status Ros2Common Ros2LaserScan Ros2OccupancyGrid MapUpdate)
 set(GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/gen)
 # IDLs that others #include: a change regenerates their includers too.
 set(TESSERA_IDL_INCLUDES ${CMAKE_CURRENT_SOURCE_DIR}/Ros2Common.idl)

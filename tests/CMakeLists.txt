@@ -49,11 +49,21 @@ tessera_unit_test(depth_test
 tessera_unit_test(wavelet_test
   SOURCES gateway/WaveletMapTest.cc
   LIBS tessera_wavelet)
+tessera_unit_test(world_map_test
+  SOURCES gateway/WorldMapTest.cc gateway/MapStoreTest.cc
+  LIBS tessera_worldmap)
+tessera_unit_test(map_update_codec_test
+  SOURCES dds/MapUpdateCodecTest.cc
+  LIBS tessera_dds)
 tessera_unit_test(tiles_test
-  SOURCES gateway/TilePyramidTest.cc gateway/TileRendererTest.cc
+  SOURCES gateway/TilePyramidTest.cc gateway/TileRendererTest.cc gateway/WorldGridMapSourceTest.cc
+    gateway/MapExportTest.cc
+  LIBS tessera_tiles)
+tessera_unit_test(tile_cache_test
+  SOURCES gateway/TileCacheTest.cc
   LIBS tessera_tiles)
 tessera_unit_test(http_test
-  SOURCES gateway/HttpServerTest.cc
+  SOURCES gateway/HttpServerTest.cc gateway/MetricsTest.cc
   LIBS tessera_http)
 tessera_unit_test(dds_codec_test
   SOURCES dds/SensorModelCodecTest.cc dds/Ros2ScanCodecTest.cc
@@ -95,8 +105,10 @@ add_test(NAME multihost_namespaces
 set_tests_properties(multihost_namespaces PROPERTIES LABELS "multihost" SKIP_RETURN_CODE 77 TIMEOUT 600
   RUN_SERIAL TRUE)
 
-# Builds Debian images from scratch (debootstrap + apt inside podman): minutes of
-# downloads, so it runs only when asked: TESSERA_CONTAINER_TESTS=1 bash deploy/test.sh -L containers
+# Builds Debian images (debootstrap + apt inside podman; cached in
+# /var/cache/tessera, so only a machine's first run downloads, ~6 min). On by
+# default, as CI must run it; TESSERA_CONTAINER_TESTS=0 skips it (e.g. a laptop
+# without podman's prerequisites: the test also skips itself, naming what is missing).
 add_test(NAME containers_compose
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/run_if_enabled.sh TESSERA_CONTAINER_TESTS
     "builds the images from deploy/containers with debootstrap and apt"
@@ -125,6 +137,15 @@ foreach(t fusion_health_test:FusionHealthTest fusion_ros2_map_test:FusionRos2Map
 endforeach()
 # --- end fusion at scale ---
 
+# The gateway's crash and restart on its map file (issues 5 and 7): real processes.
+add_executable(gateway_persistence_test integration/GatewayPersistenceTest.cc)
+target_link_libraries(gateway_persistence_test PRIVATE nlohmann_json::nlohmann_json PNG::PNG GTest::gtest GTest::gtest_main)
+target_include_directories(gateway_persistence_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(gateway_persistence_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>"
+  TESSERA_DATA_DIR="${TESSERA_DATA_DIR}")
+add_dependencies(gateway_persistence_test tessera)
+gtest_discover_tests(gateway_persistence_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
+
 add_executable(demo_test integration/DemoTest.cc)
 target_link_libraries(demo_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 target_include_directories(demo_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -132,3 +153,42 @@ target_compile_definitions(demo_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>
 add_dependencies(demo_test tessera)
 # RUN_SERIAL: it counts /dev/shm segments and processes, which tests running beside it would add.
 gtest_discover_tests(demo_test PROPERTIES LABELS "integration" RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
+
+# --- DDS Security (issue 7, SECURITY.md): a fresh test CA per test from
+# deploy/security/make-test-ca.sh (in a temp dir), one participant, then real processes. ---
+foreach(t security_options_test:SecurityOptionsTest security_deployment_test:SecureDeploymentTest)
+  string(REPLACE ":" ";" parts ${t})
+  list(GET parts 0 name)
+  list(GET parts 1 src)
+  add_executable(${name} security/${src}.cc)
+  target_link_libraries(${name} PRIVATE tessera_dds nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>"
+    TESSERA_MAKE_TEST_CA="${PROJECT_SOURCE_DIR}/deploy/security/make-test-ca.sh")
+  add_dependencies(${name} tessera)
+  gtest_discover_tests(${name} PROPERTIES LABELS "security" DISCOVERY_TIMEOUT 60)
+endforeach()
+# --- end DDS Security ---
+
+# --- Reliability (issue 7): the fuzz smoke run (every libFuzzer target ~60 s, ASan +
+# UBSan, its own clang build folder). Alone, because it keeps both cores busy. ---
+add_test(NAME fuzz_smoke
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_smoke.sh --source ${PROJECT_SOURCE_DIR}
+    --build ${CMAKE_BINARY_DIR}/fuzz-smoke --seconds 60 --jobs 2)
+set_tests_properties(fuzz_smoke PROPERTIES LABELS "fuzz" SKIP_RETURN_CODE 77 TIMEOUT 1800 RUN_SERIAL TRUE)
+# The bad-input matrix: one test per cell, BadInput.<Boundary>_<Kind> (docs/reliability.md).
+tessera_unit_test(reliability_test
+  SOURCES reliability/BadInputCarmenTest.cc reliability/BadInputDepthTest.cc reliability/BadInputSensorModelTest.cc
+    reliability/BadInputRos2ScanTest.cc reliability/BadInputGridTest.cc
+  LIBS tessera_sensors tessera_depth_io tessera_dds tessera_fusion
+  LABELS reliability)
+
+# --- The viewer end to end (docs/viewer.md): `tessera demo` and the page in headless
+# Chromium, driven by playwright-core from gateway/web's npm ci. Skipped (77) without
+# /usr/bin/chromium. RUN_SERIAL: a demo plus a browser on two cores.
+add_test(NAME viewer_chromium
+  COMMAND "${TESSERA_NODE}" "${CMAKE_CURRENT_SOURCE_DIR}/integration/viewer_test.mjs"
+    --tessera "$<TARGET_FILE:tessera>" --web-dir "${TESSERA_WEB_BIN}"
+    --out "${CMAKE_CURRENT_BINARY_DIR}/viewer_screenshot.png")
+set_tests_properties(viewer_chromium PROPERTIES LABELS "viewer" SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL TRUE)
+# --- end viewer ---

@@ -618,6 +618,19 @@ TEST(DepthIo, TumPngErrors) {
   ASSERT_TRUE(cv::imwrite(rgb, cv::Mat(480, 640, CV_16UC3, cv::Scalar(1, 2, 3))));
   EXPECT_EQ(ReadTumDepthPng(rgb).error().kind, ErrorKind::kInconsistent);
 
+  // A PNG whose header declares 60000 x 60000 is refused from its header, before any
+  // decoding (the decoder would otherwise allocate 7 GB for it).
+  {
+    std::vector<uint8_t> huge = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R',
+                                 0, 0, 0xea, 0x60, 0, 0, 0xea, 0x60, 16, 0, 0, 0, 0, 0, 0, 0, 0};
+    const std::vector<uint8_t> iend = {0, 0, 0, 0, 'I', 'E', 'N', 'D', 0xae, 0x42, 0x60, 0x82};
+    huge.insert(huge.end(), iend.begin(), iend.end());
+    auto h = DecodeTumDepthPng(huge, "huge.png");
+    ASSERT_FALSE(h.ok());
+    EXPECT_EQ(h.error().kind, ErrorKind::kInconsistent);
+    EXPECT_NE(h.error().message.find("60000x60000"), std::string::npos) << h.error().message;
+  }
+
   const std::string garbage = TempPath("garbage.png");
   WriteBytes(garbage, {'n', 'o', 't', ' ', 'a', 'n', ' ', 'i', 'm', 'a', 'g', 'e'});
   r = ReadTumDepthPng(garbage);

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <random>
+#include <vector>
+
 namespace tessera {
 namespace {
 
@@ -69,6 +73,66 @@ TEST(WorldGrid, SetChunkReplacesValues) {
   g.setChunk({2, -1}, v.data());
   EXPECT_FLOAT_EQ(g.get(2 * 64 + 7, -64 + 5), -3.0f);
   EXPECT_TRUE(std::isnan(g.get(2 * 64 + 8, -64 + 5)));
+}
+
+// addRuns is add() per cell, with fewer lookups: the same values, chunks and dirty
+// marks for random runs across chunk boundaries and negative indices, with zeros
+// (no chunk made for them), infinities (the clamp) and cells seen before.
+TEST(WorldGrid, AddRunsEqualsAddingCellByCell) {
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> len(1, 150), gap(0, 40), kind(0, 9);
+  std::uniform_real_distribution<float> value(-9.0f, 9.0f);
+  WorldGrid runs_grid(0.05), cell_grid(0.05);
+  for (int round = 0; round < 3; ++round) {
+    std::vector<CellRun> runs;
+    std::vector<float> values;
+    for (int64_t iy = -150; iy < 140; iy += 1 + gap(rng) / 10) {
+      for (int64_t x = -200 + gap(rng); x < 200;) {
+        const int n = len(rng);
+        runs.push_back({iy, x, x + n, values.size()});
+        for (int k = 0; k < n; ++k) {
+          const int t = kind(rng);
+          values.push_back(t < 3 ? 0.0f : t == 3 ? INFINITY : t == 4 ? -INFINITY : value(rng));
+        }
+        x += n + gap(rng);
+      }
+    }
+    // A band of zeros only, far away: no chunk.
+    runs.push_back({1000, 1000, 1100, values.size()});
+    values.insert(values.end(), 100, 0.0f);
+    uint64_t nonzero = 0;
+    for (const CellRun& r : runs)
+      for (int64_t ix = r.x0; ix < r.x1; ++ix) {
+        const float d = values[r.offset + static_cast<size_t>(ix - r.x0)];
+        cell_grid.add(ix, r.iy, d, 7.0f);
+        nonzero += d != 0.0f;
+      }
+    EXPECT_EQ(runs_grid.addRuns(runs.data(), runs.size(), values.data(), 7.0f), nonzero);
+    EXPECT_EQ(runs_grid.takeDirty(), cell_grid.takeDirty());
+  }
+  ASSERT_EQ(runs_grid.chunkCount(), cell_grid.chunkCount());
+  EXPECT_EQ(runs_grid.findChunk(WorldGrid::ChunkOf(1000, 1000)), nullptr);
+  cell_grid.forEachChunk([&](const ChunkKey& k, const WorldGrid::Chunk& c) {
+    const WorldGrid::Chunk* other = runs_grid.findChunk(k);
+    ASSERT_NE(other, nullptr);
+    for (size_t i = 0; i < c.size(); ++i) {
+      if (std::isnan(c[i])) {
+        EXPECT_TRUE(std::isnan((*other)[i])) << "chunk " << k.cx << "," << k.cy << " cell " << i;
+      } else {
+        EXPECT_EQ((*other)[i], c[i]) << "chunk " << k.cx << "," << k.cy << " cell " << i;
+      }
+    }
+  });
+}
+
+TEST(WorldGrid, AddRunsOfNothingChangesNothing) {
+  WorldGrid g(0.05);
+  EXPECT_EQ(g.addRuns(nullptr, 0, nullptr, 7.0f), 0u);
+  const std::vector<float> zeros(64, 0.0f);
+  const CellRun r{5, -10, 54, 0};
+  EXPECT_EQ(g.addRuns(&r, 1, zeros.data(), 7.0f), 0u);
+  EXPECT_EQ(g.chunkCount(), 0u);
+  EXPECT_TRUE(g.takeDirty().empty());
 }
 
 }  // namespace

@@ -49,6 +49,47 @@ TEST(SensorModelCodec, RoundTripWithinHalfAQuantum) {
   EXPECT_LE(max_err, 0.01);  // the wire budget's bound
 }
 
+// The streaming decoder reuses one model: each decode must equal a fresh
+// DecodeSensorModel of the same sample, whatever the previous one left (longer
+// beams, a failed decode half-way, another geometry).
+TEST(SensorModelDecoder, EachDecodeEqualsAFreshOne) {
+  SensorModelSample far = SickDirac(), near = SickDirac();
+  for (int b = 0; b < 361; ++b) {
+    for (int i = 0; i < 1639; ++i) near.model.at(b, i) = 0.0f;
+    for (int i = 0; i < 5 + b % 7; ++i) near.model.at(b, i) = -1.5f;
+  }
+  SensorModelSample other = near;
+  other.model = PolarModel({-1.0, 0.01, 201, 0.01}, {0.1, 0.05, 400});
+  for (int b = 0; b < 201; ++b) other.model.at(b, 10 + b % 50) = 4.0f;
+  std::vector<msg::SensorModel> wires(3);
+  ASSERT_TRUE(EncodeSensorModel(far, {}, wires[0]).ok());
+  ASSERT_TRUE(EncodeSensorModel(near, {}, wires[1]).ok());
+  ASSERT_TRUE(EncodeSensorModel(other, {}, wires[2]).ok());
+  msg::SensorModel broken = wires[0];
+  broken.run_length()[broken.run_length().size() - 1] = 60000;  // the last beam overruns
+  SensorModelDecoder decoder;
+  auto check = [&](const msg::SensorModel& w) {
+    auto fresh = DecodeSensorModel(w);
+    ASSERT_TRUE(fresh.ok());
+    ASSERT_TRUE(decoder.decode(w).ok());
+    const PolarModel& a = decoder.sample().model;
+    const PolarModel& b = fresh->model;
+    ASSERT_EQ(a.beams().beam_count, b.beams().beam_count);
+    ASSERT_EQ(a.radial().cell_count, b.radial().cell_count);
+    EXPECT_EQ(a.radial().first_range_m, b.radial().first_range_m);
+    EXPECT_EQ(decoder.sample().sequence, fresh->sequence);
+    for (int beam = 0; beam < a.beams().beam_count; ++beam)
+      for (int i = 0; i < a.radial().cell_count; ++i) ASSERT_EQ(a.at(beam, i), b.at(beam, i)) << beam << ", " << i;
+  };
+  check(wires[0]);
+  check(wires[1]);  // shorter beams after longer ones
+  EXPECT_FALSE(decoder.decode(broken).ok());
+  check(wires[1]);  // after a decode that failed half-way
+  check(wires[0]);
+  check(wires[2]);  // another geometry
+  check(wires[1]);
+}
+
 TEST(SensorModelCodec, PiecewiseConstantScanFitsTheWireBudget) {
   msg::SensorModel wire;
   ASSERT_TRUE(EncodeSensorModel(SickDirac(), {}, wire).ok());

@@ -222,6 +222,33 @@ TEST(CpuWarp, GapsBetweenNarrowBeamsStayEmpty) {
   EXPECT_LE(d.max, 0.1);
 }
 
+// The sparse form walks only candidate cells: for a 180° scan no run reaches behind
+// the sensor (beyond the corner cells' margin), and no run goes past the longest
+// beam's reach, however large the clip.
+TEST(CpuWarp, SparseRunsStayInTheFieldOfViewAndReach) {
+  PolarModel m({-M_PI / 2, M_PI / 360, 361, M_PI / 360}, {0.0, 0.05, 1639});
+  for (int b = 0; b < 361; ++b)
+    for (int i = 0; i < 100 + b; ++i) m.at(b, i) = -1.0f;  // reach 5 m to 23 m
+  const Pose2 pose{3.0, -2.0, 0.7};
+  SparsePatch sp;
+  ASSERT_TRUE(OneThread().warpSparse(m, pose, {-100000, -100000, 100000, 100000}, 0.05, sp).ok());
+  ASSERT_FALSE(sp.runs.empty());
+  const double fx = std::cos(pose.yaw_rad), fy = std::sin(pose.yaw_rad);
+  int64_t cells = 0;
+  for (const CellRun& r : sp.runs)
+    for (int64_t ix = r.x0; ix < r.x1; ++ix, ++cells) {
+      const double dx = (ix + 0.5) * 0.05 - pose.x_m, dy = (r.iy + 0.5) * 0.05 - pose.y_m;
+      // Behind the sensor: at most the candidate polygon's extra slot past each edge of
+      // the field of view (0.5° at 23 m: 0.2 m) and three cells of rounding.
+      ASSERT_GE(dx * fx + dy * fy, -0.4) << ix << ", " << r.iy;
+      ASSERT_LE(std::hypot(dx, dy), 23.05 + 0.2) << ix << ", " << r.iy;
+    }
+  // The half disc of radius 23 m holds 0.5 pi 23^2 / 0.05^2 = 332,000 cells; its
+  // bounding box 423,000. The candidates follow the beams' reach (5 m to 23 m).
+  EXPECT_LT(cells, 240000);
+  EXPECT_EQ(cells, static_cast<int64_t>(sp.values.size()));
+}
+
 TEST(CpuWarp, FullTurnScannerWrapsAround) {
   // 360 beams of 1° (a spinning 2D lidar) in a uniform disc of 5 m: every cell within
   // the disc gets the value, including across the ±180° seam behind the sensor.

@@ -5,6 +5,7 @@
 #include "components/DiracModel.h"
 #include "fusion/OccupancyRaster.h"
 #include "fusion/RollingWindow.h"
+#include "fusion/CpuWarp.h"
 #include "fusion/SamplingWarp.h"
 
 namespace tessera {
@@ -162,6 +163,62 @@ TEST(GridFuser, SafetyRadiusGivesNearCellsTheWorstCase) {
   EXPECT_FALSE(WorstCaseInCell(NearHit().model, Pose2{}, 0.5, -2, 0, 4, &worst));  // behind the sensor
   o.safety_radius_m = -1.0;
   EXPECT_FALSE(o.validate().ok());
+}
+
+// The fuser adds the backend's sparse runs chunk-wise (WorldGrid::addRuns); that must
+// be the dense warp of the footprint added cell by cell, the safety radius included
+// (its worst cases land inside and outside the runs).
+TEST(GridFuser, SparseFusionEqualsTheDensePatchAddedCellByCell) {
+  PolarModel m({-M_PI / 2, M_PI / 180, 181, M_PI / 180}, {0.0, 0.05, 300});
+  for (int b = 0; b < 181; ++b) {
+    const int hit = 40 + (b * 37) % 250;
+    for (int i = 0; i < hit; ++i) m.at(b, i) = -1.1f;
+    m.at(b, hit) = 5.5f;
+  }
+  for (double safety : {0.0, 1.5}) {
+    GridFuserOptions o;
+    o.safety_radius_m = safety;
+    GridFuser fuser(o, std::make_unique<CpuWarp>());
+    WorldGrid reference(o.cell_m);
+    for (int k = 0; k < 3; ++k) {
+      SensorModelSample s;
+      s.sensor_id = "s";
+      s.sequence = static_cast<uint64_t>(k + 1);
+      s.T_world_vehicle = {1.3 + 0.7 * k, -0.4 * k, 0.3 * k};
+      s.model = m;
+      ASSERT_TRUE(fuser.fuse(s).ok());
+      const Pose2 T = s.T_world_sensor();
+      GridPatch p;
+      p.reset(ModelFootprint(m, T, o.cell_m), o.cell_m);
+      ASSERT_TRUE(CpuWarp().warp(m, T, p).ok());
+      for (int64_t iy = p.region.min_y; iy < p.region.max_y; ++iy)
+        for (int64_t ix = p.region.min_x; ix < p.region.max_x; ++ix) {
+          float v = p.at(ix, iy);
+          const double dx = (ix + 0.5) * o.cell_m - T.x_m, dy = (iy + 0.5) * o.cell_m - T.y_m;
+          float worst = 0.0f;
+          if (safety > 0.0 && dx * dx + dy * dy <= safety * safety &&
+              WorstCaseInCell(m, T, o.cell_m, ix, iy, 4, &worst))
+            v = worst;
+          reference.add(ix, iy, v, o.clamp_log_odds);
+        }
+    }
+    ASSERT_EQ(fuser.grid().chunkCount(), reference.chunkCount());
+    int64_t compared = 0;
+    reference.forEachChunk([&](const ChunkKey& key, const WorldGrid::Chunk& c) {
+      const WorldGrid::Chunk* got = fuser.grid().findChunk(key);
+      ASSERT_NE(got, nullptr);
+      for (size_t i = 0; i < c.size(); ++i) {
+        if (std::isnan(c[i])) {
+          ASSERT_TRUE(std::isnan((*got)[i]));
+        } else {
+          ASSERT_NEAR((*got)[i], c[i], 1e-5f) << "safety " << safety << " chunk " << key.cx << "," << key.cy;
+          ++compared;
+        }
+      }
+    });
+    EXPECT_GT(compared, 20000);
+    EXPECT_GE(fuser.counters().cells_updated, static_cast<uint64_t>(compared));  // a cell seen in several scans counts each time
+  }
 }
 
 TEST(GridFuser, EvictsPublishedChunksFarFromTheVehicleOnly) {

@@ -258,6 +258,60 @@ TEST_P(WarpBackendSuite, ErrorAgainstExactOnARealScanIsWithinTheDocumentedBound)
   EXPECT_LE(far_mean, expect_.far_mean_abs_err_max) << summary;
 }
 
+// The sparse form (what the fuser uses) is the dense one: every non-zero cell of the
+// dense patch lies in a run with the same value, runs are sorted and disjoint, and no
+// run leaves the clip. A clip much larger than the model's reach changes nothing.
+TEST_P(WarpBackendSuite, SparseOutputEqualsTheDensePatch) {
+  const PolarModel m = ScanLike(91, M_PI / 2, 120, 0.05, 7);
+  const Pose2 pose{0.33, -0.21, 0.4};
+  const double c = 0.05;
+  // gl renders another window for the sparse form, so its texture coordinates round
+  // differently: the same bound as under a grid symmetry.
+  const float tol = static_cast<float>(expect_.symmetry_tolerance);
+  GridPatch dense = Patch(-160, -160, 160, 160, c);
+  ASSERT_TRUE(backend_->warp(m, pose, dense).ok());
+  SparsePatch sparse;
+  ASSERT_TRUE(backend_->warpSparse(m, pose, dense.region, c, sparse).ok());
+  EXPECT_EQ(sparse.cell_m, c);
+  int64_t nonzero = 0;
+  for (size_t k = 0; k < sparse.runs.size(); ++k) {
+    const CellRun& r = sparse.runs[k];
+    ASSERT_LT(r.x0, r.x1);
+    ASSERT_GE(r.x0, dense.region.min_x);
+    ASSERT_LE(r.x1, dense.region.max_x);
+    ASSERT_GE(r.iy, dense.region.min_y);
+    ASSERT_LT(r.iy, dense.region.max_y);
+    ASSERT_LE(r.offset + static_cast<size_t>(r.x1 - r.x0), sparse.values.size());
+    if (k > 0) {
+      const CellRun& q = sparse.runs[k - 1];
+      ASSERT_TRUE(q.iy < r.iy || (q.iy == r.iy && q.x1 <= r.x0)) << "runs " << k - 1 << " and " << k;
+    }
+  }
+  for (int64_t iy = dense.region.min_y; iy < dense.region.max_y; ++iy)
+    for (int64_t ix = dense.region.min_x; ix < dense.region.max_x; ++ix) {
+      const float d = dense.at(ix, iy);
+      nonzero += d != 0.0f;
+      ASSERT_NEAR(sparse.at(ix, iy), d, tol) << "cell " << ix << ", " << iy;
+    }
+  ASSERT_GT(nonzero, 1000);
+  // A grid 16 times larger: the same runs.
+  SparsePatch large;
+  ASSERT_TRUE(backend_->warpSparse(m, pose, {-640, -640, 640, 640}, c, large).ok());
+  GridPatch back = Patch(-160, -160, 160, 160, c);
+  large.toDense(back);
+  for (size_t k = 0; k < back.values.size(); ++k) ASSERT_NEAR(back.values[k], dense.values[k], tol) << k;
+  EXPECT_EQ(large.bounds().min_x, sparse.bounds().min_x);
+  EXPECT_EQ(large.bounds().max_y, sparse.bounds().max_y);
+  // A clip that cuts the model: nothing outside it.
+  SparsePatch cut;
+  ASSERT_TRUE(backend_->warpSparse(m, pose, {0, 0, 40, 30}, c, cut).ok());
+  ASSERT_FALSE(cut.runs.empty());
+  for (const CellRun& r : cut.runs) {
+    EXPECT_TRUE(r.x0 >= 0 && r.x1 <= 40 && r.iy >= 0 && r.iy < 30);
+    for (int64_t ix = r.x0; ix < r.x1; ++ix) EXPECT_NEAR(cut.at(ix, r.iy), dense.at(ix, r.iy), tol);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(AllBackends, WarpBackendSuite, ::testing::ValuesIn(AllWarpBackendKinds()),
                          [](const ::testing::TestParamInfo<WarpBackendKind>& info) {
                            return std::string(ToString(info.param));

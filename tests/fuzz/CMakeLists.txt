@@ -11,4 +11,8 @@ tessera_fuzz_target(fuzz_carmen_line SOURCES fuzz_carmen_line.cc LIBS tessera_se
 tessera_fuzz_target(fuzz_tile_path SOURCES fuzz_tile_path.cc LIBS tessera_tiles)
 tessera_fuzz_target(fuzz_sensor_model SOURCES fuzz_sensor_model.cc LIBS tessera_dds)
 tessera_fuzz_target(fuzz_kinect_pgm SOURCES fuzz_kinect_pgm.cc LIBS tessera_depth_io)
+tessera_fuzz_target(fuzz_tum_depth_png SOURCES fuzz_tum_depth_png.cc LIBS tessera_depth_io)
 tessera_fuzz_target(fuzz_wavelet_map SOURCES fuzz_wavelet_map.cc LIBS tessera_wavelet)
+tessera_fuzz_target(fuzz_map_file SOURCES fuzz_map_file.cc LIBS tessera_worldmap)
+tessera_fuzz_target(fuzz_map_update SOURCES fuzz_map_update.cc LIBS tessera_dds tessera_worldmap)
+tessera_fuzz_target(fuzz_http_request SOURCES fuzz_http_request.cc LIBS tessera_http)

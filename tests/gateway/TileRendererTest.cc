@@ -11,6 +11,7 @@
 #include <set>
 
 #include "core/LogOdds.h"
+#include "gateway/WorldGridMapSource.h"
 
 namespace tessera {
 namespace {
@@ -53,14 +54,14 @@ Decoded DecodePng(const std::vector<uint8_t>& png) {
   return d;
 }
 
-Decoded RenderAndDecode(const WorldGrid& g, const TilePyramid& p, int z, int x, int y) {
+Decoded RenderAndDecode(const MapSource& g, const TilePyramid& p, int z, int x, int y) {
   auto png = RenderTilePng(g, p, z, x, y);
   EXPECT_TRUE(png.ok()) << (png.ok() ? "" : png.error().ToString());
   if (!png.ok()) return {};
   return DecodePng(*png);
 }
 
-void Set(WorldGrid& g, int64_t ix, int64_t iy, float l) {
+void Set(WorldGridMapSource& g, int64_t ix, int64_t iy, float l) {
   g.add(ix, iy, l == 0.0f ? 1.0f : l, kClamp);
   if (l == 0.0f) g.add(ix, iy, -1.0f, kClamp);  // known, log-odds exactly 0
 }
@@ -99,32 +100,35 @@ TEST(TilePalette, IndexOfLogOdds) {
 }
 
 TEST(TileRenderer, FinestZoomExactColours) {
-  WorldGrid g(0.1);
+  WorldGridMapSource g(0.1);
+  Set(g, 0, 0, -20.0f);  // with (63, 63): bounds [0, 64)^2
   Set(g, 1, 2, -20.0f);  // free
   Set(g, 3, 4, 20.0f);   // occupied
   Set(g, 5, 6, 0.0f);    // observed, p = 0.5
-  Set(g, 63, 63, 1.0f);  // north-east corner of the chunk
-  // One chunk [0, 64)^2: Z = 0, origin (0, 64), pixel (px, py) = cell (px, 63 - py).
-  const TilePyramid p = TilePyramid::FitTo(g.bounds());
+  Set(g, 63, 63, 1.0f);  // north-east corner
+  // Z = 0, origin (0, 64): pixel (px, py) = cell (px, 63 - py).
+  const TilePyramid p = TilePyramid::FitAligned(g.bounds());
   ASSERT_EQ(p.maxZoom(), 0);
+  ASSERT_EQ(p.originTop(), 64);
   const Decoded d = RenderAndDecode(g, p, 0, 0, 0);
   ASSERT_EQ(d.width, 256u);
   ASSERT_EQ(d.height, 256u);
   EXPECT_EQ(d.bit_depth, 8);
   EXPECT_EQ(d.color_type, PNG_COLOR_TYPE_PALETTE);
+  EXPECT_EQ(d.at(0, 63), kWhite);
   EXPECT_EQ(d.at(1, 63 - 2), kWhite);
   EXPECT_EQ(d.at(3, 63 - 4), kBlack);
   EXPECT_EQ(d.at(5, 63 - 6), (Rgb{127, 127, 127}));
   EXPECT_EQ(d.at(63, 0), Grey(182));
-  EXPECT_EQ(d.at(0, 0), kUnknownRgb);      // in the chunk, never observed
+  EXPECT_EQ(d.at(0, 0), kUnknownRgb);      // never observed
   EXPECT_EQ(d.at(2, 63 - 2), kUnknownRgb);  // neighbour of the free cell
   EXPECT_EQ(d.at(100, 100), kUnknownRgb);   // outside every chunk
   EXPECT_EQ(d.at(255, 255), kUnknownRgb);
 }
 
-TEST(TileRenderer, EmptyGridTileIsUnknown) {
-  WorldGrid g(0.05);
-  const TilePyramid p = TilePyramid::FitTo(g.bounds());
+TEST(TileRenderer, EmptyMapTileIsUnknown) {
+  WorldGridMapSource g(0.05);
+  const TilePyramid p = TilePyramid::FitAligned(g.bounds());
   const Decoded d = RenderAndDecode(g, p, 0, 0, 0);
   ASSERT_EQ(d.rgb.size(), 256u * 256u * 3u);
   for (int py = 0; py < kN; py += 17)
@@ -133,36 +137,38 @@ TEST(TileRenderer, EmptyGridTileIsUnknown) {
     }
 }
 
-TEST(TileRenderer, CoarseZoomTakesMaxOfKnownCells) {
-  WorldGrid g(0.1);
-  g.chunk({0, 0});
-  g.chunk({4, 0});  // bounds [0, 320) x [0, 64): Z = 1, origin (0, 64)
-  const TilePyramid p = TilePyramid::FitTo(g.bounds());
+TEST(TileRenderer, CoarseZoomIsTheMeanOfObservedCells) {
+  WorldGridMapSource g(0.1);
+  Set(g, 0, 0, 20.0f);
+  Set(g, 319, 63, -20.0f);  // bounds [0, 320) x [0, 64): Z = 1, origin (0, 64)
+  const TilePyramid p = TilePyramid::FitAligned(g.bounds());
   ASSERT_EQ(p.maxZoom(), 1);
+  ASSERT_EQ(p.originX(), 0);
+  ASSERT_EQ(p.originTop(), 64);
   // At zoom 0 pixel (px, py) covers cells x in [2px, 2px+2), y in [64-2py-2, 64-2py).
-  // Block of pixel (0, 0): cells (0..1, 62..63).
+  // Pixel (0, 0): cells (0..1, 62..63): free + occupied -> mean 0 -> p = 0.5.
   Set(g, 0, 63, -20.0f);
-  Set(g, 1, 62, 20.0f);  // free + occupied -> occupied (the wall stays visible)
+  Set(g, 1, 62, 20.0f);
   // Pixel (1, 0): cells (2..3, 62..63): one free cell, three unknown -> free.
   Set(g, 3, 62, -20.0f);
-  // Pixel (2, 0): cells (4..5, 62..63): L = -1 and L = 1 -> max 1.
+  // Pixel (2, 0): cells (4..5, 62..63): L = -1 and L = 3 -> mean 1.
   Set(g, 4, 63, -1.0f);
-  Set(g, 5, 63, 1.0f);
+  Set(g, 5, 63, 3.0f);
   // Pixel (3, 0): cells (6..7, 62..63): all unknown.
-  // Pixel (0, 31): cells (0..1, 0..1) at the bottom of the chunk row.
+  // Pixel (0, 31): cells (0..1, 0..1): (0, 0) and (1, 0) occupied.
   Set(g, 1, 0, 20.0f);
-  // Pixel (159, 0): cells (318..319, 62..63) in chunk (4, 0).
+  // Pixel (159, 0): cells (318..319, 62..63): both free.
   Set(g, 318, 62, -20.0f);
 
   const Decoded d = RenderAndDecode(g, p, 0, 0, 0);
-  EXPECT_EQ(d.at(0, 0), kBlack);
+  EXPECT_EQ(d.at(0, 0), (Rgb{127, 127, 127}));
   EXPECT_EQ(d.at(1, 0), kWhite);
   EXPECT_EQ(d.at(2, 0), Grey(182));
   EXPECT_EQ(d.at(3, 0), kUnknownRgb);
   EXPECT_EQ(d.at(0, 31), kBlack);
   EXPECT_EQ(d.at(0, 32), kUnknownRgb);  // below the map
   EXPECT_EQ(d.at(159, 0), kWhite);
-  EXPECT_EQ(d.at(100, 0), kUnknownRgb);  // between the two chunks
+  EXPECT_EQ(d.at(100, 0), kUnknownRgb);
 
   // The same cells at the finest zoom, tile 1/0/0: one cell per pixel.
   const Decoded f = RenderAndDecode(g, p, 1, 0, 0);
@@ -174,10 +180,10 @@ TEST(TileRenderer, CoarseZoomTakesMaxOfKnownCells) {
   EXPECT_EQ(f2.at(62, 1), kWhite);
 }
 
-// Chunk-wise rendering must equal the per-cell definition (get() per cell, max of
-// the known) on every tile of every zoom, over both iteration strategies.
+// Every tile of every zoom equals the per-cell definition: the mean of the
+// observed cells under each pixel (get() per cell), unknown when none.
 TEST(TileRenderer, MatchesPerCellReference) {
-  WorldGrid g(0.05);
+  WorldGridMapSource g(0.05);
   std::mt19937 rng(7);
   std::uniform_int_distribution<int> chunk_pos(-8, 7);
   std::uniform_real_distribution<float> val(-6.0f, 6.0f);
@@ -186,37 +192,45 @@ TEST(TileRenderer, MatchesPerCellReference) {
     for (float& v : values) v = (rng() % 3 == 0) ? WorldGrid::kUnknown : val(rng);
     g.setChunk({chunk_pos(rng), chunk_pos(rng)}, values.data());
   }
-  const TilePyramid p = TilePyramid::FitTo(g.bounds());
-  ASSERT_EQ(p.maxZoom(), 2);  // 16 chunks = 1024 cells wide
-  for (int z = 0; z <= p.maxZoom(); ++z) {
-    const int n = 1 << z;
-    for (int ty = 0; ty < n; ++ty) {
-      for (int tx = 0; tx < n; ++tx) {
-        auto got = RenderTileIndices(g, p, z, tx, ty);
-        ASSERT_TRUE(got.ok());
-        const TileRect r = *p.tileCells(z, tx, ty);
-        for (int py = 0; py < kN; ++py) {
-          for (int px = 0; px < kN; ++px) {
-            const CellBounds b = r.pixelCells(px, py);
-            float m = std::numeric_limits<float>::quiet_NaN();
-            for (int64_t iy = b.min_y; iy < b.max_y; ++iy)
-              for (int64_t ix = b.min_x; ix < b.max_x; ++ix) {
-                const float v = g.get(ix, iy);
-                if (!std::isnan(v) && (std::isnan(m) || v > m)) m = v;
-              }
-            ASSERT_EQ((*got)[static_cast<size_t>(py * kN + px)], PaletteIndexOf(m))
-                << "tile " << z << "/" << tx << "/" << ty << " pixel " << px << "," << py;
+  const TilePyramid p = TilePyramid::FitAligned(g.bounds());
+  ASSERT_GE(p.maxZoom(), 2);  // 16 chunks = 1024 cells wide
+  ASSERT_LE(p.maxZoom(), 3);
+  g.read([&](const WorldGrid& grid) {
+    for (int z = 0; z <= p.maxZoom(); ++z) {
+      const int n = 1 << z;
+      for (int ty = 0; ty < n; ++ty) {
+        for (int tx = 0; tx < n; ++tx) {
+          auto got = RenderTileIndices(g, p, z, tx, ty);
+          ASSERT_TRUE(got.ok());
+          const TileRect r = *p.tileCells(z, tx, ty);
+          for (int py = 0; py < kN; ++py) {
+            for (int px = 0; px < kN; ++px) {
+              const CellBounds b = r.pixelCells(px, py);
+              double sum = 0;
+              int count = 0;
+              for (int64_t iy = b.min_y; iy < b.max_y; ++iy)
+                for (int64_t ix = b.min_x; ix < b.max_x; ++ix) {
+                  const float v = grid.get(ix, iy);
+                  if (!std::isnan(v)) {
+                    sum += v;
+                    ++count;
+                  }
+                }
+              const float m = count == 0 ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(sum / count);
+              ASSERT_EQ((*got)[static_cast<size_t>(py * kN + px)], PaletteIndexOf(m))
+                  << "tile " << z << "/" << tx << "/" << ty << " pixel " << px << "," << py;
+            }
           }
         }
       }
     }
-  }
+  });
 }
 
 TEST(TileRenderer, Errors) {
-  WorldGrid g(0.1);
-  g.chunk({0, 0});
-  const TilePyramid p = TilePyramid::FitTo(g.bounds());
+  WorldGridMapSource g(0.1);
+  Set(g, 0, 0, 1.0f);
+  const TilePyramid p = TilePyramid::FitAligned(g.bounds());
   auto out = RenderTilePng(g, p, 1, 0, 0);
   ASSERT_FALSE(out.ok());
   EXPECT_EQ(out.error().kind, ErrorKind::kOutOfRange);
@@ -236,17 +250,38 @@ TEST(TileRenderer, Errors) {
   enc = EncodeTilePng(std::vector<uint8_t>(kN * kN, 251));  // past the palette
   ASSERT_FALSE(enc.ok());
   EXPECT_EQ(enc.error().kind, ErrorKind::kInvalidArgument);
+  enc = EncodePalettePng(std::vector<uint8_t>(6, 0), 2, 4);  // 2 x 4 != 6
+  ASSERT_FALSE(enc.ok());
+  EXPECT_EQ(enc.error().kind, ErrorKind::kInvalidArgument);
+  // An unaligned pyramid cannot be rendered from levels.
+  out = RenderTilePng(g, TilePyramid::Make(1, 1, 0), 0, 0, 0);
+  ASSERT_FALSE(out.ok());
+  EXPECT_EQ(out.error().kind, ErrorKind::kInvalidArgument);
+}
+
+TEST(TileRenderer, AnySizePalettePng) {
+  std::vector<uint8_t> idx(3 * 2, 0);
+  idx[1] = 249;
+  idx[5] = kUnknownIndex;
+  auto png = EncodePalettePng(idx, 3, 2);
+  ASSERT_TRUE(png.ok());
+  const Decoded d = DecodePng(*png);
+  ASSERT_EQ(d.width, 3u);
+  ASSERT_EQ(d.height, 2u);
+  EXPECT_EQ(d.at(0, 0), kWhite);
+  EXPECT_EQ(d.at(1, 0), kBlack);
+  EXPECT_EQ(d.at(2, 1), kUnknownRgb);
 }
 
 // A dense tile encodes in a few milliseconds (the target is ~1 ms; the bound is
 // loose because test machines are shared).
 TEST(TileRenderer, DenseTileIsFast) {
-  WorldGrid g(0.05);
+  WorldGridMapSource g(0.05);
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> val(-4.0f, 4.0f);
   for (int64_t iy = 0; iy < 256; ++iy)
     for (int64_t ix = 0; ix < 256; ++ix) g.add(ix, iy, val(rng), kClamp);
-  const TilePyramid p = TilePyramid::FitTo(g.bounds());
+  const TilePyramid p = TilePyramid::FitAligned(g.bounds());
   auto best = std::chrono::steady_clock::duration::max();
   for (int i = 0; i < 20; ++i) {
     const auto t0 = std::chrono::steady_clock::now();

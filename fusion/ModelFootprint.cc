@@ -1,0 +1,72 @@
+#include "fusion/ModelFootprint.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+namespace tessera {
+
+int InformativeCells(const float* v, int n) {
+#if defined(__SSE2__)
+  const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+  while (n >= 16) {
+    const float* q = v + n - 16;
+    const __m128 any = _mm_or_ps(_mm_or_ps(_mm_loadu_ps(q), _mm_loadu_ps(q + 4)),
+                                 _mm_or_ps(_mm_loadu_ps(q + 8), _mm_loadu_ps(q + 12)));
+    if (_mm_movemask_epi8(_mm_cmpeq_epi32(_mm_castps_si128(_mm_and_ps(any, magnitude)), _mm_setzero_si128())) != 0xffff)
+      break;
+    n -= 16;
+  }
+#endif
+  while (n > 0 && v[n - 1] == 0.0f) --n;
+  return n;
+}
+
+double InformativeRange(const PolarModel& model) {
+  const int cells = model.radial().cell_count;
+  int best = 0;
+  for (int b = 0; b < model.beams().beam_count; ++b) best = std::max(best, InformativeCells(model.beam(b), cells));
+  return best == 0 ? 0.0 : model.radial().first_range_m + best * model.radial().cell_m;
+}
+
+CellBounds SectorFootprint(const BeamGeometry& g, double r, const Pose2& T_world_sensor, double cell_m) {
+  if (!(r > 0.0)) return {};
+  // The sector's bounding box: its apex, the two edge rays' ends, and every axis
+  // direction (0, 90, 180, 270 degrees) that lies inside the sector.
+  const double a0 = g.first_angle_rad - 0.5 * g.beam_aperture_rad * (g.angle_increment_rad >= 0 ? 1 : -1);
+  const double a1 = g.angleOf(g.beam_count - 1) + 0.5 * g.beam_aperture_rad * (g.angle_increment_rad >= 0 ? 1 : -1);
+  const double lo = std::min(a0, a1), hi = std::max(a0, a1);
+  double angles[2 + 17] = {lo, hi};
+  int n = 2;
+  // World axis directions, expressed in the sensor frame: where the arc reaches
+  // furthest in x or y.
+  for (int k = -8; k <= 8; ++k) {
+    const double a = k * M_PI / 2 - T_world_sensor.yaw_rad;
+    if (a > lo && a < hi) angles[n++] = a;
+  }
+  double min_x = T_world_sensor.x_m, max_x = min_x, min_y = T_world_sensor.y_m, max_y = min_y;
+  for (int k = 0; k < n; ++k) {
+    const double wa = angles[k] + T_world_sensor.yaw_rad;
+    const double x = T_world_sensor.x_m + r * std::cos(wa), y = T_world_sensor.y_m + r * std::sin(wa);
+    min_x = std::min(min_x, x), max_x = std::max(max_x, x), min_y = std::min(min_y, y), max_y = std::max(max_y, y);
+  }
+  return {static_cast<int64_t>(std::floor(min_x / cell_m)) - 1, static_cast<int64_t>(std::floor(min_y / cell_m)) - 1,
+          static_cast<int64_t>(std::floor(max_x / cell_m)) + 2, static_cast<int64_t>(std::floor(max_y / cell_m)) + 2};
+}
+
+CellBounds ModelFootprint(const PolarModel& model, const Pose2& T_world_sensor, double cell_m) {
+  return SectorFootprint(model.beams(), InformativeRange(model), T_world_sensor, cell_m);
+}
+
+CellBounds Intersect(const CellBounds& a, const CellBounds& b) {
+  CellBounds c{std::max(a.min_x, b.min_x), std::max(a.min_y, b.min_y), std::min(a.max_x, b.max_x),
+               std::min(a.max_y, b.max_y)};
+  if (c.empty()) return {};
+  return c;
+}
+
+}  // namespace tessera

@@ -1,0 +1,33 @@
+#pragma once
+// Where a polar model can touch the world grid, and how far each of its beams
+// carries information. Shared by every warp backend and the fuser; these scans are
+// the only parts of a warp that read a whole dense model (361 x 1,639 floats for a
+// SICK scan to 81.9 m), so they skip trailing zeros sixteen cells at a time.
+#include <cstdint>
+
+#include "core/PolarModel.h"
+#include "core/Pose2.h"
+#include "core/WorldGrid.h"
+
+namespace tessera {
+
+// Number of leading cells of v[0..n) up to and including the last non-zero one
+// (-0 counts as 0): the same as PolarModel::extent, vectorised.
+int InformativeCells(const float* v, int n);
+
+// Largest radius (m) carrying a non-zero value over all beams; 0 if none. The same
+// as PolarModel::informativeRange.
+double InformativeRange(const PolarModel& model);
+
+// World cells that a model seen from T_world_sensor can touch: the bounding box of
+// its field-of-view sector up to the model's informative range, one cell of margin.
+// Empty when the model carries no information.
+CellBounds ModelFootprint(const PolarModel& model, const Pose2& T_world_sensor, double cell_m);
+// The same for a known informative range (m), when the caller has it already.
+CellBounds SectorFootprint(const BeamGeometry& beams, double informative_range_m, const Pose2& T_world_sensor,
+                           double cell_m);
+
+// The cells both bounds contain (empty when they do not meet).
+CellBounds Intersect(const CellBounds& a, const CellBounds& b);
+
+}  // namespace tessera

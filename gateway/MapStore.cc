@@ -1,0 +1,275 @@
+#include "gateway/MapStore.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <array>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include "core/Check.h"
+
+namespace tessera {
+
+namespace {
+constexpr char kMagic[4] = {'T', 'W', 'M', 'F'};
+constexpr uint32_t kFormatVersion = 1;
+constexpr size_t kFixedHeaderBytes = 4 + 4 + 8 + 4 * 8 + 4;  // up to the session count
+constexpr uint32_t kMaxSessions = WorldMap::kMaxSessions;
+
+constexpr std::array<uint32_t, 256> MakeCrcTable() {
+  std::array<uint32_t, 256> t{};
+  for (uint32_t i = 0; i < 256; ++i) {
+    uint32_t c = i;
+    for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+    t[i] = c;
+  }
+  return t;
+}
+constexpr std::array<uint32_t, 256> kCrcTable = MakeCrcTable();
+uint32_t Crc32(const uint8_t* p, size_t n) {  // IEEE 802.3, as zlib's crc32
+  uint32_t c = 0xFFFFFFFFu;
+  for (size_t i = 0; i < n; ++i) c = kCrcTable[(c ^ p[i]) & 0xFFu] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+template <class T>
+void Put(std::vector<uint8_t>& out, T v) {
+  using U = std::make_unsigned_t<T>;
+  const U u = static_cast<U>(v);
+  for (size_t i = 0; i < sizeof(T); ++i) out.push_back(static_cast<uint8_t>(u >> (8 * i)));
+}
+
+struct Reader {
+  std::span<const uint8_t> b;
+  size_t at = 0;
+  template <class T>
+  bool get(T& v) {
+    if (b.size() - at < sizeof(T)) return false;
+    std::make_unsigned_t<T> u = 0;
+    for (size_t i = 0; i < sizeof(T); ++i) u |= static_cast<std::make_unsigned_t<T>>(b[at + i]) << (8 * i);
+    v = static_cast<T>(u);
+    at += sizeof(T);
+    return true;
+  }
+};
+
+Error IoError(const std::string& what, const std::string& path) {
+  return MakeError(ErrorKind::kIo, what + " " + path + ": " + std::strerror(errno));
+}
+Error Bad(ErrorKind k, const std::string& what) { return MakeError(k, "map file: " + what); }
+
+// write() until done (it may write less than asked).
+bool WriteAll(int fd, const uint8_t* p, size_t n) {
+  while (n > 0) {
+    const ssize_t w = ::write(fd, p, n);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    p += w;
+    n -= static_cast<size_t>(w);
+  }
+  return true;
+}
+}  // namespace
+
+std::vector<uint8_t> EncodeMapFile(const WorldMapSnapshot& s, int64_t saved_unix_ns) {
+  std::vector<uint8_t> out;
+  out.reserve(kFixedHeaderBytes + s.sessions.size() * 16 + 8 + s.wavelet.size() + 4);
+  for (char c : kMagic) out.push_back(static_cast<uint8_t>(c));  // (insert() trips a GCC 12 false -Wstringop-overflow)
+  Put<uint32_t>(out, kFormatVersion);
+  Put<int64_t>(out, saved_unix_ns);
+  Put<int64_t>(out, s.bounds.min_x);
+  Put<int64_t>(out, s.bounds.min_y);
+  Put<int64_t>(out, s.bounds.max_x);
+  Put<int64_t>(out, s.bounds.max_y);
+  Put<uint32_t>(out, static_cast<uint32_t>(s.sessions.size()));
+  for (const SessionSequence& q : s.sessions) {
+    Put<uint64_t>(out, q.session_id);
+    Put<uint64_t>(out, q.last_sequence);
+  }
+  Put<uint64_t>(out, s.wavelet.size());
+  out.insert(out.end(), s.wavelet.begin(), s.wavelet.end());
+  Put<uint32_t>(out, Crc32(out.data(), out.size()));
+  return out;
+}
+
+Expected<MapFileContents> DecodeMapFile(std::span<const uint8_t> bytes) {
+  if (bytes.size() < kFixedHeaderBytes + 8 + 4)
+    return Bad(ErrorKind::kParse, "truncated (" + std::to_string(bytes.size()) + " bytes)");
+  if (std::memcmp(bytes.data(), kMagic, 4) != 0) return Bad(ErrorKind::kParse, "not a Tessera map file (magic)");
+  // The CRC first: any damage is reported as such rather than as whatever field it hit.
+  Reader crc_reader{bytes, bytes.size() - 4};
+  uint32_t crc = 0;
+  (void)crc_reader.get(crc);
+  if (Crc32(bytes.data(), bytes.size() - 4) != crc) return Bad(ErrorKind::kInconsistent, "checksum mismatch (damaged or truncated)");
+  Reader r{bytes.first(bytes.size() - 4), 4};
+  uint32_t version = 0, sessions = 0;
+  MapFileContents c{0, {}, {}, WaveletMap()};
+  (void)r.get(version);
+  if (version != kFormatVersion) return Bad(ErrorKind::kParse, "format version " + std::to_string(version) + ", expected 1");
+  (void)r.get(c.saved_unix_ns);
+  (void)r.get(c.bounds.min_x);
+  (void)r.get(c.bounds.min_y);
+  (void)r.get(c.bounds.max_x);
+  (void)r.get(c.bounds.max_y);
+  (void)r.get(sessions);
+  if (c.bounds.empty()) c.bounds = {};  // WorldMap::restore checks them against the map
+  if (sessions > kMaxSessions)
+    return Bad(ErrorKind::kOutOfRange, std::to_string(sessions) + " sessions, at most " + std::to_string(kMaxSessions));
+  for (uint32_t i = 0; i < sessions; ++i) {
+    SessionSequence q;
+    if (!r.get(q.session_id) || !r.get(q.last_sequence)) return Bad(ErrorKind::kParse, "truncated in the sessions");
+    if (q.session_id == 0) return Bad(ErrorKind::kInconsistent, "session id 0");
+    for (const SessionSequence& p : c.sessions)
+      if (p.session_id == q.session_id) return Bad(ErrorKind::kInconsistent, "a session appears twice");
+    c.sessions.push_back(q);
+  }
+  uint64_t wavelet_bytes = 0;
+  if (!r.get(wavelet_bytes)) return Bad(ErrorKind::kParse, "truncated before the map");
+  if (wavelet_bytes != r.b.size() - r.at)
+    return Bad(ErrorKind::kInconsistent, "the map is said to be " + std::to_string(wavelet_bytes) + " bytes, " +
+                                             std::to_string(r.b.size() - r.at) + " follow");
+  auto map = WaveletMap::Deserialize(r.b.subspan(r.at));
+  if (!map) return Bad(map.error().kind, map.error().message);
+  c.map = std::move(*map);
+  return c;
+}
+
+Status MapStoreOptions::validate() const {
+  if (path.empty()) return MakeError(ErrorKind::kInvalidArgument, "map file path is empty");
+  if (max_file_bytes < 1024) return MakeError(ErrorKind::kInvalidArgument, "max_file_bytes must be >= 1024");
+  return OkStatus();
+}
+
+MapStore::MapStore(MapStoreOptions options) : options_(std::move(options)) { TESSERA_CHECK(options_.validate().ok()); }
+
+Status MapStore::save(std::span<const uint8_t> bytes) const {
+  if (bytes.size() > options_.max_file_bytes)
+    return MakeError(ErrorKind::kOutOfRange, "map file of " + std::to_string(bytes.size()) + " bytes exceeds the limit of " +
+                                                 std::to_string(options_.max_file_bytes));
+  const std::string tmp = tempPath();
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return IoError("cannot create", tmp);
+  if (!WriteAll(fd, bytes.data(), bytes.size())) {
+    const Error e = IoError("cannot write", tmp);
+    ::close(fd);
+    return e;
+  }
+  if (::fsync(fd) != 0) {
+    const Error e = IoError("cannot fsync", tmp);
+    ::close(fd);
+    return e;
+  }
+  if (::close(fd) != 0) return IoError("cannot close", tmp);
+  if (::rename(tmp.c_str(), options_.path.c_str()) != 0) return IoError("cannot rename over", options_.path);
+  // The rename is durable once the directory is.
+  std::string dir = std::filesystem::path(options_.path).parent_path().string();
+  if (dir.empty()) dir = ".";
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd < 0) return IoError("cannot open directory", dir);
+  const int rc = ::fsync(dfd);
+  const Error e = IoError("cannot fsync directory", dir);
+  ::close(dfd);
+  if (rc != 0) return e;
+  return OkStatus();
+}
+
+Expected<std::vector<uint8_t>> MapStore::read() const {
+  const int fd = ::open(options_.path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT) return MakeError(ErrorKind::kIo, "not found: " + options_.path);
+    return IoError("cannot open", options_.path);
+  }
+  struct stat st{};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    return MakeError(ErrorKind::kIo, "not a regular file: " + options_.path);
+  }
+  if (static_cast<uint64_t>(st.st_size) > options_.max_file_bytes) {
+    ::close(fd);
+    return MakeError(ErrorKind::kOutOfRange, options_.path + " is " + std::to_string(st.st_size) +
+                                                 " bytes, more than the limit of " +
+                                                 std::to_string(options_.max_file_bytes));
+  }
+  std::vector<uint8_t> bytes(static_cast<size_t>(st.st_size));
+  size_t at = 0;
+  while (at < bytes.size()) {
+    const ssize_t n = ::read(fd, bytes.data() + at, bytes.size() - at);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    at += static_cast<size_t>(n);
+  }
+  ::close(fd);
+  bytes.resize(at);  // a file that shrank while read is then caught by the CRC
+  return bytes;
+}
+
+bool MapStore::NotFound(const Error& e) { return e.kind == ErrorKind::kIo && e.message.rfind("not found: ", 0) == 0; }
+
+Expected<std::string> MapStore::setAside(int64_t unix_s) const {
+  std::string to = options_.path + ".corrupt-" + std::to_string(unix_s);
+  for (int i = 1; std::filesystem::exists(to); ++i) to = options_.path + ".corrupt-" + std::to_string(unix_s) + "-" + std::to_string(i);
+  if (::rename(options_.path.c_str(), to.c_str()) != 0) return IoError("cannot move aside", options_.path);
+  return to;
+}
+
+MapSaver::MapSaver(WorldMap& map, const MapStore& store, double period_s, uint64_t saved_version)
+    : map_(map), store_(store), period_s_(period_s), saved_version_(saved_version) {
+  TESSERA_CHECK(period_s > 0.0);
+  thread_ = std::thread([this] { run(); });
+}
+
+MapSaver::~MapSaver() { stop(); }
+
+void MapSaver::stop() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (stop_ && !thread_.joinable()) return;
+    stop_ = true;
+  }
+  cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+  (void)saveIfChanged();
+}
+
+void MapSaver::run() {
+  std::unique_lock<std::mutex> lock(mu_);
+  while (!stop_) {
+    cv_.wait_for(lock, std::chrono::duration<double>(period_s_), [this] { return stop_; });
+    if (stop_) break;
+    lock.unlock();
+    (void)saveIfChanged();
+    lock.lock();
+  }
+}
+
+Status MapSaver::saveIfChanged() {
+  std::lock_guard<std::mutex> lock(save_mu_);
+  if (map_.version() == saved_version_) return OkStatus();
+  const auto t0 = std::chrono::steady_clock::now();
+  const WorldMapSnapshot snap = map_.snapshot();
+  const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count();
+  const std::vector<uint8_t> bytes = EncodeMapFile(snap, now);
+  const Status st = store_.save(bytes);
+  SaveRecord r;
+  r.unix_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+                  .count();
+  r.ok = st.ok();
+  r.error = st.ok() ? std::string() : st.error().ToString();
+  r.version = snap.version;
+  r.bytes = bytes.size();
+  r.duration_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  map_.recordSave(r);
+  if (st.ok()) saved_version_ = snap.version;
+  return st;
+}
+
+}  // namespace tessera

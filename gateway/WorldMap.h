@@ -1,0 +1,179 @@
+#pragma once
+// The gateway's world map: a WaveletMap (gateway/WaveletMap.h) fed by fusion's
+// tessera/map_update deltas (core/MapUpdate.h), served through MapSource.
+// docs/persistence.md describes how it is kept, saved and restored.
+//
+// Applying. Each chunk's deltas go in with WaveletMap::fusePatch, i.e. new =
+// clamp(old + delta) per changed cell, clamp +-7 by default (fusion's). Why
+// fusePatch rather than the linear addPatch: while the gateway follows fusion
+// sample by sample the clamp never bites (fusion's values are already clamped, so
+// old + delta is within the bound up to rounding), but whenever the gateway's value
+// differs from what fusion's delta was computed against (a map restored from a save
+// older than fusion's history, a chunk that fusion evicted and saw again, a fusion
+// restarted over a known area) the linear sum could leave [-clamp, clamp] and drift
+// without bound; the clamp keeps the map a clamped log-odds map, as fusion's is, and
+// lets fusePatch snap saturated cells onto the bound so those blocks prune.
+// Cells flagged newly observed with a zero delta are marked observed too.
+//
+// Sequencing. Per fusion session (a random id per fusion process), the last applied
+// sequence number: a sample at or below it is a duplicate (counted, skipped: e.g.
+// the transient-local history re-delivered to a gateway restarted from its file); a
+// jump is a gap (counted with the number of samples lost, then applied); a new
+// session starts its own sequence. Sessions are kept for the kMaxSessions most
+// recently seen.
+//
+// Seeding (a gateway with no saved map). tessera/map_update's history covers minutes,
+// not a whole run, so a gateway that starts late with an empty map and no file also
+// reads tessera/grid's transient-local chunks (absolute values) through seedChunk():
+// each sets the chunk to fusion's values (delta = value - current). Both topics carry
+// the same per-chunk grid revision, so a delta whose revision is not newer than what
+// a chunk was seeded or updated with is already in the map and is skipped. A delta
+// also names the revision it starts from: a chunk whose deltas chain from unknown
+// (or from a seed) holds fusion's values exactly, and an absolute chunk of the same
+// revision is then skipped; one whose chain is broken (the history began after the
+// chunk's first publication) takes the absolute chunk of that revision or newer. An
+// absolute chunk older than the chunk's last delta is ignored. Seeding
+// belongs to the first fusion session seen and ends when another session appears (a
+// restarted fusion's absolute chunks know less than the world map).
+//
+// Threads: one writer (the DDS loop: apply, seedChunk, reject, setFusionStatus),
+// many readers (the HTTP workers, the saver thread): a std::shared_mutex.
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <optional>
+#include <shared_mutex>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "core/MapUpdate.h"
+#include "gateway/MapSource.h"
+#include "gateway/WaveletMap.h"
+
+namespace tessera {
+
+struct WorldMapOptions {
+  double cell_m = 0.05;         // metres per world cell; must equal fusion's
+  float clamp_log_odds = 7.0f;  // |L| bound kept by apply() (fusion's default clamp)
+  size_t change_log_entries = 4096;  // changed-chunk rectangles kept for changesSince
+  Status validate() const;
+};
+
+enum class SeedMode {
+  kFromGrid,  // accept seedChunk() (an empty map with no saved file)
+  kNone,      // ignore it (the map came from a file, or a test wants deltas only)
+};
+
+enum class ApplyOutcome {
+  kApplied,
+  kAppliedAfterGap,  // applied, but samples of its session were lost before it
+  kDuplicate,        // already applied (or older): skipped
+};
+
+struct SessionSequence {
+  uint64_t session_id = 0;
+  uint64_t last_sequence = 0;
+};
+
+// What the saver writes: the map's bytes and the bookkeeping that goes with them.
+struct WorldMapSnapshot {
+  std::vector<uint8_t> wavelet;  // WaveletMap::serialize()
+  std::vector<SessionSequence> sessions;
+  CellBounds bounds;
+  uint64_t version = 0;
+};
+
+struct SaveRecord {
+  int64_t unix_ns = 0;  // when it finished
+  bool ok = false;
+  std::string error;
+  uint64_t version = 0;  // the map version it holds
+  size_t bytes = 0;
+  double duration_ms = 0.0;  // snapshot + encode + write + fsyncs + rename
+};
+
+class WorldMap final : public MapSource {
+ public:
+  static constexpr size_t kMaxSessions = 64;
+
+  // TESSERA_CHECKs options.validate() (the command validates first).
+  explicit WorldMap(WorldMapOptions options, SeedMode seed = SeedMode::kNone);
+
+  // --- The writer (DDS loop) ----------------------------------------------------------
+  // Replaces the map with a loaded one (at start, before any update). Errors
+  // (kInconsistent): a cell size other than the options', bounds that do not match the
+  // map's observed cells, more than kMaxSessions sessions. The map is unchanged then.
+  Status restore(WaveletMap map, const std::vector<SessionSequence>& sessions, CellBounds bounds);
+  // Applies one sample. Errors (the whole sample rejected, the map unchanged, counted
+  // in status()): a cell size other than the map's, a chunk outside the map's reach,
+  // a wrong delta count, a non-finite delta or |delta| > 2 * the sample's clamp.
+  Expected<ApplyOutcome> apply(const MapUpdate& update);
+  // tessera/grid's absolute chunk (kCells values, NaN = unknown) while seeding; false
+  // (and counted) when it was ignored: not seeding, or older than the chunk's last delta.
+  bool seedChunk(ChunkKey key, uint64_t revision, const float* values);
+  // A sample that failed before apply (undecodable on the wire): counted as rejected.
+  void reject(const std::string& error);
+  // Fusion's status as the gateway reports it (top-level keys merged into status()).
+  void setFusionStatus(nlohmann::json fusion_status);
+
+  // --- Persistence bookkeeping (the saver thread) ---------------------------------------
+  WorldMapSnapshot snapshot() const;  // under the read lock
+  void recordSave(SaveRecord record);
+  void recordLoad(nlohmann::json load_report);  // what happened to the file at start
+
+  // --- MapSource -----------------------------------------------------------------------
+  double cellSize() const override { return options_.cell_m; }
+  CellBounds bounds() const override;
+  Status readLevel(int level, const CellBounds& blocks, float* out) const override;
+  uint64_t version() const override;
+  MapChanges changesSince(uint64_t version) const override;
+  nlohmann::json status() const override;
+
+  // --- Reads for tests and tools --------------------------------------------------------
+  float cell(int64_t ix, int64_t iy) const;
+  bool observed(int64_t ix, int64_t iy) const;
+  std::vector<SessionSequence> sessions() const;
+  bool seeding() const;
+
+ private:
+  struct Counters {
+    uint64_t applied = 0, duplicates = 0, gaps = 0, lost = 0, late_joins = 0, rejected = 0;
+    uint64_t chunks_applied = 0, chunks_skipped = 0, seeded = 0, seed_ignored = 0;
+  };
+  struct Session {
+    uint64_t last_sequence = 0;
+    uint64_t last_seen = 0;  // order of last use, for eviction
+  };
+  Status applyChunkLocked(const ChunkDelta& d);
+  void markObservedLocked(const ChunkDelta& d);
+  void recordChangeLocked(const CellBounds& cells);
+  void growBoundsLocked(const CellBounds& cells);
+  void endSeedingLocked();
+  Status validateLocked(const MapUpdate& u) const;
+
+  const WorldMapOptions options_;
+  mutable std::shared_mutex mu_;
+  WaveletMap map_;
+  CellBounds bounds_;  // observed cells' bounding box (never shrinks)
+  uint64_t version_ = 0;
+  uint64_t log_floor_ = 0;  // changesSince(v) for v < this: everything
+  std::deque<std::pair<uint64_t, CellBounds>> log_;
+  std::unordered_map<uint64_t, Session> sessions_;
+  uint64_t use_counter_ = 0;
+  bool seeding_ = false;
+  uint64_t seed_session_ = 0;  // 0: none seen yet
+  struct ChunkState {
+    uint64_t revision = 0;  // of the last delta or absolute chunk applied
+    bool exact = true;      // holds fusion's values at that revision (chain unbroken)
+  };
+  std::unordered_map<ChunkKey, ChunkState, ChunkKeyHash> chunk_state_;  // while seeding
+  Counters counters_;
+  std::string last_error_;
+  nlohmann::json fusion_status_ = nlohmann::json::object();
+  std::optional<SaveRecord> last_save_;
+  nlohmann::json load_report_;
+  int64_t last_update_ns_ = 0;
+};
+
+}  // namespace tessera

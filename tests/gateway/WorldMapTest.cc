@@ -1,0 +1,341 @@
+// The gateway's world map: deltas from fusion's MapDeltaTracker applied to the
+// wavelet tree equal a dense clamped WorldGrid; sequencing (duplicates, gaps,
+// sessions); rejects leave the map unchanged; readLevel equals brute-force means;
+// seeding from absolute grid chunks.
+#include "gateway/WorldMap.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/MapUpdate.h"
+#include "core/WorldGrid.h"
+
+namespace tessera {
+namespace {
+
+constexpr int kN = WorldGrid::kChunkCells;
+constexpr float kClamp = 7.0f;
+constexpr double kCell = 0.05;
+
+// Fusion's side in miniature: a dense clamped grid and the tracker that turns its
+// dirty chunks into one MapUpdate.
+struct Fusion {
+  WorldGrid grid{kCell};
+  MapDeltaTracker tracker;
+  uint64_t session = 0x1234abcd5678ef01ull, sequence = 0, revision = 0;
+
+  MapUpdate publish() {
+    MapUpdate u;
+    u.session_id = session;
+    u.sequence = ++sequence;
+    u.cell_m = kCell;
+    u.clamp_log_odds = kClamp;
+    for (const ChunkKey& k : grid.takeDirty()) {
+      ChunkDelta d;
+      if (tracker.diff(k, grid.findChunk(k)->data(), ++revision, d)) u.chunks.push_back(std::move(d));
+    }
+    return u;
+  }
+};
+
+// Random fused updates: rectangles of +-l_occ/l_emp-like values, some saturating.
+void RandomUpdates(WorldGrid& g, std::mt19937& rng, int count) {
+  std::uniform_int_distribution<int> pos(-150, 150), size(1, 40);
+  std::uniform_real_distribution<float> val(-3.0f, 3.0f);
+  for (int r = 0; r < count; ++r) {
+    const int x0 = pos(rng), y0 = pos(rng), w = size(rng), h = size(rng);
+    const float v = val(rng);
+    for (int y = y0; y < y0 + h; ++y)
+      for (int x = x0; x < x0 + w; ++x) g.add(x, y, v, kClamp);
+  }
+}
+
+void ExpectEqualToGrid(const WorldMap& m, const WorldGrid& g) {
+  int known = 0;
+  g.forEachChunk([&](ChunkKey k, const WorldGrid::Chunk& c) {
+    for (int y = 0; y < kN; ++y)
+      for (int x = 0; x < kN; ++x) {
+        const int64_t ix = int64_t{k.cx} * kN + x, iy = int64_t{k.cy} * kN + y;
+        const float v = c[static_cast<size_t>(y * kN + x)];
+        ASSERT_EQ(m.observed(ix, iy), !std::isnan(v)) << ix << "," << iy;
+        if (std::isnan(v)) continue;
+        ++known;
+        ASSERT_NEAR(m.cell(ix, iy), v, 2e-4f) << ix << "," << iy;
+      }
+  });
+  EXPECT_GT(known, 1000);
+}
+
+TEST(WorldMap, RandomFusedDeltasEqualTheDenseClampedGrid) {
+  const uint32_t seed = 20261213;
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  std::mt19937 rng(seed);
+  Fusion f;
+  WorldMap m(WorldMapOptions{});
+  for (int round = 0; round < 30; ++round) {
+    RandomUpdates(f.grid, rng, 20);
+    auto r = m.apply(f.publish());
+    ASSERT_TRUE(r.ok()) << r.error().ToString();
+    EXPECT_EQ(*r, ApplyOutcome::kApplied);
+  }
+  ExpectEqualToGrid(m, f.grid);
+  // The clamp held, and saturated areas pruned rather than grew the tree.
+  auto st = m.status();
+  EXPECT_EQ(st["world_map"]["updates_applied"], 30);
+  EXPECT_EQ(st["world_map"]["duplicates"], 0);
+  EXPECT_GT(st["world_map"]["nodes"].get<int>(), 1);
+}
+
+TEST(WorldMap, AnObservedZeroIsToldFromUnknown) {
+  Fusion f;
+  f.grid.add(3, 4, 0.5f, kClamp);
+  f.grid.add(3, 4, -0.5f, kClamp);  // observed, exactly 0
+  f.grid.add(10, 4, 0.25f, kClamp);
+  WorldMap m(WorldMapOptions{});
+  MapUpdate u = f.publish();
+  ASSERT_EQ(u.chunks.size(), 1u);
+  EXPECT_EQ(u.chunks[0].delta[4 * kN + 3], 0.0f);
+  EXPECT_TRUE(u.chunks[0].newlyObserved(3, 4));
+  ASSERT_TRUE(m.apply(u).ok());
+  EXPECT_TRUE(m.observed(3, 4));
+  EXPECT_EQ(m.cell(3, 4), 0.0f);
+  EXPECT_FALSE(m.observed(4, 4));
+  float out[1];
+  ASSERT_TRUE(m.readLevel(0, {3, 4, 4, 5}, out).ok());
+  EXPECT_EQ(out[0], 0.0f);
+  ASSERT_TRUE(m.readLevel(0, {4, 4, 5, 5}, out).ok());
+  EXPECT_TRUE(std::isnan(out[0]));
+  const CellBounds b = m.bounds();
+  EXPECT_EQ(b.min_x, 3);
+  EXPECT_EQ(b.max_x, 11);
+  EXPECT_EQ(b.min_y, 4);
+  EXPECT_EQ(b.max_y, 5);
+}
+
+TEST(WorldMap, DuplicatesAreSkippedGapsCountedSessionsSeparate) {
+  Fusion f;
+  WorldMap m(WorldMapOptions{});
+  f.grid.add(1, 1, 1.0f, kClamp);
+  const MapUpdate u1 = f.publish();
+  f.grid.add(1, 1, 1.0f, kClamp);
+  const MapUpdate u2 = f.publish();
+  ASSERT_EQ(*m.apply(u1), ApplyOutcome::kApplied);
+  ASSERT_EQ(*m.apply(u2), ApplyOutcome::kApplied);
+  EXPECT_EQ(*m.apply(u1), ApplyOutcome::kDuplicate);  // a re-delivered history
+  EXPECT_EQ(*m.apply(u2), ApplyOutcome::kDuplicate);
+  EXPECT_NEAR(m.cell(1, 1), 2.0f, 1e-6f);
+  const uint64_t v = m.version();
+
+  // Sequence 3 lost: 4 is applied and the gap reported.
+  f.grid.add(1, 1, 1.0f, kClamp);
+  (void)f.publish();
+  f.grid.add(2, 1, -1.0f, kClamp);
+  const MapUpdate u4 = f.publish();
+  ASSERT_EQ(*m.apply(u4), ApplyOutcome::kAppliedAfterGap);
+  EXPECT_NEAR(m.cell(1, 1), 2.0f, 1e-6f);  // the lost delta is lost
+  EXPECT_NEAR(m.cell(2, 1), -1.0f, 1e-6f);
+  EXPECT_GT(m.version(), v);
+
+  // A restarted fusion: a new session starts at 1 again.
+  Fusion g;
+  g.session = 42;
+  g.grid.add(1, 1, 0.5f, kClamp);
+  ASSERT_EQ(*m.apply(g.publish()), ApplyOutcome::kApplied);
+  EXPECT_NEAR(m.cell(1, 1), 2.5f, 1e-6f);
+
+  const auto st = m.status()["world_map"];
+  EXPECT_EQ(st["updates_applied"], 4);
+  EXPECT_EQ(st["duplicates"], 2);
+  EXPECT_EQ(st["sequence_gaps"], 1);
+  EXPECT_EQ(st["updates_lost"], 1);
+  EXPECT_EQ(st["sessions"].size(), 2u);
+  EXPECT_NE(st["last_error"].get<std::string>().find("1 samples lost"), std::string::npos) << st.dump();
+  const auto sessions = m.sessions();
+  ASSERT_EQ(sessions.size(), 2u);
+  EXPECT_EQ(sessions[0].session_id, 42u);
+  EXPECT_EQ(sessions[0].last_sequence, 1u);
+  EXPECT_EQ(sessions[1].last_sequence, 4u);
+}
+
+TEST(WorldMap, ARejectedSampleLeavesTheMapUnchanged) {
+  Fusion f;
+  WorldMap m(WorldMapOptions{});
+  f.grid.add(5, 5, 2.0f, kClamp);
+  ASSERT_TRUE(m.apply(f.publish()).ok());
+  const uint64_t v = m.version();
+  const auto bytes = m.snapshot().wavelet;
+
+  f.grid.add(6, 5, 2.0f, kClamp);
+  f.grid.add(70, 5, 2.0f, kClamp);  // a second chunk
+  MapUpdate good = f.publish();
+  ASSERT_EQ(good.chunks.size(), 2u);
+  auto bad_value = good;
+  bad_value.chunks[1].delta[7] = std::nanf("");  // the second chunk is bad: the first must not land
+  auto too_big = good;
+  too_big.chunks[1].delta[7] = 2.0f * kClamp + 1.0f;
+  auto bad_size = good;
+  bad_size.chunks[1].delta.resize(100);
+  auto bad_key = good;
+  bad_key.chunks[1].key.cx = (1 << 23) + 1;
+  auto bad_cell = good;
+  bad_cell.cell_m = 0.1;
+  for (const MapUpdate* u : {&bad_value, &too_big, &bad_size, &bad_key, &bad_cell}) {
+    auto r = m.apply(*u);
+    ASSERT_FALSE(r.ok());
+    EXPECT_FALSE(r.error().message.empty());
+  }
+  EXPECT_EQ(m.version(), v);
+  EXPECT_EQ(m.snapshot().wavelet, bytes);
+  EXPECT_EQ(m.status()["world_map"]["updates_rejected"], 5);
+  // The rejected samples did not consume the sequence: the good one still applies.
+  EXPECT_EQ(*m.apply(good), ApplyOutcome::kApplied);
+  EXPECT_NEAR(m.cell(70, 5), 2.0f, 1e-6f);
+}
+
+TEST(WorldMap, ReadLevelIsTheMeanOverObservedCells) {
+  std::mt19937 rng(7);
+  Fusion f;
+  RandomUpdates(f.grid, rng, 40);
+  WorldMap m(WorldMapOptions{});
+  ASSERT_TRUE(m.apply(f.publish()).ok());
+  for (int level : {0, 1, 3, 5}) {
+    const int64_t n = int64_t{1} << level;
+    const CellBounds blocks{-200 / n - 1, -200 / n - 1, 200 / n + 1, 200 / n + 1};
+    const int64_t w = blocks.max_x - blocks.min_x, h = blocks.max_y - blocks.min_y;
+    std::vector<float> out(static_cast<size_t>(w * h));
+    ASSERT_TRUE(m.readLevel(level, blocks, out.data()).ok());
+    for (int64_t jy = blocks.min_y; jy < blocks.max_y; ++jy)
+      for (int64_t jx = blocks.min_x; jx < blocks.max_x; ++jx) {
+        double sum = 0.0;
+        int count = 0;
+        for (int64_t iy = jy * n; iy < (jy + 1) * n; ++iy)
+          for (int64_t ix = jx * n; ix < (jx + 1) * n; ++ix) {
+            const float v = f.grid.get(ix, iy);
+            if (std::isnan(v)) continue;
+            sum += v;
+            ++count;
+          }
+        const float got = out[static_cast<size_t>((jy - blocks.min_y) * w + (jx - blocks.min_x))];
+        if (count == 0) {
+          ASSERT_TRUE(std::isnan(got)) << "level " << level << " block " << jx << "," << jy;
+        } else {
+          ASSERT_NEAR(got, sum / count, 2e-4) << "level " << level << " block " << jx << "," << jy;
+        }
+      }
+  }
+  float one;
+  EXPECT_FALSE(m.readLevel(41, {0, 0, 1, 1}, &one).ok());
+  EXPECT_FALSE(m.readLevel(0, {0, 0, 0, 1}, &one).ok());
+}
+
+TEST(WorldMap, ChangesSinceListsAppliedChunksAndSaysEverythingWhenTooOld) {
+  WorldMapOptions o;
+  o.change_log_entries = 3;
+  WorldMap m(o);
+  Fusion f;
+  const uint64_t v0 = m.version();
+  f.grid.add(1, 1, 1.0f, kClamp);
+  ASSERT_TRUE(m.apply(f.publish()).ok());
+  MapChanges c = m.changesSince(v0);
+  EXPECT_FALSE(c.everything);
+  ASSERT_EQ(c.regions.size(), 1u);
+  EXPECT_EQ(c.regions[0].min_x, 0);
+  EXPECT_EQ(c.regions[0].max_x, 64);
+  EXPECT_TRUE(m.changesSince(m.version()).regions.empty());
+  for (int i = 0; i < 4; ++i) {
+    f.grid.add(100 * i, 1, 1.0f, kClamp);
+    ASSERT_TRUE(m.apply(f.publish()).ok());
+  }
+  EXPECT_TRUE(m.changesSince(v0).everything);
+  c = m.changesSince(m.version() - 1);
+  EXPECT_FALSE(c.everything);
+  EXPECT_EQ(c.regions.size(), 1u);
+}
+
+TEST(WorldMap, SeedingFromAbsoluteChunksThenDeltasSkipsWhatTheSeedHolds) {
+  // Fusion has run a while: the gateway missed the early deltas (history too short)
+  // and gets the absolute chunks plus the recent deltas, in either order.
+  std::mt19937 rng(11);
+  Fusion f;
+  std::vector<MapUpdate> history;
+  for (int i = 0; i < 5; ++i) {
+    RandomUpdates(f.grid, rng, 10);
+    history.push_back(f.publish());
+  }
+  WorldMap m(WorldMapOptions{}, SeedMode::kFromGrid);
+  // Deltas 4 and 5 arrive first (the history kept), then the absolute chunks.
+  ASSERT_TRUE(m.apply(history[3]).ok());
+  ASSERT_TRUE(m.apply(history[4]).ok());
+  f.grid.forEachChunk([&](ChunkKey k, const WorldGrid::Chunk& c) {
+    // The grid's revision of each chunk is the one of its last delta.
+    uint64_t rev = 0;
+    for (const auto& u : history)
+      for (const auto& d : u.chunks)
+        if (d.key == k) rev = d.revision;
+    m.seedChunk(k, rev, c.data());
+  });
+  ExpectEqualToGrid(m, f.grid);
+  // A live delta after the seed is applied once; its re-delivery is a duplicate.
+  RandomUpdates(f.grid, rng, 10);
+  const MapUpdate live = f.publish();
+  ASSERT_EQ(*m.apply(live), ApplyOutcome::kApplied);
+  ASSERT_EQ(*m.apply(live), ApplyOutcome::kDuplicate);
+  ExpectEqualToGrid(m, f.grid);
+  // The absolute chunk of the same publication is then not applied again: the chunk's
+  // deltas chain from the seed, so the map holds exactly those values.
+  for (const ChunkDelta& d : live.chunks) EXPECT_FALSE(m.seedChunk(d.key, d.revision, f.grid.findChunk(d.key)->data()));
+  // An absolute chunk older than the map's delta is ignored.
+  const ChunkKey k = live.chunks.at(0).key;
+  std::vector<float> zeros(ChunkDelta::kCells, 0.0f);
+  EXPECT_FALSE(m.seedChunk(k, live.chunks[0].revision - 1, zeros.data()));
+  ExpectEqualToGrid(m, f.grid);
+  EXPECT_EQ(m.status()["world_map"]["late_joins"], 1);
+
+  // Another fusion session ends seeding: its absolute chunks know less than the map.
+  Fusion g;
+  g.session = 99;
+  g.grid.add(0, 0, 0.5f, kClamp);
+  ASSERT_TRUE(m.apply(g.publish()).ok());
+  EXPECT_FALSE(m.seeding());
+  EXPECT_FALSE(m.seedChunk(k, 1000000, zeros.data()));
+}
+
+TEST(WorldMap, SeedingIsOffUnlessAsked) {
+  WorldMap m(WorldMapOptions{});
+  std::vector<float> v(ChunkDelta::kCells, 1.0f);
+  EXPECT_FALSE(m.seedChunk({0, 0}, 1, v.data()));
+  EXPECT_FALSE(m.observed(0, 0));
+  EXPECT_EQ(m.status()["world_map"]["grid_chunks_ignored"], 1);
+}
+
+TEST(WorldMap, RestoreChecksCellSizeAndBounds) {
+  Fusion f;
+  f.grid.add(10, 20, 1.0f, kClamp);
+  f.grid.add(-300, 5, 1.0f, kClamp);
+  WorldMap a(WorldMapOptions{});
+  ASSERT_TRUE(a.apply(f.publish()).ok());
+  const WorldMapSnapshot s = a.snapshot();
+  auto map = WaveletMap::Deserialize(s.wavelet);
+  ASSERT_TRUE(map.ok());
+
+  WorldMap b(WorldMapOptions{}, SeedMode::kFromGrid);
+  EXPECT_FALSE(b.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, {0, 0, 5, 5}).ok());  // misses cells
+  EXPECT_FALSE(b.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, {}).ok());
+  WorldMapOptions other;
+  other.cell_m = 0.1;
+  WorldMap c(other);
+  EXPECT_FALSE(c.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, s.bounds).ok());
+  ASSERT_TRUE(b.restore(std::move(*map), s.sessions, s.bounds).ok());
+  EXPECT_FALSE(b.seeding());
+  EXPECT_NEAR(b.cell(10, 20), 1.0f, 1e-6f);
+  EXPECT_EQ(b.bounds().min_x, -300);
+  // The saved sequence is known: its re-delivery is a duplicate.
+  f.sequence = 0;
+  f.grid.add(10, 20, 1.0f, kClamp);
+  EXPECT_EQ(*b.apply(f.publish()), ApplyOutcome::kDuplicate);
+}
+
+}  // namespace
+}  // namespace tessera

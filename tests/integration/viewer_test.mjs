@@ -1,0 +1,327 @@
+// The viewer end to end (docs/viewer.md): the real system (`tessera demo`: fusion,
+// gateway and four simulated lasers on a DDS domain of its own) and the page in
+// headless Chromium (Debian's /usr/bin/chromium driven by playwright-core from the
+// viewer's package.json). Checks that the page loads without console errors, tiles
+// with observed cells appear, a live "tiles" update arrives over /ws and is refetched,
+// the sensor list shows the four lasers, zooming reaches single cells (no tile
+// request past the pyramid's max zoom) and the cursor read-out is in world metres.
+// Saves screenshots and prints their paths.
+//
+// Usage: node viewer_test.mjs --tessera BIN --web-dir DIR --out PNG [--chromium PATH]
+//   DIR: <build>/gateway/web, where the build ran npm ci (node_modules).
+// Exit: 0 all passed, 1 a check failed, 77 skipped (no chromium), 2 bad usage.
+import { spawn } from "node:child_process";
+import fs from "node:fs";
+import net from "node:net";
+import path from "node:path";
+import { createRequire } from "node:module";
+
+const kSkip = 77;
+const kUnknownRgb = [196, 214, 236];  // docs/tiles.md: never observed
+const kDeadlineMs = 60000;            // everything, demo start to screenshots
+
+function parseArgs(argv) {
+  const a = { chromium: "/usr/bin/chromium" };
+  for (let i = 0; i < argv.length; i += 2) {
+    const k = argv[i].replace(/^--/, "").replace(/-(.)/g, (_, c) => c.toUpperCase());
+    if (argv[i + 1] === undefined) throw new Error(`${argv[i]} needs a value`);
+    a[k] = argv[i + 1];
+  }
+  for (const [k, flag] of [["tessera", "--tessera"], ["webDir", "--web-dir"], ["out", "--out"]]) {
+    if (!a[k]) throw new Error(`${flag} is required`);
+  }
+  return a;
+}
+
+let args;
+try {
+  args = parseArgs(process.argv.slice(2));
+} catch (e) {
+  console.error(`viewer_test: ${e.message}\nusage: node viewer_test.mjs --tessera BIN --web-dir DIR --out PNG [--chromium PATH]`);
+  process.exit(2);
+}
+if (!fs.existsSync(args.chromium)) {
+  console.log(`SKIP: ${args.chromium} not found: install Debian's chromium package (bash deploy/install-deps.sh)`);
+  process.exit(kSkip);
+}
+const require = createRequire(path.resolve(args.webDir, "package.json"));
+const { chromium } = require("playwright-core");
+
+const started = Date.now();
+const remaining = () => Math.max(1000, kDeadlineMs - (Date.now() - started));
+const log = (m) => console.log(`[${((Date.now() - started) / 1000).toFixed(1)} s] ${m}`);
+
+const results = [];
+function check(name, ok, detail = "") {
+  results.push({ name, ok });
+  console.log(`${ok ? "PASS" : "FAIL"} ${name}${detail ? `: ${detail}` : ""}`);
+  return ok;
+}
+
+function freePort() {
+  return new Promise((resolve, reject) => {
+    const s = net.createServer();
+    s.once("error", reject);
+    s.listen(0, "127.0.0.1", () => { const { port } = s.address(); s.close(() => resolve(port)); });
+  });
+}
+
+// The demo: a child with its output kept for the report; stopped with SIGTERM (it
+// stops its own children) and SIGKILL after 15 s. --duration bounds its life even
+// if this script is killed.
+class Demo {
+  constructor(bin, port, domain, logDir) {
+    this.out = "";
+    this.err = "";
+    this.exited = null;
+    this.exitPromise = new Promise((resolve) => { this.resolveExit = resolve; });
+    this.proc = spawn(bin, ["demo", "--port", `${port}`, "--domain", `${domain}`, "--duration", "120"],
+                      { stdio: ["ignore", "pipe", "pipe"] });
+    this.proc.on("error", (e) => {  // could not start: no exit event follows
+      this.err += `\ncannot run ${bin}: ${e.message}`;
+      this.exited = 127;
+      this.resolveExit(127);
+    });
+    this.proc.stdout.on("data", (d) => { this.out += d; });
+    this.proc.stderr.on("data", (d) => { this.err += d; });
+    this.proc.on("exit", (code, sig) => {
+      this.exited = code ?? 128;
+      if (sig) this.err += `\n(killed by ${sig})`;
+      this.resolveExit(this.exited);
+    });
+    this.logDir = logDir;
+  }
+  async waitFor(text, ms) {
+    const end = Date.now() + ms;
+    while (Date.now() < end && this.exited === null) {
+      if (this.out.includes(text)) return true;
+      await new Promise((r) => setTimeout(r, 100));
+    }
+    return this.out.includes(text);
+  }
+  async stop() {
+    if (this.exited === null) {
+      this.proc.kill("SIGTERM");
+      const t = setTimeout(() => { if (this.exited === null) this.proc.kill("SIGKILL"); }, 15000);
+      await this.exitPromise;
+      clearTimeout(t);
+    }
+    fs.writeFileSync(path.join(this.logDir, "viewer_demo.out"), this.out);
+    fs.writeFileSync(path.join(this.logDir, "viewer_demo.err"), this.err);
+    return this.exited;
+  }
+}
+
+// Polls cond() every 250 ms until it holds or ms (or the test's deadline) passed.
+async function until(cond, ms) {
+  const end = Date.now() + Math.min(ms, remaining());
+  for (;;) {
+    if (await cond()) return true;
+    if (Date.now() >= end) return false;
+    await new Promise((r) => setTimeout(r, 250));
+  }
+}
+
+// Counts the pixels of each loaded tile image that are not "unknown" (read back
+// through a canvas: same origin, so not tainted). Runs in the page.
+function knownPixelsOfTiles(unknown) {
+  const out = [];
+  for (const img of document.querySelectorAll("img.leaflet-tile-loaded")) {
+    if (!img.naturalWidth) continue;
+    const c = document.createElement("canvas");
+    c.width = img.naturalWidth;
+    c.height = img.naturalHeight;
+    const g = c.getContext("2d");
+    g.drawImage(img, 0, 0);
+    const d = g.getImageData(0, 0, c.width, c.height).data;
+    let known = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      if (d[i] !== unknown[0] || d[i + 1] !== unknown[1] || d[i + 2] !== unknown[2]) known++;
+    }
+    out.push({ src: img.getAttribute("src"), known, size: c.width });
+  }
+  return out;
+}
+
+async function main() {
+  const outPng = path.resolve(args.out);
+  const outDir = path.dirname(outPng);
+  fs.mkdirSync(outDir, { recursive: true });
+  const cellsPng = outPng.replace(/\.png$/, "") + "_cells.png";
+  for (const f of [outPng, cellsPng]) fs.rmSync(f, { force: true });  // none from an earlier run
+  const port = await freePort();
+  // A DDS domain of this run, apart from demos (0) and the other tests' ranges.
+  const domain = 20 + (process.pid % 40);
+  log(`tessera demo on port ${port}, DDS domain ${domain}`);
+  const demo = new Demo(args.tessera, port, domain, outDir);
+  let browser = null;
+  try {
+    const url = `http://127.0.0.1:${port}/`;
+    const printed = await demo.waitFor(`${url}\n`, 20000);
+    if (!check("demo prints the viewer URL", printed, printed ? url : `stderr:\n${demo.err}`)) return;
+
+    browser = await chromium.launch({
+      executablePath: args.chromium,
+      headless: true,
+      args: ["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"],
+    });
+    const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+    const consoleErrors = [];
+    page.on("console", (m) => { if (m.type() === "error") consoleErrors.push(m.text()); });
+    page.on("pageerror", (e) => consoleErrors.push(`page error: ${e.message}`));
+    const tileResponses = [];  // {z, x, y, v, status}
+    page.on("response", (r) => {
+      const m = /\/tiles\/(\d+)\/(\d+)\/(\d+)\.png(?:\?v=([^&]*))?/.exec(r.url());
+      if (m) tileResponses.push({ z: +m[1], x: +m[2], y: +m[3], v: m[4], status: r.status() });
+    });
+    const foreign = [];  // requests and sockets to anything but the gateway
+    const gateway = `127.0.0.1:${port}`;
+    page.on("request", (r) => { if (new URL(r.url()).host !== gateway) foreign.push(r.url()); });
+    page.on("websocket", (w) => { if (new URL(w.url()).host !== gateway) foreign.push(w.url()); });
+    const failed = [];
+    page.on("requestfailed", (r) => {
+      // Leaflet cancels tiles that leave the screen while zooming: not an error.
+      if (!/ERR_ABORTED/.test(r.failure()?.errorText ?? "")) failed.push(`${r.url()}: ${r.failure()?.errorText}`);
+    });
+
+    const resp = await page.goto(url, { waitUntil: "load", timeout: 20000 });
+    check("page loads", resp && resp.status() === 200 && (await page.title()) === "Tessera map",
+          `HTTP ${resp && resp.status()}, title "${await page.title()}"`);
+    // The pinned Leaflet, inlined: the page asks nothing of any other server.
+    const pinned = JSON.parse(fs.readFileSync(path.resolve(args.webDir, "package.json"), "utf8")).dependencies.leaflet;
+    const leaflet = await page.evaluate(() => (typeof L === "object" && L.CRS.Simple ? L.version : null));
+    check(`Leaflet ${pinned} (package.json) is inlined`, leaflet === pinned, `the page has Leaflet ${leaflet}`);
+
+    const waitFn = async (fn, arg, ms) => {
+      try {
+        await page.waitForFunction(fn, arg, { timeout: Math.min(ms, remaining()), polling: 250 });
+        return true;
+      } catch {
+        return false;
+      }
+    };
+
+    const sensorsOk = await waitFn(() => document.querySelectorAll("#sensors .sensor").length === 4, null, 25000);
+    check("the sensor list shows the 4 lasers", sensorsOk,
+          `${await page.evaluate(() => document.querySelectorAll("#sensors .sensor").length)} shown`);
+
+    // Tiles with observed cells: the simulated lasers fill the car park in seconds.
+    let tiles = [];
+    const tilesOk = await until(async () => {
+      tiles = await page.evaluate(knownPixelsOfTiles, kUnknownRgb);
+      return tiles.some((t) => t.known > 0);
+    }, 25000);
+    check("tiles appear with observed cells (HTTP 200, pixels not unknown)",
+          tilesOk && tileResponses.some((t) => t.status === 200),
+          tiles.map((t) => `${t.src}: ${t.known} known px`).join(", "));
+
+    // A live update: a "tiles" message from /ws, and a changed tile refetched with
+    // its version as the cache-buster.
+    const liveOk = await waitFn(() => {
+      const s = window.tesseraStats;
+      return s.ws === "open" && s.messages.hello >= 1 && s.messages.tiles >= 1 && s.liveRefetches >= 1;
+    }, null, 20000);
+    const stats = await page.evaluate(() => window.tesseraStats);
+    const liveVersions = new Set(stats.tilesVersions.map(String));
+    const refetched = tileResponses.filter((t) => t.status === 200 && liveVersions.has(t.v ?? ""));
+    check("a live update arrives over /ws and its tiles are refetched", liveOk && refetched.length > 0,
+          `ws ${stats.ws}, messages ${JSON.stringify(stats.messages)}, refetched after a change ` +
+          `${stats.liveRefetches} (${refetched.length} answered 200 with a "tiles" version)`);
+
+    await page.waitForTimeout(Math.min(3000, remaining()));  // let the map fill in for the picture
+    await page.mouse.move(640, 400);
+    await page.screenshot({ path: outPng });
+    log(`screenshot: ${outPng}`);
+
+    // Zoom to single cells: the deepest zoom, tiles at most at max_zoom, one cell
+    // several screen pixels wide.
+    const pyr = await page.evaluate(() => window.tesseraViewer.pyramid());
+    const before = tileResponses.length;
+    await page.evaluate(() => {
+      // Centred on an occupied cell if the overview shows one: walls make the picture.
+      const m = window.tesseraViewer.map;
+      const box = document.getElementById("map").getBoundingClientRect();
+      let target = m.getCenter();
+      search: for (const img of document.querySelectorAll("img.leaflet-tile-loaded")) {
+        const r = img.getBoundingClientRect();
+        const c = document.createElement("canvas");
+        c.width = img.naturalWidth; c.height = img.naturalHeight;
+        const g = c.getContext("2d");
+        g.drawImage(img, 0, 0);
+        const d = g.getImageData(0, 0, c.width, c.height).data;
+        for (let i = 0; i < d.length; i += 4) {
+          if (d[i] < 40 && d[i] === d[i + 1] && d[i] === d[i + 2]) {
+            const u = (i / 4) % c.width + 0.5, v = Math.floor(i / 4 / c.width) + 0.5;
+            target = m.containerPointToLatLng([r.left - box.left + (u * r.width) / c.width,
+                                               r.top - box.top + (v * r.height) / c.height]);
+            break search;
+          }
+        }
+      }
+      m.setView(target, m.getMaxZoom(), { animate: false });
+    });
+    const deepOk = await waitFn((Z) => {
+      const imgs = [...document.querySelectorAll("img.leaflet-tile")];
+      return imgs.length > 0 && imgs.every((i) => i.classList.contains("leaflet-tile-loaded") &&
+                                                  i.getAttribute("src").includes(`/tiles/${Z}/`));
+    }, pyr.max_zoom, 15000);
+    const deep = tileResponses.slice(before);
+    const zoom = await page.evaluate(() => window.tesseraViewer.map.getZoom());
+    const shownZooms = await page.evaluate(() =>
+      [...new Set([...document.querySelectorAll("img.leaflet-tile")].map((i) => i.getAttribute("src").split("/")[2]))]);
+    check(`zoom ${zoom} (past the finest tiles) shows zoom-${pyr.max_zoom} tiles scaled up`,
+          deepOk && zoom > pyr.max_zoom && deep.every((t) => t.z === pyr.max_zoom),
+          `zooms shown: ${shownZooms.join(",")}; requested since: ${[...new Set(deep.map((t) => t.z))].join(",") || "none"}`);
+
+    // Cursor read-out against the server's own placement (docs/tiles.md): pixel
+    // (u, v) of tile (Z, x, y) is the cell at world (origin_x + (256 x + u) cell,
+    // origin_y - (256 y + v) cell). The point: the middle of the map pane.
+    const mapBox = await page.evaluate(() => {
+      const r = document.getElementById("map").getBoundingClientRect();
+      return { x: Math.round(r.left + r.width / 2), y: Math.round(r.top + r.height / 2) };
+    });
+    const under = await page.evaluate(({ x, y }) => {
+      for (const img of document.querySelectorAll("img.leaflet-tile-loaded")) {
+        const r = img.getBoundingClientRect();
+        const m = /\/tiles\/(\d+)\/(\d+)\/(\d+)\.png/.exec(img.getAttribute("src"));
+        if (m && x >= r.left && x < r.right && y >= r.top && y < r.bottom) {
+          return { z: +m[1], x: +m[2], y: +m[3], u: (256 * (x - r.left)) / r.width, v: (256 * (y - r.top)) / r.height,
+                   pxPerTilePx: r.width / 256 };
+        }
+      }
+      return null;
+    }, mapBox);
+    if (check("a loaded tile is under the middle of the map", under !== null && under.z === pyr.max_zoom)) {
+      await page.mouse.move(mapBox.x + 1, mapBox.y);
+      await page.mouse.move(mapBox.x, mapBox.y);
+      const text = await page.textContent("#readout");
+      const m = /x (-?[\d.]+) m, y (-?[\d.]+) m/.exec(text || "");
+      const ex = pyr.origin_m[0] + (256 * under.x + under.u) * pyr.cell_m;
+      const ey = pyr.origin_m[1] - (256 * under.y + under.v) * pyr.cell_m;
+      // One screen pixel in metres, plus the read-out's rounding to 0.01 m.
+      const tol = pyr.cell_m / under.pxPerTilePx + 0.006;
+      check("the cursor read-out is in world metres", m && Math.abs(+m[1] - ex) <= tol && Math.abs(+m[2] - ey) <= tol,
+            `read "${text}", expected x ${ex.toFixed(3)} m, y ${ey.toFixed(3)} m (± ${tol.toFixed(3)} m)`);
+    }
+    await page.screenshot({ path: cellsPng });
+    log(`screenshot: ${cellsPng}`);
+
+    const bad = tileResponses.filter((t) => t.status !== 200 && t.status !== 304);
+    check("every tile request answered 200 or 304", bad.length === 0 && failed.length === 0,
+          [...bad.map((t) => `${t.z}/${t.x}/${t.y}: ${t.status}`), ...failed].join(", "));
+    check("no console errors", consoleErrors.length === 0, consoleErrors.join(" | "));
+    check("no request to another server", foreign.length === 0, foreign.join(", "));
+  } finally {
+    if (browser) await browser.close().catch(() => {});
+    const code = await demo.stop();
+    check("the demo stops cleanly", code === 0, `exit ${code}; logs in ${outDir}/viewer_demo.{out,err}`);
+  }
+}
+
+main().catch((e) => check("no exception in the test", false, e.stack || `${e}`)).finally(() => {
+  const failed = results.filter((r) => !r.ok).length;
+  const shot = path.resolve(args.out);
+  console.log(fs.existsSync(shot) ? `screenshot: ${shot}` : "no screenshot saved");
+  console.log(`${results.length - failed} passed, ${failed} failed`);
+  process.exit(failed ? 1 : 0);
+});

@@ -1,0 +1,86 @@
+#pragma once
+// Helpers of the bad-input matrix (docs/reliability.md): temporary files, and a
+// cell-by-cell snapshot of the fused world grid, so every test can say "the map is
+// unchanged" exactly (bit for bit, NaN for never observed included).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/Expected.h"
+#include "core/WorldGrid.h"
+
+namespace tessera::reliability {
+
+// A folder of its own per test, removed at the end.
+class TempDir {
+ public:
+  TempDir() {
+    std::string pattern = (std::filesystem::temp_directory_path() / "tessera-badinput-XXXXXX").string();
+    path_ = ::mkdtemp(pattern.data()) ? pattern : std::string();
+  }
+  ~TempDir() {
+    std::error_code ec;
+    if (!path_.empty()) std::filesystem::remove_all(path_, ec);
+  }
+  std::string file(const std::string& name) const { return path_ + "/" + name; }
+  std::string write(const std::string& name, std::string_view bytes) const {
+    const std::string p = file(name);
+    std::ofstream(p, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    return p;
+  }
+  // A sparse file of `bytes` bytes (no disk used): for the size limits.
+  std::string sparse(const std::string& name, int64_t bytes) const {
+    const std::string p = write(name, "");
+    std::filesystem::resize_file(p, static_cast<uintmax_t>(bytes));
+    return p;
+  }
+
+ private:
+  std::string path_;
+};
+
+// Every chunk of a grid, copied.
+using GridSnapshot = std::map<ChunkKey, std::vector<float>>;
+
+inline GridSnapshot Snapshot(const WorldGrid& grid) {
+  GridSnapshot s;
+  grid.forEachChunk([&](const ChunkKey& k, const WorldGrid::Chunk& c) { s.emplace(k, c); });
+  return s;
+}
+
+// Bitwise equality, so NaN (never observed) equals NaN and -0 differs from +0.
+inline ::testing::AssertionResult SameGrid(const GridSnapshot& before, const WorldGrid& grid) {
+  const GridSnapshot after = Snapshot(grid);
+  if (after.size() != before.size())
+    return ::testing::AssertionFailure() << "chunk count changed: " << before.size() << " -> " << after.size();
+  for (const auto& [k, cells] : before) {
+    auto it = after.find(k);
+    if (it == after.end()) return ::testing::AssertionFailure() << "chunk (" << k.cx << ", " << k.cy << ") is gone";
+    if (std::memcmp(cells.data(), it->second.data(), cells.size() * sizeof(float)) != 0)
+      return ::testing::AssertionFailure() << "chunk (" << k.cx << ", " << k.cy << ") changed";
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// An error of the given kind whose message contains `what`.
+template <class T>
+::testing::AssertionResult FailsWith(const Expected<T>& result, ErrorKind kind, std::string_view what) {
+  if (result.ok()) return ::testing::AssertionFailure() << "accepted, expected an error containing '" << what << "'";
+  const Error& e = result.error();
+  if (e.kind != kind)
+    return ::testing::AssertionFailure() << "kind " << ToString(e.kind) << ", expected " << ToString(kind) << ": "
+                                         << e.message;
+  if (e.message.find(what) == std::string::npos)
+    return ::testing::AssertionFailure() << "message '" << e.message << "' does not contain '" << what << "'";
+  return ::testing::AssertionSuccess();
+}
+
+}  // namespace tessera::reliability

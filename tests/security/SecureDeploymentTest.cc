@@ -1,0 +1,213 @@
+// DDS Security as deployed (SECURITY.md): real `tessera` processes with identities
+// from a fresh test CA. (a) A secured laser, fusion and gateway fill the map.
+// (b) Strangers, one with no security and one with a certificate from another CA,
+// each run a real laser publishing well-formed sensor models and a real gateway
+// reading tessera/grid: nothing of theirs is fused and they read nothing, while the
+// authorised gateway does. (c) A valid identity without a publish grant on
+// tessera/sensor_model is refused its writer; a revoked one is not heard. (d) On
+// shared memory the payload is encrypted too: the segment files hold a sensor id
+// in clear only without security.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+#include "security/SecurityTestSupport.h"
+
+namespace tessera {
+namespace {
+
+using nlohmann::json;
+
+bool Contains(const std::vector<std::string>& v, const std::string& s) {
+  return std::find(v.begin(), v.end(), s) != v.end();
+}
+
+class SecureDeployment : public SecurityDirFixture {
+ protected:
+  void SetUp() override {
+    SecurityDirFixture::SetUp();
+    domain_ = std::to_string(TestDomain(20));
+    std::printf("domain %s, files in %s\n", domain_.c_str(), dir_.c_str());
+  }
+  std::vector<std::string> Dds(std::vector<std::string> role_args) const {
+    return Cat(std::move(role_args), {"--domain", domain_});
+  }
+  std::vector<std::string> Laser(const std::string& id, const std::vector<std::string>& extra) const {
+    return Cat(Dds({"laser", "--source", "sim", "--sensor-id", id, "--rate-hz", "10"}), extra);
+  }
+  // Polls the gateway until pred(status) holds or timeout_s passes; the last status.
+  json WaitStatus(int port, double timeout_s, const std::function<bool(const json&)>& pred) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    json st;
+    while (std::chrono::steady_clock::now() < end) {
+      st = GatewayStatus(port);
+      if (st.is_object() && pred(st)) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    return st;
+  }
+  static bool Filled(const json& st) {
+    return st.value("samples_fused", 0) > 0 && st.value("grid_chunks_received", 0) > 0;
+  }
+  std::string domain_;
+};
+
+TEST_F(SecureDeployment, SecuredLaserFusionGatewayFillTheMap) {
+  Proc fusion("fusion", Cat(Dds({"fusion"}), Identity("fusion")), dir_);
+  Proc gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
+  const int port = GatewayPort(gateway, 30.0);
+  ASSERT_GT(port, 0) << "gateway printed no URL; stderr:\n" << gateway.err();
+  Proc laser("laser", Laser("secure-laser", Cat({"--max-scans", "20"}, Identity("sensor"))), dir_);
+  const json st = WaitStatus(port, 60.0, [](const json& s) { return s.value("samples_fused", 0) >= 20; });
+  ASSERT_TRUE(st.is_object()) << gateway.err();
+  EXPECT_EQ(st.value("samples_fused", 0), 20) << st.dump() << "\nfusion:\n" << fusion.err() << "\nlaser:\n" << laser.err();
+  EXPECT_EQ(st.value("samples_rejected", -1), 0) << st.dump();
+  EXPECT_EQ(SensorIds(st), std::vector<std::string>{"secure-laser"}) << st.dump();
+  const json filled = WaitStatus(port, 10.0, Filled);
+  EXPECT_GT(filled.value("grid_chunks_received", 0), 0) << filled.dump();
+  EXPECT_EQ(laser.waitExit(30.0), 0) << laser.err();
+  EXPECT_TRUE(fusion.running()) << fusion.err();
+}
+
+TEST_F(SecureDeployment, StrangersAreNeitherFusedNorServed) {
+  Proc fusion("fusion", Cat(Dds({"fusion"}), Identity("fusion")), dir_);
+  Proc gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
+  // Readers of tessera/grid that should get nothing: no security, and another CA.
+  Proc plain_gw("plain-gateway", Dds({"gateway", "--port", "0"}), dir_);
+  Proc intruder_gw("intruder-gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("intruder", "intruder")), dir_);
+  const int port = GatewayPort(gateway, 30.0), plain_port = GatewayPort(plain_gw, 30.0),
+            intruder_port = GatewayPort(intruder_gw, 30.0);
+  ASSERT_GT(port, 0) << gateway.err();
+  ASSERT_GT(plain_port, 0) << plain_gw.err();
+  ASSERT_GT(intruder_port, 0) << intruder_gw.err();
+
+  // Writers of well-formed sensor models that should be heard by nobody.
+  Proc plain("plain-laser", Laser("stranger-plain", {"--wait-match-s", "4"}), dir_);
+  Proc intruder("intruder-laser", Laser("stranger-ca", Cat({"--wait-match-s", "4"}, Identity("intruder", "intruder"))),
+                dir_);
+  Proc laser("laser", Laser("secure-laser", Identity("sensor")), dir_);
+
+  // The authorised reader gets the map...
+  const json st = WaitStatus(port, 60.0, Filled);
+  ASSERT_TRUE(Filled(st)) << st.dump() << "\nfusion:\n" << fusion.err();
+  // ...and the strangers' lasers, running beside it all along, matched no fusion.
+  for (Proc* p : {&plain, &intruder}) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (p->err().find("no fusion process matched") == std::string::npos && std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    EXPECT_NE(p->err().find("no fusion process matched"), std::string::npos) << p->err();
+    EXPECT_TRUE(p->running()) << p->err();  // publishing (to nobody)
+  }
+  // Give the strangers' samples and the grid's transient-local history time to
+  // arrive anywhere they could (the grid is published at 4 Hz).
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  const json after = GatewayStatus(port);
+  const std::vector<std::string> ids = SensorIds(after);
+  EXPECT_EQ(ids, std::vector<std::string>{"secure-laser"}) << after.dump();
+  EXPECT_FALSE(Contains(ids, "stranger-plain"));
+  EXPECT_FALSE(Contains(ids, "stranger-ca"));
+  EXPECT_EQ(after.value("samples_rejected", -1), 0) << after.dump();  // nothing even reached validation
+  // The gateway reports fusion's counters only once a fusion status has arrived,
+  // and its own map's cell count (when it has a "map" object): none of either.
+  for (const int p : {plain_port, intruder_port}) {
+    const json s = GatewayStatus(p);
+    ASSERT_TRUE(s.is_object());
+    EXPECT_EQ(s.value("grid_chunks_received", 0), 0) << s.dump();
+    EXPECT_EQ(s.value("samples_fused", 0), 0) << s.dump();  // no fusion status either
+    EXPECT_TRUE(SensorIds(s).empty()) << s.dump();
+    if (s.contains("map")) EXPECT_EQ(s["map"].value("known_cells", -1), 0) << s.dump();
+  }
+  if (after.contains("map")) EXPECT_GT(after["map"].value("known_cells", 0), 0) << after.dump();
+  EXPECT_TRUE(fusion.running()) << fusion.err();
+}
+
+TEST_F(SecureDeployment, IdentityWithoutPublishGrantIsRefused) {
+  Proc fusion("fusion", Cat(Dds({"fusion"}), Identity("fusion")), dir_);
+  Proc gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
+  const int port = GatewayPort(gateway, 30.0);
+  ASSERT_GT(port, 0) << gateway.err();
+  Proc laser("laser", Laser("secure-laser", Identity("sensor")), dir_);
+  // "observer" has a valid certificate from the right CA, but its grant allows only
+  // reading tessera/fusion_status: its participant joins, its writer is refused.
+  Proc observer("observer-laser", Laser("observer-sensor", Identity("observer")), dir_);
+  EXPECT_EQ(observer.waitExit(30.0), 2) << observer.err();
+  EXPECT_NE(observer.err().find("cannot create DDS writer on tessera/sensor_model"), std::string::npos)
+      << observer.err();
+  const json st = WaitStatus(port, 60.0, Filled);
+  ASSERT_TRUE(Filled(st)) << st.dump();
+  EXPECT_EQ(SensorIds(st), std::vector<std::string>{"secure-laser"}) << st.dump();
+}
+
+// A sensor whose certificate the CA revoked (identity_crl.pem given to fusion and
+// the gateway; the sensor host, compromised, keeps its old files) is not heard.
+TEST_F(SecureDeployment, RevokedSensorIsNotHeard) {
+  const fs::path revoked = CopyOfPki("revoked");
+  ASSERT_EQ(RevokeIdentity(revoked, "sensor"), "");
+  auto with_crl = [&](const std::string& n) {
+    return std::vector<std::string>{"--security-dir", revoked.string(), "--security-name", n};
+  };
+  Proc fusion("fusion", Cat(Dds({"fusion"}), with_crl("fusion")), dir_);
+  Proc gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), with_crl("gateway")), dir_);
+  const int port = GatewayPort(gateway, 30.0);
+  ASSERT_GT(port, 0) << gateway.err();
+  Proc old("revoked-laser", Laser("revoked-sensor", Cat({"--wait-match-s", "4"}, Identity("sensor"))), dir_);
+  Proc good("laser", Laser("good-sensor", with_crl("sensor2")), dir_);
+  const json st = WaitStatus(port, 60.0, Filled);
+  ASSERT_TRUE(Filled(st)) << st.dump() << "\nfusion:\n" << fusion.err();
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (old.err().find("no fusion process matched") == std::string::npos && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_NE(old.err().find("no fusion process matched"), std::string::npos) << old.err();
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  const json after = GatewayStatus(port);
+  EXPECT_EQ(SensorIds(after), std::vector<std::string>{"good-sensor"}) << after.dump();
+}
+
+// Every /dev/shm/fastrtps_* segment's bytes (the shared-memory transport's buffers).
+std::string SharedMemoryBytes() {
+  std::string all;
+  for (const auto& e : fs::directory_iterator("/dev/shm")) {
+    if (e.path().filename().string().rfind("fastrtps_", 0) != 0 || !e.is_regular_file()) continue;
+    std::ifstream f(e.path(), std::ios::binary);
+    std::stringstream s;
+    s << f.rdbuf();
+    all += s.str();
+  }
+  return all;
+}
+
+// Fast DDS encrypts before the transport, so shared memory carries ciphertext; the
+// unsecured run is the control that shows the scan would find the id in clear.
+TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
+  if (!fs::is_directory("/dev/shm")) GTEST_SKIP() << "needs /dev/shm";
+  for (const bool secured : {false, true}) {
+    SCOPED_TRACE(secured ? "secured" : "plain");
+    // A sensor id long enough that only the payload can hold it in clear (keys of
+    // more than 16 bytes travel as an MD5 key hash).
+    const std::string marker = std::string("shm-clear-text-marker-") + (secured ? "sec-" : "plain-") +
+                               std::to_string(getpid());
+    auto id = [&](const std::string& n) { return secured ? Identity(n) : std::vector<std::string>{}; };
+    const std::string tag = secured ? "-sec" : "-plain";
+    Proc fusion("fusion" + tag, Cat(Dds({"fusion", "--transport", "shm"}), id("fusion")), dir_);
+    Proc gateway("gateway" + tag, Cat(Dds({"gateway", "--transport", "shm", "--port", "0"}), id("gateway")), dir_);
+    const int port = GatewayPort(gateway, 30.0);
+    ASSERT_GT(port, 0) << gateway.err();
+    Proc laser("laser" + tag, Laser(marker, Cat({"--transport", "shm"}, id("sensor"))), dir_);
+    const json st = WaitStatus(port, 60.0, [](const json& s) { return s.value("samples_fused", 0) >= 10; });
+    ASSERT_GE(st.value("samples_fused", 0), 10) << st.dump() << "\n" << fusion.err();
+    ASSERT_TRUE(Contains(SensorIds(st), marker)) << st.dump();
+    // Scan for a while, as the laser keeps writing (10 Hz): the plain run finds the
+    // id within the first scans; the secured one must not find it in any.
+    bool in_clear = false;
+    for (int i = 0; i < 10 && !in_clear; ++i) {
+      in_clear = SharedMemoryBytes().find(marker) != std::string::npos;
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+    EXPECT_EQ(in_clear, !secured);
+  }
+}
+
+}  // namespace
+}  // namespace tessera

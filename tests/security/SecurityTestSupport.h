@@ -1,0 +1,91 @@
+#pragma once
+// A fresh test PKI per test (deploy/security/make-test-ca.sh into a temp dir, never
+// the repository) and the gateway helpers the DDS Security tests share.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+
+#include "integration/IntegrationSupport.h"
+
+namespace tessera {
+
+// Runs make-test-ca.sh into `dir`; empty on success, else why (openssl missing: skip).
+inline std::string MakeTestPki(const fs::path& dir) {
+  if (std::system("command -v openssl >/dev/null 2>&1") != 0) return "openssl is not installed";
+  const std::string cmd = std::string("bash '") + TESSERA_MAKE_TEST_CA + "' '" + dir.string() + "' >'" +
+                          (dir.parent_path() / "make-test-ca.log").string() + "' 2>&1";
+  if (std::system(cmd.c_str()) != 0) return "make-test-ca.sh failed: see " + (dir.parent_path() / "make-test-ca.log").string();
+  return {};
+}
+
+// Revokes identity `name` in the PKI at `dir` (make-test-ca.sh --revoke); empty on success.
+inline std::string RevokeIdentity(const fs::path& dir, const std::string& name) {
+  const std::string cmd = std::string("bash '") + TESSERA_MAKE_TEST_CA + "' '" + dir.string() + "' --revoke " + name +
+                          " >>'" + (dir.parent_path() / "make-test-ca.log").string() + "' 2>&1";
+  return std::system(cmd.c_str()) == 0 ? std::string() : "make-test-ca.sh --revoke " + name + " failed";
+}
+
+// A temp dir per test process with a fresh PKI in dir/pki; removed unless the test failed.
+class SecurityDirFixture : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("tessera-security-" + std::to_string(getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    pki_ = dir_ / "pki";
+    if (const std::string why = MakeTestPki(pki_); !why.empty()) FAIL() << why;
+  }
+  void TearDown() override {
+    if (!HasFailure() && !dir_.empty()) fs::remove_all(dir_);
+  }
+  // The --security-dir/--security-name arguments for identity `name` in `sub` ("" or "intruder").
+  std::vector<std::string> Identity(const std::string& name, const std::string& sub = "") const {
+    return {"--security-dir", (sub.empty() ? pki_ : pki_ / sub).string(), "--security-name", name};
+  }
+  // A copy of the PKI (dir_/leaf) that a test may alter.
+  fs::path CopyOfPki(const std::string& leaf) const {
+    const fs::path copy = dir_ / leaf;
+    fs::copy(pki_, copy, fs::copy_options::recursive);
+    return copy;
+  }
+  fs::path dir_, pki_;
+};
+
+inline std::vector<std::string> Cat(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+// The port a gateway printed on its URL line (0 if none within timeout_s).
+inline int GatewayPort(Proc& gateway, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < end && gateway.running()) {
+    const std::string o = gateway.out();
+    const size_t c = o.rfind(':');
+    if (o.rfind("http://127.0.0.1:", 0) == 0 && c != std::string::npos && o.find('\n') != std::string::npos)
+      return std::atoi(o.c_str() + c + 1);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return 0;
+}
+
+inline nlohmann::json GatewayStatus(int port) {
+  const HttpReply r = HttpGet(port, "/api/status");
+  if (r.status != 200) return {};
+  return nlohmann::json::parse(r.body, nullptr, false);
+}
+
+// The sensor ids fusion reports (through the gateway's /api/status).
+inline std::vector<std::string> SensorIds(const nlohmann::json& st) {
+  std::vector<std::string> ids;
+  if (st.is_object() && st.contains("sensors"))
+    for (const auto& s : st["sensors"]) ids.push_back(s.value("sensor_id", ""));
+  return ids;
+}
+
+}  // namespace tessera
