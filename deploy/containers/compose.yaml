@@ -5,10 +5,12 @@
 #
 #   bash deploy/containers/build-images.sh --binary build/app/tessera   # or without --binary
 #   podman-compose -f deploy/containers/compose.yaml up -d              # or: docker compose -f ... up -d
-#   xdg-open http://127.0.0.1:8080/                                      # the viewer
+#   xdg-open "http://127.0.0.1:8080/?token=$TESSERA_GATEWAY_TOKEN"       # the viewer
 #   podman-compose -f deploy/containers/compose.yaml down
 #
-# Variables: TESSERA_DOMAIN (DDS domain, default 0), TESSERA_HTTP_PORT (host port
+# Variables: TESSERA_GATEWAY_TOKEN (required: the gateway's bearer token, e.g.
+# `export TESSERA_GATEWAY_TOKEN=$(openssl rand -hex 16)`), TESSERA_DOMAIN (DDS
+# domain, default 0), TESSERA_HTTP_PORT (host port
 # of the viewer, default 8080, on 127.0.0.1), TESSERA_DATA_DIR (the shared data,
 # default ../../../shared/data beside the repository), TESSERA_EPOCH_NS (the car's
 # clock origin; the path is periodic, so any fixed value shared by the four lasers
@@ -40,6 +42,11 @@ services:
     image: localhost/tessera-gateway:latest
     command: ["--domain", "${TESSERA_DOMAIN:-0}", "--bind", "0.0.0.0", "--port", "8080"]
     ports: ["127.0.0.1:${TESSERA_HTTP_PORT:-8080}:8080"]
+    # Listening beyond the container's loopback needs a bearer token (>= 16
+    # characters): the gateway refuses to start without one. Clients send
+    # "Authorization: Bearer TOKEN"; the viewer is opened as /?token=TOKEN.
+    # (A bare name passes the value through from the environment of `up`.)
+    environment: [TESSERA_GATEWAY_TOKEN]
 
   laser-front-left:
     <<: *tessera

@@ -91,7 +91,9 @@ runroot = "$D/run"
 graphroot = "$D/storage"
 EOF
 export CONTAINERS_CONF="$D/containers.conf" CONTAINERS_STORAGE_CONF="$D/storage.conf"
-export TESSERA_NETWORK="$NET" TESSERA_DOMAIN="$DOMAIN" TESSERA_DATA_DIR="$DATA"
+# The gateway listens on its container's address, so it needs a bearer token.
+TOKEN="$(head -c 16 /dev/urandom | od -An -tx1 | tr -d ' \n')"
+export TESSERA_NETWORK="$NET" TESSERA_DOMAIN="$DOMAIN" TESSERA_DATA_DIR="$DATA" TESSERA_GATEWAY_TOKEN="$TOKEN"
 
 # Drops NETAVARK chains (and the rules jumping to them) from an nft table that existed before.
 drop_netavark_chains() {
@@ -162,7 +164,8 @@ check "seven containers running" test "$(podman ps --filter "label=io.podman.com
 container() { podman ps --filter "label=io.podman.compose.project=$PROJECT" --filter "label=com.docker.compose.service=$1" --format '{{.Names}}' | head -1; }
 netns_pid() { podman inspect -f '{{.State.Pid}}' "$(container "$1")"; }
 GW_PID="$(netns_pid gateway)"
-http_get() { nsenter -t "$GW_PID" -n curl -sf --max-time 5 "http://127.0.0.1:8080$1"; }
+AUTH="Authorization: Bearer $TOKEN"
+http_get() { nsenter -t "$GW_PID" -n curl -sf --max-time 5 -H "$AUTH" "http://127.0.0.1:8080$1"; }
 json() {
   local body; body="$(http_get /api/status 2>/dev/null)" || return 0
   python3 -c 'import json,sys; j=json.loads(sys.argv[1]); v=eval(sys.argv[2]); print(json.dumps(v) if isinstance(v,(dict,list,bool)) else v)' \
@@ -215,9 +218,11 @@ read -r tw th tc tfree tocc tunk <<<"$summary" || true
 check "tile 0/0/0 is a 256x256 palette PNG" test "$tw $th $tc" = "256 256 3"
 check "tile 0/0/0 shows free, occupied and unknown cells" test "${tfree:-0}" -gt 100 -a "${tocc:-0}" -gt 10 -a "${tunk:-0}" -gt 100
 z="$(json 'j["pyramid"]["max_zoom"]')"
-check "a finest-zoom tile (z $z) is served" sh -c "nsenter -t $GW_PID -n curl -sf -o /dev/null http://127.0.0.1:8080/tiles/$z/0/0.png"
+check "a finest-zoom tile (z $z) is served" sh -c "nsenter -t $GW_PID -n curl -sf -o /dev/null -H '$AUTH' http://127.0.0.1:8080/tiles/$z/0/0.png"
+check "a request without the token is refused (401)" \
+  test "$(nsenter -t "$GW_PID" -n curl -s -o /dev/null -w '%{http_code}' "http://127.0.0.1:8080/api/status")" = 401
 check "a tile outside the pyramid is a 404" \
-  test "$(nsenter -t "$GW_PID" -n curl -s -o /dev/null -w '%{http_code}' "http://127.0.0.1:8080/tiles/$((z + 1))/0/0.png")" = 404
+  test "$(nsenter -t "$GW_PID" -n curl -s -o /dev/null -w '%{http_code}' -H "$AUTH" "http://127.0.0.1:8080/tiles/$((z + 1))/0/0.png")" = 404
 
 # ------------------------------------------------------------------ fault
 VICTIM=laser-front-left SENSOR=sick-front-left
