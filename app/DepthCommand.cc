@@ -13,6 +13,7 @@
 #include "SensorModelPubSubTypes.h"
 #include "app/Commands.h"
 #include "app/DdsCli.h"
+#include "app/SensorPacing.h"
 #include "app/ShutdownSignal.h"
 #include "components/DepthImageIo.h"
 #include "components/DepthScan.h"
@@ -62,12 +63,6 @@ struct DepthCounters {
 // As the laser: a fast replay waits for fusion (every frame gets in), a paced one
 // drops a frame fusion cannot take in time.
 enum class WritePolicy { kDropOnTimeout, kRetryUntilWritten };
-
-void SleepUntilOrShutdown(std::chrono::steady_clock::time_point t, const ShutdownSignal& shutdown) {
-  while (!shutdown.requested() && std::chrono::steady_clock::now() < t)
-    std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
-        t - std::chrono::steady_clock::now(), std::chrono::milliseconds(50)));
-}
 
 class DepthPipeline {
  public:
@@ -235,7 +230,7 @@ void RunDepth(const DepthCliOptions& opts, ShutdownSignal& shutdown) {
       if (o.replay == DepthReplay::kRecorded)
         SleepUntilOrShutdown(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                          std::chrono::duration<double>(f.stamp_s - t0)),
-                             shutdown);
+                             shutdown, **writer);
       if (shutdown.requested()) break;
       if (pipe.process(f, plan.load(f))) ++good;
     }
@@ -247,7 +242,7 @@ void RunDepth(const DepthCliOptions& opts, ShutdownSignal& shutdown) {
     if (o.replay == DepthReplay::kRecorded)
       SleepUntilOrShutdown(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                        std::chrono::duration<double>(plan.frames.back().stamp_s - t0 + plan.lap_gap_s)),
-                           shutdown);
+                           shutdown, **writer);
   }
   // Let reliable delivery finish before the participant goes away (bounded: fusion may be gone).
   (*writer)->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(shutdown.requested() ? 1 : 5, 0));

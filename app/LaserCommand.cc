@@ -10,6 +10,7 @@
 #include "SensorModelPubSubTypes.h"
 #include "app/Commands.h"
 #include "app/DdsCli.h"
+#include "app/SensorPacing.h"
 #include "app/ShutdownSignal.h"
 #include "components/CarmenLogReader.h"
 #include "components/DiracModel.h"
@@ -92,6 +93,7 @@ class Publisher {
     ++c_.published;
   }
   const LaserCounters& counters() const { return c_; }
+  dds::DataWriter& writer() { return *writer_; }
 
  private:
   const LaserCliOptions& o_;
@@ -103,12 +105,6 @@ class Publisher {
   uint64_t sequence_ = 0;
   LaserCounters c_;
 };
-
-void SleepUntilOrShutdown(std::chrono::steady_clock::time_point t, const ShutdownSignal& shutdown) {
-  while (!shutdown.requested() && std::chrono::steady_clock::now() < t)
-    std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
-        t - std::chrono::steady_clock::now(), std::chrono::milliseconds(50)));
-}
 
 void RunSim(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) {
   static const SimWorld world = SimWorld::ParkingLot();
@@ -124,7 +120,8 @@ void RunSim(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) 
   while (!shutdown.requested() && (o.max_scans == 0 || static_cast<int64_t>(pub.counters().published) < o.max_scans)) {
     const int64_t tick_ns = epoch + k * period_ns;
     const int64_t wait = tick_ns - NowNs();
-    if (wait > 0) SleepUntilOrShutdown(std::chrono::steady_clock::now() + std::chrono::nanoseconds(wait), shutdown);
+    if (wait > 0)
+      SleepUntilOrShutdown(std::chrono::steady_clock::now() + std::chrono::nanoseconds(wait), shutdown, pub.writer());
     if (shutdown.requested()) break;
     const double t_s = static_cast<double>(tick_ns - epoch) * 1e-9;
     pub.publish(laser.scan(path.at(t_s), t_s));
@@ -151,7 +148,7 @@ void RunLog(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) 
       if (!first_stamp) first_stamp = s->scan.stamp_s;
       SleepUntilOrShutdown(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                        std::chrono::duration<double>(s->scan.stamp_s - *first_stamp)),
-                           shutdown);
+                           shutdown, pub.writer());
     }
     // Fast replay is paced by back-pressure: write() blocks while fusion's queue is full.
     pub.publish(s->scan);
