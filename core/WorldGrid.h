@@ -4,6 +4,7 @@
 // (x east, y north, metres). Storage is in square chunks of kChunkCells cells that
 // exist only where something was observed. Unknown cells hold NaN: "never observed"
 // is distinct from "observed, p = 0.5".
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -31,6 +32,14 @@ struct CellBounds {  // half-open [min, max) in world cell indices
   int64_t min_x = 0, min_y = 0, max_x = 0, max_y = 0;
   bool empty() const { return max_x <= min_x || max_y <= min_y; }
 };
+
+// The smallest bounds holding both (an empty one adds nothing).
+inline CellBounds Union(const CellBounds& a, const CellBounds& b) {
+  if (a.empty()) return b;
+  if (b.empty()) return a;
+  return {std::min(a.min_x, b.min_x), std::min(a.min_y, b.min_y), std::max(a.max_x, b.max_x),
+          std::max(a.max_y, b.max_y)};
+}
 
 // Cells [x0, x1) of world row iy, whose values start at values[offset] of an array
 // the run belongs to (a sparse update: fusion/WarpBackend.h's SparsePatch).

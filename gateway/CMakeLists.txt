@@ -3,7 +3,7 @@
 add_library(tessera_wavelet
   WaveletMap.cc
 )
-target_link_libraries(tessera_wavelet PUBLIC tessera_core)
+target_link_libraries(tessera_wavelet PUBLIC tessera_core ZLIB::ZLIB)
 
 # The gateway's world map over the wavelet tree (tessera/map_update deltas, MapSource)
 # and its atomic persistence (docs/persistence.md): pure, no DDS.
@@ -11,7 +11,7 @@ add_library(tessera_worldmap
   WorldMap.cc
   MapStore.cc
 )
-target_link_libraries(tessera_worldmap PUBLIC tessera_wavelet nlohmann_json::nlohmann_json)
+target_link_libraries(tessera_worldmap PUBLIC tessera_wavelet nlohmann_json::nlohmann_json ZLIB::ZLIB)
 
 add_library(tessera_tiles
   MapExport.cc

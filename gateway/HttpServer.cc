@@ -174,13 +174,6 @@ int64_t FloorDiv(int64_t a, int64_t b) {
   return q;
 }
 
-CellBounds Union(const CellBounds& a, const CellBounds& b) {
-  if (a.empty()) return b;
-  if (b.empty()) return a;
-  return {std::min(a.min_x, b.min_x), std::min(a.min_y, b.min_y), std::max(a.max_x, b.max_x),
-          std::max(a.max_y, b.max_y)};
-}
-
 nlohmann::json PyramidJson(const TilePyramid& p, double cell_m) {
   const MetreRect m = p.boundsM(cell_m);
   return {{"max_zoom", p.maxZoom()},

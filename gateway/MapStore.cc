@@ -1,5 +1,7 @@
 #include "gateway/MapStore.h"
 
+#include <zlib.h>
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -21,21 +23,8 @@ constexpr uint32_t kFormatVersion = 1;
 constexpr size_t kFixedHeaderBytes = 4 + 4 + 8 + 4 * 8 + 4;  // up to the session count
 constexpr uint32_t kMaxSessions = WorldMap::kMaxSessions;
 
-constexpr std::array<uint32_t, 256> MakeCrcTable() {
-  std::array<uint32_t, 256> t{};
-  for (uint32_t i = 0; i < 256; ++i) {
-    uint32_t c = i;
-    for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-    t[i] = c;
-  }
-  return t;
-}
-constexpr std::array<uint32_t, 256> kCrcTable = MakeCrcTable();
-uint32_t Crc32(const uint8_t* p, size_t n) {  // IEEE 802.3, as zlib's crc32
-  uint32_t c = 0xFFFFFFFFu;
-  for (size_t i = 0; i < n; ++i) c = kCrcTable[(c ^ p[i]) & 0xFFu] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
+// CRC-32 (IEEE 802.3) from zlib, already a dependency (libpng's).
+uint32_t Crc32(const uint8_t* p, size_t n) { return static_cast<uint32_t>(crc32_z(0, p, n)); }
 
 template <class T>
 void Put(std::vector<uint8_t>& out, T v) {

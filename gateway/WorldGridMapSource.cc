@@ -28,13 +28,6 @@ int64_t BlockToCell(int64_t block, int level) {
   return std::clamp(b * (int64_t{1} << level), -kLim, kLim);
 }
 
-CellBounds Union(const CellBounds& a, const CellBounds& b) {
-  if (a.empty()) return b;
-  if (b.empty()) return a;
-  return {std::min(a.min_x, b.min_x), std::min(a.min_y, b.min_y), std::max(a.max_x, b.max_x),
-          std::max(a.max_y, b.max_y)};
-}
-
 }  // namespace
 
 Status WorldGridMapSourceOptions::validate() const {

@@ -32,12 +32,6 @@ std::string Hex(uint64_t v) {
   return b;
 }
 
-CellBounds Union(const CellBounds& a, const CellBounds& b) {
-  if (a.empty()) return b;
-  if (b.empty()) return a;
-  return {std::min(a.min_x, b.min_x), std::min(a.min_y, b.min_y), std::max(a.max_x, b.max_x),
-          std::max(a.max_y, b.max_y)};
-}
 }  // namespace
 
 Status WorldMapOptions::validate() const {
