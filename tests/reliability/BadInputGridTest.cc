@@ -16,6 +16,7 @@
 namespace tessera {
 namespace {
 
+using reliability::ExpectTruncatedPayloadsRefused;
 using reliability::FailsWith;
 
 constexpr double kCellM = 0.05;
@@ -30,23 +31,7 @@ msg::GridChunk GoodChunk() {
 }
 
 TEST(BadInput, GridChunk_Truncated) {
-  msg::GridChunkPubSubType type;
-  msg::GridChunk m = GoodChunk();
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
-  ASSERT_TRUE(type.serialize(&m, &payload));
-  for (uint32_t cut : {payload.length / 2, payload.length - 3, 10u}) {
-    eprosima::fastrtps::rtps::SerializedPayload_t part(payload.length);
-    std::memcpy(part.data, payload.data, cut);
-    part.length = cut;
-    msg::GridChunk out;
-    bool ok = true;
-    try {
-      ok = type.deserialize(&part, &out);
-    } catch (const std::exception&) {
-      ok = false;
-    }
-    EXPECT_FALSE(ok) << "a payload cut to " << cut << " of " << payload.length << " bytes was accepted";
-  }
+  ExpectTruncatedPayloadsRefused<msg::GridChunkPubSubType>(GoodChunk(), {10u});
   msg::GridChunk few = GoodChunk();
   few.log_odds().resize(4095);
   EXPECT_TRUE(FailsWith(DecodeGridChunk(few, kCellM, kMaxAbs), ErrorKind::kInconsistent, "4095 values, expected 4096"));

@@ -19,6 +19,7 @@
 namespace tessera {
 namespace {
 
+using reliability::ExpectTruncatedPayloadsRefused;
 using reliability::FailsWith;
 using Ros2Scan = sensor_msgs::msg::dds_::LaserScan_;
 
@@ -66,23 +67,7 @@ void ExpectReadingsDropped(const Ros2Scan& bad, const std::vector<int>& beams, i
 }
 
 TEST(BadInput, Ros2Scan_Truncated) {
-  sensor_msgs::msg::dds_::LaserScan_PubSubType type;
-  Ros2Scan m = GoodScan();
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
-  ASSERT_TRUE(type.serialize(&m, &payload));
-  for (uint32_t cut : {payload.length / 2, payload.length - 3, 6u}) {
-    eprosima::fastrtps::rtps::SerializedPayload_t part(payload.length);
-    std::memcpy(part.data, payload.data, cut);
-    part.length = cut;
-    Ros2Scan out;
-    bool ok = true;
-    try {
-      ok = type.deserialize(&part, &out);
-    } catch (const std::exception&) {
-      ok = false;
-    }
-    EXPECT_FALSE(ok) << "a payload cut to " << cut << " of " << payload.length << " bytes was accepted";
-  }
+  ExpectTruncatedPayloadsRefused<sensor_msgs::msg::dds_::LaserScan_PubSubType>(GoodScan(), {6u});
   Ros2Scan empty = GoodScan();
   empty.ranges().clear();
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(empty), ErrorKind::kInconsistent, "0 ranges (need 1..65535)"));

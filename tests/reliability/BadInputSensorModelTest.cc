@@ -24,6 +24,7 @@
 namespace tessera {
 namespace {
 
+using reliability::ExpectTruncatedPayloadsRefused;
 using reliability::FailsWith;
 using reliability::SameGrid;
 using reliability::Snapshot;
@@ -108,23 +109,7 @@ void ExpectFuserRejects(const SensorModelSample& bad, ErrorKind kind, const std:
 TEST(BadInput, SensorModel_Truncated) {
   // A payload cut on the wire: the generated type refuses it (fusion counts it as
   // "payload could not be deserialized"), nothing is decoded.
-  msg::SensorModelPubSubType type;
-  msg::SensorModel m = GoodWire(2, kT0 + kPeriodNs);
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
-  ASSERT_TRUE(type.serialize(&m, &payload));
-  for (uint32_t cut : {payload.length / 2, payload.length - 3, 8u}) {
-    eprosima::fastrtps::rtps::SerializedPayload_t part(payload.length);
-    std::memcpy(part.data, payload.data, cut);
-    part.length = cut;
-    msg::SensorModel out;
-    bool ok = true;
-    try {
-      ok = type.deserialize(&part, &out);
-    } catch (const std::exception&) {
-      ok = false;
-    }
-    EXPECT_FALSE(ok) << "a payload cut to " << cut << " of " << payload.length << " bytes was accepted";
-  }
+  ExpectTruncatedPayloadsRefused<msg::SensorModelPubSubType>(GoodWire(2, kT0 + kPeriodNs), {8u});
   // Runs cut short (a writer that lost the tail of its arrays): rejected whole.
   msg::SensorModel runs = GoodWire(2, kT0 + kPeriodNs);
   runs.run_length().resize(runs.run_length().size() / 2);

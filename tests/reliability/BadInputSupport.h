@@ -5,14 +5,19 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
+#include <exception>
+#include <initializer_list>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "core/Expected.h"
 #include "core/WorldGrid.h"
@@ -81,6 +86,34 @@ template <class T>
   if (e.message.find(what) == std::string::npos)
     return ::testing::AssertionFailure() << "message '" << e.message << "' does not contain '" << what << "'";
   return ::testing::AssertionSuccess();
+}
+
+// Serializes m with its generated DDS type, then offers the type each prefix of
+// `cut_bytes` bytes as a payload cut on the wire; a prefix the type accepts (Fast
+// CDR throwing counts as refused, as dds/DdsContext.h TakeNext treats it) fails
+// the test. Cuts beyond the payload are clamped to its length minus one.
+template <class Type, class Msg>
+void ExpectTruncatedPayloadsRefused(Msg m, std::initializer_list<uint32_t> cut_bytes) {
+  Type type;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
+  ASSERT_TRUE(type.serialize(&m, &payload));
+  std::vector<uint32_t> cuts(cut_bytes);
+  cuts.push_back(payload.length / 2);
+  cuts.push_back(payload.length - 3);
+  for (uint32_t cut : cuts) {
+    cut = std::min(cut, payload.length - 1);
+    eprosima::fastrtps::rtps::SerializedPayload_t part(payload.length);
+    std::memcpy(part.data, payload.data, cut);
+    part.length = cut;
+    Msg out;
+    bool ok = true;
+    try {
+      ok = type.deserialize(&part, &out);
+    } catch (const std::exception&) {
+      ok = false;
+    }
+    EXPECT_FALSE(ok) << "a payload cut to " << cut << " of " << payload.length << " bytes was accepted";
+  }
 }
 
 }  // namespace tessera::reliability
