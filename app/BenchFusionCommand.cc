@@ -51,6 +51,7 @@ struct BenchFusionOptions {
   // The benchmark's sensors are live (they drop a model whose write times out):
   // newest-wins measures the steady state; "auto" adds the switch-over transient.
   std::string overflow = "newest-wins";
+  int lanes = 0;  // fusion's --lanes (0: its default, one per hardware thread)
   std::string json_path;
   int domain_id = 0;  // 0: 200 + pid % 30, apart from demos and tests
   int ticks = 50;     // distinct precomputed scans per corner (5 s of the loop at 10 Hz)
@@ -126,7 +127,8 @@ void RunBenchFusion(const BenchFusionOptions& o) {
                                       ("tessera-bench-fusion-" + std::to_string(getpid()) + ".json");
   auto fusion = ChildProcess::Spawn("fusion",
                                     {"tessera", "fusion", "--domain", std::to_string(domain), "--backend", o.backend,
-                                     "--overflow", o.overflow, "--status-hz", "4", "--stats-json", stats.string()},
+                                     "--overflow", o.overflow, "--lanes", std::to_string(o.lanes), "--status-hz", "4",
+                                     "--stats-json", stats.string()},
                                     ChildStdout::kInherit);
   if (!fusion) Fail(role, fusion.error());
 
@@ -214,7 +216,8 @@ void RunBenchFusion(const BenchFusionOptions& o) {
       {"rss_mb", rss_mb},
       // The simulated sensors (this process: N writers and their DDS threads), so a
       // reader can see that publishing is not what limits the measurement.
-      {"publishers_cpu_percent", 100.0 * (self_cpu1 - self_cpu0) / wall_s}};
+      {"publishers_cpu_percent", 100.0 * (self_cpu1 - self_cpu0) / wall_s},
+      {"fusion_lanes", fs.value("lanes", 0)}};
   const double fused_total = fs.contains("fused") ? fs["fused"].get<double>() : 0.0;
   const double cells_total = fs.contains("cells_updated") ? fs["cells_updated"].get<double>() : 0.0;
   std::fprintf(stderr,
@@ -237,6 +240,8 @@ void AddBenchFusionCommand(CLI::App& bench) {
   cmd->add_option("--duration", o->duration_s, "seconds of publishing")->check(CLI::Range(1.0, 3600.0));
   cmd->add_option("--backend", o->backend, "fusion's warp backend (tessera fusion --backend)");
   cmd->add_option("--overflow", o->overflow, "fusion's overflow policy (tessera fusion --overflow)");
+  cmd->add_option("--lanes", o->lanes, "samples fusion warps at once (tessera fusion --lanes; 0: its default)")
+      ->check(CLI::Range(0, 64));
   cmd->add_option("--domain", o->domain_id, "DDS domain (default: 200 + pid % 30)")->check(CLI::Range(0, 232));
   cmd->add_option("--json", o->json_path, "write the result here");
   cmd->callback([o] { RunBenchFusion(*o); });

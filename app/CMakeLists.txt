@@ -18,4 +18,4 @@ add_executable(tessera
 )
 target_include_directories(tessera SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(tessera PRIVATE tessera_sensors tessera_depth_io tessera_fusion tessera_warp_factory
-  tessera_wavelet tessera_worldmap tessera_http tessera_dds CLI11::CLI11 ${OCTOMAP_LIBRARIES} opencv_core opencv_imgproc)
+  tessera_wavelet tessera_worldmap tessera_mapfeed tessera_http tessera_dds CLI11::CLI11 ${OCTOMAP_LIBRARIES} opencv_core opencv_imgproc)

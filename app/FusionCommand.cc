@@ -8,8 +8,10 @@
 //
 // One thread drains DDS, fuses and publishes, so the pure parts need no locks;
 // the DDS liveliness listener (a DDS thread) only hands events over under a mutex.
-// Between two fused samples the loop drains DDS again, so a sample waits in DDS
-// for at most one fuse.
+// The loop fuses a batch (at most kMaxBatch samples, taken round-robin) between
+// two drains: GridFuser::fuseBatch decodes and warps the batch's samples on its
+// lanes (both cores) and adds them in order in this thread, so a sample waits in
+// DDS for at most one batch.
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
@@ -18,6 +20,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
+#include <thread>
 
 #include <fastdds/dds/core/LoanableSequence.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
@@ -34,6 +37,7 @@
 #include "dds/MapUpdateCodec.h"
 #include "dds/OccupancyGridCodec.h"
 #include "dds/SensorModelCodec.h"
+#include "fusion/CpuWarp.h"
 #include "fusion/GridFuser.h"
 #include "fusion/LatencyHistogram.h"
 #include "fusion/OccupancyRaster.h"
@@ -66,6 +70,7 @@ struct FusionCliOptions {
   SensorHealthOptions health;
   RollingWindowOptions window;
   std::string backend = "cpu";  // mean 0.02 / max 1.4 against exact, ~2 ms a scan (docs/warp.md)
+  int lanes = 0;                 // samples decoded and warped at once; 0: one per hardware thread (gl: 1)
   std::string follow_sensor;     // empty: the newest pose of any sensor
   double evict_radius_m = 100.0;  // 0: never evict (memory grows with the area seen)
   double publish_hz = 4.0;       // tessera/grid chunks and rt/map_updates
@@ -81,6 +86,12 @@ struct QueuedModel {
   msg::SensorModel wire;
   int64_t received_ns = 0;
 };
+
+// Samples fused between two drains of DDS (fuseBatch): enough to keep two lanes busy
+// and make the drain's cost per sample small, few enough that a sample arriving
+// during a batch waits little (a batch is ~8 x 1.5 ms of one core at 50 sensors) and
+// that the decoders' dense models stay small (2.4 MB each for a SICK scan).
+constexpr size_t kMaxBatch = 8;
 
 WriterKey KeyOf(const dds::InstanceHandle_t& h) {
   WriterKey k{};
@@ -131,9 +142,10 @@ using SensorModelSeq = dds::LoanableSequence<msg::SensorModel>;
 
 class FusionService {
  public:
-  FusionService(const FusionCliOptions& o, std::unique_ptr<WarpBackend> backend)
+  FusionService(const FusionCliOptions& o, std::vector<std::unique_ptr<WarpBackend>> lanes)
       : o_(o),
-        fuser_(o.fuser, std::move(backend)),
+        decoders_(kMaxBatch),
+        fuser_(o.fuser, std::move(lanes)),
         queues_(o.queues, o.overflow == OverflowMode::kNewestWins ? OverflowPolicy::kNewestWins
                                                                    : OverflowPolicy::kBackPressure),
         health_(o.health),
@@ -157,7 +169,10 @@ class FusionService {
   void accept(msg::SensorModel& m, const dds::SampleInfo& info, int64_t now_wall, int64_t now_mono);
   // Takes up to `max` samples of one instance; returns how many it took.
   size_t takeInstance(const dds::InstanceHandle_t& h, size_t max, int64_t now_wall, int64_t now_mono);
-  void fuseOne(QueuedModel q, const std::string& id, int64_t now_mono);
+  // Fuses up to kMaxBatch queued samples, taken round-robin; returns how many were
+  // taken from the queues.
+  size_t fuseBatch();
+  void afterFuse(const std::string& id, const SensorModelSample& sample, const Status& st);
   void applyLiveliness();
   void publishGrid();
   void publishWorldUpdates(const std::vector<std::pair<ChunkKey, uint64_t>>& published, int64_t stamp_ns);
@@ -170,7 +185,9 @@ class FusionService {
   void fail(const Error& e) const { Fail("fusion", e); }
 
   const FusionCliOptions& o_;
-  SensorModelDecoder decoder_;  // reuses one dense model: no 2.4 MB allocation per sample
+  // One per batch slot, each reusing one dense model: no 2.4 MB allocation per sample.
+  std::vector<SensorModelDecoder> decoders_;
+  std::vector<SensorQueues<QueuedModel>::Popped> batch_;
   GridFuser fuser_;
   SensorQueues<QueuedModel> queues_;
   SensorHealth health_;
@@ -331,32 +348,56 @@ void FusionService::accept(msg::SensorModel& m, const dds::SampleInfo& info, int
   queues_.push(id, std::move(q));
 }
 
-void FusionService::fuseOne(QueuedModel q, const std::string& id, int64_t now_mono) {
+size_t FusionService::fuseBatch() {
+  batch_.clear();
+  while (batch_.size() < kMaxBatch) {
+    auto p = queues_.popRoundRobin();
+    if (!p) break;
+    batch_.push_back(std::move(*p));
+  }
+  if (batch_.empty()) return 0;
+  // Decoding runs on the fuser's lanes, one decoder per slot; rejections and rates
+  // are counted here, in order, as each sample reaches the grid.
+  fuser_.fuseBatch(
+      batch_.size(),
+      [this](size_t i) -> Expected<const SensorModelSample*> {
+        SensorModelDecoder& d = decoders_[i];
+        if (Status st = d.decode(batch_[i].sample.wire); !st) return st.error();  // malformed on the wire
+        return &d.sample();
+      },
+      [this](size_t i, const SensorModelSample* sample, const Status& st) {
+        const std::string& id = batch_[i].sensor_id;
+        if (sample == nullptr) {  // never reaches the grid
+          ++rejected_on_decode_;
+          ++sensors_[id].rejected;
+          last_error_ = st.ok() ? std::string("sensor model sample: not decoded") : st.error().ToString();
+          std::fprintf(stderr, "tessera fusion: rejected sample: %s\n", last_error_.c_str());
+          return;
+        }
+        afterFuse(id, *sample, st);
+      });
+  return batch_.size();
+}
+
+void FusionService::afterFuse(const std::string& id, const SensorModelSample& sample, const Status& st) {
   SensorRecord& r = sensors_[id];
-  if (Status st = decoder_.decode(q.wire); !st) {  // malformed on the wire: never reaches the grid
-    ++rejected_on_decode_;
+  if (!st) {
     ++r.rejected;
     last_error_ = st.error().ToString();
     std::fprintf(stderr, "tessera fusion: rejected sample: %s\n", last_error_.c_str());
     return;
   }
-  const SensorModelSample* sample = &decoder_.sample();
-  if (Status st = fuser_.fuse(*sample); !st) {
-    ++r.rejected;
-    last_error_ = st.error().ToString();
-    std::fprintf(stderr, "tessera fusion: rejected sample: %s\n", last_error_.c_str());
-    return;
-  }
+  const int64_t now_mono = MonotonicNs();
   r.fused_rate.add(now_mono);
   fused_rate_.add(now_mono);
   // Sensor stamp (wall clock, set just before its write) to the model in the grid.
-  if (sample->stamp_ns > 0) {
-    const double ms = static_cast<double>(NowNs() - sample->stamp_ns) * 1e-6;
+  if (sample.stamp_ns > 0) {
+    const double ms = static_cast<double>(NowNs() - sample.stamp_ns) * 1e-6;
     if (ms >= 0.0) latency_.add(ms);
   }
-  if ((o_.follow_sensor.empty() || o_.follow_sensor == id) && sample->stamp_ns >= vehicle_stamp_ns_) {
-    T_world_vehicle_ = sample->T_world_vehicle;
-    vehicle_stamp_ns_ = sample->stamp_ns;
+  if ((o_.follow_sensor.empty() || o_.follow_sensor == id) && sample.stamp_ns >= vehicle_stamp_ns_) {
+    T_world_vehicle_ = sample.T_world_vehicle;
+    vehicle_stamp_ns_ = sample.stamp_ns;
     if (window_.follow(T_world_vehicle_->x_m, T_world_vehicle_->y_m) == WindowChange::kMoved) window_moved_ = true;
   }
 }
@@ -557,6 +598,7 @@ void FusionService::writeStats() const {
                                                    {"chunks", world_update_chunks_},
                                                    {"serialized_bytes", world_update_bytes_}}},
                             {"backend", std::string(fuser_.backend().name())},
+                            {"lanes", fuser_.laneCount()},
                             {"sensors", sensors}};
   std::ofstream(o_.stats_json) << j.dump(2) << "\n";
 }
@@ -578,8 +620,9 @@ void FusionService::run(ShutdownSignal& shutdown) {
   int64_t next_publish = MonotonicNs() + publish_period_ns, next_map = MonotonicNs() + map_period_ns,
           next_status = MonotonicNs(), next_health = MonotonicNs();
   std::fprintf(stderr,
-               "tessera fusion: domain %d, cell %.3f m, clamp ±%.1f, backend %s, queue %d/%d per sensor, window %.0f x %.0f m\n",
+               "tessera fusion: domain %d, cell %.3f m, clamp ±%.1f, backend %s x %d lanes, queue %d/%d per sensor, window %.0f x %.0f m\n",
                o_.dds.domain_id, o_.fuser.cell_m, o_.fuser.clamp_log_odds, std::string(fuser_.backend().name()).c_str(),
+               fuser_.laneCount(),
                o_.queues.capacity_per_sensor, o_.queues.newest_wins_capacity, o_.window.width_m, o_.window.height_m);
 
   while (!shutdown.requested()) {
@@ -593,7 +636,7 @@ void FusionService::run(ShutdownSignal& shutdown) {
     }
     applyLiveliness();
     drain();
-    if (auto p = queues_.popRoundRobin()) fuseOne(std::move(p->sample), p->sensor_id, MonotonicNs());
+    fuseBatch();
     const int64_t t = MonotonicNs();
     if (t >= next_publish) {
       next_publish = t + publish_period_ns;
@@ -613,7 +656,8 @@ void FusionService::run(ShutdownSignal& shutdown) {
     }
   }
   // What is queued is fused and published before going (bounded: N x capacity).
-  while (auto p = queues_.popRoundRobin()) fuseOne(std::move(p->sample), p->sensor_id, MonotonicNs());
+  while (fuseBatch() > 0) {
+  }
   publishGrid();
   publishMap(NowNs());
   publishStatus(MonotonicNs());
@@ -633,9 +677,24 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   if (auto s = o.window.validate(o.fuser.cell_m); !s) Fail(role, s.error());
   auto kind = ParseWarpBackendKind(o.backend);
   if (!kind) Fail(role, kind.error());
-  auto backend = MakeWarpBackend(*kind);
-  if (!backend) Fail(role, backend.error());
-  FusionService service(o, std::move(*backend));
+  // Lanes (GridFuser::fuseBatch): one backend each. gl has one context, bound to
+  // the fusing thread: one lane. cpu lanes warp on one thread each, since the lanes
+  // already fill the cores (its results do not depend on its thread count).
+  const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int lanes = *kind == WarpBackendKind::kGl ? 1 : (o.lanes > 0 ? o.lanes : hw);
+  std::vector<std::unique_ptr<WarpBackend>> backends;
+  for (int i = 0; i < lanes; ++i) {
+    if (*kind == WarpBackendKind::kCpu && lanes > 1) {
+      CpuWarpOptions co;
+      co.thread_count = 1;
+      backends.push_back(std::make_unique<CpuWarp>(co));
+      continue;
+    }
+    auto backend = MakeWarpBackend(*kind);
+    if (!backend) Fail(role, backend.error());
+    backends.push_back(std::move(*backend));
+  }
+  FusionService service(o, std::move(backends));
   service.run(shutdown);
 }
 
@@ -650,6 +709,9 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--safety-radius-m", o->fuser.safety_radius_m,
                   "cells this close to a sensor take the worst-case occupancy (m; 0: off)");
   cmd->add_option("--backend", o->backend, "warp backend: exact, sampling, line, cpu or gl");
+  cmd->add_option("--lanes", o->lanes,
+                  "samples decoded and warped at once, one per thread (0: one per hardware thread; gl: always 1)")
+      ->check(CLI::Range(0, 64));
   cmd->add_option("--publish-hz", o->publish_hz, "rate of grid chunk and rt/map_updates publication (Hz)")
       ->check(CLI::Range(0.1, 100.0));
   cmd->add_option("--map-hz", o->map_hz, "rate of full rt/map publication (Hz)")->check(CLI::Range(0.01, 100.0));

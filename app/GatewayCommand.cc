@@ -15,9 +15,8 @@
 #include "app/Commands.h"
 #include "app/DdsCli.h"
 #include "app/ShutdownSignal.h"
-#include "dds/GridCodec.h"
-#include "dds/MapUpdateCodec.h"
 #include "gateway/HttpServer.h"
+#include "gateway/MapFeed.h"
 #include "gateway/MapStore.h"
 #include "gateway/WorldMap.h"
 
@@ -50,101 +49,31 @@ Expected<std::string> ReadTokenFile(const std::string& path) {
   return token;
 }
 
-// The fusion status and the gateway's DDS counters, as /api/status shows them (the
-// keys tests and the viewer read: sensors, sensors_seen, samples_fused, ...).
-struct FeedStatus {
-  msg::FusionStatus fusion;
-  uint64_t grid_chunks_received = 0, grid_chunks_rejected = 0, map_updates_received = 0, map_updates_rejected = 0;
-  int64_t last_update_ns = 0;
-  std::string last_error;
-
-  nlohmann::json json() const {
-    nlohmann::json sensors = nlohmann::json::array();
-    for (const auto& s : fusion.sensors())
-      sensors.push_back({{"sensor_id", s.sensor_id().to_string()},
-                         {"samples_fused", s.samples_fused()},
-                         {"last_sequence", s.last_sequence()},
-                         {"last_stamp_ns", s.last_stamp_ns()},
-                         // --- fusion at scale (issue 4): health and rates per sensor ---
-                         {"stale", s.stale()},
-                         {"alive", s.alive()},
-                         {"received_per_s", s.received_per_s()},
-                         {"fused_per_s", s.fused_per_s()},
-                         {"samples_dropped", s.samples_dropped()},
-                         {"queue_depth", s.queue_depth()},
-                         {"overflow", s.overflow().to_string()}});
-    return {{"sensors", sensors},
-            {"sensors_seen", fusion.sensors().size()},
-            {"sensors_stale", fusion.sensors_stale()},
-            {"received_per_s", fusion.received_per_s()},
-            {"fused_per_s", fusion.fused_per_s()},
-            {"samples_dropped", fusion.samples_dropped()},
-            {"latency_ms", {{"p50", fusion.latency_p50_ms()}, {"p99", fusion.latency_p99_ms()}}},
-            // --- end fusion at scale ---
-            {"samples_received", fusion.samples_received()},
-            {"samples_fused", fusion.samples_fused()},
-            {"samples_rejected", fusion.samples_rejected()},
-            {"last_update_ns", last_update_ns},
-            {"fusion_last_error", fusion.last_error().to_string()},
-            {"errors",
-             {{"grid_chunks_rejected", grid_chunks_rejected},
-              {"map_updates_rejected", map_updates_rejected},
-              {"last_error", last_error}}},
-            {"grid_chunks_received", grid_chunks_received},
-            {"map_updates_received", map_updates_received}};
-  }
-};
-
 int64_t WallSeconds() {
   return std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-// Loads the map file into `map` if there is one. A file that cannot be used is moved
-// aside (PATH.corrupt-<time>) with a clear error and the gateway starts empty.
-void LoadMapFile(const MapStore& store, WorldMap& map) {
+// Loads the map file into `map` if there is one (gateway/MapStore.h LoadMapFile) and
+// says what happened: a file that cannot be used is moved aside and the map starts empty.
+void LoadAndReport(const MapStore& store, WorldMap& map) {
   const char* role = "tessera gateway";
-  nlohmann::json report = {{"path", store.path()}};
-  auto refuse = [&](const Error& e) {
-    std::fprintf(stderr, "%s: cannot use map file %s: %s\n", role, store.path().c_str(), e.ToString().c_str());
-    report["result"] = "refused";
-    report["error"] = e.ToString();
-    if (auto aside = store.setAside(WallSeconds())) {
-      report["set_aside_as"] = *aside;
-      std::fprintf(stderr, "%s: kept it as %s; starting with an empty map\n", role, aside->c_str());
-    } else {
-      report["set_aside_error"] = aside.error().ToString();
-    }
-  };
-  auto bytes = store.read();
-  if (!bytes) {
-    if (MapStore::NotFound(bytes.error())) {
-      report["result"] = "absent";
-    } else {
-      refuse(bytes.error());
-    }
-    map.recordLoad(report);
-    return;
+  const nlohmann::json r = LoadMapFile(store, map, WallSeconds());
+  const std::string result = r.value("result", "");
+  if (result == "refused") {
+    std::fprintf(stderr, "%s: cannot use map file %s: %s\n", role, store.path().c_str(),
+                 r.value("error", "").c_str());
+    if (r.contains("set_aside_as"))
+      std::fprintf(stderr, "%s: kept it as %s; starting with an empty map\n", role,
+                   r["set_aside_as"].get<std::string>().c_str());
+    else
+      std::fprintf(stderr, "%s: could not set it aside: %s\n", role, r.value("set_aside_error", "").c_str());
+  } else if (result == "loaded") {
+    std::fprintf(stderr, "%s: loaded %s (%zu bytes, %zu sessions)\n", role, store.path().c_str(),
+                 r["bytes"].get<size_t>(), r["sessions"].get<size_t>());
+    if (r.value("saved_in_future", false))
+      std::fprintf(stderr, "%s: note: %s says it was saved after now (saved_unix_ns %lld); check this host's clock\n",
+                   role, store.path().c_str(), static_cast<long long>(r["saved_unix_ns"].get<int64_t>()));
   }
-  auto contents = DecodeMapFile(*bytes);
-  if (!contents) {
-    refuse(contents.error());
-    map.recordLoad(report);
-    return;
-  }
-  const int64_t saved_ns = contents->saved_unix_ns;
-  const size_t sessions = contents->sessions.size();
-  if (auto st = map.restore(std::move(contents->map), contents->sessions, contents->bounds); !st) {
-    refuse(st.error());
-    map.recordLoad(report);
-    return;
-  }
-  report["result"] = "loaded";
-  report["bytes"] = bytes->size();
-  report["saved_unix_ns"] = saved_ns;
-  report["sessions"] = sessions;
-  std::fprintf(stderr, "%s: loaded %s (%zu bytes, %zu sessions)\n", role, store.path().c_str(), bytes->size(),
-               sessions);
-  map.recordLoad(report);
 }
 
 void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
@@ -158,9 +87,10 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
     o.http.bearer_token = env;
   }
   if (!(o.save_period_s > 0.0)) Fail(role, MakeError(ErrorKind::kInvalidArgument, "--save-period-s must be > 0"));
-  MapUpdateLimits limits;
-  limits.cell_m = o.map.cell_m;
-  if (auto s = limits.validate(); !s) Fail(role, s.error());
+  MapFeedOptions feed_options;
+  feed_options.cell_m = o.map.cell_m;
+  feed_options.max_abs_log_odds = o.max_abs_log_odds;
+  if (auto s = feed_options.validate(); !s) Fail(role, s.error());
 
   // The map first (from its file), then HTTP: the first tile served is the saved map.
   WorldMap map(o.map, SeedMode::kFromGrid);
@@ -175,7 +105,7 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
     if (!dir.empty() && !std::filesystem::is_directory(dir))
       Fail(role, MakeError(ErrorKind::kIo, "--map-file: directory " + dir.string() + " does not exist"));
     store.emplace(so);
-    LoadMapFile(*store, map);
+    LoadAndReport(*store, map);
   }
   const bool seeding = map.seeding();
 
@@ -216,63 +146,45 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
   msg::MapUpdate update;
   msg::GridChunk chunk;
   msg::FusionStatus status;
-  FeedStatus feed;
+  MapFeed feed(map, feed_options);
   dds::SampleInfo info;
-  auto reject = [&](uint64_t& counter, const std::string& error) {
-    ++counter;
-    feed.last_error = error;
-    map.reject(error);
-    std::fprintf(stderr, "tessera gateway: rejected: %s\n", error.c_str());
-  };
+  auto log_rejected = [](const Error& e) { std::fprintf(stderr, "tessera gateway: rejected: %s\n", e.ToString().c_str()); };
   while (!shutdown.requested()) {
     dds::ConditionSeq active;
     waitset.wait(active, eprosima::fastrtps::Duration_t(1, 0));
     bool changed = false;
     for (TakeResult t; (t = TakeNext(*update_reader, update, info)) != TakeResult::kNone;) {
       changed = true;
-      ++feed.map_updates_received;
       if (t == TakeResult::kMalformed) {
-        reject(feed.map_updates_rejected, "map update: payload could not be deserialized");
+        log_rejected(feed.onMalformed(FeedTopic::kMapUpdate));
         continue;
       }
-      auto u = DecodeMapUpdate(update, limits);
-      if (!u) {
-        reject(feed.map_updates_rejected, u.error().ToString());
-        continue;
-      }
-      auto r = map.apply(*u);
+      auto r = feed.onMapUpdate(update);
       if (!r) {
-        ++feed.map_updates_rejected;
-        feed.last_error = r.error().ToString();
-        std::fprintf(stderr, "tessera gateway: rejected: %s\n", feed.last_error.c_str());
-      } else if (*r != ApplyOutcome::kDuplicate) {
-        feed.last_update_ns = NowNs();
-        if (*r == ApplyOutcome::kAppliedAfterGap)
-          std::fprintf(stderr, "tessera gateway: map updates lost before sequence %llu\n",
-                       static_cast<unsigned long long>(u->sequence));
+        log_rejected(r.error());
+      } else if (*r == ApplyOutcome::kAppliedAfterGap) {
+        std::fprintf(stderr, "tessera gateway: map updates lost before sequence %llu\n",
+                     static_cast<unsigned long long>(update.sequence_number()));
       }
     }
     if (grid_reader != nullptr)
       for (TakeResult t; (t = TakeNext(grid_reader, chunk, info)) != TakeResult::kNone;) {
         changed = true;
         if (t == TakeResult::kMalformed) {
-          reject(feed.grid_chunks_rejected, "grid chunk: payload could not be deserialized");
-          continue;
+          log_rejected(feed.onMalformed(FeedTopic::kGrid));
+        } else if (auto r = feed.onGridChunk(chunk); !r) {
+          log_rejected(r.error());
         }
-        auto d = DecodeGridChunk(chunk, o.map.cell_m, o.max_abs_log_odds);
-        if (!d) {
-          reject(feed.grid_chunks_rejected, d.error().ToString());
-          continue;
-        }
-        ++feed.grid_chunks_received;
-        if (map.seedChunk(d->key, d->revision, d->values->data())) feed.last_update_ns = NowNs();
       }
-    for (TakeResult t; (t = TakeNext(*status_reader, status, info)) != TakeResult::kNone;)
-      if (t == TakeResult::kSample) {
-        feed.fusion = status;
-        changed = true;
+    for (TakeResult t; (t = TakeNext(*status_reader, status, info)) != TakeResult::kNone;) {
+      changed = true;
+      if (t == TakeResult::kMalformed) {
+        log_rejected(feed.onMalformed(FeedTopic::kFusionStatus));
+      } else {
+        feed.onFusionStatus(status);
       }
-    if (changed) map.setFusionStatus(feed.json());
+    }
+    if (changed) feed.publishStatus();
   }
   std::fprintf(stderr, "tessera gateway: stopping\n");
   if (saver) {

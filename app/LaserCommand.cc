@@ -38,6 +38,9 @@ struct LaserCliOptions {
   double rate_hz = 10.0;
   ReplayMode replay = ReplayMode::kRecorded;
   int64_t max_scans = 0;  // 0: no limit
+  // log: scans of the log read and not published before the first one that is
+  // (resuming a replay after a crash: fusion's samples_fused says how many it fused).
+  int64_t skip_scans = 0;
   std::string ros_topic = kRos2ScanTopic;
   std::vector<double> pose_world_vehicle = {0.0, 0.0, 0.0};  // ros2: x_m, y_m, yaw_rad (no tf here)
   std::vector<double> mount_vehicle_sensor = {0.0, 0.0, 0.0};
@@ -86,11 +89,34 @@ class Publisher {
       std::fprintf(stderr, "tessera laser %s: scan dropped: %s\n", o_.sensor_id.c_str(), st.error().ToString().c_str());
       return;
     }
+    if (policy_ == WritePolicy::kRetryUntilWritten) waitForFusion();
     while (!writer_->write(&msg_)) {
       ++c_.write_failures;
       if (policy_ == WritePolicy::kDropOnTimeout || shutdown_.requested()) return;
     }
     ++c_.published;
+  }
+  // A lossless replay whose fusion went away would write into nothing (a reliable
+  // writer with no reader accepts every sample at once): while fusion restarts after
+  // a crash, wait for it instead. (While a killed fusion is still matched, until its
+  // participant lease expires, 20 s by default, write() blocks on the full history
+  // and the retry loop above waits the same way.) A replay that never had a fusion
+  // publishes anyway, as before (RunLaser's message).
+  void waitForFusion() {
+    dds::PublicationMatchedStatus st;
+    auto lost = [&] {
+      return writer_->get_publication_matched_status(st) == ReturnCode_t::RETCODE_OK && st.current_count == 0 &&
+             st.total_count > 0;
+    };
+    if (!lost() || shutdown_.requested()) return;
+    std::fprintf(stderr, "tessera laser %s: fusion went away: waiting for one to match (fast replay loses no scan)\n",
+                 o_.sensor_id.c_str());
+    while (!shutdown_.requested() && lost()) {
+      writer_->assert_liveliness();  // MANUAL_BY_TOPIC, 1 s lease: the process still runs
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    if (!shutdown_.requested())
+      std::fprintf(stderr, "tessera laser %s: a fusion process matched: the replay goes on\n", o_.sensor_id.c_str());
   }
   const LaserCounters& counters() const { return c_; }
   dds::DataWriter& writer() { return *writer_; }
@@ -138,12 +164,17 @@ void RunLog(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) 
   std::optional<double> first_stamp;
   const auto wall0 = std::chrono::steady_clock::now();
   uint64_t errors_reported = 0;
+  int64_t skipped = 0;
   while (!shutdown.requested() && (o.max_scans == 0 || static_cast<int64_t>(pub.counters().published) < o.max_scans)) {
     std::optional<CarmenScan> s = reader->nextScan();
     for (; errors_reported < reader->errors().size(); ++errors_reported)
       std::fprintf(stderr, "tessera laser %s: %s: %s\n", o.sensor_id.c_str(), o.log_path.c_str(),
                    reader->errors()[errors_reported].error.ToString().c_str());
     if (!s) break;
+    if (skipped < o.skip_scans) {  // before the recorded-rate clock starts: resuming goes on at once
+      ++skipped;
+      continue;
+    }
     if (o.replay == ReplayMode::kRecorded) {
       if (!first_stamp) first_stamp = s->scan.stamp_s;
       SleepUntilOrShutdown(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
@@ -155,9 +186,9 @@ void RunLog(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) 
   }
   if (reader->readError()) std::fprintf(stderr, "tessera laser %s: %s\n", o.sensor_id.c_str(), reader->readError()->ToString().c_str());
   const CarmenStats& st = reader->stats();
-  std::fprintf(stderr, "tessera laser %s: log done: %llu lines, %llu scans, %llu malformed\n", o.sensor_id.c_str(),
-               static_cast<unsigned long long>(st.lines), static_cast<unsigned long long>(st.scans),
-               static_cast<unsigned long long>(st.malformed));
+  std::fprintf(stderr, "tessera laser %s: log done: %llu lines, %llu scans (%lld skipped), %llu malformed\n",
+               o.sensor_id.c_str(), static_cast<unsigned long long>(st.lines), static_cast<unsigned long long>(st.scans),
+               static_cast<long long>(skipped), static_cast<unsigned long long>(st.malformed));
 }
 
 // ROS 2 LaserScan in: every sample on the topic becomes one model. LaserScan has no
@@ -205,6 +236,9 @@ void RunLaser(const LaserCliOptions& o, ShutdownSignal& shutdown) {
   if (auto s = o.model.validate(); !s) Fail(role, s.error());
   if (o.source == SourceKind::kLog && o.log_path.empty())
     Fail(role, MakeError(ErrorKind::kInvalidArgument, "--source log needs --log PATH"));
+  if (o.skip_scans < 0) Fail(role, MakeError(ErrorKind::kInvalidArgument, "--skip-scans must be >= 0"));
+  if (o.skip_scans > 0 && o.source != SourceKind::kLog)
+    Fail(role, MakeError(ErrorKind::kInvalidArgument, "--skip-scans applies to --source log only"));
   auto ctx = DdsContext::Create(o.dds);
   if (!ctx) Fail(role, ctx.error());
   auto writer = (*ctx)->createWriter(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()));
@@ -274,6 +308,9 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
   cmd->add_option("--max-scans", o->max_scans, "stop after this many published scans (0: no limit)");
+  cmd->add_option("--skip-scans", o->skip_scans,
+                  "log: skip the log's first N scans, e.g. to resume a replay after a crash (--max-scans counts "
+                  "after them)");
   cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing");
   cmd->add_option("--prior-empty", o->model.prior_empty, "Dirac model: prior probability that a cell is empty (u)");
   cmd->add_option("--p-on", o->model.p_on, "Dirac model: probability that a reading is correct");

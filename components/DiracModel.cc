@@ -59,12 +59,15 @@ Expected<PolarModel> BuildDiracModel(const LaserScan& scan, const DiracModelOpti
     // +inf is "no return" (the REP 117 convention); NaN, -inf and negatives are invalid.
     if (std::isnan(r) || r < 0.0 || r < scan.min_range_m) {
       ++local.beams_invalid;
+      model.setWrittenExtent(b, 0);  // nothing written: the beam carries no information
       continue;
     }
     if (r >= scan.max_range_m) {
       ++local.beams_no_return;
+      int written = 0;
       if (options.no_return == NoReturnPolicy::kNoImpact)
-        for (int i = 0; i < n; ++i) v[i] = static_cast<float>(no_impact);
+        for (; written < n; ++written) v[written] = static_cast<float>(no_impact);
+      model.setWrittenExtent(b, written);
       continue;
     }
     ++local.beams_hit;
@@ -73,6 +76,7 @@ Expected<PolarModel> BuildDiracModel(const LaserScan& scan, const DiracModelOpti
     const DiracBeamValues d = DiracLogOdds(z, n, options.prior_empty, options.p_on);
     for (int i = 0; i < z - 1; ++i) v[i] = static_cast<float>(d.log_odds_before_hit);
     v[z - 1] = static_cast<float>(d.log_odds_at_hit);
+    model.setWrittenExtent(b, z);  // cells beyond the hit stay 0 (the model is fresh)
   }
   if (stats != nullptr) *stats = local;
   return model;

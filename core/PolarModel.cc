@@ -1,6 +1,11 @@
 #include "core/PolarModel.h"
 
+#include <algorithm>
 #include <cmath>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "core/Check.h"
 
@@ -30,17 +35,49 @@ Status RadialGeometry::validate() const {
   return OkStatus();
 }
 
+int CountInformativeCells(const float* v, int n) {
+#if defined(__SSE2__)
+  const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+  while (n >= 16) {
+    const float* q = v + n - 16;
+    const __m128 any = _mm_or_ps(_mm_or_ps(_mm_loadu_ps(q), _mm_loadu_ps(q + 4)),
+                                 _mm_or_ps(_mm_loadu_ps(q + 8), _mm_loadu_ps(q + 12)));
+    if (_mm_movemask_epi8(_mm_cmpeq_epi32(_mm_castps_si128(_mm_and_ps(any, magnitude)), _mm_setzero_si128())) != 0xffff)
+      break;
+    n -= 16;
+  }
+#endif
+  while (n > 0 && v[n - 1] == 0.0f) --n;
+  return n;
+}
+
 PolarModel::PolarModel(BeamGeometry beams, RadialGeometry radial)
     : beams_(beams), radial_(radial) {
   TESSERA_CHECK(beams_.beam_count > 0 && radial_.cell_count > 0);
   values_.assign(static_cast<size_t>(beams_.beam_count) * static_cast<size_t>(radial_.cell_count), 0.0f);
+  extents_.resize(static_cast<size_t>(beams_.beam_count));
 }
 
 int PolarModel::extent(int b) const {
-  const float* v = beam(b);
-  int n = radial_.cell_count;
-  while (n > 0 && v[n - 1] == 0.0f) --n;
+  std::atomic<int>& cached = extents_[static_cast<size_t>(b)].cells;
+  int n = cached.load(std::memory_order_relaxed);
+  if (n == CachedExtent::kUnknown) {
+    n = CountInformativeCells(beam(b), radial_.cell_count);
+    cached.store(n, std::memory_order_relaxed);
+  }
   return n;
+}
+
+void PolarModel::setWrittenExtent(int b, int written) {
+  TESSERA_CHECK(b >= 0 && b < beams_.beam_count && written >= 0 && written <= radial_.cell_count);
+  extents_[static_cast<size_t>(b)].cells.store(CountInformativeCells(values_.data() + index(b, 0), written),
+                                               std::memory_order_relaxed);
+}
+
+bool PolarModel::extentsCached() const {
+  for (const CachedExtent& e : extents_)
+    if (e.cells.load(std::memory_order_relaxed) == CachedExtent::kUnknown) return false;
+  return true;
 }
 
 double PolarModel::informativeRange() const {

@@ -68,6 +68,10 @@ void EncodeMapUpdate(const MapUpdate& in, msg::MapUpdate& out) {
 Expected<MapUpdate> DecodeMapUpdate(const msg::MapUpdate& in, const MapUpdateLimits& limits) {
   if (in.session_id() == 0) return Bad(ErrorKind::kInvalidArgument, "session_id 0");
   if (in.sequence_number() == 0) return Bad(ErrorKind::kInvalidArgument, "sequence 0 (sequences start at 1)");
+  // Fusion's wall clock, shown in status only: order is (session, sequence), never the
+  // stamp, so a stamp far ahead of the gateway's clock (another host's) is kept as
+  // sent; one before 1970 is no clock at all (as tessera/grid's, dds/GridCodec.cc).
+  if (in.stamp_ns() < 0) return Bad(ErrorKind::kOutOfRange, "negative stamp_ns " + std::to_string(in.stamp_ns()));
   if (in.chunk_cells() != kChunkCells)
     return Bad(ErrorKind::kInconsistent, "chunk_cells " + std::to_string(in.chunk_cells()) + ", expected 64");
   if (!std::isfinite(in.cell_m()) || std::abs(in.cell_m() - limits.cell_m) > 1e-9 * limits.cell_m)

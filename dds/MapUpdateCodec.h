@@ -24,8 +24,8 @@ inline constexpr size_t kMaxChunksPerMapUpdate = 64;
 
 void EncodeMapUpdate(const MapUpdate& in, msg::MapUpdate& out);
 
-// kInconsistent (sizes, runs, duplicate chunks), kOutOfRange (chunk keys, |delta| >
-// 2 * clamp, cell size), kInvalidArgument (non-finite values, session 0, sequence 0).
+// kInconsistent (sizes, runs, duplicate chunks), kOutOfRange (chunk keys, a negative
+// stamp, |delta| > 2 * clamp, cell size), kInvalidArgument (non-finite values, session 0, sequence 0).
 Expected<MapUpdate> DecodeMapUpdate(const msg::MapUpdate& in, const MapUpdateLimits& limits);
 
 }  // namespace tessera

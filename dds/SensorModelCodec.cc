@@ -152,6 +152,7 @@ Status DecodeInto(const msg::SensorModel& in, SensorModelSample& s, std::vector<
     int& w = written[static_cast<size_t>(b)];
     if (w > cell) std::fill(v + cell, v + w, 0.0f);
     w = cell;
+    s.model.setWrittenExtent(b, cell);  // every cell from `cell` on is 0 now
   }
   return OkStatus();
 }

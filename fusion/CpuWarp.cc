@@ -56,7 +56,9 @@ Status CpuWarpOptions::validate() const {
 
 // A fixed set of worker threads that run one indexed task set at a time with the
 // caller. Tasks are handed out through an atomic counter, so a slow (preempted)
-// thread does not hold the others up.
+// thread does not hold the others up; and the caller waits only for workers that
+// joined the task set, not for one that has not woken yet (on a loaded machine a
+// worker can wait milliseconds for a core: the caller then does all the tasks itself).
 class CpuWarp::Pool {
  public:
   explicit Pool(int threads) {
@@ -83,32 +85,38 @@ class CpuWarp::Pool {
       task_ = &task;
       count_ = count;
       next_.store(0, std::memory_order_relaxed);
-      busy_ = static_cast<int>(workers_.size());
       ++generation_;
     }
     wake_.notify_all();
-    drain();
+    drain(task, count);
+    // Every task is taken: close the set (no worker joins it from now on) and wait for
+    // those that joined to finish the tasks they took.
     std::unique_lock<std::mutex> lock(mutex_);
-    done_.wait(lock, [this] { return busy_ == 0; });
     task_ = nullptr;
+    done_.wait(lock, [this] { return active_ == 0; });
   }
 
  private:
-  void drain() {
-    for (int64_t i; (i = next_.fetch_add(1, std::memory_order_relaxed)) < count_;) (*task_)(i);
+  void drain(const std::function<void(int64_t)>& task, int64_t count) {
+    for (int64_t i; (i = next_.fetch_add(1, std::memory_order_relaxed)) < count;) task(i);
   }
   void loop() {
     uint64_t seen = 0;
     for (;;) {
+      const std::function<void(int64_t)>* task = nullptr;
+      int64_t count = 0;
       {
         std::unique_lock<std::mutex> lock(mutex_);
-        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        wake_.wait(lock, [&] { return stop_ || (generation_ != seen && task_ != nullptr); });
         if (stop_) return;
         seen = generation_;
+        task = task_;
+        count = count_;
+        ++active_;
       }
-      drain();
+      drain(*task, count);
       std::lock_guard<std::mutex> lock(mutex_);
-      if (--busy_ == 0) done_.notify_one();
+      if (--active_ == 0) done_.notify_one();
     }
   }
 
@@ -117,8 +125,8 @@ class CpuWarp::Pool {
   std::condition_variable wake_, done_;
   uint64_t generation_ = 0;
   bool stop_ = false;
-  int busy_ = 0;
-  const std::function<void(int64_t)>* task_ = nullptr;
+  int active_ = 0;  // workers inside the open task set
+  const std::function<void(int64_t)>* task_ = nullptr;  // the open task set; null when closed
   int64_t count_ = 0;
   std::atomic<int64_t> next_{0};
 };
@@ -133,7 +141,7 @@ struct CpuWarp::Scan {
   // What the inner loop reads per beam, packed into one cache line.
   struct Beam {
     Vec lo, hi;             // clockwise and counter-clockwise edge rays
-    const double* prefix;   // prefix[k] = sum of the first k cells, k = 0..cells
+    const double* prefix;   // prefix[k] = sum of the first k cells, k = 0..cells (null unless wide_box)
     const double* padded;   // padded[k + 1] = cell k for k = -1..cells + 1 (0 outside)
     int cells;              // informative cells (>= 1; the rest are 0)
     double last;            // cells, as a double
@@ -141,17 +149,23 @@ struct CpuWarp::Scan {
   std::vector<Beam> beam;
   std::vector<Vec> lo_edge, hi_edge;  // per beam: its clockwise and counter-clockwise edge rays
   std::vector<Vec> slot;              // count + 1 slot boundaries; slot s is [slot[s], slot[s+1])
-  std::vector<const float*> values;   // per beam: the model's cells
+  // The beam geometry the three arrays above (and edge_sum) were computed for.
+  int geometry_count = -1;
+  double geometry_increment = 0.0, geometry_aperture = 0.0;
   std::vector<int> cells;             // per beam: informative cells (the rest are 0)
-  std::vector<std::vector<double>> prefix;  // per beam: prefix[k] = sum of the first k cells
-  std::vector<std::vector<double>> padded;  // per beam: its cells with a 0 before and two after
+  std::vector<double> padded_values;  // every beam's cells with a 0 before and two after, beam after beam
+  std::vector<double> prefix_values;  // every beam's prefix sums (only for grid cells wider than radial ones)
+  std::vector<double> reciprocal;     // reciprocal[n] = 1 / n, n = 0..count (a division per near cell otherwise)
+  std::vector<double> reach;          // per beam: radius (m) beyond which a cell centre sees 0
   std::vector<double> zero_r2;        // index s+1: a cell of slot s at rho^2 >= this is 0
+  std::vector<double> slot_zero;      // index s + extra slots: the zero radius (m) of slot s, polygon slots
+  std::vector<double> reach_limit;    // index d-2: no beam d >= 2 slots away weighs on a cell beyond this (m)
   std::vector<double> sat;            // near summed-area table, (near cells + 1) x (count + 1)
   std::vector<Vec> edge_sum;          // count + 1 running sums of lo_edge - hi_edge
   std::vector<Vec> poly;              // candidate polygon, in patch cell coordinates
   std::vector<int> block_start, block_edges;  // polygon edges by row block (CSR)
   std::vector<std::vector<std::array<int64_t, 2>>> row_ranges;  // sparse output: candidate ranges per row
-  std::vector<size_t> row_first_run;                             // sparse output: first run of each row
+  std::vector<std::vector<float>> block_values;                  // sparse output: values per row block
   int model_beam(int j) const { return ccw ? j : count - 1 - j; }
   bool ccw = true;
 };
@@ -204,42 +218,48 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
   // Footprints wider than the spacing overlap; like SamplingWarp, the nearer beam wins.
   sc.half_width = 0.5 * std::min(g.beam_aperture_rad, sc.inc);
   sc.first_centre = -0.5 * (count - 1) * sc.inc;
-  sc.lo_edge.resize(count);
-  sc.hi_edge.resize(count);
-  sc.slot.resize(count + 1);
-  for (int j = 0; j < count; ++j) {
-    const double c = sc.first_centre + j * sc.inc;
-    sc.lo_edge[j] = Dir(c - sc.half_width);
-    sc.hi_edge[j] = Dir(c + sc.half_width);
-    sc.slot[j] = Dir(c - 0.5 * sc.inc);
+  // Edge and slot directions depend only on the beam geometry: recomputed (1,100
+  // sincos for 361 beams) only when it changes, as for a new sensor.
+  if (sc.geometry_count != count || sc.geometry_increment != g.angle_increment_rad ||
+      sc.geometry_aperture != g.beam_aperture_rad) {
+    sc.geometry_count = count;
+    sc.geometry_increment = g.angle_increment_rad;
+    sc.geometry_aperture = g.beam_aperture_rad;
+    sc.lo_edge.resize(count);
+    sc.hi_edge.resize(count);
+    sc.slot.resize(count + 1);
+    for (int j = 0; j < count; ++j) {
+      const double c = sc.first_centre + j * sc.inc;
+      sc.lo_edge[j] = Dir(c - sc.half_width);
+      sc.hi_edge[j] = Dir(c + sc.half_width);
+      sc.slot[j] = Dir(c - 0.5 * sc.inc);
+    }
+    sc.slot[count] = Dir(sc.first_centre + (count - 0.5) * sc.inc);
+    sc.reciprocal.resize(count + 1);
+    sc.reciprocal[0] = 0.0;
+    for (int n = 1; n <= count; ++n) sc.reciprocal[n] = 1.0 / n;
+    sc.edge_sum.resize(count + 1);
+    sc.edge_sum[0] = {0.0, 0.0};
+    for (int j = 0; j < count; ++j)
+      sc.edge_sum[j + 1] = {sc.edge_sum[j].x + sc.lo_edge[j].x - sc.hi_edge[j].x,
+                            sc.edge_sum[j].y + sc.lo_edge[j].y - sc.hi_edge[j].y};
   }
-  sc.slot[count] = Dir(sc.first_centre + (count - 0.5) * sc.inc);
-  sc.values.resize(count);
   sc.cells.resize(count);
-  sc.prefix.resize(count);
-  sc.padded.resize(count);
   sc.beam.resize(count);
 
-  // Per-beam prefix sums over the informative cells (in double: a difference of two
-  // large sums must still resolve a cell's value).
-  constexpr int kBeamsPerTask = 16;
-  pool_->run((count + kBeamsPerTask - 1) / kBeamsPerTask, [&](int64_t task) {
-    const int end = std::min<int>(count, static_cast<int>(task + 1) * kBeamsPerTask);
-    for (int j = static_cast<int>(task) * kBeamsPerTask; j < end; ++j) {
-      const float* v = model.beam(sc.model_beam(j));
-      const int n = InformativeCells(v, rg.cell_count);
-      sc.values[j] = v;
-      sc.cells[j] = n;
-      std::vector<double>& p = sc.prefix[j];
-      p.assign(static_cast<size_t>(std::max(n, 1)) + 1, 0.0);  // an empty beam is one cell of 0
-      double acc = 0.0;
-      for (int k = 0; k < n; ++k) p[k + 1] = (acc += v[k]);
-      std::vector<double>& q = sc.padded[j];
-      q.assign(static_cast<size_t>(std::max(n, 1)) + 3, 0.0);
-      std::copy(v, v + n, q.begin() + 1);
-      sc.beam[j] = {sc.lo_edge[j], sc.hi_edge[j], p.data(), q.data(), std::max(n, 1), static_cast<double>(std::max(n, 1))};
-    }
-  });
+  // Each beam's extent. The model caches them, so this is free when another consumer
+  // (the fuser's footprint, another backend) already asked; otherwise it is a scan of
+  // every beam's trailing zeros (2.4 MB for a SICK scan to 81.9 m, about 0.3 ms from
+  // memory on one core), then shared out over the pool.
+  if (model.extentsCached()) {
+    for (int j = 0; j < count; ++j) sc.cells[j] = model.extent(sc.model_beam(j));
+  } else {
+    constexpr int kBeamsPerTask = 64;
+    pool_->run((count + kBeamsPerTask - 1) / kBeamsPerTask, [&](int64_t task) {
+      const int end = std::min<int>(count, static_cast<int>(task + 1) * kBeamsPerTask);
+      for (int j = static_cast<int>(task) * kBeamsPerTask; j < end; ++j) sc.cells[j] = model.extent(sc.model_beam(j));
+    });
+  }
 
   const double dx = cell_m;
   const double h = 0.5 * dx;
@@ -248,7 +268,8 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
   // Beyond rho1 a cell's footprint spans at most its own beam slot and the two beside it.
   const double sin_inc = std::sin(std::min(sc.inc, 0.5 * M_PI));
   const double rho1 = count > 1 ? h / sin_inc : 0.0;
-  std::vector<double> reach(count);
+  std::vector<double>& reach = sc.reach;
+  reach.resize(count);
   double reach_max = 0.0;
   for (int j = 0; j < count; ++j) {
     reach[j] = sc.cells[j] > 0 ? r0 + sc.cells[j] * dr + h : 0.0;  // cell centres past it see 0
@@ -263,18 +284,107 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
   const CellBounds region =
       dense != nullptr ? clip : Intersect(clip, SectorFootprint(g, reach_max, T_world_sensor, cell_m));
   if (region.empty()) return OkStatus();
+  // Per beam, its informative cells (up to what the window can reach) copied into
+  // one buffer with a 0 before and two after, and when grid cells are wider than
+  // radial cells their prefix sums (in double: a difference of two large sums must
+  // still resolve a cell's value). One buffer for all beams, reused across scans: no
+  // per-beam allocation, and only the informative part of the model is read.
+  const bool wide_box = !(0.5 * cell_m * (1.0 / rg.cell_m) <= 0.5);  // hu below, computed the same way
+  // Only the cells the window can reach are copied: a beam with no return keeps its
+  // no-impact value out to the maximum range (81.9 m, 1,639 cells), far past a 60 m x
+  // 30 m grid. Cells (and near-cell samples) of the window lie within its farthest
+  // corner plus a cell; two more radial cells for the box.
+  double corner2 = 0.0;
+  for (const int64_t cx : {region.min_x, region.max_x})
+    for (const int64_t cy : {region.min_y, region.max_y}) {
+      const double ddx = static_cast<double>(cx) * cell_m - T_world_sensor.x_m;
+      const double ddy = static_cast<double>(cy) * cell_m - T_world_sensor.y_m;
+      corner2 = std::max(corner2, ddx * ddx + ddy * ddy);
+    }
+  const double reachable = std::ceil(std::max(0.0, std::sqrt(corner2) + 2.0 * cell_m - rg.first_range_m) / rg.cell_m) + 2.0;
+  const int copy_limit = static_cast<int>(std::min(reachable, static_cast<double>(rg.cell_count)));
+  size_t total_cells = 0;
+  for (int j = 0; j < count; ++j) total_cells += static_cast<size_t>(std::max(std::min(sc.cells[j], copy_limit), 1));
+  sc.padded_values.resize(total_cells + 3 * static_cast<size_t>(count));
+  if (wide_box) sc.prefix_values.resize(total_cells + static_cast<size_t>(count));
+  {
+    double* q = sc.padded_values.data();
+    double* p = sc.prefix_values.data();
+    for (int j = 0; j < count; ++j) {
+      const float* v = model.beam(sc.model_beam(j));
+      const int n = std::min(sc.cells[j], copy_limit), m = std::max(n, 1);  // an empty beam is one cell of 0
+      q[0] = 0.0;
+      for (int k = 0; k < n; ++k) q[k + 1] = v[k];
+      std::fill(q + n + 1, q + m + 3, 0.0);
+      const double* prefix = nullptr;
+      if (wide_box) {
+        p[0] = 0.0;
+        double acc = 0.0;
+        for (int k = 0; k < n; ++k) p[k + 1] = (acc += v[k]);
+        if (n == 0) p[1] = 0.0;
+        prefix = p;
+        p += m + 1;
+      }
+      sc.beam[j] = {sc.lo_edge[j], sc.hi_edge[j], prefix, q, m, static_cast<double>(m)};
+      q += m + 3;
+    }
+  }
+
   // Slots that tile the whole turn (a spinning lidar) have the first and the last
   // beam as neighbours across the seam at +-pi.
   const bool wrap = count > 1 && count * sc.inc >= 2.0 * M_PI - 1e-9;
   auto wrapped = [&](int j) { return j < 0 ? j + count : (j >= count ? j - count : j); };
+  // Zero radius of each slot s (-1..count), Z_s: a cell centred in slot s at rho gets
+  // a positive weight from beam j, d = |s - j| slots away, only if rho < L(d): L is
+  // unbounded for d <= 1; for d >= 2 the beam's nearer edge is at least (d - 1) slots
+  // round from the centre, which must be within dx/2 of it, so L(d) = (dx/2) /
+  // sin((d - 1) inc), and 0 once (d - 1) inc >= pi/2 (a beam that far round has a
+  // negative weight). And beam j is 0 beyond reach_j. So Z_s = max_j min(reach_j, L(d)).
+  // This is what lets the candidate polygon follow the walls near the sensor, where a
+  // cell spans many beams (the disc of radius rho1 around the sensor used to be walked
+  // whole: in a corridor most of it lies behind the walls). Terms below the radius of
+  // the supersampled disc do not matter (it is walked anyway). Full turns keep the
+  // simpler bound (the disc of rho1).
   sc.zero_r2.resize(count + 2);
-  for (int s = -1; s <= count; ++s) {
-    double r = 0.0;
-    for (int j = s - 1; j <= s + 1; ++j) {
-      if (wrap) r = std::max(r, reach[wrapped(j)]);
-      else if (j >= 0 && j < count) r = std::max(r, reach[j]);
+  int extra_slots = 1;  // slots of the candidate polygon beyond each edge of the field of view
+  if (wrap) {
+    for (int s = -1; s <= count; ++s) {
+      double r = 0.0;
+      for (int j = s - 1; j <= s + 1; ++j) r = std::max(r, reach[wrapped(j)]);
+      sc.zero_r2[s + 1] = std::max(rho1 * rho1, r * r);
     }
-    sc.zero_r2[s + 1] = std::max(rho1 * rho1, r * r);
+  } else {
+    const double near_floor = options_.near_radius_cells * dx;
+    sc.reach_limit.clear();  // L(d) for d = 2, 3, ... while it matters
+    for (int d = 2; d <= count + 1; ++d) {
+      const double a = (d - 1) * sc.inc;
+      if (a >= 0.5 * M_PI) break;
+      const double l = h / std::sin(a) * (1.0 + 1e-9) + 1e-12;  // rounded up
+      if (l < near_floor) break;
+      sc.reach_limit.push_back(l);
+    }
+    const int d_max = 1 + static_cast<int>(sc.reach_limit.size());
+    // Near the sensor a cell up to d_max slots outside the field of view still touches
+    // its edge beam: the polygon gets that many slots beyond each edge.
+    extra_slots = d_max;
+    sc.slot_zero.resize(static_cast<size_t>(count + 2 * extra_slots));
+    for (int s = -extra_slots; s < count + extra_slots; ++s) {
+      double z = 0.0;
+      for (int j = std::max(0, s - 1); j <= std::min(count - 1, s + 1); ++j) z = std::max(z, reach[j]);
+      for (int d = 2; d <= d_max; ++d) {
+        const double l = sc.reach_limit[d - 2];
+        if (l <= z) break;  // L falls with d: no further beam can raise z
+        if (s - d >= 0 && s - d < count) z = std::max(z, std::min(reach[s - d], l));
+        if (s + d >= 0 && s + d < count) z = std::max(z, std::min(reach[s + d], l));
+      }
+      sc.slot_zero[static_cast<size_t>(s + extra_slots)] = z;
+    }
+    // The walk's slots: -1 stands for every slot before the first (their bounds only
+    // fall with the distance), count for every one after.
+    for (int s = -1; s <= count; ++s) {
+      const double z = sc.slot_zero[static_cast<size_t>(s + extra_slots)];
+      sc.zero_r2[s + 1] = z * z;
+    }
   }
 
   // For cells nearer than rho1: per radial cell k the sum over beams b < j of their
@@ -286,16 +396,25 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
   const int near_cells =
       std::max(1, std::min(static_cast<int>(std::min(std::ceil((rho1 - r0) * inv_dr + hu), 1e9)) + 2, longest + 2));
   sc.sat.resize(static_cast<size_t>(near_cells + 1) * (count + 1));
-  for (int k = 0; k <= near_cells; ++k) {
-    double* row = sc.sat.data() + static_cast<size_t>(k) * (count + 1);
-    row[0] = 0.0;
-    for (int j = 0; j < count; ++j) row[j + 1] = row[j] + sc.prefix[j][std::min(k, sc.cells[j])];
+  {
+    // Column j + 1 first: beam j's cumulative sum over its first min(k, cells) cells...
+    const size_t stride = static_cast<size_t>(count) + 1;
+    for (int j = 0; j < count; ++j) {
+      const double* q = sc.beam[j].padded + 1;
+      const int n = sc.beam[j].cells;  // the copied cells (an empty beam: one 0)
+      double acc = 0.0;
+      for (int k = 0; k <= near_cells; ++k) {
+        sc.sat[k * stride + j + 1] = acc;
+        if (k < n) acc += q[k];
+      }
+    }
+    // ...then the running sum over beams, row by row.
+    for (int k = 0; k <= near_cells; ++k) {
+      double* row = sc.sat.data() + k * stride;
+      row[0] = 0.0;
+      for (int j = 0; j < count; ++j) row[j + 1] += row[j];
+    }
   }
-  sc.edge_sum.resize(count + 1);
-  sc.edge_sum[0] = {0.0, 0.0};
-  for (int j = 0; j < count; ++j)
-    sc.edge_sum[j + 1] = {sc.edge_sum[j].x + sc.lo_edge[j].x - sc.hi_edge[j].x,
-                          sc.edge_sum[j].y + sc.lo_edge[j].y - sc.hi_edge[j].y};
 
   // The field of view, edge to edge, for clipping rows.
   const double fov = (count - 1) * sc.inc + 2.0 * sc.half_width;
@@ -318,15 +437,17 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
   const int64_t blocks = (rows + per - 1) / per;
 
   // Candidate cells, a superset of those that can be non-zero:
-  //  (a) near the sensor (rho < max(rho1, near radius)): the disc, clipped to the field of view;
-  //  (b) beyond rho1 a cell of slot s is non-zero only if rho < reach of beam s-1, s or s+1:
-  //      the star polygon over slots -1..count with slot s out to R_s = that reach + dx
+  //  (a) the supersampled disc next to the sensor, clipped to the field of view;
+  //  (b) a cell of slot s is non-zero only if rho < Z_s (the zero radius above): the
+  //      star polygon over slots -extra..count-1+extra with slot s out to Z_s + dx
   //      (vertices pushed out by 1/cos(inc/2) so each chord lies outside its arc),
   //      scan-converted per row from its edges, bucketed by row block.
   // Slots too wide for chords, or a polygon that would wrap a full turn, fall back to
-  // the clipped disc of the largest reach.
-  const double near_clip_r = std::max(rho1, near_r) + 2.0 * dx;
-  const bool use_polygon = sc.inc <= 0.2 && (count + 2) * sc.inc < 2.0 * M_PI - 1e-9;
+  // the clipped discs of radius max(rho1, near radius) and of the largest reach.
+  const bool use_polygon = !wrap && sc.inc <= 0.2 && (count + 2 * extra_slots) * sc.inc < 2.0 * M_PI - 1e-9;
+  // (With the polygon the near disc is only the supersampled cells': the zero radii
+  // above already bound the cells nearer than rho1.)
+  const double near_clip_r = (use_polygon ? near_r : std::max(rho1, near_r)) + 2.0 * dx;
   const double far_clip_r = reach_max + dx;
   sc.poly.clear();
   if (use_polygon) {
@@ -334,15 +455,20 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     // FOV frame -> patch cell coordinates (cell (min_x + i, min_y + r) has its centre at (i, r)).
     const Eigen::Matrix2d R_world_fov = T_world_fov.rotation();
     const Eigen::Vector2d t_world_fov = T_world_fov.translation();
-    auto add = [&](double angle, double radius) {
-      const Eigen::Vector2d w = R_world_fov * Eigen::Vector2d(radius * std::cos(angle), radius * std::sin(angle)) + t_world_fov;
+    auto add = [&](const Vec& dir, double radius) {
+      const Eigen::Vector2d w = R_world_fov * Eigen::Vector2d(radius * dir.x, radius * dir.y) + t_world_fov;
       sc.poly.push_back({w.x() / dx - 0.5 - region.min_x, w.y() / dx - 0.5 - region.min_y});
     };
-    add(0.0, 0.0);
-    for (int s = -1; s <= count; ++s) {
-      const double r = (std::sqrt(sc.zero_r2[s + 1]) + dx) * push;
-      add(slot0 + s * sc.inc, r);
-      add(slot0 + (s + 1) * sc.inc, r);
+    // Slot boundary b: the cached directions inside the field of view, computed outside.
+    auto boundary = [&](int b) -> Vec { return b < 0 || b > count ? Dir(slot0 + b * sc.inc) : sc.slot[b]; };
+    add({1.0, 0.0}, 0.0);
+    Vec lo = boundary(-extra_slots);
+    for (int s = -extra_slots; s < count + extra_slots; ++s) {
+      const double r = (sc.slot_zero[static_cast<size_t>(s + extra_slots)] + dx) * push;
+      const Vec hi = boundary(s + 1);
+      add(lo, r);
+      add(hi, r);
+      lo = hi;
     }
     // Edges by row block (CSR): an edge from a to b crosses rows ceil(min y) .. ceil(max y) - 1.
     const size_t n = sc.poly.size();
@@ -377,8 +503,8 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     const double v = (rho - r0) * inv_dr;
     int i = static_cast<int>(v);
     if (static_cast<double>(i) == v) --i;  // cell i covers ]i, i+1]
-    if (i < 0 || i >= sc.cells[j]) return 0.0;
-    return sc.values[j][i];
+    if (i < 0 || i >= sc.beam[j].cells) return 0.0;  // the copied cells (an empty beam: one 0)
+    return sc.beam[j].padded[i + 1];
   };
   auto point_value = [&](double x, double y) -> double {
     const double rho = std::sqrt(x * x + y * y);
@@ -433,7 +559,7 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     const double split = k + 1.0, hi = u + hu;
     return (std::min(split, hi) - lo) * b.padded[k + 1] + std::max(0.0, hi - split) * b.padded[k + 2];
   };
-  const bool narrow = hu <= 0.5;
+  const bool narrow = !wide_box;  // hu <= 0.5
   auto beam_term = [&](int j, double px, double py, double u) -> double {
     const Scan::Beam& b = sc.beam[j];
     return std::max(0.0, beam_weight(b, px, py)) * (narrow ? box_narrow(b, u) : box(b, u));
@@ -457,6 +583,58 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     const double f = std::floor((FastAtan2(py, px) - slot0) / sc.inc);
     return static_cast<int>(std::clamp(f, -1.0, static_cast<double>(count)));
   };
+
+  // The beams of positive weight for a near cell, searched around its slot s: [ja, jb]
+  // (ja > jb: none).
+  auto near_search = [&](int s, double rho, double px, double py, int& ja, int& jb) {
+    const int k = near_k(rho);
+    ja = std::max(0, s - k), jb = std::min(count - 1, s + k);
+    while (ja <= jb && beam_weight(sc.beam[ja], px, py) <= 0.0) ++ja;
+    while (jb > ja && beam_weight(sc.beam[jb], px, py) <= 0.0) --jb;
+  };
+  // A near cell's sum over the beams [ja, jb] of positive weight: the two partial ones
+  // and the whole ones between them.
+  auto near_sum = [&](int ja, int jb, double px, double py, double u) -> double {
+    double sum = 0.0;
+    if (ja <= jb) sum += beam_term(ja, px, py, u);
+    if (jb > ja) sum += beam_term(jb, px, py, u);
+    if (jb > ja + 1) {
+      // Whole beams: their weights sum to cross(D[jb] - D[ja+1], p); their mean box
+      // comes from the summed-area table.
+      const Vec d{sc.edge_sum[jb].x - sc.edge_sum[ja + 1].x, sc.edge_sum[jb].y - sc.edge_sum[ja + 1].y};
+      const double w_run = Cross(d, px, py);
+      const double boxes = run_cum(ja + 1, jb, u + hu) - run_cum(ja + 1, jb, u - hu);
+      sum += w_run * boxes * sc.reciprocal[jb - ja - 1];
+    }
+    return sum;
+  };
+  // Near cells tracked along a row: the beams of positive weight form one interval
+  // (a beam's weight is positive iff the cell's centre is less than dx/2 outside both
+  // its edge rays, and the edges turn monotonically), so each end moves by the few
+  // beams a one-cell step crosses. That replaces, per cell, the slot walk and the two
+  // searches from s -/+ near_k. A walk that runs away (the interval jumped or emptied)
+  // falls back to the search.
+  auto positive = [&](int j, double px, double py) { return beam_weight(sc.beam[j], px, py) > 0.0; };
+  auto near_track = [&](double px, double py, int& ja, int& jb) -> bool {
+    constexpr int kMaxSteps = 64;
+    int steps = 0;
+    if (positive(ja, px, py)) {
+      while (ja > 0 && positive(ja - 1, px, py)) --ja;
+    } else {
+      do ++ja;
+      while (ja < count && ++steps < kMaxSteps && !positive(ja, px, py));
+      if (ja >= count || steps >= kMaxSteps) return false;
+    }
+    if (positive(jb, px, py)) {
+      while (jb < count - 1 && positive(jb + 1, px, py)) ++jb;
+    } else {
+      do --jb;
+      while (jb >= 0 && ++steps < kMaxSteps && !positive(jb, px, py));
+      if (jb < 0 || steps >= kMaxSteps) return false;
+    }
+    return ja <= jb;
+  };
+  const double rho1_bound2 = rho1 * rho1 * (1.0 + 1e-9);  // r2 below it may have rho < rho1
 
   using Range = std::array<int64_t, 2>;  // [begin, end) cell indices of a row
   const int64_t w = region.max_x - region.min_x;
@@ -544,6 +722,8 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     {
       bool resync = true;
       int s = -1;
+      bool tracked = false;  // [ja, jb] hold the previous near cell's beams
+      int ja = 0, jb = -1;
       for (int64_t i = begin; i < end; ++i) {
         const double di = static_cast<double>(i);
         const double px = p0x + di * ex.x, py = p0y + di * ex.y;
@@ -551,8 +731,22 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
         if (r2 < near_r2) {
           dst[i - begin] = near_value(px, py, std::sqrt(r2));
           resync = true;
+          tracked = false;
           continue;
         }
+        if (!wrap && r2 < rho1_bound2) {
+          const double rho = std::sqrt(r2);
+          if (rho < rho1) {
+            if (!tracked || !near_track(px, py, ja, jb)) {
+              near_search(slot_of(px, py), rho, px, py, ja, jb);
+              tracked = ja <= jb;
+            }
+            dst[i - begin] = static_cast<float>(near_sum(ja, jb, px, py, (rho - r0) * inv_dr) * scale);
+            resync = true;  // the slot is not walked here
+            continue;
+          }
+        }
+        tracked = false;
         if (resync || i == seam) {
           s = slot_of(px, py);
           resync = false;
@@ -584,20 +778,9 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
           const int k = std::min(near_k(rho), (count - 1) / 2);
           for (int j = s - k; j <= s + k; ++j) sum += beam_term(wrapped(j), px, py, u);
         } else {  // near the sensor a cell spans many beams: two partial ones and a run between
-          const int k = near_k(rho);
-          int ja = std::max(0, s - k), jb = std::min(count - 1, s + k);
-          while (ja <= jb && beam_weight(sc.beam[ja], px, py) <= 0.0) ++ja;
-          while (jb > ja && beam_weight(sc.beam[jb], px, py) <= 0.0) --jb;
-          if (ja <= jb) sum += beam_term(ja, px, py, u);
-          if (jb > ja) sum += beam_term(jb, px, py, u);
-          if (jb > ja + 1) {
-            // Whole beams: their weights sum to cross(D[jb] - D[ja+1], p); their mean box
-            // comes from the summed-area table.
-            const Vec d{sc.edge_sum[jb].x - sc.edge_sum[ja + 1].x, sc.edge_sum[jb].y - sc.edge_sum[ja + 1].y};
-            const double w_run = Cross(d, px, py);
-            const double boxes = run_cum(ja + 1, jb, u + hu) - run_cum(ja + 1, jb, u - hu);
-            sum += w_run * boxes / (jb - ja - 1);
-          }
+          int ja, jb;
+          near_search(s, rho, px, py, ja, jb);
+          sum = near_sum(ja, jb, px, py, u);
         }
         dst[i - begin] = static_cast<float>(sum * scale);
       }
@@ -625,34 +808,37 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     });
     return OkStatus();
   }
-  // Sparse: the runs first (cheap, per row), then their values, both over row blocks.
+  // Sparse, in one pass over row blocks: each block writes its rows' runs and values
+  // into its own buffer; the caller then concatenates them in row order.
   sc.row_ranges.resize(static_cast<size_t>(rows));
+  sc.block_values.resize(static_cast<size_t>(blocks));
   pool_->run(blocks, [&](int64_t task) {
     std::vector<double> xs;
     xs.reserve(64);
+    std::vector<float>& values = sc.block_values[static_cast<size_t>(task)];
+    values.clear();
     const int64_t end = std::min(rows, (task + 1) * per);
-    for (int64_t r = task * per; r < end; ++r) row_ranges(r, sc.row_ranges[static_cast<size_t>(r)], xs);
+    for (int64_t r = task * per; r < end; ++r) {
+      std::vector<Range>& ranges = sc.row_ranges[static_cast<size_t>(r)];
+      row_ranges(r, ranges, xs);
+      for (const Range& range : ranges) {
+        const size_t at = values.size();
+        values.resize(at + static_cast<size_t>(range[1] - range[0]));
+        fill_cells(r, range[0], range[1], values.data() + at);
+      }
+    }
   });
   size_t total = 0;
-  sc.row_first_run.resize(static_cast<size_t>(rows) + 1);
-  for (int64_t r = 0; r < rows; ++r) {
-    sc.row_first_run[static_cast<size_t>(r)] = sparse->runs.size();
+  for (const std::vector<float>& values : sc.block_values) total += values.size();
+  sparse->values.resize(total);
+  total = 0;
+  for (int64_t r = 0; r < rows; ++r)
     for (const Range& range : sc.row_ranges[static_cast<size_t>(r)]) {
       sparse->runs.push_back({region.min_y + r, region.min_x + range[0], region.min_x + range[1], total});
       total += static_cast<size_t>(range[1] - range[0]);
     }
-  }
-  sc.row_first_run[static_cast<size_t>(rows)] = sparse->runs.size();
-  sparse->values.resize(total);
-  pool_->run(blocks, [&](int64_t task) {
-    const int64_t end = std::min(rows, (task + 1) * per);
-    for (int64_t r = task * per; r < end; ++r) {
-      for (size_t k = sc.row_first_run[static_cast<size_t>(r)]; k < sc.row_first_run[static_cast<size_t>(r) + 1]; ++k) {
-        const CellRun& run = sparse->runs[k];
-        fill_cells(r, run.x0 - region.min_x, run.x1 - region.min_x, sparse->values.data() + run.offset);
-      }
-    }
-  });
+  float* out = sparse->values.data();
+  for (const std::vector<float>& values : sc.block_values) out = std::copy(values.begin(), values.end(), out);
   return OkStatus();
 }
 

@@ -28,12 +28,16 @@
 // tables of hundreds of thousands of cells each: gigabytes. Instead each row is
 // walked incrementally: the beam containing a cell is tracked with cross products
 // against precomputed beam-boundary directions (the angle along a line is monotonic),
-// with one atan2 per row segment to (re)synchronise. Only candidate cells are walked:
-// per row, the intersection with a star polygon whose slot s reaches the informative
-// range of beams s-1..s+1 (scan-converted from its edges, bucketed by row block), plus
-// the near disc; the rest of a dense patch is only zero-filled, and warpSparse() writes
-// the candidate cells alone, as row runs. So the cost grows with the cells a scan
-// informs, not with the patch or the grid.
+// with one atan2 per row segment to (re)synchronise; near the sensor the interval of
+// beams a cell spans is tracked the same way, end by end. Only candidate cells are
+// walked: per row, the intersection with a star polygon whose slot s reaches as far
+// as any beam can weigh on a cell of it (the informative range of beams s-1..s+1, and
+// of further beams up to where a cell no longer reaches them), scan-converted from its
+// edges and bucketed by row block, plus the supersampled disc; the rest of a dense
+// patch is only zero-filled, and warpSparse() writes the candidate cells alone, as
+// row runs. So the cost grows with the cells a scan informs, not with the patch or
+// the grid. Per-scan tables reuse their memory; each beam's extent comes from the
+// model's cache (PolarModel::extent), and only the cells the window can reach are read.
 //
 // Cells within near_radius_cells of the sensor, where a cell is no longer close to a
 // polar rectangle, are supersampled like SamplingWarp (eq. 21).

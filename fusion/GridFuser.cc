@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
 #include <optional>
+#include <thread>
 #include <unordered_set>
 
 #include "core/Check.h"
@@ -58,11 +61,85 @@ std::optional<Error> CheckStamp(SensorCounters& sc, int64_t stamp_ns, const Grid
 
 }  // namespace
 
-GridFuser::GridFuser(GridFuserOptions options, std::unique_ptr<WarpBackend> backend)
-    : options_(options), backend_(std::move(backend)), grid_(options.cell_m) {
-  TESSERA_CHECK(options_.validate().ok());
-  TESSERA_CHECK(backend_ != nullptr);
+// Lanes 1..n-1 of fuseBatch(): threads that each run one function per batch (the
+// caller is lane 0). Owns nothing of the fuser, so a moved fuser keeps working.
+class GridFuser::LanePool {
+ public:
+  explicit LanePool(int lanes) {
+    for (int lane = 1; lane < lanes; ++lane) workers_.emplace_back([this, lane] { loop(lane); });
+  }
+  ~LanePool() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (std::thread& t : workers_) t.join();
+  }
+  // Calls task(lane) on every worker lane, returns at once; wait() returns when all are done.
+  void start(const std::function<void(int)>* task) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      task_ = task;
+      busy_ = static_cast<int>(workers_.size());
+      ++generation_;
+    }
+    wake_.notify_all();
+  }
+  void wait() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [this] { return busy_ == 0; });
+    task_ = nullptr;
+  }
+
+ private:
+  void loop(int lane) {
+    uint64_t seen = 0;
+    for (;;) {
+      const std::function<void(int)>* task = nullptr;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+        task = task_;
+      }
+      (*task)(lane);
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (--busy_ == 0) done_.notify_one();
+    }
+  }
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  const std::function<void(int)>* task_ = nullptr;
+  uint64_t generation_ = 0;
+  int busy_ = 0;
+  bool stop_ = false;
+};
+
+namespace {
+std::vector<std::unique_ptr<WarpBackend>> OneLane(std::unique_ptr<WarpBackend> backend) {
+  std::vector<std::unique_ptr<WarpBackend>> lanes;
+  lanes.push_back(std::move(backend));
+  return lanes;
 }
+}  // namespace
+
+GridFuser::GridFuser(GridFuserOptions options, std::unique_ptr<WarpBackend> backend)
+    : GridFuser(options, OneLane(std::move(backend))) {}
+
+GridFuser::GridFuser(GridFuserOptions options, std::vector<std::unique_ptr<WarpBackend>> lanes)
+    : options_(options), lanes_(std::move(lanes)), grid_(options.cell_m) {
+  TESSERA_CHECK(options_.validate().ok());
+  TESSERA_CHECK(!lanes_.empty());
+  for (const auto& b : lanes_) TESSERA_CHECK(b != nullptr && b->name() == lanes_.front()->name());
+  if (lanes_.size() > 1) pool_ = std::make_unique<LanePool>(static_cast<int>(lanes_.size()));
+}
+
+GridFuser::~GridFuser() = default;
+GridFuser::GridFuser(GridFuser&&) noexcept = default;
+GridFuser& GridFuser::operator=(GridFuser&&) noexcept = default;
 
 bool WorstCaseInCell(const PolarModel& model, const Pose2& T_world_sensor, double cell_m, int64_t ix, int64_t iy,
                      int lattice, float* worst) {
@@ -96,7 +173,8 @@ bool WorstCaseInCell(const PolarModel& model, const Pose2& T_world_sensor, doubl
   return any;
 }
 
-void GridFuser::applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor, const CellBounds& fp) {
+void GridFuser::applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor, const CellBounds& fp,
+                                  PreparedUpdate& out) const {
   const double r = options_.safety_radius_m, cell = options_.cell_m;
   const int64_t x0 = std::max(fp.min_x, static_cast<int64_t>(std::floor((T_world_sensor.x_m - r) / cell)));
   const int64_t x1 = std::min(fp.max_x, static_cast<int64_t>(std::floor((T_world_sensor.x_m + r) / cell)) + 1);
@@ -105,8 +183,8 @@ void GridFuser::applySafetyRadius(const SensorModelSample& sample, const Pose2& 
   // 4 x 4 points per cell: a polar cell narrower than a quarter of a grid cell can
   // be missed, which at 0.5 degree beams happens only within ~1.4 m at 5 cm cells.
   constexpr int kLattice = 4;
-  safety_.clear();
-  std::vector<CellRun>& runs = sparse_.runs;
+  out.safety.clear();
+  std::vector<CellRun>& runs = out.sparse.runs;
   for (int64_t iy = y0; iy < y1; ++iy) {
     // The runs of this row (sorted by row, then x).
     auto first = std::lower_bound(runs.begin(), runs.end(), iy, [](const CellRun& a, int64_t y) { return a.iy < y; });
@@ -121,28 +199,51 @@ void GridFuser::applySafetyRadius(const SensorModelSample& sample, const Pose2& 
       auto it = first;
       while (it != runs.end() && it->iy == iy && it->x1 <= ix) ++it;
       if (it != runs.end() && it->iy == iy && it->x0 <= ix) {
-        sparse_.values[it->offset + static_cast<size_t>(ix - it->x0)] = worst;
+        out.sparse.values[it->offset + static_cast<size_t>(ix - it->x0)] = worst;
       } else if (worst != 0.0f) {
-        safety_.push_back({ix, iy, worst});
+        out.safety.push_back({ix, iy, worst});
       }
     }
   }
 }
 
-Status GridFuser::fuse(const SensorModelSample& sample) {
+namespace {
+
+Error Rejected(const SensorModelSample& sample, Error e) {
+  e.message = "sensor '" + sample.sensor_id + "' seq " + std::to_string(sample.sequence) + ": " + e.message;
+  return e;
+}
+
+bool IdIsValid(const SensorModelSample& s) { return !s.sensor_id.empty() && s.sensor_id.size() <= kMaxSensorIdChars; }
+
+// The checks on the sample alone, in fuse()'s order (after the sequence rule, which
+// needs the sensor's state); nullopt when it passes them.
+std::optional<Error> PoseError(const SensorModelSample& sample) {
+  if (!sample.T_world_vehicle.isFinite() || !sample.T_vehicle_sensor.isFinite())
+    return MakeError(ErrorKind::kInvalidArgument, "non-finite pose");
+  // Beyond this the footprint's cell indices overflow (UB) and chunk keys wrap.
+  for (const Pose2& p : {sample.T_world_vehicle, sample.T_world_sensor()})
+    if (!(std::abs(p.x_m) <= kMaxWorldCoordinateM && std::abs(p.y_m) <= kMaxWorldCoordinateM))
+      return MakeError(ErrorKind::kOutOfRange, "pose (" + std::to_string(p.x_m) + ", " + std::to_string(p.y_m) +
+                                                   ") m is more than 1e7 m from the world origin");
+  return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<Error> GridFuser::admit(const SensorModelSample& sample, SensorCounters** out_sc) {
   // Validation (docs/reliability.md): a sample rejected here leaves the grid and its
   // sensor's sequence and time base as they were; only counters change.
-  if (sample.sensor_id.empty() || sample.sensor_id.size() > kMaxSensorIdChars) {
+  if (!IdIsValid(sample)) {
     ++counters_.rejected;  // before sensors_[]: a bad id must not become a sensor
     return MakeError(ErrorKind::kInvalidArgument, "sensor id must have 1.." + std::to_string(kMaxSensorIdChars) +
                                                       " characters, got " + std::to_string(sample.sensor_id.size()));
   }
   SensorCounters& sc = sensors_[sample.sensor_id];
-  auto reject = [&](Error e) -> Status {
+  auto reject = [&](Error e) -> std::optional<Error> {
     ++sc.rejected;
     ++counters_.rejected;
-    e.message = "sensor '" + sample.sensor_id + "' seq " + std::to_string(sample.sequence) + ": " + e.message;
-    return e;
+    return Rejected(sample, std::move(e));
   };
   // Sequence 1 after a later one starts a new incarnation of the sensor process (it
   // restarted), with a new time base. A 1 right after a 1 is a duplicate.
@@ -152,13 +253,7 @@ Status GridFuser::fuse(const SensorModelSample& sample) {
     return reject(MakeError(ErrorKind::kInconsistent, "sequence not above the last fused (" +
                                                           std::to_string(sc.last_sequence) + "): duplicate or out of order"));
   }
-  if (!sample.T_world_vehicle.isFinite() || !sample.T_vehicle_sensor.isFinite())
-    return reject(MakeError(ErrorKind::kInvalidArgument, "non-finite pose"));
-  // Beyond this the footprint's cell indices overflow (UB) and chunk keys wrap.
-  for (const Pose2& p : {sample.T_world_vehicle, sample.T_world_sensor()})
-    if (!(std::abs(p.x_m) <= kMaxWorldCoordinateM && std::abs(p.y_m) <= kMaxWorldCoordinateM))
-      return reject(MakeError(ErrorKind::kOutOfRange, "pose (" + std::to_string(p.x_m) + ", " + std::to_string(p.y_m) +
-                                                          ") m is more than 1e7 m from the world origin"));
+  if (auto e = PoseError(sample)) return reject(*e);
   if (sample.stamp_ns < 0) {
     ++sc.bad_stamp;
     return reject(MakeError(ErrorKind::kOutOfRange, "negative stamp_ns " + std::to_string(sample.stamp_ns)));
@@ -167,27 +262,60 @@ Status GridFuser::fuse(const SensorModelSample& sample) {
     if (auto e = CheckStamp(sc, sample.stamp_ns, options_)) return reject(*e);
   if (auto s = sample.model.beams().validate(); !s) return reject(s.error());
   if (auto s = sample.model.radial().validate(); !s) return reject(s.error());
+  *out_sc = &sc;
+  return std::nullopt;
+}
 
+void GridFuser::prepare(const SensorModelSample& sample, WarpBackend& backend, PreparedUpdate& out) const {
+  out.warped = false;
+  out.empty_footprint = false;
+  out.error.reset();
+  out.safety.clear();
+  // A sample that fails a check on itself alone is rejected by admit() whatever its
+  // sensor's state: no work for it.
+  if (!IdIsValid(sample) || PoseError(sample) || sample.stamp_ns < 0 || !sample.model.beams().validate() ||
+      !sample.model.radial().validate())
+    return;
+  out.warped = true;
   const Pose2 T_world_sensor = sample.T_world_sensor();
   const CellBounds fp = ModelFootprint(sample.model, T_world_sensor, options_.cell_m);
-  if (!fp.empty()) {
-    const double cells = static_cast<double>(fp.max_x - fp.min_x) * static_cast<double>(fp.max_y - fp.min_y);
-    if (cells > options_.max_footprint_cells)
-      return reject(MakeError(ErrorKind::kOutOfRange, "footprint of " + std::to_string(cells) +
-                                                          " cells exceeds max_footprint_cells"));
-    // Sparse: the backend writes only the cells it may touch, and the add costs one
-    // chunk lookup per chunk and 64-row band (WorldGrid::addRuns), not one per cell.
-    if (auto s = backend_->warpSparse(sample.model, T_world_sensor, fp, options_.cell_m, sparse_); !s)
-      return reject(s.error());
-    safety_.clear();
-    if (options_.safety_radius_m > 0.0) applySafetyRadius(sample, T_world_sensor, fp);
-    // Check everything before touching the grid: one bad value must not half-apply a scan.
-    for (float v : sparse_.values)
-      if (std::isnan(v)) return reject(MakeError(ErrorKind::kInvalidArgument, "model produced NaN updates"));
+  if (fp.empty()) {
+    out.empty_footprint = true;
+    return;
+  }
+  const double cells = static_cast<double>(fp.max_x - fp.min_x) * static_cast<double>(fp.max_y - fp.min_y);
+  if (cells > options_.max_footprint_cells) {
+    out.error = MakeError(ErrorKind::kOutOfRange,
+                          "footprint of " + std::to_string(cells) + " cells exceeds max_footprint_cells");
+    return;
+  }
+  // Sparse: the backend writes only the cells it may touch, and the add costs one
+  // chunk lookup per chunk and 64-row band (WorldGrid::addRuns), not one per cell.
+  if (auto s = backend.warpSparse(sample.model, T_world_sensor, fp, options_.cell_m, out.sparse); !s) {
+    out.error = s.error();
+    return;
+  }
+  if (options_.safety_radius_m > 0.0) applySafetyRadius(sample, T_world_sensor, fp, out);
+  // Check everything before touching the grid: one bad value must not half-apply a scan.
+  for (float v : out.sparse.values)
+    if (std::isnan(v)) {
+      out.error = MakeError(ErrorKind::kInvalidArgument, "model produced NaN updates");
+      return;
+    }
+}
+
+Status GridFuser::apply(const SensorModelSample& sample, SensorCounters& sc, const PreparedUpdate& u) {
+  TESSERA_CHECK(u.warped);  // admit() passed, so did prepare()'s checks
+  if (!u.empty_footprint) {
+    if (u.error) {
+      ++sc.rejected;
+      ++counters_.rejected;
+      return Rejected(sample, *u.error);
+    }
     // addRuns clamps, so +-inf (a probability of exactly 0 or 1) lands on +-clamp.
     counters_.cells_updated +=
-        grid_.addRuns(sparse_.runs.data(), sparse_.runs.size(), sparse_.values.data(), options_.clamp_log_odds);
-    for (const SafetyCell& c : safety_) {
+        grid_.addRuns(u.sparse.runs.data(), u.sparse.runs.size(), u.sparse.values.data(), options_.clamp_log_odds);
+    for (const PreparedUpdate::SafetyCell& c : u.safety) {
       grid_.add(c.ix, c.iy, c.value, options_.clamp_log_odds);
       ++counters_.cells_updated;
     }
@@ -198,6 +326,77 @@ Status GridFuser::fuse(const SensorModelSample& sample) {
   sc.last_stamp_ns = sample.stamp_ns;
   sc.last_T_world_vehicle = sample.T_world_vehicle;
   return OkStatus();
+}
+
+Status GridFuser::fuse(const SensorModelSample& sample) {
+  SensorCounters* sc = nullptr;
+  if (auto e = admit(sample, &sc)) return *e;
+  prepare(sample, *lanes_.front(), scratch_);
+  return apply(sample, *sc, scratch_);
+}
+
+Status GridFuser::commit(const SensorModelSample& sample, const PreparedUpdate& update) {
+  SensorCounters* sc = nullptr;
+  if (auto e = admit(sample, &sc)) return *e;
+  return apply(sample, *sc, update);
+}
+
+void GridFuser::fuseBatch(size_t count, const BatchSource& source, const BatchDone& done) {
+  if (count == 0) return;
+  if (batch_.size() < count) batch_.resize(count);
+  // Per item: the source's answer, and whether its update is ready to be added.
+  std::vector<std::optional<Expected<const SensorModelSample*>>> items(count);
+  std::vector<char> ready(count, 0);
+  std::mutex mutex;
+  std::condition_variable ready_cv;
+  size_t next = 0;  // the next item to prepare (under mutex)
+  auto take = [&]() -> std::optional<size_t> {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (next >= count) return std::nullopt;
+    return next++;
+  };
+  auto prepareItem = [&](size_t i, int lane) {
+    Expected<const SensorModelSample*> got = source(i);
+    if (got && *got != nullptr) prepare(**got, *lanes_[static_cast<size_t>(lane)], batch_[i]);
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      items[i].emplace(std::move(got));
+      ready[i] = 1;
+    }
+    ready_cv.notify_all();
+  };
+  const std::function<void(int)> worker = [&](int lane) {
+    while (auto i = take()) prepareItem(*i, lane);
+  };
+  if (pool_) pool_->start(&worker);
+  // Lane 0 (this thread) adds items in order as soon as they are ready, and
+  // prepares the next one itself while the item due is not.
+  for (size_t due = 0; due < count;) {
+    bool is_ready;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      is_ready = ready[due] != 0;
+    }
+    if (!is_ready) {
+      if (auto i = take()) {
+        prepareItem(*i, 0);
+        continue;
+      }
+      std::unique_lock<std::mutex> lock(mutex);
+      ready_cv.wait(lock, [&] { return ready[due] != 0; });
+    }
+    const Expected<const SensorModelSample*>& got = *items[due];
+    if (!got) {
+      done(due, nullptr, got.error());
+    } else if (*got == nullptr) {
+      done(due, nullptr, OkStatus());
+    } else {
+      const Status st = commit(**got, batch_[due]);
+      done(due, *got, st);
+    }
+    ++due;
+  }
+  if (pool_) pool_->wait();
 }
 
 std::vector<ChunkKey> GridFuser::evictChunksFarFrom(double x_m, double y_m, double radius_m, size_t min_evictable) {

@@ -21,8 +21,10 @@
 // drops published chunks far from the vehicle (the gateway keeps the world map),
 // which bounds fusion's memory by the eviction disc (docs/fusion.md).
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -72,14 +74,55 @@ struct FuserCounters {
   uint64_t chunks_evicted = 0;
 };
 
+// One sample's update as computed off the fusing thread (GridFuser::fuseBatch):
+// everything of fuse() that depends on the sample alone (footprint, warp, safety
+// radius, NaN check), kept until the sample's turn to be added.
+struct PreparedUpdate {
+  struct SafetyCell {  // a worst-case value outside the warp's runs
+    int64_t ix, iy;
+    float value;
+  };
+  bool warped = false;         // false: a check on the sample alone failed; the commit rejects it
+  bool empty_footprint = false;
+  std::optional<Error> error;  // footprint too large, warp failed, NaN update
+  SparsePatch sparse;
+  std::vector<SafetyCell> safety;
+};
+
+// What fuseBatch() fuses as item i: the sample (valid until done(i) returns), or the
+// caller's own error for it (a sample that could not be decoded), which goes to done()
+// unchanged, the fuser's counters untouched. Called on a lane thread.
+using BatchSource = std::function<Expected<const SensorModelSample*>(size_t item)>;
+// Called on the calling thread, in item order, right after item i is in the grid
+// (or was rejected): sample is null when the source gave an error.
+using BatchDone = std::function<void(size_t item, const SensorModelSample* sample, const Status& status)>;
+
 class GridFuser {
  public:
   GridFuser(GridFuserOptions options, std::unique_ptr<WarpBackend> backend);
+  // Several lanes: fuseBatch() warps that many samples at once, one per lane (each
+  // backend is used by one thread at a time, lane 0 by the calling thread). The
+  // backends must give the same results (the same kind), so that the grid does not
+  // depend on which lane warped which sample.
+  GridFuser(GridFuserOptions options, std::vector<std::unique_ptr<WarpBackend>> lanes);
+  ~GridFuser();
+  GridFuser(GridFuser&&) noexcept;
+  GridFuser& operator=(GridFuser&&) noexcept;
 
   // Warps and adds one model. A sample that is invalid, out of order for its
   // sensor, or would produce non-finite updates is rejected whole (the grid is
   // untouched) with an error saying why; counters say how many.
   Status fuse(const SensorModelSample& sample);
+
+  // The same as fuse() on items 0..count-1 in order — the same grid, counters and
+  // errors, whatever the lane count — but the part that depends on a sample alone
+  // (decode by the source, footprint, warp) runs for several samples at once, one per
+  // lane, while the calling thread adds them to the grid in order (the add and the
+  // sequence and stamp rules need the previous samples). Items of one sensor may
+  // repeat. done(i) comes as soon as item i is in the grid, so a sample's latency
+  // does not wait for the rest of its batch.
+  void fuseBatch(size_t count, const BatchSource& source, const BatchDone& done);
+  int laneCount() const { return static_cast<int>(lanes_.size()); }
 
   // Drops the chunks whose centre is farther than radius_m from (x_m, y_m) in the
   // world frame, except chunks changed since the last grid().takeDirty() (they
@@ -91,20 +134,27 @@ class GridFuser {
   const WorldGrid& grid() const { return grid_; }
   const FuserCounters& counters() const { return counters_; }
   const std::map<std::string, SensorCounters>& sensors() const { return sensors_; }
-  const WarpBackend& backend() const { return *backend_; }
+  const WarpBackend& backend() const { return *lanes_.front(); }
   const GridFuserOptions& options() const { return options_; }
 
  private:
-  void applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor, const CellBounds& footprint);
-  struct SafetyCell {  // a worst-case value outside the warp's runs
-    int64_t ix, iy;
-    float value;
-  };
+  class LanePool;
+  // The checks of fuse() in its order, up to the warp (state of the sample's sensor
+  // included); on success *sc is the sensor's counters.
+  std::optional<Error> admit(const SensorModelSample& sample, SensorCounters** sc);
+  // The part of fuse() that depends on the sample alone; thread-safe for distinct lanes.
+  void prepare(const SensorModelSample& sample, WarpBackend& backend, PreparedUpdate& out) const;
+  // Adds an admitted sample's prepared update (or rejects it with the update's error).
+  Status apply(const SensorModelSample& sample, SensorCounters& sc, const PreparedUpdate& update);
+  Status commit(const SensorModelSample& sample, const PreparedUpdate& update);
+  void applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor, const CellBounds& footprint,
+                         PreparedUpdate& out) const;
   GridFuserOptions options_;
-  std::unique_ptr<WarpBackend> backend_;
+  std::vector<std::unique_ptr<WarpBackend>> lanes_;
+  std::unique_ptr<LanePool> pool_;   // lanes_.size() - 1 threads; none with one lane
   WorldGrid grid_;
-  SparsePatch sparse_;               // this sample's update, kept for its memory
-  std::vector<SafetyCell> safety_;
+  PreparedUpdate scratch_;           // fuse()'s update, kept for its memory
+  std::vector<PreparedUpdate> batch_;  // fuseBatch()'s, one per item, kept likewise
   FuserCounters counters_;
   std::map<std::string, SensorCounters> sensors_;
 };

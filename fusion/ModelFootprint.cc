@@ -4,33 +4,12 @@
 #include <cmath>
 #include <vector>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-
 namespace tessera {
 
-int InformativeCells(const float* v, int n) {
-#if defined(__SSE2__)
-  const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
-  while (n >= 16) {
-    const float* q = v + n - 16;
-    const __m128 any = _mm_or_ps(_mm_or_ps(_mm_loadu_ps(q), _mm_loadu_ps(q + 4)),
-                                 _mm_or_ps(_mm_loadu_ps(q + 8), _mm_loadu_ps(q + 12)));
-    if (_mm_movemask_epi8(_mm_cmpeq_epi32(_mm_castps_si128(_mm_and_ps(any, magnitude)), _mm_setzero_si128())) != 0xffff)
-      break;
-    n -= 16;
-  }
-#endif
-  while (n > 0 && v[n - 1] == 0.0f) --n;
-  return n;
-}
+int InformativeCells(const float* v, int n) { return CountInformativeCells(v, n); }
 
 double InformativeRange(const PolarModel& model) {
-  const int cells = model.radial().cell_count;
-  int best = 0;
-  for (int b = 0; b < model.beams().beam_count; ++b) best = std::max(best, InformativeCells(model.beam(b), cells));
-  return best == 0 ? 0.0 : model.radial().first_range_m + best * model.radial().cell_m;
+  return model.informativeRange();  // cached per beam by the model
 }
 
 CellBounds SectorFootprint(const BeamGeometry& g, double r, const Pose2& T_world_sensor, double cell_m) {

@@ -1,8 +1,9 @@
 #pragma once
 // Where a polar model can touch the world grid, and how far each of its beams
-// carries information. Shared by every warp backend and the fuser; these scans are
-// the only parts of a warp that read a whole dense model (361 x 1,639 floats for a
-// SICK scan to 81.9 m), so they skip trailing zeros sixteen cells at a time.
+// carries information. Shared by every warp backend and the fuser. Finding a beam's
+// extent reads its trailing zeros (the only part of a warp that reads a whole dense
+// model); PolarModel caches the result per beam, so only the first consumer of a
+// model pays it.
 #include <cstdint>
 
 #include "core/PolarModel.h"
@@ -12,11 +13,12 @@
 namespace tessera {
 
 // Number of leading cells of v[0..n) up to and including the last non-zero one
-// (-0 counts as 0): the same as PolarModel::extent, vectorised.
+// (-0 counts as 0): CountInformativeCells (core/PolarModel.h), for raw arrays. For a
+// model's beam prefer PolarModel::extent, which is cached.
 int InformativeCells(const float* v, int n);
 
-// Largest radius (m) carrying a non-zero value over all beams; 0 if none. The same
-// as PolarModel::informativeRange.
+// Largest radius (m) carrying a non-zero value over all beams; 0 if none:
+// PolarModel::informativeRange (cached per beam).
 double InformativeRange(const PolarModel& model);
 
 // World cells that a model seen from T_world_sensor can touch: the bounding box of

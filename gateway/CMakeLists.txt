@@ -13,6 +13,12 @@ add_library(tessera_worldmap
 )
 target_link_libraries(tessera_worldmap PUBLIC tessera_wavelet nlohmann_json::nlohmann_json ZLIB::ZLIB)
 
+# The gateway's inputs (map_update, grid, fusion_status samples as the generated
+# types) decoded, counted and applied to the world map: no DataReader, so the
+# bad-input matrix runs it without DDS.
+add_library(tessera_mapfeed MapFeed.cc)
+target_link_libraries(tessera_mapfeed PUBLIC tessera_worldmap tessera_dds)
+
 add_library(tessera_tiles
   MapExport.cc
   TileCache.cc

@@ -193,6 +193,11 @@ struct RequestView {
   const char* if_none_match = nullptr;
   const char* authorization = nullptr;
   const char* upgrade = nullptr;
+  // Message framing (RFC 9112 section 6): how many Content-Length headers, the first
+  // one's value, and whether Transfer-Encoding came.
+  int content_length_headers = 0;
+  std::string_view content_length;
+  bool transfer_encoding = false;
 };
 
 }  // namespace
@@ -575,6 +580,14 @@ struct HttpServer::Impl {
     rq.if_none_match = mg_get_header(conn, "If-None-Match");
     rq.authorization = mg_get_header(conn, "Authorization");
     rq.upgrade = mg_get_header(conn, "Upgrade");
+    for (int i = 0; i < ri->num_headers; ++i) {
+      const mg_header& h = ri->http_headers[i];
+      if (strcasecmp(h.name, "Content-Length") == 0) {
+        if (rq.content_length_headers++ == 0) rq.content_length = h.value;
+      } else if (strcasecmp(h.name, "Transfer-Encoding") == 0) {
+        rq.transfer_encoding = true;
+      }
+    }
     Response r;
     bool upgrade = false;
     // No exception may cross into civetweb's C frames.
@@ -668,6 +681,13 @@ struct HttpServer::Impl {
       r.headers.emplace_back("Allow", "GET, HEAD");
       return r;
     }
+    // GET and HEAD carry no body here. One that says it has one, or two lengths (the
+    // request-smuggling pair a proxy in front may read differently), is refused
+    // rather than answered: what follows on the connection would be ambiguous.
+    if (rq.content_length_headers > 1 || (rq.content_length_headers == 1 && rq.transfer_encoding))
+      return TextResponse(400, "bad request: conflicting Content-Length / Transfer-Encoding headers");
+    if (rq.transfer_encoding || (rq.content_length_headers == 1 && rq.content_length != "0"))
+      return TextResponse(400, "bad request: GET and HEAD take no body");
     constexpr std::string_view kTiles = "/tiles/";
     if (path.substr(0, kTiles.size()) == kTiles || path == "/tiles") {
       const std::optional<TileAddress> t =

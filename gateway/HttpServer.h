@@ -43,8 +43,9 @@
 // civetweb does not URL-decode paths here (decode_url=no): the router sees the
 // path as sent, so %2e%2e or %2f never become a traversal or a valid tile. Request
 // heads above max_request_bytes, and clients slower than request_timeout_ms, are
-// cut by civetweb (counted in civetweb_errors by status). Errors carry a short
-// text/plain body.
+// cut by civetweb (counted in civetweb_errors by status). A GET or HEAD with a
+// body (Content-Length other than 0, or Transfer-Encoding), or with two
+// Content-Length headers, is a 400. Errors carry a short text/plain body.
 #include <cstdint>
 #include <memory>
 #include <string>

@@ -103,6 +103,9 @@ Expected<MapFileContents> DecodeMapFile(std::span<const uint8_t> bytes) {
   (void)r.get(version);
   if (version != kFormatVersion) return Bad(ErrorKind::kParse, "format version " + std::to_string(version) + ", expected 1");
   (void)r.get(c.saved_unix_ns);
+  // EncodeMapFile writes the wall clock: before 1970 is no clock at all.
+  if (c.saved_unix_ns < 0)
+    return Bad(ErrorKind::kOutOfRange, "negative saved_unix_ns " + std::to_string(c.saved_unix_ns));
   (void)r.get(c.bounds.min_x);
   (void)r.get(c.bounds.min_y);
   (void)r.get(c.bounds.max_x);
@@ -259,6 +262,49 @@ Status MapSaver::saveIfChanged() {
   map_.recordSave(r);
   if (st.ok()) saved_version_ = snap.version;
   return st;
+}
+
+namespace {
+constexpr int64_t kFutureSaveSlackS = 24 * 3600;  // clock differences below a day are not worth a flag
+}  // namespace
+
+nlohmann::json LoadMapFile(const MapStore& store, WorldMap& map, int64_t now_unix_s) {
+  nlohmann::json report = {{"path", store.path()}};
+  auto refuse = [&](const Error& e) {
+    report["result"] = "refused";
+    report["error"] = e.ToString();
+    if (auto aside = store.setAside(now_unix_s)) {
+      report["set_aside_as"] = *aside;
+    } else {
+      report["set_aside_error"] = aside.error().ToString();
+    }
+  };
+  auto bytes = store.read();
+  if (!bytes) {
+    if (MapStore::NotFound(bytes.error())) {
+      report["result"] = "absent";
+    } else {
+      refuse(bytes.error());
+    }
+  } else if (auto contents = DecodeMapFile(*bytes); !contents) {
+    refuse(contents.error());
+  } else {
+    const int64_t saved_ns = contents->saved_unix_ns;
+    const size_t sessions = contents->sessions.size();
+    if (auto st = map.restore(std::move(contents->map), contents->sessions, contents->bounds); !st) {
+      refuse(st.error());
+    } else {
+      report["result"] = "loaded";
+      report["bytes"] = bytes->size();
+      report["saved_unix_ns"] = saved_ns;
+      report["sessions"] = sessions;
+      // Saved "later than now" (this host's clock was set back, or the file came from
+      // another host): the map is still what was saved, so it is loaded, and flagged.
+      if (saved_ns / 1'000'000'000 > now_unix_s + kFutureSaveSlackS) report["saved_in_future"] = true;
+    }
+  }
+  map.recordLoad(report);
+  return report;
 }
 
 }  // namespace tessera

@@ -67,6 +67,15 @@ class MapStore {
   MapStoreOptions options_;
 };
 
+// Loads the map file into `map` at start, as the gateway does: no file -> "absent";
+// a file that cannot be used (unreadable, too large, malformed, or refused by
+// WorldMap::restore) is renamed aside (PATH.corrupt-<now_unix_s>) and the map stays
+// empty -> "refused" with "error" (and "set_aside_as" or "set_aside_error");
+// otherwise "loaded" with "bytes", "saved_unix_ns", "sessions" (and "saved_in_future":
+// true when saved more than a day after now_unix_s: loaded all the same). The report (also
+// what the map's status shows under world_map.load) is returned for the caller to log.
+nlohmann::json LoadMapFile(const MapStore& store, WorldMap& map, int64_t now_unix_s);
+
 // Saves a WorldMap periodically on a thread of its own: when the map's version moved,
 // it takes a snapshot under the map's read lock (serialize: milliseconds) and writes
 // it outside any lock, then records the result in the map's status. stop() (or the

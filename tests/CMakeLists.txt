@@ -146,6 +146,16 @@ target_compile_definitions(gateway_persistence_test PRIVATE TESSERA_BIN="$<TARGE
 add_dependencies(gateway_persistence_test tessera)
 gtest_discover_tests(gateway_persistence_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
 
+# Crash and restart (issue 7 item 3, docs/reliability.md): SIGKILL the laser, the
+# gateway and fusion in turn during a replay; the final map against an uninterrupted run.
+add_executable(crash_restart_test integration/CrashRestartTest.cc)
+target_link_libraries(crash_restart_test PRIVATE tessera_worldmap nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+target_include_directories(crash_restart_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(crash_restart_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>"
+  TESSERA_DATA_DIR="${TESSERA_DATA_DIR}")
+add_dependencies(crash_restart_test tessera)
+gtest_discover_tests(crash_restart_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
+
 add_executable(demo_test integration/DemoTest.cc)
 target_link_libraries(demo_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 target_include_directories(demo_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -179,8 +189,9 @@ set_tests_properties(fuzz_smoke PROPERTIES LABELS "fuzz" SKIP_RETURN_CODE 77 TIM
 # The bad-input matrix: one test per cell, BadInput.<Boundary>_<Kind> (docs/reliability.md).
 tessera_unit_test(reliability_test
   SOURCES reliability/BadInputCarmenTest.cc reliability/BadInputDepthTest.cc reliability/BadInputSensorModelTest.cc
-    reliability/BadInputRos2ScanTest.cc reliability/BadInputGridTest.cc
-  LIBS tessera_sensors tessera_depth_io tessera_dds tessera_fusion
+    reliability/BadInputRos2ScanTest.cc reliability/BadInputGridTest.cc reliability/BadInputGatewayFeedTest.cc
+    reliability/BadInputMapFileTest.cc reliability/BadInputHttpTest.cc
+  LIBS tessera_sensors tessera_depth_io tessera_dds tessera_fusion tessera_mapfeed tessera_http ZLIB::ZLIB
   LABELS reliability)
 
 # --- The viewer end to end (docs/viewer.md): `tessera demo` and the page in headless

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <utility>
+
 #include <cmath>
 
 namespace tessera {
@@ -90,6 +92,21 @@ TEST(DiracModel, BadReadingsAreCountedAndDropped) {
   EXPECT_EQ(st.beams_invalid, 2);      // NaN and negative
   EXPECT_EQ(st.beams_no_return, 1);    // +inf is beyond the maximum
   EXPECT_EQ(m->informativeRange(), 0.0);
+}
+
+// The extents the builder records while it writes (PolarModel::setWrittenExtent)
+// equal a full scan of each beam, for hits, no returns (both policies) and invalid
+// readings.
+TEST(DiracModel, RecordedExtentsEqualAFullScan) {
+  for (NoReturnPolicy policy : {NoReturnPolicy::kDiscard, NoReturnPolicy::kNoImpact}) {
+    DiracModelOptions o;
+    o.range_cell_m = 0.5;
+    o.no_return = policy;
+    auto m = BuildDiracModel(ThreeBeams({2.2f, 10.0f, NAN}), o);
+    ASSERT_TRUE(m.ok());
+    EXPECT_TRUE(m->extentsCached());
+    for (int b = 0; b < 3; ++b) EXPECT_EQ(m->extent(b), CountInformativeCells(std::as_const(*m).beam(b), 20)) << b;
+  }
 }
 
 TEST(DiracModel, InconsistentScanIsAnError) {

@@ -80,6 +80,12 @@ TEST(SensorModelDecoder, EachDecodeEqualsAFreshOne) {
     EXPECT_EQ(decoder.sample().sequence, fresh->sequence);
     for (int beam = 0; beam < a.beams().beam_count; ++beam)
       for (int i = 0; i < a.radial().cell_count; ++i) ASSERT_EQ(a.at(beam, i), b.at(beam, i)) << beam << ", " << i;
+    // The extents the decoder records (PolarModel::setWrittenExtent) equal a full scan.
+    for (int beam = 0; beam < a.beams().beam_count; ++beam) {
+      ASSERT_EQ(a.extent(beam), CountInformativeCells(a.beam(beam), a.radial().cell_count)) << beam;
+      ASSERT_EQ(b.extent(beam), CountInformativeCells(b.beam(beam), b.radial().cell_count)) << beam;
+    }
+    EXPECT_TRUE(a.extentsCached());
   };
   check(wires[0]);
   check(wires[1]);  // shorter beams after longer ones

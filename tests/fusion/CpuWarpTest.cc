@@ -16,6 +16,8 @@ using testing::Compare;
 using testing::Diff;
 using testing::Patch;
 using testing::SyntheticScan;
+using testing::kEmp;
+using testing::kOcc;
 
 CpuWarp OneThread() {
   CpuWarpOptions o;
@@ -273,6 +275,65 @@ TEST(CpuWarp, FullTurnScannerWrapsAround) {
   // Inside, the angular weights of a full turn sum to dx (1e-5: rounding); the first
   // and last beams meet at the seam, whose cells the walk covers from both sides.
   EXPECT_LT(worst, 1e-4);
+}
+
+TEST(CpuWarp, ASmallWindowGivesTheSameCellsAsALargeOne) {
+  // Beams that carry information far past the window (a no-return beam keeps its
+  // no-impact value out to the maximum range) are read only as far as the window can
+  // reach: the cells of a small window must be those of a large one, bit for bit.
+  PolarModel m = SyntheticScan();
+  for (int b = 100; b < 140; ++b)
+    for (int i = 0; i < m.radial().cell_count; ++i) m.at(b, i) = -0.4f;  // 20 m of "no impact"
+  const Pose2 pose{0.3, 0.2, 0.7};
+  GridPatch small = Patch(-20, -20, 40, 30, 0.05), large = Patch(-500, -500, 500, 500, 0.05);
+  CpuWarp warp = OneThread();
+  ASSERT_TRUE(warp.warp(m, pose, small).ok());
+  ASSERT_TRUE(warp.warp(m, pose, large).ok());
+  int64_t informed = 0;
+  for (int64_t iy = small.region.min_y; iy < small.region.max_y; ++iy)
+    for (int64_t ix = small.region.min_x; ix < small.region.max_x; ++ix) {
+      ASSERT_EQ(small.at(ix, iy), large.at(ix, iy)) << ix << ", " << iy;
+      informed += small.at(ix, iy) != 0.0f;
+    }
+  EXPECT_GT(informed, 800);  // the window is not trivially empty (about half its 3,000 cells)
+  // Far out along the no-impact beams (about 8-15 m) the large window holds their value.
+  int64_t far = 0;
+  for (int64_t iy = large.region.min_y; iy < large.region.max_y; ++iy)
+    for (int64_t ix = large.region.min_x; ix < large.region.max_x; ++ix) {
+      const double x = (ix + 0.5) * 0.05 - pose.x_m, y = (iy + 0.5) * 0.05 - pose.y_m;
+      if (x * x + y * y > 15.0 * 15.0 && std::abs(large.at(ix, iy) + 0.4f) < 1e-4f) ++far;
+    }
+  EXPECT_GT(far, 100);
+}
+
+TEST(CpuWarp, AModelChangedBetweenWarpsIsReadAfresh) {
+  // The warp keeps per-scan tables and the model caches its extents: a second warp of
+  // the same (changed) model object, and a warp after one of another beam geometry,
+  // must equal a fresh warp.
+  PolarModel m = SyntheticScan();
+  const Pose2 pose{-0.8, 2.2, -1.1};
+  CpuWarp warp = OneThread();
+  GridPatch first;
+  first.reset(ModelFootprint(m, pose, 0.05), 0.05);
+  ASSERT_TRUE(warp.warp(m, pose, first).ok());
+  for (int b = 170; b < 190; ++b) {  // beams that ended at the far wall (9 m) now reach 15 m
+    for (int i = 0; i < 299; ++i) m.at(b, i) = kEmp;
+    m.at(b, 299) = kOcc;
+  }
+  const PolarModel other = Wedge(std::vector<float>(10, 2.0f), 0.5);
+  GridPatch wedge = Patch(-10, -10, 10, 10, 0.5);
+  ASSERT_TRUE(warp.warp(other, Pose2{}, wedge).ok());
+  GridPatch again, fresh;
+  again.reset(ModelFootprint(m, pose, 0.05), 0.05);
+  fresh.reset(again.region, 0.05);
+  ASSERT_TRUE(warp.warp(m, pose, again).ok());
+  ASSERT_TRUE(OneThread().warp(m, pose, fresh).ok());
+  EXPECT_EQ(again.values, fresh.values);
+  EXPECT_NE(first.region.max_x - first.region.min_x, 0);
+  // The changed beams now inform cells behind that wall: 10 m along beam 180 (0°).
+  const double a = m.beams().angleOf(180) + pose.yaw_rad;
+  const double wx = pose.x_m + 10.0 * std::cos(a), wy = pose.y_m + 10.0 * std::sin(a);
+  EXPECT_NEAR(again.at(static_cast<int64_t>(std::floor(wx / 0.05)), static_cast<int64_t>(std::floor(wy / 0.05))), kEmp, 1e-3);
 }
 
 TEST(CpuWarp, RejectsBadInput) {

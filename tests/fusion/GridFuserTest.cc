@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <utility>
+#include <vector>
+
 #include "components/DiracModel.h"
 #include "fusion/OccupancyRaster.h"
 #include "fusion/RollingWindow.h"
@@ -219,6 +223,115 @@ TEST(GridFuser, SparseFusionEqualsTheDensePatchAddedCellByCell) {
     EXPECT_GT(compared, 20000);
     EXPECT_GE(fuser.counters().cells_updated, static_cast<uint64_t>(compared));  // a cell seen in several scans counts each time
   }
+}
+
+// fuseBatch() on two lanes must be fuse() in order: the same grid bit for bit, the
+// same counters, the same error for each sample, whatever lane warped what. The batch
+// mixes sensors, repeats one (its sequence rule needs the previous item), and holds a
+// duplicate, a NaN model, a bad pose and an item the source could not give.
+TEST(GridFuser, BatchOnTwoLanesEqualsSerialFusionInOrder) {
+  PolarModel m({-M_PI / 2, M_PI / 180, 181, M_PI / 180}, {0.0, 0.05, 300});
+  for (int b = 0; b < 181; ++b) {
+    const int hit = 40 + (b * 37) % 250;
+    for (int i = 0; i < hit; ++i) m.at(b, i) = -1.1f;
+    m.at(b, hit) = 5.5f;
+  }
+  std::vector<SensorModelSample> samples;
+  auto add = [&](const std::string& id, uint64_t seq, double x) {
+    SensorModelSample s;
+    s.sensor_id = id;
+    s.sequence = seq;
+    s.stamp_ns = static_cast<int64_t>(seq) * 100'000'000;
+    s.T_world_vehicle = {x, -0.3 * x, 0.2 * x};
+    s.model = m;
+    samples.push_back(std::move(s));
+  };
+  add("a", 1, 0.0);
+  add("b", 1, 1.0);
+  add("a", 2, 0.5);
+  add("a", 2, 0.5);  // duplicate: rejected because of the item before it
+  add("c", 1, -1.0);
+  samples.back().model.at(7, 3) = NAN;  // rejected whole
+  add("b", 2, 1.7);
+  samples.back().T_world_vehicle.x_m = INFINITY;  // rejected before any warp
+  add("c", 2, -1.5);
+  add("b", 3, 2.2);
+  add("a", 3, 0.9);
+  add("d", 1, 3.0);
+  const size_t missing = 9;  // the source fails for this item: the fuser never sees it
+
+  GridFuserOptions o;
+  o.safety_radius_m = 0.8;
+  GridFuser serial(o, std::make_unique<CpuWarp>());
+  std::vector<std::string> serial_results;
+  for (size_t i = 0; i < samples.size(); ++i) {
+    if (i == missing) {
+      serial_results.push_back("source: no sample");
+      continue;
+    }
+    Status st = serial.fuse(samples[i]);
+    serial_results.push_back(st.ok() ? "ok" : st.error().ToString());
+  }
+
+  std::vector<std::unique_ptr<WarpBackend>> lanes;
+  for (int i = 0; i < 2; ++i) {
+    CpuWarpOptions co;
+    co.thread_count = 1;
+    lanes.push_back(std::make_unique<CpuWarp>(co));
+  }
+  GridFuser batched(o, std::move(lanes));
+  ASSERT_EQ(batched.laneCount(), 2);
+  std::vector<std::string> batch_results;
+  std::vector<size_t> order;
+  // Two batches, so that the second starts from the first's sensor state.
+  for (auto [begin, end] : {std::pair<size_t, size_t>{0, 6}, {6, samples.size()}}) {
+    batched.fuseBatch(
+        end - begin,
+        [&](size_t i) -> Expected<const SensorModelSample*> {
+          if (begin + i == missing) return MakeError(ErrorKind::kInvalidArgument, "no sample");
+          return &samples[begin + i];
+        },
+        [&](size_t i, const SensorModelSample* s, const Status& st) {
+          order.push_back(begin + i);
+          if (s == nullptr) {
+            EXPECT_FALSE(st.ok());
+            batch_results.push_back("source: " + st.error().message);
+            return;
+          }
+          EXPECT_EQ(s, &samples[begin + i]);
+          batch_results.push_back(st.ok() ? "ok" : st.error().ToString());
+        });
+  }
+  ASSERT_EQ(order.size(), samples.size());
+  for (size_t i = 0; i < order.size(); ++i) EXPECT_EQ(order[i], i);  // in item order
+  EXPECT_EQ(batch_results, serial_results);
+  EXPECT_EQ(std::count(serial_results.begin(), serial_results.end(), "ok"), 6);
+
+  EXPECT_EQ(batched.counters().fused, serial.counters().fused);
+  EXPECT_EQ(batched.counters().rejected, serial.counters().rejected);
+  EXPECT_EQ(batched.counters().cells_updated, serial.counters().cells_updated);
+  for (const auto& [id, c] : serial.sensors()) {
+    const SensorCounters& b = batched.sensors().at(id);
+    EXPECT_EQ(b.fused, c.fused) << id;
+    EXPECT_EQ(b.rejected, c.rejected) << id;
+    EXPECT_EQ(b.out_of_order, c.out_of_order) << id;
+    EXPECT_EQ(b.last_sequence, c.last_sequence) << id;
+  }
+  ASSERT_EQ(batched.grid().chunkCount(), serial.grid().chunkCount());
+  int64_t observed = 0;
+  serial.grid().forEachChunk([&](const ChunkKey& key, const WorldGrid::Chunk& c) {
+    const WorldGrid::Chunk* got = batched.grid().findChunk(key);
+    ASSERT_NE(got, nullptr);
+    for (size_t i = 0; i < c.size(); ++i) {
+      if (std::isnan(c[i])) {
+        ASSERT_TRUE(std::isnan((*got)[i]));
+      } else {
+        ASSERT_EQ((*got)[i], c[i]) << "chunk " << key.cx << "," << key.cy << " cell " << i;  // bit for bit
+        ++observed;
+      }
+    }
+  });
+  EXPECT_GT(observed, 20000);
 }
 
 TEST(GridFuser, EvictsPublishedChunksFarFromTheVehicleOnly) {

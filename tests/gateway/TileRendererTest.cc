@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 #include <png.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -275,22 +277,25 @@ TEST(TileRenderer, AnySizePalettePng) {
 
 // A dense tile encodes in a few milliseconds (the target is ~1 ms; the bound is
 // loose because test machines are shared).
-TEST(TileRenderer, DenseTileIsFast) {
+// A tile with every cell known renders, and the same map gives the same bytes (the
+// ETag is a hash of them). Its speed is measured by deploy/bench/tiles_wrk.sh and
+// tessera_tile_bench (docs/gateway.md), never asserted here.
+TEST(TileRenderer, DenseTileRendersTheSameBytesEachTime) {
   WorldGridMapSource g(0.05);
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> val(-4.0f, 4.0f);
   for (int64_t iy = 0; iy < 256; ++iy)
     for (int64_t ix = 0; ix < 256; ++ix) g.add(ix, iy, val(rng), kClamp);
   const TilePyramid p = TilePyramid::FitAligned(g.bounds());
-  auto best = std::chrono::steady_clock::duration::max();
-  for (int i = 0; i < 20; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    auto png = RenderTilePng(g, p, 0, 0, 0);
-    best = std::min(best, std::chrono::steady_clock::now() - t0);
-    ASSERT_TRUE(png.ok());
+  auto first = RenderTilePng(g, p, 0, 0, 0);
+  ASSERT_TRUE(first.ok());
+  ASSERT_GT(first->size(), 8u);
+  EXPECT_EQ(std::memcmp(first->data(), "\x89PNG\r\n\x1a\n", 8), 0);
+  for (int i = 0; i < 3; ++i) {
+    auto again = RenderTilePng(g, p, 0, 0, 0);
+    ASSERT_TRUE(again.ok());
+    EXPECT_EQ(*again, *first);
   }
-  const double best_ms = std::chrono::duration<double, std::milli>(best).count();
-  EXPECT_LT(best_ms, 20.0);
 }
 
 }  // namespace

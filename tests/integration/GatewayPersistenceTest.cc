@@ -13,10 +13,10 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "integration/FusionTestSupport.h"
 #include "integration/IntegrationSupport.h"
 
 namespace tessera {
@@ -81,15 +81,6 @@ class GatewayPersistence : public ::testing::Test {
     if (!map_file.empty()) a.insert(a.end(), {"--map-file", map_file});
     return a;
   }
-  int PortOf(const std::string& name) const {
-    for (int i = 0; i < 200; ++i) {
-      std::ifstream f(dir_ / (name + ".out"));
-      std::string line;
-      if (std::getline(f, line) && line.rfind("http://127.0.0.1:", 0) == 0) return std::atoi(line.c_str() + line.rfind(':') + 1);
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    return 0;
-  }
   static json Status(int port) {
     const HttpReply r = HttpGet(port, "/api/status");
     if (r.status != 200) return json::object();
@@ -124,8 +115,8 @@ class GatewayPersistence : public ::testing::Test {
 TEST_F(GatewayPersistence, SigkilledGatewayRestartsFromItsFileThenFollowsFusion) {
   const std::string map_file = (dir_ / "world.twmf").string();
   Proc fusion("fusion", {"fusion", "--domain", domain_}, dir_);
-  auto gateway = std::make_unique<FusionChild>("gateway1", Gateway(map_file), dir_);
-  int port = PortOf("gateway1");
+  auto gateway = std::make_unique<Proc>("gateway1", Gateway(map_file), dir_);
+  int port = GatewayPort(*gateway);
   ASSERT_GT(port, 0) << gateway->err();
   auto laser = [&](const std::string& name, int scans) {
     Proc p(name, {"laser", "--source", "log", "--log", kIntel, "--sensor-id", "intel", "--replay", "fast",
@@ -156,8 +147,8 @@ TEST_F(GatewayPersistence, SigkilledGatewayRestartsFromItsFileThenFollowsFusion)
   gateway->kill9();
   ASSERT_FALSE(gateway->running());
   ASSERT_TRUE(fs::exists(map_file));
-  gateway = std::make_unique<FusionChild>("gateway2", Gateway(map_file), dir_);
-  port = PortOf("gateway2");
+  gateway = std::make_unique<Proc>("gateway2", Gateway(map_file), dir_);
+  port = GatewayPort(*gateway);
   ASSERT_GT(port, 0) << gateway->err();
   // At once: the saved map, before anything new arrives.
   st = Status(port);
@@ -171,8 +162,8 @@ TEST_F(GatewayPersistence, SigkilledGatewayRestartsFromItsFileThenFollowsFusion)
   EXPECT_EQ(MapPng(port), before);
 
   // A reference that starts from nothing (seeded from tessera/grid), then more scans.
-  FusionChild fresh("gateway3", Gateway(""), dir_);
-  const int fresh_port = PortOf("gateway3");
+  Proc fresh("gateway3", Gateway(""), dir_);
+  const int fresh_port = GatewayPort(fresh);
   ASSERT_GT(fresh_port, 0) << fresh.err();
   laser("laser2", 80);  // the same 40 again, then 40 more: the map changes everywhere
   auto done = [](const json& s) { return s.value("samples_fused", 0) == 120; };
@@ -212,12 +203,7 @@ TEST_F(GatewayPersistence, ACorruptFileIsSetAsideAndTheGatewayStartsEmpty) {
     f << "TWMF this is not a map file at all, just bytes that start like one........";
   }
   Proc gateway("gateway", Gateway(map_file), dir_);
-  int port = 0;
-  for (int i = 0; i < 200 && port == 0; ++i) {
-    const std::string o = gateway.out();
-    if (o.rfind("http://127.0.0.1:", 0) == 0) port = std::atoi(o.c_str() + o.rfind(':') + 1);
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+  const int port = GatewayPort(gateway);
   ASSERT_GT(port, 0) << gateway.err();
   const json st = Status(port);
   EXPECT_EQ(st["world_map"]["load"]["result"], "refused") << st.dump();

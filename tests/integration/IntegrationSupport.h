@@ -1,5 +1,6 @@
 #pragma once
-// Helpers for the multi-process tests: child processes with their output in files,
+// Helpers for the multi-process tests: child processes with their output in files
+// (stopped politely or SIGKILLed), the port a gateway listens on,
 // and a minimal HTTP/1.0 GET over loopback.
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -24,7 +25,8 @@ extern char** environ;
 namespace tessera {
 namespace fs = std::filesystem;
 
-// A child process with stdout and stderr in files; SIGTERM then SIGKILL on scope exit.
+// A child process with stdout and stderr in files; SIGTERM then SIGKILL on scope exit,
+// or SIGKILL at once with kill9() (a crash: no handler runs, nothing is saved).
 class Proc {
  public:
   Proc(const std::string& name, std::vector<std::string> args, const fs::path& dir)
@@ -54,6 +56,11 @@ class Proc {
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     while (running() && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     return running() ? -1 : status_;
+  }
+  // SIGKILL, then waits until it is reaped; the exit status is then 128 + 9.
+  int kill9() {
+    if (running()) kill(pid_, SIGKILL);
+    return waitExit(10.0);
   }
   int stop() {
     if (!running()) return status_;
@@ -108,6 +115,20 @@ inline HttpReply HttpGet(int port, const std::string& path) {
   return r;
 }
 
+// The port of a `tessera gateway --port 0`: it prints its URL
+// (http://127.0.0.1:PORT/) as the first line of stdout once it listens. 0 when that
+// does not happen within timeout_s (or the gateway exits first).
+inline int GatewayPort(Proc& gateway, double timeout_s = 30.0) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  const std::string prefix = "http://127.0.0.1:";
+  for (;;) {
+    const std::string o = gateway.out();
+    const size_t eol = o.find('\n');
+    if (o.rfind(prefix, 0) == 0 && eol != std::string::npos) return std::atoi(o.c_str() + prefix.size());
+    if (!gateway.running() || std::chrono::steady_clock::now() >= end) return 0;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
 
 // A DDS domain for this test process, apart from demos (domain 0) and other tests.
 inline int TestDomain(int base) { return base + static_cast<int>(getpid() % 40); }

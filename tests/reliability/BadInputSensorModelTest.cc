@@ -1,7 +1,8 @@
 // Bad-input matrix, row "tessera/sensor_model" (dds/SensorModelCodec -> fusion/GridFuser,
 // docs/reliability.md), plus the fusion-side liveliness inputs (fusion/SensorHealth).
-// The pipeline is fusion's (app/FusionCommand.cc fuseOne): SensorModelDecoder::decode,
-// then GridFuser::fuse. Every test fuses a good sample, snapshots the world grid,
+// The pipeline is fusion's (app/FusionCommand.cc fuseBatch): SensorModelDecoder::decode,
+// then GridFuser::fuse (fuseBatch gives fuse()'s results in order, checked by
+// GridFuser.BatchOnTwoLanesEqualsSerialFusionInOrder). Every test fuses a good sample, snapshots the world grid,
 // feeds the bad one and checks: the error (kind and message), the counters (the
 // fuser's for what reaches it; a decode error is the Status, which fusion counts in
 // samples_rejected), the grid unchanged cell by cell, and no trace left: the next

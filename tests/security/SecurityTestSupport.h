@@ -62,17 +62,7 @@ inline std::vector<std::string> Cat(std::vector<std::string> a, const std::vecto
 }
 
 // The port a gateway printed on its URL line (0 if none within timeout_s).
-inline int GatewayPort(Proc& gateway, double timeout_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < end && gateway.running()) {
-    const std::string o = gateway.out();
-    const size_t c = o.rfind(':');
-    if (o.rfind("http://127.0.0.1:", 0) == 0 && c != std::string::npos && o.find('\n') != std::string::npos)
-      return std::atoi(o.c_str() + c + 1);
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return 0;
-}
+// GatewayPort(gateway, timeout_s): integration/IntegrationSupport.h.
 
 inline nlohmann::json GatewayStatus(int port) {
   const HttpReply r = HttpGet(port, "/api/status");

@@ -1,0 +1,69 @@
+#pragma once
+// What the gateway does with each sample it takes from DDS: tessera/map_update
+// deltas and (while seeding an empty map) tessera/grid chunks are decoded, checked
+// and applied to the WorldMap; tessera/fusion_status is shown in /api/status. A
+// sample that fails is rejected whole, before anything of it reaches the map, and
+// counted (here, and in the map's own status); the error is returned so the command
+// can log it. Kept out of app/GatewayCommand.cc so the bad-input matrix
+// (docs/reliability.md) runs the gateway's own path without DDS: the samples come in
+// as the generated types, the DataReaders stay in the command.
+#include <cstdint>
+#include <string>
+
+#include "GridPubSubTypes.h"
+#include "MapUpdatePubSubTypes.h"
+#include "StatusPubSubTypes.h"
+#include "core/Expected.h"
+#include "dds/MapUpdateCodec.h"
+#include "gateway/WorldMap.h"
+
+namespace tessera {
+
+struct MapFeedOptions {
+  double cell_m = 0.05;             // the world map's; samples with another cell size are rejected
+  float max_abs_log_odds = 100.0f;  // tessera/grid values beyond this are rejected
+  Status validate() const;
+};
+
+struct MapFeedCounters {
+  uint64_t map_updates_received = 0, map_updates_rejected = 0;
+  uint64_t grid_chunks_received = 0, grid_chunks_rejected = 0;  // rejected: undecodable or invalid
+  uint64_t fusion_status_received = 0, fusion_status_malformed = 0;
+};
+
+// Which topic a payload that could not be deserialized came from.
+enum class FeedTopic { kMapUpdate, kGrid, kFusionStatus };
+
+class MapFeed {
+ public:
+  // TESSERA_CHECKs options.validate() (the command validates first). `map` must
+  // outlive the feed.
+  MapFeed(WorldMap& map, MapFeedOptions options);
+
+  // One tessera/map_update sample: decoded (dds/MapUpdateCodec.h), then applied
+  // (WorldMap::apply: duplicates skipped, gaps counted). The error is the rejection.
+  Expected<ApplyOutcome> onMapUpdate(const msg::MapUpdate& sample);
+  // One tessera/grid chunk: decoded (dds/GridCodec.h), then offered to the map's
+  // seeding; false when the map ignored it (not seeding, or older than its deltas).
+  Expected<bool> onGridChunk(const msg::GridChunk& sample);
+  void onFusionStatus(const msg::FusionStatus& sample);
+  // A payload the generated type could not deserialize (TakeResult::kMalformed).
+  Error onMalformed(FeedTopic topic);
+  // Hands fusion's status and these counters to the map's status (/api/status).
+  void publishStatus();
+
+  const MapFeedCounters& counters() const { return counters_; }
+  const std::string& lastError() const { return last_error_; }
+
+ private:
+  Error rejected(uint64_t& counter, Error error);
+  WorldMap& map_;
+  const MapFeedOptions options_;
+  MapUpdateLimits limits_;
+  MapFeedCounters counters_;
+  msg::FusionStatus fusion_;
+  int64_t last_update_ns_ = 0;
+  std::string last_error_;
+};
+
+}  // namespace tessera

@@ -1,0 +1,347 @@
+// Crash and restart (issue 7 item 3), with real processes on one DDS domain: a laser
+// replays the first kScans scans of intel-lab into fusion, a gateway keeps the world
+// map in its --map-file. One uninterrupted run gives the reference map; then each
+// process is SIGKILLed in turn during a replay while the others go on, and restarted:
+//
+//  - the laser: restarted to resume the log after the scans fusion had fused
+//    (`tessera laser --skip-scans K`, K = fusion's samples_fused once its queues are
+//    drained); it starts again at sequence 1, which fusion takes as a restart;
+//  - the gateway (same run): restarted on its map file, it holds the map as of its
+//    last save, then applies the updates that followed from fusion's transient-local
+//    tessera/map_update history;
+//  - fusion (a second run): the new process starts with an empty grid and a new
+//    session; the gateway keeps its map and adds the new session's deltas to it.
+//
+// The final maps are compared cell by cell, in log-odds, from the map files the
+// gateways write when they stop (gateway/MapStore.h). What "equal" means, per case,
+// is documented in docs/reliability.md ("Crash and restart") and at the assertions.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "core/WorldGrid.h"
+#include "gateway/MapStore.h"
+#include "integration/IntegrationSupport.h"
+
+namespace tessera {
+namespace {
+
+using nlohmann::json;
+
+const std::string kIntel = std::string(TESSERA_DATA_DIR) + "/intel-lab/intel-corrected.log.gz";
+// 300 scans: about 1 min of the robot's drive, 170,000 observed cells, 6-10 s of fast
+// replay on a loaded 2-core machine. Kills happen at fixed fractions of it.
+constexpr int kScans = 300;
+
+// Trinary classes as /map.pgm exports them (docs/gateway.md): occupied when
+// p > 0.65, free when p < 0.196, otherwise (and when never observed) unknown.
+enum class CellClass { kUnknown, kFree, kOccupied };
+CellClass Classify(bool observed, float log_odds) {
+  if (!observed) return CellClass::kUnknown;
+  const double p = 1.0 - 1.0 / (1.0 + std::exp(static_cast<double>(log_odds)));
+  return p > 0.65 ? CellClass::kOccupied : p < 0.196 ? CellClass::kFree : CellClass::kUnknown;
+}
+
+// A map as the gateway saved it, level 0 over its observed bounds.
+struct SavedMap {
+  CellBounds bounds;
+  std::vector<float> value, observed;  // row-major over bounds; observed: 0 or 1
+  bool at(int64_t x, int64_t y, float* v) const {
+    if (x < bounds.min_x || x >= bounds.max_x || y < bounds.min_y || y >= bounds.max_y) return false;
+    const size_t i = static_cast<size_t>((y - bounds.min_y) * (bounds.max_x - bounds.min_x) + (x - bounds.min_x));
+    *v = value[i];
+    return observed[i] > 0.5f;
+  }
+};
+
+SavedMap LoadSavedMap(const fs::path& file) {
+  SavedMap out;
+  std::ifstream f(file, std::ios::binary);
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  auto contents = DecodeMapFile(bytes);
+  EXPECT_TRUE(contents.ok()) << file << ": " << (contents ? "" : contents.error().ToString());
+  if (!contents || contents->bounds.empty()) return out;
+  out.bounds = contents->bounds;
+  const size_t n = static_cast<size_t>((out.bounds.max_x - out.bounds.min_x) * (out.bounds.max_y - out.bounds.min_y));
+  out.value.resize(n);
+  out.observed.resize(n);
+  const Status st = contents->map.readLevel(0, out.bounds, out.value.data(), out.observed.data());
+  EXPECT_TRUE(st.ok()) << (st ? "" : st.error().ToString());
+  return out;
+}
+
+struct Comparison {
+  int64_t observed_a = 0, observed_b = 0;
+  int64_t observed_in_one_only = 0;  // observed in one map and not in the other
+  double max_abs_diff = 0.0;         // over cells observed in both
+  int64_t differ_by_1 = 0;           // of those, |dL| > 1
+  int64_t classified = 0;            // free or occupied in at least one map
+  int64_t class_agree = 0;           // of those, the same class in both
+  std::string str() const {
+    return "observed " + std::to_string(observed_a) + " / " + std::to_string(observed_b) + ", in one only " +
+           std::to_string(observed_in_one_only) + ", max |dL| " + std::to_string(max_abs_diff) + ", |dL| > 1 in " +
+           std::to_string(differ_by_1) + ", classes agree " +
+           std::to_string(class_agree) + " of " + std::to_string(classified);
+  }
+};
+
+Comparison Compare(const SavedMap& a, const SavedMap& b) {
+  Comparison c;
+  const CellBounds u = Union(a.bounds, b.bounds);
+  for (int64_t y = u.min_y; y < u.max_y; ++y)
+    for (int64_t x = u.min_x; x < u.max_x; ++x) {
+      float va = 0.0f, vb = 0.0f;
+      const bool oa = a.at(x, y, &va), ob = b.at(x, y, &vb);
+      c.observed_a += oa;
+      c.observed_b += ob;
+      c.observed_in_one_only += oa != ob;
+      if (oa && ob) {
+        const double d = std::abs(static_cast<double>(va) - vb);
+        c.max_abs_diff = std::max(c.max_abs_diff, d);
+        c.differ_by_1 += d > 1.0;
+      }
+      const CellClass ca = Classify(oa, va), cb = Classify(ob, vb);
+      if (ca == CellClass::kUnknown && cb == CellClass::kUnknown) continue;
+      ++c.classified;
+      c.class_agree += ca == cb;
+    }
+  return c;
+}
+
+class CrashRestart : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(kIntel)) GTEST_SKIP() << "dataset missing: " << kIntel;
+    dir_ = fs::temp_directory_path() / ("tessera-crash-" + std::to_string(getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    // Domains 1-19: below every other test's range (TestDomain(20..190) + pid % 40)
+    // and apart from demos (0), so a parallel ctest run never mixes two deployments.
+    domain_ = std::to_string(1 + getpid() % 19);
+  }
+  void TearDown() override {
+    if (!HasFailure() && !dir_.empty()) fs::remove_all(dir_);
+  }
+
+  std::unique_ptr<Proc> Fusion(const fs::path& dir, const std::string& name) const {
+    // Status at 4 Hz (default 1 Hz) only to settle sooner; it does not touch the map.
+    return std::make_unique<Proc>(name, std::vector<std::string>{"fusion", "--domain", domain_, "--status-hz", "4"},
+                                  dir);
+  }
+  std::unique_ptr<Proc> Gateway(const fs::path& dir, const std::string& name, int* port) const {
+    auto p = std::make_unique<Proc>(name,
+                                    std::vector<std::string>{"gateway", "--domain", domain_, "--port", "0",
+                                                             "--save-period-s", "0.5", "--map-file",
+                                                             (dir / "world.twmf").string()},
+                                    dir);
+    *port = GatewayPort(*p);
+    return p;
+  }
+  std::unique_ptr<Proc> Laser(const fs::path& dir, const std::string& name, int skip, int scans) const {
+    return std::make_unique<Proc>(
+        name,
+        std::vector<std::string>{"laser", "--source", "log", "--log", kIntel, "--sensor-id", "intel", "--replay", "fast",
+                                 "--skip-scans", std::to_string(skip), "--max-scans", std::to_string(scans),
+                                 "--domain", domain_},
+        dir);
+  }
+  static json Status(int port) {
+    const HttpReply r = HttpGet(port, "/api/status");
+    if (r.status != 200) return json::object();
+    json j = json::parse(r.body, nullptr, false);
+    return j.is_object() ? j : json::object();
+  }
+  static int Fused(const json& st) { return st.value("samples_fused", 0); }
+  // Polls the gateway's status every 250 ms until `done` holds on `stable_polls`
+  // consecutive answers with the same map version (and fusion's samples_fused).
+  static json Settle(int port, const std::function<bool(const json&)>& done, int stable_polls = 6,
+                     double timeout_s = 120.0) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    json st;
+    std::pair<uint64_t, int> last{~uint64_t{0}, -1};
+    int same = 0;
+    while (std::chrono::steady_clock::now() < end) {
+      st = Status(port);
+      const std::pair<uint64_t, int> now{st.contains("world_map") ? st["world_map"].value("version", uint64_t{0}) : 0,
+                                         Fused(st)};
+      same = now == last && done(st) ? same + 1 : 0;
+      last = now;
+      if (same >= stable_polls) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    }
+    return st;
+  }
+  static bool WaitFor(double timeout_s, const std::function<bool()>& cond) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < end) {
+      if (cond()) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return cond();
+  }
+  // The uninterrupted run: the reference map.
+  SavedMap Reference() {
+    const fs::path dir = dir_ / "reference";
+    fs::create_directories(dir);
+    auto fusion = Fusion(dir, "fusion");
+    int port = 0;
+    auto gateway = Gateway(dir, "gateway", &port);
+    EXPECT_GT(port, 0) << gateway->err();
+    auto laser = Laser(dir, "laser", 0, kScans);
+    EXPECT_EQ(laser->waitExit(180.0), 0) << laser->err();
+    const json st = Settle(port, [](const json& s) { return Fused(s) == kScans; });
+    EXPECT_EQ(Fused(st), kScans) << st.dump();
+    EXPECT_EQ(gateway->stop(), 0) << gateway->err();  // saves at exit
+    EXPECT_EQ(fusion->stop(), 0) << fusion->err();
+    return LoadSavedMap(dir / "world.twmf");
+  }
+  fs::path dir_;
+  std::string domain_;
+};
+
+// (a) the laser, then (c) the gateway, SIGKILLed during one replay and restarted.
+// Both restarts lose nothing, so the final map equals the uninterrupted one up to
+// float rounding: the same observed cells, and log-odds within 1e-3 (the gateway
+// sums fusion's per-publication float deltas and stores Haar coefficients in float;
+// measured: 3e-6). A scan missing or counted twice would move every unsaturated
+// cell it sees by that scan's log-odds, far more than 1e-3.
+TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedOne) {
+  const SavedMap ref = Reference();
+  ASSERT_GT(ref.value.size(), 0u);
+
+  const fs::path dir = dir_ / "laser-gateway";
+  fs::create_directories(dir);
+  auto fusion = Fusion(dir, "fusion");
+  int port = 0;
+  auto gateway = Gateway(dir, "gateway1", &port);
+  ASSERT_GT(port, 0) << gateway->err();
+  auto laser = Laser(dir, "laser1", 0, kScans);
+
+  // (a) SIGKILL the laser a third of the way in.
+  ASSERT_TRUE(WaitFor(120.0, [&] { return Fused(Status(port)) >= kScans / 3 || !laser->running(); }))
+      << Status(port).dump();
+  ASSERT_TRUE(laser->running()) << "the replay ended before the kill: " << laser->err();
+  laser->kill9();
+  // What fusion had received is fused; what was on the wire is lost with the writer.
+  // Settled: the sensor's liveliness lost (1 s lease), its queue empty, the count still.
+  json st = Settle(port, [](const json& s) {
+    return s.contains("sensors") && s["sensors"].size() == 1 && s["sensors"][0].value("alive", true) == false &&
+           s["sensors"][0].value("queue_depth", -1) == 0;
+  });
+  const int resumed_after = Fused(st);
+  ASSERT_GE(resumed_after, kScans / 3) << st.dump();
+  ASSERT_LT(resumed_after, kScans) << st.dump();
+  EXPECT_EQ(st.value("samples_rejected", -1), 0) << st.dump();
+  // The restarted laser resumes the log after them, from sequence 1 (a restart).
+  laser = Laser(dir, "laser2", resumed_after, kScans - resumed_after);
+
+  // (c) SIGKILL the gateway once the restarted laser's scans are being fused (soon
+  // after it rejoined, so that the replay still has most of its way to go on a fast
+  // machine too) and the gateway has saved the map.
+  ASSERT_TRUE(WaitFor(120.0, [&] {
+    const json s = Status(port);
+    return (Fused(s) >= resumed_after + 20 && s["world_map"]["last_save"].is_object() &&
+            s["world_map"]["last_save"].value("ok", false)) ||
+           !laser->running();
+  })) << Status(port).dump();
+  ASSERT_TRUE(laser->running()) << "the replay ended before the gateway was killed: " << laser->err();
+  const json before_kill = Status(port);
+  gateway->kill9();
+  gateway = Gateway(dir, "gateway2", &port);
+  ASSERT_GT(port, 0) << gateway->err();
+  st = Status(port);
+  EXPECT_EQ(st["world_map"]["load"]["result"], "loaded") << st.dump();
+
+  EXPECT_EQ(laser->waitExit(180.0), 0) << laser->err();
+  st = Settle(port, [](const json& s) { return Fused(s) == kScans; });
+  ASSERT_EQ(Fused(st), kScans) << st.dump();
+  EXPECT_EQ(st.value("samples_rejected", -1), 0) << st.dump();
+  // Fusion took laser2's sequence 1 as a restart: every sample fused, none out of order.
+  EXPECT_EQ(st["sensors"][0].value("last_sequence", 0), kScans - resumed_after) << st.dump();
+  // The restarted gateway skipped what its file held and applied the rest, no gap.
+  EXPECT_GT(st["world_map"].value("updates_applied", 0), 0) << st.dump();
+  EXPECT_EQ(st["world_map"].value("sequence_gaps", -1), 0) << st.dump();
+  EXPECT_EQ(st["world_map"].value("updates_rejected", -1), 0) << st.dump();
+  EXPECT_EQ(st["world_map"]["sessions"].size(), 1u) << st.dump();
+  EXPECT_EQ(gateway->stop(), 0) << gateway->err();
+  EXPECT_EQ(fusion->stop(), 0) << fusion->err();
+
+  const Comparison c = Compare(ref, LoadSavedMap(dir / "world.twmf"));
+  std::printf("laser killed after %d fused scans, gateway killed at map version %llu: %s\n", resumed_after,
+              static_cast<unsigned long long>(before_kill["world_map"].value("version", uint64_t{0})), c.str().c_str());
+  EXPECT_GT(c.observed_a, 100000) << c.str();
+  EXPECT_EQ(c.observed_in_one_only, 0) << c.str();
+  EXPECT_LE(c.max_abs_diff, 1e-3) << c.str();
+}
+
+// (b) fusion SIGKILLed once it reports half the scans fused, and restarted. Its grid
+// is lost; the gateway keeps the world map and adds the new session's deltas onto it
+// (clamped, WorldMap::apply). Lost for good: the scans the old fusion had taken but
+// not yet published (its queue, --queue 8, the DDS histories, 16 models on each side,
+// and at most one 250 ms publication period); the laser waits for the new fusion
+// instead of writing into nothing (app/LaserCommand.cc). And the clamp now acts in two
+// stages (old map, then the new session's clamped sum) instead of one. So the map is
+// not equal: the measure is the trinary class of every cell free or occupied in either
+// map (map.pgm's classes). Measured on a 2-core machine: 96.1-99.2% agree, the lowest
+// when about 50 scans were in flight (docs/reliability.md); the bound of 93% leaves
+// room for a kill at a worse point of the drive. It does not tell tens of lost scans
+// from the crash's own (the drive re-observes the same rooms): that the new session
+// reached the map is checked by its counters. Doubled scans would not show here either
+// (clamped log-odds converge): the laser and gateway case compares log-odds.
+TEST_F(CrashRestart, KilledFusionRejoinsAndTheMapAgreesWithTheUninterruptedOne) {
+  const SavedMap ref = Reference();
+  ASSERT_GT(ref.value.size(), 0u);
+
+  const fs::path dir = dir_ / "fusion";
+  fs::create_directories(dir);
+  auto fusion = Fusion(dir, "fusion1");
+  int port = 0;
+  auto gateway = Gateway(dir, "gateway", &port);
+  ASSERT_GT(port, 0) << gateway->err();
+  auto laser = Laser(dir, "laser", 0, kScans);
+
+  ASSERT_TRUE(WaitFor(120.0, [&] { return Fused(Status(port)) >= kScans / 2 || !laser->running(); }))
+      << Status(port).dump();
+  ASSERT_TRUE(laser->running()) << "the replay ended before the kill: " << laser->err();
+  const json at_kill = Status(port);
+  const int fused_before_kill = Fused(at_kill);  // at least: fusion's status lags
+  fusion->kill9();
+  fusion = Fusion(dir, "fusion2");
+  // The laser goes on into the new fusion (after the old one's participant lease
+  // expires: up to 20 s of blocked writes) and ends its replay.
+  EXPECT_EQ(laser->waitExit(180.0), 0) << laser->err();
+  json st = Settle(port, [](const json& s) {
+    return s.contains("world_map") && s["world_map"]["sessions"].size() == 2 && s.contains("sensors") &&
+           s["sensors"].size() == 1 && s["sensors"][0].value("queue_depth", -1) == 0;
+  });
+  ASSERT_EQ(st["world_map"]["sessions"].size(), 2u) << st.dump();
+  const int fused_by_new = Fused(st);
+  EXPECT_GT(fused_by_new, 0) << st.dump();
+  EXPECT_LT(fused_by_new, kScans - kScans / 2 + 1) << st.dump();
+  EXPECT_EQ(st["world_map"].value("updates_rejected", -1), 0) << st.dump();
+  EXPECT_EQ(st["world_map"].value("sequence_gaps", -1), 0) << st.dump();
+  // The new session's deltas went into the map (not only the old session's map kept).
+  EXPECT_GT(st["world_map"].value("updates_applied", 0), at_kill["world_map"].value("updates_applied", 0))
+      << st.dump();
+  EXPECT_NE(laser->err().find("published " + std::to_string(kScans)), std::string::npos) << laser->err();
+  EXPECT_EQ(gateway->stop(), 0) << gateway->err();
+  EXPECT_EQ(fusion->stop(), 0) << fusion->err();
+
+  const Comparison c = Compare(ref, LoadSavedMap(dir / "world.twmf"));
+  const double agree = c.classified > 0 ? static_cast<double>(c.class_agree) / static_cast<double>(c.classified) : 0.0;
+  std::printf("fusion killed at >= %d fused scans, the new one fused %d (lost <= %d): %s (%.4f)\n", fused_before_kill,
+              fused_by_new, kScans - fused_by_new - fused_before_kill, c.str().c_str(), agree);
+  EXPECT_GT(c.classified, 100000) << c.str();
+  EXPECT_GE(agree, 0.93) << c.str();
+}
+
+}  // namespace
+}  // namespace tessera
