@@ -348,7 +348,7 @@ Status GlWarp::upload(const PolarModel& model) {
   const BeamGeometry& g = model.beams();
   const RadialGeometry& rg = model.radial();
   int informative = 0;
-  for (int b = 0; b < g.beam_count; ++b) informative = std::max(informative, InformativeCells(model.beam(b), rg.cell_count));
+  for (int b = 0; b < g.beam_count; ++b) informative = std::max(informative, model.extent(b));  // cached
   gl.informative = informative;
   if (informative == 0) return OkStatus();
   const bool box = options_.filter == GlFilter::kBox;

@@ -6,8 +6,6 @@
 
 namespace tessera {
 
-int InformativeCells(const float* v, int n) { return CountInformativeCells(v, n); }
-
 double InformativeRange(const PolarModel& model) {
   return model.informativeRange();  // cached per beam by the model
 }

@@ -12,11 +12,6 @@
 
 namespace tessera {
 
-// Number of leading cells of v[0..n) up to and including the last non-zero one
-// (-0 counts as 0): CountInformativeCells (core/PolarModel.h), for raw arrays. For a
-// model's beam prefer PolarModel::extent, which is cached.
-int InformativeCells(const float* v, int n);
-
 // Largest radius (m) carrying a non-zero value over all beams; 0 if none:
 // PolarModel::informativeRange (cached per beam).
 double InformativeRange(const PolarModel& model);
