@@ -29,6 +29,9 @@ case "$KIND" in address|thread) ;; *) echo "sanitizer_tests: --kind must be addr
 [ -f "$SOURCE/tests/sanitizers/sanitizer_tests.sh" ] || { echo "sanitizer_tests: --source must name the repository" >&2; exit 2; }
 [ -n "$BUILD" ] || { echo "sanitizer_tests: --build is required" >&2; exit 2; }
 SOURCE="$(cd "$SOURCE" && pwd)"
+# Absolute: the tests run in subfolders, and log_path is resolved from each process's cwd.
+mkdir -p "$BUILD"
+BUILD="$(cd "$BUILD" && pwd)"
 supp="$SOURCE/tests/sanitizers"
 
 # -O1 -g1: about half the compile and link time of RelWithDebInfo's -O2 -g, and -g1
@@ -46,9 +49,6 @@ built=$(date +%s)
 logs="$BUILD/sanitizer-logs"
 rm -rf "$logs"
 mkdir -p "$logs"
-# Timing-based waits in the integration tests are multiplied by this (tests/integration/
-# IntegrationSupport.h): instrumented processes start and run slower.
-export TESSERA_TEST_TIME_SCALE="${TESSERA_TEST_TIME_SCALE:-4}"
 common="halt_on_error=1:log_path=$logs/report:print_suppressions=0"
 run=()
 if [ "$KIND" = address ]; then
