@@ -29,6 +29,7 @@
 #include "dds/DdsContext.h"
 #include "dds/SensorModelCodec.h"
 #include "integration/IntegrationSupport.h"
+#include "integration/PaletteIndices.h"
 
 extern char** environ;
 
@@ -40,39 +41,6 @@ using nlohmann::json;
 
 const std::string kIntel = std::string(TESSERA_DATA_DIR) + "/intel-lab/intel-corrected.log.gz";
 constexpr int kScans = 50;
-
-// Palette indices of an 8-bit palette PNG (the tile format, docs/tiles.md).
-std::vector<uint8_t> DecodeIndices(const std::string& png) {
-  png_image img{};
-  img.version = PNG_IMAGE_VERSION;
-  if (!png_image_begin_read_from_memory(&img, png.data(), png.size())) return {};
-  // Read the raw rows with the low-level API to keep the palette indices.
-  png_image_free(&img);
-  png_structp p = png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-  png_infop info = png_create_info_struct(p);
-  struct Src {
-    const std::string* s;
-    size_t pos;
-  } src{&png, 0};
-  png_set_read_fn(p, &src, [](png_structp pp, png_bytep out, png_size_t len) {
-    auto* s = static_cast<Src*>(png_get_io_ptr(pp));
-    std::memcpy(out, s->s->data() + s->pos, len);
-    s->pos += len;
-  });
-  std::vector<uint8_t> idx;
-  if (setjmp(png_jmpbuf(p)) == 0) {
-    png_read_info(p, info);
-    const png_uint_32 w = png_get_image_width(p, info), h = png_get_image_height(p, info);
-    if (png_get_color_type(p, info) == PNG_COLOR_TYPE_PALETTE && png_get_bit_depth(p, info) == 8) {
-      idx.resize(static_cast<size_t>(w) * h);
-      std::vector<png_bytep> rows(h);
-      for (png_uint_32 y = 0; y < h; ++y) rows[y] = idx.data() + static_cast<size_t>(y) * w;
-      png_read_image(p, rows.data());
-    }
-  }
-  png_destroy_read_struct(&p, &info, nullptr);
-  return idx;
-}
 
 class WalkingSkeleton : public ::testing::Test {
  protected:
@@ -163,7 +131,7 @@ TEST_F(WalkingSkeleton, ScansBecomeTilesAndBadInputIsCountedNotFatal) {
     if (!tiles.count(key)) {
       const HttpReply r = HttpGet(port, "/tiles/" + std::to_string(z) + "/" + std::to_string(key.first) + "/" +
                                             std::to_string(key.second) + ".png");
-      tiles[key] = r.status == 200 ? DecodeIndices(r.body) : std::vector<uint8_t>{};
+      tiles[key] = r.status == 200 ? DecodeIndices(r.body).px : std::vector<uint8_t>{};
     }
     const auto& t = tiles[key];
     if (t.size() != 256u * 256u) return -1;
