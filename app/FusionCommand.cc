@@ -606,7 +606,7 @@ void FusionService::writeStats() const {
 void FusionService::run(ShutdownSignal& shutdown) {
   setUp();
   dds::GuardCondition stop;
-  shutdown.onShutdown([&stop] { stop.set_trigger_value(true); });
+  const ShutdownSignal::Registration on_shutdown = shutdown.onShutdown([&stop] { stop.set_trigger_value(true); });
   dds::WaitSet waitset;
   reader_->get_statuscondition().set_enabled_statuses(dds::StatusMask::data_available());
   waitset.attach_condition(reader_->get_statuscondition());

@@ -134,7 +134,7 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
   if (store) saver.emplace(map, *store, o.save_period_s, map.version());
 
   dds::GuardCondition stop;
-  shutdown.onShutdown([&stop] { stop.set_trigger_value(true); });
+  const ShutdownSignal::Registration on_shutdown = shutdown.onShutdown([&stop] { stop.set_trigger_value(true); });
   dds::WaitSet waitset;
   std::vector<dds::DataReader*> readers = {*update_reader, *status_reader};
   if (grid_reader != nullptr) readers.push_back(grid_reader);

@@ -201,7 +201,7 @@ void RunRos2(const LaserCliOptions& o, DdsContext& ctx, Publisher& pub, Shutdown
   const Pose2 T_vehicle_sensor{o.mount_vehicle_sensor[0], o.mount_vehicle_sensor[1], o.mount_vehicle_sensor[2]};
   std::fprintf(stderr, "tessera laser %s: subscribed to ROS 2 LaserScan on %s\n", o.sensor_id.c_str(), o.ros_topic.c_str());
   dds::GuardCondition stop;
-  shutdown.onShutdown([&stop] { stop.set_trigger_value(true); });
+  const ShutdownSignal::Registration on_shutdown = shutdown.onShutdown([&stop] { stop.set_trigger_value(true); });
   dds::WaitSet ws;
   (*reader)->get_statuscondition().set_enabled_statuses(dds::StatusMask::data_available());
   ws.attach_condition((*reader)->get_statuscondition());

@@ -36,24 +36,24 @@ void ShutdownSignal::run() {
 }
 
 void ShutdownSignal::request(int signal_number) {
-  std::function<void()> hook;
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (requested_.exchange(true)) return;
-    signal_ = signal_number;
-    hook = hook_;
-  }
-  if (hook) hook();
+  std::lock_guard<std::mutex> lock(mu_);
+  if (requested_.exchange(true)) return;
+  signal_ = signal_number;
+  if (hook_) hook_();  // under the lock, so that ~Registration waits for it
 }
 
-void ShutdownSignal::onShutdown(std::function<void()> f) {
-  bool run_now = false;
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    hook_ = f;
-    run_now = requested_.load();
-  }
-  if (run_now && f) f();
+ShutdownSignal::Registration ShutdownSignal::onShutdown(std::function<void()> f) {
+  std::lock_guard<std::mutex> lock(mu_);
+  hook_ = std::move(f);
+  ++hook_id_;
+  if (requested_.load() && hook_) hook_();
+  return Registration(this, hook_id_);
+}
+
+ShutdownSignal::Registration::~Registration() {
+  if (owner_ == nullptr) return;
+  std::lock_guard<std::mutex> lock(owner_->mu_);
+  if (owner_->hook_id_ == id_) owner_->hook_ = nullptr;
 }
 
 }  // namespace tessera

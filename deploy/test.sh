@@ -7,13 +7,14 @@ build="${TESSERA_BUILD_DIR:-$root/build}"
 bash "$root/deploy/build.sh"
 cd "$build"
 ctest --output-on-failure -j "$(nproc)" --timeout 600 "$@"
-# Then the same suite under ASan+UBSan and/or TSan, each its own build folder in $build
-# (docs/reliability.md, "Sanitizers"). TESSERA_SANITIZER_TESTS: 1 = both, or
-# "address" / "thread"; 0 (the default until both run clean, see that section) skips.
-kinds="${TESSERA_SANITIZER_TESTS:-0}"
+# Then the same suite under ASan+UBSan and under TSan, each its own build folder in $build
+# (docs/reliability.md, "Sanitizers"; the address folder is the one fuzz_smoke built its
+# fuzz targets in). TESSERA_SANITIZER_TESTS: 1 (the default) = both, "address" or
+# "thread" = one, 0 = none (for a quick local run; CI runs both).
+kinds="${TESSERA_SANITIZER_TESTS:-1}"
 [ "$kinds" = 1 ] && kinds="address thread"
 if [ "$kinds" = 0 ]; then
-  echo "SKIP: sanitizer suites (TESSERA_SANITIZER_TESTS=1, address or thread runs them; two more builds)"
+  echo "SKIP: sanitizer suites (TESSERA_SANITIZER_TESTS=0)"
 else
   for kind in $kinds; do
     bash "$root/tests/sanitizers/sanitizer_tests.sh" --kind "$kind" --source "$root" --build "$build/sanitize-$kind" "$@"

@@ -153,6 +153,7 @@ struct CpuWarp::Scan {
   int geometry_count = -1;
   double geometry_increment = 0.0, geometry_aperture = 0.0;
   std::vector<int> cells;             // per beam: informative cells (the rest are 0)
+  std::vector<size_t> offset;         // per beam: copied cells of the beams before it (count + 1)
   std::vector<double> padded_values;  // every beam's cells with a 0 before and two after, beam after beam
   std::vector<double> prefix_values;  // every beam's prefix sums (only for grid cells wider than radial ones)
   std::vector<double> reciprocal;     // reciprocal[n] = 1 / n, n = 0..count (a division per near cell otherwise)
@@ -303,32 +304,69 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     }
   const double reachable = std::ceil(std::max(0.0, std::sqrt(corner2) + 2.0 * cell_m - rg.first_range_m) / rg.cell_m) + 2.0;
   const int copy_limit = static_cast<int>(std::min(reachable, static_cast<double>(rg.cell_count)));
-  size_t total_cells = 0;
-  for (int j = 0; j < count; ++j) total_cells += static_cast<size_t>(std::max(std::min(sc.cells[j], copy_limit), 1));
+  // Offsets first (serial, one add per beam), then the copies, prefix sums and the near
+  // summed-area table's columns beam by beam on the pool: the copy is where the model's
+  // memory is first read (about a fifth of a warp on one core), and per beam it is
+  // independent, so it need not run on the caller alone.
+  sc.offset.resize(count + 1);
+  sc.offset[0] = 0;
+  for (int j = 0; j < count; ++j)
+    sc.offset[j + 1] = sc.offset[j] + static_cast<size_t>(std::max(std::min(sc.cells[j], copy_limit), 1));
+  const size_t total_cells = sc.offset[count];
   sc.padded_values.resize(total_cells + 3 * static_cast<size_t>(count));
   if (wide_box) sc.prefix_values.resize(total_cells + static_cast<size_t>(count));
-  {
-    double* q = sc.padded_values.data();
-    double* p = sc.prefix_values.data();
-    for (int j = 0; j < count; ++j) {
+
+  // For cells nearer than rho1: per radial cell k the sum over beams b < j of their
+  // cumulative sums at k (a summed-area table), and the running sum of the beams'
+  // edge-difference vectors (cross(D[j1] - D[j0], p) = sum of their angular weights).
+  // Past the longest beam every cumulative sum is constant: that bounds the table (and
+  // run_cum clamps to it), whatever rho1 is for very fine beams.
+  const int longest = *std::max_element(sc.cells.begin(), sc.cells.end());
+  const int near_cells =
+      std::max(1, std::min(static_cast<int>(std::min(std::ceil((rho1 - r0) * inv_dr + hu), 1e9)) + 2, longest + 2));
+  const size_t stride = static_cast<size_t>(count) + 1;
+  sc.sat.resize(static_cast<size_t>(near_cells + 1) * stride);
+  constexpr int kCopyBeamsPerTask = 32, kPrefetchBeamsAhead = 4, kMaxPrefetchCells = 512;
+  pool_->run((count + kCopyBeamsPerTask - 1) / kCopyBeamsPerTask, [&](int64_t task) {
+    const int end = std::min<int>(count, static_cast<int>(task + 1) * kCopyBeamsPerTask);
+    for (int j = static_cast<int>(task) * kCopyBeamsPerTask; j < end; ++j) {
+      // Beams lie a model row apart (6.5 KB for a SICK scan), a page or more, which the
+      // hardware prefetcher does not cross: ask for a beam a few ahead.
+      if (const int ahead = j + kPrefetchBeamsAhead; ahead < end) {
+        const char* next = reinterpret_cast<const char*>(model.beam(sc.model_beam(ahead)));
+        const int bytes = std::min(std::min(sc.cells[ahead], copy_limit), kMaxPrefetchCells) * 4;
+        for (int at = 0; at < bytes; at += 64) __builtin_prefetch(next + at);
+      }
       const float* v = model.beam(sc.model_beam(j));
+      double* q = sc.padded_values.data() + sc.offset[j] + 3 * static_cast<size_t>(j);
       const int n = std::min(sc.cells[j], copy_limit), m = std::max(n, 1);  // an empty beam is one cell of 0
       q[0] = 0.0;
       for (int k = 0; k < n; ++k) q[k + 1] = v[k];
       std::fill(q + n + 1, q + m + 3, 0.0);
       const double* prefix = nullptr;
       if (wide_box) {
+        double* p = sc.prefix_values.data() + sc.offset[j] + static_cast<size_t>(j);
         p[0] = 0.0;
         double acc = 0.0;
         for (int k = 0; k < n; ++k) p[k + 1] = (acc += v[k]);
         if (n == 0) p[1] = 0.0;
         prefix = p;
-        p += m + 1;
       }
       sc.beam[j] = {sc.lo_edge[j], sc.hi_edge[j], prefix, q, m, static_cast<double>(m)};
-      q += m + 3;
+      // Column j + 1 of the table: beam j's cumulative sum over its first min(k, m) cells.
+      double acc = 0.0;
+      for (int k = 0; k <= near_cells; ++k) {
+        sc.sat[k * stride + j + 1] = acc;
+        if (k < m) acc += q[k + 1];
+      }
     }
-  }
+  });
+  // ...then the running sum over beams, row by row.
+  pool_->run(near_cells + 1, [&](int64_t k) {
+    double* row = sc.sat.data() + k * stride;
+    row[0] = 0.0;
+    for (int j = 0; j < count; ++j) row[j + 1] += row[j];
+  });
 
   // Slots that tile the whole turn (a spinning lidar) have the first and the last
   // beam as neighbours across the seam at +-pi.
@@ -384,35 +422,6 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     for (int s = -1; s <= count; ++s) {
       const double z = sc.slot_zero[static_cast<size_t>(s + extra_slots)];
       sc.zero_r2[s + 1] = z * z;
-    }
-  }
-
-  // For cells nearer than rho1: per radial cell k the sum over beams b < j of their
-  // cumulative sums at k (a summed-area table), and the running sum of the beams'
-  // edge-difference vectors (cross(D[j1] - D[j0], p) = sum of their angular weights).
-  // Past the longest beam every cumulative sum is constant: that bounds the table (and
-  // run_cum clamps to it), whatever rho1 is for very fine beams.
-  const int longest = *std::max_element(sc.cells.begin(), sc.cells.end());
-  const int near_cells =
-      std::max(1, std::min(static_cast<int>(std::min(std::ceil((rho1 - r0) * inv_dr + hu), 1e9)) + 2, longest + 2));
-  sc.sat.resize(static_cast<size_t>(near_cells + 1) * (count + 1));
-  {
-    // Column j + 1 first: beam j's cumulative sum over its first min(k, cells) cells...
-    const size_t stride = static_cast<size_t>(count) + 1;
-    for (int j = 0; j < count; ++j) {
-      const double* q = sc.beam[j].padded + 1;
-      const int n = sc.beam[j].cells;  // the copied cells (an empty beam: one 0)
-      double acc = 0.0;
-      for (int k = 0; k <= near_cells; ++k) {
-        sc.sat[k * stride + j + 1] = acc;
-        if (k < n) acc += q[k];
-      }
-    }
-    // ...then the running sum over beams, row by row.
-    for (int k = 0; k <= near_cells; ++k) {
-      double* row = sc.sat.data() + k * stride;
-      row[0] = 0.0;
-      for (int j = 0; j < count; ++j) row[j + 1] += row[j];
     }
   }
 
@@ -565,7 +574,6 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     return std::max(0.0, beam_weight(b, px, py)) * (narrow ? box_narrow(b, u) : box(b, u));
   };
   // Sum over beams [j0, j1) of their cumulative sums at radial position x (x < near_cells).
-  const size_t stride = static_cast<size_t>(count) + 1;
   auto run_cum = [&](int j0, int j1, double x) -> double {
     if (x <= 0.0) return 0.0;
     x = std::min(x, near_cells - 1.0);

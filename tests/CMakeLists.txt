@@ -1,4 +1,13 @@
 include(GoogleTest)
+# Test-support headers are included as "integration/...", "support/...".
+include_directories(${CMAKE_CURRENT_SOURCE_DIR})
+
+# Sanitizer builds compile the test programs at -O0 (the libraries under test keep the
+# build's -O1): test bodies do little work of their own, and it about halves the time
+# of the largest part of those builds, the test sources (tests/sanitizers/configure.sh).
+if(NOT TESSERA_SANITIZE STREQUAL "none")
+  add_compile_options(-O0)
+endif()
 
 # tessera_unit_test(NAME SOURCES... LIBS ... [LABELS ...])
 function(tessera_unit_test name)
@@ -18,6 +27,11 @@ endfunction()
 tessera_unit_test(core_test
   SOURCES core/Pose2Test.cc core/WorldGridTest.cc core/PolarModelTest.cc core/FastAtan2Test.cc
   LIBS tessera_core)
+# The app's signal watcher (a source of the tessera executable, not of a library).
+tessera_unit_test(shutdown_signal_test
+  SOURCES app/ShutdownSignalTest.cc ${PROJECT_SOURCE_DIR}/app/ShutdownSignal.cc
+  LIBS Threads::Threads)
+target_include_directories(shutdown_signal_test PRIVATE ${PROJECT_SOURCE_DIR})
 tessera_unit_test(carmen_log_reader_test
   SOURCES components/CarmenLogReaderTest.cc
   LIBS tessera_sensors)
@@ -184,7 +198,7 @@ endforeach()
 # UBSan, its own clang build folder). Alone, because it keeps both cores busy. ---
 add_test(NAME fuzz_smoke
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_smoke.sh --source ${PROJECT_SOURCE_DIR}
-    --build ${CMAKE_BINARY_DIR}/fuzz-smoke --seconds 60 --jobs 2)
+    --build ${CMAKE_BINARY_DIR}/sanitize-address --seconds 60 --jobs 2)
 set_tests_properties(fuzz_smoke PROPERTIES LABELS "fuzz" SKIP_RETURN_CODE 77 TIMEOUT 1800 RUN_SERIAL TRUE)
 # The bad-input matrix: one test per cell, BadInput.<Boundary>_<Kind> (docs/reliability.md).
 tessera_unit_test(reliability_test

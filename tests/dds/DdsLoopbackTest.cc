@@ -6,11 +6,15 @@
 #include "SensorModelPubSubTypes.h"
 #include "dds/DdsContext.h"
 #include "dds/SensorModelCodec.h"
+#include "support/TestIds.h"
 
 namespace tessera {
 namespace {
 
-int TestDomain() { return 100 + static_cast<int>(getpid() % 100); }  // apart from demos on domain 0
+int TestDomain() {
+  static const int domain = ClaimTestDomain();  // apart from demos on domain 0 and other tests
+  return domain;
+}
 
 TEST(DdsLoopback, SensorModelArrivesIntact) {
   DdsOptions o;

@@ -24,6 +24,7 @@
 
 #include "SensorModelPubSubTypes.h"
 #include "dds/DdsContext.h"
+#include "support/TestIds.h"
 
 extern char** environ;
 
@@ -37,8 +38,11 @@ using eprosima::fastrtps::rtps::IPLocator;
 
 const std::string kProfiles = TESSERA_PROFILES_DIR;
 constexpr uint32_t k4MiB = 4u << 20;
-// Domains 100..109 belong to the deployment tests.
-int Domain() { return 100 + static_cast<int>(getpid() % 10); }
+// This process's DDS domain (tests/support/TestIds.h).
+int Domain() {
+  static const int domain = ClaimTestDomain();  // one per test process
+  return domain;
+}
 
 // Environment variables that change what Create does, cleared for each test.
 class Profiles : public ::testing::Test {
@@ -225,7 +229,7 @@ TEST_F(Profiles, DiscoveryServerClientUsesTheDocumentedDefaultServer) {
 // the variable is set); with one they match.
 TEST_F(Profiles, DiscoveryServerClientsMatchOnlyThroughTheServer) {
   if (!HaveFastddsTool()) GTEST_SKIP() << "needs fastdds and fast-discovery-server (Debian package fastdds-tools)";
-  const int port = 11900 + static_cast<int>(getpid() % 90);
+  const int port = ClaimTestPort(11900, 90);
   setenv("ROS_DISCOVERY_SERVER", ("127.0.0.1:" + std::to_string(port)).c_str(), 1);
   {
     auto a = DdsContext::Create(With("discovery-server.xml", "tessera-discovery-env"));

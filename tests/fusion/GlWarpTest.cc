@@ -10,6 +10,7 @@
 #include "fusion/ExactOverlayWarp.h"
 #include "fusion/SamplingWarp.h"
 #include "tests/fusion/SyntheticScan.h"
+#include "support/KeepGlDriversLoaded.h"
 
 namespace tessera {
 namespace {
@@ -27,6 +28,7 @@ class GlWarpTest : public ::testing::Test {
     auto ctx = EglContext::Create({});
     if (ctx) {
       context_ = std::move(*ctx).release();
+      KeepGlDriversLoaded();
     } else {
       skip_reason_ = new std::string(ctx.error().ToString());
     }
@@ -77,6 +79,7 @@ TEST_F(GlWarpTest, ContextReportsItsRenderer) {
     o.device = EglDevicePreference::kSoftwareOnly;
     auto soft = EglContext::Create(o);
     ASSERT_TRUE(soft.ok()) << soft.error().ToString();
+    KeepGlDriversLoaded();
     EXPECT_TRUE((*soft)->info().software);
     EXPECT_EQ((*soft)->info().gl_renderer, info.gl_renderer);
     ASSERT_TRUE(context_->makeCurrent().ok());  // Create made the new one current

@@ -284,7 +284,8 @@ TEST(GridFuser, BatchOnTwoLanesEqualsSerialFusionInOrder) {
   std::vector<std::string> batch_results;
   std::vector<size_t> order;
   // Two batches, so that the second starts from the first's sensor state.
-  for (auto [begin, end] : {std::pair<size_t, size_t>{0, 6}, {6, samples.size()}}) {
+  for (const auto& range : {std::pair<size_t, size_t>{0, 6}, {6, samples.size()}}) {
+    const size_t begin = range.first, end = range.second;  // not a structured binding: clang 14 cannot capture one
     batched.fuseBatch(
         end - begin,
         [&](size_t i) -> Expected<const SensorModelSample*> {

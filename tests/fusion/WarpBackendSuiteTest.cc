@@ -16,6 +16,7 @@
 #include "components/DiracModel.h"
 #include "fusion/ExactOverlayWarp.h"
 #include "fusion/WarpBackendFactory.h"
+#include "support/KeepGlDriversLoaded.h"
 
 namespace tessera {
 namespace {
@@ -114,6 +115,7 @@ class WarpBackendSuite : public ::testing::TestWithParam<WarpBackendKind> {
     auto made = MakeWarpBackend(GetParam());
     if (!made) GTEST_SKIP() << "backend '" << ToString(GetParam()) << "' unavailable: " << made.error().ToString();
     backend_ = std::move(*made);
+    KeepGlDriversLoaded();  // gl: see the header
     expect_ = ExpectationsFor(GetParam());
   }
   std::unique_ptr<WarpBackend> backend_;

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The fuzz smoke run of CI (CTest label "fuzz"): builds every libFuzzer target with
-# clang, ASan and UBSan into a build folder of its own, then runs each for a short
+# clang, ASan and UBSan into the sanitizer step's address folder, then runs each for a short
 # time on its corpus. A crash, a sanitizer report, a leak or a timeout of one input
 # fails the run and leaves the reproducer in the work folder (printed).
 #
@@ -26,11 +26,10 @@ done
 command -v clang++ >/dev/null || { echo "SKIP: fuzz_smoke needs clang++ (deploy/install-deps.sh installs clang)"; exit 77; }
 
 SOURCE="$(cd "$SOURCE" && pwd)"
-generator=()
-command -v ninja >/dev/null && [ ! -f "$BUILD/CMakeCache.txt" ] && generator=(-G Ninja)
-echo "fuzz_smoke: configuring $BUILD (clang, -DTESSERA_FUZZ=ON)"
-cmake -S "$SOURCE" -B "$BUILD" "${generator[@]}" -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTESSERA_FUZZ=ON >/dev/null
+# The address-sanitizer folder of the sanitizer step (tests/sanitizers/configure.sh: with
+# clang it holds the fuzz targets too), so that CI builds these libraries once for both.
+echo "fuzz_smoke: configuring $BUILD (clang, ASan+UBSan, -DTESSERA_FUZZ=ON)"
+bash "$SOURCE/tests/sanitizers/configure.sh" --kind address --source "$SOURCE" --build "$BUILD"
 # Every fuzz target tests/fuzz/CMakeLists.txt defines (one per parser/decoder).
 mapfile -t targets < <(sed -n 's/^tessera_fuzz_target(\(fuzz_[a-z0-9_]*\).*/\1/p' "$SOURCE/tests/fuzz/CMakeLists.txt")
 [ ${#targets[@]} -gt 0 ] || { echo "fuzz_smoke: no fuzz targets found" >&2; exit 1; }

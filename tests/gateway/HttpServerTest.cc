@@ -694,19 +694,28 @@ TEST(HttpServer, WebSocketPushesChangedTiles) {
     source.add(590, 10 + i, 1.0f, 10.0f);  // tile (2, 2)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(700));
-  const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Until both tiles have been pushed (at least 700 ms; up to 5 s on a loaded machine,
+  // where a fixed wait once ended before the last coalesced message), then the rate.
+  const std::set<std::pair<int, int>> want{{0, 0}, {2, 2}};
   std::set<std::pair<int, int>> seen;
   size_t burst_messages = 0;
-  {
-    std::lock_guard lock(ws.inbox.mu);
-    for (size_t i = before; i < ws.inbox.messages.size(); ++i) {
-      ++burst_messages;
-      for (const auto& t : ws.inbox.messages[i].at("tiles")) seen.emplace(t[0].get<int>(), t[1].get<int>());
+  for (const auto give_up = t0 + std::chrono::seconds(5);;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    seen.clear();
+    burst_messages = 0;
+    {
+      std::lock_guard lock(ws.inbox.mu);
+      for (size_t i = before; i < ws.inbox.messages.size(); ++i) {
+        ++burst_messages;
+        for (const auto& t : ws.inbox.messages[i].at("tiles")) seen.emplace(t[0].get<int>(), t[1].get<int>());
+      }
     }
+    const auto now = std::chrono::steady_clock::now();
+    if ((seen == want && now - t0 >= std::chrono::milliseconds(900)) || now >= give_up) break;
   }
+  const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_LE(burst_messages, static_cast<size_t>(elapsed_s / 0.25) + 1);
-  EXPECT_EQ(seen, (std::set<std::pair<int, int>>{{0, 0}, {2, 2}}));
+  EXPECT_EQ(seen, want);
 
   // The map outgrows the pyramid: a "pyramid" message with the new one.
   source.add(5000, 0, 1.0f, 10.0f);
@@ -714,7 +723,14 @@ TEST(HttpServer, WebSocketPushesChangedTiles) {
   ASSERT_FALSE(pyr.is_null());
   EXPECT_GT(pyr.at("pyramid").at("max_zoom").get<int>(), 2);
   EXPECT_EQ(pyr.at("version"), source.version());
-  EXPECT_GE(server->counters().websocket_messages, 4u);
+  // hello, the first tiles, the burst's and the pyramid: every one counted. The server
+  // counts a message once its write returns, which can be after the client read it.
+  const size_t received = ws.inbox.size();
+  EXPECT_GE(received, 4u);
+  for (const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+       server->counters().websocket_messages < received && std::chrono::steady_clock::now() < end;)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_GE(server->counters().websocket_messages, received);
 }
 
 TEST(HttpServer, WebSocketLimitsAndPlainGet) {

@@ -30,6 +30,7 @@
 #include "core/WorldGrid.h"
 #include "gateway/MapStore.h"
 #include "integration/IntegrationSupport.h"
+#include "support/TestIds.h"
 
 namespace tessera {
 namespace {
@@ -123,9 +124,9 @@ class CrashRestart : public ::testing::Test {
     dir_ = fs::temp_directory_path() / ("tessera-crash-" + std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
-    // Domains 1-19: below every other test's range (TestDomain(20..190) + pid % 40)
-    // and apart from demos (0), so a parallel ctest run never mixes two deployments.
-    domain_ = std::to_string(1 + getpid() % 19);
+    // A domain no other test process holds (tests/support/TestIds.h): a parallel ctest
+    // run must not mix two deployments.
+    domain_ = std::to_string(ClaimTestDomain());
   }
   void TearDown() override {
     if (!HasFailure() && !dir_.empty()) fs::remove_all(dir_);

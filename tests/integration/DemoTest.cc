@@ -3,9 +3,13 @@
 // ends and no shared-memory segment is left behind (also with the shm transport).
 #include <gtest/gtest.h>
 
+#include <set>
+#include <string>
+
 #include <nlohmann/json.hpp>
 
 #include "integration/IntegrationSupport.h"
+#include "support/TestIds.h"
 
 namespace tessera {
 namespace {
@@ -22,12 +26,27 @@ int ProcessesOnDomain(int domain) {
   return n;
 }
 
-int ShmSegments() {
-  int n = 0;
-  for (const auto& e : fs::directory_iterator("/dev/shm"))
-    if (e.path().filename().string().rfind("fastrtps", 0) == 0 || e.path().filename().string().rfind("fast_datasharing", 0) == 0)
-      ++n;
-  return n;
+// The Fast DDS shared-memory files (/dev/shm/fastrtps_*, fast_datasharing*) that the
+// processes on the domain have mapped. Named semaphores (sem.*) are left out: Fast DDS
+// keeps its port mutexes for the next process on purpose. (Counting all of /dev/shm
+// before and after instead saw other tests' processes come and go.)
+std::set<std::string> ShmMappedOnDomain(int domain) {
+  std::set<std::string> files;
+  const std::string needle = std::string("--domain") + '\0' + std::to_string(domain) + '\0';
+  for (const auto& e : fs::directory_iterator("/proc")) {
+    std::ifstream f(e.path() / "cmdline");
+    const std::string cmd((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    if (cmd.find(needle) == std::string::npos) continue;
+    std::ifstream maps(e.path() / "maps");
+    for (std::string line; std::getline(maps, line);) {
+      const size_t at = line.find("/dev/shm/");
+      if (at == std::string::npos) continue;
+      const std::string path = line.substr(at);
+      const std::string name = fs::path(path).filename().string();
+      if (name.rfind("fastrtps", 0) == 0 || name.rfind("fast_datasharing", 0) == 0) files.insert(path);
+    }
+  }
+  return files;
 }
 
 class Demo : public ::testing::TestWithParam<const char*> {};
@@ -35,9 +54,8 @@ class Demo : public ::testing::TestWithParam<const char*> {};
 TEST_P(Demo, ServesItsWorldAndStopsCleanlyOnSigterm) {
   const fs::path dir = fs::temp_directory_path() / ("tessera-demo-" + std::to_string(getpid()) + GetParam());
   fs::create_directories(dir);
-  const int domain = TestDomain(std::string(GetParam()) == "udp" ? 190 : 192);
-  const int port = 20000 + static_cast<int>(getpid() % 20000) + (std::string(GetParam()) == "udp" ? 0 : 1);
-  const int shm_before = ShmSegments();
+  const int domain = ClaimTestDomain();
+  const int port = ClaimTestPort(20000, 20000);
   Proc demo("demo", {"demo", "--port", std::to_string(port), "--domain", std::to_string(domain), "--transport", GetParam()},
             dir);
   const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/";
@@ -62,11 +80,13 @@ TEST_P(Demo, ServesItsWorldAndStopsCleanlyOnSigterm) {
   EXPECT_EQ(tile.status, 200);
   EXPECT_EQ(tile.body.substr(1, 3), "PNG");
   EXPECT_EQ(ProcessesOnDomain(domain), 7);  // the demo, fusion, gateway, four lasers
+  const std::set<std::string> shm = ShmMappedOnDomain(domain);
+  if (std::string(GetParam()) == "shm") EXPECT_FALSE(shm.empty());
 
   EXPECT_EQ(demo.stop(), 0) << demo.err();
   EXPECT_NE(demo.err().find("all processes exited cleanly"), std::string::npos) << demo.err();
   EXPECT_EQ(ProcessesOnDomain(domain), 0);
-  EXPECT_EQ(ShmSegments(), shm_before);
+  for (const std::string& path : shm) EXPECT_FALSE(fs::exists(path)) << path << " left behind";
   if (!HasFailure()) fs::remove_all(dir);
 }
 

@@ -10,6 +10,7 @@
 #include "dds/DdsContext.h"
 #include "integration/FusionTestSupport.h"
 #include "integration/IntegrationSupport.h"
+#include "support/TestIds.h"
 
 namespace tessera {
 namespace {
@@ -58,7 +59,7 @@ class FusionHealth : public ::testing::Test {
   void SetUp() override {
     dir_ = fs::temp_directory_path() / ("tessera-fusion-health-" + std::to_string(getpid()));
     fs::create_directories(dir_);
-    domain_ = std::to_string(TestDomain(60));
+    domain_ = std::to_string(ClaimTestDomain());
   }
   void TearDown() override {
     if (!HasFailure()) fs::remove_all(dir_);

@@ -17,6 +17,7 @@
 #include "Ros2OccupancyGridPubSubTypes.h"
 #include "integration/FusionTestSupport.h"
 #include "integration/IntegrationSupport.h"
+#include "support/TestIds.h"
 
 namespace tessera {
 namespace {
@@ -72,7 +73,7 @@ MapCounts Count(const std::vector<int8_t>& data) {
 TEST(FusionRos2Map, APlainSubscriberDecodesTheRollingWindowAndItsUpdates) {
   const fs::path dir = fs::temp_directory_path() / ("tessera-ros2-map-" + std::to_string(getpid()));
   fs::create_directories(dir);
-  const int domain = TestDomain(60);
+  const int domain = ClaimTestDomain();
   const std::string d = std::to_string(domain);
   PlainSubscriber sub(domain);
   ASSERT_TRUE(sub.ok());

@@ -19,6 +19,7 @@
 
 #include "integration/IntegrationSupport.h"
 #include "integration/PaletteIndices.h"
+#include "support/TestIds.h"
 
 namespace tessera {
 namespace {
@@ -34,7 +35,7 @@ class GatewayPersistence : public ::testing::Test {
     dir_ = fs::temp_directory_path() / ("tessera-persist-" + std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
-    domain_ = std::to_string(TestDomain(150));
+    domain_ = std::to_string(ClaimTestDomain());
   }
   void TearDown() override {
     if (!HasFailure() && !dir_.empty()) fs::remove_all(dir_);

@@ -130,7 +130,5 @@ inline int GatewayPort(Proc& gateway, double timeout_s = 30.0) {
   }
 }
 
-// A DDS domain for this test process, apart from demos (domain 0) and other tests.
-inline int TestDomain(int base) { return base + static_cast<int>(getpid() % 40); }
 
 }  // namespace tessera

@@ -9,6 +9,7 @@
 #include "StatusPubSubTypes.h"
 #include "dds/DdsContext.h"
 #include "integration/IntegrationSupport.h"
+#include "support/TestIds.h"
 
 namespace tessera {
 namespace {
@@ -16,7 +17,7 @@ namespace {
 TEST(Ros2Scan, LaserScanOnRtScanEndsUpInTheMap) {
   const fs::path dir = fs::temp_directory_path() / ("tessera-ros2-" + std::to_string(getpid()));
   fs::create_directories(dir);
-  const int domain = TestDomain(110);
+  const int domain = ClaimTestDomain();
   const std::string d = std::to_string(domain);
   Proc fusion("fusion", {"fusion", "--domain", d}, dir);
   Proc laser("laser", {"laser", "--source", "ros2", "--sensor-id", "ros-front", "--domain", d, "--max-scans", "3",

@@ -30,6 +30,7 @@
 #include "dds/SensorModelCodec.h"
 #include "integration/IntegrationSupport.h"
 #include "integration/PaletteIndices.h"
+#include "support/TestIds.h"
 
 extern char** environ;
 
@@ -48,7 +49,7 @@ class WalkingSkeleton : public ::testing::Test {
     if (!fs::exists(kIntel)) GTEST_SKIP() << "needs " << kIntel;
     dir_ = fs::temp_directory_path() / ("tessera-skeleton-" + std::to_string(getpid()));
     fs::create_directories(dir_);
-    domain_ = 150 + static_cast<int>(getpid() % 80);
+    domain_ = ClaimTestDomain();
     std::printf("domain %d, logs in %s\n", domain_, dir_.c_str());
   }
   void TearDown() override {

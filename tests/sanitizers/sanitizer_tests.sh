@@ -34,15 +34,9 @@ mkdir -p "$BUILD"
 BUILD="$(cd "$BUILD" && pwd)"
 supp="$SOURCE/tests/sanitizers"
 
-# -O1 -g1: about half the compile and link time of RelWithDebInfo's -O2 -g, and -g1
-# keeps the line tables, so every report still names file:line.
-flags="-O1 -g1 -DNDEBUG"
-generator=()
-command -v ninja >/dev/null && [ ! -f "$BUILD/CMakeCache.txt" ] && generator=(-G Ninja)
 start=$(date +%s)
 echo "sanitizer_tests[$KIND]: configuring and building $BUILD"
-cmake -S "$SOURCE" -B "$BUILD" "${generator[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTESSERA_SANITIZE="$KIND" \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags" -DCMAKE_C_FLAGS_RELWITHDEBINFO="$flags" >/dev/null
+bash "$SOURCE/tests/sanitizers/configure.sh" --kind "$KIND" --source "$SOURCE" --build "$BUILD"
 cmake --build "$BUILD" -j "$(nproc)"
 built=$(date +%s)
 

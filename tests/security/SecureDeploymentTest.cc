@@ -9,11 +9,15 @@
 // in clear only without security.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <ctime>
 #include <fstream>
 #include <sstream>
 
 #include "security/SecurityTestSupport.h"
+#include "support/TestIds.h"
 
 namespace tessera {
 namespace {
@@ -28,7 +32,7 @@ class SecureDeployment : public SecurityDirFixture {
  protected:
   void SetUp() override {
     SecurityDirFixture::SetUp();
-    domain_ = std::to_string(TestDomain(20));
+    domain_ = std::to_string(ClaimTestDomain());
     std::printf("domain %s, files in %s\n", domain_.c_str(), dir_.c_str());
   }
   std::vector<std::string> Dds(std::vector<std::string> role_args) const {
@@ -165,11 +169,16 @@ TEST_F(SecureDeployment, RevokedSensorIsNotHeard) {
   EXPECT_EQ(SensorIds(after), std::vector<std::string>{"good-sensor"}) << after.dump();
 }
 
-// Every /dev/shm/fastrtps_* segment's bytes (the shared-memory transport's buffers).
-std::string SharedMemoryBytes() {
+// The bytes of every /dev/shm/fastrtps_* segment created at or after `since` (unix
+// seconds): the shared-memory buffers of this run's processes. Older segments are left
+// out: processes that other tests SIGKILLed leave theirs behind (over 100 MB on a
+// long-used machine), and reading all of them ten times took minutes under TSan.
+std::string SharedMemoryBytes(time_t since) {
   std::string all;
   for (const auto& e : fs::directory_iterator("/dev/shm")) {
     if (e.path().filename().string().rfind("fastrtps_", 0) != 0 || !e.is_regular_file()) continue;
+    struct stat st {};
+    if (::stat(e.path().c_str(), &st) != 0 || st.st_ctim.tv_sec < since) continue;
     std::ifstream f(e.path(), std::ios::binary);
     std::stringstream s;
     s << f.rdbuf();
@@ -184,6 +193,7 @@ TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
   if (!fs::is_directory("/dev/shm")) GTEST_SKIP() << "needs /dev/shm";
   for (const bool secured : {false, true}) {
     SCOPED_TRACE(secured ? "secured" : "plain");
+    const time_t started = ::time(nullptr) - 1;  // ctime has whole-second granularity here
     // A sensor id long enough that only the payload can hold it in clear (keys of
     // more than 16 bytes travel as an MD5 key hash).
     const std::string marker = std::string("shm-clear-text-marker-") + (secured ? "sec-" : "plain-") +
@@ -202,7 +212,7 @@ TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
     // id within the first scans; the secured one must not find it in any.
     bool in_clear = false;
     for (int i = 0; i < 10 && !in_clear; ++i) {
-      in_clear = SharedMemoryBytes().find(marker) != std::string::npos;
+      in_clear = SharedMemoryBytes(started).find(marker) != std::string::npos;
       std::this_thread::sleep_for(std::chrono::milliseconds(500));
     }
     EXPECT_EQ(in_clear, !secured);

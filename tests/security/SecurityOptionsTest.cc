@@ -9,6 +9,7 @@
 
 #include "dds/DdsContext.h"
 #include "security/SecurityTestSupport.h"
+#include "support/TestIds.h"
 
 namespace tessera {
 namespace {
@@ -17,7 +18,7 @@ class SecurityOptionsTest : public SecurityDirFixture {
  protected:
   DdsOptions Options(const fs::path& dir, const std::string& name) const {
     DdsOptions o;
-    o.domain_id = TestDomain(20);
+    o.domain_id = ClaimTestDomain();
     o.participant_name = "security-options-test";
     o.security.dir = dir.string();
     o.security.name = name;
