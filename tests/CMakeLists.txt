@@ -2,12 +2,12 @@ include(GoogleTest)
 # Test-support headers are included as "integration/...", "support/...".
 include_directories(${CMAKE_CURRENT_SOURCE_DIR})
 
-# Sanitizer builds compile the test programs at -O0 (the libraries under test keep the
-# build's -O1): test bodies do little work of their own, and it about halves the time
-# of the largest part of those builds, the test sources (tests/sanitizers/configure.sh).
-if(NOT TESSERA_SANITIZE STREQUAL "none")
-  add_compile_options(-O0)
-endif()
+# The test programs build at -O0 in every build; the libraries and programs under test
+# keep the build's optimisation (-O2 plain, -O1 for the sanitizers). Test bodies do
+# little work of their own, and their sources are the largest part of a build (580 of
+# 1,285 CPU-seconds of the plain one): CI builds three times (deploy/test.sh). Nothing
+# timed lives here: benchmarks are the app's and gateway/bench's.
+add_compile_options(-O0)
 
 # tessera_unit_test(NAME SOURCES... LIBS ... [LABELS ...])
 function(tessera_unit_test name)

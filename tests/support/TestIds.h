@@ -58,9 +58,11 @@ inline int ClaimTestId(const char* kind, int first, int count) {
   std::abort();
 }
 
-// A DDS domain no other test process holds: 1..232 (domain 0 is the demos'; 232 is the
-// highest whose RTPS ports, 7400 + 250 * domain + offsets, stay below 65536).
-inline int ClaimTestDomain() { return ClaimTestId("domain", 1, 232); }
+// A DDS domain no other test process holds: 1..199. Domain 0 is the demos'; 200..232
+// are the viewer test's (tests/integration/viewer_test.mjs: Node has no flock(), and it
+// runs once per suite); 232 is the highest whose RTPS ports, 7400 + 250 * domain +
+// offsets, stay below 65536.
+inline int ClaimTestDomain() { return ClaimTestId("domain", 1, 199); }
 
 // A TCP port in [first, first + count) that no other test process holds (other programs
 // may still use it: only for tests that cannot ask the kernel for port 0).
