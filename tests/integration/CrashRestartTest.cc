@@ -132,9 +132,12 @@ class CrashRestart : public ::testing::Test {
     if (!HasFailure() && !dir_.empty()) fs::remove_all(dir_);
   }
 
-  std::unique_ptr<Proc> Fusion(const fs::path& dir, const std::string& name) const {
-    // Status at 4 Hz (default 1 Hz) only to settle sooner; it does not touch the map.
-    return std::make_unique<Proc>(name, std::vector<std::string>{"fusion", "--domain", domain_, "--status-hz", "4"},
+  // Status at 4 Hz (default 1 Hz) to settle sooner; it does not touch the map. The
+  // laser case asks for 20 Hz: it kills the laser once a third of the replay is fused,
+  // as seen in this status, and at 4 Hz the replay (paced by fusion) was once fused
+  // whole before the kill landed.
+  std::unique_ptr<Proc> Fusion(const fs::path& dir, const std::string& name, const char* status_hz = "4") const {
+    return std::make_unique<Proc>(name, std::vector<std::string>{"fusion", "--domain", domain_, "--status-hz", status_hz},
                                   dir);
   }
   std::unique_ptr<Proc> Gateway(const fs::path& dir, const std::string& name, int* port) const {
@@ -220,7 +223,7 @@ TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedO
 
   const fs::path dir = dir_ / "laser-gateway";
   fs::create_directories(dir);
-  auto fusion = Fusion(dir, "fusion");
+  auto fusion = Fusion(dir, "fusion", "20");
   int port = 0;
   auto gateway = Gateway(dir, "gateway1", &port);
   ASSERT_GT(port, 0) << gateway->err();

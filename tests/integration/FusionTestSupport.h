@@ -1,7 +1,7 @@
 #pragma once
 // Helpers for the fusion integration tests: a child `tessera` process that can be
-// SIGKILLed (IntegrationSupport.h's Proc only stops politely), and waiting for a
-// condition on DDS samples.
+// SIGKILLed (this one predates kill9() on IntegrationSupport.h's Proc), and waiting for
+// a condition on DDS samples.
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>

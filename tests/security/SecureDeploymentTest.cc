@@ -9,10 +9,14 @@
 // in clear only without security.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
-#include <ctime>
+#include <cstring>
+#include <random>
 #include <fstream>
 #include <sstream>
 
@@ -169,22 +173,30 @@ TEST_F(SecureDeployment, RevokedSensorIsNotHeard) {
   EXPECT_EQ(SensorIds(after), std::vector<std::string>{"good-sensor"}) << after.dump();
 }
 
-// The bytes of every /dev/shm/fastrtps_* segment created at or after `since` (unix
-// seconds): the shared-memory buffers of this run's processes. Older segments are left
-// out: processes that other tests SIGKILLed leave theirs behind (over 100 MB on a
-// long-used machine), and reading all of them ten times took minutes under TSan.
-std::string SharedMemoryBytes(time_t since) {
-  std::string all;
+// Whether any /dev/shm/fastrtps_* segment (the shared-memory transport's buffers)
+// holds `needle`. Each file is mapped and searched in place: processes that other tests
+// SIGKILLed leave their segments behind (over 100 MB on a long-used machine), and
+// copying all of them into strings ten times took minutes under TSan. Old segments
+// cannot hold the needle: it carries a random part. (Looking only at the segments
+// created during the run missed the plain run's id once in CI, for a reason not found.)
+bool SharedMemoryHolds(const std::string& needle) {
   for (const auto& e : fs::directory_iterator("/dev/shm")) {
     if (e.path().filename().string().rfind("fastrtps_", 0) != 0 || !e.is_regular_file()) continue;
+    const int fd = ::open(e.path().c_str(), O_RDONLY);
+    if (fd < 0) continue;
     struct stat st {};
-    if (::stat(e.path().c_str(), &st) != 0 || st.st_ctim.tv_sec < since) continue;
-    std::ifstream f(e.path(), std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    all += s.str();
+    bool found = false;
+    if (::fstat(fd, &st) == 0 && st.st_size > 0) {
+      void* at = ::mmap(nullptr, static_cast<size_t>(st.st_size), PROT_READ, MAP_SHARED, fd, 0);
+      if (at != MAP_FAILED) {
+        found = ::memmem(at, static_cast<size_t>(st.st_size), needle.data(), needle.size()) != nullptr;
+        ::munmap(at, static_cast<size_t>(st.st_size));
+      }
+    }
+    ::close(fd);
+    if (found) return true;
   }
-  return all;
+  return false;
 }
 
 // Fast DDS encrypts before the transport, so shared memory carries ciphertext; the
@@ -193,11 +205,10 @@ TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
   if (!fs::is_directory("/dev/shm")) GTEST_SKIP() << "needs /dev/shm";
   for (const bool secured : {false, true}) {
     SCOPED_TRACE(secured ? "secured" : "plain");
-    const time_t started = ::time(nullptr) - 1;  // ctime has whole-second granularity here
     // A sensor id long enough that only the payload can hold it in clear (keys of
     // more than 16 bytes travel as an MD5 key hash).
     const std::string marker = std::string("shm-clear-text-marker-") + (secured ? "sec-" : "plain-") +
-                               std::to_string(getpid());
+                               std::to_string(getpid()) + "-" + std::to_string(std::random_device{}());
     auto id = [&](const std::string& n) { return secured ? Identity(n) : std::vector<std::string>{}; };
     const std::string tag = secured ? "-sec" : "-plain";
     Proc fusion("fusion" + tag, Cat(Dds({"fusion", "--transport", "shm"}), id("fusion")), dir_);
@@ -212,7 +223,7 @@ TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
     // id within the first scans; the secured one must not find it in any.
     bool in_clear = false;
     for (int i = 0; i < 10 && !in_clear; ++i) {
-      in_clear = SharedMemoryBytes(started).find(marker) != std::string::npos;
+      in_clear = SharedMemoryHolds(marker);
       std::this_thread::sleep_for(std::chrono::milliseconds(500));
     }
     EXPECT_EQ(in_clear, !secured);
