@@ -5,6 +5,7 @@
 
 #include <set>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -14,16 +15,17 @@
 namespace tessera {
 namespace {
 
-// Processes whose command line carries "--domain D": the demo's children.
-int ProcessesOnDomain(int domain) {
-  int n = 0;
+// The /proc folders of the processes whose command line carries "--domain D": the
+// demo and its children.
+std::vector<fs::path> ProcessesOnDomain(int domain) {
+  std::vector<fs::path> found;
   const std::string needle = std::string("--domain") + '\0' + std::to_string(domain) + '\0';
   for (const auto& e : fs::directory_iterator("/proc")) {
     std::ifstream f(e.path() / "cmdline");
-    std::string cmd((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    if (cmd.find(needle) != std::string::npos) ++n;
+    const std::string cmd((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    if (cmd.find(needle) != std::string::npos) found.push_back(e.path());
   }
-  return n;
+  return found;
 }
 
 // The Fast DDS shared-memory files (/dev/shm/fastrtps_*, fast_datasharing*) that the
@@ -32,12 +34,8 @@ int ProcessesOnDomain(int domain) {
 // before and after instead saw other tests' processes come and go.)
 std::set<std::string> ShmMappedOnDomain(int domain) {
   std::set<std::string> files;
-  const std::string needle = std::string("--domain") + '\0' + std::to_string(domain) + '\0';
-  for (const auto& e : fs::directory_iterator("/proc")) {
-    std::ifstream f(e.path() / "cmdline");
-    const std::string cmd((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    if (cmd.find(needle) == std::string::npos) continue;
-    std::ifstream maps(e.path() / "maps");
+  for (const fs::path& proc : ProcessesOnDomain(domain)) {
+    std::ifstream maps(proc / "maps");
     for (std::string line; std::getline(maps, line);) {
       const size_t at = line.find("/dev/shm/");
       if (at == std::string::npos) continue;
@@ -79,13 +77,15 @@ TEST_P(Demo, ServesItsWorldAndStopsCleanlyOnSigterm) {
   const HttpReply tile = HttpGet(port, "/tiles/0/0/0.png");
   EXPECT_EQ(tile.status, 200);
   EXPECT_EQ(tile.body.substr(1, 3), "PNG");
-  EXPECT_EQ(ProcessesOnDomain(domain), 7);  // the demo, fusion, gateway, four lasers
+  EXPECT_EQ(ProcessesOnDomain(domain).size(), 7u);  // the demo, fusion, gateway, four lasers
   const std::set<std::string> shm = ShmMappedOnDomain(domain);
-  if (std::string(GetParam()) == "shm") EXPECT_FALSE(shm.empty());
+  if (std::string(GetParam()) == "shm") {
+    EXPECT_FALSE(shm.empty());
+  }
 
   EXPECT_EQ(demo.stop(), 0) << demo.err();
   EXPECT_NE(demo.err().find("all processes exited cleanly"), std::string::npos) << demo.err();
-  EXPECT_EQ(ProcessesOnDomain(domain), 0);
+  EXPECT_EQ(ProcessesOnDomain(domain).size(), 0u);
   for (const std::string& path : shm) EXPECT_FALSE(fs::exists(path)) << path << " left behind";
   if (!HasFailure()) fs::remove_all(dir);
 }
