@@ -218,6 +218,7 @@ class FusionService {
   MapDeltaTracker map_deltas_;  // what each chunk held at its last publication
   uint64_t session_id_ = 0;     // random per process: the gateway tells restarts apart
   uint64_t world_update_sequence_ = 0, world_update_bytes_ = 0, world_update_chunks_ = 0;
+  uint64_t fused_published_ = 0;  // samples fused when publishGrid() last took the dirty chunks
   dds::DataWriter* world_update_writer_ = nullptr;
   msg::MapUpdate world_update_msg_;
   msg::MapUpdatePubSubType world_update_type_;  // serialized sizes for the stats
@@ -409,6 +410,7 @@ void FusionService::applyLiveliness() {
 void FusionService::publishGrid() {
   const int64_t stamp = NowNs();
   const std::vector<ChunkKey> dirty = fuser_.grid().takeDirty();
+  fused_published_ = fuser_.counters().fused;  // every change they made is in `dirty`
   std::vector<std::pair<ChunkKey, uint64_t>> published;  // with their grid revision
   published.reserve(dirty.size());
   for (const ChunkKey& key : dirty) {
@@ -553,6 +555,9 @@ void FusionService::publishStatus(int64_t now_mono) {
   st.chunks_resident(fuser_.grid().chunkCount());
   st.window_origin_x_m(window_.originX_m());
   st.window_origin_y_m(window_.originY_m());
+  st.session_id(session_id_);
+  st.map_update_sequence(world_update_sequence_);
+  st.samples_fused_published(fused_published_);
   msg::SensorStatus per;
   per.fusion_id(o_.fusion_id.substr(0, 64));
   per.stamp_ns(st.stamp_ns());

@@ -97,6 +97,16 @@ Error MapFeed::onMalformed(FeedTopic topic) {
 // The keys /api/status shows (tests and the viewer read sensors, sensors_seen,
 // samples_fused, ...): fusion's status as it sent it, then the gateway's feed counters.
 void MapFeed::publishStatus() {
+  // Whether the map holds everything fusion has fused: every sample fused is in a
+  // tessera/map_update written (samples_fused_published), and the map has applied
+  // the last one written. Until a fusion status arrives: not caught up.
+  uint64_t applied = 0;
+  for (const SessionSequence& s : map_.sessions())
+    if (s.session_id == fusion_.session_id()) applied = s.last_sequence;
+  const uint64_t written = fusion_.map_update_sequence();
+  const uint64_t behind = written > applied ? written - applied : 0;
+  const bool caught_up = fusion_.session_id() != 0 && behind == 0 &&
+                         fusion_.samples_fused_published() == fusion_.samples_fused();
   nlohmann::json sensors = nlohmann::json::array();
   for (const auto& s : fusion_.sensors())
     sensors.push_back({{"sensor_id", s.sensor_id().to_string()},
@@ -128,7 +138,9 @@ void MapFeed::publishStatus() {
                           {"fusion_status_malformed", counters_.fusion_status_malformed},
                           {"last_error", last_error_}}},
                         {"grid_chunks_received", counters_.grid_chunks_received},
-                        {"map_updates_received", counters_.map_updates_received}});
+                        {"map_updates_received", counters_.map_updates_received},
+                        {"map_updates_behind", behind},
+                        {"map_caught_up", caught_up}});
 }
 
 }  // namespace tessera

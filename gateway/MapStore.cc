@@ -19,7 +19,11 @@ namespace tessera {
 
 namespace {
 constexpr char kMagic[4] = {'T', 'W', 'M', 'F'};
-constexpr uint32_t kFormatVersion = 1;
+constexpr uint32_t kFormatVersion = 2;
+constexpr uint32_t kFormatVersionWithoutRevisions = 1;
+// One per chunk the map holds, at most: 2^24 chunks are 6.9e10 cells, far beyond a
+// map that fits in the file's 1 GiB bound; a count above it is damage.
+constexpr uint32_t kMaxChunkRevisions = uint32_t{1} << 24;
 constexpr size_t kFixedHeaderBytes = 4 + 4 + 8 + 4 * 8 + 4;  // up to the session count
 constexpr uint32_t kMaxSessions = WorldMap::kMaxSessions;
 
@@ -69,7 +73,8 @@ bool WriteAll(int fd, const uint8_t* p, size_t n) {
 
 std::vector<uint8_t> EncodeMapFile(const WorldMapSnapshot& s, int64_t saved_unix_ns) {
   std::vector<uint8_t> out;
-  out.reserve(kFixedHeaderBytes + s.sessions.size() * 16 + 8 + s.wavelet.size() + 4);
+  out.reserve(kFixedHeaderBytes + s.sessions.size() * 16 + 16 + s.chunk_revisions.revisions.size() * 16 + 8 +
+              s.wavelet.size() + 4);
   for (char c : kMagic) out.push_back(static_cast<uint8_t>(c));  // (insert() trips a GCC 12 false -Wstringop-overflow)
   Put<uint32_t>(out, kFormatVersion);
   Put<int64_t>(out, saved_unix_ns);
@@ -81,6 +86,15 @@ std::vector<uint8_t> EncodeMapFile(const WorldMapSnapshot& s, int64_t saved_unix
   for (const SessionSequence& q : s.sessions) {
     Put<uint64_t>(out, q.session_id);
     Put<uint64_t>(out, q.last_sequence);
+  }
+  const ChunkRevisions& cr = s.chunk_revisions;
+  Put<uint32_t>(out, cr.tracking == RevisionTracking::kTracking ? 1u : 0u);
+  Put<uint64_t>(out, cr.session_id);
+  Put<uint32_t>(out, static_cast<uint32_t>(cr.revisions.size()));
+  for (const auto& [key, revision] : cr.revisions) {
+    Put<int32_t>(out, key.cx);
+    Put<int32_t>(out, key.cy);
+    Put<uint64_t>(out, revision);
   }
   Put<uint64_t>(out, s.wavelet.size());
   out.insert(out.end(), s.wavelet.begin(), s.wavelet.end());
@@ -99,9 +113,10 @@ Expected<MapFileContents> DecodeMapFile(std::span<const uint8_t> bytes) {
   if (Crc32(bytes.data(), bytes.size() - 4) != crc) return Bad(ErrorKind::kInconsistent, "checksum mismatch (damaged or truncated)");
   Reader r{bytes.first(bytes.size() - 4), 4};
   uint32_t version = 0, sessions = 0;
-  MapFileContents c{0, {}, {}, WaveletMap()};
+  MapFileContents c{0, {}, {}, {}, WaveletMap()};
   (void)r.get(version);
-  if (version != kFormatVersion) return Bad(ErrorKind::kParse, "format version " + std::to_string(version) + ", expected 1");
+  if (version != kFormatVersion && version != kFormatVersionWithoutRevisions)
+    return Bad(ErrorKind::kParse, "format version " + std::to_string(version) + ", expected 1 or 2");
   (void)r.get(c.saved_unix_ns);
   // EncodeMapFile writes the wall clock: before 1970 is no clock at all.
   if (c.saved_unix_ns < 0)
@@ -121,6 +136,30 @@ Expected<MapFileContents> DecodeMapFile(std::span<const uint8_t> bytes) {
     for (const SessionSequence& p : c.sessions)
       if (p.session_id == q.session_id) return Bad(ErrorKind::kInconsistent, "a session appears twice");
     c.sessions.push_back(q);
+  }
+  if (version >= kFormatVersion) {
+    uint32_t tracking = 0, count = 0;
+    ChunkRevisions& cr = c.chunk_revisions;
+    if (!r.get(tracking) || !r.get(cr.session_id) || !r.get(count))
+      return Bad(ErrorKind::kParse, "truncated in the chunk revisions");
+    if (tracking > 1) return Bad(ErrorKind::kInconsistent, "revision tracking " + std::to_string(tracking) + ", not 0 or 1");
+    cr.tracking = tracking == 1 ? RevisionTracking::kTracking : RevisionTracking::kOff;
+    if (count > kMaxChunkRevisions)
+      return Bad(ErrorKind::kOutOfRange, std::to_string(count) + " chunk revisions, at most " +
+                                             std::to_string(kMaxChunkRevisions));
+    if (static_cast<uint64_t>(count) * 16 > r.b.size() - r.at)
+      return Bad(ErrorKind::kParse, "truncated in the chunk revisions");
+    cr.revisions.reserve(count);
+    for (uint32_t i = 0; i < count; ++i) {
+      ChunkKey key;
+      uint64_t revision = 0;
+      (void)r.get(key.cx);  // the size was checked above
+      (void)r.get(key.cy);
+      (void)r.get(revision);
+      if (!cr.revisions.empty() && !(cr.revisions.back().first < key))
+        return Bad(ErrorKind::kInconsistent, "chunk revisions not sorted, or a chunk twice");
+      cr.revisions.emplace_back(key, revision);
+    }
   }
   uint64_t wavelet_bytes = 0;
   if (!r.get(wavelet_bytes)) return Bad(ErrorKind::kParse, "truncated before the map");
@@ -291,13 +330,16 @@ nlohmann::json LoadMapFile(const MapStore& store, WorldMap& map, int64_t now_uni
   } else {
     const int64_t saved_ns = contents->saved_unix_ns;
     const size_t sessions = contents->sessions.size();
-    if (auto st = map.restore(std::move(contents->map), contents->sessions, contents->bounds); !st) {
+    if (auto st = map.restore(std::move(contents->map), contents->sessions, contents->bounds,
+                              contents->chunk_revisions);
+        !st) {
       refuse(st.error());
     } else {
       report["result"] = "loaded";
       report["bytes"] = bytes->size();
       report["saved_unix_ns"] = saved_ns;
       report["sessions"] = sessions;
+      report["chunk_revisions"] = contents->chunk_revisions.revisions.size();
       // Saved "later than now" (this host's clock was set back, or the file came from
       // another host): the map is still what was saved, so it is loaded, and flagged.
       if (saved_ns / 1'000'000'000 > now_unix_s + kFutureSaveSlackS) report["saved_in_future"] = true;

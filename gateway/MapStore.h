@@ -1,11 +1,14 @@
 #pragma once
 // The persisted world map (docs/persistence.md): one file, written atomically.
 //
-// File format (little-endian), "TWMF" version 1:
-//   magic "TWMF" | u32 format version (1) | i64 saved_unix_ns | 4 x i64 observed
+// File format (little-endian), "TWMF" version 2:
+//   magic "TWMF" | u32 format version (2) | i64 saved_unix_ns | 4 x i64 observed
 //   bounds (min_x, min_y, max_x, max_y, cells) | u32 session count (<= 64) | per
-//   session: u64 session_id, u64 last_sequence | u64 wavelet length | the
-//   WaveletMap::serialize() bytes (with their own CRC) | u32 CRC-32 of all before.
+//   session: u64 session_id, u64 last_sequence | u32 revision tracking (0 off, 1 on)
+//   | u64 seed session_id | u32 chunk revision count | per chunk, sorted by (cy, cx):
+//   i32 cx, i32 cy, u64 revision | u64 wavelet length | the WaveletMap::serialize()
+//   bytes (with their own CRC) | u32 CRC-32 of all before.
+// Version 1 (before the revisions, WorldMap.h ChunkRevisions) is read as tracking off.
 //
 // Atomic save: the bytes go to PATH.tmp in the same directory, which is fsync'ed,
 // renamed over PATH, and the directory fsync'ed: after a crash at any point PATH is
@@ -29,6 +32,7 @@ struct MapFileContents {
   int64_t saved_unix_ns = 0;
   CellBounds bounds;
   std::vector<SessionSequence> sessions;
+  ChunkRevisions chunk_revisions;
   WaveletMap map;
 };
 

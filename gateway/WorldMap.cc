@@ -43,20 +43,29 @@ Status WorldMapOptions::validate() const {
 }
 
 WorldMap::WorldMap(WorldMapOptions options, SeedMode seed)
-    : options_(options), map_(WaveletMapOptions{options.cell_m}), seeding_(seed == SeedMode::kFromGrid) {
+    : options_(options),
+      map_(WaveletMapOptions{options.cell_m}),
+      seeding_(seed == SeedMode::kFromGrid),
+      tracking_(seeding_) {
   TESSERA_CHECK(options_.validate().ok());
 }
 
 // ---------------------------------------------------------------------------------------
 // Writer
 
-Status WorldMap::restore(WaveletMap map, const std::vector<SessionSequence>& sessions, CellBounds bounds) {
+Status WorldMap::restore(WaveletMap map, const std::vector<SessionSequence>& sessions, CellBounds bounds,
+                         const ChunkRevisions& revisions) {
   if (std::abs(map.cellSize() - options_.cell_m) > 1e-9 * options_.cell_m)
     return MakeError(ErrorKind::kInconsistent, "the saved map's cell size " + std::to_string(map.cellSize()) +
                                                    " m differs from the gateway's " + std::to_string(options_.cell_m));
   if (sessions.size() > kMaxSessions)
     return MakeError(ErrorKind::kInconsistent, std::to_string(sessions.size()) + " sessions, at most " +
                                                    std::to_string(kMaxSessions));
+  if (revisions.tracking == RevisionTracking::kOff && (revisions.session_id != 0 || !revisions.revisions.empty()))
+    return MakeError(ErrorKind::kInconsistent, "chunk revisions without revision tracking");
+  for (const auto& [key, revision] : revisions.revisions)
+    if (std::abs(static_cast<int64_t>(key.cx)) > kMaxAbsChunk || std::abs(static_cast<int64_t>(key.cy)) > kMaxAbsChunk)
+      return MakeError(ErrorKind::kInconsistent, "a chunk revision beyond +-2^23 chunks");
   // The bounds must hold every observed cell: the observed count inside them (read
   // at the coarsest level that has them in a few blocks) equals the map's.
   const int64_t total = map.observedCount();
@@ -90,8 +99,13 @@ Status WorldMap::restore(WaveletMap map, const std::vector<SessionSequence>& ses
   bounds_ = bounds;
   sessions_.clear();
   for (const SessionSequence& s : sessions) sessions_[s.session_id] = {s.last_sequence, ++use_counter_};
-  seeding_ = false;  // the file's map is newer knowledge than nothing; deltas follow it
+  // The file's map is newer knowledge than nothing: deltas follow it, no more seeding.
+  // Its seed session's chunk revisions stay in force, as they would in the map saved.
+  seeding_ = false;
+  tracking_ = revisions.tracking == RevisionTracking::kTracking;
+  seed_session_ = tracking_ ? revisions.session_id : 0;
   chunk_state_.clear();
+  for (const auto& [key, revision] : revisions.revisions) chunk_state_[key] = ChunkState{revision, true};
   ++version_;
   log_.clear();
   log_floor_ = version_;  // anyone who read before must refetch everything
@@ -143,13 +157,13 @@ Expected<ApplyOutcome> WorldMap::apply(const MapUpdate& u) {
     outcome = ApplyOutcome::kAppliedAfterGap;
   }
   if (!known && u.sequence > 1) ++counters_.late_joins;  // the history did not reach its start
-  if (seeding_) {
+  if (tracking_) {
     if (seed_session_ == 0) seed_session_ = u.session_id;
     else if (seed_session_ != u.session_id) endSeedingLocked();
   }
   ++version_;
   for (const ChunkDelta& d : u.chunks) {
-    if (seeding_) {
+    if (tracking_) {
       ChunkState& cs = chunk_state_[d.key];
       if (d.revision <= cs.revision) {  // already in the map through a seeded chunk
         ++counters_.chunks_skipped;
@@ -252,6 +266,8 @@ bool WorldMap::seedChunk(ChunkKey key, uint64_t revision, const float* values) {
 
 void WorldMap::endSeedingLocked() {
   seeding_ = false;
+  tracking_ = false;
+  seed_session_ = 0;
   chunk_state_.clear();
 }
 
@@ -288,6 +304,13 @@ WorldMapSnapshot WorldMap::snapshot() const {
   for (const auto& [id, sess] : sessions_) s.sessions.push_back({id, sess.last_sequence});
   std::sort(s.sessions.begin(), s.sessions.end(),
             [](const SessionSequence& a, const SessionSequence& b) { return a.session_id < b.session_id; });
+  if (tracking_) {
+    s.chunk_revisions.tracking = RevisionTracking::kTracking;
+    s.chunk_revisions.session_id = seed_session_;
+    s.chunk_revisions.revisions.reserve(chunk_state_.size());
+    for (const auto& [key, cs] : chunk_state_) s.chunk_revisions.revisions.emplace_back(key, cs.revision);
+    std::sort(s.chunk_revisions.revisions.begin(), s.chunk_revisions.revisions.end());
+  }
   return s;
 }
 
@@ -386,6 +409,7 @@ nlohmann::json WorldMap::status() const {
                     {"grid_chunks_seeded", counters_.seeded},
                     {"grid_chunks_ignored", counters_.seed_ignored},
                     {"seeding", seeding_},
+                    {"revision_tracking", tracking_},
                     {"last_error", last_error_},
                     {"last_update_ns", last_update_ns_},
                     {"sessions", sessions},

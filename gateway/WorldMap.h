@@ -76,10 +76,27 @@ struct SessionSequence {
   uint64_t last_sequence = 0;
 };
 
+// The per-chunk revisions a seeding map tracks (see Seeding above), as saved with it.
+// A chunk seeded from tessera/grid at revision r holds fusion's values of a delta
+// that may not have arrived yet: the map is then ahead of its session's last applied
+// sequence for that chunk. A map restored from a save keeps skipping the session's
+// deltas at or below each chunk's revision, as the live map would; without this, a
+// gateway restarted from its file applied those deltas a second time.
+enum class RevisionTracking {
+  kOff,       // the map never seeded, or seeding ended (another session appeared)
+  kTracking,  // deltas of `session_id` (0: the first session seen) are checked per chunk
+};
+struct ChunkRevisions {
+  RevisionTracking tracking = RevisionTracking::kOff;
+  uint64_t session_id = 0;
+  std::vector<std::pair<ChunkKey, uint64_t>> revisions;  // sorted by (cy, cx); empty when kOff
+};
+
 // What the saver writes: the map's bytes and the bookkeeping that goes with them.
 struct WorldMapSnapshot {
   std::vector<uint8_t> wavelet;  // WaveletMap::serialize()
   std::vector<SessionSequence> sessions;
+  ChunkRevisions chunk_revisions;
   CellBounds bounds;
   uint64_t version = 0;
 };
@@ -101,10 +118,14 @@ class WorldMap final : public MapSource {
   explicit WorldMap(WorldMapOptions options, SeedMode seed = SeedMode::kNone);
 
   // --- The writer (DDS loop) ----------------------------------------------------------
-  // Replaces the map with a loaded one (at start, before any update). Errors
-  // (kInconsistent): a cell size other than the options', bounds that do not match the
-  // map's observed cells, more than kMaxSessions sessions. The map is unchanged then.
-  Status restore(WaveletMap map, const std::vector<SessionSequence>& sessions, CellBounds bounds);
+  // Replaces the map with a loaded one (at start, before any update). It does not
+  // seed from tessera/grid again; a map saved while seeding goes on skipping its seed
+  // session's deltas per chunk revision (ChunkRevisions). Errors (kInconsistent): a
+  // cell size other than the options', bounds that do not match the map's observed
+  // cells, more than kMaxSessions sessions, revisions without tracking or of chunks
+  // beyond +-2^23. The map is unchanged then.
+  Status restore(WaveletMap map, const std::vector<SessionSequence>& sessions, CellBounds bounds,
+                 const ChunkRevisions& revisions);
   // Applies one sample. Errors (the whole sample rejected, the map unchanged, counted
   // in status()): a cell size other than the map's, a chunk outside the map's reach,
   // a wrong delta count, a non-finite delta or |delta| > 2 * the sample's clamp.
@@ -161,13 +182,14 @@ class WorldMap final : public MapSource {
   std::deque<std::pair<uint64_t, CellBounds>> log_;
   std::unordered_map<uint64_t, Session> sessions_;
   uint64_t use_counter_ = 0;
-  bool seeding_ = false;
+  bool seeding_ = false;   // seedChunk() takes tessera/grid chunks
+  bool tracking_ = false;  // deltas are checked against chunk_state_ (seeding, or restored so)
   uint64_t seed_session_ = 0;  // 0: none seen yet
   struct ChunkState {
     uint64_t revision = 0;  // of the last delta or absolute chunk applied
     bool exact = true;      // holds fusion's values at that revision (chain unbroken)
   };
-  std::unordered_map<ChunkKey, ChunkState, ChunkKeyHash> chunk_state_;  // while seeding
+  std::unordered_map<ChunkKey, ChunkState, ChunkKeyHash> chunk_state_;  // while tracking_
   Counters counters_;
   std::string last_error_;
   nlohmann::json fusion_status_ = nlohmann::json::object();

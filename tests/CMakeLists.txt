@@ -66,6 +66,9 @@ tessera_unit_test(wavelet_test
 tessera_unit_test(world_map_test
   SOURCES gateway/WorldMapTest.cc gateway/MapStoreTest.cc
   LIBS tessera_worldmap)
+tessera_unit_test(map_feed_test
+  SOURCES gateway/MapFeedTest.cc
+  LIBS tessera_mapfeed)
 tessera_unit_test(map_update_codec_test
   SOURCES dds/MapUpdateCodecTest.cc
   LIBS tessera_dds)

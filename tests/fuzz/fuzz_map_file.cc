@@ -37,7 +37,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!o.validate().ok()) return 0;
   WorldMap m(o);
   const auto sessions = c->sessions;
-  if (auto st = m.restore(std::move(c->map), sessions, c->bounds); !st.ok()) {
+  if (auto st = m.restore(std::move(c->map), sessions, c->bounds, c->chunk_revisions); !st.ok()) {
     Require(!st.error().message.empty());
     return 0;
   }

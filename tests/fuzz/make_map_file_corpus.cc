@@ -1,5 +1,7 @@
 // Writes the seed files of tests/fuzz/corpus/map_file/ (small valid map files: empty,
-// one chunk from one session, two sessions over a larger area). Not part of the build:
+// one chunk from one session, two sessions over a larger area, a map saved while
+// seeding with its chunk revisions; one_chunk_v1 is a format version 1 file kept from
+// before the revisions, not written here). Not part of the build:
 //   g++ -std=c++20 -I. -I/usr/include/eigen3 tests/fuzz/make_map_file_corpus.cc gateway/MapStore.cc \
 //     gateway/WorldMap.cc gateway/WaveletMap.cc core/Expected.cc core/PolarModel.cc core/WorldGrid.cc \
 //     -o /tmp/make_map_file_corpus
@@ -7,6 +9,7 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "gateway/MapStore.h"
 
@@ -50,5 +53,10 @@ int main(int argc, char** argv) {
   ok &= two.apply(Update(7, 2, 5, -1, 7.0f)).ok();
   ok &= two.apply(Update(9, 1, -3, 2, 3.0f)).ok();
   ok &= Write(dir, "two_sessions", two);
+  tessera::WorldMap seeding(tessera::WorldMapOptions{}, tessera::SeedMode::kFromGrid);
+  std::vector<float> values(tessera::ChunkDelta::kCells, 0.75f);
+  ok &= seeding.seedChunk({4, -2}, 12, values.data());
+  ok &= seeding.apply(Update(7, 1, 1, 1, -1.0f)).ok();
+  ok &= Write(dir, "seeding", seeding);
   return ok ? 0 : 1;
 }

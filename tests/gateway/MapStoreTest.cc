@@ -9,6 +9,8 @@
 #include <fstream>
 #include <thread>
 
+#include <zlib.h>
+
 #include "core/MapUpdate.h"
 
 namespace tessera {
@@ -69,10 +71,84 @@ TEST_F(MapStoreTest, RoundTrip) {
   EXPECT_EQ(c->bounds.max_y, s.bounds.max_y);
   EXPECT_EQ(c->map.serialize(), s.wavelet);
   WorldMap m(WorldMapOptions{});
-  ASSERT_TRUE(m.restore(std::move(c->map), c->sessions, c->bounds).ok());
+  ASSERT_TRUE(m.restore(std::move(c->map), c->sessions, c->bounds, c->chunk_revisions).ok());
   EXPECT_NEAR(m.cell(-128, 192), 1.5f, 1e-6f);
   EXPECT_TRUE(m.observed(-128, 192));
   EXPECT_FALSE(m.observed(-127, 192));
+}
+
+// A map saved while seeding keeps its chunk revisions (WorldMap.h ChunkRevisions).
+TEST_F(MapStoreTest, RoundTripKeepsTheChunkRevisionsOfASeedingMap) {
+  WorldMap m(WorldMapOptions{}, SeedMode::kFromGrid);
+  std::vector<float> values(ChunkDelta::kCells, 0.5f);
+  ASSERT_TRUE(m.seedChunk({3, -1}, 40, values.data()));
+  ASSERT_TRUE(m.seedChunk({-2, 5}, 41, values.data()));
+  const WorldMapSnapshot s = m.snapshot();
+  auto c = DecodeMapFile(EncodeMapFile(s, 1));
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  EXPECT_EQ(c->chunk_revisions.tracking, RevisionTracking::kTracking);
+  EXPECT_EQ(c->chunk_revisions.session_id, 0u);  // no delta yet: the first session seen adopts them
+  const std::vector<std::pair<ChunkKey, uint64_t>> expected = {{{3, -1}, 40}, {{-2, 5}, 41}};  // by (cy, cx)
+  EXPECT_EQ(c->chunk_revisions.revisions, expected);
+  WorldMap r(WorldMapOptions{});
+  ASSERT_TRUE(r.restore(std::move(c->map), c->sessions, c->bounds, c->chunk_revisions).ok());
+  EXPECT_EQ(r.snapshot().chunk_revisions.revisions, expected);
+}
+
+// The same bytes as EncodeMapFile, in format version 1 (no revision section): what
+// gateways before version 2 saved.
+std::vector<uint8_t> AsVersion1(std::vector<uint8_t> v2, size_t sessions) {
+  const size_t revisions_at = 4 + 4 + 8 + 4 * 8 + 4 + sessions * 16;
+  v2.erase(v2.begin() + static_cast<std::ptrdiff_t>(revisions_at),
+           v2.begin() + static_cast<std::ptrdiff_t>(revisions_at + 4 + 8 + 4));  // tracking off, no chunks
+  v2[4] = 1;
+  v2.resize(v2.size() - 4);
+  const uint32_t crc = static_cast<uint32_t>(crc32_z(0, v2.data(), v2.size()));
+  for (int i = 0; i < 4; ++i) v2.push_back(static_cast<uint8_t>(crc >> (8 * i)));
+  return v2;
+}
+
+// Rewrites the CRC after an edit, so that the decoder reaches the edited field.
+void Reseal(std::vector<uint8_t>& b) {
+  const uint32_t crc = static_cast<uint32_t>(crc32_z(0, b.data(), b.size() - 4));
+  for (int i = 0; i < 4; ++i) b[b.size() - 4 + static_cast<size_t>(i)] = static_cast<uint8_t>(crc >> (8 * i));
+}
+
+TEST_F(MapStoreTest, AVersion1FileStillLoads) {
+  const WorldMapSnapshot s = Snapshot(1.5f, 12);
+  ASSERT_EQ(s.chunk_revisions.tracking, RevisionTracking::kOff);
+  auto c = DecodeMapFile(AsVersion1(EncodeMapFile(s, 7), 1));
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  ASSERT_EQ(c->sessions.size(), 1u);
+  EXPECT_EQ(c->sessions[0].last_sequence, 12u);
+  EXPECT_EQ(c->chunk_revisions.tracking, RevisionTracking::kOff);
+  EXPECT_EQ(c->map.serialize(), s.wavelet);
+}
+
+TEST_F(MapStoreTest, MalformedChunkRevisionsAreRefused) {
+  WorldMap m(WorldMapOptions{}, SeedMode::kFromGrid);
+  std::vector<float> values(ChunkDelta::kCells, 0.5f);
+  ASSERT_TRUE(m.seedChunk({0, 0}, 1, values.data()));
+  ASSERT_TRUE(m.seedChunk({1, 0}, 2, values.data()));
+  const std::vector<uint8_t> good = EncodeMapFile(m.snapshot(), 1);
+  ASSERT_TRUE(DecodeMapFile(good).ok());
+  const size_t at = 4 + 4 + 8 + 4 * 8 + 4;  // no sessions: the revision section follows
+  auto expect_refused = [&](std::vector<uint8_t> b, const std::string& why) {
+    Reseal(b);
+    auto r = DecodeMapFile(b);
+    ASSERT_FALSE(r.ok()) << why;
+    EXPECT_NE(r.error().message.find(why), std::string::npos) << r.error().ToString();
+  };
+  auto b = good;
+  b[at] = 2;  // tracking neither 0 nor 1
+  expect_refused(b, "revision tracking 2");
+  b = good;
+  b[at + 12] = 0xff;  // a count beyond the file
+  b[at + 13] = 0xff;
+  expect_refused(b, "chunk revisions");
+  b = good;
+  b[at + 16 + 16] = 0;  // the second chunk's cx: 1 -> 0, a chunk twice
+  expect_refused(b, "not sorted");
 }
 
 TEST_F(MapStoreTest, ACrashMidWriteLeavesTheOldFile) {

@@ -321,20 +321,88 @@ TEST(WorldMap, RestoreChecksCellSizeAndBounds) {
   ASSERT_TRUE(map.ok());
 
   WorldMap b(WorldMapOptions{}, SeedMode::kFromGrid);
-  EXPECT_FALSE(b.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, {0, 0, 5, 5}).ok());  // misses cells
-  EXPECT_FALSE(b.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, {}).ok());
+  EXPECT_FALSE(b.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, {0, 0, 5, 5}, s.chunk_revisions).ok());  // misses cells
+  EXPECT_FALSE(b.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, {}, s.chunk_revisions).ok());
   WorldMapOptions other;
   other.cell_m = 0.1;
   WorldMap c(other);
-  EXPECT_FALSE(c.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, s.bounds).ok());
-  ASSERT_TRUE(b.restore(std::move(*map), s.sessions, s.bounds).ok());
+  EXPECT_FALSE(c.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, s.bounds, s.chunk_revisions).ok());
+  ASSERT_TRUE(b.restore(std::move(*map), s.sessions, s.bounds, s.chunk_revisions).ok());
   EXPECT_FALSE(b.seeding());
+  EXPECT_EQ(s.chunk_revisions.tracking, RevisionTracking::kOff);  // `a` never seeded
   EXPECT_NEAR(b.cell(10, 20), 1.0f, 1e-6f);
   EXPECT_EQ(b.bounds().min_x, -300);
   // The saved sequence is known: its re-delivery is a duplicate.
   f.sequence = 0;
   f.grid.add(10, 20, 1.0f, kClamp);
   EXPECT_EQ(*b.apply(f.publish()), ApplyOutcome::kDuplicate);
+}
+
+// The regression behind it (a gateway SIGKILLed and restarted from its file applied
+// some deltas twice, CrashRestartTest): a seeding map takes a chunk's absolute values
+// from tessera/grid before the delta of the same revision arrives on
+// tessera/map_update, so a save then holds that chunk ahead of its session's last
+// applied sequence. The restored map must skip that delta as the live one does, and
+// end in the same state as a gateway that was never restarted.
+TEST(WorldMap, ARestoredSeedingMapSkipsTheDeltasItsSeededChunksAlreadyHold) {
+  std::mt19937 rng(23);
+  Fusion f;
+  RandomUpdates(f.grid, rng, 10);
+  const MapUpdate first = f.publish();
+  RandomUpdates(f.grid, rng, 10);
+  const MapUpdate second = f.publish();  // its chunks' absolute values go out with it
+  ASSERT_FALSE(second.chunks.empty());
+
+  WorldMap live(WorldMapOptions{}, SeedMode::kFromGrid);
+  ASSERT_TRUE(live.apply(first).ok());
+  for (const ChunkDelta& d : second.chunks) ASSERT_TRUE(live.seedChunk(d.key, d.revision, f.grid.findChunk(d.key)->data()));
+  const WorldMapSnapshot saved = live.snapshot();  // the save before `second` arrived
+  ASSERT_EQ(saved.sessions.size(), 1u);
+  EXPECT_EQ(saved.sessions[0].last_sequence, 1u);
+  EXPECT_EQ(saved.chunk_revisions.tracking, RevisionTracking::kTracking);
+  EXPECT_EQ(saved.chunk_revisions.session_id, f.session);
+  EXPECT_FALSE(saved.chunk_revisions.revisions.empty());
+
+  WorldMap restored(WorldMapOptions{}, SeedMode::kFromGrid);
+  auto map = WaveletMap::Deserialize(saved.wavelet);
+  ASSERT_TRUE(map.ok());
+  ASSERT_TRUE(restored.restore(std::move(*map), saved.sessions, saved.bounds, saved.chunk_revisions).ok());
+  EXPECT_FALSE(restored.seeding());  // no more absolute chunks after a restore
+  EXPECT_EQ(restored.status()["world_map"]["revision_tracking"], true);
+
+  // Fusion's history re-delivers `second` to the restored map, then both go on.
+  RandomUpdates(f.grid, rng, 10);
+  const MapUpdate third = f.publish();
+  for (WorldMap* m : {&live, &restored}) {
+    ASSERT_EQ(*m->apply(second), ApplyOutcome::kApplied);  // new to the session: its chunks are skipped
+    ASSERT_EQ(*m->apply(third), ApplyOutcome::kApplied);
+    ExpectEqualToGrid(*m, f.grid);
+  }
+  EXPECT_EQ(restored.status()["world_map"]["chunks_skipped_as_seeded"], second.chunks.size());
+
+  // Another session ends the tracking, here as in the live map.
+  Fusion g;
+  g.session = 99;
+  g.grid.add(0, 0, 0.5f, kClamp);
+  ASSERT_TRUE(restored.apply(g.publish()).ok());
+  EXPECT_EQ(restored.status()["world_map"]["revision_tracking"], false);
+  EXPECT_EQ(restored.snapshot().chunk_revisions.tracking, RevisionTracking::kOff);
+}
+
+TEST(WorldMap, RestoreRefusesRevisionsWithoutTrackingAndChunksOutOfReach) {
+  WorldMap a(WorldMapOptions{});
+  const WorldMapSnapshot s = a.snapshot();
+  ChunkRevisions stray;
+  stray.revisions.emplace_back(ChunkKey{1, 2}, 3);  // tracking off
+  EXPECT_FALSE(a.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, s.bounds, stray).ok());
+  ChunkRevisions far;
+  far.tracking = RevisionTracking::kTracking;
+  far.revisions.emplace_back(ChunkKey{1 << 24, 0}, 3);
+  EXPECT_FALSE(a.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, s.bounds, far).ok());
+  ChunkRevisions fine;
+  fine.tracking = RevisionTracking::kTracking;
+  fine.revisions.emplace_back(ChunkKey{1, 2}, 3);
+  EXPECT_TRUE(a.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, s.bounds, fine).ok());
 }
 
 }  // namespace

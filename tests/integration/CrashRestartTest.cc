@@ -25,6 +25,7 @@
 #include <functional>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <thread>
 
 #include "core/WorldGrid.h"
@@ -86,11 +87,22 @@ struct Comparison {
   int64_t differ_by_1 = 0;           // of those, |dL| > 1
   int64_t classified = 0;            // free or occupied in at least one map
   int64_t class_agree = 0;           // of those, the same class in both
+  // Where the cells with |dL| > 1 are, to tell one scan's endpoints (spread over the
+  // sensor's range) from a chunk the gateway got wrong (64 x 64 cells).
+  CellBounds differ_by_1_bounds;
+  std::set<std::pair<int64_t, int64_t>> differ_by_1_chunks;
+  int64_t differ_by_1_b_higher = 0;  // of those, b's value is the higher
   std::string str() const {
-    return "observed " + std::to_string(observed_a) + " / " + std::to_string(observed_b) + ", in one only " +
-           std::to_string(observed_in_one_only) + ", max |dL| " + std::to_string(max_abs_diff) + ", |dL| > 1 in " +
-           std::to_string(differ_by_1) + ", classes agree " +
-           std::to_string(class_agree) + " of " + std::to_string(classified);
+    std::string s = "observed " + std::to_string(observed_a) + " / " + std::to_string(observed_b) + ", in one only " +
+                    std::to_string(observed_in_one_only) + ", max |dL| " + std::to_string(max_abs_diff) +
+                    ", |dL| > 1 in " + std::to_string(differ_by_1) + ", classes agree " +
+                    std::to_string(class_agree) + " of " + std::to_string(classified);
+    if (differ_by_1 > 0)
+      s += " (|dL| > 1: cells x " + std::to_string(differ_by_1_bounds.min_x) + ".." +
+           std::to_string(differ_by_1_bounds.max_x) + ", y " + std::to_string(differ_by_1_bounds.min_y) + ".." +
+           std::to_string(differ_by_1_bounds.max_y) + " in " + std::to_string(differ_by_1_chunks.size()) +
+           " chunks, higher in the second map in " + std::to_string(differ_by_1_b_higher) + ")";
+    return s;
   }
 };
 
@@ -107,7 +119,13 @@ Comparison Compare(const SavedMap& a, const SavedMap& b) {
       if (oa && ob) {
         const double d = std::abs(static_cast<double>(va) - vb);
         c.max_abs_diff = std::max(c.max_abs_diff, d);
-        c.differ_by_1 += d > 1.0;
+        if (d > 1.0) {
+          ++c.differ_by_1;
+          c.differ_by_1_b_higher += vb > va;
+          c.differ_by_1_bounds = Union(c.differ_by_1_bounds, CellBounds{x, y, x + 1, y + 1});
+          static_assert(WorldGrid::kChunkCells == 64);
+          c.differ_by_1_chunks.emplace(x >> 6, y >> 6);  // floor division
+        }
       }
       const CellClass ca = Classify(oa, va), cb = Classify(ob, vb);
       if (ca == CellClass::kUnknown && cb == CellClass::kUnknown) continue;
@@ -164,6 +182,19 @@ class CrashRestart : public ::testing::Test {
     return j.is_object() ? j : json::object();
   }
   static int Fused(const json& st) { return st.value("samples_fused", 0); }
+  // The gateway's map holds every sample fusion fused (gateway/MapFeed.cc): without
+  // it, a map saved before fusion's last publication reached the gateway misses the
+  // last scans (a slow machine can hold that up beyond Settle's 1.5 s of stability).
+  static bool CaughtUp(const json& st) { return st.value("map_caught_up", false); }
+  // The processes' stderr, for a failure's message.
+  static std::string Logs(const fs::path& dir, const std::vector<std::string>& names) {
+    std::string out;
+    for (const std::string& n : names) {
+      std::ifstream f(dir / (n + ".err"));
+      out += "--- " + n + ".err\n" + std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+    }
+    return out;
+  }
   // Polls the gateway's status every 250 ms until `done` holds on `stable_polls`
   // consecutive answers with the same map version (and fusion's samples_fused).
   static json Settle(int port, const std::function<bool(const json&)>& done, int stable_polls = 6,
@@ -201,7 +232,7 @@ class CrashRestart : public ::testing::Test {
     EXPECT_GT(port, 0) << gateway->err();
     auto laser = Laser(dir, "laser", 0, kScans);
     EXPECT_EQ(laser->waitExit(180.0), 0) << laser->err();
-    const json st = Settle(port, [](const json& s) { return Fused(s) == kScans; });
+    const json st = Settle(port, [](const json& s) { return Fused(s) == kScans && CaughtUp(s); });
     EXPECT_EQ(Fused(st), kScans) << st.dump();
     EXPECT_EQ(gateway->stop(), 0) << gateway->err();  // saves at exit
     EXPECT_EQ(fusion->stop(), 0) << fusion->err();
@@ -265,7 +296,7 @@ TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedO
   EXPECT_EQ(st["world_map"]["load"]["result"], "loaded") << st.dump();
 
   EXPECT_EQ(laser->waitExit(180.0), 0) << laser->err();
-  st = Settle(port, [](const json& s) { return Fused(s) == kScans; });
+  st = Settle(port, [](const json& s) { return Fused(s) == kScans && CaughtUp(s); });
   ASSERT_EQ(Fused(st), kScans) << st.dump();
   EXPECT_EQ(st.value("samples_rejected", -1), 0) << st.dump();
   // Fusion took laser2's sequence 1 as a restart: every sample fused, none out of order.
@@ -283,7 +314,8 @@ TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedO
               static_cast<unsigned long long>(before_kill["world_map"].value("version", uint64_t{0})), c.str().c_str());
   EXPECT_GT(c.observed_a, 100000) << c.str();
   EXPECT_EQ(c.observed_in_one_only, 0) << c.str();
-  EXPECT_LE(c.max_abs_diff, 1e-3) << c.str();
+  EXPECT_LE(c.max_abs_diff, 1e-3) << c.str() << "\nfinal status: " << st.dump() << "\n"
+                                  << Logs(dir, {"laser1", "laser2", "fusion", "gateway1", "gateway2"});
 }
 
 // (b) fusion SIGKILLed once it reports half the scans fused, and restarted. Its grid
@@ -324,7 +356,7 @@ TEST_F(CrashRestart, KilledFusionRejoinsAndTheMapAgreesWithTheUninterruptedOne) 
   EXPECT_EQ(laser->waitExit(180.0), 0) << laser->err();
   json st = Settle(port, [](const json& s) {
     return s.contains("world_map") && s["world_map"]["sessions"].size() == 2 && s.contains("sensors") &&
-           s["sensors"].size() == 1 && s["sensors"][0].value("queue_depth", -1) == 0;
+           s["sensors"].size() == 1 && s["sensors"][0].value("queue_depth", -1) == 0 && CaughtUp(s);
   });
   ASSERT_EQ(st["world_map"]["sessions"].size(), 2u) << st.dump();
   const int fused_by_new = Fused(st);

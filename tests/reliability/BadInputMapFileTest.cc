@@ -70,9 +70,14 @@ T Get(const std::vector<uint8_t>& b, size_t at) {
 }
 uint32_t Crc(const uint8_t* p, size_t n) { return static_cast<uint32_t>(crc32_z(0, p, n)); }
 
+// The chunk revision section (format version 2): u32 tracking, u64 session, u32
+// count, 16 bytes a chunk.
+size_t RevisionsAt(const std::vector<uint8_t>& b) {
+  return kSessionsAt + 16 * static_cast<size_t>(Get<uint32_t>(b, kSessionCountAt));
+}
 size_t WaveletAt(const std::vector<uint8_t>& b) {
-  const uint32_t sessions = Get<uint32_t>(b, kSessionCountAt);
-  return kSessionsAt + 16 * static_cast<size_t>(sessions) + 8;
+  const size_t at = RevisionsAt(b);
+  return at + 16 + 16 * static_cast<size_t>(Get<uint32_t>(b, at + 12)) + 8;
 }
 // Recomputes the wavelet payload's CRC (its last 4 bytes) and the file's.
 void Reseal(std::vector<uint8_t>& b) {
@@ -156,6 +161,8 @@ TEST_F(BadInputMapFile, MapFile_Oversized) {
   ExpectRefused(Spoiled([](auto& b) { Put<uint32_t>(b, kSessionCountAt, 65); }), "65 sessions, at most 64");
   ExpectRefused(Spoiled([](auto& b) { Put<uint64_t>(b, WaveletAt(b) - 8, Get<uint64_t>(b, WaveletAt(b) - 8) + 1000); }),
                 "the map is said to be");
+  ExpectRefused(Spoiled([](auto& b) { Put<uint32_t>(b, RevisionsAt(b) + 12, uint32_t{1} << 25); }),
+                "chunk revisions, at most");
 }
 
 TEST_F(BadInputMapFile, MapFile_NaN) {
@@ -182,6 +189,12 @@ TEST_F(BadInputMapFile, MapFile_Negative) {
 TEST_F(BadInputMapFile, MapFile_InconsistentSizes) {
   ExpectRefused(Spoiled([](auto& b) { Put<uint64_t>(b, WaveletAt(b) - 8, Get<uint64_t>(b, WaveletAt(b) - 8) - 1); }),
                 "the map is said to be");
+  // More chunk revisions than the bytes that follow hold.
+  ExpectRefused(Spoiled([](auto& b) { Put<uint32_t>(b, RevisionsAt(b) + 12, uint32_t{1} << 20); }),
+                "truncated in the chunk revisions");
+  // A seed session without revision tracking (restore's check).
+  ExpectRefused(Spoiled([](auto& b) { Put<uint64_t>(b, RevisionsAt(b) + 4, 42); }),
+                "chunk revisions without revision tracking");
   // Bounds that do not hold every observed cell (restore's check: wider bounds
   // than the cells are accepted, WorldMap.cc, since bounds only ever grow).
   ExpectRefused(Spoiled([](auto& b) { Put<int64_t>(b, kBoundsAt + 16, Get<int64_t>(b, kBoundsAt) + 1); }), "bounds");
@@ -193,7 +206,8 @@ TEST_F(BadInputMapFile, MapFile_InconsistentSizes) {
 }
 
 TEST_F(BadInputMapFile, MapFile_UnknownEnum) {
-  ExpectRefused(Spoiled([](auto& b) { Put<uint32_t>(b, kVersionAt, 2); }), "format version 2, expected 1");
+  ExpectRefused(Spoiled([](auto& b) { Put<uint32_t>(b, kVersionAt, 3); }), "format version 3, expected 1 or 2");
+  ExpectRefused(Spoiled([](auto& b) { Put<uint32_t>(b, RevisionsAt(b), 2); }), "revision tracking 2, not 0 or 1");
   ExpectRefused(Spoiled([](auto& b) { Put<uint32_t>(b, WaveletAt(b) + kWvVersionAt, 9); }), "unsupported version 9");
   ExpectRefused(Spoiled([](auto& b) { b[0] = 'X'; }), "magic");
 }

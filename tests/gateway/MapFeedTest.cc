@@ -1,0 +1,98 @@
+// MapFeed's map_caught_up (gateway/MapFeed.cc): /api/status says the map holds
+// everything fusion fused only when every fused sample is in a tessera/map_update
+// written and the map has applied the last one written, in fusion's current session.
+// The feed's rejections are the bad-input matrix's (tests/reliability).
+#include <gtest/gtest.h>
+
+#include "dds/MapUpdateCodec.h"
+#include "gateway/MapFeed.h"
+#include "gateway/WorldMap.h"
+
+namespace tessera {
+namespace {
+
+constexpr uint64_t kSession = 0x0123'4567'89ab'cdefull;
+
+msg::MapUpdate Wire(uint64_t sequence, uint64_t session = kSession) {
+  MapUpdate u;
+  u.session_id = session;
+  u.sequence = sequence;
+  u.stamp_ns = 1'700'000'000'000'000'000;
+  u.cell_m = 0.05;
+  u.clamp_log_odds = 7.0f;
+  ChunkDelta d;
+  d.key = ChunkKey{0, 0};
+  d.revision = sequence;
+  d.previous_revision = sequence - 1;
+  d.delta.assign(ChunkDelta::kCells, 0.0f);
+  d.delta[static_cast<size_t>(sequence)] = 0.5f;
+  u.chunks.push_back(std::move(d));
+  msg::MapUpdate m;
+  EncodeMapUpdate(u, m);
+  return m;
+}
+
+msg::FusionStatus Status(uint64_t session, uint64_t written, uint64_t fused, uint64_t fused_published) {
+  msg::FusionStatus s;
+  s.fusion_id("fusion");
+  s.session_id(session);
+  s.map_update_sequence(written);
+  s.samples_fused(fused);
+  s.samples_fused_published(fused_published);
+  return s;
+}
+
+struct Gateway {
+  WorldMap map{WorldMapOptions{}};
+  MapFeed feed{map, MapFeedOptions{}};
+  nlohmann::json status() {
+    feed.publishStatus();
+    return map.status();
+  }
+};
+
+TEST(MapFeed, NotCaughtUpBeforeAnyFusionStatus) {
+  Gateway g;
+  ASSERT_TRUE(g.feed.onMapUpdate(Wire(1)).ok());
+  EXPECT_EQ(g.status()["map_caught_up"], false);
+}
+
+TEST(MapFeed, CaughtUpOnceTheLastWrittenUpdateIsApplied) {
+  Gateway g;
+  g.feed.onFusionStatus(Status(kSession, 2, 10, 10));
+  nlohmann::json st = g.status();
+  EXPECT_EQ(st["map_caught_up"], false) << st.dump();
+  EXPECT_EQ(st["map_updates_behind"], 2) << st.dump();
+  ASSERT_TRUE(g.feed.onMapUpdate(Wire(1)).ok());
+  st = g.status();
+  EXPECT_EQ(st["map_caught_up"], false) << st.dump();
+  EXPECT_EQ(st["map_updates_behind"], 1) << st.dump();
+  ASSERT_TRUE(g.feed.onMapUpdate(Wire(2)).ok());
+  st = g.status();
+  EXPECT_EQ(st["map_caught_up"], true) << st.dump();
+  EXPECT_EQ(st["map_updates_behind"], 0) << st.dump();
+}
+
+TEST(MapFeed, NotCaughtUpWhileFusedSamplesAwaitPublication) {
+  Gateway g;
+  ASSERT_TRUE(g.feed.onMapUpdate(Wire(1)).ok());
+  g.feed.onFusionStatus(Status(kSession, 1, 12, 11));  // the 12th is not published yet
+  EXPECT_EQ(g.status()["map_caught_up"], false);
+  g.feed.onFusionStatus(Status(kSession, 1, 12, 12));  // published, with no change to the map
+  EXPECT_EQ(g.status()["map_caught_up"], true);
+}
+
+TEST(MapFeed, AnotherSessionsUpdatesDoNotCount) {
+  Gateway g;
+  ASSERT_TRUE(g.feed.onMapUpdate(Wire(1, kSession + 1)).ok());  // an earlier fusion process
+  g.feed.onFusionStatus(Status(kSession, 1, 5, 5));
+  nlohmann::json st = g.status();
+  EXPECT_EQ(st["map_caught_up"], false) << st.dump();
+  EXPECT_EQ(st["map_updates_behind"], 1) << st.dump();
+  // A fusion that has written nothing yet (it fused nothing) is caught up with.
+  g.feed.onFusionStatus(Status(kSession + 2, 0, 0, 0));
+  EXPECT_EQ(g.status()["map_caught_up"], true);
+}
+
+}  // namespace
+}  // namespace tessera
