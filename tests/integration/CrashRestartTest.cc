@@ -189,10 +189,7 @@ class CrashRestart : public ::testing::Test {
   // The processes' stderr, for a failure's message.
   static std::string Logs(const fs::path& dir, const std::vector<std::string>& names) {
     std::string out;
-    for (const std::string& n : names) {
-      std::ifstream f(dir / (n + ".err"));
-      out += "--- " + n + ".err\n" + std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-    }
+    for (const std::string& n : names) out += "--- " + n + ".err\n" + Proc::Slurp(dir / (n + ".err"));
     return out;
   }
   // Polls the gateway's status every 250 ms until `done` holds on `stable_polls`

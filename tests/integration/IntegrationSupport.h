@@ -71,14 +71,15 @@ class Proc {
   }
   std::string out() const { return Slurp(out_); }
   std::string err() const { return Slurp(err_); }
-
- private:
+  // A file's contents ("" when it cannot be read): also a finished process's logs.
   static std::string Slurp(const fs::path& p) {
     std::ifstream f(p);
     std::stringstream s;
     s << f.rdbuf();
     return s.str();
   }
+
+ private:
   fs::path out_, err_;
   pid_t pid_ = -1;
   bool exited_ = false;
