@@ -53,6 +53,9 @@ uint64_t AddClamped(float* cells, const float* delta, int64_t n, float clamp) {
   int64_t k = 0;
 #if defined(__SSE2__)
   const __m128 hi = _mm_set1_ps(clamp), lo = _mm_set1_ps(-clamp), zero = _mm_setzero_ps();
+  // Changed cells counted per lane (a moved lane's mask is -1), summed at the end: the
+  // baseline x86-64 has no popcount instruction, and a libgcc call per 4 cells showed.
+  __m128i moved_count = _mm_setzero_si128();
   for (; k + 4 <= n; k += 4) {
     const __m128 d = _mm_loadu_ps(delta + k), v = _mm_loadu_ps(cells + k);
     const __m128 known = _mm_cmpord_ps(v, v);
@@ -60,8 +63,11 @@ uint64_t AddClamped(float* cells, const float* delta, int64_t n, float clamp) {
     const __m128 sum = _mm_min_ps(_mm_max_ps(_mm_add_ps(base, d), lo), hi);
     const __m128 moved = _mm_cmpneq_ps(d, zero);
     _mm_storeu_ps(cells + k, _mm_or_ps(_mm_and_ps(moved, sum), _mm_andnot_ps(moved, v)));
-    changed += static_cast<uint64_t>(__builtin_popcount(static_cast<unsigned>(_mm_movemask_ps(moved))));
+    moved_count = _mm_sub_epi32(moved_count, _mm_castps_si128(moved));
   }
+  alignas(16) uint32_t lanes[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(lanes), moved_count);
+  changed += uint64_t{lanes[0]} + lanes[1] + lanes[2] + lanes[3];
 #endif
   for (; k < n; ++k) {
     const float d = delta[k], v = cells[k];

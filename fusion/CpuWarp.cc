@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <cstdint>
@@ -11,8 +12,10 @@
 #include <limits>
 #include <mutex>
 #include <thread>
+#include <utility>
 #include <vector>
 
+#include "core/Check.h"
 #include "core/FastAtan2.h"
 #include "fusion/ModelFootprint.h"
 
@@ -26,6 +29,14 @@ struct Vec {
 };
 inline double Cross(const Vec& a, double px, double py) { return a.x * py - a.y * px; }
 inline Vec Dir(double angle) { return {std::cos(angle), std::sin(angle)}; }
+
+// floor() of a value well inside the int64 range, without the libm call that the x86-64
+// baseline makes of std::floor (SSE2 has no rounding instruction): truncate, then step
+// down where truncation rounded up. Per near cell this was a fifth of the work.
+inline double FloorSmall(double x) {
+  const double t = static_cast<double>(static_cast<int64_t>(x));
+  return t > x ? t - 1.0 : t;
+}
 
 // Open interval of the row parameter t (t = cell index along the row).
 struct Span {
@@ -59,6 +70,14 @@ Status CpuWarpOptions::validate() const {
 // thread does not hold the others up; and the caller waits only for workers that
 // joined the task set, not for one that has not woken yet (on a loaded machine a
 // worker can wait milliseconds for a core: the caller then does all the tasks itself).
+//
+// A warp is several short task sets in a row (copy, table, rows; 0.3 ms in all for a
+// 361-beam scan). Waking a sleeping thread through the kernel costs tens of
+// microseconds on a virtual machine, per task set, which ate most of what the second
+// thread saved. So a worker that finished a set spins (with a pause) for up to
+// kSpin before it sleeps, and the caller spins the same way for the workers that
+// joined before it blocks; wake() at the start of a warp gets a sleeping worker
+// spinning while the caller still does the serial part.
 class CpuWarp::Pool {
  public:
   explicit Pool(int threads) {
@@ -74,60 +93,142 @@ class CpuWarp::Pool {
   }
   int size() const { return static_cast<int>(workers_.size()) + 1; }
 
+  // Rouses sleeping workers so that they spin for the task sets about to come.
+  void wake() {
+    if (workers_.empty()) return;
+    bool sleeping;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      sleeping = sleepers_ > 0;
+      if (sleeping) ++rouse_;
+    }
+    if (sleeping) wake_.notify_all();
+  }
+
   // Calls task(i) for every i in [0, count) and returns when all calls are done.
   void run(int64_t count, const std::function<void(int64_t)>& task) {
-    if (workers_.empty() || count <= 1) {
-      for (int64_t i = 0; i < count; ++i) task(i);
-      return;
-    }
+    open(count, task);
+    close();
+  }
+  // The same in two halves, so that the caller can do other work while the workers
+  // start on the set: open() hands the set out, close() has the caller take what is
+  // left and returns when all calls are done. `task` must live until close(); every
+  // open() is followed by close() (TaskSet below).
+  void open(int64_t count, const std::function<void(int64_t)>& task) {
+    TESSERA_CHECK(open_task_ == nullptr);
+    open_task_ = &task;
+    open_count_ = count;
+    if (workers_.empty() || count <= 1) return;
+    bool sleeping;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       task_ = &task;
       count_ = count;
       next_.store(0, std::memory_order_relaxed);
-      ++generation_;
+      generation_.fetch_add(1, std::memory_order_release);
+      sleeping = sleepers_ > 0;
     }
-    wake_.notify_all();
+    if (sleeping) wake_.notify_all();
+  }
+  void close() {
+    TESSERA_CHECK(open_task_ != nullptr);
+    const std::function<void(int64_t)>& task = *open_task_;
+    const int64_t count = open_count_;
+    open_task_ = nullptr;
+    if (workers_.empty() || count <= 1) {
+      for (int64_t i = 0; i < count; ++i) task(i);
+      return;
+    }
     drain(task, count);
     // Every task is taken: close the set (no worker joins it from now on) and wait for
     // those that joined to finish the tasks they took.
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      task_ = nullptr;
+    }
+    if (Spin([this] { return active_.load(std::memory_order_acquire) == 0; })) return;
     std::unique_lock<std::mutex> lock(mutex_);
-    task_ = nullptr;
-    done_.wait(lock, [this] { return active_ == 0; });
+    caller_waiting_ = true;
+    done_.wait(lock, [this] { return active_.load(std::memory_order_relaxed) == 0; });
+    caller_waiting_ = false;
   }
+  // An open() that close()s when it goes out of scope, if nobody did before.
+  class TaskSet {
+   public:
+    TaskSet(Pool& pool, int64_t count, const std::function<void(int64_t)>& task) : pool_(&pool) {
+      pool.open(count, task);
+    }
+    ~TaskSet() { wait(); }
+    TaskSet(const TaskSet&) = delete;
+    TaskSet& operator=(const TaskSet&) = delete;
+    void wait() {
+      if (pool_ != nullptr) std::exchange(pool_, nullptr)->close();
+    }
+
+   private:
+    Pool* pool_;
+  };
 
  private:
+  static constexpr std::chrono::microseconds kSpin{200};
+  // Polls done() with a pause between tries until it holds (true) or kSpin passed.
+  template <typename Done>
+  static bool Spin(Done done) {
+    const auto until = std::chrono::steady_clock::now() + kSpin;
+    for (int i = 0;; ++i) {
+      if (done()) return true;
+      if ((i & 63) == 63 && std::chrono::steady_clock::now() >= until) return false;
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
+    }
+  }
   void drain(const std::function<void(int64_t)>& task, int64_t count) {
     for (int64_t i; (i = next_.fetch_add(1, std::memory_order_relaxed)) < count;) task(i);
   }
   void loop() {
-    uint64_t seen = 0;
+    uint64_t seen = 0, roused = 0;
     for (;;) {
       const std::function<void(int64_t)>* task = nullptr;
       int64_t count = 0;
+      Spin([&] { return generation_.load(std::memory_order_acquire) != seen; });
       {
         std::unique_lock<std::mutex> lock(mutex_);
-        wake_.wait(lock, [&] { return stop_ || (generation_ != seen && task_ != nullptr); });
+        // Sleeps unless a set was opened since the last one; a rouse() ends the sleep
+        // into another spin.
+        ++sleepers_;
+        wake_.wait(lock, [&] {
+          return stop_ || generation_.load(std::memory_order_relaxed) != seen || rouse_ != roused;
+        });
+        --sleepers_;
         if (stop_) return;
-        seen = generation_;
+        roused = rouse_;
+        if (generation_.load(std::memory_order_relaxed) == seen) continue;  // roused: spin
+        seen = generation_.load(std::memory_order_relaxed);
+        if (task_ == nullptr) continue;  // that set is closed already
         task = task_;
         count = count_;
-        ++active_;
+        active_.fetch_add(1, std::memory_order_relaxed);
       }
       drain(*task, count);
       std::lock_guard<std::mutex> lock(mutex_);
-      if (--active_ == 0) done_.notify_one();
+      if (active_.fetch_sub(1, std::memory_order_acq_rel) == 1 && caller_waiting_) done_.notify_one();
     }
   }
 
   std::vector<std::thread> workers_;
   std::mutex mutex_;
   std::condition_variable wake_, done_;
-  uint64_t generation_ = 0;
+  std::atomic<uint64_t> generation_{0};  // written under mutex_, polled without it
+  uint64_t rouse_ = 0;                   // wake() calls that found a sleeper
+  int sleepers_ = 0;                     // workers blocked on wake_
   bool stop_ = false;
-  int active_ = 0;  // workers inside the open task set
+  bool caller_waiting_ = false;          // the caller is blocked on done_
+  std::atomic<int> active_{0};           // workers inside the open task set (changed under mutex_)
   const std::function<void(int64_t)>* task_ = nullptr;  // the open task set; null when closed
   int64_t count_ = 0;
+  const std::function<void(int64_t)>* open_task_ = nullptr;  // the caller's side of open()/close()
+  int64_t open_count_ = 0;
   std::atomic<int64_t> next_{0};
 };
 
@@ -142,9 +243,8 @@ struct CpuWarp::Scan {
   struct Beam {
     Vec lo, hi;             // clockwise and counter-clockwise edge rays
     const double* prefix;   // prefix[k] = sum of the first k cells, k = 0..cells (null unless wide_box)
-    const double* padded;   // padded[k + 1] = cell k for k = -1..cells + 1 (0 outside)
+    const float* padded;    // padded[k + 1] = cell k for k = -1..cells + 1 (0 outside)
     int cells;              // informative cells (>= 1; the rest are 0)
-    double last;            // cells, as a double
   };
   std::vector<Beam> beam;
   std::vector<Vec> lo_edge, hi_edge;  // per beam: its clockwise and counter-clockwise edge rays
@@ -154,14 +254,21 @@ struct CpuWarp::Scan {
   double geometry_increment = 0.0, geometry_aperture = 0.0;
   std::vector<int> cells;             // per beam: informative cells (the rest are 0)
   std::vector<size_t> offset;         // per beam: copied cells of the beams before it (count + 1)
-  std::vector<double> padded_values;  // every beam's cells with a 0 before and two after, beam after beam
+  // Every beam's cells with a 0 before and two after, beam after beam. Floats, as in the
+  // model (exact): half the bytes of doubles, and the row walk reads them from every
+  // beam, so the smaller table stays nearer the cores.
+  std::vector<float> padded_values;
   std::vector<double> prefix_values;  // every beam's prefix sums (only for grid cells wider than radial ones)
   std::vector<double> reciprocal;     // reciprocal[n] = 1 / n, n = 0..count (a division per near cell otherwise)
   std::vector<double> reach;          // per beam: radius (m) beyond which a cell centre sees 0
   std::vector<double> zero_r2;        // index s+1: a cell of slot s at rho^2 >= this is 0
   std::vector<double> slot_zero;      // index s + extra slots: the zero radius (m) of slot s, polygon slots
   std::vector<double> reach_limit;    // index d-2: no beam d >= 2 slots away weighs on a cell beyond this (m)
-  std::vector<double> sat;            // near summed-area table, (near cells + 1) x (count + 1)
+  // Near summed-area table, beam-major: (count + 1) columns of (near cells + 1); column j
+  // holds, per radial cell k, the sum over beams b < j of their cumulative sums at k. A
+  // near cell reads two columns at k and k + 1 (two cache lines), and building it is a
+  // vector add of whole columns, beam after beam.
+  std::vector<double> sat;
   std::vector<Vec> edge_sum;          // count + 1 running sums of lo_edge - hi_edge
   std::vector<Vec> poly;              // candidate polygon, in patch cell coordinates
   std::vector<int> block_start, block_edges;  // polygon edges by row block (CSR)
@@ -209,6 +316,7 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     return OkStatus();
   }
 
+  pool_->wake();  // a sleeping worker spins from now on: the task sets below follow within microseconds
   const BeamGeometry& g = model.beams();
   const RadialGeometry& rg = model.radial();
   Scan& sc = *scan_;
@@ -324,10 +432,10 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
   const int longest = *std::max_element(sc.cells.begin(), sc.cells.end());
   const int near_cells =
       std::max(1, std::min(static_cast<int>(std::min(std::ceil((rho1 - r0) * inv_dr + hu), 1e9)) + 2, longest + 2));
-  const size_t stride = static_cast<size_t>(count) + 1;
-  sc.sat.resize(static_cast<size_t>(near_cells + 1) * stride);
+  const size_t stride = static_cast<size_t>(near_cells) + 1;  // one column of the table
+  sc.sat.resize(static_cast<size_t>(count + 1) * stride);
   constexpr int kCopyBeamsPerTask = 32, kPrefetchBeamsAhead = 4, kMaxPrefetchCells = 512;
-  pool_->run((count + kCopyBeamsPerTask - 1) / kCopyBeamsPerTask, [&](int64_t task) {
+  const std::function<void(int64_t)> copy_task = [&](int64_t task) {
     const int end = std::min<int>(count, static_cast<int>(task + 1) * kCopyBeamsPerTask);
     for (int j = static_cast<int>(task) * kCopyBeamsPerTask; j < end; ++j) {
       // Beams lie a model row apart (6.5 KB for a SICK scan), a page or more, which the
@@ -338,11 +446,11 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
         for (int at = 0; at < bytes; at += 64) __builtin_prefetch(next + at);
       }
       const float* v = model.beam(sc.model_beam(j));
-      double* q = sc.padded_values.data() + sc.offset[j] + 3 * static_cast<size_t>(j);
+      float* q = sc.padded_values.data() + sc.offset[j] + 3 * static_cast<size_t>(j);
       const int n = std::min(sc.cells[j], copy_limit), m = std::max(n, 1);  // an empty beam is one cell of 0
-      q[0] = 0.0;
-      for (int k = 0; k < n; ++k) q[k + 1] = v[k];
-      std::fill(q + n + 1, q + m + 3, 0.0);
+      q[0] = 0.0f;
+      std::copy(v, v + n, q + 1);
+      std::fill(q + n + 1, q + m + 3, 0.0f);
       const double* prefix = nullptr;
       if (wide_box) {
         double* p = sc.prefix_values.data() + sc.offset[j] + static_cast<size_t>(j);
@@ -352,21 +460,19 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
         if (n == 0) p[1] = 0.0;
         prefix = p;
       }
-      sc.beam[j] = {sc.lo_edge[j], sc.hi_edge[j], prefix, q, m, static_cast<double>(m)};
+      sc.beam[j] = {sc.lo_edge[j], sc.hi_edge[j], prefix, q, m};
       // Column j + 1 of the table: beam j's cumulative sum over its first min(k, m) cells.
+      double* column = sc.sat.data() + (j + 1) * stride;
       double acc = 0.0;
       for (int k = 0; k <= near_cells; ++k) {
-        sc.sat[k * stride + j + 1] = acc;
+        column[k] = acc;
         if (k < m) acc += q[k + 1];
       }
     }
-  });
-  // ...then the running sum over beams, row by row.
-  pool_->run(near_cells + 1, [&](int64_t k) {
-    double* row = sc.sat.data() + k * stride;
-    row[0] = 0.0;
-    for (int j = 0; j < count; ++j) row[j + 1] += row[j];
-  });
+  };
+  // The workers copy while the caller works out the candidate cells below (which read
+  // only the extents), then joins the copy.
+  Pool::TaskSet copy(*pool_, (count + kCopyBeamsPerTask - 1) / kCopyBeamsPerTask, copy_task);
 
   // Slots that tile the whole turn (a spinning lidar) have the first and the last
   // beam as neighbours across the seam at +-pi.
@@ -506,6 +612,16 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     }
   }
 
+  copy.wait();
+  // ...then the running sum over beams, column after column (on the caller: a few
+  // microseconds of vector adds, less than handing it to the pool).
+  std::fill(sc.sat.begin(), sc.sat.begin() + static_cast<std::ptrdiff_t>(stride), 0.0);
+  for (int j = 1; j <= count; ++j) {
+    const double* before = sc.sat.data() + (j - 1) * stride;
+    double* column = sc.sat.data() + j * stride;
+    for (size_t k = 0; k < stride; ++k) column[k] += before[k];
+  }
+
   // Value of the model at a point (point sampling, for the supersampled near cells).
   auto point_value_of = [&](int j, double theta, double rho) -> double {
     if (check_aperture && std::abs(theta - (sc.first_centre + j * sc.inc)) > sc.half_width + 1e-12) return 0.0;
@@ -562,33 +678,44 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
   };
   // The same integral when the box is at most one radial cell wide (grid cells no
   // larger than radial cells, the usual case): two cells, read straight from the values.
-  auto box_narrow = [&](const Scan::Beam& b, double u) -> double {
-    const double lo = std::min(std::max(u - hu, -1.0), b.last);
-    const int k = static_cast<int>(lo + 1.0) - 1;  // floor(lo), in -1..cells
+  // Where the box falls depends on the cell alone, so it is worked out once per cell
+  // (RadialBox) for the one to three beams it weighs, not per beam. A beam whose cells
+  // end before the box (k >= its cells) reads its two trailing zeros.
+  struct RadialBox {
+    double u;       // the cell centre's radial position, in radial cells
+    int k;          // floor of the box's near end (>= -1): it covers cells k and k + 1
+    double wa, wb;  // how much of the box falls in cell k and in cell k + 1
+  };
+  auto radial_box = [&](double u) -> RadialBox {
+    const double lo = std::max(u - hu, -1.0);
+    const int k = static_cast<int>(lo + 1.0) - 1;  // floor(lo)
     const double split = k + 1.0, hi = u + hu;
-    return (std::min(split, hi) - lo) * b.padded[k + 1] + std::max(0.0, hi - split) * b.padded[k + 2];
+    return {u, k, std::min(split, hi) - lo, std::max(0.0, hi - split)};
   };
   const bool narrow = !wide_box;  // hu <= 0.5
-  auto beam_term = [&](int j, double px, double py, double u) -> double {
+  auto beam_term = [&](int j, double px, double py, const RadialBox& rb) -> double {
     const Scan::Beam& b = sc.beam[j];
-    return std::max(0.0, beam_weight(b, px, py)) * (narrow ? box_narrow(b, u) : box(b, u));
+    const double weight = std::max(0.0, beam_weight(b, px, py));
+    if (!narrow) return weight * box(b, rb.u);
+    const int k = std::min(rb.k, b.cells);
+    return weight * (rb.wa * b.padded[k + 1] + rb.wb * b.padded[k + 2]);
   };
   // Sum over beams [j0, j1) of their cumulative sums at radial position x (x < near_cells).
   auto run_cum = [&](int j0, int j1, double x) -> double {
     if (x <= 0.0) return 0.0;
     x = std::min(x, near_cells - 1.0);
     const int k = static_cast<int>(x);
-    const double* a = sc.sat.data() + k * stride;
-    const double* b = a + stride;
-    const double lo = a[j1] - a[j0];
-    return lo + (x - k) * ((b[j1] - b[j0]) - lo);
+    const double* a = sc.sat.data() + static_cast<size_t>(j0) * stride + k;
+    const double* b = sc.sat.data() + static_cast<size_t>(j1) * stride + k;
+    const double lo = b[0] - a[0];
+    return lo + (x - k) * ((b[1] - a[1]) - lo);
   };
   const double scale = 1.0 / (dx * 2.0 * hu);  // 1/dx for the angular weight, 1/(2 hu) for the box
 
   // Beams either side of its slot that a cell at rho < rho1 can reach (one more for rounding).
   auto near_k = [&](double rho) { return static_cast<int>(std::min<double>(count, h / (rho * sin_inc) + 2.0)); };
   auto slot_of = [&](double px, double py) -> int {
-    const double f = std::floor((FastAtan2(py, px) - slot0) / sc.inc);
+    const double f = FloorSmall((FastAtan2(py, px) - slot0) / sc.inc);
     return static_cast<int>(std::clamp(f, -1.0, static_cast<double>(count)));
   };
 
@@ -604,8 +731,9 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
   // and the whole ones between them.
   auto near_sum = [&](int ja, int jb, double px, double py, double u) -> double {
     double sum = 0.0;
-    if (ja <= jb) sum += beam_term(ja, px, py, u);
-    if (jb > ja) sum += beam_term(jb, px, py, u);
+    const RadialBox rb = radial_box(u);
+    if (ja <= jb) sum += beam_term(ja, px, py, rb);
+    if (jb > ja) sum += beam_term(jb, px, py, rb);
     if (jb > ja + 1) {
       // Whole beams: their weights sum to cross(D[jb] - D[ja+1], p); their mean box
       // comes from the summed-area table.
@@ -616,31 +744,41 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     }
     return sum;
   };
-  // Near cells tracked along a row: the beams of positive weight form one interval
-  // (a beam's weight is positive iff the cell's centre is less than dx/2 outside both
-  // its edge rays, and the edges turn monotonically), so each end moves by the few
-  // beams a one-cell step crosses. That replaces, per cell, the slot walk and the two
-  // searches from s -/+ near_k. A walk that runs away (the interval jumped or emptied)
-  // falls back to the search.
+  // A near cell's beams of positive weight, from its angle: beam j's weight is positive
+  // iff the cell's centre lies less than dx/2 outside both its edge rays (if it is
+  // dx/2 or more outside one, that term alone is <= -dx/2 and the other <= dx/2; if
+  // less, both terms or their sum are > 0 within a quarter turn). With theta the
+  // centre's angle and alpha = asin((dx/2) / rho), that is
+  //   c_j - w < theta + alpha  and  c_j + w > theta - alpha   (c_j: beam centre, w: half width),
+  // an open interval of j computed in O(1). It replaced walking the interval's ends
+  // cell by cell (a one-cell step moves them by dx / (rho inc) beams: 11 at 0.5 m),
+  // which was most of a warp's instructions. Where a bound falls within kEdgeSlack of
+  // a whole beam (angles rounded: atan2 to 3e-9 rad), the weight itself decides, as
+  // the walk did; so the interval is exactly the beams of positive weight.
   auto positive = [&](int j, double px, double py) { return beam_weight(sc.beam[j], px, py) > 0.0; };
-  auto near_track = [&](double px, double py, int& ja, int& jb) -> bool {
-    constexpr int kMaxSteps = 64;
-    int steps = 0;
-    if (positive(ja, px, py)) {
-      while (ja > 0 && positive(ja - 1, px, py)) --ja;
-    } else {
-      do ++ja;
-      while (ja < count && ++steps < kMaxSteps && !positive(ja, px, py));
-      if (ja >= count || steps >= kMaxSteps) return false;
+  const double inv_inc = 1.0 / sc.inc;
+  constexpr double kEdgeSlack = 1e-4;  // in beams: 1e-4 x 0.5 deg = 9e-7 rad, 300 x the angle error
+  auto near_interval = [&](double px, double py, double rho, int& ja, int& jb) {
+    const double x = std::min(1.0, h / rho);
+    // asin by its series to x^11 for x <= 1/4 (truncation < 3e-9 rad): rho >= 2 cells.
+    const double x2 = x * x;
+    const double alpha =
+        x <= 0.25 ? x * (1.0 + x2 * (1.0 / 6 + x2 * (3.0 / 40 + x2 * (15.0 / 336 + x2 * (105.0 / 3456 + x2 * (945.0 / 42240))))))
+                  : std::asin(x);
+    const double theta = FastAtan2(py, px) - sc.first_centre;
+    const double lo = (theta - alpha - sc.half_width) * inv_inc;  // j > lo
+    const double hi = (theta + alpha + sc.half_width) * inv_inc;  // j < hi
+    const double lo_whole = FloorSmall(lo + 0.5), hi_whole = FloorSmall(hi + 0.5);
+    ja = static_cast<int>(std::clamp(FloorSmall(lo) + 1.0, 0.0, static_cast<double>(count)));
+    jb = static_cast<int>(std::clamp(-FloorSmall(-hi) - 1.0, -1.0, count - 1.0));  // ceil(hi) - 1
+    if (std::abs(lo - lo_whole) < kEdgeSlack && lo_whole >= 0.0 && lo_whole < count) {
+      const int n = static_cast<int>(lo_whole);
+      ja = positive(n, px, py) ? n : n + 1;
     }
-    if (positive(jb, px, py)) {
-      while (jb < count - 1 && positive(jb + 1, px, py)) ++jb;
-    } else {
-      do --jb;
-      while (jb >= 0 && ++steps < kMaxSteps && !positive(jb, px, py));
-      if (jb < 0 || steps >= kMaxSteps) return false;
+    if (std::abs(hi - hi_whole) < kEdgeSlack && hi_whole >= 0.0 && hi_whole < count) {
+      const int n = static_cast<int>(hi_whole);
+      jb = positive(n, px, py) ? n : n - 1;
     }
-    return ja <= jb;
   };
   const double rho1_bound2 = rho1 * rho1 * (1.0 + 1e-9);  // r2 below it may have rho < rho1
 
@@ -730,8 +868,6 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     {
       bool resync = true;
       int s = -1;
-      bool tracked = false;  // [ja, jb] hold the previous near cell's beams
-      int ja = 0, jb = -1;
       for (int64_t i = begin; i < end; ++i) {
         const double di = static_cast<double>(i);
         const double px = p0x + di * ex.x, py = p0y + di * ex.y;
@@ -739,22 +875,18 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
         if (r2 < near_r2) {
           dst[i - begin] = near_value(px, py, std::sqrt(r2));
           resync = true;
-          tracked = false;
           continue;
         }
         if (!wrap && r2 < rho1_bound2) {
           const double rho = std::sqrt(r2);
           if (rho < rho1) {
-            if (!tracked || !near_track(px, py, ja, jb)) {
-              near_search(slot_of(px, py), rho, px, py, ja, jb);
-              tracked = ja <= jb;
-            }
+            int ja, jb;
+            near_interval(px, py, rho, ja, jb);
             dst[i - begin] = static_cast<float>(near_sum(ja, jb, px, py, (rho - r0) * inv_dr) * scale);
             resync = true;  // the slot is not walked here
             continue;
           }
         }
-        tracked = false;
         if (resync || i == seam) {
           s = slot_of(px, py);
           resync = false;
@@ -769,22 +901,23 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
         }
         const double rho = std::sqrt(r2);
         const double u = (rho - r0) * inv_dr;
+        const RadialBox rb = radial_box(u);
         double sum = 0.0;
         if (rho >= rho1) {
           // The cell's own beam, and a neighbour only when the cell is within dx/2 of the
           // slot boundary on that side (beyond rho1 no other beam can reach the cell).
           if (wrap) {
             const int c = wrapped(s);
-            sum = beam_term(c, px, py, u) + beam_term(wrapped(c - 1), px, py, u) + beam_term(wrapped(c + 1), px, py, u);
+            sum = beam_term(c, px, py, rb) + beam_term(wrapped(c - 1), px, py, rb) + beam_term(wrapped(c + 1), px, py, rb);
           } else {
-            if (s >= 0 && s < count) sum += beam_term(s, px, py, u);
-            if (s >= 1 && Cross(sc.slot[s], px, py) < h) sum += beam_term(s - 1, px, py, u);
-            if (s + 1 < count && -Cross(sc.slot[s + 1], px, py) < h) sum += beam_term(s + 1, px, py, u);
+            if (s >= 0 && s < count) sum += beam_term(s, px, py, rb);
+            if (s >= 1 && Cross(sc.slot[s], px, py) < h) sum += beam_term(s - 1, px, py, rb);
+            if (s + 1 < count && -Cross(sc.slot[s + 1], px, py) < h) sum += beam_term(s + 1, px, py, rb);
           }
         } else if (wrap && (s - near_k(rho) < 0 || s + near_k(rho) >= count)) {
           // Near the sensor, across the seam of a full turn: beam by beam.
           const int k = std::min(near_k(rho), (count - 1) / 2);
-          for (int j = s - k; j <= s + k; ++j) sum += beam_term(wrapped(j), px, py, u);
+          for (int j = s - k; j <= s + k; ++j) sum += beam_term(wrapped(j), px, py, rb);
         } else {  // near the sensor a cell spans many beams: two partial ones and a run between
           int ja, jb;
           near_search(s, rho, px, py, ja, jb);

@@ -56,7 +56,11 @@ struct CpuWarpOptions {
   int thread_count = 0;            // 0: std::thread::hardware_concurrency(); 1: the caller only
   int rows_per_task = 8;           // rows a thread takes at a time (load balance vs. overhead)
   double near_radius_cells = 2.0;  // cells whose centre is closer (in cells) are supersampled
-  int max_samples_per_axis = 16;   // cap of the supersampling lattice near the sensor
+  // Cap of the supersampling lattice near the sensor. 8 x 8 points per cell: against
+  // ExactOverlayWarp on 40 MIT CSAIL scans the mean error is 0.022491 with 8 and
+  // 0.022455 with 16, max 1.3677 either way, and the about 12 such cells per scan cost
+  // a quarter of what they did (docs/warp.md, "What changed").
+  int max_samples_per_axis = 8;
   Status validate() const;
 };
 

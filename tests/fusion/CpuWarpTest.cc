@@ -152,11 +152,89 @@ TEST(CpuWarp, NearTheSensorCellsAverageTheBeamsTheyCover) {
   ASSERT_TRUE(ExactOverlayWarp().warp(m, pose, exact).ok());
   const Diff d = Compare(cpu, exact);
   // Near cells mostly see l_emp of every beam; the error is at the field-of-view edges
-  // through the sensor and at the few supersampled cells (16 x 16 lattice: a straight
-  // edge misclassifies at most one lattice row, 1/16 of |l_emp|, and the polar-
+  // through the sensor and at the few supersampled cells (8 x 8 lattice by default: a
+  // straight edge misclassifies at most one lattice row, 1/8 of |l_emp|, and the polar-
   // rectangle approximation of a cell a few cells away). Measured: mean 0.004, max 0.8.
   EXPECT_LE(d.mean, 0.05);
   EXPECT_LE(d.max, 1.0);
+}
+
+// The cpu warp's formula for a cell nearer than rho1 = (dx/2) / sin(beam step), with the
+// beams of positive weight found by trying every beam: the warp computes that set from
+// the cell's angle in O(1) (fusion/CpuWarp.cc, near_interval), and this checks it picks
+// exactly those. In the field-of-view frame (here the sensor frame: the fan is
+// symmetric about x). Value = [sum of the two end beams' max(0, w) x box + (sum of the
+// whole beams' w) x (their mean box)] / (dx x box width), w the angular weight (dx/2
+// clipped distances to the beam's two edge rays), box the integral of the beam's
+// values over the radial cells [u - 1/2, u + 1/2] (dx = radial cell here).
+double NearCellByEveryBeam(const PolarModel& m, double px, double py, double dx) {
+  const BeamGeometry& g = m.beams();
+  const double h = 0.5 * dx, inc = g.angle_increment_rad, half = 0.5 * std::min(g.beam_aperture_rad, inc);
+  const double first = -0.5 * (g.beam_count - 1) * inc;
+  const double rho = std::hypot(px, py), u = (rho - m.radial().first_range_m) / m.radial().cell_m;
+  auto weight = [&](int j) {
+    const double c = first + j * inc;
+    const double lo = std::cos(c - half) * py - std::sin(c - half) * px;
+    const double hi = std::cos(c + half) * py - std::sin(c + half) * px;
+    return std::min(h, lo) + std::min(h, -hi);
+  };
+  auto box = [&](int j) {  // over radial cells [u - 1/2, u + 1/2]
+    double sum = 0.0;
+    for (int k = static_cast<int>(std::floor(u - 0.5)); k <= static_cast<int>(std::floor(u + 0.5)); ++k) {
+      if (k < 0 || k >= m.radial().cell_count) continue;
+      const double overlap = std::min(u + 0.5, k + 1.0) - std::max(u - 0.5, static_cast<double>(k));
+      if (overlap > 0.0) sum += overlap * m.at(j, k);
+    }
+    return sum;
+  };
+  int ja = -1, jb = -1;
+  for (int j = 0; j < g.beam_count; ++j)
+    if (weight(j) > 0.0) {
+      if (ja < 0) ja = j;
+      EXPECT_TRUE(jb < 0 || jb == j - 1) << "the beams of positive weight are not one interval";
+      jb = j;
+    }
+  if (ja < 0) return 0.0;
+  double sum = std::max(0.0, weight(ja)) * box(ja);
+  if (jb > ja) sum += std::max(0.0, weight(jb)) * box(jb);
+  if (jb > ja + 1) {
+    double w = 0.0, boxes = 0.0;
+    for (int j = ja + 1; j < jb; ++j) w += weight(j), boxes += box(j);
+    sum += w * boxes / (jb - ja - 1);
+  }
+  return sum / dx;  // box width 1 radial cell
+}
+
+TEST(CpuWarp, NearCellsTakeExactlyTheBeamsOfPositiveWeight) {
+  // Every beam and radial cell different (fixed formula, no randomness), so that one
+  // beam too many or too few at either end of the interval shows. Beams stand in
+  // model order counter-clockwise, centred on x, as the reference assumes.
+  PolarModel m({-M_PI / 2, M_PI / 360, 361, M_PI / 360}, {0.0, 0.05, 80});
+  for (int b = 0; b < 361; ++b)
+    for (int i = 0; i < 80; ++i) m.at(b, i) = static_cast<float>(std::sin(0.37 * b + 0.11 * i) + 0.01 * i);
+  const double dx = 0.05, rho1 = 0.5 * dx / std::sin(M_PI / 360);
+  const Pose2 pose{0.61, -0.37, -2.2};
+  const int64_t cx = static_cast<int64_t>(std::floor(pose.x_m / dx)), cy = static_cast<int64_t>(std::floor(pose.y_m / dx));
+  GridPatch cpu = Patch(cx - 60, cy - 60, cx + 60, cy + 60, dx);
+  ASSERT_TRUE(OneThread().warp(m, pose, cpu).ok());
+  const Pose2 T_sensor_world = pose.inverse();
+  int checked = 0;
+  double worst = 0.0;
+  for (int64_t y = cpu.region.min_y; y < cpu.region.max_y; ++y)
+    for (int64_t x = cpu.region.min_x; x < cpu.region.max_x; ++x) {
+      const Eigen::Vector2d p = T_sensor_world * Eigen::Vector2d((x + 0.5) * dx, (y + 0.5) * dx);
+      const double rho = p.norm();
+      // Between the supersampled disc (2 cells) and rho1 (2.86 m), away from both edges.
+      if (rho < 2.0 * dx * 1.001 || rho > rho1 * 0.999) continue;
+      const double want = NearCellByEveryBeam(m, p.x(), p.y(), dx);
+      worst = std::max(worst, std::abs(cpu.at(x, y) - want));
+      ++checked;
+    }
+  // Float output of sums of up to ~100 beams of |value| <= 2: 1e-4 is ~50 float ulps
+  // of the largest values; a beam gained or lost at an interval end moves a cell by
+  // w x box / dx, up to ~1 here (starting the interval one beam late: 0.76). Measured 6e-8.
+  EXPECT_LE(worst, 1e-4);
+  EXPECT_GT(checked, 5000);  // the half disc of radius 2.86 m holds ~5,100 cells
 }
 
 TEST(CpuWarp, SamePoseGivesTheSameBits) {
