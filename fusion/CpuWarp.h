@@ -29,7 +29,7 @@
 // walked incrementally: the beam containing a cell is tracked with cross products
 // against precomputed beam-boundary directions (the angle along a line is monotonic),
 // with one atan2 per row segment to (re)synchronise; near the sensor the interval of
-// beams a cell spans is tracked the same way, end by end. Only candidate cells are
+// beams a cell spans follows from its angle, +-asin((dx/2) / rho). Only candidate cells are
 // walked: per row, the intersection with a star polygon whose slot s reaches as far
 // as any beam can weigh on a cell of it (the informative range of beams s-1..s+1, and
 // of further beams up to where a cell no longer reaches them), scan-converted from its
