@@ -3,12 +3,33 @@
 #include <chrono>
 #include <csignal>
 #include <cstring>
+#include <string_view>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <thread>
 #include <unistd.h>
 
+extern char** environ;
+
 namespace tessera {
+
+std::vector<std::string> ChildEnvironment(const char* const* env) {
+  constexpr std::string_view kTunables = "GLIBC_TUNABLES=", kHugeTlb = "glibc.malloc.hugetlb";
+  std::vector<std::string> out;
+  bool wanted = true, tunables_seen = false;
+  for (const char* const* e = env; e != nullptr && *e != nullptr; ++e) {
+    out.emplace_back(*e);
+    if (std::string_view(*e) == "TESSERA_HUGE_PAGES=0") wanted = false;
+  }
+  for (std::string& e : out) {
+    if (std::string_view(e).substr(0, kTunables.size()) != kTunables) continue;
+    tunables_seen = true;
+    if (wanted && e.find(kHugeTlb) == std::string::npos)
+      e += (e.size() > kTunables.size() ? ":" : "") + std::string(kHugeTlb) + "=1";
+  }
+  if (wanted && !tunables_seen) out.push_back(std::string(kTunables) + std::string(kHugeTlb) + "=1");
+  return out;
+}
 
 Expected<ChildProcess> ChildProcess::Spawn(const std::string& name, const std::vector<std::string>& argv,
                                            ChildStdout out) {
@@ -17,6 +38,10 @@ Expected<ChildProcess> ChildProcess::Spawn(const std::string& name, const std::v
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
+  const std::vector<std::string> env = ChildEnvironment(environ);
+  std::vector<char*> envp;
+  for (const auto& e : env) envp.push_back(const_cast<char*>(e.c_str()));
+  envp.push_back(nullptr);
   int fds[2] = {-1, -1};
   if (out == ChildStdout::kPipe && pipe(fds) != 0)
     return MakeError(ErrorKind::kEnvironment, "pipe: " + std::string(std::strerror(errno)));
@@ -36,7 +61,7 @@ Expected<ChildProcess> ChildProcess::Spawn(const std::string& name, const std::v
       close(fds[0]);
       close(fds[1]);
     }
-    execv("/proc/self/exe", args.data());
+    execve("/proc/self/exe", args.data(), envp.data());
     _exit(127);
   }
   if (out == ChildStdout::kPipe) close(fds[1]);

@@ -12,6 +12,15 @@ namespace tessera {
 
 enum class ChildStdout { kInherit, kPipe };
 
+// The environment a child starts with: `env` (an environ-style array, null-terminated)
+// with glibc's tunable glibc.malloc.hugetlb=1 added to GLIBC_TUNABLES, unless a
+// hugetlb setting is there already or TESSERA_HUGE_PAGES=0. With it malloc asks for
+// transparent huge pages (madvise) for its heap and large blocks: a polar model is
+// 2.4 MB, the rolling grid 2.9 MB, and on the VM this was measured on a first touch
+// costs 12.6 us per 4 KB page, which made fusion's first 0.4 s with 50 new sensors its
+// slowest (docs/fusion.md, "Huge pages"). glibc before 2.35 ignores the tunable.
+std::vector<std::string> ChildEnvironment(const char* const* env);
+
 class ChildProcess {
  public:
   static Expected<ChildProcess> Spawn(const std::string& name, const std::vector<std::string>& argv, ChildStdout out);

@@ -32,6 +32,11 @@ tessera_unit_test(shutdown_signal_test
   SOURCES app/ShutdownSignalTest.cc ${PROJECT_SOURCE_DIR}/app/ShutdownSignal.cc
   LIBS Threads::Threads)
 target_include_directories(shutdown_signal_test PRIVATE ${PROJECT_SOURCE_DIR})
+# The environment `tessera demo` and `bench` give their children (app/ChildProcess.cc).
+tessera_unit_test(child_environment_test
+  SOURCES app/ChildEnvironmentTest.cc ${PROJECT_SOURCE_DIR}/app/ChildProcess.cc
+  LIBS tessera_core)
+target_include_directories(child_environment_test PRIVATE ${PROJECT_SOURCE_DIR})
 tessera_unit_test(carmen_log_reader_test
   SOURCES components/CarmenLogReaderTest.cc
   LIBS tessera_sensors)
