@@ -202,11 +202,12 @@ foreach(t security_options_test:SecurityOptionsTest security_deployment_test:Sec
 endforeach()
 # --- end DDS Security ---
 
-# --- Reliability (issue 7): the fuzz smoke run (every libFuzzer target ~60 s, ASan +
-# UBSan, its own clang build folder). Alone, because it keeps both cores busy. ---
+# --- Reliability (issue 7): the fuzz smoke run (every libFuzzer target 30 s, ASan +
+# UBSan, its own clang build folder). Alone, because it keeps both cores busy. 30 s
+# (was 60) keeps CI well under its 45 min; the hour-long run is docs/reliability.md's. ---
 add_test(NAME fuzz_smoke
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_smoke.sh --source ${PROJECT_SOURCE_DIR}
-    --build ${CMAKE_BINARY_DIR}/sanitize-address --seconds 60 --jobs 2)
+    --build ${CMAKE_BINARY_DIR}/sanitize-address --seconds 30 --jobs 2)
 set_tests_properties(fuzz_smoke PROPERTIES LABELS "fuzz" SKIP_RETURN_CODE 77 TIMEOUT 1800 RUN_SERIAL TRUE)
 # The bad-input matrix: one test per cell, BadInput.<Boundary>_<Kind> (docs/reliability.md).
 tessera_unit_test(reliability_test
