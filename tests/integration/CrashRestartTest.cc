@@ -355,7 +355,8 @@ TEST_F(CrashRestart, KilledFusionRejoinsAndTheMapAgreesWithTheUninterruptedOne) 
     return s.contains("world_map") && s["world_map"]["sessions"].size() == 2 && s.contains("sensors") &&
            s["sensors"].size() == 1 && s["sensors"][0].value("queue_depth", -1) == 0 && CaughtUp(s);
   });
-  ASSERT_EQ(st["world_map"]["sessions"].size(), 2u) << st.dump();
+  ASSERT_EQ(st["world_map"]["sessions"].size(), 2u) << st.dump() << "\n"
+                                                  << Logs(dir, {"laser", "fusion1", "fusion2", "gateway"});
   const int fused_by_new = Fused(st);
   EXPECT_GT(fused_by_new, 0) << st.dump();
   EXPECT_LT(fused_by_new, kScans - kScans / 2 + 1) << st.dump();
