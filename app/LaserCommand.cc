@@ -2,6 +2,7 @@
 // CARMEN log, turns each into its Dirac inverse sensor model and publishes it on
 // tessera/sensor_model.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <thread>
@@ -41,6 +42,10 @@ struct LaserCliOptions {
   // log: scans of the log read and not published before the first one that is
   // (resuming a replay after a crash: fusion's samples_fused says how many it fused).
   int64_t skip_scans = 0;
+  // log, fast replay: at most this many scans per second (0: no cap). Still lossless
+  // and paced by fusion below the cap; a replay that must last a while (a crash test
+  // that kills a process mid-replay) sets it, since uncapped it ends in under a second.
+  double replay_max_hz = 0.0;
   std::string ros_topic = kRos2ScanTopic;
   std::vector<double> pose_world_vehicle = {0.0, 0.0, 0.0};  // ros2: x_m, y_m, yaw_rad (no tf here)
   std::vector<double> mount_vehicle_sensor = {0.0, 0.0, 0.0};
@@ -93,6 +98,9 @@ class Publisher {
     while (!writer_->write(&msg_)) {
       ++c_.write_failures;
       if (policy_ == WritePolicy::kDropOnTimeout || shutdown_.requested()) return;
+      // Retrying is not stopping: without this, 1 s of blocked writes (a killed fusion
+      // still matched until its lease expires) marks the sensor stale at every fusion.
+      writer_->assert_liveliness();
     }
     ++c_.published;
   }
@@ -159,10 +167,14 @@ void RunSim(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) 
 void RunLog(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) {
   auto reader = CarmenLogReader::Open(o.log_path);
   if (!reader) Fail("laser", reader.error());
-  std::fprintf(stderr, "tessera laser %s: replaying %s (%s)\n", o.sensor_id.c_str(), o.log_path.c_str(),
-               o.replay == ReplayMode::kFast ? "as fast as fusion takes it" : "at the recorded rate");
+  char pace[96] = "at the recorded rate";
+  if (o.replay == ReplayMode::kFast)
+    std::snprintf(pace, sizeof pace, o.replay_max_hz > 0.0 ? "as fast as fusion takes it, at most %.1f scans/s"
+                                                           : "as fast as fusion takes it", o.replay_max_hz);
+  std::fprintf(stderr, "tessera laser %s: replaying %s (%s)\n", o.sensor_id.c_str(), o.log_path.c_str(), pace);
   std::optional<double> first_stamp;
   const auto wall0 = std::chrono::steady_clock::now();
+  int64_t paced = 0;  // scans past the skipped ones, for --replay-max-hz
   uint64_t errors_reported = 0;
   int64_t skipped = 0;
   while (!shutdown.requested() && (o.max_scans == 0 || static_cast<int64_t>(pub.counters().published) < o.max_scans)) {
@@ -180,6 +192,13 @@ void RunLog(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) 
       SleepUntilOrShutdown(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                        std::chrono::duration<double>(s->scan.stamp_s - *first_stamp)),
                            shutdown, pub.writer());
+    } else if (o.replay_max_hz > 0.0) {
+      // Scan k no earlier than k / max_hz s after the start: never faster than the
+      // cap on average; below it, back-pressure paces the replay as without a cap.
+      SleepUntilOrShutdown(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                       std::chrono::duration<double>(static_cast<double>(paced) / o.replay_max_hz)),
+                           shutdown, pub.writer());
+      ++paced;
     }
     // Fast replay is paced by back-pressure: write() blocks while fusion's queue is full.
     pub.publish(s->scan);
@@ -239,6 +258,12 @@ void RunLaser(const LaserCliOptions& o, ShutdownSignal& shutdown) {
   if (o.skip_scans < 0) Fail(role, MakeError(ErrorKind::kInvalidArgument, "--skip-scans must be >= 0"));
   if (o.skip_scans > 0 && o.source != SourceKind::kLog)
     Fail(role, MakeError(ErrorKind::kInvalidArgument, "--skip-scans applies to --source log only"));
+  if (!(o.replay_max_hz >= 0.0) || !std::isfinite(o.replay_max_hz))
+    Fail(role, MakeError(ErrorKind::kInvalidArgument, "--replay-max-hz must be a finite number >= 0"));
+  if (o.replay_max_hz > 0.0 && (o.source != SourceKind::kLog || o.replay != ReplayMode::kFast))
+    Fail(role, MakeError(ErrorKind::kInvalidArgument,
+                         "--replay-max-hz applies to --source log --replay fast only (recorded replay keeps the "
+                         "log's own timing)"));
   auto ctx = DdsContext::Create(o.dds);
   if (!ctx) Fail(role, ctx.error());
   auto writer = (*ctx)->createWriter(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()));
@@ -307,6 +332,8 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--replay", o->replay, "log: recorded (recorded rate) or fast (paced by fusion)")
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
+  cmd->add_option("--replay-max-hz", o->replay_max_hz,
+                  "log, fast replay: at most this many scans per second (0: no cap; still lossless)");
   cmd->add_option("--max-scans", o->max_scans, "stop after this many published scans (0: no limit)");
   cmd->add_option("--skip-scans", o->skip_scans,
                   "log: skip the log's first N scans, e.g. to resume a replay after a crash (--max-scans counts "

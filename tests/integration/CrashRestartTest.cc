@@ -167,12 +167,21 @@ class CrashRestart : public ::testing::Test {
     *port = GatewayPort(*p);
     return p;
   }
-  std::unique_ptr<Proc> Laser(const fs::path& dir, const std::string& name, int skip, int scans) const {
+  // The runs that kill a process mid-replay cap the replay's rate (kKillRunHz):
+  // uncapped, fusion takes the 300 scans in well under a second on an idle machine,
+  // less than the status's lag (the 4 Hz status, then a 250 ms poll), so a kill meant
+  // for half-way landed after the laser had written its last scan, and the restarted
+  // fusion then had nothing to hear (the flake of docs/reliability.md, reproduced:
+  // with the kill at 1.0 s into an uncapped replay, 3 of 3 restarted fusions heard
+  // nothing). At 50 scans/s the replay lasts 6 s and the lag is worth about 25 scans.
+  static constexpr double kKillRunHz = 50.0;
+  std::unique_ptr<Proc> Laser(const fs::path& dir, const std::string& name, int skip, int scans,
+                              double max_hz = 0.0) const {
     return std::make_unique<Proc>(
         name,
         std::vector<std::string>{"laser", "--source", "log", "--log", kIntel, "--sensor-id", "intel", "--replay", "fast",
-                                 "--skip-scans", std::to_string(skip), "--max-scans", std::to_string(scans),
-                                 "--domain", domain_},
+                                 "--replay-max-hz", std::to_string(max_hz), "--skip-scans", std::to_string(skip),
+                                 "--max-scans", std::to_string(scans), "--domain", domain_},
         dir);
   }
   static json Status(int port) {
@@ -255,7 +264,7 @@ TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedO
   int port = 0;
   auto gateway = Gateway(dir, "gateway1", &port);
   ASSERT_GT(port, 0) << gateway->err();
-  auto laser = Laser(dir, "laser1", 0, kScans);
+  auto laser = Laser(dir, "laser1", 0, kScans, kKillRunHz);
 
   // (a) SIGKILL the laser a third of the way in.
   ASSERT_TRUE(WaitFor(120.0, [&] { return Fused(Status(port)) >= kScans / 3 || !laser->running(); }))
@@ -273,7 +282,7 @@ TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedO
   ASSERT_LT(resumed_after, kScans) << st.dump();
   EXPECT_EQ(st.value("samples_rejected", -1), 0) << st.dump();
   // The restarted laser resumes the log after them, from sequence 1 (a restart).
-  laser = Laser(dir, "laser2", resumed_after, kScans - resumed_after);
+  laser = Laser(dir, "laser2", resumed_after, kScans - resumed_after, kKillRunHz);
 
   // (c) SIGKILL the gateway once the restarted laser's scans are being fused (soon
   // after it rejoined, so that the replay still has most of its way to go on a fast
@@ -339,7 +348,7 @@ TEST_F(CrashRestart, KilledFusionRejoinsAndTheMapAgreesWithTheUninterruptedOne) 
   int port = 0;
   auto gateway = Gateway(dir, "gateway", &port);
   ASSERT_GT(port, 0) << gateway->err();
-  auto laser = Laser(dir, "laser", 0, kScans);
+  auto laser = Laser(dir, "laser", 0, kScans, kKillRunHz);
 
   ASSERT_TRUE(WaitFor(120.0, [&] { return Fused(Status(port)) >= kScans / 2 || !laser->running(); }))
       << Status(port).dump();
