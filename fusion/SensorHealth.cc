@@ -29,8 +29,14 @@ SensorHealth::SensorHealth(SensorHealthOptions options) : options_(options) { TE
 void SensorHealth::onSample(const std::string& sensor, const WriterKey& writer, int64_t now_ns) {
   Sensor& s = sensors_[sensor];
   if (std::find(s.writers.begin(), s.writers.end(), writer) == s.writers.end()) s.writers.push_back(writer);
-  // A writer whose data arrives is alive unless DDS says otherwise later.
+  // A writer whose data arrives is alive unless DDS says otherwise later. Not an
+  // overwrite: a sample taken after its writer's liveliness was lost may have been
+  // received before (a killed process's queued samples); only the listener, whose
+  // events come in order, revives a writer.
   writer_alive_.emplace(writer, true);
+  // A valid sample makes a NOT_ALIVE instance ALIVE again (DDS's instance states),
+  // and samples and instance states are taken in the order they reached the reader.
+  s.instance_not_alive = false;
   if (s.samples > 0 && now_ns > s.last_sample_ns) {
     const double dt = static_cast<double>(now_ns - s.last_sample_ns) * 1e-9;
     s.mean_interval_s = s.samples == 1 ? dt : 0.8 * s.mean_interval_s + 0.2 * dt;
@@ -47,9 +53,12 @@ void SensorHealth::onBacklog(const std::string& sensor, int64_t now_ns) {
 void SensorHealth::onLiveliness(const WriterKey& writer, bool alive) { writer_alive_[writer] = alive; }
 
 void SensorHealth::onInstanceNotAlive(const std::string& sensor) {
+  // The instance's state, not its writers': a writer's liveliness comes only from
+  // the listener. (Setting the writers dead here was wrong when the NOT_ALIVE state
+  // was taken after the listener's "liveliness regained": the sensor stayed
+  // "liveliness lost" while its samples were fused.)
   auto it = sensors_.find(sensor);
-  if (it == sensors_.end()) return;
-  for (const WriterKey& w : it->second.writers) writer_alive_[w] = false;
+  if (it != sensors_.end()) it->second.instance_not_alive = true;
 }
 
 bool SensorHealth::writerAlive(const WriterKey& w) const {
@@ -59,7 +68,7 @@ bool SensorHealth::writerAlive(const WriterKey& w) const {
 
 bool SensorHealth::alive(const std::string& sensor) const {
   auto it = sensors_.find(sensor);
-  if (it == sensors_.end()) return false;
+  if (it == sensors_.end() || it->second.instance_not_alive) return false;
   return std::any_of(it->second.writers.begin(), it->second.writers.end(), [&](const WriterKey& w) { return writerAlive(w); });
 }
 

@@ -5,12 +5,13 @@
 //
 // A sensor is stale when
 //  - every DDS writer it has used lost its liveliness (the writers assert it
-//    AUTOMATICally with a 1 s lease, dds/DdsContext.cc: a killed process is
+//    MANUAL_BY_TOPIC with a 1 s lease, dds/DdsContext.cc: a killed process is
 //    noticed within about 1 s), or its instance has no writer left; or
 //  - it has been silent: no sample for max(silence_stale_s, silence_periods x its
 //    mean sample interval) while nothing of it waits in fusion's queue (a replay
 //    throttled by back-pressure is not silent: its samples wait).
-// A sample from a new writer (a restarted process) makes the sensor live again.
+// A sample from a new writer (a restarted process) makes the sensor live again, and
+// so does the next sample of a writer that regained its liveliness.
 #include <array>
 #include <cstdint>
 #include <map>
@@ -42,7 +43,8 @@ class SensorHealth {
   void onBacklog(const std::string& sensor, int64_t now_ns);
   // A writer's liveliness changed; it may not have sent a sample yet.
   void onLiveliness(const WriterKey& writer, bool alive);
-  // The sensor's DDS instance has no live writer left (NOT_ALIVE_NO_WRITERS or disposed).
+  // The sensor's DDS instance has no live writer left (NOT_ALIVE_NO_WRITERS or
+  // disposed), until its next sample.
   void onInstanceNotAlive(const std::string& sensor);
 
   StaleReason staleReason(const std::string& sensor, int64_t now_ns) const;
@@ -58,6 +60,7 @@ class SensorHealth {
     int64_t last_backlog_ns = 0;
     double mean_interval_s = 0.0;  // exponential average of sample intervals
     uint64_t samples = 0;
+    bool instance_not_alive = false;  // its DDS instance's last state: no live writer
   };
   bool writerAlive(const WriterKey& w) const;
   SensorHealthOptions options_;

@@ -55,5 +55,34 @@ TEST(SensorHealth, AnInstanceWithNoWritersIsStale) {
   EXPECT_TRUE(h.stale("never-seen", 0));
 }
 
+// A writer that lost its liveliness and regained it (blocked, then writing again):
+// the listener's "regained" can be handled before the instance's NOT_ALIVE state,
+// which reaches fusion with the samples. Its next sample makes it live again.
+TEST(SensorHealth, AWriterThatRegainedLivelinessIsLiveAtItsNextSampleWhateverTheOrder) {
+  SensorHealth h;
+  for (int i = 0; i < 10; ++i) h.onSample("a", W(1), i * 100 * kMs);
+  h.onLiveliness(W(1), false);
+  h.onLiveliness(W(1), true);
+  h.onInstanceNotAlive("a");  // taken after the listener's events
+  EXPECT_EQ(h.staleReason("a", 1000 * kMs), StaleReason::kLivelinessLost);
+  h.onSample("a", W(1), 1100 * kMs);
+  EXPECT_EQ(h.staleReason("a", 1150 * kMs), StaleReason::kNone);
+  EXPECT_TRUE(h.alive("a"));
+}
+
+// A killed process: its writer's lease expired (the listener), then fusion takes
+// the samples that were still queued and the instance's NOT_ALIVE state. Those
+// samples were received before the loss and do not revive the writer.
+TEST(SensorHealth, QueuedSamplesTakenAfterTheLivelinessLossDoNotReviveTheWriter) {
+  SensorHealth h;
+  h.onSample("a", W(1), 0);
+  h.onLiveliness(W(1), false);
+  h.onSample("a", W(1), 10 * kMs);
+  h.onSample("a", W(1), 20 * kMs);
+  EXPECT_EQ(h.staleReason("a", 30 * kMs), StaleReason::kLivelinessLost);
+  h.onInstanceNotAlive("a");
+  EXPECT_EQ(h.staleReason("a", 40 * kMs), StaleReason::kLivelinessLost);
+}
+
 }  // namespace
 }  // namespace tessera
