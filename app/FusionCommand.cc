@@ -33,6 +33,7 @@
 #include "app/Commands.h"
 #include "app/DdsCli.h"
 #include "app/ShutdownSignal.h"
+#include "dds/KeyGuardedType.h"
 #include "dds/GridCodec.h"
 #include "dds/MapUpdateCodec.h"
 #include "dds/OccupancyGridCodec.h"
@@ -230,7 +231,8 @@ void FusionService::setUp() {
   auto ctx = DdsContext::Create(o_.dds);
   if (!ctx) fail(ctx.error());
   ctx_ = std::move(*ctx);
-  auto reader = ctx_->createReader(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()));
+  auto reader = ctx_->createReader(TopicKind::kSensorModel,
+      dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
   if (!reader) fail(reader.error());
   reader_ = *reader;
   listener_ = std::make_unique<LivelinessListener>(wake_);

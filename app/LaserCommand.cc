@@ -19,6 +19,7 @@
 #include "components/SimulatedLaser.h"
 #include "components/TelemetricScanModel.h"
 #include "components/VehiclePath.h"
+#include "dds/KeyGuardedType.h"
 #include "dds/Ros2ScanCodec.h"
 #include "dds/SensorModelCodec.h"
 
@@ -168,9 +169,10 @@ void RunLog(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) 
   auto reader = CarmenLogReader::Open(o.log_path);
   if (!reader) Fail("laser", reader.error());
   char pace[96] = "at the recorded rate";
-  if (o.replay == ReplayMode::kFast)
-    std::snprintf(pace, sizeof pace, o.replay_max_hz > 0.0 ? "as fast as fusion takes it, at most %.1f scans/s"
-                                                           : "as fast as fusion takes it", o.replay_max_hz);
+  if (o.replay == ReplayMode::kFast && o.replay_max_hz > 0.0)
+    std::snprintf(pace, sizeof pace, "as fast as fusion takes it, at most %.1f scans/s", o.replay_max_hz);
+  else if (o.replay == ReplayMode::kFast)
+    std::snprintf(pace, sizeof pace, "as fast as fusion takes it");
   std::fprintf(stderr, "tessera laser %s: replaying %s (%s)\n", o.sensor_id.c_str(), o.log_path.c_str(), pace);
   std::optional<double> first_stamp;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -266,7 +268,8 @@ void RunLaser(const LaserCliOptions& o, ShutdownSignal& shutdown) {
                          "log's own timing)"));
   auto ctx = DdsContext::Create(o.dds);
   if (!ctx) Fail(role, ctx.error());
-  auto writer = (*ctx)->createWriter(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()));
+  auto writer = (*ctx)->createWriter(TopicKind::kSensorModel,
+      dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
   if (!writer) Fail(role, writer.error());
   if (!WaitForMatch(*writer, 1, o.wait_match_s))
     std::fprintf(stderr, "tessera laser %s: no fusion process matched within %.0f s; publishing anyway\n",

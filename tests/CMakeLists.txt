@@ -88,7 +88,7 @@ tessera_unit_test(http_test
   SOURCES gateway/HttpServerTest.cc gateway/MetricsTest.cc
   LIBS tessera_http)
 tessera_unit_test(dds_codec_test
-  SOURCES dds/SensorModelCodecTest.cc dds/Ros2ScanCodecTest.cc
+  SOURCES dds/SensorModelCodecTest.cc dds/Ros2ScanCodecTest.cc dds/KeyGuardedTypeTest.cc
   LIBS tessera_dds)
 tessera_unit_test(dds_loopback_test
   SOURCES dds/DdsLoopbackTest.cc
