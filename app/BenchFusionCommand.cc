@@ -17,12 +17,14 @@
 #include <sys/types.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
@@ -36,6 +38,7 @@
 #include "components/SimWorld.h"
 #include "components/SimulatedLaser.h"
 #include "components/VehiclePath.h"
+#include "dds/KeyGuardedType.h"
 #include "dds/DdsContext.h"
 #include "dds/SensorModelCodec.h"
 
@@ -139,7 +142,8 @@ void RunBenchFusion(const BenchFusionOptions& o) {
   if (!ctx) Fail(role, ctx.error());
   std::vector<dds::DataWriter*> writers;
   for (int i = 0; i < o.sensors; ++i) {
-    auto w = (*ctx)->createWriter(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()));
+    auto w = (*ctx)->createWriter(TopicKind::kSensorModel,
+        dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
     if (!w) Fail(role, w.error());
     writers.push_back(*w);
   }
@@ -169,6 +173,15 @@ void RunBenchFusion(const BenchFusionOptions& o) {
   const int64_t start_ns = NowNs() + 100 * 1000 * 1000;
   const int64_t end_ns = start_ns + static_cast<int64_t>(o.duration_s * 1e9);
   std::atomic<uint64_t> offered{0}, write_failures{0};
+  struct WriteFailure {
+    int sensor;
+    double at_s;        // since the start of publishing
+    double blocked_ms;  // how long write() took to fail
+    uint32_t code;      // Fast DDS's ReturnCode_t (10: RETCODE_TIMEOUT)
+  };
+  constexpr uint64_t kFailuresListed = 20;
+  std::mutex failures_mutex;
+  std::vector<WriteFailure> failures;
   std::vector<std::thread> threads;
   for (int i = 0; i < o.sensors; ++i) {
     threads.emplace_back([&, i] {
@@ -186,7 +199,18 @@ void RunBenchFusion(const BenchFusionOptions& o) {
         m.sequence_number(static_cast<uint64_t>(k + 1));
         m.stamp_ns(NowNs());
         ++offered;
-        if (!writers[static_cast<size_t>(i)]->write(&m)) ++write_failures;
+        const int64_t write_ns = NowNs();
+        const ReturnCode_t rc = writers[static_cast<size_t>(i)]->write(&m, dds::HANDLE_NIL);
+        if (rc != ReturnCode_t::RETCODE_OK) {
+          // When, how long it blocked and why, for the summary: a write refused at
+          // once is not the back-pressure that a 500 ms timeout is.
+          const uint64_t n = write_failures++;
+          if (n < kFailuresListed) {
+            std::lock_guard<std::mutex> lock(failures_mutex);
+            failures.push_back({i, static_cast<double>(write_ns - start_ns) * 1e-9,
+                                static_cast<double>(NowNs() - write_ns) * 1e-6, rc()});
+          }
+        }
       }
     });
   }
@@ -226,6 +250,10 @@ void RunBenchFusion(const BenchFusionOptions& o) {
                result.dump().c_str(), fs["received"].dump().c_str(), fs["fused"].dump().c_str(),
                fs["dropped"].dump().c_str(), fused_total > 0 ? cells_total / fused_total : 0.0,
                static_cast<unsigned long long>(write_failures.load()));
+  std::sort(failures.begin(), failures.end(), [](const WriteFailure& a, const WriteFailure& b) { return a.at_s < b.at_s; });
+  for (const WriteFailure& f : failures)
+    std::fprintf(stderr, "tessera bench fusion: write failed: sensor %d at %.3f s after %.1f ms, return code %u\n",
+                 f.sensor, f.at_s, f.blocked_ms, f.code);
   if (!o.json_path.empty()) std::ofstream(o.json_path) << result.dump(2) << "\n";
   std::printf("%s\n", result.dump().c_str());
 }
