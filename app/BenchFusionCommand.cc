@@ -250,6 +250,18 @@ void RunBenchFusion(const BenchFusionOptions& o) {
                result.dump().c_str(), fs["received"].dump().c_str(), fs["fused"].dump().c_str(),
                fs["dropped"].dump().c_str(), fused_total > 0 ? cells_total / fused_total : 0.0,
                static_cast<unsigned long long>(write_failures.load()));
+  // Which seconds of fusion's run had a model over 50 ms (issue 4's p99 bound), from
+  // the per-second worst latency in fusion's stats: a tail at the start is the cold
+  // start (docs/fusion.md), one later is a stall.
+  if (fs.contains("latency_max_ms_per_s") && fs["latency_max_ms_per_s"].is_array()) {
+    std::string slow;
+    const auto& per_s = fs["latency_max_ms_per_s"];
+    for (size_t k = 0; k < per_s.size(); ++k)
+      if (per_s[k].is_number() && per_s[k].get<double>() > 50.0)
+        slow += " " + std::to_string(k) + " (" + std::to_string(static_cast<int>(per_s[k].get<double>())) + " ms)";
+    std::fprintf(stderr, "tessera bench fusion: seconds of the run with a model over 50 ms:%s\n",
+                 slow.empty() ? " none" : slow.c_str());
+  }
   std::sort(failures.begin(), failures.end(), [](const WriteFailure& a, const WriteFailure& b) { return a.at_s < b.at_s; });
   for (const WriteFailure& f : failures)
     std::fprintf(stderr, "tessera bench fusion: write failed: sensor %d at %.3f s after %.1f ms, return code %u\n",

@@ -197,6 +197,9 @@ class FusionService {
   std::map<dds::InstanceHandle_t, std::string> instance_sensor_;
   RateMeter received_rate_, fused_rate_;
   LatencyHistogram latency_;
+  static constexpr size_t kLatencySecondsKept = 3600;
+  int64_t first_fused_mono_ns_ = 0;
+  std::vector<double> latency_max_per_s_;
   uint64_t received_ = 0, rejected_on_decode_ = 0, chunks_published_ = 0, revision_ = 0, maps_published_ = 0,
            map_updates_published_ = 0;
   std::string last_error_;
@@ -396,7 +399,17 @@ void FusionService::afterFuse(const std::string& id, const SensorModelSample& sa
   // Sensor stamp (wall clock, set just before its write) to the model in the grid.
   if (sample.stamp_ns > 0) {
     const double ms = static_cast<double>(NowNs() - sample.stamp_ns) * 1e-6;
-    if (ms >= 0.0) latency_.add(ms);
+    if (ms >= 0.0) {
+      latency_.add(ms);
+      // The worst latency of each second since the first fused sample (the stats
+      // file's latency_max_ms_per_s): tells a cold-start tail from a stall later on.
+      if (first_fused_mono_ns_ == 0) first_fused_mono_ns_ = now_mono;
+      const size_t second = static_cast<size_t>((now_mono - first_fused_mono_ns_) / 1000000000);
+      if (second < kLatencySecondsKept) {
+        if (latency_max_per_s_.size() <= second) latency_max_per_s_.resize(second + 1, 0.0);
+        latency_max_per_s_[second] = std::max(latency_max_per_s_[second], ms);
+      }
+    }
   }
   if ((o_.follow_sensor.empty() || o_.follow_sensor == id) && sample.stamp_ns >= vehicle_stamp_ns_) {
     T_world_vehicle_ = sample.T_world_vehicle;
@@ -597,6 +610,7 @@ void FusionService::writeStats() const {
                             {"rejected", fuser_.counters().rejected + rejected_on_decode_},
                             {"latency_ms", {{"p50", latency_.quantileMs(0.5)}, {"p99", latency_.quantileMs(0.99)},
                                             {"count", latency_.count()}}},
+                            {"latency_max_ms_per_s", latency_max_per_s_},
                             {"chunks_resident", fuser_.grid().chunkCount()},
                             {"chunks_evicted", fuser_.counters().chunks_evicted},
                             {"maps_published", maps_published_},
