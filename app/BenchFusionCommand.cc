@@ -26,6 +26,7 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -55,6 +56,7 @@ struct BenchFusionOptions {
   // newest-wins measures the steady state; "auto" adds the switch-over transient.
   std::string overflow = "newest-wins";
   int lanes = 0;  // fusion's --lanes (0: its default, one per hardware thread)
+  std::optional<int> prefault_mb;  // fusion's --prefault-mb (unset: its default)
   std::string json_path;
   int domain_id = 0;  // 0: 200 + pid % 30, apart from demos and tests
   int ticks = 50;     // distinct precomputed scans per corner (5 s of the loop at 10 Hz)
@@ -128,11 +130,12 @@ void RunBenchFusion(const BenchFusionOptions& o) {
 
   const std::filesystem::path stats = std::filesystem::temp_directory_path() /
                                       ("tessera-bench-fusion-" + std::to_string(getpid()) + ".json");
-  auto fusion = ChildProcess::Spawn("fusion",
-                                    {"tessera", "fusion", "--domain", std::to_string(domain), "--backend", o.backend,
-                                     "--overflow", o.overflow, "--lanes", std::to_string(o.lanes), "--status-hz", "4",
-                                     "--stats-json", stats.string()},
-                                    ChildStdout::kInherit);
+  std::vector<std::string> fusion_args = {"tessera", "fusion", "--domain", std::to_string(domain),
+                                          "--backend", o.backend, "--overflow", o.overflow,
+                                          "--lanes", std::to_string(o.lanes), "--status-hz", "4",
+                                          "--stats-json", stats.string()};
+  if (o.prefault_mb) fusion_args.insert(fusion_args.end(), {"--prefault-mb", std::to_string(*o.prefault_mb)});
+  auto fusion = ChildProcess::Spawn("fusion", fusion_args, ChildStdout::kInherit);
   if (!fusion) Fail(role, fusion.error());
 
   DdsOptions dopt;
@@ -280,6 +283,8 @@ void AddBenchFusionCommand(CLI::App& bench) {
   cmd->add_option("--duration", o->duration_s, "seconds of publishing")->check(CLI::Range(1.0, 3600.0));
   cmd->add_option("--backend", o->backend, "fusion's warp backend (tessera fusion --backend)");
   cmd->add_option("--overflow", o->overflow, "fusion's overflow policy (tessera fusion --overflow)");
+  cmd->add_option("--prefault-mb", o->prefault_mb, "fusion's heap prefault (tessera fusion --prefault-mb; MB)")
+      ->check(CLI::Range(0, 1024));
   cmd->add_option("--lanes", o->lanes, "samples fusion warps at once (tessera fusion --lanes; 0: its default)")
       ->check(CLI::Range(0, 64));
   cmd->add_option("--domain", o->domain_id, "DDS domain (default: 200 + pid % 30)")->check(CLI::Range(0, 232));

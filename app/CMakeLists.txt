@@ -4,6 +4,7 @@ add_executable(tessera
   main.cc
   ShutdownSignal.cc
   ChildProcess.cc
+  HeapPrefault.cc
   DemoCommand.cc
   LaserCommand.cc
   FusionCommand.cc

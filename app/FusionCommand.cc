@@ -32,6 +32,7 @@
 #include "StatusPubSubTypes.h"
 #include "app/Commands.h"
 #include "app/DdsCli.h"
+#include "app/HeapPrefault.h"
 #include "app/ShutdownSignal.h"
 #include "dds/KeyGuardedType.h"
 #include "dds/GridCodec.h"
@@ -80,6 +81,9 @@ struct FusionCliOptions {
   std::string map_frame = "map";
   std::string stats_json;        // written at exit (the benchmark reads it)
   std::string fusion_id = "fusion";
+  // Heap faulted in at start (app/HeapPrefault.h): fusion's anonymous memory is about
+  // 63 MB at 50 sensors (RssAnon, 2026-12-20). 0: none, malloc as glibc sets it.
+  int prefault_mb = 64;
 };
 
 // A model as it waits for fusion: the wire form (a few KB; decoded only when fused).
@@ -692,6 +696,15 @@ void FusionService::run(ShutdownSignal& shutdown) {
 
 void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   const char* role = "fusion";
+  // First, before the DDS and lane threads exist (they would get malloc arenas of
+  // their own, not faulted in).
+  // Only latency depends on it: where malloc is not glibc's (the sanitizers' own
+  // allocators refuse mallopt) fusion says so and goes on without.
+  if (auto prefault = PrefaultHeap(static_cast<size_t>(o.prefault_mb) << 20); !prefault)
+    std::fprintf(stderr, "tessera fusion: no heap prefault: %s\n", prefault.error().ToString().c_str());
+  else if (prefault->bytes > 0)
+    std::fprintf(stderr, "tessera fusion: heap prefault: %zu MB in %.2f s (%ld page faults)\n", prefault->bytes >> 20,
+                 prefault->seconds, prefault->minor_faults);
   if (auto s = o.fuser.validate(); !s) Fail(role, s.error());
   if (auto s = o.queues.validate(); !s) Fail(role, s.error());
   if (auto s = o.health.validate(); !s) Fail(role, s.error());
@@ -755,6 +768,9 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
                   "published chunks farther than this from the vehicle leave fusion's memory (m; 0: never)")
       ->check(CLI::Range(0.0, 1e6));
   cmd->add_option("--map-frame", o->map_frame, "frame_id of rt/map");
+  cmd->add_option("--prefault-mb", o->prefault_mb,
+                  "heap faulted in at start, so the first samples do not pay first-touch page faults (MB; 0: none)")
+      ->check(CLI::Range(0, 1024));
   cmd->add_option("--stats-json", o->stats_json, "write counters and latency percentiles here at exit");
   cmd->callback([o, &shutdown] { RunFusion(*o, shutdown); });
 }

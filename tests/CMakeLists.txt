@@ -37,6 +37,12 @@ tessera_unit_test(child_environment_test
   SOURCES app/ChildEnvironmentTest.cc ${PROJECT_SOURCE_DIR}/app/ChildProcess.cc
   LIBS tessera_core)
 target_include_directories(child_environment_test PRIVATE ${PROJECT_SOURCE_DIR})
+# Fusion's start-up heap prefault (app/HeapPrefault.cc): changes malloc's global
+# settings, so a test binary of its own.
+tessera_unit_test(heap_prefault_test
+  SOURCES app/HeapPrefaultTest.cc ${PROJECT_SOURCE_DIR}/app/HeapPrefault.cc
+  LIBS tessera_core)
+target_include_directories(heap_prefault_test PRIVATE ${PROJECT_SOURCE_DIR})
 tessera_unit_test(carmen_log_reader_test
   SOURCES components/CarmenLogReaderTest.cc
   LIBS tessera_sensors)
