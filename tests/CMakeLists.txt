@@ -165,6 +165,15 @@ foreach(t fusion_health_test:FusionHealthTest fusion_ros2_map_test:FusionRos2Map
 endforeach()
 # --- end fusion at scale ---
 
+# The laser's fast-replay cap (--replay-max-hz) and the values it refuses.
+add_executable(laser_replay_test integration/LaserReplayTest.cc)
+target_link_libraries(laser_replay_test PRIVATE GTest::gtest GTest::gtest_main)
+target_include_directories(laser_replay_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(laser_replay_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>"
+  TESSERA_DATA_DIR="${TESSERA_DATA_DIR}")
+add_dependencies(laser_replay_test tessera)
+gtest_discover_tests(laser_replay_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
+
 # The gateway's crash and restart on its map file (issues 5 and 7): real processes.
 add_executable(gateway_persistence_test integration/GatewayPersistenceTest.cc)
 target_link_libraries(gateway_persistence_test PRIVATE nlohmann_json::nlohmann_json PNG::PNG GTest::gtest GTest::gtest_main)

@@ -1,0 +1,85 @@
+// `tessera laser --replay fast --replay-max-hz F`: the cap on a fast replay
+// (app/LaserCommand.cc), and the values it refuses.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "integration/IntegrationSupport.h"
+#include "support/TestIds.h"
+
+namespace tessera {
+namespace {
+
+const std::string kIntel = std::string(TESSERA_DATA_DIR) + "/intel-lab/intel-corrected.log.gz";
+
+class LaserReplay : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(kIntel)) GTEST_SKIP() << "dataset missing: " << kIntel;
+    dir_ = fs::temp_directory_path() / ("tessera-laser-replay-" + std::to_string(getpid()));
+    fs::create_directories(dir_);
+    domain_ = std::to_string(ClaimTestDomain());
+  }
+  void TearDown() override {
+    if (!HasFailure() && !dir_.empty()) fs::remove_all(dir_);
+  }
+  std::vector<std::string> Args(std::vector<std::string> extra) const {
+    std::vector<std::string> a = {"laser", "--source", "log", "--log", kIntel, "--sensor-id", "cap",
+                                  "--wait-match-s", "0", "--domain", domain_};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+  fs::path dir_;
+  std::string domain_;
+};
+
+// 200 scans at most 100 per second need at least 1.99 s of publishing. No fusion
+// listens: a reliable writer with no reader takes every sample at once, so the same
+// replay uncapped takes a few ms after the same start-up (participant, a 300 ms
+// settle). The capped run must take at least 1 s longer than the uncapped one:
+// 1.99 s of pacing, less up to 0.99 s of start-up jitter between two runs (a
+// sanitizer build starts slowly). Only a lower bound: the pace is a sleep, which
+// never ends early.
+TEST_F(LaserReplay, TheMaxRateCapsAFastReplay) {
+  auto timed = [&](const std::string& name, const std::string& max_hz) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Proc laser(name, Args({"--replay", "fast", "--replay-max-hz", max_hz, "--max-scans", "200"}), dir_);
+    EXPECT_EQ(laser.waitExit(60.0), 0) << laser.err();
+    EXPECT_NE(laser.err().find("published 200,"), std::string::npos) << laser.err();
+    return std::make_pair(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), laser.err());
+  };
+  const auto [uncapped_s, uncapped_err] = timed("uncapped", "0");
+  const auto [capped_s, capped_err] = timed("capped", "100");
+  std::printf("200 scans: %.2f s uncapped, %.2f s at most 100 scans/s\n", uncapped_s, capped_s);
+  EXPECT_NE(capped_err.find("at most 100.0 scans/s"), std::string::npos) << capped_err;
+  EXPECT_EQ(uncapped_err.find("at most"), std::string::npos) << uncapped_err;
+  EXPECT_GE(capped_s - uncapped_s, 1.0) << capped_err;
+}
+
+TEST_F(LaserReplay, BadMaxRatesAreRefusedWithAClearError) {
+  struct Case {
+    std::vector<std::string> args;
+    const char* message;
+  };
+  const Case cases[] = {
+      {{"--replay", "fast", "--replay-max-hz", "-1"}, "--replay-max-hz must be a finite number >= 0"},
+      {{"--replay", "fast", "--replay-max-hz", "nan"}, "--replay-max-hz must be a finite number >= 0"},
+      {{"--replay", "fast", "--replay-max-hz", "inf"}, "--replay-max-hz must be a finite number >= 0"},
+      {{"--replay", "recorded", "--replay-max-hz", "10"}, "--replay-max-hz applies to --source log --replay fast only"},
+  };
+  int i = 0;
+  for (const Case& c : cases) {
+    Proc laser("bad" + std::to_string(i++), Args(c.args), dir_);
+    EXPECT_NE(laser.waitExit(30.0), 0) << c.args[3];
+    EXPECT_NE(laser.err().find(c.message), std::string::npos) << c.args[3] << ": " << laser.err();
+    EXPECT_EQ(laser.err().find("replaying"), std::string::npos) << "it started anyway: " << laser.err();
+  }
+}
+
+}  // namespace
+}  // namespace tessera
