@@ -146,7 +146,7 @@ void RunBenchFusion(const BenchFusionOptions& o) {
   std::vector<dds::DataWriter*> writers;
   for (int i = 0; i < o.sensors; ++i) {
     auto w = (*ctx)->createWriter(TopicKind::kSensorModel,
-        dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
+                                  dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
     if (!w) Fail(role, w.error());
     writers.push_back(*w);
   }

@@ -34,8 +34,8 @@
 #include "app/DdsCli.h"
 #include "app/HeapPrefault.h"
 #include "app/ShutdownSignal.h"
-#include "dds/KeyGuardedType.h"
 #include "dds/GridCodec.h"
+#include "dds/KeyGuardedType.h"
 #include "dds/MapUpdateCodec.h"
 #include "dds/OccupancyGridCodec.h"
 #include "dds/SensorModelCodec.h"
@@ -238,8 +238,8 @@ void FusionService::setUp() {
   auto ctx = DdsContext::Create(o_.dds);
   if (!ctx) fail(ctx.error());
   ctx_ = std::move(*ctx);
-  auto reader = ctx_->createReader(TopicKind::kSensorModel,
-      dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
+  auto reader =
+      ctx_->createReader(TopicKind::kSensorModel, dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
   if (!reader) fail(reader.error());
   reader_ = *reader;
   listener_ = std::make_unique<LivelinessListener>(wake_);
@@ -697,9 +697,8 @@ void FusionService::run(ShutdownSignal& shutdown) {
 void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   const char* role = "fusion";
   // First, before the DDS and lane threads exist (they would get malloc arenas of
-  // their own, not faulted in).
-  // Only latency depends on it: where malloc is not glibc's (the sanitizers' own
-  // allocators refuse mallopt) fusion says so and goes on without.
+  // their own, not faulted in). Only latency depends on it: where malloc is not
+  // glibc's (ASan's allocator refuses mallopt) fusion says so and goes on without.
   if (auto prefault = PrefaultHeap(static_cast<size_t>(o.prefault_mb) << 20); !prefault)
     std::fprintf(stderr, "tessera fusion: no heap prefault: %s\n", prefault.error().ToString().c_str());
   else if (prefault->bytes > 0)

@@ -176,7 +176,10 @@ void RunLog(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) 
   std::fprintf(stderr, "tessera laser %s: replaying %s (%s)\n", o.sensor_id.c_str(), o.log_path.c_str(), pace);
   std::optional<double> first_stamp;
   const auto wall0 = std::chrono::steady_clock::now();
-  int64_t paced = 0;  // scans past the skipped ones, for --replay-max-hz
+  // --replay-max-hz: scans past the skipped ones, and the time of the first of them
+  // (skipping takes a while in a long log; the cap's clock starts after it).
+  int64_t paced = 0;
+  std::chrono::steady_clock::time_point pace0;
   uint64_t errors_reported = 0;
   int64_t skipped = 0;
   while (!shutdown.requested() && (o.max_scans == 0 || static_cast<int64_t>(pub.counters().published) < o.max_scans)) {
@@ -195,9 +198,10 @@ void RunLog(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) 
                                        std::chrono::duration<double>(s->scan.stamp_s - *first_stamp)),
                            shutdown, pub.writer());
     } else if (o.replay_max_hz > 0.0) {
-      // Scan k no earlier than k / max_hz s after the start: never faster than the
+      // Scan k no earlier than k / max_hz s after the first: never faster than the
       // cap on average; below it, back-pressure paces the replay as without a cap.
-      SleepUntilOrShutdown(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      if (paced == 0) pace0 = std::chrono::steady_clock::now();
+      SleepUntilOrShutdown(pace0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                        std::chrono::duration<double>(static_cast<double>(paced) / o.replay_max_hz)),
                            shutdown, pub.writer());
       ++paced;
@@ -268,8 +272,8 @@ void RunLaser(const LaserCliOptions& o, ShutdownSignal& shutdown) {
                          "log's own timing)"));
   auto ctx = DdsContext::Create(o.dds);
   if (!ctx) Fail(role, ctx.error());
-  auto writer = (*ctx)->createWriter(TopicKind::kSensorModel,
-      dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
+  auto writer =
+      (*ctx)->createWriter(TopicKind::kSensorModel, dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
   if (!writer) Fail(role, writer.error());
   if (!WaitForMatch(*writer, 1, o.wait_match_s))
     std::fprintf(stderr, "tessera laser %s: no fusion process matched within %.0f s; publishing anyway\n",
