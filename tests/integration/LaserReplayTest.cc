@@ -38,27 +38,28 @@ class LaserReplay : public ::testing::Test {
   std::string domain_;
 };
 
-// 200 scans at most 100 per second need at least 1.99 s of publishing. No fusion
-// listens: a reliable writer with no reader takes every sample at once, so the same
-// replay uncapped takes a few ms after the same start-up (participant, a 300 ms
-// settle). The capped run must take at least 1 s longer than the uncapped one:
-// 1.99 s of pacing, less up to 0.99 s of start-up jitter between two runs (a
-// sanitizer build starts slowly). Only a lower bound: the pace is a sleep, which
-// never ends early.
+// 50 scans at most 20 per second: the 50th is written no earlier than 49 / 20 =
+// 2.45 s after the first, so the process lasts at least that long, on any machine
+// (the pace is a sleep, which never ends early). No fusion listens: a reliable
+// writer with no reader takes every sample at once, so the same replay uncapped
+// lasts about 1 s on a 2-core machine (start-up, a 300 ms settle, 50 models built),
+// and the bound fails without the cap. A sanitizer build builds the models 10-20x
+// slower (ASan: 3.2 s for 200 uncapped), which is why the cap is low: the uncapped
+// time is printed, to show the bound still separates the two.
 TEST_F(LaserReplay, TheMaxRateCapsAFastReplay) {
   auto timed = [&](const std::string& name, const std::string& max_hz) {
     const auto t0 = std::chrono::steady_clock::now();
-    Proc laser(name, Args({"--replay", "fast", "--replay-max-hz", max_hz, "--max-scans", "200"}), dir_);
+    Proc laser(name, Args({"--replay", "fast", "--replay-max-hz", max_hz, "--max-scans", "50"}), dir_);
     EXPECT_EQ(laser.waitExit(60.0), 0) << laser.err();
-    EXPECT_NE(laser.err().find("published 200,"), std::string::npos) << laser.err();
+    EXPECT_NE(laser.err().find("published 50,"), std::string::npos) << laser.err();
     return std::make_pair(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), laser.err());
   };
   const auto [uncapped_s, uncapped_err] = timed("uncapped", "0");
-  const auto [capped_s, capped_err] = timed("capped", "100");
-  std::printf("200 scans: %.2f s uncapped, %.2f s at most 100 scans/s\n", uncapped_s, capped_s);
-  EXPECT_NE(capped_err.find("at most 100.0 scans/s"), std::string::npos) << capped_err;
+  const auto [capped_s, capped_err] = timed("capped", "20");
+  std::printf("50 scans: %.2f s uncapped, %.2f s at most 20 scans/s\n", uncapped_s, capped_s);
+  EXPECT_NE(capped_err.find("at most 20.0 scans/s"), std::string::npos) << capped_err;
   EXPECT_EQ(uncapped_err.find("at most"), std::string::npos) << uncapped_err;
-  EXPECT_GE(capped_s - uncapped_s, 1.0) << capped_err;
+  EXPECT_GE(capped_s, 49.0 / 20.0) << capped_err;
 }
 
 TEST_F(LaserReplay, BadMaxRatesAreRefusedWithAClearError) {
