@@ -99,7 +99,13 @@ TEST_F(SecureDeployment, StrangersAreNeitherFusedNorServed) {
 
   // The authorised reader gets the map...
   const json st = WaitStatus(port, 60.0, Filled);
-  ASSERT_TRUE(Filled(st)) << st.dump() << "\nfusion:\n" << fusion.err();
+  // Every process's log on a miss: once (2026-12-20, one CI run of many) the secured
+  // laser matched no fusion in 30 s with all four secured participants up.
+  ASSERT_TRUE(Filled(st)) << st.dump() << "\nfusion:\n"
+                          << fusion.err() << "\nlaser:\n"
+                          << laser.err() << "\ngateway:\n"
+                          << gateway.err() << "\nintruder gateway:\n"
+                          << intruder_gw.err();
   // ...and the strangers' lasers, running beside it all along, matched no fusion.
   for (Proc* p : {&plain, &intruder}) {
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
