@@ -145,8 +145,7 @@ void RunBenchFusion(const BenchFusionOptions& o) {
   if (!ctx) Fail(role, ctx.error());
   std::vector<dds::DataWriter*> writers;
   for (int i = 0; i < o.sensors; ++i) {
-    auto w = (*ctx)->createWriter(TopicKind::kSensorModel,
-                                  dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
+    auto w = (*ctx)->createWriter(TopicKind::kSensorModel, SensorModelTypeSupport());
     if (!w) Fail(role, w.error());
     writers.push_back(*w);
   }

@@ -211,8 +211,7 @@ void RunDepth(const DepthCliOptions& opts, ShutdownSignal& shutdown) {
 
   auto ctx = DdsContext::Create(o.dds);
   if (!ctx) Fail(role, ctx.error());
-  auto writer =
-      (*ctx)->createWriter(TopicKind::kSensorModel, dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
+  auto writer = (*ctx)->createWriter(TopicKind::kSensorModel, SensorModelTypeSupport());
   if (!writer) Fail(role, writer.error());
   if (!WaitForMatch(*writer, 1, o.wait_match_s))
     std::fprintf(stderr, "tessera depth %s: no fusion process matched within %.0f s; publishing anyway\n",

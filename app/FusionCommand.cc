@@ -238,8 +238,7 @@ void FusionService::setUp() {
   auto ctx = DdsContext::Create(o_.dds);
   if (!ctx) fail(ctx.error());
   ctx_ = std::move(*ctx);
-  auto reader =
-      ctx_->createReader(TopicKind::kSensorModel, dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>()));
+  auto reader = ctx_->createReader(TopicKind::kSensorModel, SensorModelTypeSupport());
   if (!reader) fail(reader.error());
   reader_ = *reader;
   listener_ = std::make_unique<LivelinessListener>(wake_);

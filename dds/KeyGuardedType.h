@@ -15,7 +15,10 @@
 // (200). Serialising getKey costs one uncontended lock per write; serialize() and
 // deserialize() use the caller's payload and need none.
 #include <fastdds/dds/topic/TopicDataType.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
 #include <mutex>
+
+#include "SensorModelPubSubTypes.h"
 
 namespace tessera {
 
@@ -31,4 +34,10 @@ private:
   std::mutex mu_;
 };
 
-} // namespace tessera
+// The sensor-model type as every process registers it: one place, so that no
+// writer or reader of tessera/sensor_model gets the bare generated type.
+inline eprosima::fastdds::dds::TypeSupport SensorModelTypeSupport() {
+  return eprosima::fastdds::dds::TypeSupport(new KeyGuardedType<msg::SensorModelPubSubType>());
+}
+
+}  // namespace tessera
