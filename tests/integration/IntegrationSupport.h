@@ -71,6 +71,7 @@ class Proc {
   }
   std::string out() const { return Slurp(out_); }
   std::string err() const { return Slurp(err_); }
+  pid_t pid() const { return pid_; }
   // A file's contents ("" when it cannot be read): also a finished process's logs.
   static std::string Slurp(const fs::path& p) {
     std::ifstream f(p);

@@ -16,9 +16,12 @@
 
 #include <algorithm>
 #include <cstring>
-#include <random>
 #include <fstream>
+#include <functional>
+#include <random>
+#include <set>
 #include <sstream>
+#include <string_view>
 
 #include "security/SecurityTestSupport.h"
 #include "support/TestIds.h"
@@ -179,36 +182,93 @@ TEST_F(SecureDeployment, RevokedSensorIsNotHeard) {
   EXPECT_EQ(SensorIds(after), std::vector<std::string>{"good-sensor"}) << after.dump();
 }
 
-// Whether any /dev/shm/fastrtps_* segment (the shared-memory transport's buffers)
-// holds `needle`. Each file is mapped and searched in place: processes that other tests
-// SIGKILLed leave their segments behind (over 100 MB on a long-used machine), and
-// copying all of them into strings ten times took minutes under TSan. Old segments
-// cannot hold the needle: it carries a random part. (Looking only at the segments
-// created during the run missed the plain run's id once in CI, for a reason not found.)
-bool SharedMemoryHolds(const std::string& needle) {
-  for (const auto& e : fs::directory_iterator("/dev/shm")) {
-    if (e.path().filename().string().rfind("fastrtps_", 0) != 0 || !e.is_regular_file()) continue;
-    const int fd = ::open(e.path().c_str(), O_RDONLY);
-    if (fd < 0) continue;
-    struct stat st {};
-    bool found = false;
-    if (::fstat(fd, &st) == 0 && st.st_size > 0) {
-      void* at = ::mmap(nullptr, static_cast<size_t>(st.st_size), PROT_READ, MAP_SHARED, fd, 0);
-      if (at != MAP_FAILED) {
-        found = ::memmem(at, static_cast<size_t>(st.st_size), needle.data(), needle.size()) != nullptr;
-        ::munmap(at, static_cast<size_t>(st.st_size));
+// The Fast DDS shared-memory files that some processes have mapped (their
+// /proc/PID/maps): each one's own segment, where its transport writes the messages
+// it sends; the segments of the peers it reads; the ports. Only these can hold the
+// processes' traffic, and stale segments of SIGKILLed processes of other tests
+// (over 100 MB on a long-used machine) are left out.
+class MappedSharedMemory {
+ public:
+  explicit MappedSharedMemory(const std::vector<pid_t>& pids) {
+    std::set<std::string> paths;
+    for (const pid_t pid : pids) {
+      std::ifstream maps("/proc/" + std::to_string(pid) + "/maps");
+      for (std::string line; std::getline(maps, line);) {
+        const size_t at = line.find("/dev/shm/fastrtps_");
+        if (at != std::string::npos) paths.insert(line.substr(at));
       }
     }
-    ::close(fd);
-    if (found) return true;
+    for (const auto& p : paths) {
+      const int fd = ::open(p.c_str(), O_RDONLY);
+      if (fd < 0) continue;  // unlinked since (a process that exited)
+      struct stat st {};
+      if (::fstat(fd, &st) == 0 && st.st_size > 0) {
+        void* at = ::mmap(nullptr, static_cast<size_t>(st.st_size), PROT_READ, MAP_SHARED, fd, 0);
+        if (at != MAP_FAILED) maps_.push_back({p, static_cast<const char*>(at), static_cast<size_t>(st.st_size)});
+      }
+      ::close(fd);
+    }
   }
-  return false;
+  ~MappedSharedMemory() {
+    for (const auto& m : maps_) ::munmap(const_cast<char*>(m.data), m.size);
+  }
+  MappedSharedMemory(const MappedSharedMemory&) = delete;
+  MappedSharedMemory& operator=(const MappedSharedMemory&) = delete;
+
+  bool Holds(const std::string& needle) const {
+    return std::any_of(maps_.begin(), maps_.end(), [&](const Map& m) {
+      return ::memmem(m.data, m.size, needle.data(), needle.size()) != nullptr;
+    });
+  }
+  // A hash of the file at `path` ("" when it is not mapped here).
+  std::string Digest(const std::string& path) const {
+    for (const auto& m : maps_)
+      if (m.path == path) return std::to_string(std::hash<std::string_view>{}(std::string_view(m.data, m.size)));
+    return "";
+  }
+  std::string Describe() const {
+    std::string s;
+    for (const auto& m : maps_) s += "  " + m.path + " (" + std::to_string(m.size) + " bytes)\n";
+    return s.empty() ? "  none\n" : s;
+  }
+
+ private:
+  struct Map {
+    std::string path;
+    const char* data;
+    size_t size;
+  };
+  std::vector<Map> maps_;
+};
+
+// The segment a process owns: Fast DDS holds its SEGMENT_el file open (and locked)
+// for as long as the owner lives. "" when there is none.
+std::string OwnSegment(pid_t pid) {
+  const fs::path fds = "/proc/" + std::to_string(pid) + "/fd";
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(fds, ec)) {
+    const std::string target = fs::read_symlink(e.path(), ec).string();
+    if (target.rfind("/dev/shm/fastrtps_", 0) == 0 && target.size() > 3 &&
+        target.compare(target.size() - 3, 3, "_el") == 0 && target.find("_port") == std::string::npos)
+      return target.substr(0, target.size() - 3);
+  }
+  return "";
 }
 
 // Fast DDS encrypts before the transport, so shared memory carries ciphertext; the
-// unsecured run is the control that shows the scan would find the id in clear.
+// unsecured run is the control that shows the scan finds the id in clear.
+//
+// The id is in a segment only for a while: the sender reuses one buffer for each of
+// its messages, and the heartbeat it sends after a sample overwrites the sample's
+// start. Measured with --rate-hz 10 on an idle machine: about ten windows a second
+// of about 25 ms each, with the id in 30-45 % of 1 ms polls. The old test read the
+// segments ten times 0.5 s apart, so it missed every window now and then (CI failed
+// on that three times). Both runs now poll every millisecond for kPollS, and both
+// check that the laser's own segment kept changing: its traffic went through shared
+// memory, so the secured run's "not found" is not the result of a UDP fallback.
 TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
   if (!fs::is_directory("/dev/shm")) GTEST_SKIP() << "needs /dev/shm";
+  constexpr double kPollS = 4.0;
   for (const bool secured : {false, true}) {
     SCOPED_TRACE(secured ? "secured" : "plain");
     // A sensor id long enough that only the payload can hold it in clear (keys of
@@ -225,14 +285,34 @@ TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
     const json st = WaitStatus(port, 60.0, [](const json& s) { return s.value("samples_fused", 0) >= 10; });
     ASSERT_GE(st.value("samples_fused", 0), 10) << st.dump() << "\n" << fusion.err();
     ASSERT_TRUE(Contains(SensorIds(st), marker)) << st.dump();
-    // Scan for a while, as the laser keeps writing (10 Hz): the plain run finds the
-    // id within the first scans; the secured one must not find it in any.
-    bool in_clear = false;
-    for (int i = 0; i < 10 && !in_clear; ++i) {
-      in_clear = SharedMemoryHolds(marker);
-      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+
+    const std::string own = OwnSegment(laser.pid());
+    ASSERT_NE(own, "") << "the laser owns no Fast DDS segment (no shared-memory transport?)";
+    const MappedSharedMemory shm({laser.pid(), fusion.pid(), gateway.pid()});
+    int polls = 0, polls_in_clear = 0, own_changes = 0;
+    std::string last = shm.Digest(own);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kPollS);
+    while (std::chrono::steady_clock::now() < end) {
+      ++polls;
+      polls_in_clear += shm.Holds(marker) ? 1 : 0;
+      const std::string now = shm.Digest(own);
+      own_changes += now != last ? 1 : 0;
+      last = now;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
-    EXPECT_EQ(in_clear, !secured);
+    const std::string what = std::to_string(polls) + " polls in " + std::to_string(kPollS) + " s: the id in clear in " +
+                             std::to_string(polls_in_clear) + ", the laser's segment " + own + " changed in " +
+                             std::to_string(own_changes) + "; segments:\n" + shm.Describe() + "laser stdout:\n" +
+                             laser.out() + "fusion stdout:\n" + fusion.out();
+    std::printf("%s: %s", secured ? "secured" : "plain", what.substr(0, what.find("; segments")).c_str());
+    std::printf("\n");
+    // At 10 scans/s the laser writes about 4 x 10 samples (and heartbeats) in the
+    // window; 5 changes is a margin for a loaded machine.
+    EXPECT_GE(own_changes, 5) << what;
+    if (secured)
+      EXPECT_EQ(polls_in_clear, 0) << what;
+    else
+      EXPECT_GT(polls_in_clear, 0) << what;
   }
 }
 
