@@ -96,8 +96,22 @@ class Publisher {
       return;
     }
     if (policy_ == WritePolicy::kRetryUntilWritten) waitForFusion();
-    while (!writer_->write(&msg_)) {
+    for (int attempt = 0; !writer_->write(&msg_); ++attempt) {
       ++c_.write_failures;
+      // One line per dropped scan (at most two a second: each write blocks first), and
+      // one per blocked scan of a lossless replay, with the time since start, so a log
+      // shows when the link or fusion fell behind.
+      const double t_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+      if (policy_ == WritePolicy::kDropOnTimeout)
+        std::fprintf(stderr,
+                     "tessera laser %s: scan %llu dropped at %.1f s: write timed out, the history is full of models "
+                     "fusion has not acknowledged (%llu write timeouts so far)\n",
+                     o_.sensor_id.c_str(), static_cast<unsigned long long>(s.sequence), t_s,
+                     static_cast<unsigned long long>(c_.write_failures));
+      else if (attempt == 0)
+        std::fprintf(stderr, "tessera laser %s: scan %llu blocked at %.1f s: fusion has not acknowledged the history; "
+                     "retrying until it does\n",
+                     o_.sensor_id.c_str(), static_cast<unsigned long long>(s.sequence), t_s);
       if (policy_ == WritePolicy::kDropOnTimeout || shutdown_.requested()) return;
       // Retrying is not stopping: without this, 1 s of blocked writes (a killed fusion
       // still matched until its lease expires) marks the sensor stale at every fusion.
@@ -139,6 +153,7 @@ class Publisher {
   msg::SensorModel msg_;
   uint64_t sequence_ = 0;
   LaserCounters c_;
+  const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
 void RunSim(const LaserCliOptions& o, Publisher& pub, ShutdownSignal& shutdown) {
@@ -277,6 +292,8 @@ void RunLaser(const LaserCliOptions& o, ShutdownSignal& shutdown) {
   if (!WaitForMatch(*writer, 1, o.wait_match_s))
     std::fprintf(stderr, "tessera laser %s: no fusion process matched within %.0f s; publishing anyway\n",
                  o.sensor_id.c_str(), o.wait_match_s);
+  else if (o.wait_match_s > 0)
+    std::fprintf(stderr, "tessera laser %s: a fusion process matched; publishing\n", o.sensor_id.c_str());
   // Discovery is two-sided: the writer may see the reader before the reader has
   // matched the writer, and a volatile reader drops what arrives before that.
   // Measured on loopback the gap is a few ms; 300 ms covers a loaded machine.

@@ -1,11 +1,14 @@
 // `tessera laser --replay fast --replay-max-hz F`: the cap on a fast replay
-// (app/LaserCommand.cc), and the values it refuses.
+// (app/LaserCommand.cc), and the values it refuses. And what a live laser says
+// when fusion stops taking its models.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -60,6 +63,35 @@ TEST_F(LaserReplay, TheMaxRateCapsAFastReplay) {
   EXPECT_NE(capped_err.find("at most 20.0 scans/s"), std::string::npos) << capped_err;
   EXPECT_EQ(uncapped_err.find("at most"), std::string::npos) << uncapped_err;
   EXPECT_GE(capped_s, 49.0 / 20.0) << capped_err;
+}
+
+// A live sensor (the simulator) drops a model it cannot write, and says so on a line
+// of its own with the time, so its log shows when fusion fell behind. Fusion is
+// stopped (SIGSTOP: its participant lives on, matched, and acknowledges nothing),
+// the laser's 16-model history fills in under 1 s at 20 Hz, and each later write
+// blocks for the writer's 0.5 s and is dropped.
+TEST_F(LaserReplay, ALiveLaserWhoseFusionStallsSaysWhichScansItDropped) {
+  Proc fusion("stalled-fusion", {"fusion", "--domain", domain_}, dir_);
+  Proc laser("live", {"laser", "--source", "sim", "--sensor-id", "live", "--rate-hz", "20", "--domain", domain_}, dir_);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (laser.err().find("a fusion process matched; publishing") == std::string::npos &&
+         std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_NE(laser.err().find("a fusion process matched; publishing"), std::string::npos) << laser.err();
+  std::this_thread::sleep_for(std::chrono::seconds(1));  // publishing into a live fusion first
+  ASSERT_EQ(::kill(fusion.pid(), SIGSTOP), 0);
+  std::this_thread::sleep_for(std::chrono::seconds(4));
+  ASSERT_EQ(::kill(fusion.pid(), SIGCONT), 0);
+  EXPECT_EQ(laser.stop(), 0) << laser.err();
+  const std::string err = laser.err();
+  size_t lines = 0;
+  for (size_t at = err.find(" dropped at "); at != std::string::npos; at = err.find(" dropped at ", at + 1)) ++lines;
+  // 4 s stopped: the history is full after about 0.8 s, then one drop per 0.5 s.
+  EXPECT_GE(lines, 2u) << err;
+  EXPECT_NE(err.find("write timed out, the history is full of models fusion has not acknowledged"), std::string::npos)
+      << err;
+  EXPECT_NE(err.find("write timeouts " + std::to_string(lines) + ")"), std::string::npos)
+      << "the summary counts one timeout per line: " << err;
 }
 
 TEST_F(LaserReplay, BadMaxRatesAreRefusedWithAClearError) {

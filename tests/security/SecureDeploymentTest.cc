@@ -102,13 +102,9 @@ TEST_F(SecureDeployment, StrangersAreNeitherFusedNorServed) {
 
   // The authorised reader gets the map...
   const json st = WaitStatus(port, 60.0, Filled);
-  // Every process's log on a miss: once (2026-12-20, one CI run of many) the secured
-  // laser matched no fusion in 30 s with all four secured participants up.
-  ASSERT_TRUE(Filled(st)) << st.dump() << "\nfusion:\n"
-                          << fusion.err() << "\nlaser:\n"
-                          << laser.err() << "\ngateway:\n"
-                          << gateway.err() << "\nintruder gateway:\n"
-                          << intruder_gw.err();
+  // Once (2026-12-20, one CI run of many) the secured laser matched no fusion in 30 s
+  // with all four secured participants up; the fixture prints every process's logs.
+  ASSERT_TRUE(Filled(st)) << st.dump();
   // ...and the strangers' lasers, running beside it all along, matched no fusion.
   for (Proc* p : {&plain, &intruder}) {
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
@@ -134,9 +130,13 @@ TEST_F(SecureDeployment, StrangersAreNeitherFusedNorServed) {
     EXPECT_EQ(s.value("grid_chunks_received", 0), 0) << s.dump();
     EXPECT_EQ(s.value("samples_fused", 0), 0) << s.dump();  // no fusion status either
     EXPECT_TRUE(SensorIds(s).empty()) << s.dump();
-    if (s.contains("map")) EXPECT_EQ(s["map"].value("known_cells", -1), 0) << s.dump();
+    if (s.contains("map")) {
+      EXPECT_EQ(s["map"].value("known_cells", -1), 0) << s.dump();
+    }
   }
-  if (after.contains("map")) EXPECT_GT(after["map"].value("known_cells", 0), 0) << after.dump();
+  if (after.contains("map")) {
+    EXPECT_GT(after["map"].value("known_cells", 0), 0) << after.dump();
+  }
   EXPECT_TRUE(fusion.running()) << fusion.err();
 }
 
@@ -309,10 +309,11 @@ TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
     // At 10 scans/s the laser writes about 4 x 10 samples (and heartbeats) in the
     // window; 5 changes is a margin for a loaded machine.
     EXPECT_GE(own_changes, 5) << what;
-    if (secured)
+    if (secured) {
       EXPECT_EQ(polls_in_clear, 0) << what;
-    else
+    } else {
       EXPECT_GT(polls_in_clear, 0) << what;
+    }
   }
 }
 
