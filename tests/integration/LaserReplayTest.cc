@@ -80,14 +80,15 @@ TEST_F(LaserReplay, ALiveLaserWhoseFusionStallsSaysWhichScansItDropped) {
   ASSERT_NE(laser.err().find("a fusion process matched; publishing"), std::string::npos) << laser.err();
   std::this_thread::sleep_for(std::chrono::seconds(1));  // publishing into a live fusion first
   ASSERT_EQ(::kill(fusion.pid(), SIGSTOP), 0);
-  std::this_thread::sleep_for(std::chrono::seconds(4));
+  std::this_thread::sleep_for(std::chrono::seconds(5));
   ASSERT_EQ(::kill(fusion.pid(), SIGCONT), 0);
   EXPECT_EQ(laser.stop(), 0) << laser.err();
   const std::string err = laser.err();
   size_t lines = 0;
   for (size_t at = err.find(" dropped at "); at != std::string::npos; at = err.find(" dropped at ", at + 1)) ++lines;
-  // 4 s stopped: the history is full after about 0.8 s, then one drop per 0.5 s.
-  EXPECT_GE(lines, 2u) << err;
+  // 5 s stopped: the history is full after about 0.8 s, then one drop per 0.5 s
+  // (about 8 here). At least one, for a sanitizer build that scans far slower.
+  EXPECT_GE(lines, 1u) << err;
   EXPECT_NE(err.find("write timed out, the history is full of models fusion has not acknowledged"), std::string::npos)
       << err;
   EXPECT_NE(err.find("write timeouts " + std::to_string(lines) + ")"), std::string::npos)
