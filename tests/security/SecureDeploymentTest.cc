@@ -261,7 +261,7 @@ std::string OwnSegment(pid_t pid) {
 // The id is in a segment only for a while: the sender reuses one buffer for each of
 // its messages, and the heartbeat it sends after a sample overwrites the sample's
 // start. Measured with --rate-hz 10 on an idle machine: about ten windows a second
-// of about 25 ms each, with the id in 30-45 % of 1 ms polls. The old test read the
+// of about 25 ms each, with the id in 10-45 % of 1 ms polls. The old test read the
 // segments ten times 0.5 s apart, so it missed every window now and then (CI failed
 // on that three times). Both runs now poll every millisecond for kPollS, and both
 // check that the laser's own segment kept changing: its traffic went through shared
@@ -300,12 +300,11 @@ TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
       last = now;
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
-    const std::string what = std::to_string(polls) + " polls in " + std::to_string(kPollS) + " s: the id in clear in " +
-                             std::to_string(polls_in_clear) + ", the laser's segment " + own + " changed in " +
-                             std::to_string(own_changes) + "; segments:\n" + shm.Describe() + "laser stdout:\n" +
-                             laser.out() + "fusion stdout:\n" + fusion.out();
-    std::printf("%s: %s", secured ? "secured" : "plain", what.substr(0, what.find("; segments")).c_str());
-    std::printf("\n");
+    const std::string summary = std::to_string(polls) + " polls in " + std::to_string(kPollS) +
+                                " s: the id in clear in " + std::to_string(polls_in_clear) + ", the laser's segment " +
+                                own + " changed in " + std::to_string(own_changes);
+    std::printf("%s: %s\n", secured ? "secured" : "plain", summary.c_str());
+    const std::string what = summary + "; segments:\n" + shm.Describe();  // the fixture prints the logs
     // At 10 scans/s the laser writes about 4 x 10 samples (and heartbeats) in the
     // window; 5 changes is a margin for a loaded machine.
     EXPECT_GE(own_changes, 5) << what;
