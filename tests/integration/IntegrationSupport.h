@@ -12,7 +12,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -86,6 +88,23 @@ class Proc {
   bool exited_ = false;
   int status_ = -1;
 };
+
+// The end of every process log (NAME.out, NAME.err) in dir, for a failed test: a
+// process's stderr and its stdout, where Fast DDS writes its own errors (a refused
+// handshake, a transport that failed to start).
+inline void PrintLogTails(const fs::path& dir, size_t tail_bytes = 4096) {
+  std::vector<fs::path> logs;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".out" || e.path().extension() == ".err") logs.push_back(e.path());
+  std::sort(logs.begin(), logs.end());
+  for (const auto& p : logs) {
+    const std::string text = Proc::Slurp(p);
+    if (text.empty()) continue;
+    const bool cut = text.size() > tail_bytes;
+    std::printf("---- %s (%s%zu bytes) ----\n%s\n", p.filename().c_str(), cut ? "the end of " : "", text.size(),
+                text.substr(cut ? text.size() - tail_bytes : 0).c_str());
+  }
+}
 
 struct HttpReply {
   int status = 0;

@@ -220,11 +220,11 @@ class MappedSharedMemory {
       return ::memmem(m.data, m.size, needle.data(), needle.size()) != nullptr;
     });
   }
-  // A hash of the file at `path` ("" when it is not mapped here).
-  std::string Digest(const std::string& path) const {
+  // A hash of the file at `path` (0 when it is not mapped here).
+  size_t Digest(const std::string& path) const {
     for (const auto& m : maps_)
-      if (m.path == path) return std::to_string(std::hash<std::string_view>{}(std::string_view(m.data, m.size)));
-    return "";
+      if (m.path == path) return std::hash<std::string_view>{}(std::string_view(m.data, m.size));
+    return 0;
   }
   std::string Describe() const {
     std::string s;
@@ -290,12 +290,12 @@ TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
     ASSERT_NE(own, "") << "the laser owns no Fast DDS segment (no shared-memory transport?)";
     const MappedSharedMemory shm({laser.pid(), fusion.pid(), gateway.pid()});
     int polls = 0, polls_in_clear = 0, own_changes = 0;
-    std::string last = shm.Digest(own);
+    size_t last = shm.Digest(own);
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kPollS);
     while (std::chrono::steady_clock::now() < end) {
       ++polls;
       polls_in_clear += shm.Holds(marker) ? 1 : 0;
-      const std::string now = shm.Digest(own);
+      const size_t now = shm.Digest(own);
       own_changes += now != last ? 1 : 0;
       last = now;
       std::this_thread::sleep_for(std::chrono::milliseconds(1));

@@ -4,14 +4,11 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <algorithm>
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
-#include <vector>
 
 #include "integration/IntegrationSupport.h"
 
@@ -43,25 +40,13 @@ class SecurityDirFixture : public ::testing::Test {
     pki_ = dir_ / "pki";
     if (const std::string why = MakeTestPki(pki_); !why.empty()) FAIL() << why;
   }
-  // On a failure the processes' logs stay in dir_ and their ends are printed: the
-  // stderr of each and its stdout, where Fast DDS writes its own errors (a refused
-  // handshake, a transport that failed to start).
+  // On a failure the processes' logs stay in dir_ and their ends are printed.
   void TearDown() override {
     if (dir_.empty()) return;
-    if (!HasFailure()) {
+    if (HasFailure()) {
+      PrintLogTails(dir_);
+    } else {
       fs::remove_all(dir_);
-      return;
-    }
-    std::vector<fs::path> logs;
-    for (const auto& e : fs::directory_iterator(dir_))
-      if (e.path().extension() == ".out" || e.path().extension() == ".err") logs.push_back(e.path());
-    std::sort(logs.begin(), logs.end());
-    constexpr size_t kTailBytes = 4096;
-    for (const auto& p : logs) {
-      const std::string text = Proc::Slurp(p);
-      if (text.empty()) continue;
-      std::printf("---- %s (%s%zu bytes) ----\n%s\n", p.filename().c_str(), text.size() > kTailBytes ? "the end of " : "",
-                  text.size(), text.substr(text.size() > kTailBytes ? text.size() - kTailBytes : 0).c_str());
     }
   }
   // The --security-dir/--security-name arguments for identity `name` in `sub` ("" or "intruder").
