@@ -13,7 +13,9 @@ PACKAGES=(
   # Polygon clipping for the exact overlay; OctoMap as the benchmark comparator.
   libboost-dev liboctomap-dev
   # Headless GL: EGL + OpenGL with Mesa's llvmpipe as the software device.
-  libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
+  # libopengl-dev: libOpenGL.so, which find_package(OpenGL COMPONENTS OpenGL) needs and
+  # libgl-dev does not pull in.
+  libegl-dev libgl-dev libopengl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   # Adapters and tooling.
   # civetweb: its CMake config references /usr/bin/civetweb, so the binary package too.
   libcivetweb-dev civetweb nlohmann-json3-dev libcli11-dev
@@ -24,7 +26,9 @@ PACKAGES=(
   # DDS Security test PKI (deploy/security/make-test-ca.sh, tests/security/).
   openssl
   # Fuzzing (tests/fuzz/fuzz_smoke.sh): clang with libFuzzer and the sanitizer runtimes.
-  clang libclang-rt-14-dev
+  # llvm: llvm-symbolizer, without which sanitizer reports carry no function names and
+  # the suppressions (tests/sanitizers/*.supp), which match function names, match nothing.
+  clang libclang-rt-14-dev llvm
   # The viewer (gateway/web/, docs/viewer.md): npm fetches Leaflet at build time.
   nodejs
 )

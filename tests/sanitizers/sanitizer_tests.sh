@@ -34,6 +34,16 @@ mkdir -p "$BUILD"
 BUILD="$(cd "$BUILD" && pwd)"
 supp="$SOURCE/tests/sanitizers"
 
+# The suppressions name functions and libraries; without a symbolizer the reports hold
+# bare addresses, nothing matches, and third-party leaks fail the step with no hint why.
+symbolizer="$(command -v llvm-symbolizer || true)"
+if [ -z "$symbolizer" ]; then
+  echo "sanitizer_tests[$KIND]: llvm-symbolizer not found on PATH: sanitizer reports would not be" >&2
+  echo "  symbolized and tests/sanitizers/*.supp would match nothing; install the llvm package" >&2
+  echo "  (deploy/install-deps.sh does)" >&2
+  exit 2
+fi
+
 start=$(date +%s)
 echo "sanitizer_tests[$KIND]: configuring and building $BUILD"
 bash "$SOURCE/tests/sanitizers/configure.sh" --kind "$KIND" --source "$SOURCE" --build "$BUILD"
@@ -49,11 +59,11 @@ if [ "$KIND" = address ]; then
   # new_delete_type_mismatch=0: Fast DDS 2.9 (Debian's libfastrtps.so.2.9) deletes its own
   # endpoints with a sized delete of the wrong type in ~RTPSReader/~RTPSWriter, inside
   # the library, on every participant teardown; ASan cannot suppress that by frame.
-  export ASAN_OPTIONS="$common:detect_leaks=1:abort_on_error=0:detect_stack_use_after_return=1:check_initialization_order=1:new_delete_type_mismatch=0"
+  export ASAN_OPTIONS="$common:external_symbolizer_path=$symbolizer:detect_leaks=1:abort_on_error=0:detect_stack_use_after_return=1:check_initialization_order=1:new_delete_type_mismatch=0"
   export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
   export UBSAN_OPTIONS="$common:print_stacktrace=1"
 else
-  export TSAN_OPTIONS="$common:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
+  export TSAN_OPTIONS="$common:external_symbolizer_path=$symbolizer:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
   # TSan's shadow layout needs the classic address space; setarch -R (no ASLR, inherited
   # by every child) keeps it working on kernels with large mmap_rnd_bits.
   run=(setarch "$(uname -m)" -R)
