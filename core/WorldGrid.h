@@ -12,6 +12,8 @@
 #include <unordered_map>
 #include <vector>
 
+#include "core/CellBounds.h"
+
 namespace tessera {
 
 struct ChunkKey {
@@ -27,19 +29,6 @@ struct ChunkKeyHash {
                                  static_cast<uint32_t>(k.cy));
   }
 };
-
-struct CellBounds {  // half-open [min, max) in world cell indices
-  int64_t min_x = 0, min_y = 0, max_x = 0, max_y = 0;
-  bool empty() const { return max_x <= min_x || max_y <= min_y; }
-};
-
-// The smallest bounds holding both (an empty one adds nothing).
-inline CellBounds Union(const CellBounds& a, const CellBounds& b) {
-  if (a.empty()) return b;
-  if (b.empty()) return a;
-  return {std::min(a.min_x, b.min_x), std::min(a.min_y, b.min_y), std::max(a.max_x, b.max_x),
-          std::max(a.max_y, b.max_y)};
-}
 
 // Cells [x0, x1) of world row iy, whose values start at values[offset] of an array
 // the run belongs to (a sparse update: fusion/WarpBackend.h's SparsePatch).

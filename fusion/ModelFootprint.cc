@@ -39,11 +39,4 @@ CellBounds ModelFootprint(const PolarModel& model, const Pose2& T_world_sensor, 
   return SectorFootprint(model.beams(), InformativeRange(model), T_world_sensor, cell_m);
 }
 
-CellBounds Intersect(const CellBounds& a, const CellBounds& b) {
-  CellBounds c{std::max(a.min_x, b.min_x), std::max(a.min_y, b.min_y), std::min(a.max_x, b.max_x),
-               std::min(a.max_y, b.max_y)};
-  if (c.empty()) return {};
-  return c;
-}
-
 }  // namespace tessera

@@ -24,7 +24,5 @@ CellBounds ModelFootprint(const PolarModel& model, const Pose2& T_world_sensor, 
 CellBounds SectorFootprint(const BeamGeometry& beams, double informative_range_m, const Pose2& T_world_sensor,
                            double cell_m);
 
-// The cells both bounds contain (empty when they do not meet).
-CellBounds Intersect(const CellBounds& a, const CellBounds& b);
 
 }  // namespace tessera

@@ -4,16 +4,9 @@
 #include <cstdlib>
 
 #include "core/Check.h"
+#include "core/IntegerDivision.h"
 
 namespace tessera {
-
-namespace {
-int64_t FloorDiv(int64_t a, int64_t b) {
-  int64_t q = a / b;
-  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
-  return q;
-}
-}  // namespace
 
 Status RollingWindowOptions::validate(double cell_m) const {
   if (!(cell_m > 0.0)) return MakeError(ErrorKind::kInvalidArgument, "cell_m must be > 0");

@@ -26,6 +26,7 @@
 #include "gateway/Metrics.h"
 #include "gateway/TilePath.h"
 #include "gateway/TilePyramid.h"
+#include "core/IntegerDivision.h"
 
 namespace tessera {
 
@@ -168,11 +169,6 @@ bool EtagMatches(std::string_view header, std::string_view etag) {
   return false;
 }
 
-int64_t FloorDiv(int64_t a, int64_t b) {
-  int64_t q = a / b;
-  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
-  return q;
-}
 
 nlohmann::json PyramidJson(const TilePyramid& p, double cell_m) {
   const MetreRect m = p.boundsM(cell_m);

@@ -6,17 +6,12 @@
 #include <functional>
 
 #include "core/LogOdds.h"
+#include "core/IntegerDivision.h"
 
 namespace tessera {
 
 namespace {
 
-int64_t FloorDiv(int64_t a, int64_t b) {
-  int64_t q = a / b;
-  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
-  return q;
-}
-int64_t CeilDiv(int64_t a, int64_t b) { return -FloorDiv(-a, b); }
 
 // Rows are read in strips so only the output, not a float copy of it, is held.
 constexpr int64_t kStripRows = 64;

@@ -3,16 +3,9 @@
 #include <algorithm>
 #include <string>
 
-namespace tessera {
+#include "core/IntegerDivision.h"
 
-namespace {
-int64_t FloorDiv(int64_t a, int64_t b) {
-  int64_t q = a / b;
-  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
-  return q;
-}
-int64_t CeilDiv(int64_t a, int64_t b) { return -FloorDiv(-a, b); }
-}  // namespace
+namespace tessera {
 
 TilePyramid TilePyramid::FitAligned(const CellBounds& bounds) {
   if (bounds.empty()) return TilePyramid(0, 0, 0);

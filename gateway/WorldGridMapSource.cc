@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/Check.h"
+#include "core/IntegerDivision.h"
 
 namespace tessera {
 
@@ -13,11 +14,6 @@ namespace {
 
 constexpr int64_t kC = WorldGrid::kChunkCells;
 
-int64_t FloorDiv(int64_t a, int64_t b) {
-  int64_t q = a / b;
-  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
-  return q;
-}
 
 // Block index * 2^level in cells, saturated to what int32 chunk keys can hold
 // (beyond that no cell exists, so the clamp changes no answer).

@@ -26,6 +26,7 @@ endfunction()
 
 tessera_unit_test(core_test
   SOURCES core/Pose2Test.cc core/WorldGridTest.cc core/PolarModelTest.cc core/FastAtan2Test.cc
+    core/IntegerDivisionTest.cc
   LIBS tessera_core)
 # The app's signal watcher (a source of the tessera executable, not of a library).
 tessera_unit_test(shutdown_signal_test
