@@ -1,5 +1,4 @@
 # The one command users learn: `tessera <role> ...`.
-find_package(octomap REQUIRED)
 add_executable(tessera
   main.cc
   ShutdownSignal.cc
@@ -17,6 +16,13 @@ add_executable(tessera
   BenchWireCommand.cc
   BenchFusionCommand.cc
 )
-target_include_directories(tessera SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(tessera PRIVATE tessera_sensors tessera_depth_io tessera_fusion tessera_warp_factory
-  tessera_wavelet tessera_worldmap tessera_mapfeed tessera_http tessera_dds CLI11::CLI11 ${OCTOMAP_LIBRARIES} opencv_core opencv_imgproc)
+  tessera_wavelet tessera_worldmap tessera_mapfeed tessera_http tessera_dds tessera_fusion_dds tessera_sensor_dds tessera_bench CLI11::CLI11)
+
+# `tessera bench warp` with the OctoMap comparator row: a program of its own, so that
+# `tessera` links no comparator.
+add_executable(tessera-bench-octomap
+  BenchOctomapMain.cc
+  BenchWarpCommand.cc
+)
+target_link_libraries(tessera-bench-octomap PRIVATE tessera_bench tessera_bench_octomap CLI11::CLI11)

@@ -1,7 +1,7 @@
 #pragma once
-// A child process of `tessera demo`: started with fork+exec, told to stop with
-// SIGTERM, killed if it does not. PR_SET_PDEATHSIG makes it end with its parent
-// even if the parent is killed with SIGKILL.
+// A child process of `tessera demo` or `tessera bench fusion`: started with
+// fork+exec, told to stop with SIGTERM, killed if it does not. PR_SET_PDEATHSIG makes
+// it end with its parent even if the parent is killed with SIGKILL.
 #include <string>
 #include <sys/types.h>
 #include <vector>
@@ -15,10 +15,10 @@ enum class ChildStdout { kInherit, kPipe };
 // The environment a child starts with: `env` (an environ-style array, null-terminated)
 // with glibc's tunable glibc.malloc.hugetlb=1 added to GLIBC_TUNABLES, unless a
 // hugetlb setting is there already or TESSERA_HUGE_PAGES=0. With it malloc asks for
-// transparent huge pages (madvise) for its heap and large blocks: a polar model is
-// 2.4 MB, the rolling grid 2.9 MB, and on the VM this was measured on a first touch
-// costs 12.6 us per 4 KB page, which made fusion's first 0.4 s with 50 new sensors its
-// slowest (docs/fusion.md, "Huge pages"). glibc before 2.35 ignores the tunable.
+// transparent huge pages (madvise) for its heap and large blocks: polar models and the
+// rolling grid are megabytes each, and first touches of 4 KB pages made fusion's
+// start with many new sensors its slowest time (figures in docs/fusion.md, "Huge
+// pages"). glibc before 2.35 ignores the tunable.
 std::vector<std::string> ChildEnvironment(const char* const* env);
 
 class ChildProcess {

@@ -1,5 +1,5 @@
 #pragma once
-// Options every DDS role shares, and the WaitSet loop they all run.
+// Options every DDS role shares, and how a command adapter exits on an environment failure.
 #include <CLI/CLI.hpp>
 #include <string>
 

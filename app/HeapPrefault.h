@@ -1,11 +1,11 @@
 #pragma once
 // Faults in the heap a service's hot path will use, before its first sample.
 //
-// A first touch of a 4 KB page cost 12.6 us on the VM fusion was measured on, and
-// fusion's first second with 50 new sensors took thousands of them (the decoders'
-// 2.4 MB dense models, the lanes' tables, DDS buffers): its slowest second, and the
-// whole-run p99's tail (docs/fusion.md, "Where the tail of the latency is"). The
-// usual real-time practice, done with glibc's knobs (mallopt, no locking):
+// A first touch of a page is slow, and fusion's first second with many new sensors
+// takes thousands of them (the decoders' dense models, the lanes' tables, DDS
+// buffers): its slowest second, and the whole-run p99's tail (figures in
+// docs/fusion.md, "Where the tail of the latency is"). The usual real-time practice,
+// done with glibc's knobs (mallopt, no locking):
 //  - one malloc arena for every thread (M_ARENA_MAX 1), so that the lanes' and DDS's
 //    threads allocate from the heap faulted in here, not from arenas of their own;
 //  - blocks up to 32 MB (glibc's largest M_MMAP_THRESHOLD) from the heap, not from a

@@ -1,5 +1,5 @@
 #pragma once
-// `tessera model`: prints the general telemetric sensor model (MODELS.md §2) of one
+// `tessera model`: prints the general telemetric sensor model (docs/models.md §2) of one
 // reading, cell by cell, as CSV, to check the model against the paper's figures.
 #include <CLI/CLI.hpp>
 

@@ -1,5 +1,9 @@
-# Sensor mathematics and input parsing: pure (core + standard library).
+# Sensor mathematics, input parsing and the sensor processes' loops: pure (core +
+# standard library); models leave through SensorModelSink (dds/ implements it).
 add_library(tessera_sensors
+  CarmenFieldParser.cc
+  CarmenLine.cc
+  GzipLineStream.cc
   CarmenLogReader.cc
   SimWorld.cc
   SimulatedLaser.cc
@@ -8,11 +12,18 @@ add_library(tessera_sensors
   TelemetricScanModel.cc
   DepthScan.cc
   KinectModel.cc
+  LaserModelBuilder.cc
+  LaserPipeline.cc
+  SimLaserSource.cc
+  CarmenLogReplay.cc
 )
 
-# Depth image files (PNG via OpenCV, raw Kinect PGM): an adapter over the pure depth code.
+# Depth image files (PNG via OpenCV, raw Kinect PGM): an adapter over the pure depth
+# code, and the depth process's frame loop over them.
 add_library(tessera_depth_io
   DepthImageIo.cc
+  DepthSequence.cc
+  DepthFrameReplay.cc
 )
 target_link_libraries(tessera_depth_io PUBLIC tessera_sensors opencv_core opencv_imgcodecs)
 target_link_libraries(tessera_sensors PUBLIC tessera_core ZLIB::ZLIB)

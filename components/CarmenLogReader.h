@@ -1,13 +1,13 @@
 #pragma once
 // Reader for CARMEN 2D laser logs (the Radish/Freiburg *.log and *.log.gz files in
 // shared/data, README §1). Two layers:
-//   - ParseCarmenLine: a pure parser that turns one text line into one record, or an
-//     Error naming the line and what is wrong. It never allocates more than the line's
-//     own size suggests, so it is safe on hostile input (tests/fuzz/fuzz_carmen_line.cc).
-//   - CarmenLogReader: streams a file (plain or gzipped), keeps the state that spans
-//     lines (laser offset PARAM, previous stamp, the log's no-return code) and turns
-//     FLASER / ROBOTLASER1 records into LaserScans. Malformed lines are skipped and
-//     counted rather than ending the read, because real logs carry the odd bad line.
+//   - ParseCarmenLine (components/CarmenLine.h): a pure parser, one text line to one
+//     record or an Error naming the line and what is wrong.
+//   - CarmenLogReader: streams a file (plain or gzipped: components/GzipLineStream.h),
+//     keeps the state that spans lines (laser offset PARAM, previous stamp, the log's
+//     no-return code) and turns FLASER / ROBOTLASER1 records into LaserScans. Malformed
+//     lines are skipped and counted rather than ending the read, because real logs
+//     carry the odd bad line.
 //
 // Conventions resolved here so that consumers need not know the logs' quirks:
 //   - Beam geometry (FLASER, CARMEN readlog): beams run counter-clockwise from -pi/2.
@@ -20,18 +20,15 @@
 //   - No return: see NoReturnRule and the max_range_m rule on CarmenLogReader::nextScan.
 //   - Stamps: see StampSource and the stamp rule on CarmenLogReader::nextScan.
 #include <cstdint>
-#include <memory>
 #include <optional>
 #include <string>
-#include <string_view>
-#include <variant>
 #include <vector>
 
+#include "components/CarmenLine.h"
+#include "components/GzipLineStream.h"
 #include "components/LaserScan.h"
 #include "core/Expected.h"
 #include "core/Pose2.h"
-
-struct gzFile_s;  // zlib's handle; kept out of this header so users need not include zlib.h
 
 namespace tessera {
 
@@ -56,8 +53,6 @@ inline constexpr int kCarmenCoarsestStampResolutionExp10 = -2;  // 0.01 s
 // late, and it is where a wrapped unsigned 32-bit clock lands (Infinite Corridor writes
 // 4.29497e+09 for most of its scans).
 inline constexpr double kCarmenMaxStampS = 4294967296.0;
-// Largest beam count accepted; matches BeamGeometry::validate.
-inline constexpr int64_t kCarmenMaxBeamCount = 65535;
 
 enum class NoReturnRule {
   kKnownCodes,  // >= kCarmenSickOverflowMinM, == kCarmenAcesNoReturnM, or in the 51 m band
@@ -77,77 +72,6 @@ struct CarmenReaderOptions {
 
   Status validate() const;
 };
-
-// --- Records: one per line type --------------------------------------------------------
-
-// A timestamp token with the resolution its text can be trusted to carry.
-// resolution_exp10 = min(place of the last written digit, place of the leading digit - 5):
-// writers print at least 6 significant digits (C's %g), and %g strips trailing zeros, so
-// "2683.8" is credited with 0.01 s while "1.13486e+09" is 10^4 s.
-struct CarmenStamp {
-  double value_s = 0.0;
-  int resolution_exp10 = 0;
-};
-
-struct CarmenComment {
-  std::string_view text;  // after '#', points into the parsed line
-};
-struct CarmenBlank {};
-struct CarmenParam {
-  std::string name;
-  std::string value;
-};
-struct CarmenOdom {
-  Pose2 pose;  // corrected trajectory in these logs, not raw wheel odometry
-  double tv_mps = 0.0;
-  double rv_radps = 0.0;
-  double accel_mps2 = 0.0;
-  CarmenStamp ipc_stamp;
-};
-struct CarmenFlaser {
-  std::vector<double> ranges_m;
-  Pose2 robot_pose;  // T_world_vehicle (SLAM-corrected in these logs)
-  Pose2 odom_pose;
-  CarmenStamp ipc_stamp;
-};
-struct CarmenRobotLaser {
-  int laser_type = 0;
-  BeamGeometry geometry;
-  double field_of_view_rad = 0.0;
-  double maximum_range_m = 0.0;  // readings at or above are no return when > 0
-  double accuracy_m = 0.0;
-  int remission_mode = 0;
-  std::vector<double> ranges_m;
-  std::vector<double> remissions;
-  Pose2 laser_pose;  // T_world_sensor
-  Pose2 robot_pose;  // T_world_vehicle
-  double laser_tv_mps = 0.0;
-  double laser_rv_radps = 0.0;
-  double forward_safety_dist_m = 0.0;
-  double side_safety_dist_m = 0.0;
-  double turn_axis_m = 0.0;
-  CarmenStamp ipc_stamp;
-};
-struct CarmenNeff {
-  double value = 0.0;  // GMapping's effective particle count after the previous scan
-};
-// A well-formed record type this reader does not use (RLASER, TRUEPOS, SYNC, ...).
-struct CarmenUnknown {
-  std::string_view type;  // points into the parsed line
-};
-
-using CarmenLine = std::variant<CarmenBlank, CarmenComment, CarmenParam, CarmenOdom, CarmenFlaser, CarmenRobotLaser,
-                                CarmenNeff, CarmenUnknown>;
-
-struct CarmenParseContext {
-  int64_t line_number = 0;  // 1-based; every error message starts "line N: "
-};
-
-// Parses one line (without its '\n'). Pure: no state, no I/O. Errors: kParse (not a
-// number, not a record), kInconsistent (field counts contradict the declared counts,
-// trailing fields), kOutOfRange (negative/NaN/inf range, non-finite pose, beam count
-// outside 2..65535, bad ROBOTLASER1 geometry). Views in the result point into `line`.
-Expected<CarmenLine> ParseCarmenLine(std::string_view line, const CarmenParseContext& ctx);
 
 // --- Scans -------------------------------------------------------------------------
 
@@ -242,32 +166,18 @@ class CarmenLogReader {
   const CarmenStats& stats() const { return stats_; }
   const std::vector<CarmenLineError>& errors() const { return errors_; }
   // Set when the input could not be read to its end (I/O error, truncated gzip).
-  const std::optional<Error>& readError() const { return read_error_; }
-  const std::string& path() const { return path_; }
+  const std::optional<Error>& readError() const { return input_.readError(); }
+  const std::string& path() const { return input_.path(); }
 
  private:
-  struct GzCloser {
-    void operator()(gzFile_s* file) const;
-  };
-  enum class LineStatus { kLine, kTooLong, kEnd };
-
-  CarmenLogReader(std::string path, CarmenReaderOptions options, gzFile_s* file);
-  LineStatus readLine();
-  bool refill();
+  CarmenLogReader(CarmenReaderOptions options, GzipLineStream input);
   void recordError(Error error);
   CarmenScan makeScan(const std::vector<double>& ranges_m, const BeamGeometry& geometry, const Pose2& T_world_vehicle,
                       const Pose2& T_vehicle_sensor, const CarmenStamp& stamp,
                       std::optional<double> declared_max_range_m, CarmenLaserRecord record);
 
-  std::string path_;
   CarmenReaderOptions options_;
-  std::unique_ptr<gzFile_s, GzCloser> file_;
-  std::vector<char> buffer_;
-  size_t buffer_pos_ = 0;
-  size_t buffer_end_ = 0;
-  bool input_done_ = false;
-  std::string line_;
-  int64_t line_number_ = 0;
+  GzipLineStream input_;
 
   double frontlaser_offset_m_ = 0.0;
   float log_no_return_code_m_ = static_cast<float>(kCarmenDefaultMaxRangeM);
@@ -275,7 +185,6 @@ class CarmenLogReader {
 
   CarmenStats stats_;
   std::vector<CarmenLineError> errors_;
-  std::optional<Error> read_error_;
 };
 
 }  // namespace tessera

@@ -19,7 +19,7 @@ namespace {
 Expected<std::vector<uint8_t>> ReadFileBytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return MakeError(ErrorKind::kIo, path + ": cannot open for reading");
-  // One sized read: istreambuf_iterator costs ~20 ms for a 600 KB frame.
+  // One sized read: istreambuf_iterator is far slower on a whole frame.
   in.seekg(0, std::ios::end);
   const std::streamoff size = in.tellg();
   if (size < 0) return MakeError(ErrorKind::kIo, path + ": cannot determine the file size");

@@ -1,6 +1,6 @@
 #pragma once
 // A depth image (Kinect v1, TUM RGB-D, NYU raw) becomes one planar LaserScan
-// (MODELS.md §5, paper 002 §4.1.1): the pixels of one image row, or the nearest of
+// (docs/models.md §5, paper 002 §4.1.1): the pixels of one image row, or the nearest of
 // a band of rows, each column seen along its exact pinhole ray.
 //
 // Sensor frame of the scan: x forward along the optical axis, y to the left. The

@@ -1,5 +1,5 @@
 #pragma once
-// The Dirac inverse sensor model of MODELS.md §2 (paper 000, eq. 7-8) with the
+// The Dirac inverse sensor model of docs/models.md §2 (paper 000, eq. 7-8) with the
 // error model (eq. 9-11), in closed form. With a Dirac elementary model a beam's
 // log-ratio takes only three values: l_emp before the hit, l_occ at it, 0 behind it,
 // so a scan costs O(beams) plus filling the cells. The general evaluation over any

@@ -1,5 +1,5 @@
 #pragma once
-// The Kinect depth sensor models of paper 002 (MODELS.md §5): the measured depth
+// The Kinect depth sensor models of paper 002 (docs/models.md §5): the measured depth
 // noise σ(z) of Table 5.1, the three inverse sensor models of §4.2 (ideal,
 // Gaussian around the hit, and the chosen one: Gaussian before the hit only) and
 // the overlapping-cell rule of §4.4 (Algorithm 2).

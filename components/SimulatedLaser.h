@@ -1,6 +1,6 @@
 #pragma once
 // A simulated planar laser range-finder in a SimWorld, by default a SICK LMS-291
-// as the GPU paper used it (MODELS.md §2): 361 beams over 180 degrees, one per
+// as the GPU paper used it (docs/models.md §2): 361 beams over 180 degrees, one per
 // 0.5 degree, centimetric readings up to 81.91 m, sigma 0.027 m independent of range.
 #include <array>
 #include <cstdint>

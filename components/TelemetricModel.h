@@ -1,5 +1,5 @@
 #pragma once
-// The general 1D telemetric sensor model of MODELS.md §2 (paper 000 §II-B):
+// The general 1D telemetric sensor model of docs/models.md §2 (paper 000 §II-B):
 // p(z | O_x) from eq. 4 (occupied) and eq. 6 (empty) summed over an elementary
 // model P_k(Z), then the error model P' = p_on P + (1 - p_on)/(N + 1) (eq. 9-11).
 // DiracModel has the closed form for the Dirac case; this evaluates the sums as

@@ -1,5 +1,5 @@
 #pragma once
-// Log-odds helpers (MODELS.md §1). Fusion sums log-ratios; probabilities only at
+// Log-odds helpers (docs/models.md §1). Fusion sums log-ratios; probabilities only at
 // the edges (tiles, ROS maps).
 #include <algorithm>
 #include <cmath>

@@ -2,7 +2,7 @@
 // The per-scan polar model that every sensor component produces and every warp
 // backend consumes: for each beam, log p(z|occ)/p(z|emp) per radial cell.
 // Radial cell i (0-based) covers radii ]first_range_m + i*cell_m, first_range_m + (i+1)*cell_m]
-// (MODELS.md §2 numbers cells from 1: cell k covers ]k-1, k]). Beam b is centred at
+// (docs/models.md §2 numbers cells from 1: cell k covers ]k-1, k]). Beam b is centred at
 // first_angle_rad + b*angle_increment_rad and covers beam_aperture_rad around it.
 #include <atomic>
 #include <cstdint>

@@ -5,9 +5,27 @@ add_library(tessera_dds
   GridCodec.cc
   DdsContext.cc
   Ros2ScanCodec.cc
-  OccupancyGridCodec.cc  # rt/map, rt/map_updates (issue 4)
-  MapUpdateCodec.cc  # tessera/map_update (issues 4 and 5)
+  OccupancyGridCodec.cc  # rt/map, rt/map_updates
+  MapUpdateCodec.cc  # tessera/map_update
 )
 target_link_libraries(tessera_dds PUBLIC tessera_core tessera_idl)
 # LaserScan (the ROS 2 input's target type) is a components type.
 target_include_directories(tessera_dds PUBLIC ${CMAKE_SOURCE_DIR})
+
+# The sensor processes' DDS side: the tessera/sensor_model writer they share, and
+# the ROS 2 LaserScan source.
+add_library(tessera_sensor_dds
+  SensorModelPublisher.cc
+  Ros2ScanSource.cc
+)
+target_link_libraries(tessera_sensor_dds PUBLIC tessera_dds tessera_sensors)
+
+# The fusion service's DDS adapter: its reader, liveliness listener and publishers.
+add_library(tessera_fusion_dds
+  FusionNode.cc
+  FusionModelReader.cc
+  FusionLivelinessListener.cc
+  FusionWireDecoder.cc
+  FusionPublisher.cc
+)
+target_link_libraries(tessera_fusion_dds PUBLIC tessera_dds tessera_fusion_service)

@@ -43,14 +43,14 @@ void ApplyTopicQos(TopicKind k, Side side, Qos& q) {
       // on each side (fusion queues more itself, fusion/SensorQueues.h): enough to
       // keep a fast replay streaming, and a live sensor that fusion cannot keep up
       // with times out after ~3 s of a 10 Hz sensor instead of 13 s, so fusion
-      // learns sooner to treat it newest-wins (app/FusionCommand.cc, issue 4).
+      // learns sooner to treat it newest-wins (fusion/FusionService.h, OverflowMode).
       q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
       q.history().kind = dds::KEEP_ALL_HISTORY_QOS;
       q.resource_limits().max_samples_per_instance = 16;
       q.resource_limits().max_instances = side == Side::kWriter ? 1 : 4096;
       q.resource_limits().max_samples = 16 * q.resource_limits().max_instances;
       q.resource_limits().allocated_samples = 16;
-      // --- fusion at scale (issue 4): sensor health ---
+      // Sensor health:
       // MANUAL_BY_TOPIC liveliness with a 1 s lease: every write asserts it, so
       // fusion hears within about 1 s that a sensor stopped writing or its process
       // died (even by SIGKILL), and marks it stale (fusion/SensorHealth.h).
@@ -61,7 +61,6 @@ void ApplyTopicQos(TopicKind k, Side side, Qos& q) {
       q.liveliness().kind = dds::MANUAL_BY_TOPIC_LIVELINESS_QOS;
       q.liveliness().lease_duration = eprosima::fastrtps::Duration_t(1, 0);
       q.liveliness().announcement_period = eprosima::fastrtps::Duration_t(0, 250 * 1000 * 1000);
-      // --- end sensor health ---
       break;
     case TopicKind::kGrid:
       q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
@@ -84,7 +83,6 @@ void ApplyTopicQos(TopicKind k, Side side, Qos& q) {
       q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
       q.history().depth = 10;
       break;
-    // --- fusion at scale (issue 4) ---
     case TopicKind::kSensorStatus:
       q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
       q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
@@ -117,7 +115,6 @@ void ApplyTopicQos(TopicKind k, Side side, Qos& q) {
       q.resource_limits().max_samples = kMapUpdateHistoryDepth;
       q.resource_limits().allocated_samples = 16;
       break;
-    // --- end fusion at scale ---
   }
 }
 

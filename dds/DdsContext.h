@@ -25,24 +25,20 @@ namespace dds = eprosima::fastdds::dds;
 inline constexpr const char* kSensorModelTopic = "tessera/sensor_model";
 inline constexpr const char* kGridTopic = "tessera/grid";
 inline constexpr const char* kFusionStatusTopic = "tessera/fusion_status";
-// --- fusion at scale (issue 4) ---
 inline constexpr const char* kSensorStatusTopic = "tessera/sensor_status";
 inline constexpr const char* kRos2MapTopic = "rt/map";                 // ROS 2 /map
 inline constexpr const char* kRos2MapUpdatesTopic = "rt/map_updates";  // ROS 2 /map_updates
-inline constexpr const char* kMapUpdateTopic = "tessera/map_update";  // world map deltas (issue 5)
-// --- end fusion at scale ---
+inline constexpr const char* kMapUpdateTopic = "tessera/map_update";  // world map deltas for the gateway
 
 enum class TopicKind {
-  kSensorModel,   // reliable, volatile, keep all (bounded: 64 per sensor): back-pressure, never overwritten
+  kSensorModel,   // reliable, volatile, keep all (bounded: 16 per sensor): back-pressure, never overwritten
   kGrid,          // reliable, transient local, keep last 1 per chunk: late joiners get the whole map
   kFusionStatus,  // reliable, transient local, keep last 1
   kRos2Scan,      // ROS 2 sensor data: best effort (matches reliable and best-effort publishers), keep last 10
-  // --- fusion at scale (issue 4) ---
   kSensorStatus,   // reliable, transient local, keep last 1 per sensor (keyed by sensor_id)
   kRos2Map,        // nav_msgs/OccupancyGrid: reliable, transient local, keep last 1 (what ROS 2 map users expect)
   kRos2MapUpdates, // map_msgs/OccupancyGridUpdate: reliable, volatile, keep last 64 (a map's worth of blocks)
   kMapUpdate,      // world map deltas: reliable, transient local, keep last kMapUpdateHistoryDepth samples
-  // --- end fusion at scale ---
 };
 
 inline constexpr const char* kRos2ScanTopic = "rt/scan";

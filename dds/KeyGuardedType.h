@@ -5,15 +5,14 @@
 // MD5 state that are members of the type object (m_keyBuffer, m_md5), and every
 // DataWriter of a participant shares that one object (a type is registered once per
 // participant). Threads writing at once then get each other's, or garbled, instance
-// handles: tests/dds/KeyGuardedTypeTest.cc's loop on the bare type gave 1,009 to
-// 2,428 wrong handles of 8,000 in three runs. A sensor-model writer holds one
-// instance (dds/DdsContext.cc, max_instances 1), so a write under a wrong handle
-// finds no room and Fast DDS refuses it at once with RETCODE_TIMEOUT (our reading
-// of its DataWriterHistory; not traced inside the library). Seen in
-// `tessera bench fusion` (50 writers, a thread each, one participant) as 1-2 writes
-// refused in 0.0-0.9 ms in 6 of 38 runs, and in one run every write of one sensor
-// (200). Serialising getKey costs one uncontended lock per write; serialize() and
-// deserialize() use the caller's payload and need none.
+// handles (tests/dds/KeyGuardedTypeTest.cc's loop shows it on the bare type). A
+// sensor-model writer holds one instance (dds/DdsContext.cc, max_instances 1), so a
+// write under a wrong handle finds no room and Fast DDS refuses it at once with
+// RETCODE_TIMEOUT (our reading of its DataWriterHistory; not traced inside the
+// library). Seen in `tessera bench fusion` (50 writers, a thread each, one
+// participant) as writes refused at once (docs/fusion.md). Serialising getKey costs
+// one uncontended lock per write; serialize() and deserialize() use the caller's
+// payload and need none.
 #include <fastdds/dds/topic/TopicDataType.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <mutex>

@@ -12,15 +12,11 @@ namespace tessera {
 struct MapUpdateLimits {
   double cell_m = 0.05;             // the sample's cell_m must equal this (relative 1e-9)
   float max_clamp_log_odds = 100.0f;  // the sample's clamp must lie in (0, this]
-  size_t max_chunks = 1024;         // per sample (fusion sends at most kMaxChunksPerMapUpdate)
+  size_t max_chunks = 1024;         // per sample (fusion sends at most kMaxChunksPerMapUpdate, fusion/FusionService.h)
   // |cx|, |cy| <= this: cells stay within +-2^29, inside what the wavelet map covers.
   int32_t max_abs_chunk_index = 1 << 23;
   Status validate() const;
 };
-
-// Fusion writes at most this many chunks per sample (a publication with more is
-// split into several samples, each with its own sequence number).
-inline constexpr size_t kMaxChunksPerMapUpdate = 64;
 
 void EncodeMapUpdate(const MapUpdate& in, msg::MapUpdate& out);
 

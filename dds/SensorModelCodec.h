@@ -13,7 +13,7 @@
 namespace tessera {
 
 struct SensorModelCodecOptions {
-  float value_quantum = 0.005f;  // log-odds per step: error <= 0.0025 (issue budget 0.01)
+  float value_quantum = 0.005f;  // log-odds per step: error <= 0.0025 (budget 0.01: docs/benchmarks.md)
   Status validate() const;
 };
 
@@ -31,7 +31,7 @@ Expected<SensorModelSample> DecodeSensorModel(const msg::SensorModel& in);
 
 // The same decoding for a stream of samples, without a dense model per sample: a
 // 361 x 1,639 model is 2.4 MB, and allocating and zeroing it for every sample cost
-// more than warping it (issue 4). The decoder keeps one sample and reuses its model
+// more than warping it (docs/fusion.md, "Decode"). The decoder keeps one sample and reuses its model
 // while the geometry repeats (every sample of a sensor type does): it zeroes only
 // the cells the previous sample wrote and writes only the cells this sample's runs
 // cover, i.e. work in proportion to the wire size, not to the dense model.

@@ -7,7 +7,14 @@ add_library(tessera_fusion
   ExactOverlayWarp.cc
   LineWarp.cc
   CpuWarp.cc
-  # Fusion at scale (issue 4): queues, rates, health, rolling window, ROS raster.
+  cpu/WorkerPool.cc
+  cpu/BeamTables.cc
+  cpu/BeamCopy.cc
+  cpu/ZeroRadii.cc
+  cpu/StarPolygon.cc
+  cpu/CandidateRows.cc
+  cpu/RowWalk.cc
+  # Fusion at scale: queues, rates, health, rolling window, ROS raster.
   RateMeter.cc
   LatencyHistogram.cc
   SensorHealth.cc
@@ -21,6 +28,8 @@ find_package(OpenGL REQUIRED COMPONENTS EGL OpenGL)
 add_library(tessera_gl
   EglContext.cc
   GlWarp.cc
+  gl/GlName.cc
+  gl/GlProgram.cc
 )
 target_link_libraries(tessera_gl PUBLIC tessera_fusion OpenGL::EGL OpenGL::OpenGL)
 
@@ -29,3 +38,12 @@ add_library(tessera_warp_factory
   WarpBackendFactory.cc
 )
 target_link_libraries(tessera_warp_factory PUBLIC tessera_fusion tessera_gl)
+
+# The fusion service without DDS: queues, health, batching, publication through
+# FusionSink (its DDS adapter is dds/FusionNode), and its lane policy.
+add_library(tessera_fusion_service
+  FusionService.cc
+  FusionStats.cc
+  FusionLanes.cc
+)
+target_link_libraries(tessera_fusion_service PUBLIC tessera_fusion tessera_warp_factory nlohmann_json::nlohmann_json)

@@ -3,7 +3,7 @@
 // costs O(cells the model informs), with no atan2 or table per cell, multi-threaded
 // over rows.
 //
-// Per cell (centre p in the sensor frame, side dx) the exact overlay (MODELS.md §3,
+// Per cell (centre p in the sensor frame, side dx) the exact overlay (docs/models.md §3,
 // eq. 20) is approximated by treating the cell's footprint as a polar rectangle
 // [rho - dx/2, rho + dx/2] x (dx wide across the beams):
 //   g(p) = sum_b  w_b(p) * (1/dx) * integral_{rho-dx/2}^{rho+dx/2} f_b(r) dr
@@ -14,8 +14,7 @@
 // per-beam prefix sums), the angular weight is the exact area fraction of a square cut
 // by a line perpendicular to one of its axes. So magnification is a box filter rather
 // than the bilinear tent of eq. 24-25: it reproduces area fractions, which matters for
-// the Dirac hit cell (against ExactOverlayWarp on 40 MIT CSAIL scans: mean 0.017, max
-// 1.5 over the cells touched; adaptive sampling: 0.16 / 9).
+// the Dirac hit cell (docs/warp.md gives the errors against ExactOverlayWarp).
 //
 // Where a cell spans many beams (rho < dx / sin(beam step), 2.9 m for 5 cm and 0.5°)
 // the beams wholly inside its footprint are summed in O(1) through a summed-area table
@@ -46,20 +45,28 @@
 //
 // Results do not depend on the thread count (rows are independent; the row split only
 // decides who computes a row).
+//
+// The stages of a warp live in fusion/cpu/: the worker pool (WorkerPool), the beam
+// tables (BeamTables), the beam copy with its prefix sums and near summed-area table
+// (BeamCopy), the candidate region (ZeroRadii, StarPolygon, CandidateRows), and the
+// cell kernels with the row walk over them (CellKernels, RowWalk).
 #include <memory>
 
 #include "fusion/WarpBackend.h"
 
 namespace tessera {
 
+namespace cpu {
+class WorkerPool;
+}  // namespace cpu
+
 struct CpuWarpOptions {
   int thread_count = 0;            // 0: std::thread::hardware_concurrency(); 1: the caller only
   int rows_per_task = 8;           // rows a thread takes at a time (load balance vs. overhead)
   double near_radius_cells = 2.0;  // cells whose centre is closer (in cells) are supersampled
-  // Cap of the supersampling lattice near the sensor. 8 x 8 points per cell: against
-  // ExactOverlayWarp on 40 MIT CSAIL scans the mean error is 0.022491 with 8 and
-  // 0.022455 with 16, max 1.3677 either way, and the about 12 such cells per scan cost
-  // a quarter of what they did (docs/warp.md, "What changed").
+  // Cap of the supersampling lattice near the sensor: 8 x 8 points per cell; a finer
+  // lattice barely changes the error against ExactOverlayWarp at a higher cost
+  // (docs/warp.md).
   int max_samples_per_axis = 8;
   Status validate() const;
 };
@@ -84,13 +91,12 @@ class CpuWarp final : public WarpBackend {
   int threadCount() const;
 
  private:
-  class Pool;
   struct Scan;
   // Both outputs: exactly one of dense (its region is the clip) and sparse is set.
   Status run(const PolarModel& model, const Pose2& T_world_sensor, const CellBounds& clip, double cell_m,
              GridPatch* dense, SparsePatch* sparse);
   CpuWarpOptions options_;
-  std::unique_ptr<Pool> pool_;
+  std::unique_ptr<cpu::WorkerPool> pool_;
   std::unique_ptr<Scan> scan_;  // per-scan tables, kept to reuse their memory
 };
 

@@ -1,5 +1,5 @@
 #pragma once
-// The exact reference warp (paper 000, eq. 20 and Algorithm 1; MODELS.md §3): the
+// The exact reference warp (paper 000, eq. 20 and Algorithm 1; docs/models.md §3): the
 // map overlay of the polar and the Cartesian subdivisions,
 //   g(r) = Σ_i area(i ∩ r) / area(r) · f(i).
 //
@@ -32,12 +32,11 @@
 // T_world_sensor and the cell size, so they are kept per such key in an LRU of
 // cache_entries entries and computed lazily, per polar cell, the first time a model
 // with a non-zero value there is warped into a patch that polar cell's bounding box
-// meets. A miss costs one polygon slice per polar cell used (20-60 ms for a 361-beam
-// indoor CSAIL scan into 5 cm cells on a shared 2-core machine, more for long outdoor
-// beams); a hit costs one multiply-add per stored weight (about 1.5 ms).
+// meets. A miss costs one polygon slice per polar cell used (more for long outdoor
+// beams); a hit costs one multiply-add per stored weight (docs/warp.md has the times).
 // Memory per entry: 8 bytes per polar cell up to the furthest one used, plus
-// 16 bytes per (polar cell, Cartesian cell) overlap, about 3 to 30 MB for a
-// 361-beam scan at 5 cm. A real sensor's pose changes every scan, so in production
+// 16 bytes per (polar cell, Cartesian cell) overlap (megabytes for a 361-beam scan at
+// 5 cm). A real sensor's pose changes every scan, so in production
 // every scan is a miss: this backend is a reference, not a fast path.
 #include <cstdint>
 #include <list>

@@ -1,218 +1,27 @@
 #include "fusion/GlWarp.h"
 
-#define GL_GLEXT_PROTOTYPES 1
-#include <GL/glcorearb.h>
-
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstring>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "fusion/gl/GlName.h"
+#include "fusion/gl/GlProgram.h"
+#include "fusion/gl/GlWarpShaders.h"
+
 namespace tessera {
 namespace {
+
+using gl::GlCheck;
+using gl::GlName;
+using gl::MakeFramebuffer;
+using gl::MakeTexture;
+using gl::MakeVertexArray;
 
 // GL_EXT_texture_filter_anisotropic / GL 4.6 (same values).
 constexpr GLenum kTextureMaxAnisotropy = 0x84FE;
 constexpr GLenum kMaxTextureMaxAnisotropy = 0x84FF;
-
-// One GL name and how to delete it (RAII for every GL entity).
-class GlName {
- public:
-  using Delete = void (*)(GLuint);
-  GlName() = default;
-  GlName(GLuint name, Delete del) : name_(name), del_(del) {}
-  GlName(GlName&& o) noexcept : name_(std::exchange(o.name_, 0)), del_(o.del_) {}
-  GlName& operator=(GlName&& o) noexcept {
-    if (this != &o) {
-      reset();
-      name_ = std::exchange(o.name_, 0);
-      del_ = o.del_;
-    }
-    return *this;
-  }
-  GlName(const GlName&) = delete;
-  GlName& operator=(const GlName&) = delete;
-  ~GlName() { reset(); }
-  void reset() {
-    if (name_ != 0 && del_ != nullptr) del_(name_);
-    name_ = 0;
-  }
-  GLuint get() const { return name_; }
-
- private:
-  GLuint name_ = 0;
-  Delete del_ = nullptr;
-};
-
-GlName MakeTexture() {
-  GLuint n = 0;
-  glGenTextures(1, &n);
-  return GlName(n, [](GLuint x) { glDeleteTextures(1, &x); });
-}
-GlName MakeFramebuffer() {
-  GLuint n = 0;
-  glGenFramebuffers(1, &n);
-  return GlName(n, [](GLuint x) { glDeleteFramebuffers(1, &x); });
-}
-GlName MakeVertexArray() {
-  GLuint n = 0;
-  glGenVertexArrays(1, &n);
-  return GlName(n, [](GLuint x) { glDeleteVertexArrays(1, &x); });
-}
-
-Status GlCheck(const char* what) {
-  const GLenum e = glGetError();
-  if (e == GL_NO_ERROR) return OkStatus();
-  char buf[32];
-  std::snprintf(buf, sizeof buf, " (GL error 0x%04X)", static_cast<unsigned>(e));
-  while (glGetError() != GL_NO_ERROR) {
-  }
-  return MakeError(ErrorKind::kEnvironment, std::string(what) + buf);
-}
-
-// A full-screen triangle; the fragment shader does the work per cell.
-constexpr const char* kVertexShader = R"glsl(#version 330 core
-void main() {
-  vec2 p = vec2(gl_VertexID == 1 ? 3.0 : -1.0, gl_VertexID == 2 ? 3.0 : -1.0);
-  gl_Position = vec4(p, 0.0, 1.0);
-}
-)glsl";
-
-// What both filters share: the cell centre in the field-of-view frame (x axis on the
-// middle of the field of view, so theta in ]-pi, pi] needs no wrapping) and the test
-// that makes cells outside the field of view or the informative ring exactly 0.
-constexpr const char* kFragmentCommon = R"glsl(#version 330 core
-uniform vec2 u_p0;          // FOV-frame centre of framebuffer cell (0, 0), m
-uniform vec2 u_ex;          // FOV-frame step of one cell east, m
-uniform vec2 u_ey;          // FOV-frame step of one cell north, m
-uniform float u_half_cell;  // dx / 2, m
-uniform float u_r0;         // first range, m
-uniform float u_inv_dr;     // 1 / radial cell, 1/m
-uniform float u_r_max;      // end of the informative cells, m
-uniform float u_first;      // angle of model beam 0's centre in the FOV frame, rad
-uniform float u_inc;        // signed angle step between model beams, rad
-uniform float u_fov_half;   // half the field of view, edge to edge, rad
-uniform int u_beams;        // beam count
-uniform int u_wrap;         // 1: the beams tile a full turn (the last borders the first)
-layout(location = 0) out float o_value;
-
-bool CellPolar(out vec2 p, out float rho, out float theta) {
-  vec2 cell = gl_FragCoord.xy - 0.5;
-  p = u_p0 + cell.x * u_ex + cell.y * u_ey;
-  rho = length(p);
-  theta = rho > 0.0 ? atan(p.y, p.x) : 0.0;
-  float reach = u_half_cell * 1.41421356;  // centre to corner
-  if (rho - reach >= u_r_max || rho + reach <= u_r0) return false;
-  if (u_wrap == 0 && rho > reach && abs(theta) - asin(reach / rho) >= u_fov_half) return false;
-  return true;
-}
-)glsl";
-
-// The paper's texture mapping (eq. 24-27): one textureGrad with the analytic Jacobian.
-constexpr const char* kFragmentTexture = R"glsl(
-uniform sampler2D u_model;  // x: radial cell, y: model beam; full mip chain
-uniform vec2 u_tex_size;    // texels: (radial cells, beams)
-void main() {
-  vec2 p;
-  float rho, theta;
-  if (!CellPolar(p, rho, theta)) {
-    o_value = 0.0;
-    return;
-  }
-  float r = max(rho, 1e-6);
-  vec2 er = p / r;
-  vec2 et = vec2(-er.y, er.x);
-  // Texel (i, j) covers radial cell i and beam j: centres at (i + 0.5, j + 0.5).
-  vec2 uv = vec2((rho - u_r0) * u_inv_dr, (theta - u_first) / u_inc + 0.5) / u_tex_size;
-  // eq. 27: a step d in the grid moves rho by e_r.d and theta by e_t.d / rho.
-  vec2 gx = vec2(dot(er, u_ex) * u_inv_dr, dot(et, u_ex) / (r * u_inc)) / u_tex_size;
-  vec2 gy = vec2(dot(er, u_ey) * u_inv_dr, dot(et, u_ey) / (r * u_inc)) / u_tex_size;
-  o_value = textureGrad(u_model, uv, gx, gy).r;
-}
-)glsl";
-
-// The footprint box filter (as CpuWarp): angular overlap of [b - hb, b + hb] with each
-// beam's [j - ha, j + ha], times the exact radial integral from cumulative sums.
-constexpr const char* kFragmentBox = R"glsl(
-uniform sampler2D u_cum;   // per model beam (row): C[k] = sum of its first k cells, k = 0..u_cum_last
-uniform int u_cum_last;
-uniform float u_hu;        // half a cell, in radial cells
-uniform float u_ha;        // half a beam's footprint, in angle steps (<= 0.5)
-uniform float u_inc_abs;
-float Cum(int j, float x) {
-  x = clamp(x, 0.0, float(u_cum_last));
-  int k = min(int(x), u_cum_last - 1);
-  float c0 = texelFetch(u_cum, ivec2(k, j), 0).r;
-  float c1 = texelFetch(u_cum, ivec2(k + 1, j), 0).r;
-  return c0 + (x - float(k)) * (c1 - c0);
-}
-void main() {
-  vec2 p;
-  float rho, theta;
-  if (!CellPolar(p, rho, theta)) {
-    o_value = 0.0;
-    return;
-  }
-  float u = (rho - u_r0) * u_inv_dr;
-  float b = (theta - u_first) / u_inc;  // model beam coordinate: beam j centred at j
-  float hb = u_half_cell / (max(rho, 0.5 * u_half_cell) * u_inc_abs);
-  int j0 = int(ceil(b - hb - u_ha));
-  int j1 = min(int(floor(b + hb + u_ha)), j0 + 1023);
-  float sum = 0.0;
-  for (int j = j0; j <= j1; ++j) {
-    float w = min(b + hb, float(j) + u_ha) - max(b - hb, float(j) - u_ha);
-    if (w <= 0.0) continue;
-    int row = j;
-    if (u_wrap != 0) {
-      row = j % u_beams;
-      if (row < 0) row += u_beams;
-    } else if (j < 0 || j >= u_beams) {
-      continue;
-    }
-    sum += w * (Cum(row, u + u_hu) - Cum(row, u - u_hu));
-  }
-  o_value = sum / (2.0 * hb * 2.0 * u_hu);
-}
-)glsl";
-
-Expected<GlName> Compile(GLenum type, const std::string& source) {
-  GLuint s = glCreateShader(type);
-  GlName name(s, [](GLuint x) { glDeleteShader(x); });
-  const char* src = source.c_str();
-  glShaderSource(s, 1, &src, nullptr);
-  glCompileShader(s);
-  GLint ok = 0;
-  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
-  if (!ok) {
-    char log[4096] = {0};
-    glGetShaderInfoLog(s, sizeof log - 1, nullptr, log);
-    return MakeError(ErrorKind::kEnvironment, std::string("shader does not compile: ") + log);
-  }
-  return name;
-}
-
-Expected<GlName> Link(const std::string& vertex, const std::string& fragment) {
-  auto vs = Compile(GL_VERTEX_SHADER, vertex);
-  if (!vs) return vs.error();
-  auto fs = Compile(GL_FRAGMENT_SHADER, fragment);
-  if (!fs) return fs.error();
-  GLuint p = glCreateProgram();
-  GlName program(p, [](GLuint x) { glDeleteProgram(x); });
-  glAttachShader(p, vs->get());
-  glAttachShader(p, fs->get());
-  glLinkProgram(p);
-  GLint ok = 0;
-  glGetProgramiv(p, GL_LINK_STATUS, &ok);
-  if (!ok) {
-    char log[4096] = {0};
-    glGetProgramInfoLog(p, sizeof log - 1, nullptr, log);
-    return MakeError(ErrorKind::kEnvironment, std::string("shader program does not link: ") + log);
-  }
-  return program;
-}
 
 // World cells that the sector (apex at the sensor, directions mid +- half_fov in the
 // world frame, radius range_m) can touch, with a cell of margin. (Written here rather
@@ -315,7 +124,7 @@ Status GlWarp::init() {
   if (auto s = context_->makeCurrent(); !s) return s;
   Gl& gl = *gl_;
   const bool box = options_.filter == GlFilter::kBox;
-  auto program = Link(kVertexShader, std::string(kFragmentCommon) + (box ? kFragmentBox : kFragmentTexture));
+  auto program = gl::LinkProgram(gl::kVertexShader, std::string(gl::kFragmentCommon) + (box ? gl::kFragmentBox : gl::kFragmentTexture));
   if (!program) return program.error();
   gl.program = std::move(*program);
   const GLuint p = gl.program.get();
@@ -566,15 +375,14 @@ Status GlWarp::accumulate(const PolarModel& model, const Pose2& T_world_sensor) 
   if (auto s = upload(model); !s) return s;
   if (gl.informative == 0) return OkStatus();
   const CellBounds fp = footprint(model, T_world_sensor, gl.grid_cell_m);
-  const CellBounds clip{std::max(fp.min_x, grid.min_x), std::max(fp.min_y, grid.min_y), std::min(fp.max_x, grid.max_x),
-                        std::min(fp.max_y, grid.max_y)};
+  const CellBounds clip = Intersect(fp, grid);
   if (clip.empty()) return OkStatus();
   glBindFramebuffer(GL_FRAMEBUFFER, gl.grid_fbo.get());
   glViewport(0, 0, static_cast<GLsizei>(grid.max_x - grid.min_x), static_cast<GLsizei>(grid.max_y - grid.min_y));
   glEnable(GL_SCISSOR_TEST);
   glScissor(static_cast<GLint>(clip.min_x - grid.min_x), static_cast<GLint>(clip.min_y - grid.min_y),
             static_cast<GLsizei>(clip.max_x - clip.min_x), static_cast<GLsizei>(clip.max_y - clip.min_y));
-  // Fusion is a sum of log-ratios (MODELS.md §1): the blending units add.
+  // Fusion is a sum of log-ratios (docs/models.md §1): the blending units add.
   glEnable(GL_BLEND);
   glBlendEquation(GL_FUNC_ADD);
   glBlendFunc(GL_ONE, GL_ONE);

@@ -1,6 +1,6 @@
 #pragma once
 // The GPU warp ("gl"): the polar model as a texture, mapped onto the Cartesian grid
-// by a fragment shader (MODELS.md §3, paper 000 §IV), headless through EglContext.
+// by a fragment shader (docs/models.md §3, paper 000 §IV), headless through EglContext.
 //
 // Each model is uploaded as one R32F texture (x: radial cell, y: beam, in the model's
 // beam order), only as wide as its informative cells (rounded up to a power of two).

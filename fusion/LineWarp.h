@@ -1,5 +1,5 @@
 #pragma once
-// Line drawing, the usual robotics warp (MODELS.md §3; paper 000 §III-C-1): each
+// Line drawing, the usual robotics warp (docs/models.md §3; paper 000 §III-C-1): each
 // beam is its centre ray, walked cell by cell over the Cartesian grid with the
 // Amanatides–Woo DDA (the traversal OctoMap's computeRayKeys uses: every cell whose
 // interior the ray crosses, one cell per grid-line crossing, so no gaps along the

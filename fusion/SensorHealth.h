@@ -26,7 +26,7 @@ namespace tessera {
 using WriterKey = std::array<uint8_t, 16>;
 
 struct SensorHealthOptions {
-  double silence_stale_s = 1.0;  // within the 2 s the issue allows, above a 10 Hz sensor's jitter
+  double silence_stale_s = 1.0;  // stale within about 2 s of the cause (docs/fusion.md), above a 10 Hz sensor's jitter
   double silence_periods = 3.0;  // slow sensors (1 Hz) get 3 s: three missed scans
   Status validate() const;
 };

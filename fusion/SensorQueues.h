@@ -41,7 +41,7 @@ inline const char* ToString(OverflowPolicy p) { return p == OverflowPolicy::kNew
 
 struct SensorQueuesOptions {
   // Back-pressure sensors: enough to keep a replay streaming between two drains
-  // (8 x ~4 KB encoded Dirac scans = 32 KB per sensor).
+  // (8 encoded scans per sensor; their sizes: docs/fusion.md).
   int capacity_per_sensor = 8;
   // Newest-wins sensors: under overload each sensor is served once per round of
   // the round robin, so every queued sample adds a round of latency; 2 absorbs

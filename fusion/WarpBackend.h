@@ -1,5 +1,5 @@
 #pragma once
-// The seam between a polar sensor model and the Cartesian grid (MODELS.md §3).
+// The seam between a polar sensor model and the Cartesian grid (docs/models.md §3).
 // A backend computes, for the cells of a world-aligned window, the log-odds update
 // the model implies for each cell: g(r) = Σ_i area(i ∩ r)/area(r) · f(i) for the
 // exact overlay, an approximation of it for every other backend. Cells the model
@@ -10,8 +10,8 @@
 //     comparisons);
 //   - warpSparse(): only the cells the model can touch, as runs along rows
 //     (SparsePatch). This is what the fuser and the benchmark use, so that the cost
-//     of a scan grows with the cells it informs, not with the grid (issue 8): a
-//     240 m x 120 m grid costs what a 60 m x 30 m one does for the same scan.
+//     of a scan grows with the cells it informs, not with the grid: a large grid
+//     costs what a small one does for the same scan (docs/warp.md).
 #include <string_view>
 #include <vector>
 

@@ -1,10 +1,4 @@
 # Tile pyramid and rendering (pure + libpng), and the HTTP adapter (civetweb).
-# The wavelet world map (paper 001): pure.
-add_library(tessera_wavelet
-  WaveletMap.cc
-)
-target_link_libraries(tessera_wavelet PUBLIC tessera_core ZLIB::ZLIB)
-
 # The gateway's world map over the wavelet tree (tessera/map_update deltas, MapSource)
 # and its atomic persistence (docs/persistence.md): pure, no DDS.
 add_library(tessera_worldmap
@@ -36,10 +30,26 @@ include(web/viewer.cmake)
 add_library(tessera_http
   HttpServer.cc
   Metrics.cc
+  http/BearerAuth.cc
+  http/ChangePoller.cc
+  http/ExportEndpoint.cc
+  http/ListenAddress.cc
+  http/MapSync.cc
+  http/MetricsEndpoint.cc
+  http/PyramidJson.cc
+  http/Request.cc
+  http/RequestCounters.cc
+  http/Response.cc
+  http/Router.cc
+  http/StatusEndpoint.cc
+  http/TileEndpoint.cc
+  http/ViewerEndpoint.cc
+  http/WebSocketFeed.cc
   "${TESSERA_VIEWER_CC}"
 )
 target_link_libraries(tessera_http PUBLIC tessera_tiles civetweb::civetweb-cpp nlohmann_json::nlohmann_json)
 
-# Load benchmark server (deploy/bench/tiles_wrk.sh, docs/gateway.md).
+# Load benchmark server (deploy/bench/tiles_wrk.sh, docs/gateway.md): the HTTP server
+# over the world map that `tessera gateway` serves, fed through MapFeed.
 add_executable(tessera_tile_bench bench/TileServerBench.cc)
-target_link_libraries(tessera_tile_bench PRIVATE tessera_http)
+target_link_libraries(tessera_tile_bench PRIVATE tessera_http tessera_mapfeed)

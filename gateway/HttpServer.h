@@ -2,6 +2,9 @@
 // The gateway's HTTP server (adapter over civetweb): XYZ PNG tiles, map exports, a
 // WebSocket change feed, JSON status, Prometheus metrics and the embedded viewer,
 // all read through a MapSource. docs/gateway.md is the user's guide to all of it.
+// The routing table and one file per endpoint family are in gateway/http/
+// (Router.h, BearerAuth.h, TileEndpoint.h, ExportEndpoint.h, WebSocketFeed.h,
+// StatusEndpoint.h, MetricsEndpoint.h, ViewerEndpoint.h).
 //
 // Routes (GET and HEAD only; any other method -> 405 with "Allow: GET, HEAD"; a
 // query string is ignored except for the parameters named here):

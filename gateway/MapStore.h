@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "core/Expected.h"
-#include "gateway/WaveletMap.h"
+#include "wavelet/WaveletMap.h"
 #include "gateway/WorldMap.h"
 
 namespace tessera {

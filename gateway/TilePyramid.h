@@ -19,7 +19,7 @@
 // of every zoom is one block of the world-aligned level l = Z - z (MapSource.h):
 // tile (z, x, y) is exactly the 256 x 256 blocks tileBlocks(z, x, y) of level Z - z,
 // read with one MapSource::readLevel call; those are the wavelet tree's own scaling
-// coefficients (MODELS.md §4).
+// coefficients (docs/models.md §4).
 //
 // The pyramid follows the map: FitAligned(source.bounds()) is recomputed as the map
 // grows, so the origin and Z can change between requests (clients re-read

@@ -15,7 +15,7 @@
 // Coarse zooms: a pixel covering s x s cells shows its block's value at level
 // log2(s) as the MapSource gives it: the MEAN log-odds over the block's observed
 // cells (unknown when none is observed). That is the wavelet map's own scaling
-// coefficient (MODELS.md §4), so a tile of any zoom is one readLevel call and costs
+// coefficient (docs/models.md §4), so a tile of any zoom is one readLevel call and costs
 // the same as a finest-zoom tile; docs/tiles.md says what this shows.
 #include <array>
 #include <cstdint>
@@ -44,7 +44,7 @@ const std::array<Rgb, kPaletteSize>& TilePalette();
 uint8_t PaletteIndexOf(float log_odds);
 
 struct TileRenderOptions {
-  int zlib_level = 1;  // 0..9; 1 is ~1 ms per tile and near the best size for maps
+  int zlib_level = 1;  // 0..9; 1 is near the best size for maps at little CPU (docs/gateway.md)
   Status validate() const;
 };
 

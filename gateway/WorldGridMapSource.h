@@ -1,6 +1,7 @@
 #pragma once
-// A MapSource over a core/WorldGrid (pure, thread-safe): for tests, tools and
-// benchmarks that have a dense-chunked grid rather than the wavelet world map.
+// A MapSource over a core/WorldGrid (pure, thread-safe): for tests that have a
+// dense-chunked grid rather than the wavelet world map (the gateway, and its load
+// benchmark gateway/bench/TileServerBench.cc, serve gateway/WorldMap.h).
 //
 // readLevel(l, blocks) is the mean log-odds of the observed cells of each 2^l x 2^l
 // block (NaN when none), as MapSource.h defines. bounds() is the bounding box of the

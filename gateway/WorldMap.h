@@ -1,5 +1,5 @@
 #pragma once
-// The gateway's world map: a WaveletMap (gateway/WaveletMap.h) fed by fusion's
+// The gateway's world map: a WaveletMap (wavelet/WaveletMap.h) fed by fusion's
 // tessera/map_update deltas (core/MapUpdate.h), served through MapSource.
 // docs/persistence.md describes how it is kept, saved and restored.
 //
@@ -49,7 +49,7 @@
 
 #include "core/MapUpdate.h"
 #include "gateway/MapSource.h"
-#include "gateway/WaveletMap.h"
+#include "wavelet/WaveletMap.h"
 
 namespace tessera {
 

@@ -4,8 +4,8 @@ include_directories(${CMAKE_CURRENT_SOURCE_DIR})
 
 # The test programs build at -O0 in every build; the libraries and programs under test
 # keep the build's optimisation (-O2 plain, -O1 for the sanitizers). Test bodies do
-# little work of their own, and their sources are the largest part of a build (580 of
-# 1,285 CPU-seconds of the plain one): CI builds three times (deploy/test.sh). Nothing
+# little work of their own, and their sources are the largest part of a build
+# (docs/reliability.md, "Sanitizers"): CI builds three times (deploy/test.sh). Nothing
 # timed lives here: benchmarks are the app's and gateway/bench's.
 add_compile_options(-O0)
 
@@ -45,7 +45,7 @@ tessera_unit_test(heap_prefault_test
   LIBS tessera_core)
 target_include_directories(heap_prefault_test PRIVATE ${PROJECT_SOURCE_DIR})
 tessera_unit_test(carmen_log_reader_test
-  SOURCES components/CarmenLogReaderTest.cc
+  SOURCES components/CarmenLineTest.cc components/CarmenLogReaderTest.cc components/CarmenLogReaderRealLogTest.cc
   LIBS tessera_sensors)
 tessera_unit_test(sim_world_test
   SOURCES components/SimWorldTest.cc components/SimulatedLaserTest.cc
@@ -70,10 +70,16 @@ tessera_unit_test(gl_warp_test
   LIBS tessera_gl
   LABELS gl)
 tessera_unit_test(depth_test
-  SOURCES components/DepthTest.cc
+  SOURCES components/DepthScanTest.cc components/KinectModelTest.cc components/DepthImageIoTest.cc
+  LIBS tessera_depth_io)
+# The sensor processes' loops over a fake sink (no DDS).
+tessera_unit_test(sensor_loops_test
+  SOURCES components/LaserPipelineTest.cc components/SimLaserSourceTest.cc components/CarmenLogReplayTest.cc
+    components/DepthFrameReplayTest.cc
   LIBS tessera_depth_io)
 tessera_unit_test(wavelet_test
-  SOURCES gateway/WaveletMapTest.cc
+  SOURCES wavelet/WaveletMapTest.cc wavelet/PolarFootprintTest.cc wavelet/WaveletRasterizerTest.cc
+    wavelet/WaveletMapCodecTest.cc wavelet/HaarStepTest.cc
   LIBS tessera_wavelet)
 tessera_unit_test(world_map_test
   SOURCES gateway/WorldMapTest.cc gateway/MapStoreTest.cc
@@ -93,6 +99,9 @@ tessera_unit_test(tile_cache_test
   LIBS tessera_tiles)
 tessera_unit_test(http_test
   SOURCES gateway/HttpServerTest.cc gateway/MetricsTest.cc
+    gateway/http/BearerAuthTest.cc gateway/http/ExportEndpointTest.cc gateway/http/MetricsEndpointTest.cc
+    gateway/http/RouterTest.cc gateway/http/StatusEndpointTest.cc gateway/http/TileEndpointTest.cc
+    gateway/http/ViewerEndpointTest.cc gateway/http/WebSocketFeedTest.cc
   LIBS tessera_http)
 tessera_unit_test(dds_codec_test
   SOURCES dds/SensorModelCodecTest.cc dds/Ros2ScanCodecTest.cc dds/KeyGuardedTypeTest.cc
@@ -134,9 +143,9 @@ add_test(NAME multihost_namespaces
 set_tests_properties(multihost_namespaces PROPERTIES LABELS "multihost" SKIP_RETURN_CODE 77 TIMEOUT 600
   RUN_SERIAL TRUE)
 
-# Builds Debian images (debootstrap + apt inside podman; cached in
-# /var/cache/tessera, so only a machine's first run downloads, ~6 min). On by
-# default, as CI must run it; TESSERA_CONTAINER_TESTS=0 skips it (e.g. a laptop
+# Builds Debian images (debootstrap + apt inside podman; cached in /var/cache/tessera,
+# so only a machine's first run downloads: docs/deploy.md, "Tests"). On by default,
+# as CI must run it; TESSERA_CONTAINER_TESTS=0 skips it (e.g. a laptop
 # without podman's prerequisites: the test also skips itself, naming what is missing).
 add_test(NAME containers_compose
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/run_if_enabled.sh TESSERA_CONTAINER_TESTS
@@ -146,11 +155,15 @@ add_test(NAME containers_compose
 set_tests_properties(containers_compose PROPERTIES LABELS "containers" SKIP_RETURN_CODE 77 TIMEOUT 1800
   RUN_SERIAL TRUE)
 
-# --- Fusion at scale (issue 4) ---
+# --- Fusion at scale ---
 tessera_unit_test(fusion_scale_test
   SOURCES fusion/SensorQueuesTest.cc fusion/RateMeterTest.cc fusion/LatencyHistogramTest.cc
           fusion/SensorHealthTest.cc fusion/RollingWindowTest.cc fusion/OccupancyRasterTest.cc
   LIBS tessera_fusion)
+# The fusion service's loop without DDS: batching, sequence gaps, grid and deltas.
+tessera_unit_test(fusion_service_test
+  SOURCES fusion/FusionServiceTest.cc
+  LIBS tessera_fusion_service)
 
 # Fusion service end to end: health (SIGKILL, join/leave) and the ROS 2 map.
 foreach(t fusion_health_test:FusionHealthTest fusion_ros2_map_test:FusionRos2MapTest)
@@ -175,7 +188,7 @@ target_compile_definitions(laser_replay_test PRIVATE TESSERA_BIN="$<TARGET_FILE:
 add_dependencies(laser_replay_test tessera)
 gtest_discover_tests(laser_replay_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
 
-# The gateway's crash and restart on its map file (issues 5 and 7): real processes.
+# The gateway's crash and restart on its map file: real processes.
 add_executable(gateway_persistence_test integration/GatewayPersistenceTest.cc)
 target_link_libraries(gateway_persistence_test PRIVATE nlohmann_json::nlohmann_json PNG::PNG GTest::gtest GTest::gtest_main)
 target_include_directories(gateway_persistence_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -184,7 +197,7 @@ target_compile_definitions(gateway_persistence_test PRIVATE TESSERA_BIN="$<TARGE
 add_dependencies(gateway_persistence_test tessera)
 gtest_discover_tests(gateway_persistence_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
 
-# Crash and restart (issue 7 item 3, docs/reliability.md): SIGKILL the laser, the
+# Crash and restart (docs/reliability.md): SIGKILL the laser, the
 # gateway and fusion in turn during a replay; the final map against an uninterrupted run.
 add_executable(crash_restart_test integration/CrashRestartTest.cc)
 target_link_libraries(crash_restart_test PRIVATE tessera_worldmap nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
@@ -202,7 +215,7 @@ add_dependencies(demo_test tessera)
 # RUN_SERIAL: it counts /dev/shm segments and processes, which tests running beside it would add.
 gtest_discover_tests(demo_test PROPERTIES LABELS "integration" RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
 
-# --- DDS Security (issue 7, SECURITY.md): a fresh test CA per test from
+# --- DDS Security (SECURITY.md): a fresh test CA per test from
 # deploy/security/make-test-ca.sh (in a temp dir), one participant, then real processes. ---
 foreach(t security_options_test:SecurityOptionsTest security_deployment_test:SecureDeploymentTest)
   string(REPLACE ":" ";" parts ${t})
@@ -218,9 +231,9 @@ foreach(t security_options_test:SecurityOptionsTest security_deployment_test:Sec
 endforeach()
 # --- end DDS Security ---
 
-# --- Reliability (issue 7): the fuzz smoke run (every libFuzzer target 30 s, ASan +
-# UBSan, its own clang build folder). Alone, because it keeps both cores busy. 30 s
-# (was 60) keeps CI well under its 45 min; the hour-long run is docs/reliability.md's. ---
+# --- Reliability: the fuzz smoke run (every libFuzzer target 30 s, ASan + UBSan, its
+# own clang build folder). Alone, because it keeps both cores busy. Why 30 s, and the
+# hour-long run: docs/reliability.md, "Fuzzing". ---
 add_test(NAME fuzz_smoke
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_smoke.sh --source ${PROJECT_SOURCE_DIR}
     --build ${CMAKE_BINARY_DIR}/sanitize-address --seconds 30 --jobs 2)

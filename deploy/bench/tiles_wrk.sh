@@ -1,8 +1,9 @@
 #!/bin/sh
 # Load benchmark of the tile server with a live update stream (docs/gateway.md).
 #   deploy/bench/tiles_wrk.sh [BUILD_DIR] [DURATION_S] [CONNECTIONS] [CACHE_MB]
-# Starts tessera_tile_bench (an HttpServer over a 2048 x 2048-cell map updated at
-# 10 Hz), runs wrk over random tiles of every zoom, prints tiles/s and p99.
+# Starts tessera_tile_bench (an HttpServer over the gateway's wavelet world map,
+# 2048 x 2048 cells, fed map updates at 10 Hz), runs wrk over random tiles of every
+# zoom, prints tiles/s and p99.
 set -eu
 BUILD=${1:-build}
 DURATION=${2:-10}

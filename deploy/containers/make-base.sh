@@ -2,9 +2,9 @@
 # The Debian bookworm base image for deploy/containers/Containerfile, with no
 # registry: `debootstrap --variant=minbase bookworm`, then `podman import`.
 # Root only (debootstrap). The root file system is cached as a tarball in
-# ${TESSERA_CACHE_DIR:-/var/cache/tessera}/bookworm-minbase.tar (about 200 MB,
-# made again when older than 30 days): debootstrap takes one to three minutes,
-# an import of the cached tarball a few seconds.
+# ${TESSERA_CACHE_DIR:-/var/cache/tessera}/bookworm-minbase.tar (made again when
+# older than 30 days), so that later runs only import it (its size and how long each
+# step takes: docs/deploy.md, "Containers" and "Tests").
 #
 #   bash deploy/containers/make-base.sh [IMAGE]   # default localhost/tessera-bookworm-min:latest
 #

@@ -1,5 +1,5 @@
 # Usage: cmake -DIN=<file> -DOUT=<file.cc> -P EmbedViewer.cmake
-# The page as a byte array (kViewerHtml, kViewerHtmlSize; gateway/HttpServer.cc).
+# The page as a byte array (kViewerHtml, kViewerHtmlSize; gateway/http/ViewerEndpoint.cc).
 cmake_minimum_required(VERSION 3.22)
 file(READ "${IN}" hex HEX)
 string(LENGTH "${hex}" hex_len)

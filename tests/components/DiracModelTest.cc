@@ -36,7 +36,7 @@ TEST(DiracModel, ClosedFormMatchesEquations7And8) {
 }
 
 TEST(DiracModel, HalfPriorWithoutErrorsGivesCertainty) {
-  // u = 1/2, p_on = 1: posterior 1 at the hit, 0 before it (MODELS.md §2).
+  // u = 1/2, p_on = 1: posterior 1 at the hit, 0 before it (docs/models.md §2).
   const DiracBeamValues d = DiracLogOdds(10, 100, 0.5, 1.0);
   EXPECT_EQ(d.log_odds_at_hit, INFINITY);
   EXPECT_EQ(d.log_odds_before_hit, -INFINITY);

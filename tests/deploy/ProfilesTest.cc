@@ -3,14 +3,9 @@
 // the transports and discovery of the participant that results, and that two
 // participants with the same profile really find each other (through a discovery
 // server for the client profiles, through unicast peers for the locked-down one).
-#include <fcntl.h>
 #include <gtest/gtest.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <cstdlib>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
@@ -19,14 +14,13 @@
 #include <memory>
 #include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "SensorModelPubSubTypes.h"
 #include "dds/DdsContext.h"
+#include "support/TempDir.h"
 #include "support/TestIds.h"
-
-extern char** environ;
+#include "support/TestProcess.h"
 
 namespace tessera {
 namespace {
@@ -85,40 +79,23 @@ bool Match(DdsContext& a, DdsContext& b, double timeout_s) {
   return w.ok() && r.ok() && WaitForMatch(*w, 1, timeout_s);
 }
 
-// `fastdds discovery` in its own process group: the fastdds script leaves its
-// fast-discovery-server child running when only the script is killed.
+// `fastdds discovery` on 127.0.0.1:port, in a process group of its own: the fastdds
+// script leaves its fast-discovery-server child running when only the script is
+// killed. Its logs are printed when the test failed.
 class DiscoveryServer {
  public:
-  explicit DiscoveryServer(int port) {
-    const std::string p = std::to_string(port);
-    std::vector<std::string> args = {"fastdds", "discovery", "-i", "0", "-l", "127.0.0.1", "-p", p};
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawnattr_t attr;
-    posix_spawnattr_init(&attr);
-    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
-    posix_spawnattr_setpgroup(&attr, 0);
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-    started_ = posix_spawnp(&pid_, "fastdds", &fa, &attr, argv.data(), environ) == 0;
-    posix_spawn_file_actions_destroy(&fa);
-    posix_spawnattr_destroy(&attr);
-  }
+  explicit DiscoveryServer(int port)
+      : server_("discovery-server", "fastdds", {"discovery", "-i", "0", "-l", "127.0.0.1", "-p", std::to_string(port)},
+                logs_.path(), {.own_process_group = true}) {}
   ~DiscoveryServer() {
-    if (!started_) return;
-    kill(-pid_, SIGTERM);
-    for (int i = 0; i < 50 && waitpid(pid_, nullptr, WNOHANG) == 0; ++i)
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    kill(-pid_, SIGKILL);  // the whole group: the script and the server it started
-    waitpid(pid_, nullptr, 0);
+    server_.stop();
+    if (::testing::Test::HasFailure()) server_.printLogTails();
   }
-  bool started() const { return started_; }
+  bool started() const { return server_.started(); }
 
  private:
-  pid_t pid_ = -1;
-  bool started_ = false;
+  TempDir logs_{"tessera-discovery-server"};  // declared first: outlives the process
+  TestProcess server_;
 };
 
 bool HaveFastddsTool() {
@@ -247,7 +224,7 @@ TEST_F(Profiles, DiscoveryServerClientsMatchOnlyThroughTheServer) {
   auto a = DdsContext::Create(With("discovery-server.xml", "tessera-discovery-env"));
   auto b = DdsContext::Create(With("discovery-server.xml", "tessera-discovery-env"));
   ASSERT_TRUE(a.ok() && b.ok());
-  // Measured: about 1 s once the server is up (it takes about 0.5 s to start).
+  // How long clients take to match through the server: docs/deploy.md, "Discovery server".
   EXPECT_TRUE(Match(**a, **b, 15.0)) << "no match through the discovery server at 127.0.0.1:" << port;
 }
 

@@ -7,7 +7,7 @@
 
 #include "fusion/ExactOverlayWarp.h"
 #include "fusion/SamplingWarp.h"
-#include "tests/fusion/SyntheticScan.h"
+#include "tests/fusion/WarpTestFixtures.h"
 
 namespace tessera {
 namespace {
@@ -16,6 +16,7 @@ using testing::Compare;
 using testing::Diff;
 using testing::Patch;
 using testing::SyntheticScan;
+using testing::Wedge;
 using testing::kEmp;
 using testing::kOcc;
 
@@ -23,14 +24,6 @@ CpuWarp OneThread() {
   CpuWarpOptions o;
   o.thread_count = 1;
   return CpuWarp(o);
-}
-
-// One beam along the sensor's x axis with a 90° footprint (±45°), radial cells of
-// `radial_cell_m`, values given per radial cell.
-PolarModel Wedge(std::vector<float> values, double radial_cell_m) {
-  PolarModel m({0.0, 0.0, 1, M_PI / 2}, {0.0, radial_cell_m, static_cast<int>(values.size())});
-  for (size_t i = 0; i < values.size(); ++i) m.at(0, static_cast<int>(i)) = values[i];
-  return m;
 }
 
 TEST(CpuWarp, CellsInsideOneUniformRegionGetItsValue) {
@@ -122,15 +115,15 @@ TEST(CpuWarp, SyntheticScanMatchesTheExactOverlay) {
   ASSERT_TRUE(warp.warp(m, pose, cpu).ok());
   ASSERT_TRUE(ExactOverlayWarp().warp(m, pose, exact).ok());
   ASSERT_TRUE(SamplingWarp().warp(m, pose, sampling).ok());
-  // Targets of the issue (Table I reports 0.15 / 18 for the GPU): mean <= 0.05 and
-  // max <= 5 over the 400 x 400 cells. Measured here: mean 0.002,
-  // max 2.0 (sampling: 0.031 and 15.3): the box filter reproduces area fractions except
-  // for the curvature of arcs and beam edges inside one cell.
+  // The documented bound (docs/warp.md; Table I reports 0.15 / 18 for the GPU): mean
+  // <= 0.05 and max <= 5 over the 400 x 400 cells, well above what the box filter gives
+  // (it reproduces area fractions except for the curvature of arcs and beam edges
+  // inside one cell).
   const Diff to_exact = Compare(cpu, exact);
   EXPECT_LE(to_exact.mean, 0.05);
   EXPECT_LE(to_exact.max, 5.0);
   // Sampling point-samples cells beyond ~6 m, so at hit cells it is off the exact
-  // value by up to |l_occ - l_emp|; only its mean is comparable (measured 0.032).
+  // value by up to |l_occ - l_emp|; only its mean is comparable.
   EXPECT_LE(Compare(cpu, sampling).mean, 0.05);
   // Outside the field of view (behind the sensor) every cell is exactly 0.
   const Eigen::Vector2d behind = pose * Eigen::Vector2d(-3.0, 0.4);
@@ -154,14 +147,14 @@ TEST(CpuWarp, NearTheSensorCellsAverageTheBeamsTheyCover) {
   // Near cells mostly see l_emp of every beam; the error is at the field-of-view edges
   // through the sensor and at the few supersampled cells (8 x 8 lattice by default: a
   // straight edge misclassifies at most one lattice row, 1/8 of |l_emp|, and the polar-
-  // rectangle approximation of a cell a few cells away). Measured: mean 0.004, max 0.8.
+  // rectangle approximation of a cell a few cells away), well inside these bounds.
   EXPECT_LE(d.mean, 0.05);
   EXPECT_LE(d.max, 1.0);
 }
 
 // The cpu warp's formula for a cell nearer than rho1 = (dx/2) / sin(beam step), with the
 // beams of positive weight found by trying every beam: the warp computes that set from
-// the cell's angle in O(1) (fusion/CpuWarp.cc, near_interval), and this checks it picks
+// the cell's angle in O(1) (fusion/cpu/CellKernels.h, nearInterval), and this checks it picks
 // exactly those. In the field-of-view frame (here the sensor frame: the fan is
 // symmetric about x). Value = [sum of the two end beams' max(0, w) x box + (sum of the
 // whole beams' w) x (their mean box)] / (dx x box width), w the angular weight (dx/2
@@ -232,7 +225,7 @@ TEST(CpuWarp, NearCellsTakeExactlyTheBeamsOfPositiveWeight) {
     }
   // Float output of sums of up to ~100 beams of |value| <= 2: 1e-4 is ~50 float ulps
   // of the largest values; a beam gained or lost at an interval end moves a cell by
-  // w x box / dx, up to ~1 here (starting the interval one beam late: 0.76). Measured 6e-8.
+  // w x box / dx, up to ~1 here (starting the interval one beam late: 0.76).
   EXPECT_LE(worst, 1e-4);
   EXPECT_GT(checked, 5000);  // the half disc of radius 2.86 m holds ~5,100 cells
 }
@@ -296,8 +289,7 @@ TEST(CpuWarp, GapsBetweenNarrowBeamsStayEmpty) {
   const Diff d = Compare(p, exact);
   // Area fraction vs the overlay's polygons: edges of a 5° beam are straight enough
   // within a 10 cm cell; the largest difference is at the sensor's own cells, where a
-  // 16 x 16 lattice resolves a 5° beam to about 1/16 of the cell. Measured: mean 0.0007,
-  // max 0.054.
+  // 16 x 16 lattice resolves a 5° beam to about 1/16 of the cell.
   EXPECT_LE(d.mean, 0.01);
   EXPECT_LE(d.max, 0.1);
 }

@@ -9,7 +9,7 @@
 #include "fusion/EglContext.h"
 #include "fusion/ExactOverlayWarp.h"
 #include "fusion/SamplingWarp.h"
-#include "tests/fusion/SyntheticScan.h"
+#include "tests/fusion/WarpTestFixtures.h"
 #include "support/KeepGlDriversLoaded.h"
 
 namespace tessera {
@@ -19,8 +19,9 @@ using testing::Compare;
 using testing::Diff;
 using testing::Patch;
 using testing::SyntheticScan;
+using testing::Wedge;
 
-// One context for the suite (creating one costs about 100 ms on llvmpipe). A machine
+// One context for the suite (creating one is slow on llvmpipe). A machine
 // without any EGL device skips every test with the reason; it never passes silently.
 class GlWarpTest : public ::testing::Test {
  protected:
@@ -56,14 +57,6 @@ class GlWarpTest : public ::testing::Test {
 };
 EglContext* GlWarpTest::context_ = nullptr;
 std::string* GlWarpTest::skip_reason_ = nullptr;
-
-// One beam along the sensor's x axis with a 90° footprint, uniform value v.
-PolarModel Wedge(float v, double range_m, double radial_cell_m) {
-  const int n = static_cast<int>(std::lround(range_m / radial_cell_m));
-  PolarModel m({0.0, 0.0, 1, M_PI / 2}, {0.0, radial_cell_m, n});
-  for (int i = 0; i < n; ++i) m.at(0, i) = v;
-  return m;
-}
 
 TEST_F(GlWarpTest, ContextReportsItsRenderer) {
   const EglDeviceInfo& info = context_->info();
@@ -159,10 +152,10 @@ TEST_F(GlWarpTest, TextureFilterInterpolatesBilinearly) {
 
 // The synthetic 361-beam scan at poses with non-axis yaws and negative coordinates.
 TEST_F(GlWarpTest, SyntheticScanAgainstSamplingAndExact) {
-  // Box filter: CpuWarp's mathematics in float; measured mean 0.002, max 2.0 against
-  // the exact overlay (as CpuWarp). Texture filter (the paper's method): measured mean
-  // 0.03, max 14: the bilinear tent spreads each hit cell (l_occ = 16.97 next to
-  // l_emp = -5.46) over two texels in both directions; Table I reports 0.15 / 18.
+  // Box filter: CpuWarp's mathematics in float, as close to the exact overlay as
+  // CpuWarp. Texture filter (the paper's method): the bilinear tent spreads each hit
+  // cell (l_occ = 16.97 next to l_emp = -5.46) over two texels in both directions;
+  // Table I reports 0.15 / 18. docs/gpu.md gives the measured errors of both.
   struct Case {
     GlFilter filter;
     double exact_mean, exact_max, sampling_mean;

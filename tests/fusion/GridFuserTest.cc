@@ -88,7 +88,7 @@ TEST(GridFuser, InfiniteUpdatesSaturateAtTheClamp) {
   EXPECT_FLOAT_EQ(f.grid().get(4, 0), -7.0f);
 }
 
-// --- fusion at scale (issue 4) ---
+// --- fusion at scale ---
 
 LaserScan StraightAhead(double range_m) {
   LaserScan s;

@@ -2,23 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/fusion/WarpTestFixtures.h"
+
 namespace tessera {
 namespace {
 
-// One beam along the sensor's x axis with a 90° footprint (±45°), uniform value v
-// out to `range_m`: every cell wholly inside the footprint must get exactly v.
-PolarModel Wedge(float v, double range_m, double radial_cell_m) {
-  const int n = static_cast<int>(std::lround(range_m / radial_cell_m));
-  PolarModel m({0.0, 0.0, 1, M_PI / 2}, {0.0, radial_cell_m, n});
-  for (int i = 0; i < n; ++i) m.at(0, i) = v;
-  return m;
-}
-
-GridPatch Patch(int64_t min_x, int64_t min_y, int64_t max_x, int64_t max_y, double cell_m) {
-  GridPatch p;
-  p.reset({min_x, min_y, max_x, max_y}, cell_m);
-  return p;
-}
+using testing::Patch;
+using testing::Wedge;
 
 TEST(SamplingWarp, CellsInsideOneUniformRegionGetItsValueExactly) {
   SamplingWarp warp;

@@ -1,4 +1,4 @@
-// The same checks over every warp backend (DESIGN.md "Testing"): hand-computed
+// The same checks over every warp backend (docs/design.md): hand-computed
 // grids, the grid's own symmetries, and the error against the exact map overlay on
 // a real scan, each within the backend's documented bound (docs/warp.md). A backend
 // that cannot start here (not built, no EGL device) is a clear skip.
@@ -17,9 +17,13 @@
 #include "fusion/ExactOverlayWarp.h"
 #include "fusion/WarpBackendFactory.h"
 #include "support/KeepGlDriversLoaded.h"
+#include "tests/fusion/WarpTestFixtures.h"
 
 namespace tessera {
 namespace {
+
+using testing::Patch;
+using testing::Wedge;
 
 // How a backend treats a cell wholly inside a uniform region of one beam.
 enum class InteriorRule {
@@ -44,15 +48,15 @@ struct Expectations {
 // - Symmetries: exact is a function of the geometry only (cos/sin rounding moves
 //   vertices by 1e-16 m). sampling, line, cpu and gl decide "which beam, which radial
 //   cell" per point, and a point on a boundary in one pose can fall on the other side
-//   after rounding in the mapped pose, so a few cells may differ (0.5 % of the touched
-//   cells; none was measured). Equal means |Δ| <= 1e-5 (rounding of vertex positions
+//   after rounding in the mapped pose, so a few cells may differ (the bound is a small
+//   share of the touched cells). Equal means |Δ| <= 1e-5 (rounding of vertex positions
 //   and float sums), except for gl: texture units compute filter weights and
 //   coordinates in reduced precision (llvmpipe: 8-bit sub-texel weights), so the same
 //   texel read from two poses differs by a fraction of its neighbours' difference;
-//   measured worst 9e-5 on llvmpipe, bound 5e-4, still far below any model value.
+//   bound 5e-4, still far below any model value.
 // - Against exact on the CSAIL scans (20 m x 20 m at 5 cm; "far" = cells >= 3 m away):
-//   * cpu, gl: the issue's target, mean <= 0.05, max <= 5.
-//   * sampling: misses that target (measured mean 0.17, max 7.9, far mean 0.21).
+//   * cpu, gl: the documented target, mean <= 0.05, max <= 5.
+//   * sampling: misses that target (docs/warp.md).
 //     Beyond rho_1 = dx^2 / (drho dtheta) = 5.7 m SamplingWarp takes one sample per
 //     cell, so a cell that the hit's radial cell covers in part reads all of l_occ or
 //     all of l_emp: the error is up to |l_occ - l_emp| (about 10.4 + 3.5 here), hence
@@ -75,20 +79,6 @@ Expectations ExpectationsFor(WarpBackendKind kind) {
     case WarpBackendKind::kGl: return {InteriorRule::kEveryCellInside, 1e-4f, 0.005, 5e-4, 0.05, 5.0, 0.05};
   }
   return {InteriorRule::kEveryCellInside, 0.0f, 0.0, 0.0, 0.0, 0.0, 0.0};
-}
-
-GridPatch Patch(int64_t min_x, int64_t min_y, int64_t max_x, int64_t max_y, double cell_m) {
-  GridPatch p;
-  p.reset({min_x, min_y, max_x, max_y}, cell_m);
-  return p;
-}
-
-// One beam along the sensor's x axis with a 90° footprint (±45°), value v out to range_m.
-PolarModel Wedge(float v, double range_m, double radial_cell_m) {
-  const int n = static_cast<int>(std::lround(range_m / radial_cell_m));
-  PolarModel m({0.0, 0.0, 1, M_PI / 2}, {0.0, radial_cell_m, n});
-  for (int i = 0; i < n; ++i) m.at(0, i) = v;
-  return m;
 }
 
 // The SICK geometry of the CSAIL log: 361 beams over 180°, 0.5° apart, 5 cm radial cells.
@@ -211,7 +201,7 @@ TEST_P(WarpBackendSuite, RotatingAndTranslatingTheSensorMovesTheResultWithIt) {
 
 // Error against exact on a real scan from the MIT CSAIL log (paper 000, Table I style).
 TEST_P(WarpBackendSuite, ErrorAgainstExactOnARealScanIsWithinTheDocumentedBound) {
-  const std::string path = std::string(TESSERA_DATA_DIR) + "/mit-csail/csail-corrected.log.gz";
+  const std::string path = testing::CsailLogPath();
   if (!std::filesystem::exists(path)) GTEST_SKIP() << "needs " << path;
   auto reader = CarmenLogReader::Open(path);
   ASSERT_TRUE(reader.ok()) << reader.error().ToString();

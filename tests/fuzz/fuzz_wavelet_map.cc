@@ -1,12 +1,12 @@
-// libFuzzer target for WaveletMap::Deserialize (gateway/WaveletMap.h). Beyond "no crash,
+// libFuzzer target for WaveletMap::Deserialize (wavelet/WaveletMapCodec.h). Beyond "no crash,
 // no sanitizer report", it checks the loader's promises: an accepted file is canonical
 // (serialize() gives back exactly the same bytes), and the loaded map answers reads and
 // takes updates.
 //
 // Build and run (clang, outside CMake; seeds from make_wavelet_map_corpus.cc):
 //   clang++ -std=c++20 -g -O1 -fsanitize=fuzzer,address,undefined -I. -I/usr/include/eigen3 \
-//     tests/fuzz/fuzz_wavelet_map.cc gateway/WaveletMap.cc core/Expected.cc core/PolarModel.cc \
-//     core/WorldGrid.cc -o /tmp/fuzz_wavelet_map
+//     tests/fuzz/fuzz_wavelet_map.cc wavelet/*.cc core/Expected.cc core/PolarModel.cc \
+//     core/WorldGrid.cc -lz -o /tmp/fuzz_wavelet_map
 //   /tmp/fuzz_wavelet_map -max_total_time=20 /tmp/wavelet_corpus tests/fuzz/corpus/wavelet_map
 // The checksum is verified after the structure, so inputs with a wrong CRC still
 // exercise the whole parser before they are refused.
@@ -17,7 +17,7 @@
 #include <span>
 #include <vector>
 
-#include "gateway/WaveletMap.h"
+#include "wavelet/WaveletMap.h"
 
 namespace {
 

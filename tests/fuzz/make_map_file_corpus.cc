@@ -3,8 +3,8 @@
 // seeding with its chunk revisions; one_chunk_v1 is a format version 1 file kept from
 // before the revisions, not written here). Not part of the build:
 //   g++ -std=c++20 -I. -I/usr/include/eigen3 tests/fuzz/make_map_file_corpus.cc gateway/MapStore.cc \
-//     gateway/WorldMap.cc gateway/WaveletMap.cc core/Expected.cc core/PolarModel.cc core/WorldGrid.cc \
-//     -o /tmp/make_map_file_corpus
+//     gateway/WorldMap.cc wavelet/*.cc core/Expected.cc core/PolarModel.cc core/WorldGrid.cc \
+//     -lz -o /tmp/make_map_file_corpus
 //   /tmp/make_map_file_corpus tests/fuzz/corpus/map_file
 #include <cstdio>
 #include <fstream>

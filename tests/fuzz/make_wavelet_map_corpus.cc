@@ -1,14 +1,14 @@
 // Writes the seed files of tests/fuzz/corpus/wavelet_map/ (small serialized maps, one
 // per shape of tree the loader must handle). Not part of the build:
-//   g++ -std=c++20 -I. -I/usr/include/eigen3 tests/fuzz/make_wavelet_map_corpus.cc gateway/WaveletMap.cc \
-//     core/Expected.cc core/PolarModel.cc core/WorldGrid.cc -o /tmp/make_wavelet_map_corpus
+//   g++ -std=c++20 -I. -I/usr/include/eigen3 tests/fuzz/make_wavelet_map_corpus.cc wavelet/*.cc \
+//     core/Expected.cc core/PolarModel.cc core/WorldGrid.cc -lz -o /tmp/make_wavelet_map_corpus
 //   /tmp/make_wavelet_map_corpus tests/fuzz/corpus/wavelet_map
 #include <cstdio>
 #include <fstream>
 #include <string>
 #include <vector>
 
-#include "gateway/WaveletMap.h"
+#include "wavelet/WaveletMap.h"
 
 namespace {
 

@@ -1,8 +1,9 @@
 #pragma once
 // A raw-socket HTTP/1.1 client for the gateway's tests: the request goes out byte
 // for byte as written (malformed ones included), the answer is read until the server
-// closes. Shared by tests/gateway/HttpServerTest.cc and the HTTP row of the bad-input
-// matrix (tests/reliability/BadInputHttpTest.cc).
+// closes. Shared by the HTTP server's tests (tests/gateway/HttpServerTest.cc and
+// tests/gateway/http/) and the HTTP row of the bad-input matrix
+// (tests/reliability/BadInputHttpTest.cc).
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>

@@ -275,8 +275,6 @@ TEST(TileRenderer, AnySizePalettePng) {
   EXPECT_EQ(d.at(2, 1), kUnknownRgb);
 }
 
-// A dense tile encodes in a few milliseconds (the target is ~1 ms; the bound is
-// loose because test machines are shared).
 // A tile with every cell known renders, and the same map gives the same bytes (the
 // ETag is a hash of them). Its speed is measured by deploy/bench/tiles_wrk.sh and
 // tessera_tile_bench (docs/gateway.md), never asserted here.

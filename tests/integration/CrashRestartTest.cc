@@ -1,4 +1,4 @@
-// Crash and restart (issue 7 item 3), with real processes on one DDS domain: a laser
+// Crash and restart, with real processes on one DDS domain: a laser
 // replays the first kScans scans of intel-lab into fusion, a gateway keeps the world
 // map in its --map-file. One uninterrupted run gives the reference map; then each
 // process is SIGKILLed in turn during a replay while the others go on, and restarted:
@@ -30,17 +30,19 @@
 
 #include "core/WorldGrid.h"
 #include "gateway/MapStore.h"
-#include "integration/IntegrationSupport.h"
-#include "support/TestIds.h"
+#include "integration/GatewayHttp.h"
+#include "integration/IntegrationTest.h"
+#include "integration/TesseraProcess.h"
+#include "support/WaitUntil.h"
 
 namespace tessera {
 namespace {
 
 using nlohmann::json;
 
-const std::string kIntel = std::string(TESSERA_DATA_DIR) + "/intel-lab/intel-corrected.log.gz";
-// 300 scans: about 1 min of the robot's drive, 170,000 observed cells, 6-10 s of fast
-// replay on a loaded 2-core machine. Kills happen at fixed fractions of it.
+const std::string kIntel = IntelLabLog();
+// 300 scans: about a minute of the robot's drive (its size and run times:
+// docs/reliability.md, "Crash and restart"). Kills happen at fixed fractions of it.
 constexpr int kScans = 300;
 
 // Trinary classes as /map.pgm exports them (docs/gateway.md): occupied when
@@ -135,49 +137,38 @@ Comparison Compare(const SavedMap& a, const SavedMap& b) {
   return c;
 }
 
-class CrashRestart : public ::testing::Test {
+class CrashRestart : public IntegrationTest {
  protected:
-  void SetUp() override {
-    if (!fs::exists(kIntel)) GTEST_SKIP() << "dataset missing: " << kIntel;
-    dir_ = fs::temp_directory_path() / ("tessera-crash-" + std::to_string(getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    // A domain no other test process holds (tests/support/TestIds.h): a parallel ctest
-    // run must not mix two deployments.
-    domain_ = std::to_string(ClaimTestDomain());
-  }
-  void TearDown() override {
-    if (!HasFailure() && !dir_.empty()) fs::remove_all(dir_);
-  }
+  CrashRestart() : IntegrationTest("crash", kIntel) {}
 
   // Status at 4 Hz (default 1 Hz) to settle sooner; it does not touch the map. The
   // laser case asks for 20 Hz: it kills the laser once a third of the replay is fused,
-  // as seen in this status, and at 4 Hz the replay (paced by fusion) was once fused
-  // whole before the kill landed.
-  std::unique_ptr<Proc> Fusion(const fs::path& dir, const std::string& name, const char* status_hz = "4") const {
-    return std::make_unique<Proc>(name, std::vector<std::string>{"fusion", "--domain", domain_, "--status-hz", status_hz},
-                                  dir);
+  // as seen in this status, and at 4 Hz the replay (paced by fusion) can be fused
+  // whole before the kill lands.
+  std::unique_ptr<TesseraProcess> Fusion(const fs::path& dir, const std::string& name,
+                                         const char* status_hz = "4") const {
+    return std::make_unique<TesseraProcess>(
+        name, std::vector<std::string>{"fusion", "--domain", domain_, "--status-hz", status_hz}, dir);
   }
-  std::unique_ptr<Proc> Gateway(const fs::path& dir, const std::string& name, int* port) const {
-    auto p = std::make_unique<Proc>(name,
-                                    std::vector<std::string>{"gateway", "--domain", domain_, "--port", "0",
-                                                             "--save-period-s", "0.5", "--map-file",
-                                                             (dir / "world.twmf").string()},
-                                    dir);
+  std::unique_ptr<TesseraProcess> Gateway(const fs::path& dir, const std::string& name, int* port) const {
+    auto p = std::make_unique<TesseraProcess>(name,
+                                              std::vector<std::string>{"gateway", "--domain", domain_, "--port", "0",
+                                                                       "--save-period-s", "0.5", "--map-file",
+                                                                       (dir / "world.twmf").string()},
+                                              dir);
     *port = GatewayPort(*p);
     return p;
   }
   // The runs that kill a process mid-replay cap the replay's rate (kKillRunHz):
-  // uncapped, fusion takes the 300 scans in well under a second on an idle machine,
-  // less than the status's lag (the 4 Hz status, then a 250 ms poll), so a kill meant
-  // for half-way landed after the laser had written its last scan, and the restarted
-  // fusion then had nothing to hear (the flake of docs/reliability.md, reproduced:
-  // with the kill at 1.0 s into an uncapped replay, 3 of 3 restarted fusions heard
-  // nothing). At 50 scans/s the replay lasts 6 s and the lag is worth about 25 scans.
+  // uncapped, fusion can take the 300 scans faster than the status's lag (the 4 Hz
+  // status, then a 250 ms poll), so a kill meant for half-way can land after the
+  // laser has written its last scan, and the restarted fusion then has nothing to
+  // hear (docs/reliability.md, "Crash and restart"). At 50 scans/s the replay lasts
+  // 6 s and the lag is worth about 25 scans.
   static constexpr double kKillRunHz = 50.0;
-  std::unique_ptr<Proc> Laser(const fs::path& dir, const std::string& name, int skip, int scans,
-                              double max_hz = 0.0) const {
-    return std::make_unique<Proc>(
+  std::unique_ptr<TesseraProcess> Laser(const fs::path& dir, const std::string& name, int skip, int scans,
+                                        double max_hz = 0.0) const {
+    return std::make_unique<TesseraProcess>(
         name,
         std::vector<std::string>{"laser", "--source", "log", "--log", kIntel, "--sensor-id", "intel", "--replay", "fast",
                                  "--replay-max-hz", std::to_string(max_hz), "--skip-scans", std::to_string(skip),
@@ -198,7 +189,7 @@ class CrashRestart : public ::testing::Test {
   // The processes' stderr, for a failure's message.
   static std::string Logs(const fs::path& dir, const std::vector<std::string>& names) {
     std::string out;
-    for (const std::string& n : names) out += "--- " + n + ".err\n" + Proc::Slurp(dir / (n + ".err"));
+    for (const std::string& n : names) out += "--- " + n + ".err\n" + ReadFile(dir / (n + ".err"));
     return out;
   }
   // Polls the gateway's status every 250 ms until `done` holds on `stable_polls`
@@ -220,14 +211,6 @@ class CrashRestart : public ::testing::Test {
     }
     return st;
   }
-  static bool WaitFor(double timeout_s, const std::function<bool()>& cond) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    while (std::chrono::steady_clock::now() < end) {
-      if (cond()) return true;
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return cond();
-  }
   // The uninterrupted run: the reference map.
   SavedMap Reference() {
     const fs::path dir = dir_ / "reference";
@@ -244,16 +227,14 @@ class CrashRestart : public ::testing::Test {
     EXPECT_EQ(fusion->stop(), 0) << fusion->err();
     return LoadSavedMap(dir / "world.twmf");
   }
-  fs::path dir_;
-  std::string domain_;
 };
 
 // (a) the laser, then (c) the gateway, SIGKILLed during one replay and restarted.
 // Both restarts lose nothing, so the final map equals the uninterrupted one up to
 // float rounding: the same observed cells, and log-odds within 1e-3 (the gateway
 // sums fusion's per-publication float deltas and stores Haar coefficients in float;
-// measured: 3e-6). A scan missing or counted twice would move every unsaturated
-// cell it sees by that scan's log-odds, far more than 1e-3.
+// the measured differences: docs/reliability.md). A scan missing or counted twice
+// would move every unsaturated cell it sees by that scan's log-odds, far more than 1e-3.
 TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedOne) {
   const SavedMap ref = Reference();
   ASSERT_GT(ref.value.size(), 0u);
@@ -267,7 +248,7 @@ TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedO
   auto laser = Laser(dir, "laser1", 0, kScans, kKillRunHz);
 
   // (a) SIGKILL the laser a third of the way in.
-  ASSERT_TRUE(WaitFor(120.0, [&] { return Fused(Status(port)) >= kScans / 3 || !laser->running(); }))
+  ASSERT_TRUE(WaitUntil(120.0, [&] { return Fused(Status(port)) >= kScans / 3 || !laser->running(); }))
       << Status(port).dump();
   ASSERT_TRUE(laser->running()) << "the replay ended before the kill: " << laser->err();
   laser->kill9();
@@ -287,7 +268,7 @@ TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedO
   // (c) SIGKILL the gateway once the restarted laser's scans are being fused (soon
   // after it rejoined, so that the replay still has most of its way to go on a fast
   // machine too) and the gateway has saved the map.
-  ASSERT_TRUE(WaitFor(120.0, [&] {
+  ASSERT_TRUE(WaitUntil(120.0, [&] {
     const json s = Status(port);
     return (Fused(s) >= resumed_after + 20 && s["world_map"]["last_save"].is_object() &&
             s["world_map"]["last_save"].value("ok", false)) ||
@@ -329,12 +310,12 @@ TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedO
 // (clamped, WorldMap::apply). Lost for good: the scans the old fusion had taken but
 // not yet published (its queue, --queue 8, the DDS histories, 16 models on each side,
 // and at most one 250 ms publication period); the laser waits for the new fusion
-// instead of writing into nothing (app/LaserCommand.cc). And the clamp now acts in two
+// instead of writing into nothing (dds/SensorModelPublisher.cc). And the clamp now acts in two
 // stages (old map, then the new session's clamped sum) instead of one. So the map is
 // not equal: the measure is the trinary class of every cell free or occupied in either
-// map (map.pgm's classes). Measured on a 2-core machine: 96.1-99.2% agree, the lowest
-// when about 50 scans were in flight (docs/reliability.md); the bound of 93% leaves
-// room for a kill at a worse point of the drive. It does not tell tens of lost scans
+// map (map.pgm's classes). The measured agreement, and how it falls with the scans in
+// flight: docs/reliability.md, "Crash and restart"; the bound of 93% leaves room for
+// a kill at a worse point of the drive. It does not tell tens of lost scans
 // from the crash's own (the drive re-observes the same rooms): that the new session
 // reached the map is checked by its counters. Doubled scans would not show here either
 // (clamped log-odds converge): the laser and gateway case compares log-odds.
@@ -350,7 +331,7 @@ TEST_F(CrashRestart, KilledFusionRejoinsAndTheMapAgreesWithTheUninterruptedOne) 
   ASSERT_GT(port, 0) << gateway->err();
   auto laser = Laser(dir, "laser", 0, kScans, kKillRunHz);
 
-  ASSERT_TRUE(WaitFor(120.0, [&] { return Fused(Status(port)) >= kScans / 2 || !laser->running(); }))
+  ASSERT_TRUE(WaitUntil(120.0, [&] { return Fused(Status(port)) >= kScans / 2 || !laser->running(); }))
       << Status(port).dump();
   ASSERT_TRUE(laser->running()) << "the replay ended before the kill: " << laser->err();
   const json at_kill = Status(port);

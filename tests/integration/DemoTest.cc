@@ -9,8 +9,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "integration/IntegrationSupport.h"
-#include "support/TestIds.h"
+#include "integration/GatewayHttp.h"
+#include "integration/IntegrationTest.h"
+#include "integration/TesseraProcess.h"
 
 namespace tessera {
 namespace {
@@ -47,15 +48,20 @@ std::set<std::string> ShmMappedOnDomain(int domain) {
   return files;
 }
 
-class Demo : public ::testing::TestWithParam<const char*> {};
+// The parameter: the demo's --transport.
+class Demo : public IntegrationTest, public ::testing::WithParamInterface<const char*> {
+ protected:
+  Demo() : IntegrationTest(std::string("demo-") + GetParam()) {}
+};
 
 TEST_P(Demo, ServesItsWorldAndStopsCleanlyOnSigterm) {
-  const fs::path dir = fs::temp_directory_path() / ("tessera-demo-" + std::to_string(getpid()) + GetParam());
-  fs::create_directories(dir);
-  const int domain = ClaimTestDomain();
+  const fs::path& dir = dir_;
+  const int domain = domain_id_;
   const int port = ClaimTestPort(20000, 20000);
-  Proc demo("demo", {"demo", "--port", std::to_string(port), "--domain", std::to_string(domain), "--transport", GetParam()},
-            dir);
+  TesseraProcess demo("demo",
+                      {"demo", "--port", std::to_string(port), "--domain", std::to_string(domain), "--transport",
+                       GetParam()},
+                      dir);
   const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/";
   bool printed = false;
   for (int i = 0; i < 300 && !printed; ++i) {
@@ -87,7 +93,6 @@ TEST_P(Demo, ServesItsWorldAndStopsCleanlyOnSigterm) {
   EXPECT_NE(demo.err().find("all processes exited cleanly"), std::string::npos) << demo.err();
   EXPECT_EQ(ProcessesOnDomain(domain).size(), 0u);
   for (const std::string& path : shm) EXPECT_FALSE(fs::exists(path)) << path << " left behind";
-  if (!HasFailure()) fs::remove_all(dir);
 }
 
 INSTANTIATE_TEST_SUITE_P(Transports, Demo, ::testing::Values("udp", "shm"));

@@ -8,9 +8,9 @@
 
 #include "StatusPubSubTypes.h"
 #include "dds/DdsContext.h"
-#include "integration/FusionTestSupport.h"
-#include "integration/IntegrationSupport.h"
-#include "support/TestIds.h"
+#include "integration/IntegrationTest.h"
+#include "integration/TesseraProcess.h"
+#include "support/WaitUntil.h"
 
 namespace tessera {
 namespace {
@@ -54,29 +54,20 @@ class SensorStatusWatch {
   std::map<std::string, msg::SensorStat> latest_;
 };
 
-class FusionHealth : public ::testing::Test {
+class FusionHealth : public IntegrationTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("tessera-fusion-health-" + std::to_string(getpid()));
-    fs::create_directories(dir_);
-    domain_ = std::to_string(ClaimTestDomain());
+  FusionHealth() : IntegrationTest("fusion-health") {}
+  std::unique_ptr<TesseraProcess> Laser(const std::string& id, int corner) {
+    return std::make_unique<TesseraProcess>(id, std::vector<std::string>{"laser", "--source", "sim", "--corner",
+                                                                         std::to_string(corner), "--sensor-id", id,
+                                                                         "--rate-hz", "5", "--domain", domain_},
+                                            dir_);
   }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(dir_);
-  }
-  std::unique_ptr<FusionChild> Laser(const std::string& id, int corner) {
-    return std::make_unique<FusionChild>(id, std::vector<std::string>{"laser", "--source", "sim", "--corner",
-                                                                      std::to_string(corner), "--sensor-id", id,
-                                                                      "--rate-hz", "5", "--domain", domain_},
-                                         dir_);
-  }
-  fs::path dir_;
-  std::string domain_;
 };
 
 TEST_F(FusionHealth, AKilledSensorIsStaleWithinTwoSecondsWhileTheOtherIsStillFused) {
-  FusionChild fusion("fusion", {"fusion", "--domain", domain_, "--status-hz", "5"}, dir_);
-  SensorStatusWatch watch(std::stoi(domain_));
+  TesseraProcess fusion("fusion", {"fusion", "--domain", domain_, "--status-hz", "5"}, dir_);
+  SensorStatusWatch watch(domain_id_);
   auto left = Laser("left", 0);
   auto right = Laser("right", 3);
   ASSERT_TRUE(WaitUntil(60.0, [&] { return watch.liveAndFused("left", 3) && watch.liveAndFused("right", 3); }))
@@ -104,8 +95,8 @@ TEST_F(FusionHealth, AKilledSensorIsStaleWithinTwoSecondsWhileTheOtherIsStillFus
 }
 
 TEST_F(FusionHealth, SensorsJoinLeaveAndComeBackMidRun) {
-  FusionChild fusion("fusion", {"fusion", "--domain", domain_, "--status-hz", "5"}, dir_);
-  SensorStatusWatch watch(std::stoi(domain_));
+  TesseraProcess fusion("fusion", {"fusion", "--domain", domain_, "--status-hz", "5"}, dir_);
+  SensorStatusWatch watch(domain_id_);
   auto a = Laser("a", 0);
   ASSERT_TRUE(WaitUntil(60.0, [&] { return watch.liveAndFused("a", 3); })) << fusion.err();
   EXPECT_FALSE(watch.has("b"));

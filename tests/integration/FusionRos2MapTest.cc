@@ -15,9 +15,9 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include "Ros2OccupancyGridPubSubTypes.h"
-#include "integration/FusionTestSupport.h"
-#include "integration/IntegrationSupport.h"
-#include "support/TestIds.h"
+#include "integration/IntegrationTest.h"
+#include "integration/TesseraProcess.h"
+#include "support/WaitUntil.h"
 
 namespace tessera {
 namespace {
@@ -70,21 +70,25 @@ MapCounts Count(const std::vector<int8_t>& data) {
   return c;
 }
 
-TEST(FusionRos2Map, APlainSubscriberDecodesTheRollingWindowAndItsUpdates) {
-  const fs::path dir = fs::temp_directory_path() / ("tessera-ros2-map-" + std::to_string(getpid()));
-  fs::create_directories(dir);
-  const int domain = ClaimTestDomain();
-  const std::string d = std::to_string(domain);
+class FusionRos2Map : public IntegrationTest {
+ protected:
+  FusionRos2Map() : IntegrationTest("ros2-map") {}
+};
+
+TEST_F(FusionRos2Map, APlainSubscriberDecodesTheRollingWindowAndItsUpdates) {
+  const fs::path& dir = dir_;
+  const int domain = domain_id_;
+  const std::string& d = domain_;
   PlainSubscriber sub(domain);
   ASSERT_TRUE(sub.ok());
   dds::DataReader* updates = sub.reader("rt/map_updates", dds::TypeSupport(new map_msgs::msg::dds_::OccupancyGridUpdate_PubSubType()),
                                         dds::VOLATILE_DURABILITY_QOS, 64);
   ASSERT_NE(updates, nullptr);
-  FusionChild fusion("fusion", {"fusion", "--domain", d, "--map-hz", "2"}, dir);
-  FusionChild laser("laser", {"laser", "--source", "sim", "--corner", "0", "--sensor-id", "front-left", "--rate-hz", "5",
-                              "--max-scans", "20", "--domain", d},
-                    dir);
-  ASSERT_EQ(laser.wait(90.0), 0) << laser.err();
+  TesseraProcess fusion("fusion", {"fusion", "--domain", d, "--map-hz", "2"}, dir);
+  TesseraProcess laser("laser", {"laser", "--source", "sim", "--corner", "0", "--sensor-id", "front-left", "--rate-hz",
+                                 "5", "--max-scans", "20", "--domain", d},
+                       dir);
+  ASSERT_EQ(laser.waitExit(90.0), 0) << laser.err();
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the last map (2 Hz) and updates (4 Hz)
 
   // A late joiner: transient local hands it the current map at once.
@@ -139,8 +143,6 @@ TEST(FusionRos2Map, APlainSubscriberDecodesTheRollingWindowAndItsUpdates) {
   }
   EXPECT_GT(n, 0) << "no rt/map_updates; fusion stderr:\n" << fusion.err();
   EXPECT_EQ(fusion.stop(), 0) << fusion.err();
-  if (::testing::Test::HasFailure()) std::printf("fusion stderr:\n%s\n", fusion.err().c_str());
-  else fs::remove_all(dir);
 }
 
 }  // namespace

@@ -1,10 +1,10 @@
-// The gateway's crash and restart (issue 5 item 5, issue 7 item 3), with real
-// processes: a laser replays a real log into fusion; the gateway keeps the world map
-// in a file (--map-file). After the gateway is SIGKILLed and restarted on the same
-// file, it serves the map as of its last save at once (the same /map.png), skips the
-// re-delivered tessera/map_update history it already holds (duplicates), then goes
-// on applying what fusion publishes next and ends equal to the map of a second
-// gateway that started from nothing (seeded from tessera/grid, no file).
+// The gateway's crash and restart, with real processes: a laser replays a real log
+// into fusion; the gateway keeps the world map in a file (--map-file). After the
+// gateway is SIGKILLed and restarted on the same file, it serves the map as of its
+// last save at once (the same /map.png), skips the re-delivered tessera/map_update
+// history it already holds (duplicates), then goes on applying what fusion publishes
+// next and ends equal to the map of a second gateway that started from nothing
+// (seeded from tessera/grid, no file).
 #include <gtest/gtest.h>
 #include <png.h>
 #include <unistd.h>
@@ -17,29 +17,21 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "integration/IntegrationSupport.h"
+#include "integration/GatewayHttp.h"
+#include "integration/IntegrationTest.h"
 #include "integration/PaletteIndices.h"
-#include "support/TestIds.h"
+#include "integration/TesseraProcess.h"
 
 namespace tessera {
 namespace {
 
 using nlohmann::json;
 
-const std::string kIntel = std::string(TESSERA_DATA_DIR) + "/intel-lab/intel-corrected.log.gz";
+const std::string kIntel = IntelLabLog();
 
-class GatewayPersistence : public ::testing::Test {
+class GatewayPersistence : public IntegrationTest {
  protected:
-  void SetUp() override {
-    if (!fs::exists(kIntel)) GTEST_SKIP() << "dataset missing: " << kIntel;
-    dir_ = fs::temp_directory_path() / ("tessera-persist-" + std::to_string(getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    domain_ = std::to_string(ClaimTestDomain());
-  }
-  void TearDown() override {
-    if (!HasFailure() && !dir_.empty()) fs::remove_all(dir_);
-  }
+  GatewayPersistence() : IntegrationTest("persist", kIntel) {}
   std::vector<std::string> Gateway(const std::string& map_file) const {
     std::vector<std::string> a = {"gateway", "--domain", domain_, "--port", "0", "--save-period-s", "0.5"};
     if (!map_file.empty()) a.insert(a.end(), {"--map-file", map_file});
@@ -72,18 +64,16 @@ class GatewayPersistence : public ::testing::Test {
     EXPECT_EQ(r.status, 200) << r.body.substr(0, 200);
     return r.body;
   }
-  fs::path dir_;
-  std::string domain_;
 };
 
 TEST_F(GatewayPersistence, SigkilledGatewayRestartsFromItsFileThenFollowsFusion) {
   const std::string map_file = (dir_ / "world.twmf").string();
-  Proc fusion("fusion", {"fusion", "--domain", domain_}, dir_);
-  auto gateway = std::make_unique<Proc>("gateway1", Gateway(map_file), dir_);
+  TesseraProcess fusion("fusion", {"fusion", "--domain", domain_}, dir_);
+  auto gateway = std::make_unique<TesseraProcess>("gateway1", Gateway(map_file), dir_);
   int port = GatewayPort(*gateway);
   ASSERT_GT(port, 0) << gateway->err();
   auto laser = [&](const std::string& name, int scans) {
-    Proc p(name, {"laser", "--source", "log", "--log", kIntel, "--sensor-id", "intel", "--replay", "fast",
+    TesseraProcess p(name, {"laser", "--source", "log", "--log", kIntel, "--sensor-id", "intel", "--replay", "fast",
                   "--max-scans", std::to_string(scans), "--domain", domain_},
            dir_);
     EXPECT_EQ(p.waitExit(120.0), 0) << p.err();
@@ -111,7 +101,7 @@ TEST_F(GatewayPersistence, SigkilledGatewayRestartsFromItsFileThenFollowsFusion)
   gateway->kill9();
   ASSERT_FALSE(gateway->running());
   ASSERT_TRUE(fs::exists(map_file));
-  gateway = std::make_unique<Proc>("gateway2", Gateway(map_file), dir_);
+  gateway = std::make_unique<TesseraProcess>("gateway2", Gateway(map_file), dir_);
   port = GatewayPort(*gateway);
   ASSERT_GT(port, 0) << gateway->err();
   // At once: the saved map, before anything new arrives.
@@ -126,7 +116,7 @@ TEST_F(GatewayPersistence, SigkilledGatewayRestartsFromItsFileThenFollowsFusion)
   EXPECT_EQ(MapPng(port), before);
 
   // A reference that starts from nothing (seeded from tessera/grid), then more scans.
-  Proc fresh("gateway3", Gateway(""), dir_);
+  TesseraProcess fresh("gateway3", Gateway(""), dir_);
   const int fresh_port = GatewayPort(fresh);
   ASSERT_GT(fresh_port, 0) << fresh.err();
   laser("laser2", 80);  // the same 40 again, then 40 more: the map changes everywhere
@@ -166,7 +156,7 @@ TEST_F(GatewayPersistence, ACorruptFileIsSetAsideAndTheGatewayStartsEmpty) {
     std::ofstream f(map_file, std::ios::binary);
     f << "TWMF this is not a map file at all, just bytes that start like one........";
   }
-  Proc gateway("gateway", Gateway(map_file), dir_);
+  TesseraProcess gateway("gateway", Gateway(map_file), dir_);
   const int port = GatewayPort(gateway);
   ASSERT_GT(port, 0) << gateway.err();
   const json st = Status(port);

@@ -1,5 +1,5 @@
 // `tessera laser --replay fast --replay-max-hz F`: the cap on a fast replay
-// (app/LaserCommand.cc), and the values it refuses. And what a live laser says
+// (components/CarmenLogReplay.cc, dds/SensorModelPublisher.cc), and the values it refuses. And what a live laser says
 // when fusion stops taking its models.
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -12,47 +12,37 @@
 #include <utility>
 #include <vector>
 
-#include "integration/IntegrationSupport.h"
-#include "support/TestIds.h"
+#include "integration/IntegrationTest.h"
+#include "integration/TesseraProcess.h"
 
 namespace tessera {
 namespace {
 
-const std::string kIntel = std::string(TESSERA_DATA_DIR) + "/intel-lab/intel-corrected.log.gz";
+const std::string kIntel = IntelLabLog();
 
-class LaserReplay : public ::testing::Test {
+class LaserReplay : public IntegrationTest {
  protected:
-  void SetUp() override {
-    if (!fs::exists(kIntel)) GTEST_SKIP() << "dataset missing: " << kIntel;
-    dir_ = fs::temp_directory_path() / ("tessera-laser-replay-" + std::to_string(getpid()));
-    fs::create_directories(dir_);
-    domain_ = std::to_string(ClaimTestDomain());
-  }
-  void TearDown() override {
-    if (!HasFailure() && !dir_.empty()) fs::remove_all(dir_);
-  }
+  LaserReplay() : IntegrationTest("laser-replay", kIntel) {}
   std::vector<std::string> Args(std::vector<std::string> extra) const {
     std::vector<std::string> a = {"laser", "--source", "log", "--log", kIntel, "--sensor-id", "cap",
                                   "--wait-match-s", "0", "--domain", domain_};
     a.insert(a.end(), extra.begin(), extra.end());
     return a;
   }
-  fs::path dir_;
-  std::string domain_;
 };
 
 // 50 scans at most 20 per second: the 50th is written no earlier than 49 / 20 =
 // 2.45 s after the first, so the process lasts at least that long, on any machine
 // (the pace is a sleep, which never ends early). No fusion listens: a reliable
 // writer with no reader takes every sample at once, so the same replay uncapped
-// lasts about 1 s on a 2-core machine (start-up, a 300 ms settle, 50 models built),
-// and the bound fails without the cap. A sanitizer build builds the models 10-20x
-// slower (ASan: 3.2 s for 200 uncapped), which is why the cap is low: the uncapped
-// time is printed, to show the bound still separates the two.
+// takes only start-up, a 300 ms settle and building 50 models, well under the bound,
+// which fails without the cap. A sanitizer build builds the models many times
+// slower, which is why the cap is low: the uncapped time is printed, to show the
+// bound still separates the two.
 TEST_F(LaserReplay, TheMaxRateCapsAFastReplay) {
   auto timed = [&](const std::string& name, const std::string& max_hz) {
     const auto t0 = std::chrono::steady_clock::now();
-    Proc laser(name, Args({"--replay", "fast", "--replay-max-hz", max_hz, "--max-scans", "50"}), dir_);
+    TesseraProcess laser(name, Args({"--replay", "fast", "--replay-max-hz", max_hz, "--max-scans", "50"}), dir_);
     EXPECT_EQ(laser.waitExit(60.0), 0) << laser.err();
     EXPECT_NE(laser.err().find("published 50,"), std::string::npos) << laser.err();
     return std::make_pair(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), laser.err());
@@ -71,8 +61,10 @@ TEST_F(LaserReplay, TheMaxRateCapsAFastReplay) {
 // the laser's 16-model history fills in under 1 s at 20 Hz, and each later write
 // blocks for the writer's 0.5 s and is dropped.
 TEST_F(LaserReplay, ALiveLaserWhoseFusionStallsSaysWhichScansItDropped) {
-  Proc fusion("stalled-fusion", {"fusion", "--domain", domain_}, dir_);
-  Proc laser("live", {"laser", "--source", "sim", "--sensor-id", "live", "--rate-hz", "20", "--domain", domain_}, dir_);
+  TesseraProcess fusion("stalled-fusion", {"fusion", "--domain", domain_}, dir_);
+  TesseraProcess laser("live", {"laser", "--source", "sim", "--sensor-id", "live", "--rate-hz", "20", "--domain",
+                                domain_},
+                       dir_);
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   while (laser.err().find("a fusion process matched; publishing") == std::string::npos &&
          std::chrono::steady_clock::now() < end)
@@ -108,7 +100,7 @@ TEST_F(LaserReplay, BadMaxRatesAreRefusedWithAClearError) {
   };
   int i = 0;
   for (const Case& c : cases) {
-    Proc laser("bad" + std::to_string(i++), Args(c.args), dir_);
+    TesseraProcess laser("bad" + std::to_string(i++), Args(c.args), dir_);
     EXPECT_NE(laser.waitExit(30.0), 0) << c.args[3];
     EXPECT_NE(laser.err().find(c.message), std::string::npos) << c.args[3] << ": " << laser.err();
     EXPECT_EQ(laser.err().find("replaying"), std::string::npos) << "it started anyway: " << laser.err();

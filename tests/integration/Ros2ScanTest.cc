@@ -8,21 +8,25 @@
 #include "Ros2LaserScanPubSubTypes.h"
 #include "StatusPubSubTypes.h"
 #include "dds/DdsContext.h"
-#include "integration/IntegrationSupport.h"
-#include "support/TestIds.h"
+#include "integration/IntegrationTest.h"
+#include "integration/TesseraProcess.h"
 
 namespace tessera {
 namespace {
 
-TEST(Ros2Scan, LaserScanOnRtScanEndsUpInTheMap) {
-  const fs::path dir = fs::temp_directory_path() / ("tessera-ros2-" + std::to_string(getpid()));
-  fs::create_directories(dir);
-  const int domain = ClaimTestDomain();
-  const std::string d = std::to_string(domain);
-  Proc fusion("fusion", {"fusion", "--domain", d}, dir);
-  Proc laser("laser", {"laser", "--source", "ros2", "--sensor-id", "ros-front", "--domain", d, "--max-scans", "3",
-                       "--pose", "1.0", "2.0", "0.5"},
-             dir);
+class Ros2Scan : public IntegrationTest {
+ protected:
+  Ros2Scan() : IntegrationTest("ros2") {}
+};
+
+TEST_F(Ros2Scan, LaserScanOnRtScanEndsUpInTheMap) {
+  const fs::path& dir = dir_;
+  const int domain = domain_id_;
+  const std::string& d = domain_;
+  TesseraProcess fusion("fusion", {"fusion", "--domain", d}, dir);
+  TesseraProcess laser("laser", {"laser", "--source", "ros2", "--sensor-id", "ros-front", "--domain", d, "--max-scans",
+                                 "3", "--pose", "1.0", "2.0", "0.5"},
+                       dir);
 
   DdsOptions o;
   o.domain_id = domain;
@@ -66,7 +70,6 @@ TEST(Ros2Scan, LaserScanOnRtScanEndsUpInTheMap) {
   ASSERT_EQ(st.sensors().size(), 1u);
   EXPECT_EQ(st.sensors()[0].sensor_id().to_string(), "ros-front");
   EXPECT_EQ(fusion.stop(), 0);
-  fs::remove_all(dir);
 }
 
 }  // namespace

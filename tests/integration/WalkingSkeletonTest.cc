@@ -3,57 +3,43 @@
 // checks tiles against the scans themselves: hit points occupied, the middle of
 // each beam free, unseen space unknown; and that bad input at each boundary is
 // answered with an error and a counter while every process keeps running.
-#include <arpa/inet.h>
-#include <fcntl.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
 #include <png.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/socket.h>
-#include <sys/wait.h>
-#include <unistd.h>
 #include <zlib.h>
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <thread>
 
 #include "SensorModelPubSubTypes.h"
 #include "components/CarmenLogReader.h"
 #include "dds/DdsContext.h"
 #include "dds/SensorModelCodec.h"
-#include "integration/IntegrationSupport.h"
+#include "integration/GatewayHttp.h"
+#include "integration/IntegrationTest.h"
 #include "integration/PaletteIndices.h"
-#include "support/TestIds.h"
-
-extern char** environ;
+#include "integration/TesseraProcess.h"
 
 namespace tessera {
 namespace {
 
-
 using nlohmann::json;
 
-const std::string kIntel = std::string(TESSERA_DATA_DIR) + "/intel-lab/intel-corrected.log.gz";
+const std::string kIntel = IntelLabLog();
 constexpr int kScans = 50;
 
-class WalkingSkeleton : public ::testing::Test {
+class WalkingSkeleton : public IntegrationTest {
  protected:
+  WalkingSkeleton() : IntegrationTest("skeleton", kIntel) {}
   void SetUp() override {
-    if (!fs::exists(kIntel)) GTEST_SKIP() << "needs " << kIntel;
-    dir_ = fs::temp_directory_path() / ("tessera-skeleton-" + std::to_string(getpid()));
-    fs::create_directories(dir_);
-    domain_ = ClaimTestDomain();
-    std::printf("domain %d, logs in %s\n", domain_, dir_.c_str());
-  }
-  void TearDown() override {
-    if (!HasFailure() && !dir_.empty()) fs::remove_all(dir_);
+    IntegrationTest::SetUp();
+    if (IsSkipped()) return;
+    std::printf("domain %d, logs in %s\n", domain_id_, dir_.c_str());
   }
   // A copy of the first scans of the Intel log with one garbage line among them.
   fs::path LogWithGarbage(int* garbage_line) {
@@ -78,29 +64,21 @@ class WalkingSkeleton : public ::testing::Test {
     if (r.status != 200) return {};
     return json::parse(r.body, nullptr, false);
   }
-  fs::path dir_;
-  int domain_ = 0;
 };
 
 TEST_F(WalkingSkeleton, ScansBecomeTilesAndBadInputIsCountedNotFatal) {
-  const std::string d = std::to_string(domain_);
-  Proc fusion("fusion", {"fusion", "--domain", d}, dir_);
-  Proc gateway("gateway", {"gateway", "--domain", d, "--port", "0"}, dir_);
-  // The gateway prints its URL on a line of its own.
-  int port = 0;
-  for (int i = 0; i < 200 && port == 0; ++i) {
-    const std::string o = gateway.out();
-    const size_t c = o.rfind(':');
-    if (o.rfind("http://127.0.0.1:", 0) == 0 && c != std::string::npos) port = std::atoi(o.c_str() + c + 1);
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+  const std::string& d = domain_;
+  TesseraProcess fusion("fusion", {"fusion", "--domain", d}, dir_);
+  TesseraProcess gateway("gateway", {"gateway", "--domain", d, "--port", "0"}, dir_);
+  const int port = GatewayPort(gateway);
   ASSERT_GT(port, 0) << "gateway printed no URL; stderr:\n" << gateway.err();
 
   int garbage_line = 0;
   const fs::path log = LogWithGarbage(&garbage_line);
-  Proc laser("laser", {"laser", "--source", "log", "--log", log.string(), "--sensor-id", "intel", "--replay", "fast",
-                       "--max-scans", std::to_string(kScans), "--domain", d},
-             dir_);
+  TesseraProcess laser("laser",
+                       {"laser", "--source", "log", "--log", log.string(), "--sensor-id", "intel", "--replay", "fast",
+                        "--max-scans", std::to_string(kScans), "--domain", d},
+                       dir_);
   ASSERT_EQ(laser.waitExit(120.0), 0) << laser.err();
   // The malformed log line: a clear error naming the line, the replay goes on.
   EXPECT_NE(laser.err().find("line " + std::to_string(garbage_line) + ":"), std::string::npos) << laser.err();
@@ -181,7 +159,7 @@ TEST_F(WalkingSkeleton, ScansBecomeTilesAndBadInputIsCountedNotFatal) {
   // A DDS sample with inconsistent sizes: rejected with a reason, counted, map untouched.
   {
     DdsOptions o;
-    o.domain_id = domain_;
+    o.domain_id = domain_id_;
     auto ctx = DdsContext::Create(o);
     ASSERT_TRUE(ctx.ok());
     auto w = (*ctx)->createWriter(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()));

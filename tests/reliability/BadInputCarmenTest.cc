@@ -12,12 +12,12 @@
 #include <vector>
 
 #include "components/CarmenLogReader.h"
+#include "support/TempDir.h"
 #include "tests/reliability/BadInputSupport.h"
 
 namespace tessera {
 namespace {
 
-using reliability::TempDir;
 
 // A FLASER line of 5 ranges; `stamp` is written as given, so its text sets its resolution.
 std::string Flaser(const std::string& ranges = "1.00 2.00 3.00 2.50 1.50", const std::string& pose = "1.0 2.0 0.5",

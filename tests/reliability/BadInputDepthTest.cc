@@ -1,7 +1,7 @@
 // Bad-input matrix, rows "depth files" (components/DepthImageIo, docs/reliability.md):
 // TUM 16-bit depth PNG, TUM associations.txt, TUM camera.yaml, raw Kinect disparity
 // PGM and its calibration YAML. The parsers are pure and return the error; the depth
-// command (app/DepthCommand.cc) counts a rejected frame and goes on, and stops at a
+// command (components/DepthFrameReplay.cc) counts a rejected frame and goes on, and stops at a
 // bad associations or calibration file. A rejected frame yields no image, so nothing
 // reaches the map; the tests check the error and that the good input still parses.
 #include <gtest/gtest.h>
@@ -14,13 +14,13 @@
 #include <vector>
 
 #include "components/DepthImageIo.h"
+#include "support/TempDir.h"
 #include "tests/reliability/BadInputSupport.h"
 
 namespace tessera {
 namespace {
 
 using reliability::FailsWith;
-using reliability::TempDir;
 
 // ---------------------------------------------------------------- TUM depth PNG
 

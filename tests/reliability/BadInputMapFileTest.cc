@@ -23,19 +23,19 @@
 #include "core/MapUpdate.h"
 #include "gateway/MapStore.h"
 #include "gateway/WorldMap.h"
+#include "support/TempDir.h"
 #include "tests/reliability/BadInputSupport.h"
 
 namespace tessera {
 namespace {
 
 namespace fs = std::filesystem;
-using reliability::TempDir;
 
 constexpr int64_t kNowS = 1'800'000'000;  // the load's "now" (2027)
 
 // Byte offsets of the map file's fields (gateway/MapStore.h).
 constexpr size_t kVersionAt = 4, kSavedAt = 8, kBoundsAt = 16, kSessionCountAt = 48, kSessionsAt = 52;
-// ... and of the wavelet payload's (gateway/WaveletMap.h), from its start.
+// ... and of the wavelet payload's (wavelet/WaveletMapCodec.h), from its start.
 constexpr size_t kWvVersionAt = 4, kWvCellAt = 8, kWvScalingAt = 20;
 
 // A map of two sessions with a few cells, as the gateway saves it.

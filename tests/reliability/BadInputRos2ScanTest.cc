@@ -1,6 +1,6 @@
 // Bad-input matrix, row "rt/scan" (ROS 2 sensor_msgs/LaserScan, dds/Ros2ScanCodec,
 // docs/reliability.md). The converter is stateless: its Status is the signal, and the
-// laser (app/LaserCommand.cc RunRos2) counts rejected scans and logs the message.
+// laser (dds/Ros2ScanSource.cc) counts rejected scans and logs the message.
 // Single bad readings are kept by REP 117 and counted by the model builder
 // (ModelBuildStats: beams_invalid, beams_no_return), whose beam then carries no
 // information: checked here on the model, the only way a scan reaches the map.

@@ -1,17 +1,15 @@
 #pragma once
-// Helpers of the bad-input matrix (docs/reliability.md): temporary files, and a
-// cell-by-cell snapshot of the fused world grid, so every test can say "the map is
-// unchanged" exactly (bit for bit, NaN for never observed included).
+// Helpers of the bad-input matrix (docs/reliability.md): a cell-by-cell snapshot of
+// the fused world grid, so every test can say "the map is unchanged" exactly (bit for
+// bit, NaN for never observed included), and errors of a given kind and message.
+// A test's temporary files: support/TempDir.h.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <exception>
 #include <initializer_list>
-#include <filesystem>
-#include <fstream>
 #include <map>
 #include <string>
 #include <string_view>
@@ -23,34 +21,6 @@
 #include "core/WorldGrid.h"
 
 namespace tessera::reliability {
-
-// A folder of its own per test, removed at the end.
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (std::filesystem::temp_directory_path() / "tessera-badinput-XXXXXX").string();
-    path_ = ::mkdtemp(pattern.data()) ? pattern : std::string();
-  }
-  ~TempDir() {
-    std::error_code ec;
-    if (!path_.empty()) std::filesystem::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return path_ + "/" + name; }
-  std::string write(const std::string& name, std::string_view bytes) const {
-    const std::string p = file(name);
-    std::ofstream(p, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    return p;
-  }
-  // A sparse file of `bytes` bytes (no disk used): for the size limits.
-  std::string sparse(const std::string& name, int64_t bytes) const {
-    const std::string p = write(name, "");
-    std::filesystem::resize_file(p, static_cast<uintmax_t>(bytes));
-    return p;
-  }
-
- private:
-  std::string path_;
-};
 
 // Every chunk of a grid, copied.
 using GridSnapshot = std::map<ChunkKey, std::vector<float>>;

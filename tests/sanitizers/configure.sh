@@ -10,8 +10,9 @@
 #   too), so the fuzz smoke run and the ASan suite share one build; without clang it is
 #   a GCC build without fuzz targets.
 # thread: TSan, with the default compiler (GCC).
-# Both at -O1 -g1: about half the compile and link time of RelWithDebInfo's -O2 -g, and
-# -g1 keeps the line tables, so every report still names file:line.
+# Both at -O1 -g1: cheaper to compile and link than RelWithDebInfo's -O2 -g
+# (docs/reliability.md, "Sanitizers"), and -g1 keeps the line tables, so every report
+# still names file:line.
 set -euo pipefail
 
 KIND="" SOURCE="" BUILD=""

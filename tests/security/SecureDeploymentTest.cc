@@ -24,7 +24,6 @@
 #include <string_view>
 
 #include "security/SecurityTestSupport.h"
-#include "support/TestIds.h"
 
 namespace tessera {
 namespace {
@@ -39,7 +38,6 @@ class SecureDeployment : public SecurityDirFixture {
  protected:
   void SetUp() override {
     SecurityDirFixture::SetUp();
-    domain_ = std::to_string(ClaimTestDomain());
     std::printf("domain %s, files in %s\n", domain_.c_str(), dir_.c_str());
   }
   std::vector<std::string> Dds(std::vector<std::string> role_args) const {
@@ -62,15 +60,14 @@ class SecureDeployment : public SecurityDirFixture {
   static bool Filled(const json& st) {
     return st.value("samples_fused", 0) > 0 && st.value("grid_chunks_received", 0) > 0;
   }
-  std::string domain_;
 };
 
 TEST_F(SecureDeployment, SecuredLaserFusionGatewayFillTheMap) {
-  Proc fusion("fusion", Cat(Dds({"fusion"}), Identity("fusion")), dir_);
-  Proc gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
+  TesseraProcess fusion("fusion", Cat(Dds({"fusion"}), Identity("fusion")), dir_);
+  TesseraProcess gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
   const int port = GatewayPort(gateway, 30.0);
   ASSERT_GT(port, 0) << "gateway printed no URL; stderr:\n" << gateway.err();
-  Proc laser("laser", Laser("secure-laser", Cat({"--max-scans", "20"}, Identity("sensor"))), dir_);
+  TesseraProcess laser("laser", Laser("secure-laser", Cat({"--max-scans", "20"}, Identity("sensor"))), dir_);
   const json st = WaitStatus(port, 60.0, [](const json& s) { return s.value("samples_fused", 0) >= 20; });
   ASSERT_TRUE(st.is_object()) << gateway.err();
   EXPECT_EQ(st.value("samples_fused", 0), 20) << st.dump() << "\nfusion:\n" << fusion.err() << "\nlaser:\n" << laser.err();
@@ -83,11 +80,12 @@ TEST_F(SecureDeployment, SecuredLaserFusionGatewayFillTheMap) {
 }
 
 TEST_F(SecureDeployment, StrangersAreNeitherFusedNorServed) {
-  Proc fusion("fusion", Cat(Dds({"fusion"}), Identity("fusion")), dir_);
-  Proc gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
+  TesseraProcess fusion("fusion", Cat(Dds({"fusion"}), Identity("fusion")), dir_);
+  TesseraProcess gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
   // Readers of tessera/grid that should get nothing: no security, and another CA.
-  Proc plain_gw("plain-gateway", Dds({"gateway", "--port", "0"}), dir_);
-  Proc intruder_gw("intruder-gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("intruder", "intruder")), dir_);
+  TesseraProcess plain_gw("plain-gateway", Dds({"gateway", "--port", "0"}), dir_);
+  TesseraProcess intruder_gw("intruder-gateway",
+                             Cat(Dds({"gateway", "--port", "0"}), Identity("intruder", "intruder")), dir_);
   const int port = GatewayPort(gateway, 30.0), plain_port = GatewayPort(plain_gw, 30.0),
             intruder_port = GatewayPort(intruder_gw, 30.0);
   ASSERT_GT(port, 0) << gateway.err();
@@ -95,18 +93,18 @@ TEST_F(SecureDeployment, StrangersAreNeitherFusedNorServed) {
   ASSERT_GT(intruder_port, 0) << intruder_gw.err();
 
   // Writers of well-formed sensor models that should be heard by nobody.
-  Proc plain("plain-laser", Laser("stranger-plain", {"--wait-match-s", "4"}), dir_);
-  Proc intruder("intruder-laser", Laser("stranger-ca", Cat({"--wait-match-s", "4"}, Identity("intruder", "intruder"))),
-                dir_);
-  Proc laser("laser", Laser("secure-laser", Identity("sensor")), dir_);
+  TesseraProcess plain("plain-laser", Laser("stranger-plain", {"--wait-match-s", "4"}), dir_);
+  TesseraProcess intruder("intruder-laser",
+                          Laser("stranger-ca", Cat({"--wait-match-s", "4"}, Identity("intruder", "intruder"))), dir_);
+  TesseraProcess laser("laser", Laser("secure-laser", Identity("sensor")), dir_);
 
   // The authorised reader gets the map...
   const json st = WaitStatus(port, 60.0, Filled);
-  // Once (2026-12-20, one CI run of many) the secured laser matched no fusion in 30 s
-  // with all four secured participants up; the fixture prints every process's logs.
+  // When the secured laser matches no fusion in time, every process's log tells why:
+  // the fixture prints them on a failure.
   ASSERT_TRUE(Filled(st)) << st.dump();
   // ...and the strangers' lasers, running beside it all along, matched no fusion.
-  for (Proc* p : {&plain, &intruder}) {
+  for (TesseraProcess* p : {&plain, &intruder}) {
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     while (p->err().find("no fusion process matched") == std::string::npos && std::chrono::steady_clock::now() < end)
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -141,14 +139,14 @@ TEST_F(SecureDeployment, StrangersAreNeitherFusedNorServed) {
 }
 
 TEST_F(SecureDeployment, IdentityWithoutPublishGrantIsRefused) {
-  Proc fusion("fusion", Cat(Dds({"fusion"}), Identity("fusion")), dir_);
-  Proc gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
+  TesseraProcess fusion("fusion", Cat(Dds({"fusion"}), Identity("fusion")), dir_);
+  TesseraProcess gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
   const int port = GatewayPort(gateway, 30.0);
   ASSERT_GT(port, 0) << gateway.err();
-  Proc laser("laser", Laser("secure-laser", Identity("sensor")), dir_);
+  TesseraProcess laser("laser", Laser("secure-laser", Identity("sensor")), dir_);
   // "observer" has a valid certificate from the right CA, but its grant allows only
   // reading tessera/fusion_status: its participant joins, its writer is refused.
-  Proc observer("observer-laser", Laser("observer-sensor", Identity("observer")), dir_);
+  TesseraProcess observer("observer-laser", Laser("observer-sensor", Identity("observer")), dir_);
   EXPECT_EQ(observer.waitExit(30.0), 2) << observer.err();
   EXPECT_NE(observer.err().find("cannot create DDS writer on tessera/sensor_model"), std::string::npos)
       << observer.err();
@@ -165,12 +163,12 @@ TEST_F(SecureDeployment, RevokedSensorIsNotHeard) {
   auto with_crl = [&](const std::string& n) {
     return std::vector<std::string>{"--security-dir", revoked.string(), "--security-name", n};
   };
-  Proc fusion("fusion", Cat(Dds({"fusion"}), with_crl("fusion")), dir_);
-  Proc gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), with_crl("gateway")), dir_);
+  TesseraProcess fusion("fusion", Cat(Dds({"fusion"}), with_crl("fusion")), dir_);
+  TesseraProcess gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), with_crl("gateway")), dir_);
   const int port = GatewayPort(gateway, 30.0);
   ASSERT_GT(port, 0) << gateway.err();
-  Proc old("revoked-laser", Laser("revoked-sensor", Cat({"--wait-match-s", "4"}, Identity("sensor"))), dir_);
-  Proc good("laser", Laser("good-sensor", with_crl("sensor2")), dir_);
+  TesseraProcess old("revoked-laser", Laser("revoked-sensor", Cat({"--wait-match-s", "4"}, Identity("sensor"))), dir_);
+  TesseraProcess good("laser", Laser("good-sensor", with_crl("sensor2")), dir_);
   const json st = WaitStatus(port, 60.0, Filled);
   ASSERT_TRUE(Filled(st)) << st.dump() << "\nfusion:\n" << fusion.err();
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
@@ -186,7 +184,7 @@ TEST_F(SecureDeployment, RevokedSensorIsNotHeard) {
 // /proc/PID/maps): each one's own segment, where its transport writes the messages
 // it sends; the segments of the peers it reads; the ports. Only these can hold the
 // processes' traffic, and stale segments of SIGKILLed processes of other tests
-// (over 100 MB on a long-used machine) are left out.
+// (they pile up on a long-used machine) are left out.
 class MappedSharedMemory {
  public:
   explicit MappedSharedMemory(const std::vector<pid_t>& pids) {
@@ -260,12 +258,10 @@ std::string OwnSegment(pid_t pid) {
 //
 // The id is in a segment only for a while: the sender reuses one buffer for each of
 // its messages, and the heartbeat it sends after a sample overwrites the sample's
-// start. Measured with --rate-hz 10 on an idle machine: about ten windows a second
-// of about 25 ms each, with the id in 10-45 % of 1 ms polls. The old test read the
-// segments ten times 0.5 s apart, so it missed every window now and then (CI failed
-// on that three times). Both runs now poll every millisecond for kPollS, and both
-// check that the laser's own segment kept changing: its traffic went through shared
-// memory, so the secured run's "not found" is not the result of a UDP fallback.
+// start: the id shows in short windows, about one per scan, that a slow poll misses now
+// and then. Both runs poll every millisecond for kPollS, and both check that the
+// laser's own segment kept changing: its traffic went through shared memory, so the
+// secured run's "not found" is not the result of a UDP fallback.
 TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
   if (!fs::is_directory("/dev/shm")) GTEST_SKIP() << "needs /dev/shm";
   constexpr double kPollS = 4.0;
@@ -277,11 +273,12 @@ TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
                                std::to_string(getpid()) + "-" + std::to_string(std::random_device{}());
     auto id = [&](const std::string& n) { return secured ? Identity(n) : std::vector<std::string>{}; };
     const std::string tag = secured ? "-sec" : "-plain";
-    Proc fusion("fusion" + tag, Cat(Dds({"fusion", "--transport", "shm"}), id("fusion")), dir_);
-    Proc gateway("gateway" + tag, Cat(Dds({"gateway", "--transport", "shm", "--port", "0"}), id("gateway")), dir_);
+    TesseraProcess fusion("fusion" + tag, Cat(Dds({"fusion", "--transport", "shm"}), id("fusion")), dir_);
+    TesseraProcess gateway("gateway" + tag, Cat(Dds({"gateway", "--transport", "shm", "--port", "0"}), id("gateway")),
+                           dir_);
     const int port = GatewayPort(gateway, 30.0);
     ASSERT_GT(port, 0) << gateway.err();
-    Proc laser("laser" + tag, Laser(marker, Cat({"--transport", "shm"}, id("sensor"))), dir_);
+    TesseraProcess laser("laser" + tag, Laser(marker, Cat({"--transport", "shm"}, id("sensor"))), dir_);
     const json st = WaitStatus(port, 60.0, [](const json& s) { return s.value("samples_fused", 0) >= 10; });
     ASSERT_GE(st.value("samples_fused", 0), 10) << st.dump() << "\n" << fusion.err();
     ASSERT_TRUE(Contains(SensorIds(st), marker)) << st.dump();

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-#include <sstream>
 
 #include "dds/DdsContext.h"
 #include "security/SecurityTestSupport.h"
@@ -25,13 +24,6 @@ class SecurityOptionsTest : public SecurityDirFixture {
     return o;
   }
 };
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
 
 TEST_F(SecurityOptionsTest, DirAndNameComeTogether) {
   SecurityOptions s;
@@ -88,7 +80,7 @@ TEST_F(SecurityOptionsTest, CertificateFromAnotherCaIsRefused) {
 // A governance document altered after signing (protection switched off) is refused.
 TEST_F(SecurityOptionsTest, AlteredGovernanceIsRefused) {
   const fs::path altered = CopyOfPki("altered");
-  std::string text = Slurp(altered / "governance.p7s");
+  std::string text = ReadFile(altered / "governance.p7s");
   const std::string from = "<rtps_protection_kind>ENCRYPT</rtps_protection_kind>";
   const size_t at = text.find(from);
   ASSERT_NE(at, std::string::npos);

@@ -10,7 +10,9 @@
 #include <string>
 #include <thread>
 
-#include "integration/IntegrationSupport.h"
+#include "integration/GatewayHttp.h"
+#include "integration/IntegrationTest.h"
+#include "integration/TesseraProcess.h"
 
 namespace tessera {
 
@@ -30,24 +32,15 @@ inline std::string RevokeIdentity(const fs::path& dir, const std::string& name) 
   return std::system(cmd.c_str()) == 0 ? std::string() : "make-test-ca.sh --revoke " + name + " failed";
 }
 
-// A temp dir per test process with a fresh PKI in dir/pki; removed unless the test failed.
-class SecurityDirFixture : public ::testing::Test {
+// The integration fixture (temp dir, claimed domain, the logs' ends printed on a
+// failure) with a fresh PKI in dir_/pki.
+class SecurityDirFixture : public IntegrationTest {
  protected:
+  SecurityDirFixture() : IntegrationTest("security") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("tessera-security-" + std::to_string(getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    IntegrationTest::SetUp();
     pki_ = dir_ / "pki";
     if (const std::string why = MakeTestPki(pki_); !why.empty()) FAIL() << why;
-  }
-  // On a failure the processes' logs stay in dir_ and their ends are printed.
-  void TearDown() override {
-    if (dir_.empty()) return;
-    if (HasFailure()) {
-      PrintLogTails(dir_);
-    } else {
-      fs::remove_all(dir_);
-    }
   }
   // The --security-dir/--security-name arguments for identity `name` in `sub` ("" or "intruder").
   std::vector<std::string> Identity(const std::string& name, const std::string& sub = "") const {
@@ -59,7 +52,7 @@ class SecurityDirFixture : public ::testing::Test {
     fs::copy(pki_, copy, fs::copy_options::recursive);
     return copy;
   }
-  fs::path dir_, pki_;
+  fs::path pki_;
 };
 
 inline std::vector<std::string> Cat(std::vector<std::string> a, const std::vector<std::string>& b) {
@@ -67,8 +60,7 @@ inline std::vector<std::string> Cat(std::vector<std::string> a, const std::vecto
   return a;
 }
 
-// The port a gateway printed on its URL line (0 if none within timeout_s).
-// GatewayPort(gateway, timeout_s): integration/IntegrationSupport.h.
+// The port a gateway printed on its URL line: GatewayPort (integration/GatewayHttp.h).
 
 inline nlohmann::json GatewayStatus(int port) {
   const HttpReply r = HttpGet(port, "/api/status");

@@ -1,12 +1,12 @@
 #pragma once
 // DDS domain ids and TCP ports for test processes that CTest runs side by side.
 //
-// A test that derived its domain from its pid (base + pid % n) shared it with another
-// test now and then (two CrashRestart cases once got domain 9 together under TSan, and
-// each fused the other's laser). Here a claim is an exclusive flock() on
-// /tmp/tessera-test-ids/<kind>-<id>.lock, held until the process exits: the kernel drops
-// it even when the test is SIGKILLed, and the descriptor is inherited by the `tessera`
-// children a test starts, so an id stays taken while any of them still runs.
+// A domain derived from the pid (base + pid % n) is shared with another test now and
+// then, and two deployments on one domain fuse each other's sensors. Here a claim is
+// an exclusive flock() on /tmp/tessera-test-ids/<kind>-<id>.lock, held until the
+// process exits: the kernel drops it even when the test is SIGKILLed, and the
+// descriptor is inherited by the `tessera` children a test starts, so an id stays
+// taken while any of them still runs.
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/stat.h>

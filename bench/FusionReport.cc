@@ -1,0 +1,49 @@
+#include "bench/FusionReport.h"
+
+#include <cstdio>
+#include <string>
+
+namespace tessera {
+
+nlohmann::ordered_json FusionReportJson(const FusionBenchmarkResult& r) {
+  return {{"sensors", r.sensors},
+          {"offered_per_s", r.offered_per_s},
+          {"fused_per_s", r.fused_per_s},
+          {"dropped", r.dropped},
+          {"latency_ms", {{"p50", r.latency_p50_ms}, {"p99", r.latency_p99_ms}}},
+          {"cpu_percent", r.cpu_percent},
+          {"rss_mb", r.rss_mb},
+          // The simulated sensors (this process: N writers and their DDS threads), so a
+          // reader can see that publishing is not what limits the measurement.
+          {"publishers_cpu_percent", r.publishers_cpu_percent},
+          {"fusion_lanes", r.fusion_lanes}};
+}
+
+void PrintFusionDiagnostics(const FusionBenchmarkResult& r, double slow_model_ms) {
+  const nlohmann::json& fs = r.fusion_stats;
+  const double fused_total = fs.contains("fused") ? fs["fused"].get<double>() : 0.0;
+  const double cells_total = fs.contains("cells_updated") ? fs["cells_updated"].get<double>() : 0.0;
+  std::fprintf(stderr,
+               "tessera bench fusion: %s (fusion: %s received, %s fused, %s queue drops, %.0f cells updated per fused "
+               "model; %llu write timeouts)\n",
+               FusionReportJson(r).dump().c_str(), fs["received"].dump().c_str(), fs["fused"].dump().c_str(),
+               fs["dropped"].dump().c_str(), fused_total > 0 ? cells_total / fused_total : 0.0,
+               static_cast<unsigned long long>(r.write_failures));
+  // Which seconds of fusion's run had a slow model, from the per-second worst latency
+  // in fusion's stats: a tail at the start is the cold start (docs/fusion.md), one
+  // later is a stall.
+  if (fs.contains("latency_max_ms_per_s") && fs["latency_max_ms_per_s"].is_array()) {
+    std::string slow;
+    const auto& per_s = fs["latency_max_ms_per_s"];
+    for (size_t k = 0; k < per_s.size(); ++k)
+      if (per_s[k].is_number() && per_s[k].get<double>() > slow_model_ms)
+        slow += " " + std::to_string(k) + " (" + std::to_string(static_cast<int>(per_s[k].get<double>())) + " ms)";
+    std::fprintf(stderr, "tessera bench fusion: seconds of the run with a model over %.0f ms:%s\n", slow_model_ms,
+                 slow.empty() ? " none" : slow.c_str());
+  }
+  for (const FusionWriteFailure& f : r.failures)
+    std::fprintf(stderr, "tessera bench fusion: write failed: sensor %d at %.3f s after %.1f ms, return code %u\n",
+                 f.sensor, f.at_s, f.blocked_ms, f.code);
+}
+
+}  // namespace tessera

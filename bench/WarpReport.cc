@@ -1,0 +1,42 @@
+#include "bench/WarpReport.h"
+
+#include <cstdio>
+
+#include "bench/MachineDescription.h"
+
+namespace tessera {
+
+void PrintWarpReport(const WarpBenchmarkOptions& o, const std::string& grid_text, const WarpBenchmarkResult& r) {
+  std::printf("%d scans from %s into %lld x %lld cells of %g m (%s)\n", r.scans, o.log_path.c_str(),
+              static_cast<long long>(o.widthCells()), static_cast<long long>(o.heightCells()), o.cell_m,
+              grid_text.c_str());
+  std::printf("%-14s %14s %14s %11s %11s %15s %15s\n", "method", "mean_abs_err", "max_abs_err", "median_ms", "p90_ms",
+              "mean_err_>=3m", "median_cpu_ms");
+  for (const WarpMethodRow& m : r.rows)
+    std::printf("%-14s %14.4f %14.3f %11.3f %11.3f %15.4f %15.3f\n", m.name.c_str(), m.mean_abs_err, m.max_abs_err,
+                m.median_ms, m.p90_ms, m.far_mean_abs_err, m.median_cpu_ms);
+  std::printf("error cells (touched by any method, all scans): %lld, of which %lld at 3 m or more\n",
+              static_cast<long long>(r.error_cells), static_cast<long long>(r.far_error_cells));
+  std::printf("exact with its weights cached (same pose again): median %.3f ms, p90 %.3f ms\n",
+              r.exact_cached_median_ms, r.exact_cached_p90_ms);
+  for (const std::string& line : r.comparator_summaries) std::printf("%s\n", line.c_str());
+}
+
+nlohmann::json WarpReportJson(const WarpBenchmarkOptions& o, const WarpBenchmarkResult& r) {
+  nlohmann::json j;
+  j["machine"] = MachineDescription();
+  j["commit"] = CommitDescription();
+  j["grid"] = {{"width_m", o.width_m},         {"height_m", o.height_m},          {"cell_m", o.cell_m},
+               {"width_cells", o.widthCells()}, {"height_cells", o.heightCells()}};
+  j["results"] = nlohmann::json::array();
+  for (const WarpMethodRow& m : r.rows)
+    j["results"].push_back({{"name", m.name},
+                            {"mean_abs_err", m.mean_abs_err},
+                            {"max_abs_err", m.max_abs_err},
+                            {"median_ms", m.median_ms},
+                            {"p90_ms", m.p90_ms},
+                            {"median_cpu_ms", m.median_cpu_ms}});
+  return j;
+}
+
+}  // namespace tessera

@@ -1,0 +1,256 @@
+#include "bench/WaveletBenchmark.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <random>
+
+#include "bench/SampleStatistics.h"
+#include "components/CarmenLogReader.h"
+#include "components/DiracModel.h"
+#include "core/IntegerDivision.h"
+#include "wavelet/WaveletMap.h"
+
+namespace tessera {
+
+namespace {
+
+constexpr float kClampLogOdds = 7.0f;
+constexpr int64_t kTile = 16;  // divides WorldGrid::kChunkCells
+using Clock = std::chrono::steady_clock;
+
+double MsBetween(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+
+Error Invalid(const std::string& message) { return MakeError(ErrorKind::kInvalidArgument, message); }
+
+// Running bounding box of observed cells.
+struct Bbox {
+  CellBounds b{INT64_MAX, INT64_MAX, INT64_MIN, INT64_MIN};
+  void add(int64_t x, int64_t y) {
+    b.min_x = std::min(b.min_x, x), b.min_y = std::min(b.min_y, y);
+    b.max_x = std::max(b.max_x, x + 1), b.max_y = std::max(b.max_y, y + 1);
+  }
+  bool empty() const { return b.max_x <= b.min_x; }
+};
+
+// Fuses one scan into the dense reference; for kPatch also writes (clamped_new - old),
+// for kFuse the update u, for every cell of `bounds` into `patch` (row-major).
+void FuseDense(const PolarFootprint& fp, const CellBounds& bounds, double cell_m, WorldGrid& dense, Bbox& bbox,
+               WaveletInsertMethod method, std::vector<float>& patch) {
+  std::vector<float>* out = method == WaveletInsertMethod::kLazy ? nullptr : &patch;
+  const int64_t w = bounds.max_x - bounds.min_x;
+  if (out != nullptr) out->assign(static_cast<size_t>(w * (bounds.max_y - bounds.min_y)), 0.0f);
+  // Tiles aligned to the world (and so to the dense chunks).
+  const int64_t ty0 = FloorDiv(bounds.min_y, kTile), tx0 = FloorDiv(bounds.min_x, kTile);
+  for (int64_t ty = ty0; ty * kTile < bounds.max_y; ++ty)
+    for (int64_t tx = tx0; tx * kTile < bounds.max_x; ++tx) {
+      const int64_t x0 = std::max(tx * kTile, bounds.min_x), x1 = std::min((tx + 1) * kTile, bounds.max_x);
+      const int64_t y0 = std::max(ty * kTile, bounds.min_y), y1 = std::min((ty + 1) * kTile, bounds.max_y);
+      const BlockClassification c =
+          fp.classify((x0 + 0.5) * cell_m, (y0 + 0.5) * cell_m, (x1 - 0.5) * cell_m, (y1 - 0.5) * cell_m);
+      if (c.kind == BlockKind::kZero) continue;
+      const ChunkKey key = WorldGrid::ChunkOf(x0, y0);
+      WorldGrid::Chunk* chunk = nullptr;
+      for (int64_t y = y0; y < y1; ++y)
+        for (int64_t x = x0; x < x1; ++x) {
+          const float u = fp.valueAt((x + 0.5) * cell_m, (y + 0.5) * cell_m);
+          if (u == 0.0f) continue;
+          if (chunk == nullptr) chunk = &dense.chunk(key);
+          const int64_t lx = x - int64_t{key.cx} * WorldGrid::kChunkCells;
+          const int64_t ly = y - int64_t{key.cy} * WorldGrid::kChunkCells;
+          float& v = (*chunk)[static_cast<size_t>(ly * WorldGrid::kChunkCells + lx)];
+          const float old = std::isnan(v) ? 0.0f : v;
+          v = std::clamp(old + u, -kClampLogOdds, kClampLogOdds);
+          bbox.add(x, y);
+          if (out != nullptr)
+            (*out)[static_cast<size_t>((y - bounds.min_y) * w + (x - bounds.min_x))] =
+                method == WaveletInsertMethod::kPatch ? v - old : u;
+        }
+    }
+}
+
+// Max |map - dense| over the box (unknown dense cells count as 0), and the cells whose
+// observed flag disagrees with "dense is not NaN".
+Expected<double> CompareWithDense(const WaveletMap& map, const WorldGrid& dense, const CellBounds& b,
+                                  int64_t& observed_mismatch, int64_t& observed_dense) {
+  const int64_t width = b.max_x - b.min_x, strip = 64;
+  double max_abs_diff = 0.0;
+  observed_mismatch = observed_dense = 0;
+  std::vector<float> values(static_cast<size_t>(width * strip)), fraction(values.size());
+  for (int64_t y0 = b.min_y; y0 < b.max_y; y0 += strip) {
+    const int64_t y1 = std::min(y0 + strip, b.max_y);
+    if (auto s = map.readLevel(0, {b.min_x, y0, b.max_x, y1}, values.data(), fraction.data()); !s) return s.error();
+    for (int64_t y = y0; y < y1; ++y)
+      for (int64_t x = b.min_x; x < b.max_x; ++x) {
+        const size_t i = static_cast<size_t>((y - y0) * width + (x - b.min_x));
+        const float d = dense.get(x, y);
+        const bool known = !std::isnan(d);
+        observed_dense += known ? 1 : 0;
+        max_abs_diff = std::max(max_abs_diff, std::abs(static_cast<double>(values[i]) - (known ? d : 0.0f)));
+        if (known != (fraction[i] == 1.0f)) ++observed_mismatch;
+      }
+  }
+  return max_abs_diff;
+}
+
+// What the map holds: the observed cells at the clamp, and the number of blocks of each
+// level whose cells are not all equal or not all equally observed (the finest such
+// blocks are a floor on the nodes any lossless quadtree needs).
+void CountDenseStructure(const WorldGrid& dense, const CellBounds& b, WaveletBenchmarkResult& r) {
+  r.nonuniform_blocks_level_1_to_6.assign(6, 0);
+  const int64_t chunk = WorldGrid::kChunkCells;
+  // Per aligned chunk-sized window (64 = 2^6), reading the dense grid (NaN = unknown).
+  for (int64_t cy = FloorDiv(b.min_y, chunk); cy * chunk < b.max_y; ++cy)
+    for (int64_t cx = FloorDiv(b.min_x, chunk); cx * chunk < b.max_x; ++cx) {
+      const WorldGrid::Chunk* c = dense.findChunk({static_cast<int32_t>(cx), static_cast<int32_t>(cy)});
+      if (c == nullptr) continue;
+      for (float v : *c) {
+        if (v <= -kClampLogOdds) ++r.observed_at_clamp_min;
+        if (v >= kClampLogOdds) ++r.observed_at_clamp_max;
+      }
+      for (int level = 1; level <= 6; ++level) {
+        const int64_t n = int64_t{1} << level;
+        for (int64_t by = 0; by < chunk; by += n)
+          for (int64_t bx = 0; bx < chunk; bx += n) {
+            const float first = (*c)[static_cast<size_t>(by * chunk + bx)];
+            bool same = true;
+            for (int64_t y = by; y < by + n && same; ++y)
+              for (int64_t x = bx; x < bx + n && same; ++x) {
+                const float v = (*c)[static_cast<size_t>(y * chunk + x)];
+                same = (std::isnan(v) && std::isnan(first)) || v == first;
+              }
+            if (!same) ++r.nonuniform_blocks_level_1_to_6[static_cast<size_t>(level - 1)];
+          }
+      }
+    }
+}
+
+// Median time of a point query, ns, over batches of random cells of the box.
+double QueryNsMedian(const WaveletMap& map, const CellBounds& b) {
+  std::vector<double> query_ns;
+  std::mt19937_64 rng(20240601);
+  std::uniform_int_distribution<int64_t> qx(b.min_x, b.max_x - 1), qy(b.min_y, b.max_y - 1);
+  constexpr int kBatch = 1000, kBatches = 200;
+  std::vector<std::pair<int64_t, int64_t>> cells(kBatch);
+  volatile float sink = 0.0f;
+  for (int k = 0; k < kBatches; ++k) {
+    for (auto& c : cells) c = {qx(rng), qy(rng)};
+    const auto t0 = Clock::now();
+    float acc = 0.0f;
+    for (const auto& [x, y] : cells) acc += map.cell(x, y);
+    const auto t1 = Clock::now();
+    sink = sink + acc;
+    query_ns.push_back(MsBetween(t0, t1) * 1e6 / kBatch);
+  }
+  return Median(query_ns);
+}
+
+Status AddCompressedRows(const WaveletMap& map, const WorldGrid& dense, const std::vector<float>& thresholds,
+                         WaveletBenchmarkResult& r) {
+  const std::vector<uint8_t> bytes = map.serialize();
+  for (float t : thresholds) {
+    auto copy = WaveletMap::Deserialize(bytes);
+    if (!copy) return MakeError(ErrorKind::kEnvironment, copy.error().ToString());
+    auto st = copy->compress(t);
+    if (!st) return Invalid("--compress: " + st.error().message);
+    copy->compact();
+    WaveletCompressedRow row;
+    int64_t known = 0;
+    auto diff = CompareWithDense(*copy, dense, r.bbox, row.observed_mismatch, known);
+    if (!diff) return MakeError(ErrorKind::kEnvironment, diff.error().ToString());
+    row.threshold = t;
+    row.bytes_wavelet = static_cast<int64_t>(copy->bytesUsed());
+    row.saved_fraction = 1.0 - static_cast<double>(row.bytes_wavelet) / static_cast<double>(r.bytes_dense);
+    row.nodes = copy->nodeCount();
+    row.max_abs_diff = *diff;
+    row.max_error_bound = st->max_error_bound;
+    r.compressed.push_back(row);
+  }
+  return OkStatus();
+}
+
+}  // namespace
+
+Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptions& o) {
+  const WaveletInsertMethod method = o.method;
+  WaveletMapOptions map_options{o.cell_m};
+  if (auto s = map_options.validate(); !s) return Invalid("--cell-m: " + s.error().message);
+  auto reader = CarmenLogReader::Open(o.log_path);
+  if (!reader) return Invalid("--log: " + reader.error().ToString());
+
+  WaveletBenchmarkResult r;
+  WorldGrid dense(o.cell_m);
+  WaveletMap map(map_options);
+  Bbox bbox;
+  const DiracModelOptions model_options;
+  RasterOptions raster;
+  raster.algorithm = RasterAlgorithm::kLazy;
+  raster.clamp_log_odds = kClampLogOdds;
+  std::vector<double> insert_ms, dense_ms;
+  std::vector<float> patch;
+  const auto t_start = Clock::now();
+  while (auto scan = reader->nextScan()) {
+    auto model = BuildDiracModel(scan->scan, model_options);
+    if (!model) {
+      ++r.scans_rejected;
+      continue;
+    }
+    const Pose2 T_world_sensor = scan->scan.T_world_vehicle * scan->scan.T_vehicle_sensor;
+    auto fp = PolarFootprint::Create(*model, T_world_sensor);
+    if (!fp) {
+      ++r.scans_rejected;
+      continue;
+    }
+    const CellBounds bounds = fp->cellBounds(o.cell_m);
+    ++r.scans;
+    if (bounds.empty()) {
+      ++r.scans_without_update;
+      continue;
+    }
+    const auto t0 = Clock::now();
+    FuseDense(*fp, bounds, o.cell_m, dense, bbox, method, patch);
+    const auto t1 = Clock::now();
+    Status s = OkStatus();
+    RasterStats st;
+    if (method == WaveletInsertMethod::kLazy) s = map.rasterize(*model, T_world_sensor, raster, &st);
+    else if (method == WaveletInsertMethod::kPatch) s = map.addPatch(bounds, patch.data());
+    else s = map.fusePatch(bounds, patch.data(), kClampLogOdds);
+    const auto t2 = Clock::now();
+    if (!s) return MakeError(ErrorKind::kEnvironment, s.error().ToString());
+    dense_ms.push_back(MsBetween(t0, t1));
+    insert_ms.push_back(MsBetween(t1, t2));
+    r.raster_cells_evaluated += st.cells_evaluated;
+    r.raster_lazy_stops += st.lazy_stops;
+    r.raster_uniform_updates += st.uniform_updates;
+  }
+  if (reader->readError()) return MakeError(ErrorKind::kEnvironment, reader->readError()->ToString());
+  if (bbox.empty()) return Invalid("--log: no scan of " + o.log_path + " observed anything");
+  r.replay_s = MsBetween(t_start, Clock::now()) * 1e-3;
+
+  r.bytes_wavelet_before_compact = static_cast<int64_t>(map.bytesUsed());
+  map.compact();
+  r.bbox = bbox.b;
+  r.cells_dense = (r.bbox.max_x - r.bbox.min_x) * (r.bbox.max_y - r.bbox.min_y);
+  r.bytes_dense = r.cells_dense * static_cast<int64_t>(sizeof(float));
+  r.bytes_wavelet = static_cast<int64_t>(map.bytesUsed());
+  r.saved_fraction = 1.0 - static_cast<double>(r.bytes_wavelet) / static_cast<double>(r.bytes_dense);
+
+  // Equality with the dense reference, strip by strip through readLevel(0).
+  auto diff = CompareWithDense(map, dense, r.bbox, r.observed_mismatch, r.observed_cells);
+  if (!diff) return MakeError(ErrorKind::kEnvironment, diff.error().ToString());
+  r.max_abs_diff = *diff;
+  CountDenseStructure(dense, r.bbox, r);
+  r.query_ns_median = QueryNsMedian(map, r.bbox);
+  r.insert_ms_median = Median(insert_ms);
+  r.dense_insert_ms_median = Median(dense_ms);
+  r.nodes = map.nodeCount();
+  r.nodes_by_level = map.nodeCountsByLevel();
+  r.root_level = map.rootLevel();
+  r.bytes_dense_worldgrid_chunks =
+      static_cast<int64_t>(dense.chunkCount()) * WorldGrid::kChunkCells * WorldGrid::kChunkCells * 4;
+  if (!o.compress_thresholds.empty())
+    if (auto s = AddCompressedRows(map, dense, o.compress_thresholds, r); !s) return s.error();
+  return r;
+}
+
+}  // namespace tessera

@@ -1,0 +1,82 @@
+#pragma once
+// `bench wavelet`: the memory of the wavelet world map (paper 001, section V) on a whole
+// real log, against a dense grid. Figures: docs/wavelet.md.
+//
+// Definitions:
+//   - Scans: every FLASER / ROBOTLASER1 scan of the log, BuildDiracModel with default
+//     options (no-return beams discarded: unknown, as the paper does), posed at
+//     T_world_vehicle * T_vehicle_sensor.
+//   - Dense reference: a WorldGrid at cell_m; each scan adds the model's value at every
+//     cell centre (PolarFootprint::valueAt, point sampling), new = clamp(old + u, +-7)
+//     where u != 0 (WorldGrid::add). Cells are visited in 16 x 16 tiles of the scan's
+//     footprint and a tile PolarFootprint::classify calls kZero is skipped.
+//   - cells_dense / bytes_dense: the bounding box of the observed cells (any cell that
+//     ever got u != 0), times 4 bytes (one float per cell): the paper's comparison ("an
+//     OG of the size of the bounding box of all the range measurements").
+//   - Wavelet map: kLazy: WaveletMap::rasterize with Algorithm 2 and the same clamp,
+//     straight from the polar model; kPatch: the dense patch delta path, addPatch of
+//     (clamped_new - old) per cell of the scan's footprint, old and new taken from the
+//     dense reference; kFuse: fusePatch (clamped in the tree) of the scan's
+//     point-sampled update u over the footprint.
+//   - bytes_wavelet: WaveletMap::bytesUsed() after compact() (pools with no slack);
+//     bytes_wavelet_before_compact is the same before it.
+//   - insert_ms_median: median over scans of the wavelet insert alone;
+//     dense_insert_ms_median the same for the dense reference.
+//   - query_ns_median: WaveletMap::cell on uniformly random cells of the bounding box
+//     (fixed seed), timed in batches of 1000, median over batches, per query.
+//   - max_abs_diff: max over every cell of the bounding box of |wavelet - dense|, unknown
+//     dense cells counting as 0; observed_mismatch counts cells whose observed flag
+//     differs from "dense cell is not NaN".
+//   - compress thresholds: after the lossless numbers, a copy of the final map (through
+//     serialize/Deserialize) per threshold, compress(T), compact(): its bytes, saving,
+//     max |diff| against the dense map and compress()'s error bound.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/Expected.h"
+#include "core/WorldGrid.h"
+
+namespace tessera {
+
+enum class WaveletInsertMethod { kLazy, kPatch, kFuse };
+
+struct WaveletBenchmarkOptions {
+  std::string log_path;
+  double cell_m = 0.05;
+  WaveletInsertMethod method = WaveletInsertMethod::kLazy;
+  std::vector<float> compress_thresholds;  // log-odds
+};
+
+struct WaveletCompressedRow {
+  float threshold = 0.0f;
+  int64_t bytes_wavelet = 0;
+  double saved_fraction = 0.0;
+  size_t nodes = 0;
+  double max_abs_diff = 0.0;
+  double max_error_bound = 0.0;
+  int64_t observed_mismatch = 0;
+};
+
+struct WaveletBenchmarkResult {
+  int64_t scans = 0, scans_rejected = 0, scans_without_update = 0;
+  CellBounds bbox{};
+  int64_t cells_dense = 0, bytes_dense = 0, bytes_wavelet = 0;
+  int64_t bytes_wavelet_before_compact = 0, bytes_dense_worldgrid_chunks = 0;
+  double saved_fraction = 0.0;
+  double insert_ms_median = 0.0, dense_insert_ms_median = 0.0, query_ns_median = 0.0, replay_s = 0.0;
+  double max_abs_diff = 0.0;
+  int64_t observed_cells = 0, observed_mismatch = 0, observed_at_clamp_min = 0, observed_at_clamp_max = 0;
+  std::vector<int64_t> nonuniform_blocks_level_1_to_6;
+  size_t nodes = 0;
+  std::vector<size_t> nodes_by_level;
+  int root_level = 0;
+  int64_t raster_cells_evaluated = 0, raster_lazy_stops = 0, raster_uniform_updates = 0;  // kLazy only
+  std::vector<WaveletCompressedRow> compressed;
+};
+
+// Errors: kInvalidArgument names the option ("--log: why"); others are the map's or
+// the log's own.
+Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptions& o);
+
+}  // namespace tessera

@@ -1,0 +1,75 @@
+#include "bench/WaveletReport.h"
+
+#include <cstdio>
+
+#include "bench/MachineDescription.h"
+
+namespace tessera {
+
+void PrintWaveletReport(const WaveletBenchmarkOptions& o, const std::string& method_name, const WaveletBenchmarkResult& r) {
+  for (const WaveletCompressedRow& c : r.compressed)
+    std::printf("compress(%g): %lld B, saved %.2f%%, max |diff| %.3g (bound %.3g)\n", c.threshold,
+                static_cast<long long>(c.bytes_wavelet), 100.0 * c.saved_fraction, c.max_abs_diff, c.max_error_bound);
+  std::printf("%s: %lld scans, bbox %lld x %lld cells of %g m, %lld observed\n", o.log_path.c_str(),
+              static_cast<long long>(r.scans), static_cast<long long>(r.bbox.max_x - r.bbox.min_x),
+              static_cast<long long>(r.bbox.max_y - r.bbox.min_y), o.cell_m, static_cast<long long>(r.observed_cells));
+  std::printf("dense %lld B, wavelet %lld B (%zu nodes): saved %.2f%%; insert median %.3f ms (%s), query median "
+              "%.1f ns, max |diff| %.3g, observed mismatch %lld\n",
+              static_cast<long long>(r.bytes_dense), static_cast<long long>(r.bytes_wavelet), r.nodes,
+              100.0 * r.saved_fraction, r.insert_ms_median, method_name.c_str(), r.query_ns_median, r.max_abs_diff,
+              static_cast<long long>(r.observed_mismatch));
+}
+
+nlohmann::json WaveletReportJson(const WaveletBenchmarkOptions& o, const WaveletBenchmarkResult& r) {
+  const int64_t width = r.bbox.max_x - r.bbox.min_x, height = r.bbox.max_y - r.bbox.min_y;
+  nlohmann::json j;
+  j["cells_dense"] = r.cells_dense;
+  j["bytes_dense"] = r.bytes_dense;
+  j["bytes_wavelet"] = r.bytes_wavelet;
+  j["saved_fraction"] = r.saved_fraction;
+  j["insert_ms_median"] = r.insert_ms_median;
+  j["query_ns_median"] = r.query_ns_median;
+  j["max_abs_diff"] = r.max_abs_diff;
+  j["log"] = o.log_path;
+  j["cell_m"] = o.cell_m;
+  j["method"] = o.method == WaveletInsertMethod::kLazy    ? "lazy (WaveletMap::rasterize, Algorithm 2, clamp 7)"
+                : o.method == WaveletInsertMethod::kPatch ? "patch (addPatch of clamped_new - old)"
+                                                          : "fuse (fusePatch of the update, clamp 7)";
+  j["scans"] = r.scans;
+  j["scans_rejected"] = r.scans_rejected;
+  j["scans_without_update"] = r.scans_without_update;
+  j["bbox_cells"] = {{"min_x", r.bbox.min_x}, {"min_y", r.bbox.min_y}, {"width", width}, {"height", height}};
+  j["observed_cells"] = r.observed_cells;
+  j["observed_fraction_of_bbox"] = static_cast<double>(r.observed_cells) / static_cast<double>(r.cells_dense);
+  j["observed_mismatch"] = r.observed_mismatch;
+  j["observed_at_clamp_min"] = r.observed_at_clamp_min;
+  j["observed_at_clamp_max"] = r.observed_at_clamp_max;
+  j["nonuniform_blocks_level_1_to_6"] = r.nonuniform_blocks_level_1_to_6;
+  j["nodes"] = r.nodes;
+  j["nodes_by_level"] = r.nodes_by_level;
+  j["root_level"] = r.root_level;
+  j["bytes_wavelet_before_compact"] = r.bytes_wavelet_before_compact;
+  j["bytes_dense_worldgrid_chunks"] = r.bytes_dense_worldgrid_chunks;
+  j["dense_insert_ms_median"] = r.dense_insert_ms_median;
+  j["replay_s"] = r.replay_s;
+  if (o.method == WaveletInsertMethod::kLazy) {
+    j["raster_cells_evaluated"] = r.raster_cells_evaluated;
+    j["raster_lazy_stops"] = r.raster_lazy_stops;
+    j["raster_uniform_updates"] = r.raster_uniform_updates;
+  }
+  if (!o.compress_thresholds.empty()) {
+    j["compressed"] = nlohmann::json::array();
+    for (const WaveletCompressedRow& c : r.compressed)
+      j["compressed"].push_back({{"threshold", c.threshold},
+                                 {"bytes_wavelet", c.bytes_wavelet},
+                                 {"saved_fraction", c.saved_fraction},
+                                 {"nodes", c.nodes},
+                                 {"max_abs_diff", c.max_abs_diff},
+                                 {"max_error_bound", c.max_error_bound},
+                                 {"observed_mismatch", c.observed_mismatch}});
+  }
+  j["machine"] = MachineDescription();
+  return j;
+}
+
+}  // namespace tessera

@@ -1,0 +1,97 @@
+#include "components/GzipLineStream.h"
+
+#include <zlib.h>
+
+#include <cerrno>
+#include <cstring>
+
+namespace tessera {
+namespace {
+
+constexpr size_t kReadChunkBytes = size_t{256} << 10;
+
+}  // namespace
+
+void GzipLineStream::GzCloser::operator()(gzFile_s* file) const {
+  if (file != nullptr) gzclose(file);
+}
+
+GzipLineStream::GzipLineStream(std::string path, std::string what, size_t max_line_bytes, gzFile_s* file)
+    : path_(std::move(path)),
+      what_(std::move(what)),
+      max_line_bytes_(max_line_bytes),
+      file_(file),
+      buffer_(kReadChunkBytes) {}
+
+GzipLineStream::GzipLineStream(GzipLineStream&&) noexcept = default;
+GzipLineStream& GzipLineStream::operator=(GzipLineStream&&) noexcept = default;
+GzipLineStream::~GzipLineStream() = default;
+
+Expected<GzipLineStream> GzipLineStream::Open(const std::string& path, const std::string& what,
+                                              size_t max_line_bytes) {
+  errno = 0;
+  gzFile file = gzopen(path.c_str(), "rb");
+  if (file == nullptr) {
+    const int err = errno;
+    return MakeError(ErrorKind::kIo,
+                     "cannot open " + what + " '" + path + "': " + (err != 0 ? std::strerror(err) : "out of memory"));
+  }
+  GzipLineStream stream(path, what, max_line_bytes, file);
+  if (!stream.refill() && stream.read_error_) return MakeError(ErrorKind::kIo, stream.read_error_->message);
+  return stream;
+}
+
+bool GzipLineStream::refill() {
+  if (input_done_) return false;
+  const int got = gzread(file_.get(), buffer_.data(), static_cast<unsigned>(buffer_.size()));
+  if (got > 0) {
+    buffer_pos_ = 0;
+    buffer_end_ = static_cast<size_t>(got);
+    return true;
+  }
+  input_done_ = true;
+  buffer_pos_ = buffer_end_ = 0;
+  int zerr = Z_OK;
+  const char* zmsg = gzerror(file_.get(), &zerr);
+  if (got < 0 || (zerr != Z_OK && zerr != Z_STREAM_END)) {
+    const std::string why = zerr == Z_ERRNO ? std::strerror(errno) : (zmsg != nullptr ? zmsg : "unknown zlib error");
+    read_error_ = MakeError(ErrorKind::kIo,
+                            "reading " + what_ + " '" + path_ + "' after line " + std::to_string(line_number_) + ": " + why);
+  }
+  return false;
+}
+
+GzipLineStream::LineStatus GzipLineStream::readLine() {
+  line_.clear();
+  bool too_long = false;
+  bool any = false;
+  for (;;) {
+    if (buffer_pos_ == buffer_end_ && !refill()) {
+      if (!any) return LineStatus::kEnd;
+      break;  // last line without '\n'
+    }
+    any = true;
+    const char* begin = buffer_.data() + buffer_pos_;
+    const size_t avail = buffer_end_ - buffer_pos_;
+    const void* nl = std::memchr(begin, '\n', avail);
+    const size_t take = nl != nullptr ? static_cast<size_t>(static_cast<const char*>(nl) - begin) : avail;
+    // Past the limit the rest of the line is dropped, so memory stays bounded.
+    if (!too_long) {
+      if (line_.size() + take > max_line_bytes_) {
+        too_long = true;
+        line_.clear();
+      } else {
+        line_.append(begin, take);
+      }
+    }
+    buffer_pos_ += take;
+    if (nl != nullptr) {
+      ++buffer_pos_;
+      break;
+    }
+  }
+  ++line_number_;
+  return too_long ? LineStatus::kTooLong : LineStatus::kLine;
+}
+
+}  // namespace tessera

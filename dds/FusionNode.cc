@@ -1,0 +1,66 @@
+#include "dds/FusionNode.h"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "SensorModelPubSubTypes.h"
+#include "dds/KeyGuardedType.h"
+#include "dds/SensorModelCodec.h"
+
+namespace tessera {
+
+Expected<std::unique_ptr<FusionNode>> FusionNode::Create(const FusionNodeOptions& options,
+                                                         FusionServiceOptions service_options,
+                                                         std::vector<std::unique_ptr<WarpBackend>> lanes) {
+  std::unique_ptr<FusionNode> n(new FusionNode(options));
+  auto ctx = DdsContext::Create(options.dds);
+  if (!ctx) return ctx.error();
+  n->ctx_ = std::move(*ctx);
+  auto reader = n->ctx_->createReader(TopicKind::kSensorModel, SensorModelTypeSupport());
+  if (!reader) return reader.error();
+  n->reader_ = *reader;
+  n->listener_ = std::make_unique<FusionLivelinessListener>(*n->reader_, n->wake_);
+  auto publisher = FusionPublisher::Create(*n->ctx_, options.map_frame);
+  if (!publisher) return publisher.error();
+  n->publisher_ = std::move(*publisher);
+  n->decoder_ = std::make_unique<FusionWireDecoder>(FusionService::kMaxBatch);
+  n->service_ =
+      std::make_unique<FusionService>(std::move(service_options), std::move(lanes), *n->decoder_, *n->publisher_);
+  n->model_reader_ = std::make_unique<FusionModelReader>(*n->reader_);
+  return n;
+}
+
+void FusionNode::run(const std::function<bool()>& stop_requested) {
+  FusionService& service = *service_;
+  const FusionClock& clock = service.clock();
+  dds::WaitSet waitset;
+  reader_->get_statuscondition().set_enabled_statuses(dds::StatusMask::data_available());
+  waitset.attach_condition(reader_->get_statuscondition());
+  waitset.attach_condition(stop_);
+  waitset.attach_condition(wake_);
+  service.start(clock.monotonic_ns());
+  const FusionServiceOptions& o = service.options();
+  std::fprintf(stderr,
+               "tessera fusion: domain %d, cell %.3f m, clamp ±%.1f, backend %s x %d lanes, queue %d/%d per sensor, "
+               "window %.0f x %.0f m\n",
+               options_.dds.domain_id, o.fuser.cell_m, o.fuser.clamp_log_odds,
+               std::string(service.fuser().backend().name()).c_str(), service.fuser().laneCount(),
+               o.queues.capacity_per_sensor, o.queues.newest_wins_capacity, o.window.width_m, o.window.height_m);
+
+  while (!stop_requested()) {
+    const int64_t now = clock.monotonic_ns();
+    if (service.queued() == 0) {
+      const int64_t wait_ns = std::clamp<int64_t>(service.nextDueNs() - now, 0, 100 * 1000 * 1000);
+      dds::ConditionSeq active;
+      waitset.wait(active, eprosima::fastrtps::Duration_t(0, static_cast<uint32_t>(wait_ns)));
+      wake_.set_trigger_value(false);
+    }
+    for (const auto& e : listener_->take()) service.onLiveliness(e.writer, e.alive);
+    model_reader_->drain(service);
+    service.fuseBatch();
+    service.publishDue(clock.monotonic_ns());
+  }
+  service.finish();
+}
+
+}  // namespace tessera

@@ -1,0 +1,66 @@
+#pragma once
+// The tessera/sensor_model writer of one sensor process (laser, depth): waits for a
+// fusion process at start, stamps and encodes each sample, writes it under the
+// sensor's write policy, and keeps the sensor's liveliness asserted while it waits.
+// Every line it prints starts "tessera <role> <sensor_id>: ".
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <stop_token>
+#include <string>
+
+#include "SensorModel.h"
+#include "components/SensorModelSink.h"
+#include "core/Expected.h"
+#include "dds/DdsContext.h"
+#include "dds/SensorModelCodec.h"
+
+namespace tessera {
+
+// Live sensors drop (and count) a model fusion cannot take in time: a stale scan is
+// worth less than the next one. A log replayed fast retries: every scan gets in.
+enum class WritePolicy { kDropOnTimeout, kRetryUntilWritten };
+
+struct SensorModelPublisherOptions {
+  std::string role;       // "laser", "depth"
+  std::string sensor_id;  // the DDS key
+  std::string reading = "scan";  // what one sample is called in the lines ("scan", "frame")
+  WritePolicy policy = WritePolicy::kDropOnTimeout;
+  double wait_match_s = 30.0;  // how long to wait for a fusion process before publishing
+  SensorModelCodecOptions codec;
+};
+
+class SensorModelPublisher final : public SensorModelSink {
+ public:
+  // Creates the writer on ctx, waits up to wait_match_s for a fusion reader (and
+  // says whether one matched), then lets discovery settle on the reader's side.
+  static Expected<std::unique_ptr<SensorModelPublisher>> Create(DdsContext& ctx,
+                                                                const SensorModelPublisherOptions& options,
+                                                                std::stop_token stop);
+
+  Status publish(SensorModelSample sample) override;
+  // Sleeps until t or a stop, asserting liveliness every 250 ms meanwhile.
+  void sleepUntil(std::chrono::steady_clock::time_point t) override;
+  uint64_t published() const override { return published_; }
+  uint64_t writeFailures() const override { return write_failures_; }
+  // Lets reliable delivery finish before the participant goes away (bounded: fusion
+  // may be gone; 1 s after a stop, 5 s otherwise).
+  void finish();
+  dds::DataWriter& writer() { return *writer_; }
+
+ private:
+  SensorModelPublisher(const SensorModelPublisherOptions& options, dds::DataWriter* writer, std::stop_token stop)
+      : o_(options), writer_(writer), stop_(std::move(stop)) {}
+  void waitForFusion();
+
+  SensorModelPublisherOptions o_;
+  dds::DataWriter* writer_;
+  std::stop_token stop_;
+  msg::SensorModel msg_;
+  uint64_t sequence_ = 0;
+  uint64_t published_ = 0;
+  uint64_t write_failures_ = 0;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace tessera

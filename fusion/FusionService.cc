@@ -1,0 +1,349 @@
+#include "fusion/FusionService.h"
+
+#include <algorithm>
+#include <random>
+
+namespace tessera {
+
+Status FusionServiceOptions::validate() const {
+  if (auto s = fuser.validate(); !s) return s;
+  if (auto s = queues.validate(); !s) return s;
+  if (auto s = health.validate(); !s) return s;
+  if (auto s = window.validate(fuser.cell_m); !s) return s;
+  return OkStatus();
+}
+
+FusionService::FusionService(FusionServiceOptions options, std::vector<std::unique_ptr<WarpBackend>> lanes,
+                             FusionModelDecoder& decoder, FusionSink& sink, FusionClock clock)
+    : o_(std::move(options)),
+      decoder_(decoder),
+      sink_(sink),
+      clock_(std::move(clock)),
+      fuser_(o_.fuser, std::move(lanes)),
+      queues_(o_.queues, o_.overflow == OverflowMode::kNewestWins ? OverflowPolicy::kNewestWins
+                                                                   : OverflowPolicy::kBackPressure),
+      health_(o_.health),
+      window_(o_.window, o_.fuser.cell_m) {
+  std::random_device rd;
+  while (session_id_ == 0) session_id_ = (static_cast<uint64_t>(rd()) << 32) ^ rd();
+}
+
+size_t FusionService::takeBudget(const std::string& sensor_id) const {
+  return queues_.policy(sensor_id) == OverflowPolicy::kNewestWins ? kNewestWinsPerPass : queues_.room(sensor_id);
+}
+
+void FusionService::accept(const std::string& id, uint64_t seq, const WriterKey& writer,
+                           std::unique_ptr<EncodedModel> wire, int64_t now_wall_ns, int64_t now_mono_ns) {
+  ++received_;
+  received_rate_.add(now_mono_ns);
+  SensorRecord& r = sensors_[id];
+  ++r.received;
+  r.received_rate.add(now_mono_ns);
+  r.last_received_ns = now_wall_ns;
+  if (r.last_received_sequence > 0 && seq > r.last_received_sequence + 1 && seq != 1) {
+    r.source_gaps += seq - r.last_received_sequence - 1;
+    if (o_.overflow == OverflowMode::kAuto && queues_.policy(id) == OverflowPolicy::kBackPressure) {
+      queues_.setPolicy(id, OverflowPolicy::kNewestWins);
+      sink_.note("sensor '" + id + "' drops models itself (sequence " + std::to_string(seq) + " after " +
+                 std::to_string(r.last_received_sequence) + "): newest-wins");
+    }
+  }
+  r.last_received_sequence = seq;
+  health_.onSample(id, writer, now_mono_ns);
+  Queued q;
+  q.wire = std::move(wire);
+  q.received_ns = now_wall_ns;
+  queues_.push(id, std::move(q));
+}
+
+void FusionService::rejectUnreadable(const std::string& reason) {
+  ++received_;
+  ++rejected_on_decode_;
+  last_error_ = reason;
+}
+
+void FusionService::reject(const std::string& error) {
+  last_error_ = error;
+  sink_.note("rejected sample: " + last_error_);
+}
+
+size_t FusionService::fuseBatch() {
+  batch_.clear();
+  while (batch_.size() < kMaxBatch) {
+    auto p = queues_.popRoundRobin();
+    if (!p) break;
+    batch_.push_back(std::move(*p));
+  }
+  if (batch_.empty()) return 0;
+  // Decoding runs on the fuser's lanes, one decoder slot per item; rejections and
+  // rates are counted here, in order, as each sample reaches the grid.
+  fuser_.fuseBatch(
+      batch_.size(),
+      [this](size_t i) -> Expected<const SensorModelSample*> { return decoder_.decode(i, *batch_[i].sample.wire); },
+      [this](size_t i, const SensorModelSample* sample, const Status& st) {
+        const std::string& id = batch_[i].sensor_id;
+        if (sample == nullptr) {  // never reaches the grid
+          ++rejected_on_decode_;
+          ++sensors_[id].rejected;
+          reject(st.ok() ? std::string("sensor model sample: not decoded") : st.error().ToString());
+          return;
+        }
+        afterFuse(id, *sample, st);
+      });
+  return batch_.size();
+}
+
+void FusionService::afterFuse(const std::string& id, const SensorModelSample& sample, const Status& st) {
+  SensorRecord& r = sensors_[id];
+  if (!st) {
+    ++r.rejected;
+    reject(st.error().ToString());
+    return;
+  }
+  const int64_t now_mono = clock_.monotonic_ns();
+  r.fused_rate.add(now_mono);
+  fused_rate_.add(now_mono);
+  if (sample.stamp_ns > 0) recordLatency(sample.stamp_ns, now_mono);
+  if ((o_.follow_sensor.empty() || o_.follow_sensor == id) && sample.stamp_ns >= vehicle_stamp_ns_) {
+    T_world_vehicle_ = sample.T_world_vehicle;
+    vehicle_stamp_ns_ = sample.stamp_ns;
+    if (window_.follow(T_world_vehicle_->x_m, T_world_vehicle_->y_m) == WindowChange::kMoved) window_moved_ = true;
+  }
+}
+
+// Sensor stamp (wall clock, set just before its write) to the model in the grid.
+void FusionService::recordLatency(int64_t stamp_ns, int64_t now_mono_ns) {
+  const double ms = static_cast<double>(clock_.wall_ns() - stamp_ns) * 1e-6;
+  if (ms < 0.0) return;
+  latency_.add(ms);
+  // The worst latency of each second since the first fused sample (the stats
+  // file's latency_max_ms_per_s): tells a cold-start tail from a stall later on.
+  if (first_fused_mono_ns_ == 0) first_fused_mono_ns_ = now_mono_ns;
+  const size_t second = static_cast<size_t>((now_mono_ns - first_fused_mono_ns_) / 1000000000);
+  if (second >= kLatencySecondsKept) return;
+  if (latency_max_per_s_.size() <= second) latency_max_per_s_.resize(second + 1, 0.0);
+  latency_max_per_s_[second] = std::max(latency_max_per_s_[second], ms);
+}
+
+void FusionService::start(int64_t now_mono_ns) {
+  next_publish_ = now_mono_ns + static_cast<int64_t>(1e9 / o_.publish_hz);
+  next_map_ = now_mono_ns + static_cast<int64_t>(1e9 / o_.map_hz);
+  next_status_ = now_mono_ns;
+  next_health_ = now_mono_ns;
+}
+
+int64_t FusionService::nextDueNs() const { return std::min({next_publish_, next_map_, next_status_, next_health_}); }
+
+void FusionService::publishDue(int64_t t) {
+  if (t >= next_publish_) {
+    next_publish_ = t + static_cast<int64_t>(1e9 / o_.publish_hz);
+    publishGrid();
+  }
+  if (t >= next_map_) {
+    next_map_ = t + static_cast<int64_t>(1e9 / o_.map_hz);
+    publishMap(clock_.wall_ns());
+  }
+  if (t >= next_health_) {
+    next_health_ = t + kHealthPeriodNs;
+    checkHealth(t);
+  }
+  if (t >= next_status_) {
+    next_status_ = t + static_cast<int64_t>(1e9 / o_.status_hz);
+    publishStatus(t);
+  }
+}
+
+void FusionService::finish() {
+  while (fuseBatch() > 0) {
+  }
+  publishGrid();
+  publishMap(clock_.wall_ns());
+  publishStatus(clock_.monotonic_ns());
+}
+
+void FusionService::publishGrid() {
+  const int64_t stamp = clock_.wall_ns();
+  const std::vector<ChunkKey> dirty = fuser_.grid().takeDirty();
+  fused_published_ = fuser_.counters().fused;  // every change they made is in `dirty`
+  std::vector<std::pair<ChunkKey, uint64_t>> published;  // with their grid revision
+  published.reserve(dirty.size());
+  for (const ChunkKey& key : dirty) {
+    if (sink_.publishChunk(key, *fuser_.grid().findChunk(key), fuser_.grid().cellSize(), ++revision_, stamp))
+      ++chunks_published_;
+    published.emplace_back(key, revision_);
+  }
+  publishWorldUpdates(published, stamp);
+  if (window_.placed()) {
+    if (window_moved_ || raster_.empty()) {
+      raster_ = RasterizeOccupancy(fuser_.grid(), window_.bounds());
+      map_load_ns_ = stamp;
+      publishMap(stamp);  // updates are offsets into this geometry
+      window_moved_ = false;
+    } else {
+      for (const ChunkKey& key : dirty) {
+        bool changed = false;
+        const RasterRect r = UpdateRasterChunk(fuser_.grid(), window_.bounds(), key, raster_, &changed);
+        if (!changed) continue;
+        if (sink_.publishWindowUpdate(CropRaster(raster_, window_.widthCells(), r), r, stamp))
+          ++map_updates_published_;
+      }
+    }
+  }
+  evictFarChunks();
+}
+
+// Chunks far from the vehicle are published and the gateway keeps them: they leave
+// fusion's grid and the published history, so memory stays bounded.
+void FusionService::evictFarChunks() {
+  if (o_.evict_radius_m <= 0.0 || !T_world_vehicle_) return;
+  const size_t min_evictable = std::max<size_t>(16, fuser_.grid().chunkCount() / 10);  // amortise the rebuild
+  for (const ChunkKey& k :
+       fuser_.evictChunksFarFrom(T_world_vehicle_->x_m, T_world_vehicle_->y_m, o_.evict_radius_m, min_evictable)) {
+    sink_.retireChunk(k);
+    map_deltas_.forget(k);  // seen again later, it is published from unknown (docs/persistence.md)
+  }
+}
+
+// tessera/map_update: the deltas of the chunks just published on tessera/grid (same
+// revisions), at most kMaxChunksPerMapUpdate chunks a sample.
+void FusionService::publishWorldUpdates(const std::vector<std::pair<ChunkKey, uint64_t>>& published,
+                                        int64_t stamp_ns) {
+  MapUpdate u;
+  u.session_id = session_id_;
+  u.stamp_ns = stamp_ns;
+  u.cell_m = fuser_.grid().cellSize();
+  u.clamp_log_odds = o_.fuser.clamp_log_odds;
+  for (const auto& [key, revision] : published) {
+    ChunkDelta d;
+    if (!map_deltas_.diff(key, fuser_.grid().findChunk(key)->data(), revision, d)) continue;
+    u.chunks.push_back(std::move(d));
+    if (u.chunks.size() == kMaxChunksPerMapUpdate) writeWorldUpdate(u);
+  }
+  if (!u.chunks.empty()) writeWorldUpdate(u);
+}
+
+void FusionService::writeWorldUpdate(MapUpdate& u) {
+  u.sequence = ++world_update_sequence_;
+  world_update_chunks_ += u.chunks.size();
+  const MapUpdateWrite w = sink_.publishMapUpdate(u);
+  world_update_bytes_ += w.serialized_bytes;
+  // A reliable keep-last writer does not block on a slow gateway; a gateway that
+  // falls more than the history behind sees a sequence gap (counted there).
+  if (!w.written) {
+    last_error_ = "tessera/map_update: write failed for sequence " + std::to_string(u.sequence);
+    sink_.note(last_error_);
+  }
+  u.chunks.clear();
+}
+
+void FusionService::publishMap(int64_t stamp_ns) {
+  if (!window_.placed()) return;
+  if (sink_.publishWindow(raster_, window_, stamp_ns, map_load_ns_)) ++maps_published_;
+}
+
+SensorStatReport FusionService::statOf(const std::string& id, int64_t now_mono_ns) {
+  SensorStatReport s;
+  SensorRecord& r = sensors_[id];
+  s.sensor_id = id;
+  auto fc = fuser_.sensors().find(id);
+  if (fc != fuser_.sensors().end()) {
+    s.samples_fused = fc->second.fused;
+    s.last_sequence = fc->second.last_sequence;
+    s.last_stamp_ns = fc->second.last_stamp_ns;
+  }
+  s.last_received_ns = r.last_received_ns;
+  s.stale = health_.stale(id, now_mono_ns);
+  s.alive = health_.alive(id);
+  s.samples_received = r.received;
+  s.samples_rejected = r.rejected;
+  s.source_gaps = r.source_gaps;
+  s.received_per_s = static_cast<float>(r.received_rate.ratePerSecond(now_mono_ns));
+  s.fused_per_s = static_cast<float>(r.fused_rate.ratePerSecond(now_mono_ns));
+  if (const SensorQueueCounters* q = queues_.counters(id)) {
+    s.samples_dropped = q->dropped;
+    s.queue_depth = static_cast<uint16_t>(q->depth);
+  }
+  s.overflow = ToString(queues_.policy(id));
+  return s;
+}
+
+void FusionService::checkHealth(int64_t now_mono_ns) {
+  for (auto& [id, r] : sensors_) {
+    if (const SensorQueueCounters* q = queues_.counters(id); q != nullptr && q->depth > 0)
+      health_.onBacklog(id, now_mono_ns);
+    const bool stale = health_.stale(id, now_mono_ns), alive = health_.alive(id);
+    if (r.published_health == std::make_pair(stale, alive)) continue;
+    if (!r.published_health || r.published_health->first != stale)
+      sink_.note("sensor '" + id + "' is " +
+                 (stale ? std::string("stale: ") + ToString(health_.staleReason(id, now_mono_ns)) : std::string("live")));
+    r.published_health = std::make_pair(stale, alive);
+    const int64_t stamp = clock_.wall_ns();
+    sink_.publishSensorStatus(o_.fusion_id, stamp, statOf(id, now_mono_ns));
+  }
+}
+
+void FusionService::publishStatus(int64_t now_mono_ns) {
+  FusionStatusReport st;
+  st.fusion_id = o_.fusion_id;
+  st.stamp_ns = clock_.wall_ns();
+  st.samples_received = received_;
+  st.samples_fused = fuser_.counters().fused;
+  st.samples_rejected = fuser_.counters().rejected + rejected_on_decode_;
+  st.chunks_published = chunks_published_;
+  st.last_error = last_error_;
+  st.samples_dropped = queues_.totalDropped();
+  st.received_per_s = static_cast<float>(received_rate_.ratePerSecond(now_mono_ns));
+  st.fused_per_s = static_cast<float>(fused_rate_.ratePerSecond(now_mono_ns));
+  st.latency_p50_ms = static_cast<float>(latency_.quantileMs(0.5));
+  st.latency_p99_ms = static_cast<float>(latency_.quantileMs(0.99));
+  st.chunks_resident = fuser_.grid().chunkCount();
+  st.window_origin_x_m = window_.originX_m();
+  st.window_origin_y_m = window_.originY_m();
+  st.session_id = session_id_;
+  st.map_update_sequence = world_update_sequence_;
+  st.samples_fused_published = fused_published_;
+  for (const auto& [id, r] : sensors_) {
+    SensorStatReport s = statOf(id, now_mono_ns);
+    st.sensors_stale += s.stale ? 1 : 0;
+    sink_.publishSensorStatus(o_.fusion_id, st.stamp_ns, s);
+    st.sensors.push_back(std::move(s));
+  }
+  sink_.publishFusionStatus(st);
+}
+
+FusionStats FusionService::stats() const {
+  FusionStats s;
+  for (const auto& [id, r] : sensors_) {
+    const SensorQueueCounters* q = queues_.counters(id);
+    auto fc = fuser_.sensors().find(id);
+    FusionSensorStats& out = s.sensors[id];
+    out.received = r.received;
+    out.fused = fc == fuser_.sensors().end() ? 0 : fc->second.fused;
+    out.dropped = q ? q->dropped : 0;
+    out.rejected = r.rejected;
+    out.source_gaps = r.source_gaps;
+    out.max_queue_depth = q ? q->max_depth : 0;
+    out.overflow = ToString(queues_.policy(id));
+  }
+  s.received = received_;
+  s.fused = fuser_.counters().fused;
+  s.cells_updated = fuser_.counters().cells_updated;
+  s.dropped = queues_.totalDropped();
+  s.rejected = fuser_.counters().rejected + rejected_on_decode_;
+  s.latency_p50_ms = latency_.quantileMs(0.5);
+  s.latency_p99_ms = latency_.quantileMs(0.99);
+  s.latency_count = latency_.count();
+  s.latency_max_ms_per_s = latency_max_per_s_;
+  s.chunks_resident = fuser_.grid().chunkCount();
+  s.chunks_evicted = fuser_.counters().chunks_evicted;
+  s.maps_published = maps_published_;
+  s.map_updates_published = map_updates_published_;
+  s.world_update_samples = world_update_sequence_;
+  s.world_update_chunks = world_update_chunks_;
+  s.world_update_bytes = world_update_bytes_;
+  s.backend = std::string(fuser_.backend().name());
+  s.lanes = fuser_.laneCount();
+  return s;
+}
+
+}  // namespace tessera

@@ -1,0 +1,184 @@
+#pragma once
+// The fusion service without DDS: models arrive per sensor (FusionService::accept,
+// fed by the drain of an adapter such as dds/FusionNode.h), wait in per-sensor queues
+// (fusion/SensorQueues.h), are fused a batch at a time into the world grid
+// (GridFuser), and what changed goes to a FusionSink: grid chunks with their deltas,
+// the rolling window for ROS 2 tools, and the service's health. docs/fusion.md
+// describes the service.
+//
+// One thread accepts, fuses and publishes, so nothing here takes a lock. A batch is
+// at most kMaxBatch samples, taken round-robin from the queues: GridFuser::fuseBatch
+// decodes and warps them on its lanes and adds them in order on this thread, so a
+// sample waits behind at most one batch before the next drain.
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/Expected.h"
+#include "core/MapUpdate.h"
+#include "fusion/FusionClock.h"
+#include "fusion/FusionModelDecoder.h"
+#include "fusion/FusionSink.h"
+#include "fusion/FusionStats.h"
+#include "fusion/FusionStatusReport.h"
+#include "fusion/GridFuser.h"
+#include "fusion/LatencyHistogram.h"
+#include "fusion/RateMeter.h"
+#include "fusion/RollingWindow.h"
+#include "fusion/SensorHealth.h"
+#include "fusion/SensorQueues.h"
+
+namespace tessera {
+
+// tessera/map_update: fusion writes at most this many chunks per sample (a
+// publication with more is split into several samples, each with its own sequence
+// number; dds/MapUpdateCodec.h's limits allow more).
+inline constexpr size_t kMaxChunksPerMapUpdate = 64;
+
+// How fusion picks each sensor's overflow policy (fusion/SensorQueues.h).
+enum class OverflowMode {
+  // Every sensor starts lossless (back-pressure: a fast log replay is paced and
+  // loses nothing). A sensor whose sequence numbers skip, i.e. that dropped a model
+  // itself because its write() timed out (a live sensor, app/LaserCommand.cc), is
+  // switched to newest-wins: from then on its writer never blocks again.
+  kAuto,
+  kNewestWins,    // every sensor newest-wins
+  kBackPressure,  // every sensor lossless
+};
+
+struct FusionServiceOptions {
+  GridFuserOptions fuser;
+  SensorQueuesOptions queues;
+  OverflowMode overflow = OverflowMode::kAuto;
+  SensorHealthOptions health;
+  RollingWindowOptions window;
+  std::string follow_sensor;      // empty: the window follows the newest pose of any sensor
+  double evict_radius_m = 100.0;  // 0: never evict (memory grows with the area seen)
+  double publish_hz = 4.0;        // grid chunks, their deltas and rt/map_updates
+  double map_hz = 1.0;            // the full rt/map
+  double status_hz = 1.0;
+  std::string fusion_id = "fusion";
+  // The fuser's, the queues', the health's and the window's, in that order.
+  Status validate() const;
+};
+
+class FusionService {
+ public:
+  // Samples fused between two drains: enough to keep the lanes busy and make the
+  // drain's cost per sample small, few enough that a sample arriving during a batch
+  // waits little and that the decoders' dense models stay few (docs/fusion.md).
+  static constexpr size_t kMaxBatch = 8;
+  // Samples a drain takes at most from one newest-wins sensor (fairness).
+  static constexpr size_t kNewestWinsPerPass = 256;
+
+  // The options must be valid (validate()); decoder and sink must outlive the service.
+  FusionService(FusionServiceOptions options, std::vector<std::unique_ptr<WarpBackend>> lanes,
+                FusionModelDecoder& decoder, FusionSink& sink, FusionClock clock = FusionClock::System());
+
+  // --- what the drain hands over ---
+  // How many samples the drain may take from this sensor now: its queue's room
+  // (back-pressure: the rest stays with the transport, whose writer then blocks) or
+  // kNewestWinsPerPass (newest-wins: emptied, the oldest dropped here).
+  size_t takeBudget(const std::string& sensor_id) const;
+  // A model received at now_wall_ns from `writer`. Reliable transports deliver each
+  // writer's models in order, so a sequence number that skips means the sensor
+  // dropped models itself (counted as source gaps; under OverflowMode::kAuto the
+  // sensor becomes newest-wins). Sequence 1 is a restart, not a gap.
+  void accept(const std::string& sensor_id, uint64_t sequence, const WriterKey& writer,
+              std::unique_ptr<EncodedModel> wire, int64_t now_wall_ns, int64_t now_mono_ns);
+  // A sample that could not be read at all (its payload did not deserialize).
+  void rejectUnreadable(const std::string& reason);
+  void onInstanceNotAlive(const std::string& sensor_id) { health_.onInstanceNotAlive(sensor_id); }
+  void onLiveliness(const WriterKey& writer, bool alive) { health_.onLiveliness(writer, alive); }
+
+  // --- the loop ---
+  // Fuses up to kMaxBatch queued samples, taken round-robin; returns how many were
+  // taken from the queues.
+  size_t fuseBatch();
+  size_t queued() const { return queues_.totalDepth(); }
+  // Starts the publication periods: the first status and health check are due now.
+  void start(int64_t now_mono_ns);
+  // The earliest time (monotonic) at which publishDue() has something to do.
+  int64_t nextDueNs() const;
+  // Publishes whatever is due at now_mono_ns: grid chunks and their deltas, rt/map,
+  // health changes (within kHealthPeriodNs of their cause), status.
+  void publishDue(int64_t now_mono_ns);
+  // At shutdown: fuses what is queued (bounded: sensors x capacity) and publishes it.
+  void finish();
+
+  // --- the publications, one by one ---
+  void publishGrid();
+  void publishMap(int64_t stamp_ns);
+  void checkHealth(int64_t now_mono_ns);
+  void publishStatus(int64_t now_mono_ns);
+
+  FusionStats stats() const;
+  const FusionServiceOptions& options() const { return o_; }
+  const GridFuser& fuser() const { return fuser_; }
+  const FusionClock& clock() const { return clock_; }
+  OverflowPolicy policy(const std::string& sensor_id) const { return queues_.policy(sensor_id); }
+  uint64_t sessionId() const { return session_id_; }
+  const std::string& lastError() const { return last_error_; }
+
+  static constexpr int64_t kHealthPeriodNs = 50 * 1000 * 1000;
+
+ private:
+  // What fusion knows about one sensor beyond the fuser's counters.
+  struct SensorRecord {
+    uint64_t received = 0, rejected = 0, source_gaps = 0;
+    uint64_t last_received_sequence = 0;
+    int64_t last_received_ns = 0;
+    RateMeter received_rate, fused_rate;
+    std::optional<std::pair<bool, bool>> published_health;  // (stale, alive) last published
+  };
+  struct Queued {
+    std::unique_ptr<EncodedModel> wire;
+    int64_t received_ns = 0;
+  };
+
+  void afterFuse(const std::string& id, const SensorModelSample& sample, const Status& st);
+  void recordLatency(int64_t stamp_ns, int64_t now_mono_ns);
+  void publishWorldUpdates(const std::vector<std::pair<ChunkKey, uint64_t>>& published, int64_t stamp_ns);
+  void writeWorldUpdate(MapUpdate& u);
+  void evictFarChunks();
+  SensorStatReport statOf(const std::string& id, int64_t now_mono_ns);
+  void reject(const std::string& error);
+
+  FusionServiceOptions o_;
+  FusionModelDecoder& decoder_;
+  FusionSink& sink_;
+  FusionClock clock_;
+  std::vector<SensorQueues<Queued>::Popped> batch_;
+  GridFuser fuser_;
+  SensorQueues<Queued> queues_;
+  SensorHealth health_;
+  RollingWindow window_;
+  std::map<std::string, SensorRecord> sensors_;
+  RateMeter received_rate_, fused_rate_;
+  LatencyHistogram latency_;
+  static constexpr size_t kLatencySecondsKept = 3600;
+  int64_t first_fused_mono_ns_ = 0;
+  std::vector<double> latency_max_per_s_;
+  uint64_t received_ = 0, rejected_on_decode_ = 0, chunks_published_ = 0, revision_ = 0, maps_published_ = 0,
+           map_updates_published_ = 0;
+  std::string last_error_;
+  std::optional<Pose2> T_world_vehicle_;
+  int64_t vehicle_stamp_ns_ = 0;
+  bool window_moved_ = false;
+  std::vector<int8_t> raster_;
+  int64_t map_load_ns_ = 0;
+  // Publication schedule (monotonic).
+  int64_t next_publish_ = 0, next_map_ = 0, next_status_ = 0, next_health_ = 0;
+  // tessera/map_update: the world map's deltas for the gateway.
+  MapDeltaTracker map_deltas_;  // what each chunk held at its last publication
+  uint64_t session_id_ = 0;     // random per process: the gateway tells restarts apart
+  uint64_t world_update_sequence_ = 0, world_update_bytes_ = 0, world_update_chunks_ = 0;
+  uint64_t fused_published_ = 0;  // samples fused when publishGrid() last took the dirty chunks
+};
+
+}  // namespace tessera

@@ -1,0 +1,52 @@
+#pragma once
+// Fusion's health as the service reports it, in core terms: the fields of
+// tessera/fusion_status and tessera/sensor_status (idl/Status.idl, which documents
+// each). The DDS adapter copies them into the IDL types.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace tessera {
+
+struct SensorStatReport {
+  std::string sensor_id;
+  uint64_t samples_fused = 0;
+  uint64_t last_sequence = 0;
+  int64_t last_stamp_ns = 0;
+  int64_t last_received_ns = 0;  // fusion's wall clock when the last sample arrived
+  bool stale = false;
+  bool alive = false;
+  uint64_t samples_received = 0;
+  uint64_t samples_dropped = 0;
+  uint64_t samples_rejected = 0;
+  uint64_t source_gaps = 0;
+  float received_per_s = 0.0f;
+  float fused_per_s = 0.0f;
+  uint16_t queue_depth = 0;
+  std::string overflow;  // fusion/SensorQueues.h ToString(OverflowPolicy)
+};
+
+struct FusionStatusReport {
+  std::string fusion_id;
+  int64_t stamp_ns = 0;
+  uint64_t samples_received = 0;
+  uint64_t samples_fused = 0;
+  uint64_t samples_rejected = 0;
+  uint64_t chunks_published = 0;
+  std::string last_error;
+  std::vector<SensorStatReport> sensors;
+  uint64_t samples_dropped = 0;
+  float received_per_s = 0.0f;
+  float fused_per_s = 0.0f;
+  float latency_p50_ms = 0.0f;
+  float latency_p99_ms = 0.0f;
+  uint32_t sensors_stale = 0;
+  uint64_t chunks_resident = 0;
+  double window_origin_x_m = 0.0;
+  double window_origin_y_m = 0.0;
+  uint64_t session_id = 0;
+  uint64_t map_update_sequence = 0;
+  uint64_t samples_fused_published = 0;
+};
+
+}  // namespace tessera

@@ -1,0 +1,13 @@
+#pragma once
+// A linked GLSL program from vertex and fragment source; the compiler's or linker's log
+// in the error (kEnvironment) when it fails.
+#include <string>
+
+#include "core/Expected.h"
+#include "fusion/gl/GlName.h"
+
+namespace tessera::gl {
+
+Expected<GlName> LinkProgram(const std::string& vertex, const std::string& fragment);
+
+}  // namespace tessera::gl

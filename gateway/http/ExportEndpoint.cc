@@ -1,0 +1,58 @@
+#include "gateway/http/ExportEndpoint.h"
+
+#include <CivetServer.h>
+
+#include <charconv>
+#include <string>
+
+#include "gateway/MapExport.h"
+
+namespace tessera::http {
+
+std::optional<int> LevelParam(std::string_view query) {
+  if (query.empty()) return std::nullopt;
+  char buf[16];
+  const std::string q(query);
+  const int n = mg_get_var(q.data(), q.size(), "level", buf, sizeof buf);
+  if (n == -1) return std::nullopt;
+  int v = -1;
+  if (n <= 0 || n > 2) return -1;
+  for (int i = 0; i < n; ++i)
+    if (buf[i] < '0' || buf[i] > '9') return -1;
+  std::from_chars(buf, buf + n, v);
+  return v <= 40 ? v : -1;
+}
+
+Response ExportEndpoint::get(std::string_view path, std::string_view query) {
+  const std::optional<int> level = LevelParam(query);
+  if (level && *level < 0) return TextResponse(400, "bad level: expected ?level=K with K a decimal in [0, 40]");
+  MapExportOptions eo;
+  eo.level = level.value_or(0);
+  eo.max_cells = options_.max_export_cells;
+  std::lock_guard lock(mu_);
+  auto plan = PlanMapExport(source_, eo);
+  if (!plan) {
+    if (plan.error().kind == ErrorKind::kOutOfRange) return TextResponse(413, plan.error().message);
+    return TextResponse(400, plan.error().message);
+  }
+  Response r;
+  r.headers.emplace_back("X-Map-Version", std::to_string(plan->version));
+  if (path == "/map.yaml") {
+    r.content_type = "application/yaml";
+    r.body = MapYaml(*plan, "map.pgm");
+  } else if (path == "/map.pgm") {
+    auto pgm = MapPgm(source_, *plan);
+    if (!pgm) return InternalError(pgm.error().ToString());
+    r.content_type = "image/x-portable-graymap";
+    r.body = std::move(*pgm);
+  } else {
+    auto png = MapPng(source_, *plan, options_.tiles);
+    if (!png) return InternalError(png.error().ToString());
+    r.content_type = "image/png";
+    r.body.assign(png->begin(), png->end());
+  }
+  ++counters_.exports;
+  return r;
+}
+
+}  // namespace tessera::http

@@ -1,0 +1,30 @@
+#pragma once
+// /metrics: Prometheus text format 0.0.4 (gateway/Metrics.h): requests by status
+// code, civetweb's rejections, odd paths, tiles, exports, the tile cache, the
+// WebSocket feed, the map version, request latency, and the MapSource's sample
+// counters wherever in its status (top level or one object down) they are.
+#include "gateway/MapSource.h"
+#include "gateway/TileCache.h"
+#include "gateway/http/RequestCounters.h"
+#include "gateway/http/Response.h"
+#include "gateway/http/WebSocketFeed.h"
+
+namespace tessera::http {
+
+class MetricsEndpoint {
+ public:
+  // All must outlive this.
+  MetricsEndpoint(const MapSource& source, const TileCache& cache, const RequestCounters& counters,
+                  const WebSocketFeed& feed)
+      : source_(source), cache_(cache), counters_(counters), feed_(feed) {}
+
+  Response get() const;
+
+ private:
+  const MapSource& source_;
+  const TileCache& cache_;
+  const RequestCounters& counters_;
+  const WebSocketFeed& feed_;
+};
+
+}  // namespace tessera::http

@@ -1,0 +1,83 @@
+#include "gateway/http/Router.h"
+
+#include <strings.h>
+
+#include <optional>
+#include <string>
+
+#include "gateway/TilePath.h"
+#include "gateway/http/ViewerEndpoint.h"
+
+namespace tessera::http {
+
+namespace {
+
+constexpr std::string_view kTiles = "/tiles/";
+
+bool IsOddPath(std::string_view path) {
+  return path.find("..") != std::string_view::npos || path.find('%') != std::string_view::npos ||
+         path.find('\\') != std::string_view::npos || path.find("//") != std::string_view::npos;
+}
+
+}  // namespace
+
+Router::Router(const HttpServerOptions& options, const MapSource& source, TileCache& cache, MapSync& sync,
+               RequestCounters& counters, const WebSocketFeed& feed, std::chrono::steady_clock::time_point started)
+    : options_(options),
+      counters_(counters),
+      feed_(feed),
+      auth_(options.bearer_token),
+      tiles_(options, source, cache, sync, counters),
+      exports_(options, source, counters),
+      status_(options, source, cache, sync, counters, feed, started),
+      metrics_(source, cache, counters, feed) {}
+
+Response Router::handle(const Request& rq, bool* upgrade) {
+  ++counters_.requests;
+  if (IsOddPath(rq.path)) ++counters_.odd_paths;  // still routed: none matches a route, so 400 or 404
+  if (!auth_.authorized(rq)) return BearerAuth::Unauthorized();
+  if (rq.method != "GET" && rq.method != "HEAD") {
+    Response r = TextResponse(405, "method not allowed: only GET and HEAD");
+    r.headers.emplace_back("Allow", "GET, HEAD");
+    return r;
+  }
+  // GET and HEAD carry no body here. One that says it has one, or two lengths (the
+  // request-smuggling pair a proxy in front may read differently), is refused
+  // rather than answered: what follows on the connection would be ambiguous.
+  if (rq.content_length_headers > 1 || (rq.content_length_headers == 1 && rq.transfer_encoding))
+    return TextResponse(400, "bad request: conflicting Content-Length / Transfer-Encoding headers");
+  if (rq.transfer_encoding || (rq.content_length_headers == 1 && rq.content_length != "0"))
+    return TextResponse(400, "bad request: GET and HEAD take no body");
+  return route(rq, upgrade);
+}
+
+// The routes, exact paths except the tile prefix.
+Response Router::route(const Request& rq, bool* upgrade) {
+  const std::string_view path = rq.path;
+  if (path.substr(0, kTiles.size()) == kTiles || path == "/tiles") {
+    const std::optional<TileAddress> t = path == "/tiles" ? std::nullopt : ParseTilePath(path.substr(kTiles.size()));
+    if (!t) return TextResponse(400, "bad tile path: expected /tiles/{z}/{x}/{y}.png with decimal z, x, y");
+    return tiles_.get(t->z, t->x, t->y, rq.if_none_match);
+  }
+  if (ExportEndpoint::Serves(path)) return exports_.get(path, rq.query);
+  if (path == "/ws") return webSocket(rq, upgrade);
+  if (path == "/api/status") return status_.get();
+  if (path == "/metrics") return metrics_.get();
+  if (ViewerEndpoint::Serves(path)) return ViewerEndpoint::Get();
+  return TextResponse(404, "not found");
+}
+
+// A plain GET is a 400; beyond max_websocket_clients a 503; else the upgrade goes
+// to civetweb (whose connect handler admits it for good: WebSocketFeed::onConnect).
+Response Router::webSocket(const Request& rq, bool* upgrade) const {
+  if (rq.upgrade == nullptr || strcasecmp(rq.upgrade, "websocket") != 0) {
+    return TextResponse(400, "/ws is a WebSocket: send Upgrade: websocket");
+  }
+  if (feed_.full()) {
+    return TextResponse(503, "too many WebSocket clients (" + std::to_string(options_.max_websocket_clients) + ")");
+  }
+  *upgrade = true;
+  return {};
+}
+
+}  // namespace tessera::http

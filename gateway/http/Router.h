@@ -1,0 +1,51 @@
+#pragma once
+// The routing table of the gateway's HTTP server (the routes are listed in
+// gateway/HttpServer.h). Before any route: the request is counted, odd paths
+// (.., %, \, //) are counted and still routed (none matches a route), the bearer
+// token is checked (401 on every route, before the method), only GET and HEAD pass
+// (405 with "Allow: GET, HEAD"), and a GET or HEAD with a body or with two
+// Content-Length headers is a 400.
+#include <chrono>
+#include <string_view>
+
+#include "gateway/HttpServer.h"
+#include "gateway/MapSource.h"
+#include "gateway/TileCache.h"
+#include "gateway/http/BearerAuth.h"
+#include "gateway/http/ExportEndpoint.h"
+#include "gateway/http/MapSync.h"
+#include "gateway/http/MetricsEndpoint.h"
+#include "gateway/http/Request.h"
+#include "gateway/http/RequestCounters.h"
+#include "gateway/http/Response.h"
+#include "gateway/http/StatusEndpoint.h"
+#include "gateway/http/TileEndpoint.h"
+#include "gateway/http/WebSocketFeed.h"
+
+namespace tessera::http {
+
+class Router {
+ public:
+  // All must outlive this.
+  Router(const HttpServerOptions& options, const MapSource& source, TileCache& cache, MapSync& sync,
+         RequestCounters& counters, const WebSocketFeed& feed, std::chrono::steady_clock::time_point started);
+
+  // The answer; *upgrade = true instead for an admitted WebSocket upgrade (civetweb
+  // then runs the WebSocket handlers, and the returned Response is not sent).
+  Response handle(const Request& rq, bool* upgrade);
+
+ private:
+  Response route(const Request& rq, bool* upgrade);
+  Response webSocket(const Request& rq, bool* upgrade) const;
+
+  const HttpServerOptions& options_;
+  RequestCounters& counters_;
+  const WebSocketFeed& feed_;
+  const BearerAuth auth_;
+  TileEndpoint tiles_;
+  ExportEndpoint exports_;
+  StatusEndpoint status_;
+  MetricsEndpoint metrics_;
+};
+
+}  // namespace tessera::http

@@ -1,0 +1,277 @@
+#include "fusion/FusionService.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fusion/SamplingWarp.h"
+
+namespace tessera {
+namespace {
+
+// A queued model that is already decoded (the DDS adapter's is the wire message).
+struct TestModel final : EncodedModel {
+  SensorModelSample sample;
+  bool malformed = false;
+};
+
+class TestDecoder final : public FusionModelDecoder {
+ public:
+  Expected<const SensorModelSample*> decode(size_t, const EncodedModel& model) override {
+    const auto& m = static_cast<const TestModel&>(model);
+    if (m.malformed) return MakeError(ErrorKind::kInvalidArgument, "test: malformed");
+    return &m.sample;
+  }
+};
+
+// Records what the service publishes.
+class RecordingSink final : public FusionSink {
+ public:
+  struct Chunk {
+    ChunkKey key;
+    uint64_t revision;
+  };
+  bool publishChunk(ChunkKey key, const WorldGrid::Chunk&, double, uint64_t revision, int64_t) override {
+    chunks.push_back({key, revision});
+    return true;
+  }
+  void retireChunk(ChunkKey key) override { retired.push_back(key); }
+  MapUpdateWrite publishMapUpdate(const MapUpdate& u) override {
+    map_updates.push_back(u);
+    return {100, true};
+  }
+  bool publishWindow(const std::vector<int8_t>&, const RollingWindow&, int64_t, int64_t) override {
+    ++windows;
+    return true;
+  }
+  bool publishWindowUpdate(const std::vector<int8_t>&, const RasterRect&, int64_t) override {
+    ++window_updates;
+    return true;
+  }
+  void publishSensorStatus(const std::string&, int64_t, const SensorStatReport& s) override {
+    sensor_status.push_back(s);
+  }
+  void publishFusionStatus(const FusionStatusReport& s) override { fusion_status.push_back(s); }
+  void note(const std::string& line) override { notes.push_back(line); }
+
+  std::vector<Chunk> chunks;
+  std::vector<ChunkKey> retired;
+  std::vector<MapUpdate> map_updates;
+  int windows = 0, window_updates = 0;
+  std::vector<SensorStatReport> sensor_status;
+  std::vector<FusionStatusReport> fusion_status;
+  std::vector<std::string> notes;
+};
+
+constexpr WriterKey kWriterA{1}, kWriterB{2};
+
+// One beam of 4 radial cells of 1 m from the world origin: world cell (4, 0) of
+// 0.5 m lies inside it (as in GridFuserTest).
+std::unique_ptr<TestModel> Model(const std::string& id, uint64_t seq, float v) {
+  auto m = std::make_unique<TestModel>();
+  m->sample.sensor_id = id;
+  m->sample.sequence = seq;
+  m->sample.model = PolarModel({0.0, 0.0, 1, M_PI / 2}, {0.0, 1.0, 4});
+  for (int i = 0; i < 4; ++i) m->sample.model.at(0, i) = v;
+  return m;
+}
+
+class FusionServiceTest : public ::testing::Test {
+ protected:
+  std::unique_ptr<FusionService> Make(OverflowMode overflow = OverflowMode::kAuto) {
+    FusionServiceOptions o;
+    o.fuser.cell_m = 0.5;
+    o.overflow = overflow;
+    EXPECT_TRUE(o.validate().ok());
+    std::vector<std::unique_ptr<WarpBackend>> lanes;
+    lanes.push_back(std::make_unique<SamplingWarp>());
+    FusionClock clock{[this] { return wall_ns_; }, [this] { return mono_ns_; }};
+    return std::make_unique<FusionService>(o, std::move(lanes), decoder_, sink_, clock);
+  }
+  void Accept(FusionService& s, const std::string& id, uint64_t seq, float v = 1.0f,
+              const WriterKey& writer = kWriterA) {
+    s.accept(id, seq, writer, Model(id, seq, v), wall_ns_, mono_ns_);
+  }
+
+  int64_t wall_ns_ = 1'000'000'000'000, mono_ns_ = 5'000'000'000;
+  TestDecoder decoder_;
+  RecordingSink sink_;
+};
+
+TEST_F(FusionServiceTest, SequenceGapsAreCountedAndMakeTheSensorNewestWins) {
+  auto s = Make();
+  Accept(*s, "a", 1);
+  Accept(*s, "a", 2);
+  Accept(*s, "b", 1);
+  Accept(*s, "b", 2);
+  EXPECT_EQ(s->policy("a"), OverflowPolicy::kBackPressure);
+  EXPECT_EQ(s->takeBudget("a"), 6u);  // capacity 8, 2 queued: back-pressure takes only its room
+
+  Accept(*s, "a", 5);  // 3 and 4 were dropped by the sensor itself
+  EXPECT_EQ(s->stats().sensors.at("a").source_gaps, 2u);
+  EXPECT_EQ(s->policy("a"), OverflowPolicy::kNewestWins);
+  EXPECT_EQ(s->takeBudget("a"), FusionService::kNewestWinsPerPass);
+  ASSERT_EQ(sink_.notes.size(), 1u);
+  EXPECT_EQ(sink_.notes[0], "sensor 'a' drops models itself (sequence 5 after 2): newest-wins");
+
+  Accept(*s, "a", 1);  // a restart, not a gap
+  EXPECT_EQ(s->stats().sensors.at("a").source_gaps, 2u);
+  Accept(*s, "a", 3);
+  EXPECT_EQ(s->stats().sensors.at("a").source_gaps, 3u);
+  EXPECT_EQ(s->stats().sensors.at("b").source_gaps, 0u);
+  EXPECT_EQ(s->policy("b"), OverflowPolicy::kBackPressure);
+  EXPECT_EQ(s->stats().received, 7u);
+  EXPECT_EQ(s->stats().sensors.at("a").received, 5u);
+}
+
+TEST_F(FusionServiceTest, GapsUnderForcedBackPressureAreCountedButKeepThePolicy) {
+  auto s = Make(OverflowMode::kBackPressure);
+  Accept(*s, "a", 1);
+  Accept(*s, "a", 10);
+  EXPECT_EQ(s->stats().sensors.at("a").source_gaps, 8u);
+  EXPECT_EQ(s->policy("a"), OverflowPolicy::kBackPressure);
+  EXPECT_TRUE(sink_.notes.empty());
+}
+
+TEST_F(FusionServiceTest, WaitingModelsAreFusedInBatchesOfAtMostEightRoundRobin) {
+  auto s = Make();
+  for (uint64_t seq = 1; seq <= 6; ++seq) Accept(*s, "a", seq);
+  for (uint64_t seq = 1; seq <= 5; ++seq) Accept(*s, "b", seq);
+  EXPECT_EQ(s->queued(), 11u);
+  EXPECT_EQ(s->fuseBatch(), FusionService::kMaxBatch);
+  EXPECT_EQ(s->queued(), 3u);
+  EXPECT_EQ(s->stats().fused, 8u);
+  EXPECT_EQ(s->stats().sensors.at("a").fused, 4u);  // round robin: a, b, a, b, ...
+  EXPECT_EQ(s->stats().sensors.at("b").fused, 4u);
+  EXPECT_EQ(s->fuseBatch(), 3u);
+  EXPECT_EQ(s->fuseBatch(), 0u);
+  const FusionStats st = s->stats();
+  EXPECT_EQ(st.fused, 11u);
+  EXPECT_EQ(st.rejected, 0u);
+  EXPECT_EQ(st.sensors.at("a").max_queue_depth, 6u);
+}
+
+TEST_F(FusionServiceTest, AModelReachesTheGridAndItsDeltaIsPublished) {
+  auto s = Make();
+  Accept(*s, "a", 1, 2.0f);
+  ASSERT_EQ(s->fuseBatch(), 1u);
+  EXPECT_FLOAT_EQ(s->fuser().grid().get(4, 0), 2.0f);
+
+  s->publishGrid();
+  ASSERT_FALSE(sink_.chunks.empty());
+  const auto home = std::find_if(sink_.chunks.begin(), sink_.chunks.end(),
+                                 [](const RecordingSink::Chunk& c) { return c.key == ChunkKey{0, 0}; });
+  ASSERT_NE(home, sink_.chunks.end());
+  ASSERT_EQ(sink_.map_updates.size(), 1u);
+  const MapUpdate& u = sink_.map_updates[0];
+  EXPECT_EQ(u.session_id, s->sessionId());
+  EXPECT_NE(u.session_id, 0u);
+  EXPECT_EQ(u.sequence, 1u);
+  EXPECT_DOUBLE_EQ(u.cell_m, 0.5);
+  ASSERT_EQ(u.chunks.size(), sink_.chunks.size());  // every published chunk changed
+  const auto delta = std::find_if(u.chunks.begin(), u.chunks.end(),
+                                  [](const ChunkDelta& d) { return d.key == ChunkKey{0, 0}; });
+  ASSERT_NE(delta, u.chunks.end());
+  EXPECT_EQ(delta->revision, home->revision);  // the same publication as tessera/grid's
+  EXPECT_EQ(delta->previous_revision, 0u);
+  EXPECT_FLOAT_EQ(delta->delta[4], 2.0f);  // cell (4, 0): row 0, column 4
+  EXPECT_TRUE(delta->newlyObserved(4, 0));
+  EXPECT_EQ(sink_.windows, 1);  // the window was placed: a full rt/map first
+
+  // Nothing changed: nothing published.
+  const size_t chunks_before = sink_.chunks.size();
+  s->publishGrid();
+  EXPECT_EQ(sink_.chunks.size(), chunks_before);
+  EXPECT_EQ(sink_.map_updates.size(), 1u);
+
+  Accept(*s, "a", 2, 1.0f);
+  ASSERT_EQ(s->fuseBatch(), 1u);
+  EXPECT_FLOAT_EQ(s->fuser().grid().get(4, 0), 3.0f);
+  s->publishGrid();
+  ASSERT_EQ(sink_.map_updates.size(), 2u);
+  const MapUpdate& u2 = sink_.map_updates[1];
+  EXPECT_EQ(u2.sequence, 2u);
+  const auto delta2 = std::find_if(u2.chunks.begin(), u2.chunks.end(),
+                                   [](const ChunkDelta& d) { return d.key == ChunkKey{0, 0}; });
+  ASSERT_NE(delta2, u2.chunks.end());
+  EXPECT_EQ(delta2->previous_revision, home->revision);
+  EXPECT_FLOAT_EQ(delta2->delta[4], 1.0f);
+  EXPECT_FALSE(delta2->newlyObserved(4, 0));
+  EXPECT_GT(sink_.window_updates, 0);  // rt/map_updates for the changed chunks
+  const FusionStats st = s->stats();
+  EXPECT_EQ(st.world_update_samples, 2u);
+  EXPECT_EQ(st.world_update_bytes, 200u);
+}
+
+TEST_F(FusionServiceTest, AnUndecodableModelIsRejectedAndTheRestFused) {
+  auto s = Make();
+  auto bad = Model("a", 1, 1.0f);
+  bad->malformed = true;
+  s->accept("a", 1, kWriterA, std::move(bad), wall_ns_, mono_ns_);
+  Accept(*s, "a", 2);
+  EXPECT_EQ(s->fuseBatch(), 2u);
+  const FusionStats st = s->stats();
+  EXPECT_EQ(st.fused, 1u);
+  EXPECT_EQ(st.rejected, 1u);
+  EXPECT_EQ(st.sensors.at("a").rejected, 1u);
+  EXPECT_NE(s->lastError().find("test: malformed"), std::string::npos);
+  ASSERT_EQ(sink_.notes.size(), 1u);
+  EXPECT_EQ(sink_.notes[0].rfind("rejected sample: ", 0), 0u);
+  s->rejectUnreadable("unreadable");
+  EXPECT_EQ(s->stats().received, 3u);
+  EXPECT_EQ(s->stats().rejected, 2u);
+}
+
+TEST_F(FusionServiceTest, StatusCarriesEverySensorAndHealthChangesArePublished) {
+  auto s = Make();
+  Accept(*s, "a", 1, 1.0f, kWriterA);
+  Accept(*s, "b", 1, 1.0f, kWriterB);
+  s->fuseBatch();
+  s->publishStatus(mono_ns_);
+  ASSERT_EQ(sink_.fusion_status.size(), 1u);
+  const FusionStatusReport& st = sink_.fusion_status[0];
+  EXPECT_EQ(st.fusion_id, "fusion");
+  EXPECT_EQ(st.samples_received, 2u);
+  EXPECT_EQ(st.samples_fused, 2u);
+  EXPECT_EQ(st.session_id, s->sessionId());
+  ASSERT_EQ(st.sensors.size(), 2u);
+  EXPECT_EQ(st.sensors[0].sensor_id, "a");
+  EXPECT_EQ(st.sensors[0].overflow, "back-pressure");
+  EXPECT_EQ(st.sensors_stale, 0u);
+  EXPECT_EQ(sink_.sensor_status.size(), 2u);  // one tessera/sensor_status per sensor too
+
+  // b's writer loses its liveliness: the next health check publishes b alone.
+  s->checkHealth(mono_ns_);
+  sink_.sensor_status.clear();
+  s->onLiveliness(kWriterB, false);
+  s->checkHealth(mono_ns_);
+  ASSERT_EQ(sink_.sensor_status.size(), 1u);
+  EXPECT_EQ(sink_.sensor_status[0].sensor_id, "b");
+  EXPECT_TRUE(sink_.sensor_status[0].stale);
+  EXPECT_NE(std::find(sink_.notes.begin(), sink_.notes.end(), "sensor 'b' is stale: liveliness lost"),
+            sink_.notes.end());
+}
+
+TEST(FusionStats, JsonKeepsItsFieldNames) {
+  FusionStats s;
+  s.received = 3;
+  s.world_update_samples = 2;
+  s.sensors["a"].source_gaps = 4;
+  s.sensors["a"].overflow = "newest-wins";
+  const nlohmann::json j = ToJson(s);
+  EXPECT_EQ(j.at("received"), 3);
+  EXPECT_EQ(j.at("world_map_updates").at("samples"), 2);
+  EXPECT_EQ(j.at("sensors").at("a").at("source_gaps"), 4);
+  EXPECT_EQ(j.at("sensors").at("a").at("overflow"), "newest-wins");
+  for (const char* k : {"fused", "cells_updated", "dropped", "rejected", "latency_ms", "latency_max_ms_per_s",
+                        "chunks_resident", "chunks_evicted", "maps_published", "map_updates_published", "backend",
+                        "lanes"})
+    EXPECT_TRUE(j.contains(k)) << k;
+}
+
+}  // namespace
+}  // namespace tessera

@@ -1,0 +1,63 @@
+// /map.yaml, /map.pgm, /map.png: the map_server pair, levels, the size limit
+// (gateway/http/ExportEndpoint.h).
+#include <gtest/gtest.h>
+
+#include <cstdint>
+
+#include "tests/gateway/http/HttpServerFixture.h"
+
+namespace tessera {
+namespace {
+
+using namespace http_test;  // the fixture, its source and the raw-socket client
+
+// map_server's trinary reading of a pgm pixel: 'o', 'f' or 'u'.
+char Trinary(uint8_t px) {
+  const double occ = (255.0 - px) / 255.0;
+  return occ > 0.65 ? 'o' : occ < 0.196 ? 'f' : 'u';
+}
+
+TEST_F(HttpServerTest, ExportsMapServerPairAndPng) {
+  const Reply yaml = Get(port, "/map.yaml");
+  ASSERT_EQ(yaml.status, 200) << yaml.body;
+  EXPECT_NE(yaml.body.find("image: map.pgm\n"), std::string::npos) << yaml.body;
+  EXPECT_NE(yaml.body.find("resolution: 0.05\n"), std::string::npos) << yaml.body;
+  EXPECT_NE(yaml.body.find("origin: [0.05, 0.1, 0.0]\n"), std::string::npos) << yaml.body;  // cell (1, 2)
+  EXPECT_NE(yaml.body.find("occupied_thresh: 0.65\n"), std::string::npos);
+  EXPECT_NE(yaml.body.find("free_thresh: 0.196\n"), std::string::npos);
+  EXPECT_NE(yaml.body.find("negate: 0\n"), std::string::npos);
+  const Reply pgm = Get(port, "/map.pgm");
+  ASSERT_EQ(pgm.status, 200);
+  EXPECT_EQ(pgm.header("X-Map-Version"), yaml.header("X-Map-Version"));
+  // Bounds [1, 4) x [2, 5): 3 x 3; cell (1, 2) free (bottom-left), (3, 4) occupied (top-right).
+  ASSERT_EQ(pgm.body.rfind("P5\n", 0), 0u);
+  const std::string raster = pgm.body.substr(pgm.body.size() - 9);
+  EXPECT_NE(pgm.body.find("\n3 3\n255\n"), std::string::npos);
+  EXPECT_EQ(Trinary(static_cast<uint8_t>(raster[6])), 'f');
+  EXPECT_EQ(Trinary(static_cast<uint8_t>(raster[2])), 'o');
+  EXPECT_EQ(Trinary(static_cast<uint8_t>(raster[4])), 'u');
+  const Reply png = Get(port, "/map.png");
+  ASSERT_EQ(png.status, 200);
+  EXPECT_TRUE(IsPng(png.body));
+  EXPECT_EQ(Get(port, "/map.pgm?level=1").status, 200);
+  EXPECT_EQ(Get(port, "/map.pgm?level=40").status, 200);
+  for (const char* bad : {"/map.pgm?level=41", "/map.pgm?level=-1", "/map.pgm?level=x", "/map.yaml?level="})
+    EXPECT_EQ(Get(port, bad).status, 400) << bad;
+  EXPECT_EQ(server->counters().exports, 5u);
+}
+
+TEST(HttpServer, ExportAboveTheLimitIs413) {
+  FakeSource source;
+  HttpServerOptions o;
+  o.max_export_cells = 8;  // the map is 3 x 3
+  auto server = StartOrDie(source, o);
+  ASSERT_NE(server, nullptr);
+  const Reply r = Get(server->port(), "/map.pgm");
+  EXPECT_EQ(r.status, 413);
+  EXPECT_NE(r.body.find("limit"), std::string::npos) << r.body;
+  EXPECT_EQ(Get(server->port(), "/map.pgm?level=1").status, 200);  // 2 x 2 blocks
+  EXPECT_EQ(server->counters().too_large, 1u);
+}
+
+}  // namespace
+}  // namespace tessera
