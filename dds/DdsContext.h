@@ -21,7 +21,7 @@ namespace tessera {
 
 namespace dds = eprosima::fastdds::dds;
 
-// Topic names (DESIGN.md contracts).
+// Topic names (docs/design.md, "The topics").
 inline constexpr const char* kSensorModelTopic = "tessera/sensor_model";
 inline constexpr const char* kGridTopic = "tessera/grid";
 inline constexpr const char* kFusionStatusTopic = "tessera/fusion_status";

@@ -44,7 +44,7 @@ inline constexpr size_t kMaxChunksPerMapUpdate = 64;
 enum class OverflowMode {
   // Every sensor starts lossless (back-pressure: a fast log replay is paced and
   // loses nothing). A sensor whose sequence numbers skip, i.e. that dropped a model
-  // itself because its write() timed out (a live sensor, app/LaserCommand.cc), is
+  // itself because its write() timed out (a live sensor, dds/SensorModelPublisher.cc), is
   // switched to newest-wins: from then on its writer never blocks again.
   kAuto,
   kNewestWins,    // every sensor newest-wins

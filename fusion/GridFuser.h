@@ -1,6 +1,6 @@
 #pragma once
 // The fusion core: validated sensor models in, a clamped world-aligned log-odds
-// grid out (MODELS.md §1: fusion across sensors and time is a sum of log-ratios).
+// grid out (docs/models.md §1: fusion across sensors and time is a sum of log-ratios).
 // Pure: the DDS service feeds it samples and publishes what it marks dirty.
 //
 // Dynamic scenes: every cell is clamped to [-clamp_log_odds, +clamp_log_odds]

@@ -1,6 +1,6 @@
 // Bad-input matrix, row "tessera/sensor_model" (dds/SensorModelCodec -> fusion/GridFuser,
 // docs/reliability.md), plus the fusion-side liveliness inputs (fusion/SensorHealth).
-// The pipeline is fusion's (app/FusionCommand.cc fuseBatch): SensorModelDecoder::decode,
+// The pipeline is fusion's (fusion/FusionService.cc, through fuseBatch): SensorModelDecoder::decode,
 // then GridFuser::fuse (fuseBatch gives fuse()'s results in order, checked by
 // GridFuser.BatchOnTwoLanesEqualsSerialFusionInOrder). Every test fuses a good sample, snapshots the world grid,
 // feeds the bad one and checks: the error (kind and message), the counters (the
