@@ -1,19 +1,15 @@
 // `tessera`: one command with a subcommand per role, so users learn one thing on
 // every host and container. `demo` starts the other roles as separate processes.
-#include <chrono>
 #include <cstdio>
 
 #include "app/Commands.h"
 #include "app/ModelCommand.h"
 #include "app/ShutdownSignal.h"
+#include "core/Clock.h"
 
 namespace tessera {
-int64_t NowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-int64_t MonotonicNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+int64_t NowNs() { return WallClockNs(); }
+int64_t MonotonicNs() { return MonotonicClockNs(); }
 }  // namespace tessera
 
 int main(int argc, char** argv) {

@@ -7,14 +7,12 @@
 #include <chrono>
 #include <cstdint>
 
+#include "core/Clock.h"
+
 namespace tessera {
 
-inline int64_t BenchMonotonicNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-inline int64_t BenchWallClockNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
+inline int64_t BenchMonotonicNs() { return MonotonicClockNs(); }
+inline int64_t BenchWallClockNs() { return WallClockNs(); }
 inline int64_t ProcessCpuNs() {
   timespec t{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);

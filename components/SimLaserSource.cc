@@ -7,17 +7,9 @@
 #include "components/SimWorld.h"
 #include "components/SimulatedLaser.h"
 #include "components/VehiclePath.h"
+#include "core/Clock.h"
 
 namespace tessera {
-namespace {
-
-int64_t WallClockNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-}  // namespace
-
 void RunSimLaserSource(const SimLaserSourceOptions& o, LaserPipeline& pub, std::stop_token stop) {
   static const SimWorld world = SimWorld::ParkingLot();
   const VehiclePath path = VehiclePath::DefaultLoop();

@@ -5,17 +5,9 @@
 #include <thread>
 
 #include "dds/KeyGuardedType.h"
+#include "core/Clock.h"
 
 namespace tessera {
-namespace {
-
-int64_t WallClockNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-}  // namespace
-
 Expected<std::unique_ptr<SensorModelPublisher>> SensorModelPublisher::Create(DdsContext& ctx,
                                                                              const SensorModelPublisherOptions& o,
                                                                              std::stop_token stop) {

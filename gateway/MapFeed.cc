@@ -1,18 +1,13 @@
 #include "gateway/MapFeed.h"
 
-#include <chrono>
 #include <cmath>
 
 #include "core/Check.h"
+#include "core/Clock.h"
 #include "dds/GridCodec.h"
 
 namespace tessera {
 namespace {
-
-int64_t WallNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 const char* TopicName(FeedTopic topic) {
   switch (topic) {
@@ -58,7 +53,7 @@ Expected<ApplyOutcome> MapFeed::onMapUpdate(const msg::MapUpdate& sample) {
   }
   auto outcome = map_.apply(*update);  // counts its own rejections
   if (!outcome) return rejected(counters_.map_updates_rejected, outcome.error());
-  if (*outcome != ApplyOutcome::kDuplicate) last_update_ns_ = WallNs();
+  if (*outcome != ApplyOutcome::kDuplicate) last_update_ns_ = WallClockNs();
   return outcome;
 }
 
@@ -70,7 +65,7 @@ Expected<bool> MapFeed::onGridChunk(const msg::GridChunk& sample) {
   }
   ++counters_.grid_chunks_received;
   const bool seeded = map_.seedChunk(chunk->key, chunk->revision, chunk->values->data());
-  if (seeded) last_update_ns_ = WallNs();
+  if (seeded) last_update_ns_ = WallClockNs();
   return seeded;
 }
 

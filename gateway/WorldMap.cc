@@ -1,13 +1,13 @@
 #include "gateway/WorldMap.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <mutex>
 
 #include "core/Check.h"
+#include "core/Clock.h"
 
 namespace tessera {
 
@@ -20,11 +20,6 @@ constexpr int64_t kMaxAbsChunk = int64_t{1} << 23;
 // cells of a non-zero update, and adding then removing a denormal-free tiny value
 // leaves the cell's value as it was (0 + t - t = 0 exactly for an unknown cell).
 constexpr float kObserveNudge = 1e-30f;
-
-int64_t WallNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 std::string Hex(uint64_t v) {
   char b[17];
@@ -187,7 +182,7 @@ Expected<ApplyOutcome> WorldMap::apply(const MapUpdate& u) {
   it->second.last_sequence = u.sequence;
   it->second.last_seen = ++use_counter_;
   ++counters_.applied;
-  last_update_ns_ = WallNs();
+  last_update_ns_ = WallClockNs();
   return outcome;
 }
 
@@ -260,7 +255,7 @@ bool WorldMap::seedChunk(ChunkKey key, uint64_t revision, const float* values) {
   ++version_;
   TESSERA_CHECK(applyChunkLocked(d).ok());
   ++counters_.seeded;
-  last_update_ns_ = WallNs();
+  last_update_ns_ = WallClockNs();
   return true;
 }
 
