@@ -185,7 +185,7 @@ Expected<PolarModel> BuildKinectModel(const LaserScan& scan, const KinectModelOp
   radial.first_range_m = 0.0;
   radial.cell_m = options.range_cell_m;
   radial.cell_count = static_cast<int>(std::ceil(scan.max_range_m / options.range_cell_m - 1e-9));
-  if (auto s = radial.validate(); !s) return s.error();
+  if (auto s = ValidateModelSize(scan.geometry, radial); !s) return s.error();
   const int n = radial.cell_count;
   PolarModel model(scan.geometry, radial);
   KinectModelStats local;

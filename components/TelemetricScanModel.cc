@@ -35,7 +35,9 @@ Expected<PolarModel> TelemetricScanModel::build(const LaserScan& scan, ModelBuil
   if (!(scan.max_range_m <= o.cells * o.cell_m + 1e-9))
     return MakeError(ErrorKind::kOutOfRange, "scan max_range_m " + std::to_string(scan.max_range_m) +
                                                  " exceeds the model's " + std::to_string(o.cells * o.cell_m) + " m");
-  PolarModel model(scan.geometry, RadialGeometry{0.0, o.cell_m, o.cells});
+  const RadialGeometry radial{0.0, o.cell_m, o.cells};
+  if (auto s = ValidateModelSize(scan.geometry, radial); !s) return s.error();
+  PolarModel model(scan.geometry, radial);
   ModelBuildStats local;
   for (int b = 0; b < scan.geometry.beam_count; ++b) {
     const double r = scan.ranges_m[static_cast<size_t>(b)];

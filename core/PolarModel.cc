@@ -35,6 +35,16 @@ Status RadialGeometry::validate() const {
   return OkStatus();
 }
 
+Status ValidateModelSize(const BeamGeometry& beams, const RadialGeometry& radial) {
+  if (auto s = beams.validate(); !s) return s;
+  if (auto s = radial.validate(); !s) return s;
+  if (static_cast<uint64_t>(beams.beam_count) * static_cast<uint64_t>(radial.cell_count) > kMaxPolarModelCells)
+    return MakeError(ErrorKind::kOutOfRange, std::to_string(beams.beam_count) + " beams x " +
+                                                 std::to_string(radial.cell_count) + " cells exceeds the " +
+                                                 std::to_string(kMaxPolarModelCells) + " cells a model may have");
+  return OkStatus();
+}
+
 int CountInformativeCells(const float* v, int n) {
 #if defined(__SSE2__)
   const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));

@@ -33,6 +33,14 @@ struct RadialGeometry {
   Status validate() const;
 };
 
+// The most cells (beams x radial cells) one model may have: 64 MB dense. Each count
+// may be 65535 alone, and together they would be a 17 GB model; a SICK scan to 81.9 m
+// at 5 cm is 0.6 M cells. Every builder and decoder checks this before allocating.
+inline constexpr uint64_t kMaxPolarModelCells = uint64_t{1} << 24;
+
+// The geometries' own checks, and their product within kMaxPolarModelCells.
+Status ValidateModelSize(const BeamGeometry& beams, const RadialGeometry& radial);
+
 // Number of leading cells of v[0..n) up to and including the last non-zero one
 // (-0 counts as 0), scanning back from the end sixteen cells at a time (SSE2).
 int CountInformativeCells(const float* v, int n);

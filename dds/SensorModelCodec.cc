@@ -99,13 +99,7 @@ Status DecodeInto(const msg::SensorModel& in, SensorModelSample& s, std::vector<
   BeamGeometry g{in.first_angle_rad(), in.angle_increment_rad(), static_cast<int>(std::min<uint32_t>(in.beam_count(), 1u << 20)),
                  in.beam_aperture_rad()};
   RadialGeometry r{in.first_range_m(), in.range_cell_m(), static_cast<int>(std::min<uint32_t>(in.cell_count(), 1u << 20))};
-  if (auto st = g.validate(); !st) return bad(st.error().kind, st.error().message);
-  if (auto st = r.validate(); !st) return bad(st.error().kind, st.error().message);
-  // Each count may be 65535 alone; together they would be a 17 GB dense model.
-  if (static_cast<uint64_t>(g.beam_count) * static_cast<uint64_t>(r.cell_count) > kMaxSensorModelCells)
-    return bad(ErrorKind::kOutOfRange, std::to_string(g.beam_count) + " beams x " + std::to_string(r.cell_count) +
-                                           " cells exceeds the " + std::to_string(kMaxSensorModelCells) +
-                                           " cells a model may have");
+  if (auto st = ValidateModelSize(g, r); !st) return bad(st.error().kind, st.error().message);
   const float quantum = in.value_quantum();
   if (!(quantum > 0.0f && quantum <= 1.0f)) return bad(ErrorKind::kInvalidArgument, "value_quantum must be in ]0, 1]");
   const auto& counts = in.beam_run_count();

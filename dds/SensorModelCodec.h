@@ -22,8 +22,8 @@ struct SensorModelCodecOptions {
 inline constexpr int kSaturatedQ = 32767;
 
 // Decoding refuses models of more cells (beams x radial cells) than this, before
-// allocating: 64 MB dense; a SICK scan to 81.9 m at 5 cm is 0.6 M cells.
-inline constexpr uint64_t kMaxSensorModelCells = uint64_t{1} << 24;
+// allocating (core/PolarModel.h).
+inline constexpr uint64_t kMaxSensorModelCells = kMaxPolarModelCells;
 
 Status EncodeSensorModel(const SensorModelSample& sample, const SensorModelCodecOptions& options,
                          msg::SensorModel& out);

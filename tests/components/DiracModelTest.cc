@@ -116,6 +116,24 @@ TEST(DiracModel, InconsistentScanIsAnError) {
   EXPECT_NE(m.error().message.find("2 ranges"), std::string::npos);
 }
 
+// Each count is valid alone (a ROS 2 LaserScan may carry 65535 beams to 3 km); the
+// model they make together would not fit in memory, so it is refused before allocating.
+TEST(DiracModel, AModelOverTheCellLimitIsRefusedBeforeAllocating) {
+  LaserScan s;
+  s.geometry = {-M_PI, 2.0 * M_PI / 4097, 4097, 2.0 * M_PI / 4097};
+  s.ranges_m.assign(4097, 1.0f);
+  DiracModelOptions o;
+  s.max_range_m = 4096 * o.range_cell_m;  // 4097 x 4096 cells: just over the 2^24 limit
+  auto m = BuildDiracModel(s, o);
+  ASSERT_FALSE(m.ok());
+  EXPECT_EQ(m.error().kind, ErrorKind::kOutOfRange);
+  EXPECT_NE(m.error().message.find("4097 beams x 4096 cells"), std::string::npos) << m.error().message;
+  s.geometry.beam_count = 4096;  // 4096 x 4096 = 2^24 cells: at the limit, accepted
+  s.geometry.angle_increment_rad = s.geometry.beam_aperture_rad = 2.0 * M_PI / 4096;
+  s.ranges_m.resize(4096);
+  EXPECT_TRUE(BuildDiracModel(s, o).ok());
+}
+
 TEST(DiracModel, OptionsAreValidated) {
   DiracModelOptions o;
   o.prior_empty = 1.0;
