@@ -53,38 +53,6 @@ Expected<CarmenLine> ParseOdom(const CarmenFieldParser& p, const std::vector<std
   return CarmenLine{std::move(odom)};
 }
 
-// Reads a declared count at t[at] and checks that the line has room for it plus `after`
-// more fields, so nothing is allocated for counts the line cannot back up.
-std::optional<Error> DeclaredCount(const CarmenFieldParser& p, const std::vector<std::string_view>& t, size_t at,
-                                   const std::string& what, int64_t min_count, size_t after, int64_t* count) {
-  if (auto e = p.integer(t[at], what + " count", count)) return e;
-  if (*count < min_count || *count > kCarmenMaxBeamCount)
-    return p.error(ErrorKind::kOutOfRange, "declares " + std::to_string(*count) + " " + what + "; accepted " +
-                                               std::to_string(min_count) + ".." + std::to_string(kCarmenMaxBeamCount));
-  const size_t follow = t.size() - at - 1;
-  const size_t need = static_cast<size_t>(*count) + after;
-  if (follow < need)
-    return p.error(ErrorKind::kInconsistent, "declares " + std::to_string(*count) + " " + what + " but " +
-                                                 std::to_string(follow) + " fields follow (need " +
-                                                 std::to_string(need) + ")");
-  return std::nullopt;
-}
-
-std::optional<Error> NoExtraFields(const CarmenFieldParser& p, size_t got, size_t expected) {
-  if (got == expected) return std::nullopt;
-  return p.error(ErrorKind::kInconsistent, "has " + std::to_string(got - expected) + " extra field(s) after " +
-                                               "logger_timestamp (" + std::to_string(got) + " fields, expected " +
-                                               std::to_string(expected) + ")");
-}
-
-std::optional<Error> Ranges(const CarmenFieldParser& p, const std::vector<std::string_view>& t, size_t at, int64_t count,
-                            std::vector<double>* out) {
-  out->resize(static_cast<size_t>(count));
-  for (size_t i = 0; i < out->size(); ++i)
-    if (auto e = p.range(t[at + i], i, &(*out)[i])) return e;
-  return std::nullopt;
-}
-
 Expected<CarmenLine> ParseFlaser(const CarmenFieldParser& p, const std::vector<std::string_view>& t) {
   if (t.size() < 2) return p.error(ErrorKind::kInconsistent, "has no range count");
   constexpr size_t kAfterRanges = 9;  // x y theta odom_x odom_y odom_theta ipc host logger
