@@ -269,11 +269,14 @@ DepthImage DisparityToDepth(const KinectRawFrame& frame, const KinectDisparityCa
       continue;
     }
     const double depth = d < c.depth_param2 ? c.depth_param1 / (c.depth_param2 - d) : -1.0;
-    if (!(depth > 0.0 && depth <= c.max_depth_m)) {
+    // Judged as stored: the float of a depth within the domain can round above
+    // max_depth_m, overflow to infinity or underflow to 0 (the "no data" value).
+    const float z = static_cast<float>(depth);
+    if (!(z > 0.0f && z <= c.max_depth_m)) {
       ++st.out_of_domain;
       continue;
     }
-    out.depth_m[i] = static_cast<float>(depth);
+    out.depth_m[i] = z;
     st.min_raw = any ? std::min(st.min_raw, d) : d;
     st.max_raw = any ? std::max(st.max_raw, d) : d;
     any = true;

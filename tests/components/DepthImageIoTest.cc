@@ -245,6 +245,34 @@ TEST(DepthIo, RawPgmParser) {
   DisparityToDepth(*far, KinectDisparityCalibration{}, &st);
   EXPECT_EQ(st.out_of_domain, 3);
   EXPECT_EQ(st.no_reading, 0);
+}
+
+// The depth image holds floats: a depth is judged as stored, so a calibration the
+// file may give (any finite max_depth_m, depth_param1 > 0) never yields a depth above
+// max_depth_m, an infinite one, or a zero that the stats count as a reading.
+TEST(DepthIo, DisparityToDepthJudgesTheStoredFloat) {
+  struct Case {
+    double p1, p2, max_depth_m;
+    uint16_t d;
+  };
+  const std::vector<Case> cases{
+      {2.0, 248.0, 0.1, 228},       // 0.1 exactly in double; its float is above 0.1
+      {1e300, 1.0, 1e300, 0},       // finite in double, infinite as a float
+      {1e-300, 1000.0, 10.0, 0},    // positive in double, 0 as a float
+  };
+  for (const Case& c : cases) {
+    KinectDisparityCalibration cal;
+    cal.depth_param1 = c.p1;
+    cal.depth_param2 = c.p2;
+    cal.max_depth_m = c.max_depth_m;
+    ASSERT_TRUE(cal.validate().ok());
+    KinectRawFrame f{1, 1, 65535, {c.d}};
+    DisparityStats st;
+    const DepthImage im = DisparityToDepth(f, cal, &st);
+    const float z = im.depth_m[0];
+    EXPECT_TRUE(std::isfinite(z) && z >= 0.0f && z <= c.max_depth_m) << "p1 " << c.p1 << ": depth " << z;
+    EXPECT_EQ(z == 0.0f ? 1 : 0, st.no_reading + st.out_of_domain) << "p1 " << c.p1;
+  }
 
   struct Bad {
     std::vector<uint8_t> bytes;

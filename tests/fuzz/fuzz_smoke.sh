@@ -6,6 +6,9 @@
 #
 #   bash tests/fuzz/fuzz_smoke.sh --source . --build build/fuzz [--seconds 60] [--jobs 2]
 #
+# --seconds is each target's time, divided by its TIME_DIVISOR where tests/fuzz/CMakeLists.txt
+# gives one (small parsers whose coverage stops growing in a fraction of the time).
+#
 # The repository's corpus (tests/fuzz/corpus/<what>/) is read, never written: new
 # inputs libFuzzer finds go to a scratch folder first in its corpus list. The longer
 # run (docs/reliability.md) is the same command with --seconds 3600.
@@ -37,9 +40,12 @@ echo "fuzz_smoke: building ${targets[*]}"
 cmake --build "$BUILD" -j "$(nproc)" --target "${targets[@]}"
 
 work="$(mktemp -d "${TMPDIR:-/tmp}/tessera-fuzz-XXXX")"
-echo "fuzz_smoke: ${#targets[@]} targets, ${SECONDS_EACH} s each, $JOBS at a time; work folder $work"
+echo "fuzz_smoke: ${#targets[@]} targets, ${SECONDS_EACH} s each (or less, TIME_DIVISOR), $JOBS at a time; work folder $work"
 run_one() {
   local t="$1" what="${1#fuzz_}"
+  local divisor; divisor="$(sed -n "s/^tessera_fuzz_target($t .*TIME_DIVISOR \([0-9]*\).*/\1/p" "$SOURCE/tests/fuzz/CMakeLists.txt")"
+  local seconds=$(( SECONDS_EACH / ${divisor:-1} ))
+  [ "$seconds" -ge 1 ] || seconds=1
   local exe; exe="$(find "$BUILD" -type f -name "$t" -perm -u+x | head -n1)"
   [ -n "$exe" ] || { echo "$t: executable not found" > "$work/$t.result"; return 1; }
   mkdir -p "$work/$t/new" "$work/$t/artifacts"
@@ -47,9 +53,9 @@ run_one() {
   [ -d "$SOURCE/tests/fuzz/corpus/$what" ] && corpus+=("$SOURCE/tests/fuzz/corpus/$what")
   # detect_leaks stays on: a leak in a parser is a finding. -rss_limit_mb bounds memory.
   if ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-     "$exe" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+     "$exe" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
        -artifact_prefix="$work/$t/artifacts/" "${corpus[@]}" > "$work/$t.log" 2>&1; then
-    echo "$t: ok ($(grep -o 'stat::number_of_executed_units: *[0-9]*' "$work/$t.log" | grep -o '[0-9]*$') runs," \
+    echo "$t: ok (${seconds} s, $(grep -o 'stat::number_of_executed_units: *[0-9]*' "$work/$t.log" | grep -o '[0-9]*$') runs," \
          "corpus $(find "${corpus[@]}" -type f | wc -l) files)" > "$work/$t.result"
   else
     echo "$t: FAILED, log $work/$t.log, reproducer(s): $(ls "$work/$t/artifacts" | tr '\n' ' ')" > "$work/$t.result"
@@ -69,4 +75,4 @@ if [ $status -ne 0 ]; then
   exit 1
 fi
 rm -rf "$work"
-echo "fuzz_smoke: all ${#targets[@]} targets ran ${SECONDS_EACH} s clean"
+echo "fuzz_smoke: all ${#targets[@]} targets ran clean (${SECONDS_EACH} s each, or less by TIME_DIVISOR)"
