@@ -5,8 +5,10 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include "app/ChildProcess.h"
@@ -31,6 +33,7 @@ struct DemoOptions {
   std::string profile_file;  // Fast DDS profile file, passed to every child
   std::string profile_name;
   std::string map_file;  // the gateway's --map-file (docs/persistence.md); empty: none
+  std::optional<double> no_return_at_or_above_m;  // passed to the log laser; unset: detected
 };
 
 // Reads one line from fd within timeout_s; empty on timeout or EOF.
@@ -49,6 +52,11 @@ std::string ReadLine(int fd, double timeout_s) {
 }
 
 void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
+  if (o.no_return_at_or_above_m &&
+      (!std::isfinite(*o.no_return_at_or_above_m) || !(*o.no_return_at_or_above_m > 0.0) || o.log_path.empty())) {
+    std::fprintf(stderr, "tessera demo: --no-return-at-or-above-m must be a finite number > 0 (m), with --log\n");
+    throw CLI::RuntimeError(2);
+  }
   const std::string domain = std::to_string(o.domain_id);
   std::vector<std::unique_ptr<ChildProcess>> children;
   auto spawn = [&](const std::string& name, std::vector<std::string> args, ChildStdout out) -> ChildProcess* {
@@ -87,11 +95,14 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
                  dds),
             ChildStdout::kInherit);
   } else {
-    spawn("laser log",
-          with({"laser", "--source", "log", "--log", o.log_path, "--sensor-id", "log-laser", "--replay",
-                o.replay == ReplayMode::kFast ? "fast" : "recorded"},
-               dds),
-          ChildStdout::kInherit);
+    std::vector<std::string> laser_args = {"laser", "--source", "log", "--log", o.log_path, "--sensor-id", "log-laser",
+                                           "--replay", o.replay == ReplayMode::kFast ? "fast" : "recorded"};
+    if (o.no_return_at_or_above_m) {
+      char metres[32];
+      std::snprintf(metres, sizeof metres, "%.17g", *o.no_return_at_or_above_m);
+      laser_args.insert(laser_args.end(), {"--no-return-at-or-above-m", metres});
+    }
+    spawn("laser log", with(laser_args, dds), ChildStdout::kInherit);
   }
   if (!o.depth_path.empty())
     spawn("depth kinect",
@@ -155,6 +166,9 @@ void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--profile", o->profile_file, "Fast DDS XML profile file for every process (deploy/profiles/)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--profile-name", o->profile_name, "participant profile in that file (default: its default one)");
+  cmd->add_option("--no-return-at-or-above-m", o->no_return_at_or_above_m,
+                  "with --log: the laser's --no-return-at-or-above-m (m, finite, > 0): readings at or above it "
+                  "are no return (default: known and detected codes)");
   cmd->add_option("--map-file", o->map_file,
                   "the gateway keeps the world map in this file: loaded at start, saved every 2 s and at exit");
   cmd->callback([o, &shutdown] { RunDemo(*o, shutdown); });

@@ -6,12 +6,14 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <stop_token>
 
 #include "app/Commands.h"
 #include "app/DdsCli.h"
 #include "app/ShutdownSignal.h"
 #include "components/CarmenLogReplay.h"
+#include "components/GzipLineStream.h"
 #include "components/LaserPipeline.h"
 #include "components/SimLaserSource.h"
 #include "dds/Ros2ScanSource.h"
@@ -33,6 +35,9 @@ struct LaserCliOptions {
   std::vector<double> pose_world_vehicle = {0.0, 0.0, 0.0};  // ros2: x_m, y_m, yaw_rad (no tf here)
   std::vector<double> mount_vehicle_sensor = {0.0, 0.0, 0.0};
   int64_t max_scans = 0;  // 0: no limit
+  // log: readings at or above this are no return (NoReturnRule::kAtOrAbove); unset:
+  // the known codes and the log's detected one (components/CarmenNoReturnSentinel.h).
+  std::optional<double> no_return_at_or_above_m;
   double wait_match_s = 30.0;
   LaserModelOptions model;
   SensorModelCodecOptions codec;
@@ -45,9 +50,26 @@ void Validate(const LaserCliOptions& o) {
   if (auto s = o.model.model.validate(); !s) Fail(role, s.error());
   if (o.source == SourceKind::kLog && o.log.log_path.empty())
     Fail(role, MakeError(ErrorKind::kInvalidArgument, "--source log needs --log PATH"));
+  // Before DDS and the wait for fusion: a log that cannot be read (not a regular file,
+  // a broken gzip header) is refused at once.
+  if (o.source == SourceKind::kLog) {
+    auto probe = GzipLineStream::Open(o.log.log_path, "CARMEN log", static_cast<size_t>(o.log.reader.max_line_bytes));
+    if (!probe) Fail(role, probe.error());
+  }
   if (o.log.skip_scans < 0) Fail(role, MakeError(ErrorKind::kInvalidArgument, "--skip-scans must be >= 0"));
   if (o.log.skip_scans > 0 && o.source != SourceKind::kLog)
     Fail(role, MakeError(ErrorKind::kInvalidArgument, "--skip-scans applies to --source log only"));
+  if (o.no_return_at_or_above_m) {
+    if (!std::isfinite(*o.no_return_at_or_above_m) || !(*o.no_return_at_or_above_m > 0.0))
+      Fail(role, MakeError(ErrorKind::kInvalidArgument, "--no-return-at-or-above-m must be a finite number > 0 (m)"));
+    if (o.source != SourceKind::kLog)
+      Fail(role, MakeError(ErrorKind::kInvalidArgument, "--no-return-at-or-above-m applies to --source log only"));
+    CarmenReaderOptions ro = o.log.reader;
+    ro.no_return_rule = NoReturnRule::kAtOrAbove;
+    ro.no_return_at_or_above_m = *o.no_return_at_or_above_m;
+    if (auto s = ro.validate(); !s)
+      Fail(role, MakeError(ErrorKind::kInvalidArgument, "--no-return-at-or-above-m: " + s.error().message));
+  }
   if (!(o.log.replay_max_hz >= 0.0) || !std::isfinite(o.log.replay_max_hz))
     Fail(role, MakeError(ErrorKind::kInvalidArgument, "--replay-max-hz must be a finite number >= 0"));
   if (o.log.replay_max_hz > 0.0 && (o.source != SourceKind::kLog || o.log.replay != ReplayMode::kFast))
@@ -82,6 +104,10 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
       break;
     case SourceKind::kLog:
       o.log.max_scans = o.max_scans;
+      if (o.no_return_at_or_above_m) {
+        o.log.reader.no_return_rule = NoReturnRule::kAtOrAbove;
+        o.log.reader.no_return_at_or_above_m = *o.no_return_at_or_above_m;
+      }
       if (auto s = RunCarmenLogReplay(o.log, pipeline, stop.get_token()); !s) Fail(role, s.error());
       break;
     case SourceKind::kRos2: {
@@ -98,10 +124,11 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
   const LaserCounters c = pipeline.counters();
   std::fprintf(stderr,
                "tessera laser %s: stopping (published %llu, scans rejected %llu, invalid beams %llu, no-return beams "
-               "%llu, write timeouts %llu)\n",
+               "%llu, beams beyond the model %llu, write timeouts %llu)\n",
                o.sensor_id.c_str(), static_cast<unsigned long long>(c.published),
                static_cast<unsigned long long>(c.scans_rejected), static_cast<unsigned long long>(c.beams_invalid),
-               static_cast<unsigned long long>(c.beams_no_return), static_cast<unsigned long long>(c.write_failures));
+               static_cast<unsigned long long>(c.beams_no_return),
+               static_cast<unsigned long long>(c.beams_beyond_model), static_cast<unsigned long long>(c.write_failures));
 }
 
 }  // namespace
@@ -131,6 +158,10 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--skip-scans", o->log.skip_scans,
                   "log: skip the log's first N scans, e.g. to resume a replay after a crash (--max-scans counts "
                   "after them)");
+  cmd->add_option("--no-return-at-or-above-m", o->no_return_at_or_above_m,
+                  "log: readings at or above this range (m, finite, > 0) are no return, for a sensor whose "
+                  "no-return code the reader cannot detect (default: the known codes and the code detected in "
+                  "the log: a value above every other reading that recurs exactly in many scans)");
   cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing");
   cmd->add_option("--prior-empty", o->model.model.prior_empty, "Dirac model: prior probability that a cell is empty (u)");
   cmd->add_option("--p-on", o->model.model.p_on, "Dirac model: probability that a reading is correct");

@@ -4,6 +4,7 @@ add_library(tessera_sensors
   CarmenFieldParser.cc
   CarmenLine.cc
   GzipLineStream.cc
+  CarmenNoReturnSentinel.cc
   CarmenLogReader.cc
   SimWorld.cc
   SimulatedLaser.cc

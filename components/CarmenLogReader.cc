@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+
+#include "components/CarmenNoReturnSentinel.h"
 
 namespace tessera {
 namespace {
@@ -19,6 +22,39 @@ float ToFloat(double v) {
 bool IsKnownNoReturnCode(double r) {
   return r >= kCarmenSickOverflowMinM || r == kCarmenAcesNoReturnM ||
          (r >= kCarmen51BandMinM && r <= kCarmen51BandMaxM);
+}
+
+std::string Metres(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g m", v);
+  return text;
+}
+
+// The detection read of CarmenLogReader::Open: the first options.no_return_detect_scans
+// scans of the log through a stream of its own, malformed lines skipped.
+Expected<std::optional<double>> DetectNoReturnCode(const std::string& path, const CarmenReaderOptions& options,
+                                                   std::stop_token stop) {
+  auto input = GzipLineStream::Open(path, "CARMEN log", static_cast<size_t>(options.max_line_bytes));
+  if (!input) return input.error();
+  CarmenNoReturnSentinel sentinel;
+  std::vector<double> kept;
+  while (sentinel.scans() < options.no_return_detect_scans) {
+    const GzipLineStream::LineStatus status = input->readLine(stop);
+    if (status == GzipLineStream::LineStatus::kStopped) return std::optional<double>();
+    if (status == GzipLineStream::LineStatus::kEnd) break;
+    if (status != GzipLineStream::LineStatus::kLine) continue;
+    Expected<CarmenLine> parsed = ParseCarmenLine(input->line(), CarmenParseContext{input->lineNumber()});
+    if (!parsed.ok()) continue;
+    const std::vector<double>* ranges = nullptr;
+    if (auto* f = std::get_if<CarmenFlaser>(&*parsed)) ranges = &f->ranges_m;
+    if (auto* r = std::get_if<CarmenRobotLaser>(&*parsed)) ranges = &r->ranges_m;
+    if (ranges == nullptr) continue;
+    kept.clear();
+    for (double v : *ranges)
+      if (v <= options.max_reading_m) kept.push_back(v);  // bad beams say nothing of the code
+    sentinel.addScan(kept);
+  }
+  return sentinel.decide(&IsKnownNoReturnCode);
 }
 
 BeamGeometry FlaserGeometry(int n) {
@@ -48,6 +84,12 @@ Status CarmenReaderOptions::validate() const {
   if (!std::isfinite(max_stamp_step_s) || !(max_stamp_step_s > 0.0) || max_stamp_step_s > 1e9)
     return MakeError(ErrorKind::kInvalidArgument,
                      "max_stamp_step_s must be in ]0, 1e9] s, got " + std::to_string(max_stamp_step_s));
+  if (!std::isfinite(max_reading_m) || !(max_reading_m > 0.0) || !(max_reading_m < 1e4))
+    return MakeError(ErrorKind::kInvalidArgument,
+                     "max_reading_m must be in ]0, 10000[ m, got " + std::to_string(max_reading_m));
+  if (no_return_detect_scans < 0 || no_return_detect_scans > 1000000)
+    return MakeError(ErrorKind::kInvalidArgument,
+                     "no_return_detect_scans must be in 0..1000000, got " + std::to_string(no_return_detect_scans));
   if (max_line_bytes < 256 || max_line_bytes > (int64_t{64} << 20))
     return MakeError(ErrorKind::kInvalidArgument,
                      "max_line_bytes must be in 256..67108864, got " + std::to_string(max_line_bytes));
@@ -75,15 +117,27 @@ CarmenLogReader::CarmenLogReader(CarmenLogReader&&) noexcept = default;
 CarmenLogReader& CarmenLogReader::operator=(CarmenLogReader&&) noexcept = default;
 CarmenLogReader::~CarmenLogReader() = default;
 
-Expected<CarmenLogReader> CarmenLogReader::Open(const std::string& path, CarmenReaderOptions options) {
+Expected<CarmenLogReader> CarmenLogReader::Open(const std::string& path, CarmenReaderOptions options,
+                                                std::stop_token stop) {
   if (Status s = options.validate(); !s.ok()) return s.error();
   auto input = GzipLineStream::Open(path, "CARMEN log", static_cast<size_t>(options.max_line_bytes));
   if (!input) return input.error();
-  return CarmenLogReader(options, std::move(*input));
+  CarmenLogReader reader(options, std::move(*input));
+  if (options.no_return_rule == NoReturnRule::kKnownCodes && options.no_return_detect_scans > 0) {
+    auto code = DetectNoReturnCode(path, options, stop);
+    if (!code) return code.error();
+    reader.detected_code_m_ = *code;
+    if (*code) reader.log_no_return_code_m_ = ToFloat(**code);
+  }
+  return reader;
 }
 
 void CarmenLogReader::recordError(Error error) {
   ++stats_.malformed;
+  recordNote(std::move(error));
+}
+
+void CarmenLogReader::recordNote(Error error) {
   if (errors_.size() < kMaxKeptErrors) errors_.push_back(CarmenLineError{input_.lineNumber(), std::move(error)});
 }
 
@@ -103,13 +157,27 @@ CarmenScan CarmenLogReader::makeScan(const std::vector<double>& ranges_m, const 
 
   // No-return classification on the text's doubles, so exact codes (50.0) compare exactly.
   const bool at_or_above = options_.no_return_rule == NoReturnRule::kAtOrAbove;
-  std::vector<bool> no_return(ranges_m.size());
+  const double ceiling_m = options_.max_reading_m;
+  // A declared maximum above the ceiling (a corrupt header) is not measurable either.
+  if (declared_max_range_m) declared_max_range_m = std::min(*declared_max_range_m, ceiling_m);
+  std::vector<bool> no_return(ranges_m.size()), bad(ranges_m.size());
+  std::optional<size_t> first_bad;
   std::optional<float> largest_code;
   float largest_valid = -1.0f;
   for (size_t i = 0; i < ranges_m.size(); ++i) {
     const double r = ranges_m[i];
-    const bool nr = (at_or_above ? r >= options_.no_return_at_or_above_m : IsKnownNoReturnCode(r)) ||
-                    (declared_max_range_m && r >= *declared_max_range_m);
+    if (r > ceiling_m) {
+      bad[i] = true;
+      ++out.bad_beam_count;
+      if (!first_bad) first_bad = i;
+      continue;
+    }
+    const bool by_rule = at_or_above ? r >= options_.no_return_at_or_above_m : IsKnownNoReturnCode(r);
+    const bool by_declared = declared_max_range_m && r >= *declared_max_range_m;
+    // Exactly the code: a false detection can cost the readings equal to it, never farther ones.
+    const bool by_detected = !at_or_above && detected_code_m_ && r == *detected_code_m_;
+    const bool nr = by_rule || by_declared || by_detected;
+    if (nr && !by_rule && !by_declared) ++stats_.no_return_sentinel;
     no_return[i] = nr;
     if (nr) {
       largest_code = std::max(largest_code.value_or(0.0f), ToFloat(r));
@@ -131,8 +199,18 @@ CarmenScan CarmenLogReader::makeScan(const std::vector<double>& ranges_m, const 
   scan.max_range_m = static_cast<double>(max_range);
   scan.ranges_m.resize(ranges_m.size());
   for (size_t i = 0; i < ranges_m.size(); ++i) {
-    scan.ranges_m[i] = no_return[i] ? max_range : ToFloat(ranges_m[i]);
+    scan.ranges_m[i] =
+        bad[i] ? std::numeric_limits<float>::quiet_NaN() : (no_return[i] ? max_range : ToFloat(ranges_m[i]));
     out.no_return_count += no_return[i] ? 1 : 0;
+  }
+  if (first_bad) {
+    stats_.bad_beams += out.bad_beam_count;
+    recordNote(MakeError(ErrorKind::kOutOfRange,
+                         "line " + std::to_string(out.line_number) + ": " +
+                             (record == CarmenLaserRecord::kFlaser ? "FLASER " : "ROBOTLASER1 ") +
+                             std::to_string(out.bad_beam_count) + " reading(s) above the sensor's " +
+                             Metres(ceiling_m) + " (first: range " + std::to_string(*first_bad) + " = " +
+                             Metres(ranges_m[*first_bad]) + "): left unknown, the rest of the scan is used"));
   }
 
   CarmenStampIssue issue = CarmenStampIssue::kNone;
@@ -161,9 +239,13 @@ CarmenScan CarmenLogReader::makeScan(const std::vector<double>& ranges_m, const 
   return out;
 }
 
-std::optional<CarmenScan> CarmenLogReader::nextScan() {
+std::optional<CarmenScan> CarmenLogReader::nextScan(std::stop_token stop) {
   for (;;) {
-    const GzipLineStream::LineStatus status = input_.readLine();
+    const GzipLineStream::LineStatus status = input_.readLine(stop);
+    if (status == GzipLineStream::LineStatus::kStopped) {
+      stopped_ = true;
+      return std::nullopt;
+    }
     if (status == GzipLineStream::LineStatus::kEnd) return std::nullopt;
     ++stats_.lines;
     if (status == GzipLineStream::LineStatus::kTooLong) {

@@ -17,10 +17,15 @@
 //   - Poses: FLASER x y theta -> T_world_vehicle; T_vehicle_sensor = (offset, 0, 0) with
 //     offset from the most recent PARAM robot_frontlaser_offset (0 before any).
 //     ROBOTLASER1: T_world_vehicle = robot pose, T_vehicle_sensor = robot^-1 * laser.
-//   - No return: see NoReturnRule and the max_range_m rule on CarmenLogReader::nextScan.
+//   - No return: see NoReturnRule, the detected code (components/CarmenNoReturnSentinel.h)
+//     and the max_range_m rule on CarmenLogReader::nextScan.
+//   - Bad beams: a reading above what the sensor can measure (max_reading_m) is left
+//     unknown (NaN), counted in
+//     stats().bad_beams and reported with its line; the rest of the scan is used.
 //   - Stamps: see StampSource and the stamp rule on CarmenLogReader::nextScan.
 #include <cstdint>
 #include <optional>
+#include <stop_token>
 #include <string>
 #include <vector>
 
@@ -46,6 +51,10 @@ inline constexpr double kCarmen51BandMinM = 51.00;
 inline constexpr double kCarmen51BandMaxM = 51.26;
 // max_range_m of a scan before the log has shown any no-return code.
 inline constexpr double kCarmenDefaultMaxRangeM = 81.91;
+// Default CarmenReaderOptions::max_reading_m: above every code and every real return
+// of the 2D lasers these logs come from (SICK 81.91 m, saturated 16-bit millimetre
+// counters 65.535 m), far below a corrupt field's 9,999 m.
+inline constexpr double kCarmenDefaultMaxReadingM = 100.0;
 
 // A recorded stamp whose text carries a resolution coarser than 10^this seconds is unusable.
 inline constexpr int kCarmenCoarsestStampResolutionExp10 = -2;  // 0.01 s
@@ -55,8 +64,10 @@ inline constexpr int kCarmenCoarsestStampResolutionExp10 = -2;  // 0.01 s
 inline constexpr double kCarmenMaxStampS = 4294967296.0;
 
 enum class NoReturnRule {
-  kKnownCodes,  // >= kCarmenSickOverflowMinM, == kCarmenAcesNoReturnM, or in the 51 m band
-  kAtOrAbove,   // >= CarmenReaderOptions::no_return_at_or_above_m
+  // >= kCarmenSickOverflowMinM, == kCarmenAcesNoReturnM, in the 51 m band, or >= the
+  // log's detected no-return code exactly (components/CarmenNoReturnSentinel.h)
+  kKnownCodes,
+  kAtOrAbove,  // >= CarmenReaderOptions::no_return_at_or_above_m; no detection
 };
 
 struct CarmenReaderOptions {
@@ -64,6 +75,12 @@ struct CarmenReaderOptions {
   double no_return_at_or_above_m = 81.80;     // used by NoReturnRule::kAtOrAbove only
   double nominal_scan_period_s = 0.2;         // step between synthesised stamps
   int64_t max_line_bytes = int64_t{1} << 20;  // longer lines are reported malformed
+  // Readings above this are beyond what the sensor can measure: bad beams, left
+  // unknown. In ]0, 10000[ m (the model's limit).
+  double max_reading_m = kCarmenDefaultMaxReadingM;
+  // kKnownCodes: the log's own no-return code is detected over its first this many
+  // scans, read once at Open before the replay starts; 0: no detection.
+  int64_t no_return_detect_scans = 1000;
   // A recorded stamp more than this after the previous scan's is not trusted (a clock
   // jump or a corrupt field): the scan gets a synthesised stamp instead, so one bad
   // stamp cannot push every later (good) stamp "into the past". The largest real gap
@@ -101,6 +118,7 @@ struct CarmenScan {
   double recorded_stamp_s = 0.0;  // the ipc timestamp as written, usable or not
   CarmenLaserRecord record = CarmenLaserRecord::kFlaser;
   int no_return_count = 0;  // readings set to max_range_m
+  int bad_beam_count = 0;   // readings above what the sensor measures, set to NaN
 };
 
 struct CarmenStats {
@@ -114,8 +132,12 @@ struct CarmenStats {
   int64_t skipped_unknown = 0;
   int64_t malformed = 0;
   int64_t stamps_synthesised = 0;
+  int64_t bad_beams = 0;           // readings left unknown (CarmenScan::bad_beam_count)
+  int64_t no_return_sentinel = 0;  // readings made no return by the detected code only
 };
 
+// A malformed line, or a scan's bad beams (those count in stats().bad_beams, not in
+// malformed: the scan is kept).
 struct CarmenLineError {
   int64_t line_number = 0;
   Error error;  // message starts "line N: "
@@ -123,12 +145,16 @@ struct CarmenLineError {
 
 class CarmenLogReader {
  public:
-  // At most this many line errors are kept; stats().malformed counts all of them.
+  // At most this many line errors are kept; stats() counts all of them.
   static constexpr size_t kMaxKeptErrors = 100;
 
-  // Opens a plain or gzipped log (zlib reads both). Errors: kInvalidArgument (options),
-  // kIo (missing or unreadable file; the message names the path).
-  static Expected<CarmenLogReader> Open(const std::string& path, CarmenReaderOptions options = {});
+  // Opens a plain or gzipped log (zlib reads both) and, by NoReturnRule::kKnownCodes,
+  // reads its first no_return_detect_scans scans once to detect its no-return code.
+  // `stop` ends the detection read early (the reader then has no detected code, and
+  // nextScan with the same token returns nothing). Errors: kInvalidArgument (options),
+  // kIo (missing or unreadable file, or not a regular file; the message names the path).
+  static Expected<CarmenLogReader> Open(const std::string& path, CarmenReaderOptions options = {},
+                                        std::stop_token stop = {});
 
   // A moved-from reader may only be destroyed or assigned to.
   CarmenLogReader(CarmenLogReader&&) noexcept;
@@ -141,6 +167,10 @@ class CarmenLogReader {
   // reading failed (then readError() says why). Other records update the state and the
   // counters; malformed lines are counted, kept in errors() and skipped.
   //
+  // Bad beams first: a reading above options.max_reading_m (and a ROBOTLASER1's
+  // declared maximum_range is taken as at most that) is NaN in the scan, counted, and
+  // the scan's line gets one message in errors(); nothing below uses it.
+  //
   // No return and max_range_m: a reading is "no return" by options.no_return_rule, or
   // (ROBOTLASER1 with maximum_range > 0) when it is >= that maximum_range. Every
   // no-return reading is replaced by max_range_m exactly (as a float, and max_range_m is
@@ -149,7 +179,7 @@ class CarmenLogReader {
   //   ROBOTLASER1 with maximum_range > 0: max(maximum_range, largest no-return reading);
   //   kAtOrAbove: no_return_at_or_above_m;
   //   kKnownCodes: the largest no-return reading of this scan, else the code seen last in
-  //   this log, else kCarmenDefaultMaxRangeM;
+  //   this log, else the detected code, else kCarmenDefaultMaxRangeM;
   // each rounded to the nearest float, then raised just above the largest other reading
   // if that is not already below it (so the invariant holds for any rule).
   //
@@ -161,7 +191,14 @@ class CarmenLogReader {
   // base. Otherwise stamp_s = previous stamp_s + nominal_scan_period_s, or 0 for the
   // first scan, the scan is StampSource::kSynthesised and stamp_issue says why. No rule
   // uses the wall clock: logs are years old and replayed by their recorded stamps.
-  std::optional<CarmenScan> nextScan();
+  //
+  // `stop` is checked at every line and within a line at every read chunk, so a
+  // shutdown is not held back by a huge line; after a stop, stopped() is true and
+  // every later call returns std::nullopt.
+  std::optional<CarmenScan> nextScan(std::stop_token stop = {});
+  bool stopped() const { return stopped_; }
+  // The log's no-return code found at Open (components/CarmenNoReturnSentinel.h).
+  std::optional<double> detectedNoReturnCode() const { return detected_code_m_; }
 
   const CarmenStats& stats() const { return stats_; }
   const std::vector<CarmenLineError>& errors() const { return errors_; }
@@ -172,6 +209,7 @@ class CarmenLogReader {
  private:
   CarmenLogReader(CarmenReaderOptions options, GzipLineStream input);
   void recordError(Error error);
+  void recordNote(Error error);
   CarmenScan makeScan(const std::vector<double>& ranges_m, const BeamGeometry& geometry, const Pose2& T_world_vehicle,
                       const Pose2& T_vehicle_sensor, const CarmenStamp& stamp,
                       std::optional<double> declared_max_range_m, CarmenLaserRecord record);
@@ -182,6 +220,8 @@ class CarmenLogReader {
   double frontlaser_offset_m_ = 0.0;
   float log_no_return_code_m_ = static_cast<float>(kCarmenDefaultMaxRangeM);
   std::optional<double> previous_stamp_s_;
+  std::optional<double> detected_code_m_;
+  bool stopped_ = false;
 
   CarmenStats stats_;
   std::vector<CarmenLineError> errors_;

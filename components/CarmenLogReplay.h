@@ -5,6 +5,7 @@
 #include <stop_token>
 #include <string>
 
+#include "components/CarmenLogReader.h"
 #include "components/LaserPipeline.h"
 #include "components/ReplayMode.h"
 #include "core/Expected.h"
@@ -13,6 +14,7 @@ namespace tessera {
 
 struct CarmenLogReplayOptions {
   std::string log_path;
+  CarmenReaderOptions reader;  // no-return rule, line and reading limits
   ReplayMode replay = ReplayMode::kRecorded;
   int64_t max_scans = 0;  // published scans; 0: no limit
   // Scans of the log read and not published before the first one that is (resuming
@@ -24,8 +26,10 @@ struct CarmenLogReplayOptions {
   double replay_max_hz = 0.0;
 };
 
-// Replays to the end of the log, max_scans or a stop, reporting the log's bad lines
-// as they come and a summary at the end. Errors: the log could not be opened.
+// Replays to the end of the log, max_scans or a stop (seen within a line too: the
+// reader checks it at every read chunk), reporting the log's bad lines and bad beams
+// as they come and a summary at the end (lines, scans, malformed, bad_beams,
+// no_return_sentinel). Errors: the options, or the log could not be opened.
 Status RunCarmenLogReplay(const CarmenLogReplayOptions& options, LaserPipeline& pipeline, std::stop_token stop);
 
 }  // namespace tessera

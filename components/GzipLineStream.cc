@@ -1,5 +1,8 @@
 #include "components/GzipLineStream.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <zlib.h>
 
 #include <cerrno>
@@ -9,6 +12,15 @@ namespace tessera {
 namespace {
 
 constexpr size_t kReadChunkBytes = size_t{256} << 10;
+
+const char* FileKind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a plain file";
+}
 
 }  // namespace
 
@@ -29,10 +41,25 @@ GzipLineStream::~GzipLineStream() = default;
 
 Expected<GzipLineStream> GzipLineStream::Open(const std::string& path, const std::string& what,
                                               size_t max_line_bytes) {
+  // O_NONBLOCK: opening a FIFO with no writer would otherwise block here, before any
+  // stop could be seen. It is cleared once the file is known to be regular.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+  if (fd < 0) return MakeError(ErrorKind::kIo, "cannot open " + what + " '" + path + "': " + std::strerror(errno));
+  struct stat st {};
+  const bool stat_ok = ::fstat(fd, &st) == 0;
+  if (!stat_ok || !S_ISREG(st.st_mode)) {
+    const std::string why =
+        !stat_ok ? std::strerror(errno) : std::string("not a regular file (") + FileKind(st.st_mode) + ")";
+    ::close(fd);
+    return MakeError(ErrorKind::kIo, "cannot open " + what + " '" + path + "': " + why);
+  }
+  const int flags = ::fcntl(fd, F_GETFL);
+  if (flags >= 0) ::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK);
   errno = 0;
-  gzFile file = gzopen(path.c_str(), "rb");
+  gzFile file = gzdopen(fd, "rb");
   if (file == nullptr) {
     const int err = errno;
+    ::close(fd);
     return MakeError(ErrorKind::kIo,
                      "cannot open " + what + " '" + path + "': " + (err != 0 ? std::strerror(err) : "out of memory"));
   }
@@ -61,11 +88,16 @@ bool GzipLineStream::refill() {
   return false;
 }
 
-GzipLineStream::LineStatus GzipLineStream::readLine() {
+GzipLineStream::LineStatus GzipLineStream::readLine(std::stop_token stop) {
   line_.clear();
   bool too_long = false;
   bool any = false;
   for (;;) {
+    if (stopped_ || stop.stop_requested()) {
+      stopped_ = true;
+      line_.clear();
+      return LineStatus::kStopped;
+    }
     if (buffer_pos_ == buffer_end_ && !refill()) {
       if (!any) return LineStatus::kEnd;
       break;  // last line without '\n'

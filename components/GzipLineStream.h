@@ -1,11 +1,15 @@
 #pragma once
 // Lines of a plain or gzipped text file (zlib reads both), read in chunks with a
 // bound on the line length, so that a hostile file cannot make a line's memory grow
-// without limit. CarmenLogReader reads its logs through it.
+// without limit, and with a stop token checked at every chunk, so that a huge line
+// (a sparse file of zeros) cannot hold a shutdown back. Only regular files are read:
+// a device or a pipe can be endless (/dev/zero) or block the open (a FIFO with no
+// writer). CarmenLogReader reads its logs through it.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <stop_token>
 #include <string>
 #include <vector>
 
@@ -17,12 +21,13 @@ namespace tessera {
 
 class GzipLineStream {
  public:
-  enum class LineStatus { kLine, kTooLong, kEnd };
+  enum class LineStatus { kLine, kTooLong, kEnd, kStopped };
 
   // Opens `path` and reads its first chunk now, so that unreadable inputs (a
-  // directory, a broken gzip header) fail here rather than looking like an empty
-  // file. `what` names the input in messages (e.g. "CARMEN log"). Errors: kIo, the
-  // message naming the path.
+  // directory, a device, a FIFO, a broken gzip header) fail here rather than looking
+  // like an empty file or blocking. The open does not block (O_NONBLOCK until the file
+  // is known to be regular). `what` names the input in messages (e.g. "CARMEN log").
+  // Errors: kIo, the message naming the path ("not a regular file" for anything else).
   static Expected<GzipLineStream> Open(const std::string& path, const std::string& what, size_t max_line_bytes);
 
   // A moved-from stream may only be destroyed or assigned to.
@@ -33,9 +38,12 @@ class GzipLineStream {
   ~GzipLineStream();
 
   // The next line, without its '\n', in line(). A line longer than max_line_bytes is
-  // kTooLong (line() is empty: the rest of it was dropped); the last line may lack
-  // its '\n'. kEnd at the end of the input or when reading failed (readError()).
-  LineStatus readLine();
+  // kTooLong (line() is empty: the rest of it was read up to its '\n' and dropped,
+  // never kept); the last line may lack its '\n'. kEnd at the end of the input or
+  // when reading failed (readError()). kStopped when `stop` was requested before the
+  // line was complete (checked before every chunk, so within one chunk's read); the
+  // stream is then mid-line and every later call returns kStopped.
+  LineStatus readLine(std::stop_token stop = {});
   const std::string& line() const { return line_; }
   // 1-based number of the line readLine() returned last.
   int64_t lineNumber() const { return line_number_; }
@@ -58,6 +66,7 @@ class GzipLineStream {
   size_t buffer_pos_ = 0;
   size_t buffer_end_ = 0;
   bool input_done_ = false;
+  bool stopped_ = false;
   std::string line_;
   int64_t line_number_ = 0;
   std::optional<Error> read_error_;

@@ -25,12 +25,19 @@ class LaserModelBuilder {
   // Errors: the options' (model.validate() is the caller's to check first, so that
   // its message comes before any DDS set-up).
   static Expected<LaserModelBuilder> Create(const LaserModelOptions& options);
-  Expected<PolarModel> build(const LaserScan& scan, ModelBuildStats* stats);
+  // A scan whose max_range_m is beyond what the model represents (maxRepresentableM())
+  // is built with max_range_m lowered to that: its no-return readings stay no return,
+  // and its returns beyond it become no return too (the beam was free at least that
+  // far), counted in *beams_beyond_model. The scan is not dropped for them.
+  Expected<PolarModel> build(const LaserScan& scan, ModelBuildStats* stats, int* beams_beyond_model = nullptr);
+  // The longest max_range_m a model of these options can carry.
+  double maxRepresentableM() const;
 
  private:
   explicit LaserModelBuilder(const LaserModelOptions& options) : options_(options) {}
   LaserModelOptions options_;
   std::optional<TelemetricScanModel> general_;  // empty: Dirac closed form
+  double general_max_m_ = 0.0;                  // general_'s beam length (cells * cell_m)
 };
 
 }  // namespace tessera

@@ -6,7 +6,9 @@ namespace tessera {
 
 void LaserPipeline::publish(const LaserScan& scan) {
   ModelBuildStats stats;
-  auto model = builder_.build(scan, &stats);
+  int beyond = 0;
+  auto model = builder_.build(scan, &stats, &beyond);
+  c_.beams_beyond_model += static_cast<uint64_t>(beyond);
   c_.beams_invalid += static_cast<uint64_t>(stats.beams_invalid);
   c_.beams_no_return += static_cast<uint64_t>(stats.beams_no_return);
   if (!model) {

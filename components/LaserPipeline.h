@@ -13,6 +13,8 @@ namespace tessera {
 
 struct LaserCounters {
   uint64_t published = 0, scans_rejected = 0, beams_invalid = 0, beams_no_return = 0, write_failures = 0;
+  // Returns beyond what the model represents, made no return (LaserModelBuilder::build).
+  uint64_t beams_beyond_model = 0;
 };
 
 class LaserPipeline {

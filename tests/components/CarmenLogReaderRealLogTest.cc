@@ -63,6 +63,10 @@ TEST_P(RealCarmenLog, MatchesReadmeTable) {
   EXPECT_EQ(st.malformed, 0) << (reader.errors().empty() ? "" : reader.errors()[0].error.message);
   EXPECT_EQ(st.skipped_unknown, 0);
   EXPECT_FALSE(reader.readError().has_value());
+  // The known codes cover every shared log: nothing detected, no reading beyond the sensor.
+  EXPECT_FALSE(reader.detectedNoReturnCode().has_value()) << reader.detectedNoReturnCode().value_or(0.0);
+  EXPECT_EQ(st.bad_beams, 0);
+  EXPECT_EQ(st.no_return_sentinel, 0);
   EXPECT_EQ(synthesised, want.synthesised < 0 ? want.scans : want.synthesised);
   EXPECT_EQ(st.stamps_synthesised, synthesised);
 }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "components/CarmenLogReader.h"
+#include "components/CarmenNoReturnSentinel.h"
 #include "components/CarmenTestSupport.h"
 
 namespace tessera {
@@ -42,6 +43,14 @@ TEST(CarmenReaderOptions, RejectsBadValues) {
   o = {};
   o.no_return_rule = static_cast<NoReturnRule>(7);
   EXPECT_FALSE(o.validate().ok());
+  for (double bad : {0.0, -1.0, 1e4, std::nan(""), static_cast<double>(INFINITY)}) {
+    o = {};
+    o.max_reading_m = bad;
+    EXPECT_NE(o.validate().error().message.find("max_reading_m"), std::string::npos) << bad;
+  }
+  o = {};
+  o.no_return_detect_scans = -1;
+  EXPECT_NE(o.validate().error().message.find("no_return_detect_scans"), std::string::npos);
 }
 
 TEST(CarmenLogReader, OpenRejectsInvalidOptions) {
@@ -205,6 +214,49 @@ TEST(CarmenLogReader, AtOrAboveRule) {
   EXPECT_EQ(s.scan.ranges_m[3], 30.0f);
   EXPECT_FLOAT_EQ(s.scan.ranges_m[0], 29.99f);
   ExpectNoReturnInvariant(s);
+}
+
+// A log of `scans` FLASER lines: beam 0 varies, beam 1 is `code` in every scan.
+std::string CodeInEveryScan(int scans, const std::string& code) {
+  std::string text;
+  for (int i = 0; i < scans; ++i)
+    text += Flaser({std::to_string(1.0 + 0.01 * i).substr(0, 4), code, "2.5"}, std::to_string(10 + i) + ".5") + "\n";
+  return text;
+}
+
+TEST(CarmenLogReader, DetectsTheLogsNoReturnCode) {
+  TempLog log(CodeInEveryScan(10, "65.535"), Compression::kPlain);
+  CarmenLogReader reader = OpenOrDie(log.path());
+  ASSERT_TRUE(reader.detectedNoReturnCode().has_value());
+  EXPECT_EQ(*reader.detectedNoReturnCode(), 65.535);
+  const auto scans = ReadAll(reader);
+  ASSERT_EQ(scans.size(), 10u);
+  for (const CarmenScan& s : scans) {
+    EXPECT_EQ(s.no_return_count, 1);
+    ExpectNoReturnInvariant(s);
+  }
+  EXPECT_EQ(reader.stats().no_return_sentinel, 10);
+}
+
+TEST(CarmenLogReader, DetectionNeedsManyScansInItsWindowAndCanBeTurnedOff) {
+  // Below kCarmenSentinelMinScans scans: not many.
+  EXPECT_EQ(ReadText(CodeInEveryScan(static_cast<int>(kCarmenSentinelMinScans) - 1, "65.535"))[0].no_return_count, 0);
+  CarmenReaderOptions off;
+  off.no_return_detect_scans = 0;
+  EXPECT_EQ(ReadText(CodeInEveryScan(10, "65.535"), off)[0].no_return_count, 0);
+  // The code first appears after the window: not detected (the rule reads the window only).
+  CarmenReaderOptions window;
+  window.no_return_detect_scans = 5;
+  std::string text;
+  for (int i = 0; i < 5; ++i)
+    text += Flaser({"1.0", "2.0", std::to_string(3.0 + 0.01 * i).substr(0, 4)}, std::to_string(i + 1) + ".5") + "\n";
+  const auto scans = ReadText(text + CodeInEveryScan(10, "65.535"), window);
+  ASSERT_EQ(scans.size(), 15u);
+  EXPECT_EQ(scans[14].no_return_count, 0);
+  // A known code is the known rule's: nothing is counted as detected.
+  TempLog known(CodeInEveryScan(10, "81.91"), Compression::kPlain);
+  CarmenLogReader reader = OpenOrDie(known.path());
+  EXPECT_FALSE(reader.detectedNoReturnCode().has_value());
 }
 
 // --- Reader: stamps -------------------------------------------------------------------

@@ -7,11 +7,20 @@
 #include <gtest/gtest.h>
 #include <zlib.h>
 
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <optional>
+#include <stop_token>
+#include <thread>
 #include <string>
 #include <vector>
 
 #include "components/CarmenLogReader.h"
+#include "components/FakeSensorModelSink.h"
+#include "components/LaserPipeline.h"
 #include "support/TempDir.h"
 #include "tests/reliability/BadInputSupport.h"
 
@@ -262,6 +271,186 @@ TEST(BadInput, Carmen_FarTimestamps) {
   auto bad = CarmenLogReader::Open(dir.file("far.log"), o);
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.error().message.find("max_stamp_step_s"), std::string::npos);
+}
+
+
+// --- Inputs that would hang, beams beyond the sensor, no-return sentinels ----------------
+
+TEST(BadInput, Carmen_NotARegularFile) {
+  // A character device (an endless stream of zeros) is refused at Open with a clear
+  // error instead of being read for ever.
+  const auto r = CarmenLogReader::Open("/dev/zero");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().kind, ErrorKind::kIo);
+  EXPECT_NE(r.error().message.find("not a regular file"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("/dev/zero"), std::string::npos) << r.error().message;
+
+  // A FIFO with no writer: refused at once, not blocked in the open.
+  TempDir dir;
+  const std::string fifo = dir.file("log.fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const auto f = CarmenLogReader::Open(fifo);
+  ASSERT_FALSE(f.ok());
+  EXPECT_NE(f.error().message.find("not a regular file (a FIFO)"), std::string::npos) << f.error().message;
+}
+
+TEST(BadInput, Carmen_EndlessLine) {
+  TempDir dir;
+  // 64 MiB of zeros with no newline, then good lines: one line far over the limit. It is
+  // skipped up to its newline without being kept (the reader's memory stays at its read
+  // chunk), reported with its number, and the scans after it are read.
+  std::string text(size_t{64} << 20, '\0');
+  text += "\n";
+  for (const std::string& g : GoodLines()) text += g;
+  const ReadResult r = ReadAll(dir.write("zeros.log", text));
+  EXPECT_EQ(r.stats.malformed, 1);
+  ExpectLineError(r, 0, ErrorKind::kOutOfRange, 1, "longer than 1048576 bytes");
+  EXPECT_TRUE(SameScans(r.scans, CleanScans(dir)));
+
+  // 8 GiB with no newline (sparse): a stop request ends the read within a chunk, not
+  // at the end of the line.
+  const std::string endless = dir.sparse("endless.log", int64_t{8} << 30);
+  std::stop_source stop;
+  auto reader = CarmenLogReader::Open(endless, {}, stop.get_token());
+  ASSERT_TRUE(reader.ok()) << reader.error().ToString();
+  std::thread stopper([&stop] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    stop.request_stop();
+  });
+  const auto before = std::chrono::steady_clock::now();
+  EXPECT_FALSE(reader->nextScan(stop.get_token()).has_value());
+  const auto took = std::chrono::steady_clock::now() - before;
+  stopper.join();
+  EXPECT_LT(took, std::chrono::milliseconds(1500));
+  EXPECT_TRUE(reader->stopped());
+  EXPECT_FALSE(reader->nextScan().has_value());  // stays stopped
+}
+
+TEST(BadInput, Carmen_BeamBeyondRange) {
+  TempDir dir;
+  // One beam at 9,999 m (a corrupt field): beyond what any laser of these logs measures.
+  // The beam is bad (unknown), the rest of the scan is used, and the log's no-return
+  // code (hence the next scans' max_range_m) is not taken from it.
+  const ReadResult r = ReadAll(WithBadLines(dir, {Flaser("1.00 9999 3.00 2.50 1.50", "1.0 2.0 0.5", "100.10")}));
+  ASSERT_EQ(r.scans.size(), 4u);
+  const LaserScan& bad = r.scans[1].scan;
+  EXPECT_EQ(bad.max_range_m, static_cast<double>(static_cast<float>(kCarmenDefaultMaxRangeM)));
+  EXPECT_TRUE(std::isnan(bad.ranges_m[1]));
+  EXPECT_FLOAT_EQ(bad.ranges_m[0], 1.0f);
+  EXPECT_FLOAT_EQ(bad.ranges_m[4], 1.5f);
+  for (const CarmenScan& s : r.scans)
+    EXPECT_EQ(s.scan.max_range_m, static_cast<double>(static_cast<float>(kCarmenDefaultMaxRangeM)));
+  EXPECT_EQ(r.stats.malformed, 0);
+  EXPECT_EQ(r.stats.bad_beams, 1);
+  EXPECT_EQ(r.scans[1].bad_beam_count, 1);
+  ExpectLineError(r, 0, ErrorKind::kOutOfRange, 2, "1 reading(s) above the sensor's 100 m (first: range 1 = 9999 m)");
+  // Every scan becomes a model: none is dropped for its one bad beam.
+  FakeSensorModelSink sink;
+  auto builder = LaserModelBuilder::Create({});
+  ASSERT_TRUE(builder.ok());
+  LaserPipeline pipeline("log", std::move(*builder), sink);
+  for (const CarmenScan& s : r.scans) pipeline.publish(s.scan);
+  EXPECT_EQ(pipeline.counters().published, 4u);
+  EXPECT_EQ(pipeline.counters().scans_rejected, 0u);
+}
+
+// A log of `scans` FLASER lines of 8 beams whose readings vary from scan to scan.
+// `beam` returns the text of beam b of scan i, or "" for the varying default.
+template <class Beam>
+std::string SyntheticLog(int scans, Beam beam) {
+  std::string text;
+  for (int i = 0; i < scans; ++i) {
+    std::string ranges;
+    for (int b = 0; b < 8; ++b) {
+      std::string v = beam(i, b);
+      if (v.empty()) v = std::to_string(1.0 + 0.37 * b + 0.011 * (i % 13)).substr(0, 5);
+      ranges += (b ? " " : "") + v;
+    }
+    char stamp[32];
+    std::snprintf(stamp, sizeof stamp, "%.2f", 100.0 + 0.2 * i);
+    text += "FLASER 8 " + ranges + " 1.0 2.0 0.5 1.0 2.0 0.5 " + stamp + " host " + stamp + "\n";
+  }
+  return text;
+}
+
+TEST(BadInput, Carmen_NoReturnSentinel) {
+  TempDir dir;
+  // Saturated millimetre counters: 65.535 m (and 32.767 m) written for "no return" in
+  // many scans, above every real reading of the log.
+  for (const char* code : {"65.535", "32.767"}) {
+    SCOPED_TRACE(code);
+    const std::string text = SyntheticLog(40, [&](int i, int b) -> std::string {
+      if (b == 3 && i % 2 == 0) return code;
+      if (b == 6 && i % 3 == 0) return code;
+      return "";
+    });
+    const ReadResult r = ReadAll(dir.write(std::string("sentinel-") + code + ".log", text));
+    ASSERT_EQ(r.scans.size(), 40u);
+    for (size_t i = 0; i < r.scans.size(); ++i) {
+      const LaserScan& s = r.scans[i].scan;
+      EXPECT_EQ(s.max_range_m, static_cast<double>(static_cast<float>(std::stod(code)))) << "scan " << i;
+      const int expected = (i % 2 == 0 ? 1 : 0) + (i % 3 == 0 ? 1 : 0);
+      EXPECT_EQ(r.scans[i].no_return_count, expected) << "scan " << i;
+      if (i % 2 == 0) EXPECT_GE(s.ranges_m[3], s.max_range_m) << "scan " << i;
+      EXPECT_LT(s.ranges_m[0], s.max_range_m);
+    }
+    EXPECT_EQ(r.stats.malformed, 0);
+    EXPECT_EQ(r.stats.no_return_sentinel, 20 + 14);
+  }
+
+  // Only the code itself is no return: a later reading above it is a reading (a false
+  // detection can cost the readings equal to the code, never the farther ones).
+  std::string text = SyntheticLog(40, [](int i, int b) -> std::string { return b == 3 && i % 2 == 0 ? "65.535" : ""; });
+  text += Flaser("1.00 70.0 3.00 2.50 1.50", "1.0 2.0 0.5", "200.00");
+  const ReadResult over = ReadAll(dir.write("over.log", text));
+  ASSERT_EQ(over.scans.size(), 41u);
+  EXPECT_FLOAT_EQ(over.scans[40].scan.ranges_m[1], 70.0f);
+  EXPECT_GT(over.scans[40].scan.max_range_m, 70.0);
+  EXPECT_EQ(over.stats.bad_beams, 0);
+
+  // What detection cannot know is given: kAtOrAbove turns detection off.
+  CarmenReaderOptions given;
+  given.no_return_rule = NoReturnRule::kAtOrAbove;
+  given.no_return_at_or_above_m = 30.0;
+  const ReadResult g = ReadAll(dir.file("over.log"), given);
+  ASSERT_EQ(g.scans.size(), 41u);
+  EXPECT_EQ(g.scans[0].scan.max_range_m, 30.0);
+  EXPECT_EQ(g.scans[0].no_return_count, 1);
+  EXPECT_EQ(g.stats.no_return_sentinel, 0);
+}
+
+TEST(BadInput, Carmen_ConstantWallIsNotASentinel) {
+  TempDir dir;
+  auto expect_no_sentinel = [&](const std::string& name, const std::string& text) {
+    SCOPED_TRACE(name);
+    const ReadResult r = ReadAll(dir.write(name, text));
+    ASSERT_EQ(r.scans.size(), 40u);
+    EXPECT_EQ(r.stats.no_return_sentinel, 0);
+    for (const CarmenScan& s : r.scans) {
+      EXPECT_EQ(s.no_return_count, 0);
+      EXPECT_EQ(s.scan.max_range_m, static_cast<double>(static_cast<float>(kCarmenDefaultMaxRangeM)));
+    }
+  };
+  // A wall at exactly 8.00 m in every scan, and once a reading beyond it (a door):
+  // the wall is not above every other reading.
+  expect_no_sentinel("door.log", SyntheticLog(40, [](int i, int b) -> std::string {
+                       if (b == 7) return "8.00";
+                       if (b == 2 && i == 17) return "9.50";
+                       return "";
+                     }));
+  // The log's largest reading recurs exactly, but in 2 scans of 40: not many.
+  expect_no_sentinel("rare.log", SyntheticLog(40, [](int i, int b) -> std::string {
+                       if (b == 7 && (i == 5 || i == 30)) return "12.00";
+                       return "";
+                     }));
+  // A wall at exactly 8.00 m in every scan, above every other reading but with real
+  // readings just below it (the same wall seen at 7.97..7.99): a measured surface, not
+  // a code apart from the readings.
+  expect_no_sentinel("wall.log", SyntheticLog(40, [](int i, int b) -> std::string {
+                       if (b == 7) return "8.00";
+                       if (b == 6) return i % 3 == 0 ? "7.97" : (i % 3 == 1 ? "7.98" : "7.99");
+                       return "";
+                     }));
 }
 
 }  // namespace
