@@ -54,19 +54,23 @@ int64_t WallSeconds() {
 }
 
 // Loads the map file into `map` if there is one (gateway/MapStore.h LoadMapFile) and
-// says what happened: a file that cannot be used is moved aside and the map starts empty.
-void LoadAndReport(const MapStore& store, WorldMap& map) {
+// says what happened: a file that cannot be used is moved aside and the map starts
+// empty. One that cannot be moved aside is an error: the gateway does not start,
+// since its first save would replace the file (docs/persistence.md).
+Status LoadAndReport(MapStore& store, WorldMap& map) {
   const char* role = "tessera gateway";
   const nlohmann::json r = LoadMapFile(store, map, WallSeconds());
   const std::string result = r.value("result", "");
+  if (r.value("left_in_place", false))
+    return MakeError(ErrorKind::kIo, "cannot use map file " + store.path() + ": " + r.value("error", "") +
+                                         "; could not set it aside: " + r.value("set_aside_error", "") +
+                                         "; not starting, so that no save replaces it (move it away, or give "
+                                         "--map-file a regular file in a writable directory, and start again)");
   if (result == "refused") {
     std::fprintf(stderr, "%s: cannot use map file %s: %s\n", role, store.path().c_str(),
                  r.value("error", "").c_str());
-    if (r.contains("set_aside_as"))
-      std::fprintf(stderr, "%s: kept it as %s; starting with an empty map\n", role,
-                   r["set_aside_as"].get<std::string>().c_str());
-    else
-      std::fprintf(stderr, "%s: could not set it aside: %s\n", role, r.value("set_aside_error", "").c_str());
+    std::fprintf(stderr, "%s: kept it as %s; starting with an empty map\n", role,
+                 r.value("set_aside_as", "").c_str());
   } else if (result == "loaded") {
     std::fprintf(stderr, "%s: loaded %s (%zu bytes, %zu sessions)\n", role, store.path().c_str(),
                  r["bytes"].get<size_t>(), r["sessions"].get<size_t>());
@@ -74,6 +78,7 @@ void LoadAndReport(const MapStore& store, WorldMap& map) {
       std::fprintf(stderr, "%s: note: %s says it was saved after now (saved_unix_ns %lld); check this host's clock\n",
                    role, store.path().c_str(), static_cast<long long>(r["saved_unix_ns"].get<int64_t>()));
   }
+  return OkStatus();
 }
 
 void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
@@ -105,7 +110,7 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
     if (!dir.empty() && !std::filesystem::is_directory(dir))
       Fail(role, MakeError(ErrorKind::kIo, "--map-file: directory " + dir.string() + " does not exist"));
     store.emplace(so);
-    LoadAndReport(*store, map);
+    if (auto s = LoadAndReport(*store, map); !s) Fail(role, s.error());
   }
   const bool seeding = map.seeding();
 

@@ -3,10 +3,12 @@
 #include <zlib.h>
 
 #include <fcntl.h>
+#include <sys/random.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <array>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -57,17 +59,25 @@ Error IoError(const std::string& what, const std::string& path) {
 Error Bad(ErrorKind k, const std::string& what) { return MakeError(k, "map file: " + what); }
 
 // write() until done (it may write less than asked).
-bool WriteAll(int fd, const uint8_t* p, size_t n) {
+bool WriteAll(const MapStoreFileOps& ops, int fd, const uint8_t* p, size_t n) {
   while (n > 0) {
-    const ssize_t w = ::write(fd, p, n);
+    const ssize_t w = ops.write ? ops.write(fd, p, n) : ::write(fd, p, n);
     if (w < 0) {
       if (errno == EINTR) continue;
+      return false;
+    }
+    if (w == 0) {  // no progress and no error: give up rather than spin
+      errno = EIO;
       return false;
     }
     p += w;
     n -= static_cast<size_t>(w);
   }
   return true;
+}
+
+int Rename(const MapStoreFileOps& ops, const std::string& from, const std::string& to) {
+  return ops.rename ? ops.rename(from.c_str(), to.c_str()) : ::rename(from.c_str(), to.c_str());
 }
 }  // namespace
 
@@ -180,25 +190,73 @@ Status MapStoreOptions::validate() const {
 
 MapStore::MapStore(MapStoreOptions options) : options_(std::move(options)) { TESSERA_CHECK(options_.validate().ok()); }
 
+namespace {
+// What is at `mode`, for the messages ("... is a FIFO").
+const char* FileKind(mode_t mode) {
+  if (S_ISREG(mode)) return "regular file";
+  if (S_ISDIR(mode)) return "directory";
+  if (S_ISFIFO(mode)) return "FIFO";
+  if (S_ISLNK(mode)) return "symbolic link";
+  if (S_ISCHR(mode)) return "character device";
+  if (S_ISBLK(mode)) return "block device";
+  if (S_ISSOCK(mode)) return "socket";
+  return "special file";
+}
+Error NotRegular(const std::string& path, mode_t mode) {
+  std::string m = "not a regular file: " + path + " is a " + FileKind(mode);
+  if (S_ISLNK(mode)) m += " (give the path of the file itself)";
+  return MakeError(ErrorKind::kIo, m);
+}
+
+// A name no other save uses: 64 random bits (the kernel's), so that nobody can plant
+// something at it beforehand; O_EXCL refuses a name taken all the same.
+std::string RandomSuffix() {
+  uint64_t r = 0;
+  if (::getrandom(&r, sizeof r, 0) != static_cast<ssize_t>(sizeof r)) {
+    static std::atomic<uint64_t> counter{0};
+    r = static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
+        (static_cast<uint64_t>(::getpid()) << 40) ^ counter.fetch_add(1);
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(r));
+  return hex;
+}
+
+// The temporary file of a save that failed: removed, so that a full disk gets its
+// space back. The errno of the failure is kept for the message.
+Error Abandon(const std::string& what, const std::string& tmp, int fd) {
+  const Error e = IoError(what, tmp);
+  if (fd >= 0) ::close(fd);
+  ::unlink(tmp.c_str());
+  return e;
+}
+}  // namespace
+
 Status MapStore::save(std::span<const uint8_t> bytes) const {
   if (bytes.size() > options_.max_file_bytes)
     return MakeError(ErrorKind::kOutOfRange, "map file of " + std::to_string(bytes.size()) + " bytes exceeds the limit of " +
                                                  std::to_string(options_.max_file_bytes));
-  const std::string tmp = tempPath();
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (keepsRefusedInPlace())
+    return MakeError(ErrorKind::kIo, "not saving over " + options_.path +
+                                         ": it was refused at start and could not be set aside (" + refused_in_place_ +
+                                         ")");
+  // The rename replaces whatever is at PATH: only ever a map file, never a FIFO, a
+  // device or a link that appeared there since the start.
+  struct stat at{};
+  if (::lstat(options_.path.c_str(), &at) == 0 && !S_ISREG(at.st_mode))
+    return MakeError(ErrorKind::kIo, "not saving over " + options_.path + ": " + NotRegular(options_.path, at.st_mode).message);
+  std::string tmp;
+  int fd = -1;
+  for (int attempt = 0; attempt < 8 && fd < 0; ++attempt) {
+    tmp = tempPrefix() + RandomSuffix();
+    fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (fd < 0 && errno != EEXIST) return IoError("cannot create", tmp);
+  }
   if (fd < 0) return IoError("cannot create", tmp);
-  if (!WriteAll(fd, bytes.data(), bytes.size())) {
-    const Error e = IoError("cannot write", tmp);
-    ::close(fd);
-    return e;
-  }
-  if (::fsync(fd) != 0) {
-    const Error e = IoError("cannot fsync", tmp);
-    ::close(fd);
-    return e;
-  }
-  if (::close(fd) != 0) return IoError("cannot close", tmp);
-  if (::rename(tmp.c_str(), options_.path.c_str()) != 0) return IoError("cannot rename over", options_.path);
+  if (!WriteAll(options_.file_ops, fd, bytes.data(), bytes.size())) return Abandon("cannot write", tmp, fd);
+  if (::fsync(fd) != 0) return Abandon("cannot fsync", tmp, fd);
+  if (::close(fd) != 0) return Abandon("cannot close", tmp, -1);
+  if (Rename(options_.file_ops, tmp, options_.path) != 0) return Abandon("cannot rename over " + options_.path + " from", tmp, -1);
   // The rename is durable once the directory is.
   std::string dir = std::filesystem::path(options_.path).parent_path().string();
   if (dir.empty()) dir = ".";
@@ -212,15 +270,30 @@ Status MapStore::save(std::span<const uint8_t> bytes) const {
 }
 
 Expected<std::vector<uint8_t>> MapStore::read() const {
-  const int fd = ::open(options_.path.c_str(), O_RDONLY | O_CLOEXEC);
+  // Looked at before it is opened: opening a device can do something (a tape
+  // rewinds), and a FIFO would block.
+  struct stat st{};
+  if (::lstat(options_.path.c_str(), &st) != 0) {
+    if (errno == ENOENT) return MakeError(ErrorKind::kIo, "not found: " + options_.path);
+    return IoError("cannot look at", options_.path);
+  }
+  if (!S_ISREG(st.st_mode)) return NotRegular(options_.path, st.st_mode);
+  // In case it was swapped since: O_NOFOLLOW does not follow a link, O_NONBLOCK does
+  // not wait for a FIFO's writer, and fstat tells what was opened.
+  const int fd = ::open(options_.path.c_str(), O_RDONLY | O_NONBLOCK | O_NOFOLLOW | O_CLOEXEC);
   if (fd < 0) {
     if (errno == ENOENT) return MakeError(ErrorKind::kIo, "not found: " + options_.path);
+    if (errno == ELOOP) return NotRegular(options_.path, S_IFLNK);
     return IoError("cannot open", options_.path);
   }
-  struct stat st{};
-  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+  if (::fstat(fd, &st) != 0) {
+    const Error e = IoError("cannot stat", options_.path);
     ::close(fd);
-    return MakeError(ErrorKind::kIo, "not a regular file: " + options_.path);
+    return e;
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    return NotRegular(options_.path, st.st_mode);
   }
   if (static_cast<uint64_t>(st.st_size) > options_.max_file_bytes) {
     ::close(fd);
@@ -244,10 +317,36 @@ Expected<std::vector<uint8_t>> MapStore::read() const {
 bool MapStore::NotFound(const Error& e) { return e.kind == ErrorKind::kIo && e.message.rfind("not found: ", 0) == 0; }
 
 Expected<std::string> MapStore::setAside(int64_t unix_s) const {
+  struct stat st{};
+  if (::lstat(options_.path.c_str(), &st) != 0) return IoError("cannot look at", options_.path);
+  if (!S_ISREG(st.st_mode))
+    return MakeError(ErrorKind::kIo, "not moving " + options_.path + " aside: only a regular file is moved, this is a " +
+                                         FileKind(st.st_mode));
   std::string to = options_.path + ".corrupt-" + std::to_string(unix_s);
-  for (int i = 1; std::filesystem::exists(to); ++i) to = options_.path + ".corrupt-" + std::to_string(unix_s) + "-" + std::to_string(i);
-  if (::rename(options_.path.c_str(), to.c_str()) != 0) return IoError("cannot move aside", options_.path);
+  std::error_code ec;
+  for (int i = 1; std::filesystem::exists(std::filesystem::symlink_status(to, ec)); ++i)
+    to = options_.path + ".corrupt-" + std::to_string(unix_s) + "-" + std::to_string(i);
+  if (Rename(options_.file_ops, options_.path, to) != 0) return IoError("cannot move aside", options_.path);
   return to;
+}
+
+size_t MapStore::removeLeftoverTemps() const {
+  const std::filesystem::path map(options_.path);
+  const std::filesystem::path dir = map.parent_path().empty() ? std::filesystem::path(".") : map.parent_path();
+  const std::string prefix = map.filename().string() + ".tmp-";
+  const std::string legacy = map.filename().string() + ".tmp";
+  std::vector<std::filesystem::path> leftovers;
+  std::error_code ec;
+  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.rfind(prefix, 0) != 0 && name != legacy) continue;
+    // Only what a save makes: a link or a FIFO under such a name is not ours to remove.
+    std::error_code sec;
+    if (it->symlink_status(sec).type() == std::filesystem::file_type::regular) leftovers.push_back(it->path());
+  }
+  size_t removed = 0;
+  for (const auto& p : leftovers) removed += std::filesystem::remove(p, ec) ? 1 : 0;
+  return removed;
 }
 
 MapSaver::MapSaver(WorldMap& map, const MapStore& store, double period_s, uint64_t saved_version)
@@ -307,15 +406,20 @@ namespace {
 constexpr int64_t kFutureSaveSlackS = 24 * 3600;  // clock differences below a day are not worth a flag
 }  // namespace
 
-nlohmann::json LoadMapFile(const MapStore& store, WorldMap& map, int64_t now_unix_s) {
+nlohmann::json LoadMapFile(MapStore& store, WorldMap& map, int64_t now_unix_s) {
   nlohmann::json report = {{"path", store.path()}};
+  if (const size_t n = store.removeLeftoverTemps(); n > 0) report["leftovers_removed"] = n;
   auto refuse = [&](const Error& e) {
     report["result"] = "refused";
     report["error"] = e.ToString();
     if (auto aside = store.setAside(now_unix_s)) {
       report["set_aside_as"] = *aside;
     } else {
+      // Saving would replace the refused file: the store refuses to (and the gateway
+      // does not start) until the file is moved away by hand.
       report["set_aside_error"] = aside.error().ToString();
+      report["left_in_place"] = true;
+      store.keepRefusedInPlace(e.ToString() + "; " + aside.error().ToString());
     }
   };
   auto bytes = store.read();

@@ -10,12 +10,21 @@
 //   bytes (with their own CRC) | u32 CRC-32 of all before.
 // Version 1 (before the revisions, WorldMap.h ChunkRevisions) is read as tracking off.
 //
-// Atomic save: the bytes go to PATH.tmp in the same directory, which is fsync'ed,
-// renamed over PATH, and the directory fsync'ed: after a crash at any point PATH is
-// either the old file or the new one, whole (a leftover PATH.tmp is overwritten by
-// the next save and never read).
+// Atomic save: the bytes go to a new file PATH.tmp-<random> in the same directory,
+// created exclusively (O_CREAT | O_EXCL | O_NOFOLLOW: whatever someone placed at that
+// name, a link or a FIFO, is neither followed nor opened), fsync'ed, renamed over
+// PATH, and the directory fsync'ed: after a crash at any point PATH is either the old
+// file or the new one, whole. A save that fails removes its temporary file; one left
+// by a crash is never read, and the next start removes it (removeLeftoverTemps).
+//
+// Only regular files: a load opens PATH without following a link and without
+// blocking (a FIFO), and refuses anything else (a FIFO, a directory, a device, a
+// link) without moving it; a save never replaces it.
+#include <sys/types.h>
+
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <span>
 #include <thread>
@@ -43,9 +52,18 @@ std::vector<uint8_t> EncodeMapFile(const WorldMapSnapshot& snapshot, int64_t sav
 // kOutOfRange on malformed bytes, never a crash.
 Expected<MapFileContents> DecodeMapFile(std::span<const uint8_t> bytes);
 
+// The two file-system calls whose failures matter most to a save, replaceable so that
+// a test can fail them as a full disk (write: ENOSPC) or a read-only directory
+// (rename: EROFS) would, deterministically and without root. Empty: ::write, ::rename.
+struct MapStoreFileOps {
+  std::function<ssize_t(int fd, const void* data, size_t n)> write;
+  std::function<int(const char* from, const char* to)> rename;
+};
+
 struct MapStoreOptions {
   std::string path;                          // the map file; its directory must exist
   uint64_t max_file_bytes = uint64_t{1} << 30;  // a larger file is refused on load (1 GiB)
+  MapStoreFileOps file_ops{};                // tests only
   Status validate() const;
 };
 
@@ -54,31 +72,49 @@ class MapStore {
   explicit MapStore(MapStoreOptions options);  // TESSERA_CHECKs options.validate()
 
   const std::string& path() const { return options_.path; }
-  std::string tempPath() const { return options_.path + ".tmp"; }
+  // What the names of the temporary files of a save begin with.
+  std::string tempPrefix() const { return options_.path + ".tmp-"; }
 
   // Writes `bytes` atomically (see above). kIo with the failing step and errno text;
-  // kOutOfRange when bytes exceed max_file_bytes (it could not be loaded again).
+  // kIo too when PATH is there but not a regular file, or was refused and kept in
+  // place (keepRefusedInPlace); kOutOfRange when bytes exceed max_file_bytes (it could
+  // not be loaded again).
   Status save(std::span<const uint8_t> bytes) const;
   // The file's bytes. kIo with "not found" when there is no file (NotFound() tells),
-  // kOutOfRange when it is larger than max_file_bytes (it is not read).
+  // kIo "not a regular file" for anything else there (never opened in a way that
+  // blocks), kOutOfRange when it is larger than max_file_bytes (it is not read).
   Expected<std::vector<uint8_t>> read() const;
   static bool NotFound(const Error& e);
   // Renames the file aside to PATH.corrupt-<unix seconds> (a bad file is kept for
-  // inspection, never overwritten); returns the new path.
+  // inspection, never overwritten); returns the new path. Only a regular file is
+  // moved: a FIFO or a device someone named as the map file stays where it is.
   Expected<std::string> setAside(int64_t unix_s) const;
+  // From now on save() refuses: PATH was refused and could not be set aside, and a
+  // save would replace it (`why`: the refusal and the set-aside's error). Called
+  // before any save starts (LoadMapFile, before the MapSaver).
+  void keepRefusedInPlace(std::string why) { refused_in_place_ = std::move(why); }
+  bool keepsRefusedInPlace() const { return !refused_in_place_.empty(); }
+  // Removes the temporary files that saves killed mid-way left (regular files named
+  // tempPrefix()*, and PATH.tmp of older versions); returns how many.
+  size_t removeLeftoverTemps() const;
 
  private:
   MapStoreOptions options_;
+  std::string refused_in_place_;
 };
 
-// Loads the map file into `map` at start, as the gateway does: no file -> "absent";
-// a file that cannot be used (unreadable, too large, malformed, or refused by
-// WorldMap::restore) is renamed aside (PATH.corrupt-<now_unix_s>) and the map stays
-// empty -> "refused" with "error" (and "set_aside_as" or "set_aside_error");
+// Loads the map file into `map` at start, as the gateway does (after removing the
+// temporary files of interrupted saves: "leftovers_removed"): no file -> "absent";
+// a file that cannot be used (unreadable, too large, malformed, not a regular file,
+// or refused by WorldMap::restore) is renamed aside (PATH.corrupt-<now_unix_s>) and
+// the map stays empty -> "refused" with "error" and "set_aside_as"; when it cannot be
+// set aside (a read-only directory; not a regular file), "set_aside_error" and
+// "left_in_place": true, and the store refuses every save (keepRefusedInPlace): the
+// gateway then does not start (docs/persistence.md);
 // otherwise "loaded" with "bytes", "saved_unix_ns", "sessions" (and "saved_in_future":
 // true when saved more than a day after now_unix_s: loaded all the same). The report (also
 // what the map's status shows under world_map.load) is returned for the caller to log.
-nlohmann::json LoadMapFile(const MapStore& store, WorldMap& map, int64_t now_unix_s);
+nlohmann::json LoadMapFile(MapStore& store, WorldMap& map, int64_t now_unix_s);
 
 // Saves a WorldMap periodically on a thread of its own: when the map's version moved,
 // it takes a snapshot under the map's read lock (serialize: milliseconds) and writes

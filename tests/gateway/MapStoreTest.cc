@@ -51,6 +51,14 @@ class MapStoreTest : public ::testing::Test {
     std::ofstream f(p, std::ios::binary | std::ios::trunc);
     f.write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
   }
+  // The temporary files of saves in dir_ (none once a save returned).
+  std::vector<std::string> Temps(const MapStore& store) const {
+    std::vector<std::string> temps;
+    for (const auto& e : fs::directory_iterator(dir_))
+      if (e.path().string().rfind(store.tempPrefix(), 0) == 0 || e.path().string() == store.path() + ".tmp")
+        temps.push_back(e.path().string());
+    return temps;
+  }
   fs::path dir_;
 };
 
@@ -58,7 +66,7 @@ TEST_F(MapStoreTest, RoundTrip) {
   const WorldMapSnapshot s = Snapshot(1.5f, 12);
   MapStore store({(dir_ / "map.twmf").string()});
   ASSERT_TRUE(store.save(EncodeMapFile(s, 1234567890)).ok());
-  EXPECT_FALSE(fs::exists(store.tempPath()));
+  EXPECT_TRUE(Temps(store).empty());
   auto bytes = store.read();
   ASSERT_TRUE(bytes.ok()) << bytes.error().ToString();
   auto c = DecodeMapFile(*bytes);
@@ -155,19 +163,27 @@ TEST_F(MapStoreTest, ACrashMidWriteLeavesTheOldFile) {
   MapStore store({(dir_ / "map.twmf").string()});
   const auto old_bytes = EncodeMapFile(Snapshot(1.0f, 5), 1);
   ASSERT_TRUE(store.save(old_bytes).ok());
-  // The crash: the next save got as far as a partial temp file and died.
+  // The crash: the next save got as far as a partial temp file and died (and one of
+  // a version that saved through PATH.tmp).
   auto new_bytes = EncodeMapFile(Snapshot(2.0f, 9), 2);
   new_bytes.resize(new_bytes.size() / 2);
-  Spit(store.tempPath(), new_bytes);
+  Spit(store.tempPrefix() + "0123456789abcdef", new_bytes);
+  Spit(store.path() + ".tmp", new_bytes);
   auto c = DecodeMapFile(*store.read());
   ASSERT_TRUE(c.ok()) << c.error().ToString();
   EXPECT_EQ(c->sessions[0].last_sequence, 5u);
-  // The next save overwrites the leftover and replaces the file whole.
+  // The restart loads the old file and removes the leftovers; the next save replaces
+  // the file whole.
+  WorldMap m(WorldMapOptions{});
+  const nlohmann::json r = LoadMapFile(store, m, 1700000000);
+  EXPECT_EQ(r.value("result", ""), "loaded") << r.dump();
+  EXPECT_EQ(r.value("leftovers_removed", 0), 2) << r.dump();
+  EXPECT_TRUE(Temps(store).empty());
   ASSERT_TRUE(store.save(EncodeMapFile(Snapshot(2.0f, 9), 2)).ok());
   c = DecodeMapFile(*store.read());
   ASSERT_TRUE(c.ok());
   EXPECT_EQ(c->sessions[0].last_sequence, 9u);
-  EXPECT_FALSE(fs::exists(store.tempPath()));
+  EXPECT_TRUE(Temps(store).empty());
 }
 
 TEST_F(MapStoreTest, CorruptFilesAreRefusedWithAClearErrorAndSetAside) {
