@@ -32,6 +32,8 @@ add_library(tessera_http
   Metrics.cc
   http/BearerAuth.cc
   http/ChangePoller.cc
+  http/ConnectionSocket.cc
+  http/EarlyRefusal.cc
   http/ExportEndpoint.cc
   http/ListenAddress.cc
   http/MapSync.cc
@@ -45,6 +47,7 @@ add_library(tessera_http
   http/TileEndpoint.cc
   http/ViewerEndpoint.cc
   http/WebSocketFeed.cc
+  http/WebSocketReader.cc
   "${TESSERA_VIEWER_CC}"
 )
 target_link_libraries(tessera_http PUBLIC tessera_tiles civetweb::civetweb-cpp nlohmann_json::nlohmann_json)

@@ -15,6 +15,7 @@
 
 #include "gateway/http/BearerAuth.h"
 #include "gateway/http/ChangePoller.h"
+#include "gateway/http/EarlyRefusal.h"
 #include "gateway/http/ListenAddress.h"
 #include "gateway/http/MapSync.h"
 #include "gateway/http/Request.h"
@@ -118,6 +119,7 @@ struct HttpServer::Impl {
   // until the stop has happened.
   void Stop() noexcept {
     poller.stop();
+    feed.stopReaders();
     if (!server) return;
     try {
       std::atomic<bool> stopped{false};
@@ -149,6 +151,8 @@ struct HttpServer::Impl {
     const auto t0 = Clock::now();
     Impl* self = FromConnection(conn);
     const http::Request rq = http::ReadRequest(conn);
+    const char* target = mg_get_request_info(conn)->request_uri;
+    const bool origin_form = target != nullptr && http::IsOriginForm(target);
     const bool head = rq.method == "HEAD";
     http::Response r;
     bool upgrade = false;
@@ -160,6 +164,12 @@ struct HttpServer::Impl {
     } catch (...) {
       r = http::InternalError("internal error");
     }
+    if (!origin_form) {
+      // An absolute URI for this server: answered here, and the connection closes
+      // after it, so that OnConnectionClose knows this last request was answered.
+      MarkAnswered(conn);
+      if (!upgrade) r.close_connection = true;
+    }
     if (upgrade) return 0;  // civetweb runs the WebSocket handlers
     self->counters.count(r.status);
     http::Send(conn, r, head);
@@ -167,15 +177,41 @@ struct HttpServer::Impl {
     return r.status;
   }
 
-  // civetweb's own rejections (request head too large, timeouts, garbage): counted,
-  // then civetweb sends its answer.
-  static int OnHttpError(mg_connection* conn, int, const char*) {
-    if (Impl* self = FromConnection(conn); self != nullptr) ++self->counters.civetweb_errors;
+  // civetweb's own rejections (unknown methods, request head too large, timeouts,
+  // garbage): counted and answered here (http::RefusedBeforeRouting), and the
+  // connection closes. Returning 0 tells civetweb the answer has gone out.
+  static int OnHttpError(mg_connection* conn, int status, const char*) {
+    Impl* self = FromConnection(conn);
+    if (self != nullptr) ++self->counters.civetweb_errors;
+    const mg_request_info* ri = mg_get_request_info(conn);
+    const char* method = ri != nullptr ? ri->request_method : nullptr;
+    MarkAnswered(conn);
+    http::Send(conn, http::RefusedBeforeRouting(status, method), method != nullptr && std::strcmp(method, "HEAD") == 0);
     return 0;
   }
 
+  // A request civetweb parsed and then dropped without routing it or calling
+  // http_error (a target that is not a path: "OPTIONS *", an absolute URI for
+  // another host) ends here with its connection, unanswered: it is answered now.
+  // civetweb clears the method before reading each request, so a method still set
+  // is the connection's last request; the mark tells one answered here apart (an
+  // absolute URI for this server, or an http_error).
   static void OnConnectionClose(const mg_connection* conn) {
-    if (Impl* self = FromConnection(conn); self != nullptr) self->feed.onConnectionClose(conn);
+    Impl* self = FromConnection(conn);
+    if (self == nullptr) return;
+    self->feed.onConnectionClose(conn);
+    const mg_request_info* ri = mg_get_request_info(conn);
+    if (ri->request_method != nullptr && ri->request_uri != nullptr && !http::IsOriginForm(ri->request_uri) &&
+        mg_get_user_connection_data(conn) == nullptr) {
+      ++self->counters.civetweb_errors;
+      http::Send(const_cast<mg_connection*>(conn), http::UnroutedTarget(ri->request_method),
+                 std::strcmp(ri->request_method, "HEAD") == 0);
+    }
+    mg_set_user_connection_data(conn, nullptr);
+  }
+  static void MarkAnswered(const mg_connection* conn) {
+    static char answered;
+    mg_set_user_connection_data(conn, &answered);
   }
 
   static int OnWsConnect(const mg_connection* conn, void* cbdata) {
@@ -184,10 +220,11 @@ struct HttpServer::Impl {
   static void OnWsReady(mg_connection* conn, void* cbdata) {
     Impl* self = static_cast<Impl*>(cbdata);
     self->feed.onReady(conn, self->sync);
+    self->feed.readClient(conn, self->port);  // for the WebSocket's life
   }
-  static int OnWsData(mg_connection*, int, char*, size_t, void*) {
-    return 1;  // client messages are ignored; keep the connection
-  }
+  // Not reached with a client's frames (readClient reads them all); civetweb's
+  // own reading starts only after readClient has ended the stream.
+  static int OnWsData(mg_connection*, int, char*, size_t, void*) { return 0; }
   static void OnWsClose(const mg_connection* conn, void* cbdata) { static_cast<Impl*>(cbdata)->feed.onClose(conn); }
 
   const HttpServerOptions options;
@@ -218,10 +255,8 @@ std::vector<std::string> CivetOptions(const HttpServerOptions& o, const std::str
       // The head and the body go out as two writes: without TCP_NODELAY, Nagle holds
       // the body until the client's delayed ACK, on every kept-alive request.
       "tcp_nodelay", "1",
-      // Without pings civetweb closes a WebSocket whose client sends nothing for
-      // websocket_timeout_ms; viewers only listen.
-      "enable_websocket_ping_pong", "yes",
-      "websocket_timeout_ms", std::to_string(std::max(o.request_timeout_ms, 1000)),
+      // WebSocket clients are read, and pinged, by http::WebSocketReader, not by
+      // civetweb (which buffers a whole frame of any announced length).
   };
 }
 
@@ -277,6 +312,7 @@ HttpCounters HttpServer::counters() const {
   c.websocket_clients = static_cast<uint64_t>(std::max(i.feed.admitted(), 0));
   c.websocket_messages = i.feed.messages();
   c.websocket_dropped = i.feed.dropped();
+  c.websocket_refused = i.feed.refused();
   return c;
 }
 

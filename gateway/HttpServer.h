@@ -6,8 +6,9 @@
 // (Router.h, BearerAuth.h, TileEndpoint.h, ExportEndpoint.h, WebSocketFeed.h,
 // StatusEndpoint.h, MetricsEndpoint.h, ViewerEndpoint.h).
 //
-// Routes (GET and HEAD only; any other method -> 405 with "Allow: GET, HEAD"; a
-// query string is ignored except for the parameters named here):
+// Routes (GET and HEAD only; any other method, TRACE and ones civetweb does not
+// know included, -> 405 with "Allow: GET, HEAD"; a query string is ignored except
+// for the parameters named here):
 //   /tiles/{z}/{x}/{y}.png  200 image/png. The pyramid is
 //                           TilePyramid::FitAligned(source.bounds()), so a tile is
 //                           one readLevel call (docs/tiles.md). Strong ETag (a hash
@@ -25,7 +26,9 @@
 //                           hello, then "tiles" (finest-zoom tiles changed) or
 //                           "pyramid" (reload all). At most max_websocket_clients
 //                           at once (503 beyond); a plain GET without the upgrade
-//                           -> 400.
+//                           -> 400. Client frames are read by the server
+//                           (http::WebSocketReader): over 4 KiB, unmasked or
+//                           against RFC 6455 -> closed, before the payload is read.
 //   /api/status             200 application/json: "gateway" (counters, uptime_s),
 //                           "pyramid" (max_zoom, tile_px, cell_m, origin_m = the
 //                           top-left corner [x, y] in metres, size_m = the square's
@@ -42,13 +45,17 @@
 // bearer_token, and with a token every route answers 401 (WWW-Authenticate:
 // Bearer) unless the request carries "Authorization: Bearer <token>" or a
 // "?token=<token>" query (browsers cannot set headers on <img> and WebSocket
-// requests); the comparison takes the same time wherever the strings differ.
+// requests; percent-decoded only, so '+' is a plus); the comparison takes the same
+// time wherever the strings differ.
 // civetweb does not URL-decode paths here (decode_url=no): the router sees the
 // path as sent, so %2e%2e or %2f never become a traversal or a valid tile. Request
-// heads above max_request_bytes, and clients slower than request_timeout_ms, are
-// cut by civetweb (counted in civetweb_errors by status). A GET or HEAD with a
-// body (Content-Length other than 0, or Transfer-Encoding), or with two
-// Content-Length headers, is a 400. Errors carry a short text/plain body.
+// heads above max_request_bytes, clients slower than request_timeout_ms, and
+// whatever else civetweb refuses or does not route (unknown methods, "OPTIONS *")
+// are answered once and cut (http::EarlyRefusal; counted in civetweb_errors). A
+// GET or HEAD with a body (Content-Length other than 0, or Transfer-Encoding), or
+// with two Content-Length headers, is a 400; a head of 64 or more header lines
+// (civetweb drops those beyond 64 unseen, a Content-Length among them) is a 431,
+// and the connection is closed. Errors carry a short text/plain body.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -90,6 +97,7 @@ struct HttpCounters {
   uint64_t not_found = 0;         // 404
   uint64_t method_not_allowed = 0;  // 405
   uint64_t too_large = 0;         // 413 (exports above the limit)
+  uint64_t too_many_headers = 0;  // 431 (more header lines than civetweb parses)
   uint64_t unavailable = 0;       // 503 (WebSocket clients at the limit)
   uint64_t internal_errors = 0;   // 500 (a tile that failed to encode, ...)
   uint64_t odd_paths = 0;         // paths with "..", '%', '\' or "//" (all rejected)
@@ -98,6 +106,7 @@ struct HttpCounters {
   uint64_t websocket_clients = 0;  // connected now
   uint64_t websocket_messages = 0;  // sent, hello included
   uint64_t websocket_dropped = 0;   // clients cut because a send failed or timed out
+  uint64_t websocket_refused = 0;   // clients closed for a frame over the cap or against RFC 6455
 };
 
 class HttpServer {

@@ -1,7 +1,5 @@
 #include "gateway/http/BearerAuth.h"
 
-#include <CivetServer.h>
-
 #include <algorithm>
 
 namespace tessera::http {
@@ -13,6 +11,46 @@ bool BearerAuth::ValidTokenChars(std::string_view t) {
     if (!ok) return false;
   }
   return true;
+}
+
+namespace {
+
+int HexDigit(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+}  // namespace
+
+bool PercentDecode(std::string_view in, std::string* out) {
+  out->clear();
+  out->reserve(in.size());
+  for (size_t i = 0; i < in.size(); ++i) {
+    if (in[i] != '%') {
+      *out += in[i];
+      continue;
+    }
+    if (i + 2 >= in.size()) return false;  // a '%' without two digits after it
+    const int hi = HexDigit(in[i + 1]), lo = HexDigit(in[i + 2]);
+    if (hi < 0 || lo < 0) return false;
+    *out += static_cast<char>(hi * 16 + lo);
+    i += 2;
+  }
+  return true;
+}
+
+bool QueryValue(std::string_view query, std::string_view name, std::string* value) {
+  while (!query.empty()) {
+    const size_t amp = query.find('&');
+    const std::string_view pair = query.substr(0, amp);
+    query = amp == std::string_view::npos ? std::string_view{} : query.substr(amp + 1);
+    const size_t eq = pair.find('=');
+    if (eq == std::string_view::npos || pair.substr(0, eq) != name) continue;
+    return PercentDecode(pair.substr(eq + 1), value);
+  }
+  return false;
 }
 
 bool ConstantTimeEquals(std::string_view a, std::string_view b) {
@@ -37,10 +75,8 @@ bool BearerAuth::authorized(const Request& rq) const {
     }
   }
   if (!ok && !rq.query.empty()) {
-    char buf[300];
-    const std::string q(rq.query);
-    const int n = mg_get_var(q.data(), q.size(), "token", buf, sizeof buf);
-    if (n >= 0) ok = ConstantTimeEquals(std::string_view(buf, static_cast<size_t>(n)), token_);
+    std::string value;
+    if (QueryValue(rq.query, "token", &value)) ok = ConstantTimeEquals(value, token_);
   }
   return ok;
 }

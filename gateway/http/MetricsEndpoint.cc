@@ -64,6 +64,9 @@ Response MetricsEndpoint::get() const {
           static_cast<double>(feed_.messages()));
   Counter(m, "tessera_websocket_dropped_total", "counter", "WebSocket clients cut because a send failed.",
           static_cast<double>(feed_.dropped()));
+  Counter(m, "tessera_websocket_refused_total", "counter",
+          "WebSocket clients closed for a frame over the cap or against RFC 6455.",
+          static_cast<double>(feed_.refused()));
   Counter(m, "tessera_map_version", "gauge", "The map source's version.", static_cast<double>(source_.version()));
   m.family("tessera_http_request_duration_seconds", "histogram", "Time to answer a request (routed ones).");
   m.histogram("tessera_http_request_duration_seconds", counters_.latency.snapshot());

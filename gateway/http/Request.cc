@@ -5,6 +5,8 @@
 
 namespace tessera::http {
 
+static_assert(Request::kParsedHeaderLines == MG_MAX_HEADERS, "civetweb's header array changed size");
+
 Request ReadRequest(const mg_connection* conn) {
   const mg_request_info* ri = mg_get_request_info(conn);
   Request rq;
@@ -16,6 +18,7 @@ Request ReadRequest(const mg_connection* conn) {
   rq.if_none_match = mg_get_header(conn, "If-None-Match");
   rq.authorization = mg_get_header(conn, "Authorization");
   rq.upgrade = mg_get_header(conn, "Upgrade");
+  rq.header_lines_cut = ri->num_headers >= Request::kParsedHeaderLines;
   for (int i = 0; i < ri->num_headers; ++i) {
     const mg_header& h = ri->http_headers[i];
     if (strcasecmp(h.name, "Content-Length") == 0) {

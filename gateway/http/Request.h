@@ -16,6 +16,11 @@ struct Request {
   int content_length_headers = 0;
   std::string_view content_length;
   bool transfer_encoding = false;
+  // civetweb parses the first kParsedHeaderLines header lines and drops any beyond
+  // them unseen; with that many, more may have come (a framing header among them),
+  // so the framing above cannot be trusted.
+  static constexpr int kParsedHeaderLines = 64;
+  bool header_lines_cut = false;
 };
 
 // The views point into civetweb's request data: valid while the request is handled.

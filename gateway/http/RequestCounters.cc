@@ -24,6 +24,7 @@ HttpCounters RequestCounters::snapshot() const {
   c.not_found = counted(404);
   c.method_not_allowed = counted(405);
   c.too_large = counted(413);
+  c.too_many_headers = counted(431);
   c.unavailable = counted(503);
   c.internal_errors = counted(500);
   c.odd_paths = odd_paths.load();

@@ -16,7 +16,7 @@ class RequestCounters {
  public:
   // The status codes counted one by one (requests by code in /metrics); any other
   // code is counted as "other".
-  static constexpr int kCodes[] = {200, 304, 400, 401, 404, 405, 413, 500, 503};
+  static constexpr int kCodes[] = {200, 304, 400, 401, 404, 405, 413, 431, 500, 503};
   static constexpr size_t kNumCodes = sizeof kCodes / sizeof kCodes[0];
 
   void count(int status);

@@ -16,6 +16,9 @@ struct Response {
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;  // extra headers
   bool no_body = false;  // 304: headers only, no Content-Length
+  // Close the connection after this answer ("Connection: close"): what follows on
+  // it cannot be framed (or the request was not understood).
+  bool close_connection = false;
 };
 
 // A text/plain answer: `body` and a newline.
@@ -24,7 +27,8 @@ Response TextResponse(int status, std::string body);
 Response InternalError(std::string what);
 
 // Writes the head (Content-Type and Content-Length unless no_body, Cache-Control,
-// then the extra headers) and, unless head_only, the body.
+// then the extra headers, "Connection: close" with close_connection) and, unless
+// head_only, the body.
 void Send(mg_connection* conn, const Response& r, bool head_only);
 
 }  // namespace tessera::http

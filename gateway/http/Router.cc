@@ -34,6 +34,16 @@ Router::Router(const HttpServerOptions& options, const MapSource& source, TileCa
 
 Response Router::handle(const Request& rq, bool* upgrade) {
   ++counters_.requests;
+  // First of all: with header lines civetweb did not parse, a Content-Length or
+  // Transfer-Encoding may be among them, and the body would be read as the next
+  // request on this connection. Neither this request nor the connection can be
+  // framed: refuse it and close.
+  if (rq.header_lines_cut) {
+    Response r = TextResponse(431, "request header fields too large: at most " +
+                                       std::to_string(Request::kParsedHeaderLines - 1) + " header lines");
+    r.close_connection = true;
+    return r;
+  }
   if (IsOddPath(rq.path)) ++counters_.odd_paths;  // still routed: none matches a route, so 400 or 404
   if (!auth_.authorized(rq)) return BearerAuth::Unauthorized();
   if (rq.method != "GET" && rq.method != "HEAD") {

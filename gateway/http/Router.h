@@ -1,6 +1,8 @@
 #pragma once
 // The routing table of the gateway's HTTP server (the routes are listed in
-// gateway/HttpServer.h). Before any route: the request is counted, odd paths
+// gateway/HttpServer.h). Before any route: the request is counted, a request
+// with as many header lines as civetweb parses (64: more may have been dropped
+// unseen) is a 431 and its connection closed, odd paths
 // (.., %, \, //) are counted and still routed (none matches a route), the bearer
 // token is checked (401 on every route, before the method), only GET and HEAD pass
 // (405 with "Allow: GET, HEAD"), and a GET or HEAD with a body or with two

@@ -16,6 +16,7 @@ nlohmann::json StatusEndpoint::gatewayJson() const {
           {"not_found", counters_.counted(404)},
           {"method_not_allowed", counters_.counted(405)},
           {"too_large", counters_.counted(413)},
+          {"too_many_headers", counters_.counted(431)},
           {"unavailable", counters_.counted(503)},
           {"internal_errors", counters_.counted(500)},
           {"odd_paths", counters_.odd_paths.load()},
@@ -60,7 +61,8 @@ Response StatusEndpoint::get() {
                      {"evictions", cs.evictions}, {"invalidations", cs.invalidations}};
   j["websocket"] = {{"clients", std::max(feed_.admitted(), 0)},
                     {"messages", feed_.messages()},
-                    {"dropped", feed_.dropped()}};
+                    {"dropped", feed_.dropped()},
+                    {"refused", feed_.refused()}};
   MergeSourceStatus(j, source_.status());
   Response r;
   r.content_type = "application/json";

@@ -1,13 +1,16 @@
 #include "gateway/http/WebSocketFeed.h"
 
 #include <CivetServer.h>
+#include <sys/socket.h>
 
 #include <algorithm>
 #include <chrono>
 
 #include "core/IntegerDivision.h"
+#include "gateway/http/ConnectionSocket.h"
 #include "gateway/http/MapSync.h"
 #include "gateway/http/PyramidJson.h"
+#include "gateway/http/WebSocketReader.h"
 
 namespace tessera::http {
 
@@ -17,6 +20,8 @@ WebSocketFeed::WebSocketFeed(const HttpServerOptions& options, const MapSource& 
     : max_clients_(options.max_websocket_clients),
       min_interval_ms_(options.websocket_min_interval_ms),
       max_tiles_(options.websocket_max_tiles),
+      // A listening viewer answers pings by itself; one that does not is gone.
+      ping_interval_(std::max(options.request_timeout_ms, 1000)),
       source_(source) {}
 
 int WebSocketFeed::onConnect(const mg_connection* conn) {
@@ -57,6 +62,25 @@ void WebSocketFeed::onReady(mg_connection* conn, MapSync& sync) {
   } catch (...) {
     if (c->sender.joinable()) StopSender(*c);
   }
+}
+
+void WebSocketFeed::readClient(mg_connection* conn, int server_port) {
+  const mg_request_info* ri = mg_get_request_info(conn);
+  const int fd = FindConnectionSocket(server_port, ri->remote_addr, ri->remote_port);
+  if (fd >= 0) {
+    WebSocketReader reader(fd, stopping_, ping_interval_, [conn](int opcode, const char* data, size_t length) {
+      return mg_websocket_write(conn, opcode, data, length);
+    });
+    if (WebSocketReader::IsRefusal(reader.run())) ++refused_;
+    // civetweb's reading finds the end of the stream at once; what the client
+    // still sends is not read.
+    ::shutdown(fd, SHUT_RD);
+  } else {
+    // Without the socket the client's frames cannot be bounded: close (1011).
+    const char code[2] = {0x03, static_cast<char>(0xf3)};
+    mg_websocket_write(conn, MG_WEBSOCKET_OPCODE_CONNECTION_CLOSE, code, sizeof code);
+  }
+  mg_disable_connection_keep_alive(conn);  // and civetweb closes the connection
 }
 
 void WebSocketFeed::onClose(const mg_connection* conn) {

@@ -8,8 +8,10 @@
 // one coalesced tile set of at most websocket_max_tiles, beyond which it becomes a
 // "pyramid" message; at most one message per websocket_min_interval_ms. At most
 // max_websocket_clients at once: admission is counted from the upgrade to the
-// connection's end.
+// connection's end. What clients send is read by gateway/http/WebSocketReader.h,
+// which closes a client on a frame over its cap or against RFC 6455.
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <map>
@@ -42,6 +44,10 @@ class WebSocketFeed {
   int onConnect(const mg_connection* conn);
   // The handshake is done: sends hello as of the synced version and registers the client.
   void onReady(mg_connection* conn, MapSync& sync);
+  // Then, on civetweb's worker for the WebSocket's life: reads the client's frames
+  // (WebSocketReader) until the connection ends, and leaves civetweb's own
+  // reading nothing to do (it would buffer a whole frame of any length).
+  void readClient(mg_connection* conn, int server_port);
   // Joins the client's sender: the connection is reused once this returns.
   void onClose(const mg_connection* conn);
   // Every connection's end: releases an admission whose WebSocket never got to its
@@ -56,6 +62,9 @@ class WebSocketFeed {
   bool full() const { return reserved_.load() >= max_clients_; }
   uint64_t messages() const { return messages_.load(); }  // sent, hello included
   uint64_t dropped() const { return dropped_.load(); }    // clients cut because a send failed
+  uint64_t refused() const { return refused_.load(); }    // clients closed for what they sent
+  // The server is stopping: readers end (close 1001) within 100 ms.
+  void stopReaders() { stopping_ = true; }
 
  private:
   struct Client {
@@ -78,12 +87,14 @@ class WebSocketFeed {
   static void StopSender(Client& c);
 
   const int max_clients_, min_interval_ms_, max_tiles_;
+  const std::chrono::milliseconds ping_interval_;
   const MapSource& source_;
   std::mutex mu_;  // guards clients_ and admitted_
   std::map<const mg_connection*, std::shared_ptr<Client>> clients_;
   std::set<const mg_connection*> admitted_;  // upgrades admitted and not yet closed
   std::atomic<int> reserved_{0};            // admitted_.size()
-  std::atomic<uint64_t> messages_{0}, dropped_{0};
+  std::atomic<uint64_t> messages_{0}, dropped_{0}, refused_{0};
+  std::atomic<bool> stopping_{false};
 };
 
 }  // namespace tessera::http

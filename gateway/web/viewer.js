@@ -17,8 +17,10 @@
   const kBackoffMs = [500, 1000, 2000, 4000, 8000];
   const kMaxVersions = 200000;  // per-tile versions remembered before starting afresh
 
-  const params = new URLSearchParams(location.search);
-  const token = params.get("token");
+  // The token is read raw and percent-decoded only: URLSearchParams form-decodes, which
+  // would turn a "+" of the token into a space (the gateway decodes ?token= the same way).
+  const rawToken = location.search.slice(1).split("&").find((kv) => kv.startsWith("token="));
+  const token = rawToken === undefined ? null : decodeURIComponent(rawToken.slice("token=".length));
   // A bearer token given as ?token= goes to every request; img and WebSocket cannot
   // send headers, so it travels as a query there (and as a header to fetch).
   const withToken = (url) =>

@@ -5,11 +5,13 @@
 // tests/gateway/http/) and the HTTP row of the bad-input matrix
 // (tests/reliability/BadInputHttpTest.cc).
 #include <arpa/inet.h>
+#include <errno.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <sys/time.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <string>
 
@@ -66,6 +68,54 @@ inline Reply Exchange(int port, const std::string& request) {
   r.body = end == std::string::npos ? "" : all.substr(end + 4);
   if (all.rfind("HTTP/1.", 0) == 0 && all.size() >= 12) r.status = std::atoi(all.c_str() + 9);
   return r;
+}
+
+// What came back on a connection the client kept open: every byte until the server
+// closed it or `wait` passed, and which of the two happened.
+struct Conversation {
+  std::string bytes;
+  bool closed_by_server = false;
+  std::chrono::milliseconds took{0};
+  // How many responses the bytes hold: status lines, wherever they are (a body need
+  // not end in a newline), so the bodies must not name "HTTP/1." themselves.
+  int responses() const {
+    int n = 0;
+    for (size_t at = bytes.find("HTTP/1."); at != std::string::npos; at = bytes.find("HTTP/1.", at + 1)) ++n;
+    return n;
+  }
+  int status() const { return bytes.rfind("HTTP/1.", 0) == 0 && bytes.size() >= 12 ? std::atoi(bytes.c_str() + 9) : 0; }
+};
+
+// Sends raw bytes and, unlike Exchange, keeps its side open (a kept-alive client):
+// reads until the server closes or `wait` passes.
+inline Conversation Converse(int port, const std::string& request,
+                             std::chrono::milliseconds wait = std::chrono::milliseconds(3000)) {
+  Conversation c;
+  const int fd = Connect(port);
+  if (fd < 0) return c;
+  const auto t0 = std::chrono::steady_clock::now();
+  size_t sent = 0;
+  while (sent < request.size()) {
+    const ssize_t n = ::send(fd, request.data() + sent, request.size() - sent, MSG_NOSIGNAL);
+    if (n <= 0) break;
+    sent += static_cast<size_t>(n);
+  }
+  const auto deadline = t0 + wait;
+  char buf[8192];
+  while (std::chrono::steady_clock::now() < deadline) {
+    timeval tv{0, 100 * 1000};
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+    if (n > 0) {
+      c.bytes.append(buf, static_cast<size_t>(n));
+    } else if (n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)) {
+      c.closed_by_server = true;  // an orderly close or a reset
+      break;
+    }
+  }
+  c.took = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t0);
+  ::close(fd);
+  return c;
 }
 
 inline Reply Request(int port, const std::string& method, const std::string& path, const std::string& body = "",

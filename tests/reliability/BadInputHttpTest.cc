@@ -92,6 +92,14 @@ TEST_F(BadInputHttp, Http_Oversized) {
   ExpectErrorAnswer(Get(port, "/tiles/0/0/99999999999.png"), 400, "y beyond int");
   ExpectErrorAnswer(Get(port, "/map.pgm"), 413, "export above the cell limit");
   ExpectErrorAnswer(Get(port, "/map.png?level=41"), 400, "level beyond 40");
+  // More header lines than civetweb parses (64): a framing header among the unparsed
+  // ones would go unseen, so the request is refused whole.
+  std::string many = "GET /tiles/0/0/0.png HTTP/1.1\r\nHost: x\r\n";
+  for (int i = 1; i < 64; ++i) many += "X-Filler-" + std::to_string(i) + ": v\r\n";
+  const Reply lines = Exchange(port, many + "Content-Length: 5\r\n\r\nGET /");
+  ExpectErrorAnswer(lines, 431, "65 header lines");
+  EXPECT_EQ(lines.header("Connection"), "close");
+  EXPECT_EQ(server->counters().too_many_headers, 1u);
   EXPECT_EQ(server->counters().bad_requests, 3u);
   EXPECT_EQ(server->counters().too_large, 1u);
   EXPECT_EQ(server->counters().exports, 0u);
@@ -154,8 +162,22 @@ TEST_F(BadInputHttp, Http_UnknownEnum) {
   ExpectErrorAnswer(Get(port, "/tiles/0/0/0.jpg"), 400, ".jpg");
   ExpectErrorAnswer(Get(port, "/nope"), 404, "/nope");
   EXPECT_EQ(server->counters().not_found, 1u);
-  // A protocol version civetweb does not speak.
-  ExpectRefusedBeforeRouting("GET /tiles/0/0/0.png HTTP/9.9\r\nHost: x\r\n\r\n", "HTTP/9.9");
+  // Methods civetweb does not know, and OPTIONS *, which it does not route: 405 too,
+  // answered before routing (counted there), then the connection closes.
+  for (const char* line : {"TRACE /tiles/0/0/0.png HTTP/1.1", "BREW /pot HTTP/1.1", "OPTIONS * HTTP/1.1"}) {
+    const uint64_t before = server->counters().civetweb_errors;
+    const Reply r = Exchange(port, std::string(line) + "\r\nHost: x\r\n\r\n");
+    ExpectErrorAnswer(r, 405, line);
+    EXPECT_EQ(r.header("Allow"), "GET, HEAD") << line;
+    EXPECT_EQ(r.header("Connection"), "close") << line;
+    EXPECT_EQ(server->counters().civetweb_errors, before + 1) << line;
+  }
+  // A protocol version civetweb does not speak: 505 (as HTTP/1.1), counted.
+  const uint64_t before = server->counters().civetweb_errors;
+  const Reply v = Exchange(port, "GET /tiles/0/0/0.png HTTP/9.9\r\nHost: x\r\n\r\n");
+  EXPECT_EQ(v.head.rfind("HTTP/1.1 505 ", 0), 0u) << v.head;
+  EXPECT_EQ(server->counters().civetweb_errors, before + 1);
+  EXPECT_EQ(server->counters().method_not_allowed, 5u);  // routed ones only
   ExpectMapUnchangedAndServed();
 }
 

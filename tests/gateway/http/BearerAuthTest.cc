@@ -42,5 +42,28 @@ TEST(HttpServer, BearerTokenGuardsEveryRoute) {
   EXPECT_EQ(ws.status, 101) << ws.head;
 }
 
+// A token may hold '+', '/' and '=' (RFC 6750 b64token). In ?token= the value is
+// percent-decoded only: a '+' is a plus, as the viewer's links write it, not a
+// space (form decoding); %2B is a plus too.
+TEST(HttpServer, QueryTokenKeepsPlusSlashAndEquals) {
+  FakeSource source;
+  HttpServerOptions o;
+  o.bearer_token = "a+b/c=d+0123456789==";
+  auto server = StartOrDie(source, o);
+  ASSERT_NE(server, nullptr);
+  const int port = server->port();
+  EXPECT_EQ(Get(port, "/api/status?token=a+b/c=d+0123456789==").status, 200);
+  EXPECT_EQ(Get(port, "/api/status?token=a%2Bb%2Fc%3Dd%2B0123456789%3D%3D").status, 200);
+  EXPECT_EQ(Get(port, "/tiles/0/0/0.png?x=1&token=a+b/c=d+0123456789==&y=2").status, 200);
+  // A space is not a plus; a wrong or cut token, or a bad escape, stays out.
+  EXPECT_EQ(Get(port, "/api/status?token=a%20b/c=d+0123456789==").status, 401);
+  EXPECT_EQ(Get(port, "/api/status?token=a+b/c=d+0123456789=").status, 401);
+  EXPECT_EQ(Get(port, "/api/status?token=a+b/c=d+0123456789==%").status, 401);
+  EXPECT_EQ(Get(port, "/api/status?token=a+b/c=d+0123456789==%zz").status, 401);
+  EXPECT_EQ(Get(port, "/api/status?xtoken=a+b/c=d+0123456789==").status, 401);
+  EXPECT_EQ(GetWith(port, "/api/status", "Authorization: Bearer a+b/c=d+0123456789==\r\n").status, 200);
+  EXPECT_EQ(server->counters().unauthorized, 5u);
+}
+
 }  // namespace
 }  // namespace tessera

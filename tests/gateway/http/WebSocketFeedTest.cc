@@ -1,5 +1,6 @@
-// /ws: hello, changed tiles, coalescing, reloads, limits, tokens and a client that
-// never reads (gateway/http/WebSocketFeed.h).
+// /ws: hello, changed tiles, coalescing, reloads, limits, tokens, a client that
+// never reads (gateway/http/WebSocketFeed.h), and what a client may send
+// (gateway/http/WebSocketReader.h).
 #include <gtest/gtest.h>
 
 #include <CivetServer.h>
@@ -8,8 +9,11 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
+#include <fstream>
 #include <mutex>
 #include <set>
 #include <string>
@@ -246,6 +250,189 @@ TEST(HttpServer, WebSocketClientThatNeverReads) {
   }
   EXPECT_TRUE(freed);
   EXPECT_EQ(Get(port, "/tiles/0/0/0.png").status, 200);
+}
+
+// ---- What a client may send -----------------------------------------------------
+
+// A raw WebSocket client: the upgrade, then frames byte for byte as written.
+struct RawWs {
+  int fd = -1;
+  std::string after_upgrade;  // bytes read after the 101 head (hello, a close frame)
+  explicit RawWs(int port) {
+    fd = Connect(port);
+    if (fd < 0) return;
+    const std::string upgrade =
+        "GET /ws HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+        "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
+    ::send(fd, upgrade.data(), upgrade.size(), MSG_NOSIGNAL);
+    std::string got;
+    char buf[4096];
+    while (got.find("\r\n\r\n") == std::string::npos) {
+      const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+      if (n <= 0) break;
+      got.append(buf, static_cast<size_t>(n));
+    }
+    if (got.rfind("HTTP/1.1 101", 0) != 0) {
+      ::close(fd);
+      fd = -1;
+      return;
+    }
+    after_upgrade = got.substr(got.find("\r\n\r\n") + 4);
+  }
+  ~RawWs() {
+    if (fd >= 0) ::close(fd);
+  }
+  // Sends as much of `bytes` as the server takes; the count sent.
+  size_t send(const std::string& bytes) const {
+    size_t sent = 0;
+    while (sent < bytes.size()) {
+      const ssize_t n = ::send(fd, bytes.data() + sent, std::min<size_t>(bytes.size() - sent, 65536), MSG_NOSIGNAL);
+      if (n <= 0) break;
+      sent += static_cast<size_t>(n);
+    }
+    return sent;
+  }
+  // Reads until the server closes (true) or `wait` passes (false).
+  bool closedByServer(std::chrono::milliseconds wait) {
+    const auto end = std::chrono::steady_clock::now() + wait;
+    char buf[65536];
+    while (std::chrono::steady_clock::now() < end) {
+      timeval tv{0, 100 * 1000};
+      ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+      const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+      if (n > 0) {
+        after_upgrade.append(buf, static_cast<size_t>(n));
+      } else if (n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)) {
+        return true;
+      }
+    }
+    return false;
+  }
+  // Whether a close frame with this status code came from the server.
+  bool gotClose(uint16_t code) const {
+    const std::string want{static_cast<char>(0x88), static_cast<char>(2), static_cast<char>(code >> 8),
+                           static_cast<char>(code & 0xff)};
+    return after_upgrade.find(want) != std::string::npos;
+  }
+};
+
+// A client frame's head: FIN + opcode byte, the length (7, 16 or 64 bits) and, when
+// masked, a mask key.
+std::string FrameHead(uint8_t fin_opcode, uint64_t length, bool masked) {
+  std::string h(1, static_cast<char>(fin_opcode));
+  const char mask_bit = masked ? static_cast<char>(0x80) : 0;
+  if (length < 126) {
+    h += static_cast<char>(mask_bit | static_cast<char>(length));
+  } else if (length <= 0xffff) {
+    h += static_cast<char>(mask_bit | 126);
+    h += static_cast<char>(length >> 8);
+    h += static_cast<char>(length & 0xff);
+  } else {
+    h += static_cast<char>(mask_bit | 127);
+    for (int i = 7; i >= 0; --i) h += static_cast<char>((length >> (8 * i)) & 0xff);
+  }
+  if (masked) h += std::string("\x11\x22\x33\x44", 4);
+  return h;
+}
+
+// This process's resident set (the server runs in it), in bytes.
+uint64_t ResidentBytes() {
+  std::ifstream in("/proc/self/statm");
+  uint64_t size = 0, resident = 0;
+  in >> size >> resident;
+  return resident * static_cast<uint64_t>(::sysconf(_SC_PAGESIZE));
+}
+
+// A client frame announcing 1 GiB is refused at its head: the connection closes
+// (1009) before the payload is read, and the server's memory does not grow with
+// what the client goes on sending.
+TEST(HttpServer, WebSocketRefusesAFrameOverTheCapBeforeReadingIt) {
+  FakeSource source;
+  auto server = StartOrDie(source);
+  ASSERT_NE(server, nullptr);
+  RawWs ws(server->port());
+  ASSERT_GE(ws.fd, 0) << "no 101";
+  const uint64_t rss_before = ResidentBytes();
+  const std::string chunk(1 << 20, 'x');
+  size_t sent = ws.send(FrameHead(0x82, uint64_t{1} << 30, true));
+  for (int i = 0; i < 64; ++i) {
+    const size_t n = ws.send(chunk);
+    sent += n;
+    if (n < chunk.size()) break;  // the server has closed
+  }
+  EXPECT_TRUE(ws.closedByServer(std::chrono::seconds(5)));
+  EXPECT_TRUE(ws.gotClose(1009)) << "no close frame with 1009 (message too big)";
+  const uint64_t grown = ResidentBytes() - std::min(ResidentBytes(), rss_before);
+  EXPECT_LT(grown, uint64_t{16} << 20) << "the server buffered what the client sent (" << sent << " bytes sent)";
+  EXPECT_EQ(server->counters().websocket_refused, 1u);
+  // Its slot is free again, and others are served.
+  for (int i = 0; i < 100 && server->counters().websocket_clients != 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(server->counters().websocket_clients, 0u);
+  EXPECT_EQ(Get(server->port(), "/tiles/0/0/0.png").status, 200);
+}
+
+// RFC 6455: a client's frames are masked, reserved bits are 0 without extensions,
+// and the opcode is one of 0, 1, 2, 8, 9, 10; control frames are whole and at most
+// 125 bytes. Anything else closes the connection (1002); small data frames are
+// read and ignored.
+TEST(HttpServer, WebSocketClosesOnProtocolViolations) {
+  FakeSource source;
+  auto server = StartOrDie(source);
+  ASSERT_NE(server, nullptr);
+  const int port = server->port();
+  struct Case {
+    const char* what;
+    std::string bytes;
+  };
+  const std::vector<Case> cases = {
+      {"an unmasked text frame", FrameHead(0x81, 5, false) + "hello"},
+      {"opcode 3 (reserved)", FrameHead(0x83, 1, true) + "x"},
+      {"opcode 0xb (reserved control)", FrameHead(0x8b, 0, true)},
+      {"RSV1 set", FrameHead(0xc1, 1, true) + "x"},
+      {"a ping of 126 bytes", FrameHead(0x89, 126, true) + std::string(126, 'p')},
+      {"a fragmented ping", FrameHead(0x09, 1, true) + "p"},
+  };
+  for (const Case& c : cases) {
+    RawWs ws(port);
+    ASSERT_GE(ws.fd, 0) << c.what << ": no 101";
+    ws.send(c.bytes);
+    EXPECT_TRUE(ws.closedByServer(std::chrono::seconds(5))) << c.what << ": still open";
+    EXPECT_TRUE(ws.gotClose(1002)) << c.what << ": no close frame with 1002 (protocol error)";
+  }
+  EXPECT_EQ(server->counters().websocket_refused, cases.size());
+  // Within the rules the connection stays: small data frames (one of exactly the
+  // cap) are ignored, a ping is answered with a pong carrying its payload.
+  RawWs ok(port);
+  ASSERT_GE(ok.fd, 0);
+  ok.send(FrameHead(0x81, 5, true) + "hello");
+  ok.send(FrameHead(0x82, 4096, true) + std::string(4096, 'b'));
+  ok.send(FrameHead(0x89, 4, true) + std::string("\x61\x4b\x5d\x23", 4));  // "ping" masked by 11 22 33 44
+  EXPECT_FALSE(ok.closedByServer(std::chrono::milliseconds(800)));
+  EXPECT_NE(ok.after_upgrade.find(std::string("\x8a\x04ping", 6)), std::string::npos) << "no pong";
+  EXPECT_EQ(server->counters().websocket_refused, cases.size());
+  // A client's close is answered with a close, and the connection ends.
+  ok.send(FrameHead(0x88, 2, true) + std::string("\x12\xca", 2));  // 1000 masked by 11 22
+  EXPECT_TRUE(ok.closedByServer(std::chrono::seconds(5)));
+  EXPECT_EQ(server->counters().websocket_refused, cases.size());
+}
+
+// A frame begun must be whole within the ping interval (request_timeout_ms, at
+// least 1 s): a client that stops mid-frame is closed, not waited for.
+TEST(HttpServer, WebSocketClosesAFrameCutShort) {
+  FakeSource source;
+  HttpServerOptions o;
+  o.request_timeout_ms = 1000;
+  auto server = StartOrDie(source, o);
+  ASSERT_NE(server, nullptr);
+  RawWs ws(server->port());
+  ASSERT_GE(ws.fd, 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  ws.send(FrameHead(0x81, 10, true) + "abc");  // 3 of 10 bytes
+  EXPECT_TRUE(ws.closedByServer(std::chrono::seconds(5)));
+  EXPECT_TRUE(ws.gotClose(1001)) << "no close frame with 1001 (going away)";
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(3));
+  EXPECT_EQ(Get(server->port(), "/api/status").status, 200);
 }
 
 }  // namespace
