@@ -82,7 +82,7 @@ tessera_unit_test(wavelet_test
     wavelet/WaveletMapCodecTest.cc wavelet/HaarStepTest.cc
   LIBS tessera_wavelet)
 tessera_unit_test(world_map_test
-  SOURCES gateway/WorldMapTest.cc gateway/MapStoreTest.cc
+  SOURCES gateway/WorldMapTest.cc gateway/MapStoreTest.cc gateway/MapStoreSafetyTest.cc
   LIBS tessera_worldmap)
 tessera_unit_test(map_feed_test
   SOURCES gateway/MapFeedTest.cc
@@ -188,8 +188,9 @@ target_compile_definitions(laser_replay_test PRIVATE TESSERA_BIN="$<TARGET_FILE:
 add_dependencies(laser_replay_test tessera)
 gtest_discover_tests(laser_replay_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
 
-# The gateway's crash and restart on its map file: real processes.
-add_executable(gateway_persistence_test integration/GatewayPersistenceTest.cc)
+# The gateway's crash and restart on its map file, and the map files it does not
+# start on: real processes.
+add_executable(gateway_persistence_test integration/GatewayPersistenceTest.cc integration/GatewayPersistenceRefusalTest.cc)
 target_link_libraries(gateway_persistence_test PRIVATE nlohmann_json::nlohmann_json PNG::PNG GTest::gtest GTest::gtest_main)
 target_include_directories(gateway_persistence_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(gateway_persistence_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>"
@@ -231,7 +232,8 @@ foreach(t security_options_test:SecurityOptionsTest security_deployment_test:Sec
 endforeach()
 # --- end DDS Security ---
 
-# --- Reliability: the fuzz smoke run (every libFuzzer target 30 s, ASan + UBSan, its
+# --- Reliability: the fuzz smoke run (every libFuzzer target 30 s, less for those with a
+# TIME_DIVISOR in fuzz/CMakeLists.txt, ASan + UBSan, its
 # own clang build folder). Alone, because it keeps both cores busy. Why 30 s, and the
 # hour-long run: docs/reliability.md, "Fuzzing". ---
 add_test(NAME fuzz_smoke
