@@ -166,6 +166,8 @@ TEST_F(FusionServiceTest, AModelReachesTheGridAndItsDeltaIsPublished) {
   const auto home = std::find_if(sink_.chunks.begin(), sink_.chunks.end(),
                                  [](const RecordingSink::Chunk& c) { return c.key == ChunkKey{0, 0}; });
   ASSERT_NE(home, sink_.chunks.end());
+  // A copy: the publications below grow sink_.chunks, which moves its elements.
+  const uint64_t home_revision = home->revision;
   ASSERT_EQ(sink_.map_updates.size(), 1u);
   const MapUpdate& u = sink_.map_updates[0];
   EXPECT_EQ(u.session_id, s->sessionId());
@@ -176,7 +178,7 @@ TEST_F(FusionServiceTest, AModelReachesTheGridAndItsDeltaIsPublished) {
   const auto delta = std::find_if(u.chunks.begin(), u.chunks.end(),
                                   [](const ChunkDelta& d) { return d.key == ChunkKey{0, 0}; });
   ASSERT_NE(delta, u.chunks.end());
-  EXPECT_EQ(delta->revision, home->revision);  // the same publication as tessera/grid's
+  EXPECT_EQ(delta->revision, home_revision);  // the same publication as tessera/grid's
   EXPECT_EQ(delta->previous_revision, 0u);
   EXPECT_FLOAT_EQ(delta->delta[4], 2.0f);  // cell (4, 0): row 0, column 4
   EXPECT_TRUE(delta->newlyObserved(4, 0));
@@ -198,7 +200,7 @@ TEST_F(FusionServiceTest, AModelReachesTheGridAndItsDeltaIsPublished) {
   const auto delta2 = std::find_if(u2.chunks.begin(), u2.chunks.end(),
                                    [](const ChunkDelta& d) { return d.key == ChunkKey{0, 0}; });
   ASSERT_NE(delta2, u2.chunks.end());
-  EXPECT_EQ(delta2->previous_revision, home->revision);
+  EXPECT_EQ(delta2->previous_revision, home_revision);
   EXPECT_FLOAT_EQ(delta2->delta[4], 1.0f);
   EXPECT_FALSE(delta2->newlyObserved(4, 0));
   EXPECT_GT(sink_.window_updates, 0);  // rt/map_updates for the changed chunks
