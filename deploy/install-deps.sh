@@ -10,15 +10,16 @@ PACKAGES=(
   # Pure core and image I/O.
   libeigen3-dev libpng-dev zlib1g-dev
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
-  # Polygon clipping for the exact overlay; OctoMap as the benchmark comparator.
+  # Boost: polygon clipping for the exact overlay (Geometry), the gateway's HTTP and
+  # WebSocket server (Beast on Asio), headers only. OctoMap as the benchmark comparator.
   libboost-dev liboctomap-dev
   # Headless GL: EGL + OpenGL with Mesa's llvmpipe as the software device.
   # libopengl-dev: libOpenGL.so, which find_package(OpenGL COMPONENTS OpenGL) needs and
   # libgl-dev does not pull in.
   libegl-dev libgl-dev libopengl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   # Adapters and tooling.
-  # civetweb: its CMake config references /usr/bin/civetweb, so the binary package too.
-  libcivetweb-dev civetweb nlohmann-json3-dev libcli11-dev
+  # The gateway's HTTP server is Boost.Beast on Asio (libboost-dev, above).
+  nlohmann-json3-dev libcli11-dev
   # Tests.
   libgtest-dev libgmock-dev curl python3
   # Tile server load benchmark (deploy/bench/tiles_wrk.sh, docs/gateway.md).

@@ -1,4 +1,4 @@
-# Tile pyramid and rendering (pure + libpng), and the HTTP adapter (civetweb).
+# Tile pyramid and rendering (pure + libpng), and the HTTP adapter (Boost.Beast on Asio).
 # The gateway's world map over the wavelet tree (tessera/map_update deltas, MapSource)
 # and its atomic persistence (docs/persistence.md): pure, no DDS.
 add_library(tessera_worldmap
@@ -32,14 +32,13 @@ add_library(tessera_http
   Metrics.cc
   http/BearerAuth.cc
   http/ChangePoller.cc
-  http/ConnectionSocket.cc
   http/EarlyRefusal.cc
   http/ExportEndpoint.cc
-  http/ListenAddress.cc
+  http/HttpSession.cc
+  http/Listener.cc
   http/MapSync.cc
   http/MetricsEndpoint.cc
   http/PyramidJson.cc
-  http/Request.cc
   http/RequestCounters.cc
   http/Response.cc
   http/Router.cc
@@ -47,10 +46,11 @@ add_library(tessera_http
   http/TileEndpoint.cc
   http/ViewerEndpoint.cc
   http/WebSocketFeed.cc
-  http/WebSocketReader.cc
+  http/WebSocketSession.cc
   "${TESSERA_VIEWER_CC}"
 )
-target_link_libraries(tessera_http PUBLIC tessera_tiles civetweb::civetweb-cpp nlohmann_json::nlohmann_json)
+# Beast and Asio are header-only (Boost.System too, since 1.69); Threads for Asio.
+target_link_libraries(tessera_http PUBLIC tessera_tiles Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
 
 # Load benchmark server (deploy/bench/tiles_wrk.sh, docs/gateway.md): the HTTP server
 # over the world map that `tessera gateway` serves, fed through MapFeed.

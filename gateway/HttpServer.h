@@ -1,14 +1,17 @@
 #pragma once
-// The gateway's HTTP server (adapter over civetweb): XYZ PNG tiles, map exports, a
+// The gateway's HTTP server (adapter over Boost.Beast on Asio: event-driven, so an
+// idle or slow connection costs a socket and a timer, never a thread): XYZ PNG
+// tiles, map exports, a
 // WebSocket change feed, JSON status, Prometheus metrics and the embedded viewer,
 // all read through a MapSource. docs/gateway.md is the user's guide to all of it.
 // The routing table and one file per endpoint family are in gateway/http/
 // (Router.h, BearerAuth.h, TileEndpoint.h, ExportEndpoint.h, WebSocketFeed.h,
-// StatusEndpoint.h, MetricsEndpoint.h, ViewerEndpoint.h).
+// StatusEndpoint.h, MetricsEndpoint.h, ViewerEndpoint.h); the connections are
+// Listener.h, HttpSession.h and WebSocketSession.h.
 //
-// Routes (GET and HEAD only; any other method, TRACE and ones civetweb does not
-// know included, -> 405 with "Allow: GET, HEAD"; a query string is ignored except
-// for the parameters named here):
+// Routes (GET and HEAD only; any other method -> 405 with "Allow: GET, HEAD", and
+// TRACE, CONNECT and methods HTTP does not define also close the connection; a
+// query string is ignored except for the parameters named here):
 //   /tiles/{z}/{x}/{y}.png  200 image/png. The pyramid is
 //                           TilePyramid::FitAligned(source.bounds()), so a tile is
 //                           one readLevel call (docs/tiles.md). Strong ETag (a hash
@@ -26,9 +29,9 @@
 //                           hello, then "tiles" (finest-zoom tiles changed) or
 //                           "pyramid" (reload all). At most max_websocket_clients
 //                           at once (503 beyond); a plain GET without the upgrade
-//                           -> 400. Client frames are read by the server
-//                           (http::WebSocketReader): over 4 KiB, unmasked or
-//                           against RFC 6455 -> closed, before the payload is read.
+//                           -> 400. Client messages over 4 KiB, unmasked frames
+//                           or anything against RFC 6455 -> closed (1009, 1002),
+//                           before the payload is read (http::WebSocketSession).
 //   /api/status             200 application/json: "gateway" (counters, uptime_s),
 //                           "pyramid" (max_zoom, tile_px, cell_m, origin_m = the
 //                           top-left corner [x, y] in metres, size_m = the square's
@@ -47,15 +50,17 @@
 // "?token=<token>" query (browsers cannot set headers on <img> and WebSocket
 // requests; percent-decoded only, so '+' is a plus); the comparison takes the same
 // time wherever the strings differ.
-// civetweb does not URL-decode paths here (decode_url=no): the router sees the
-// path as sent, so %2e%2e or %2f never become a traversal or a valid tile. Request
-// heads above max_request_bytes, clients slower than request_timeout_ms, and
-// whatever else civetweb refuses or does not route (unknown methods, "OPTIONS *")
-// are answered once and cut (http::EarlyRefusal; counted in civetweb_errors). A
+// Paths are not URL-decoded: the router sees the path as sent, so %2e%2e or %2f
+// never become a traversal or a valid tile. Request heads above max_request_bytes
+// (431), heads that do not parse or are cut short (400), versions other than
+// HTTP/1.0 and 1.1 (505), TRACE, CONNECT and unknown methods (405), targets that are
+// not a path on this server (400 or 405), and clients slower than
+// request_timeout_ms are answered where the client can still read, and cut
+// (http::EarlyRefusal, http::HttpSession; counted in rejected_before_routing). A
 // GET or HEAD with a body (Content-Length other than 0, or Transfer-Encoding), or
-// with two Content-Length headers, is a 400; a head of 64 or more header lines
-// (civetweb drops those beyond 64 unseen, a Content-Length among them) is a 431,
-// and the connection is closed. Errors carry a short text/plain body.
+// with two Content-Length headers, is a 400; a head of 64 or more header lines is a
+// 431, and the connection is closed. At most max_connections are open at once; more
+// are closed at accept (connections_refused). Errors carry a short text/plain body.
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -68,17 +73,23 @@
 namespace tessera {
 
 struct HttpServerOptions {
-  std::string bind_address = "127.0.0.1";  // numeric IPv4 ("0.0.0.0": all); IPv6 where civetweb has it
+  std::string bind_address = "127.0.0.1";  // numeric IPv4 or IPv6 ("0.0.0.0", "::": all)
   int port = 8080;                         // 0: the system picks a free port (see port())
-  // civetweb workers = connections served at once (a WebSocket client holds one).
-  int num_threads = 16;
+  // Threads running the connections' handlers: how many requests are answered at
+  // once (a tile render or an export runs on one), not how many connections are
+  // open (max_connections).
+  int num_threads = 4;
+  // Connections open at once, HTTP and WebSocket; more are closed at accept. Start
+  // raises the process's soft file descriptor limit to fit them where the hard
+  // limit allows, and caps this to what fits beside the rest of the process.
+  int max_connections = 4096;
   int request_timeout_ms = 10000;   // a client that has not sent its whole request by then is cut
   int keep_alive_timeout_ms = 500;  // an idle kept-alive connection frees its worker after this
-  int max_request_bytes = 16384;    // request line + headers; larger -> civetweb's 4xx
+  int max_request_bytes = 16384;    // request line + headers; larger -> 431
   // Required when bind_address is not loopback; 16..256 characters of
   // [A-Za-z0-9-._~+/=] (RFC 6750 b64token).
   std::string bearer_token;
-  int max_websocket_clients = 4;         // < num_threads, so tiles are served meanwhile
+  int max_websocket_clients = 4;         // each has a sender thread of its own
   int websocket_min_interval_ms = 250;   // at most one message per client per interval
   int websocket_max_tiles = 4096;        // more changed tiles -> one "pyramid" message
   int change_poll_interval_ms = 50;      // how often the background thread polls changesSince
@@ -97,11 +108,13 @@ struct HttpCounters {
   uint64_t not_found = 0;         // 404
   uint64_t method_not_allowed = 0;  // 405
   uint64_t too_large = 0;         // 413 (exports above the limit)
-  uint64_t too_many_headers = 0;  // 431 (more header lines than civetweb parses)
+  uint64_t too_many_headers = 0;  // 431 (64 or more header lines)
   uint64_t unavailable = 0;       // 503 (WebSocket clients at the limit)
   uint64_t internal_errors = 0;   // 500 (a tile that failed to encode, ...)
   uint64_t odd_paths = 0;         // paths with "..", '%', '\' or "//" (all rejected)
-  uint64_t civetweb_errors = 0;   // requests civetweb rejected before routing (oversized, timed out, garbage)
+  uint64_t rejected_before_routing = 0;  // heads malformed, oversized, cut short or timed out; unrouted methods and targets
+  uint64_t connections_open = 0;         // HTTP and WebSocket, now
+  uint64_t connections_refused = 0;      // closed at accept: max_connections were open
   uint64_t exports = 0;           // /map.* answered 200
   uint64_t websocket_clients = 0;  // connected now
   uint64_t websocket_messages = 0;  // sent, hello included
@@ -116,7 +129,7 @@ class HttpServer {
   // kEnvironment (with the address and port) when the port cannot be bound.
   // `source` must outlive the server.
   static Expected<std::unique_ptr<HttpServer>> Start(HttpServerOptions options, const MapSource& source);
-  ~HttpServer();  // stops the poller and civetweb: joins the workers, closes the port
+  ~HttpServer();  // closes the port and every connection (WebSockets with 1001), joins the threads
   HttpServer(const HttpServer&) = delete;
   HttpServer& operator=(const HttpServer&) = delete;
 

@@ -6,7 +6,7 @@
 // SIGINT/SIGTERM or --seconds.
 //
 //   tessera_tile_bench --port 8090 --side-cells 2048 --update-hz 10 [--cache-mb 64]
-//                      [--threads 16] [--seconds S]
+//                      [--threads 4] [--seconds S]
 //
 // Prints one line "listening port=P max_zoom=Z" once serving (the script waits for
 // it), and "served tiles=... cache_hits=... cache_misses=... map_version=..." at the end.
@@ -90,7 +90,7 @@ class Fusion {
 }  // namespace
 
 int main(int argc, char** argv) {
-  int port = 8090, side = 2048, threads = 16;
+  int port = 8090, side = 2048, threads = tessera::HttpServerOptions{}.num_threads;
   double hz = 10, seconds = 0, cache_mb = 64;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i];

@@ -1,6 +1,7 @@
 #include "gateway/http/BearerAuth.h"
 
 #include <algorithm>
+#include <optional>
 
 namespace tessera::http {
 
@@ -41,17 +42,28 @@ bool PercentDecode(std::string_view in, std::string* out) {
   return true;
 }
 
-bool QueryValue(std::string_view query, std::string_view name, std::string* value) {
+namespace {
+
+// The raw value of the first `name=` parameter.
+std::optional<std::string_view> RawParameter(std::string_view query, std::string_view name) {
   while (!query.empty()) {
     const size_t amp = query.find('&');
     const std::string_view pair = query.substr(0, amp);
     query = amp == std::string_view::npos ? std::string_view{} : query.substr(amp + 1);
     const size_t eq = pair.find('=');
-    if (eq == std::string_view::npos || pair.substr(0, eq) != name) continue;
-    return PercentDecode(pair.substr(eq + 1), value);
+    if (eq != std::string_view::npos && pair.substr(0, eq) == name) return pair.substr(eq + 1);
   }
-  return false;
+  return std::nullopt;
 }
+
+}  // namespace
+
+bool QueryValue(std::string_view query, std::string_view name, std::string* value) {
+  const std::optional<std::string_view> raw = RawParameter(query, name);
+  return raw && PercentDecode(*raw, value);
+}
+
+bool HasQueryParameter(std::string_view query, std::string_view name) { return RawParameter(query, name).has_value(); }
 
 bool ConstantTimeEquals(std::string_view a, std::string_view b) {
   const size_t n = std::max(a.size(), b.size());
@@ -67,7 +79,7 @@ bool ConstantTimeEquals(std::string_view a, std::string_view b) {
 bool BearerAuth::authorized(const Request& rq) const {
   if (token_.empty()) return true;
   bool ok = false;
-  if (rq.authorization != nullptr) {
+  if (!rq.authorization.empty()) {
     std::string_view a = rq.authorization;
     constexpr std::string_view kBearer = "Bearer ";
     if (a.size() > kBearer.size() && a.substr(0, kBearer.size()) == kBearer) {

@@ -30,6 +30,8 @@ class BearerAuth {
 // stays a plus (form decoding would make it a space, and tokens hold '+'). False
 // when the parameter is absent or holds a '%' not followed by two hex digits.
 bool QueryValue(std::string_view query, std::string_view name, std::string* value);
+// Whether the query has a `name=` parameter (whatever its value).
+bool HasQueryParameter(std::string_view query, std::string_view name);
 // %XX escapes decoded, nothing else; false on a malformed escape.
 bool PercentDecode(std::string_view in, std::string* out);
 

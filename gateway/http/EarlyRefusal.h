@@ -1,11 +1,13 @@
 #pragma once
-// Requests civetweb does not route, answered by the server rather than cut without
-// a word. civetweb refuses some before routing and reports them through its
-// http_error hook (an unknown method such as TRACE or BREW, a malformed head, a
-// head too large, a timeout, an HTTP version it does not speak); others it parses
-// and then drops without routing them or calling any hook: a request target that
-// is not a path ("OPTIONS *", "GET *", an absolute URI for another host). Each gets
-// one answer and its connection is closed.
+// Requests answered before the router sees them, each once, and their connection
+// closed: a head that does not parse, is cut short or too large; an HTTP version
+// other than 1.0 and 1.1; a method the router does not take (TRACE, which echoes
+// the request back and so its cookies and tokens; CONNECT, a tunnel; and any method
+// HTTP does not define, whose framing rules the server cannot know); a request target
+// that is not a path on this server ("OPTIONS *", "GET *", an absolute URI for
+// another host). Counted in HttpCounters::rejected_before_routing.
+#include <optional>
+#include <string>
 #include <string_view>
 
 #include "gateway/http/Response.h"
@@ -15,19 +17,26 @@ namespace tessera::http {
 // RFC 9110 section 5.6.2: one or more tchar.
 bool IsMethodToken(std::string_view method);
 
-// Whether civetweb routes a request with this target: a path ("/..."). Absolute
-// URIs for this server are routed too; this does not tell those apart.
-bool IsOriginForm(std::string_view target);
+// The methods the router answers (GET and HEAD with content, the others of RFC 9110
+// and RFC 5789 that act on a path with 405); the rest are refused before routing.
+bool IsRoutedMethod(std::string_view method);
 
-// The answer to a request civetweb refused with `status` (http_error): 405 with
-// "Allow: GET, HEAD" for a well-formed method other than GET and HEAD (civetweb
-// refuses the methods it does not know with 400), else `status` with its reason.
-// `method` may be null (the request line did not parse). Closes the connection.
-Response RefusedBeforeRouting(int status, const char* method);
+// A request target split for the router. Origin form ("/path?query") is routed; an
+// absolute URI whose authority is this server (a loopback or the bound address, or
+// "localhost", with the server's port) is routed by its path and closes the
+// connection after the answer; anything else is not routed (nullopt).
+struct RoutedTarget {
+  std::string_view path, query;
+  bool absolute = false;
+};
+std::optional<RoutedTarget> SplitTarget(std::string_view target, const std::string& bind_address, int port);
 
-// The answer to a parsed request whose target civetweb did not route: 405 with
-// Allow for a method other than GET and HEAD ("OPTIONS *"), else 400. Closes the
-// connection.
+// `status` with a short reason, closing the connection.
+Response RefusedBeforeRouting(int status, std::string why);
+// 405 with "Allow: GET, HEAD", closing the connection.
+Response MethodNotRouted();
+// The answer to a target SplitTarget does not route: 405 with Allow for a method
+// other than GET and HEAD ("OPTIONS *"), else 400. Closes the connection.
 Response UnroutedTarget(std::string_view method);
 
 }  // namespace tessera::http

@@ -1,25 +1,21 @@
 #include "gateway/http/ExportEndpoint.h"
 
-#include <CivetServer.h>
-
 #include <charconv>
 #include <string>
 
 #include "gateway/MapExport.h"
+#include "gateway/http/BearerAuth.h"
 
 namespace tessera::http {
 
 std::optional<int> LevelParam(std::string_view query) {
-  if (query.empty()) return std::nullopt;
-  char buf[16];
-  const std::string q(query);
-  const int n = mg_get_var(q.data(), q.size(), "level", buf, sizeof buf);
-  if (n == -1) return std::nullopt;
+  if (!HasQueryParameter(query, "level")) return std::nullopt;
+  std::string value;
+  if (!QueryValue(query, "level", &value) || value.empty() || value.size() > 2) return -1;
+  for (char c : value)
+    if (c < '0' || c > '9') return -1;
   int v = -1;
-  if (n <= 0 || n > 2) return -1;
-  for (int i = 0; i < n; ++i)
-    if (buf[i] < '0' || buf[i] > '9') return -1;
-  std::from_chars(buf, buf + n, v);
+  std::from_chars(value.data(), value.data() + value.size(), v);
   return v <= 40 ? v : -1;
 }
 

@@ -43,8 +43,14 @@ Response MetricsEndpoint::get() const {
              {{"code", std::to_string(RC::kCodes[i])}});
   m.sample("tessera_http_requests_total", static_cast<double>(counters_.countedAt(RC::kNumCodes)), {{"code", "other"}});
   Counter(m, "tessera_http_rejected_total", "counter",
-          "Requests civetweb rejected before routing (head too large, timed out, malformed).",
-          static_cast<double>(counters_.civetweb_errors.load()));
+          "Requests rejected before routing (head malformed, too large, cut short or timed out; "
+          "TRACE, CONNECT and unknown methods; targets that are not a path here).",
+          static_cast<double>(counters_.rejected_before_routing.load()));
+  Counter(m, "tessera_http_connections_open", "gauge", "HTTP and WebSocket connections open now.",
+          static_cast<double>(std::max(counters_.connections_open.load(), 0)));
+  Counter(m, "tessera_http_connections_refused_total", "counter",
+          "Connections closed at accept because max_connections were open.",
+          static_cast<double>(counters_.connections_refused.load()));
   Counter(m, "tessera_http_odd_paths_total", "counter", "Paths with .., %, \\ or // (all answered 400 or 404).",
           static_cast<double>(counters_.odd_paths.load()));
   Counter(m, "tessera_tiles_served_total", "counter", "Tiles answered 200 (cache hits included).",

@@ -1,6 +1,6 @@
 #pragma once
 // /metrics: Prometheus text format 0.0.4 (gateway/Metrics.h): requests by status
-// code, civetweb's rejections, odd paths, tiles, exports, the tile cache, the
+// code, the rejections before routing, connections, odd paths, tiles, exports, the tile cache, the
 // WebSocket feed, the map version, request latency, and the MapSource's sample
 // counters wherever in its status (top level or one object down) they are.
 #include "gateway/MapSource.h"

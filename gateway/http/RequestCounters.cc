@@ -1,5 +1,7 @@
 #include "gateway/http/RequestCounters.h"
 
+#include <algorithm>
+
 namespace tessera::http {
 
 void RequestCounters::count(int status) {
@@ -28,7 +30,9 @@ HttpCounters RequestCounters::snapshot() const {
   c.unavailable = counted(503);
   c.internal_errors = counted(500);
   c.odd_paths = odd_paths.load();
-  c.civetweb_errors = civetweb_errors.load();
+  c.rejected_before_routing = rejected_before_routing.load();
+  c.connections_open = static_cast<uint64_t>(std::max(connections_open.load(), 0));
+  c.connections_refused = connections_refused.load();
   c.exports = exports.load();
   return c;
 }

@@ -1,6 +1,6 @@
 #pragma once
 // The server's request counters (thread-safe): every routed request, answers by
-// status code, odd paths, civetweb's own rejections, tiles and exports served, and
+// status code, odd paths, the rejections before routing, open and refused connections, tiles and exports served, and
 // the latency histogram. /api/status, /metrics and HttpServer::counters() read them.
 #include <array>
 #include <atomic>
@@ -26,7 +26,9 @@ class RequestCounters {
   // HttpCounters without the WebSocket fields (those are the feed's).
   HttpCounters snapshot() const;
 
-  std::atomic<uint64_t> requests{0}, tiles_served{0}, odd_paths{0}, civetweb_errors{0}, exports{0};
+  std::atomic<uint64_t> requests{0}, tiles_served{0}, odd_paths{0}, rejected_before_routing{0}, exports{0};
+  std::atomic<int> connections_open{0};  // HTTP and WebSocket (http::ConnectionTicket)
+  std::atomic<uint64_t> connections_refused{0};  // closed at accept: max_connections were open
   LatencyHistogram latency;
 
  private:

@@ -1,6 +1,7 @@
 #include "gateway/http/Response.h"
 
-#include <CivetServer.h>
+#include <boost/beast/http/status.hpp>
+#include <ostream>
 
 namespace tessera::http {
 
@@ -14,30 +15,23 @@ Response TextResponse(int status, std::string body) {
 
 Response InternalError(std::string what) { return TextResponse(500, std::move(what)); }
 
-void Send(mg_connection* conn, const Response& r, bool head_only) {
-  std::vector<std::pair<std::string, std::string>> h;
+std::string SerializeHead(const Response& r) {
+  namespace bh = boost::beast::http;
+  std::string h = "HTTP/1.1 " + std::to_string(r.status) + " ";
+  const auto reason = bh::obsolete_reason(bh::int_to_status(static_cast<unsigned>(r.status)));
+  h.append(reason.data(), reason.size());
+  h += "\r\n";
   if (!r.no_body) {
-    h.emplace_back("Content-Type", r.content_type);
-    h.emplace_back("Content-Length", std::to_string(r.body.size()));
+    h += "Content-Type: " + r.content_type + "\r\n";
+    h += "Content-Length: " + std::to_string(r.body.size()) + "\r\n";
   }
   // The map changes under every URL, so a cached copy may be used only after asking
   // the server (If-None-Match), which answers 304 when it is still right.
-  h.emplace_back("Cache-Control", "no-cache");
-  h.insert(h.end(), r.headers.begin(), r.headers.end());
-  if (!r.close_connection && mg_response_header_start(conn, r.status) >= 0) {
-    for (const auto& [k, v] : h) mg_response_header_add(conn, k.c_str(), v.c_str(), -1);
-    mg_response_header_send(conn);
-  } else {
-    // civetweb 1.15 refuses its header API on a connection that asked for a
-    // WebSocket upgrade (a refused /ws), and on one whose request it could not
-    // parse: the head is written by hand, and the connection closes after it.
-    mg_disable_connection_keep_alive(conn);
-    std::string head = "HTTP/1.1 " + std::to_string(r.status) + " " + mg_get_response_code_text(conn, r.status) + "\r\n";
-    for (const auto& [k, v] : h) head += k + ": " + v + "\r\n";
-    head += "Connection: close\r\n\r\n";
-    mg_write(conn, head.data(), head.size());
-  }
-  if (!head_only && !r.no_body && !r.body.empty()) mg_write(conn, r.body.data(), r.body.size());
+  h += "Cache-Control: no-cache\r\n";
+  for (const auto& [k, v] : r.headers) h += k + ": " + v + "\r\n";
+  if (r.close_connection) h += "Connection: close\r\n";
+  h += "\r\n";
+  return h;
 }
 
 }  // namespace tessera::http

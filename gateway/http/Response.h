@@ -1,12 +1,10 @@
 #pragma once
-// One answer of the gateway's HTTP server, and how it goes out on a civetweb
-// connection. Every answer carries "Cache-Control: no-cache" (the map changes under
-// every URL); errors carry a short text/plain body.
+// One answer of the gateway's HTTP server, and its bytes on the wire. Every answer
+// carries "Cache-Control: no-cache" (the map changes under every URL); errors carry
+// a short text/plain body.
 #include <string>
 #include <utility>
 #include <vector>
-
-struct mg_connection;
 
 namespace tessera::http {
 
@@ -26,9 +24,10 @@ Response TextResponse(int status, std::string body);
 // 500 with `what` as the body.
 Response InternalError(std::string what);
 
-// Writes the head (Content-Type and Content-Length unless no_body, Cache-Control,
-// then the extra headers, "Connection: close" with close_connection) and, unless
-// head_only, the body.
-void Send(mg_connection* conn, const Response& r, bool head_only);
+// The status line and headers of `r` as HTTP/1.1: Content-Type and Content-Length
+// unless no_body, Cache-Control, the extra headers, "Connection: close" with
+// close_connection, and the blank line. The body goes after it unless the request
+// was a HEAD (whose Content-Length still names the body a GET would get).
+std::string SerializeHead(const Response& r);
 
 }  // namespace tessera::http

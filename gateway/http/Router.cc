@@ -34,13 +34,11 @@ Router::Router(const HttpServerOptions& options, const MapSource& source, TileCa
 
 Response Router::handle(const Request& rq, bool* upgrade) {
   ++counters_.requests;
-  // First of all: with header lines civetweb did not parse, a Content-Length or
-  // Transfer-Encoding may be among them, and the body would be read as the next
-  // request on this connection. Neither this request nor the connection can be
-  // framed: refuse it and close.
-  if (rq.header_lines_cut) {
+  // First of all: a head of more header lines than the server takes is refused
+  // whole, and the connection closed (what follows it is not read as a request).
+  if (rq.header_lines >= Request::kMaxHeaderLines) {
     Response r = TextResponse(431, "request header fields too large: at most " +
-                                       std::to_string(Request::kParsedHeaderLines - 1) + " header lines");
+                                       std::to_string(Request::kMaxHeaderLines - 1) + " header lines");
     r.close_connection = true;
     return r;
   }
@@ -54,10 +52,17 @@ Response Router::handle(const Request& rq, bool* upgrade) {
   // GET and HEAD carry no body here. One that says it has one, or two lengths (the
   // request-smuggling pair a proxy in front may read differently), is refused
   // rather than answered: what follows on the connection would be ambiguous.
-  if (rq.content_length_headers > 1 || (rq.content_length_headers == 1 && rq.transfer_encoding))
-    return TextResponse(400, "bad request: conflicting Content-Length / Transfer-Encoding headers");
-  if (rq.transfer_encoding || (rq.content_length_headers == 1 && rq.content_length != "0"))
-    return TextResponse(400, "bad request: GET and HEAD take no body");
+  // The body is not read, so the connection closes after the answer.
+  if (rq.content_length_headers > 1 || (rq.content_length_headers == 1 && rq.transfer_encoding)) {
+    Response r = TextResponse(400, "bad request: conflicting Content-Length / Transfer-Encoding headers");
+    r.close_connection = true;
+    return r;
+  }
+  if (rq.transfer_encoding || (rq.content_length_headers == 1 && rq.content_length != "0")) {
+    Response r = TextResponse(400, "bad request: GET and HEAD take no body");
+    r.close_connection = true;
+    return r;
+  }
   return route(rq, upgrade);
 }
 
@@ -78,9 +83,9 @@ Response Router::route(const Request& rq, bool* upgrade) {
 }
 
 // A plain GET is a 400; beyond max_websocket_clients a 503; else the upgrade goes
-// to civetweb (whose connect handler admits it for good: WebSocketFeed::onConnect).
+// on (WebSocketFeed::admit decides for good).
 Response Router::webSocket(const Request& rq, bool* upgrade) const {
-  if (rq.upgrade == nullptr || strcasecmp(rq.upgrade, "websocket") != 0) {
+  if (rq.upgrade.size() != 9 || strncasecmp(rq.upgrade.data(), "websocket", 9) != 0) {
     return TextResponse(400, "/ws is a WebSocket: send Upgrade: websocket");
   }
   if (feed_.full()) {

@@ -1,8 +1,8 @@
 #pragma once
 // The routing table of the gateway's HTTP server (the routes are listed in
-// gateway/HttpServer.h). Before any route: the request is counted, a request
-// with as many header lines as civetweb parses (64: more may have been dropped
-// unseen) is a 431 and its connection closed, odd paths
+// gateway/HttpServer.h). Before any route: the request is counted, a request of
+// Request::kMaxHeaderLines header lines or more is a 431 and its connection
+// closed, odd paths
 // (.., %, \, //) are counted and still routed (none matches a route), the bearer
 // token is checked (401 on every route, before the method), only GET and HEAD pass
 // (405 with "Allow: GET, HEAD"), and a GET or HEAD with a body or with two
@@ -32,8 +32,9 @@ class Router {
   Router(const HttpServerOptions& options, const MapSource& source, TileCache& cache, MapSync& sync,
          RequestCounters& counters, const WebSocketFeed& feed, std::chrono::steady_clock::time_point started);
 
-  // The answer; *upgrade = true instead for an admitted WebSocket upgrade (civetweb
-  // then runs the WebSocket handlers, and the returned Response is not sent).
+  // The answer; *upgrade = true instead for a WebSocket upgrade the router lets
+  // through (the connection then becomes a WebSocketSession if the feed admits it,
+  // and the returned Response is not sent).
   Response handle(const Request& rq, bool* upgrade);
 
  private:

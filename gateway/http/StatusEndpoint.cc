@@ -20,7 +20,9 @@ nlohmann::json StatusEndpoint::gatewayJson() const {
           {"unavailable", counters_.counted(503)},
           {"internal_errors", counters_.counted(500)},
           {"odd_paths", counters_.odd_paths.load()},
-          {"civetweb_errors", counters_.civetweb_errors.load()},
+          {"rejected_before_routing", counters_.rejected_before_routing.load()},
+          {"connections_open", std::max(counters_.connections_open.load(), 0)},
+          {"connections_refused", counters_.connections_refused.load()},
           {"exports", counters_.exports.load()},
           {"uptime_s", uptime}};
 }

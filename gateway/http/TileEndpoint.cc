@@ -44,7 +44,7 @@ bool EtagMatches(std::string_view header, std::string_view etag) {
   return false;
 }
 
-Response TileEndpoint::get(int z, int x, int y, const char* if_none_match) {
+Response TileEndpoint::get(int z, int x, int y, std::string_view if_none_match) {
   const TilePyramid p = sync_.sync();
   const uint64_t version = sync_.version();  // read before the render: see TileCache.h
   if (auto cells = p.tileCells(z, x, y); !cells) {
@@ -59,7 +59,7 @@ Response TileEndpoint::get(int z, int x, int y, const char* if_none_match) {
   }
   Response r;
   r.headers.emplace_back("ETag", t->etag);
-  if (if_none_match != nullptr && EtagMatches(if_none_match, t->etag)) {
+  if (!if_none_match.empty() && EtagMatches(if_none_match, t->etag)) {
     r.status = 304;
     r.no_body = true;
     return r;

@@ -1,16 +1,12 @@
 #include "gateway/http/WebSocketFeed.h"
 
-#include <CivetServer.h>
-#include <sys/socket.h>
-
 #include <algorithm>
 #include <chrono>
+#include <vector>
 
 #include "core/IntegerDivision.h"
-#include "gateway/http/ConnectionSocket.h"
 #include "gateway/http/MapSync.h"
 #include "gateway/http/PyramidJson.h"
-#include "gateway/http/WebSocketReader.h"
 
 namespace tessera::http {
 
@@ -22,19 +18,19 @@ WebSocketFeed::WebSocketFeed(const HttpServerOptions& options, const MapSource& 
       max_tiles_(options.websocket_max_tiles),
       // A listening viewer answers pings by itself; one that does not is gone.
       ping_interval_(std::max(options.request_timeout_ms, 1000)),
+      write_timeout_(std::max(options.request_timeout_ms, 1000)),
       source_(source) {}
 
-int WebSocketFeed::onConnect(const mg_connection* conn) {
+bool WebSocketFeed::admit() {
   std::lock_guard lock(mu_);
-  if (static_cast<int>(admitted_.size()) >= max_clients_) return 1;  // refused
-  admitted_.insert(conn);
-  reserved_ = static_cast<int>(admitted_.size());
-  return 0;
+  if (admitted_ >= max_clients_) return false;
+  reserved_ = ++admitted_;
+  return true;
 }
 
-void WebSocketFeed::onConnectionClose(const mg_connection* conn) {
+void WebSocketFeed::release() {
   std::lock_guard lock(mu_);
-  if (admitted_.erase(conn) > 0) reserved_ = static_cast<int>(admitted_.size());
+  if (admitted_ > 0) reserved_ = --admitted_;
 }
 
 void WebSocketFeed::StopSender(Client& c) {
@@ -43,60 +39,76 @@ void WebSocketFeed::StopSender(Client& c) {
     c.closing = true;
   }
   c.cv.notify_all();
-  if (c.sender.joinable()) c.sender.join();
+  if (!c.sender.joinable()) return;
+  // The sender may hold the last reference to its session, whose end detaches it.
+  if (c.sender.get_id() == std::this_thread::get_id()) {
+    c.sender.detach();
+  } else {
+    c.sender.join();
+  }
 }
 
-void WebSocketFeed::onReady(mg_connection* conn, MapSync& sync) {
+uint64_t WebSocketFeed::attach(Connection conn, MapSync& sync) {
   auto c = std::make_shared<Client>();
-  c->conn = conn;
+  c->conn = std::move(conn);
+  uint64_t id = 0;
   try {
     sync.sync();
     // Registered with no sync in between: every change after hello's version reaches it.
     sync.withSynced([&](const TilePyramid& cur, uint64_t version) {
       c->hello = nlohmann::json{{"type", "hello"}, {"version", version}, {"pyramid", PyramidJson(cur, source_.cellSize())}}
                      .dump();
-      c->sender = std::thread([this, raw = c.get()] { senderLoop(raw); });
       std::lock_guard lock(mu_);
-      clients_.emplace(conn, c);
+      c->sender = std::thread([this, c] { senderLoop(c.get()); });  // keeps its client alive
+      id = next_id_++;
+      clients_.emplace(id, c);
     });
   } catch (...) {
     if (c->sender.joinable()) StopSender(*c);
+    release();
+    return 0;
   }
+  return id;
 }
 
-void WebSocketFeed::readClient(mg_connection* conn, int server_port) {
-  const mg_request_info* ri = mg_get_request_info(conn);
-  const int fd = FindConnectionSocket(server_port, ri->remote_addr, ri->remote_port);
-  if (fd >= 0) {
-    WebSocketReader reader(fd, stopping_, ping_interval_, [conn](int opcode, const char* data, size_t length) {
-      return mg_websocket_write(conn, opcode, data, length);
-    });
-    if (WebSocketReader::IsRefusal(reader.run())) ++refused_;
-    // civetweb's reading finds the end of the stream at once; what the client
-    // still sends is not read.
-    ::shutdown(fd, SHUT_RD);
-  } else {
-    // Without the socket the client's frames cannot be bounded: close (1011).
-    const char code[2] = {0x03, static_cast<char>(0xf3)};
-    mg_websocket_write(conn, MG_WEBSOCKET_OPCODE_CONNECTION_CLOSE, code, sizeof code);
-  }
-  mg_disable_connection_keep_alive(conn);  // and civetweb closes the connection
-}
-
-void WebSocketFeed::onClose(const mg_connection* conn) {
+void WebSocketFeed::detach(uint64_t id) {
   std::shared_ptr<Client> c;
   {
     std::lock_guard lock(mu_);
-    const auto it = clients_.find(conn);
-    if (it != clients_.end()) {
-      c = it->second;
-      clients_.erase(it);
-    }
-    admitted_.erase(conn);
-    reserved_ = static_cast<int>(admitted_.size());
+    const auto it = clients_.find(id);
+    if (it == clients_.end()) return;
+    c = it->second;
+    clients_.erase(it);
+    if (admitted_ > 0) reserved_ = --admitted_;
   }
-  // The connection is reused once this returns: its sender must be gone.
-  if (c) StopSender(*c);
+  StopSender(*c);
+}
+
+void WebSocketFeed::closeAll() {
+  std::vector<std::shared_ptr<Client>> all;
+  {
+    std::lock_guard lock(mu_);
+    for (auto& [id, c] : clients_) all.push_back(c);
+  }
+  for (auto& c : all) c->conn.close();
+}
+
+void WebSocketFeed::stopAll() {
+  std::map<uint64_t, std::shared_ptr<Client>> all;
+  {
+    std::lock_guard lock(mu_);
+    all.swap(clients_);
+    admitted_ = 0;
+    reserved_ = 0;
+  }
+  for (auto& [id, c] : all) {
+    {
+      std::lock_guard lock(c->mu);
+      c->closing = true;
+    }
+    c->conn.abort();
+    StopSender(*c);
+  }
 }
 
 bool WebSocketFeed::changedTiles(const TilePyramid& p, const MapChanges& ch,
@@ -126,7 +138,7 @@ void WebSocketFeed::notify(const TilePyramid& p, const MapChanges& ch, bool move
   std::set<std::pair<int64_t, int64_t>> tiles;
   const bool overflow = moved || !changedTiles(p, ch, &tiles);
   const nlohmann::json pj = PyramidJson(p, source_.cellSize());
-  for (auto& [conn, c] : clients_) {
+  for (auto& [id, c] : clients_) {
     {
       std::lock_guard client_lock(c->mu);
       c->version = ch.version;
@@ -152,14 +164,14 @@ void WebSocketFeed::senderLoop(Client* c) {
   while (true) {
     if (!msg.empty()) {
       lock.unlock();
-      const int n = mg_websocket_write(c->conn, MG_WEBSOCKET_OPCODE_TEXT, msg.data(), msg.size());
+      const bool written = c->conn.write(msg);
       lock.lock();
       last = Clock::now();
       msg.clear();
-      if (n <= 0) {
+      if (!written) {
         c->dead = true;
-        ++dropped_;
-        return;  // the connection's worker closes it when its read fails or times out
+        if (!c->closing) ++dropped_;  // failed or timed out: the session has cut the connection
+        return;
       }
       ++messages_;
     }

@@ -3,16 +3,17 @@
 // first (version and pyramid), then "tiles" (the finest-zoom tiles changed) or
 // "pyramid" (reload everything: the pyramid moved, or too many tiles changed).
 //
-// One sender thread per client, so a client that does not read blocks only itself
-// (for at most civetweb's write timeout, then it is cut); what waits to be sent is
-// one coalesced tile set of at most websocket_max_tiles, beyond which it becomes a
-// "pyramid" message; at most one message per websocket_min_interval_ms. At most
-// max_websocket_clients at once: admission is counted from the upgrade to the
-// connection's end. What clients send is read by gateway/http/WebSocketReader.h,
-// which closes a client on a frame over its cap or against RFC 6455.
+// One sender thread per client (at most max_websocket_clients), so a client that
+// does not read blocks only itself (for at most the write timeout, request_timeout_ms,
+// then it is cut); what waits to be sent is one coalesced tile set of at most
+// websocket_max_tiles, beyond which it becomes a "pyramid" message; at most one
+// message per websocket_min_interval_ms. Admission is counted from the upgrade to
+// the connection's end. The connection itself, and what clients send, are
+// gateway/http/WebSocketSession.h's.
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <functional>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -28,8 +29,6 @@
 #include "gateway/MapSource.h"
 #include "gateway/TilePyramid.h"
 
-struct mg_connection;
-
 namespace tessera::http {
 
 class MapSync;
@@ -39,20 +38,41 @@ class WebSocketFeed {
   // `source` must outlive the feed; its clients must be closed (onClose) before it goes.
   WebSocketFeed(const HttpServerOptions& options, const MapSource& source);
 
-  // civetweb's WebSocket handlers, in the order civetweb calls them.
-  // The authoritative admission (the router's full() check can race): 0 admits, 1 refuses.
-  int onConnect(const mg_connection* conn);
-  // The handshake is done: sends hello as of the synced version and registers the client.
-  void onReady(mg_connection* conn, MapSync& sync);
-  // Then, on civetweb's worker for the WebSocket's life: reads the client's frames
-  // (WebSocketReader) until the connection ends, and leaves civetweb's own
-  // reading nothing to do (it would buffer a whole frame of any length).
-  void readClient(mg_connection* conn, int server_port);
-  // Joins the client's sender: the connection is reused once this returns.
-  void onClose(const mg_connection* conn);
-  // Every connection's end: releases an admission whose WebSocket never got to its
-  // close handler (a failed handshake).
-  void onConnectionClose(const mg_connection* conn);
+  // What the feed needs of a connected client.
+  struct Connection {
+    // Sends one text message, blocking the client's sender thread until it is
+    // written (true), failed, timed out or the connection ended (false).
+    std::function<bool(const std::string&)> write;
+    // Ends the connection (close 1001); thread-safe, does not block.
+    std::function<void()> close;
+    // Makes a write in progress, and every later one, return false at once; no I/O.
+    std::function<void()> abort;
+  };
+
+  // The authoritative admission (the router's full() check can race): false when
+  // max_websocket_clients are admitted.
+  bool admit();
+  // An admitted upgrade whose handshake failed: its slot is free again.
+  void release();
+  // The handshake is done: sends hello as of the synced version and registers the
+  // client; its id for detach (0 when it could not be registered: slot released).
+  uint64_t attach(Connection conn, MapSync& sync);
+  // The connection ended: joins its sender (after which `write` is not called
+  // again) and frees its slot.
+  void detach(uint64_t id);
+  // A client closed for what it sent (a frame over the cap, against RFC 6455).
+  void countRefused() { ++refused_; }
+  // The server is stopping: every client's close() is called (close 1001).
+  void closeAll();
+  // Then, before the server's threads stop: every client's writes aborted and its
+  // sender joined; the clients are forgotten (a later detach finds nothing).
+  void stopAll();
+  // How often a silent client is pinged; one silent for two intervals is cut.
+  std::chrono::milliseconds pingInterval() const { return ping_interval_; }
+  // The longest a message may take to be written before its client is cut.
+  std::chrono::milliseconds writeTimeout() const { return write_timeout_; }
+  // Bytes a client may send in one message (what it sends is ignored).
+  static constexpr size_t kMaxClientMessageBytes = 4096;
 
   // MapSync's report of a change (called under its lock, before the synced version
   // moves): queues the finest-zoom tiles the regions meet, or a reload.
@@ -63,12 +83,10 @@ class WebSocketFeed {
   uint64_t messages() const { return messages_.load(); }  // sent, hello included
   uint64_t dropped() const { return dropped_.load(); }    // clients cut because a send failed
   uint64_t refused() const { return refused_.load(); }    // clients closed for what they sent
-  // The server is stopping: readers end (close 1001) within 100 ms.
-  void stopReaders() { stopping_ = true; }
 
  private:
   struct Client {
-    mg_connection* conn = nullptr;
+    Connection conn;
     std::mutex mu;
     std::condition_variable cv;
     std::string hello;                            // sent first
@@ -87,14 +105,14 @@ class WebSocketFeed {
   static void StopSender(Client& c);
 
   const int max_clients_, min_interval_ms_, max_tiles_;
-  const std::chrono::milliseconds ping_interval_;
+  const std::chrono::milliseconds ping_interval_, write_timeout_;
   const MapSource& source_;
-  std::mutex mu_;  // guards clients_ and admitted_
-  std::map<const mg_connection*, std::shared_ptr<Client>> clients_;
-  std::set<const mg_connection*> admitted_;  // upgrades admitted and not yet closed
-  std::atomic<int> reserved_{0};            // admitted_.size()
+  std::mutex mu_;  // guards clients_, admitted_ and next_id_
+  std::map<uint64_t, std::shared_ptr<Client>> clients_;
+  int admitted_ = 0;              // upgrades admitted and not yet ended
+  std::atomic<int> reserved_{0};  // admitted_
+  uint64_t next_id_ = 1;
   std::atomic<uint64_t> messages_{0}, dropped_{0}, refused_{0};
-  std::atomic<bool> stopping_{false};
 };
 
 }  // namespace tessera::http

@@ -1,8 +1,8 @@
 // libFuzzer target for the gateway's HTTP side (gateway/HttpServer.h): each input
 // is sent as raw bytes, on a fresh loopback connection, to one HttpServer started
-// once over a small WorldGridMapSource (civetweb's parser, the router, tiles,
+// once over a small WorldGridMapSource (Beast's parser, the router, tiles,
 // exports, the WebSocket upgrade and the token check all see it). The half-close
-// after the input makes civetweb answer at once.
+// after the input makes the server answer at once.
 //
 // Fails (abort) when: the process crashes or a sanitizer fires (as usual), the
 // server answers 500 (an internal error is a bug), or it stops accepting

@@ -1,5 +1,5 @@
 // The HTTP server as a whole (gateway/HttpServer.h): start, stop, options, the port,
-// and what civetweb itself cuts (garbage, oversized heads, slow and idle clients).
+// and what the server cuts before routing (garbage, oversized heads, slow and idle clients).
 // Each endpoint family has its tests in tests/gateway/http/.
 #include "gateway/HttpServer.h"
 
@@ -80,7 +80,7 @@ TEST(HttpServer, Ipv6WorksOrIsRejectedUpFront) {
   if (s.ok()) {
     EXPECT_GT((*s)->port(), 0);
   } else {
-    EXPECT_EQ(s.error().kind, ErrorKind::kInvalidArgument) << s.error().ToString();  // civetweb without IPv6
+    EXPECT_EQ(s.error().kind, ErrorKind::kInvalidArgument) << s.error().ToString();  // a host without IPv6
   }
 }
 
@@ -170,7 +170,7 @@ TEST_F(HttpServerTest, OversizedHeadersAreRejected) {
   const Reply m = Exchange(port, many + "\r\n");
   EXPECT_NE(m.status, 200);
   EXPECT_EQ(server->counters().tiles_served, 0u);
-  EXPECT_GE(server->counters().civetweb_errors, 1u);
+  EXPECT_GE(server->counters().rejected_before_routing, 1u);
   EXPECT_EQ(Get(port, "/tiles/0/0/0.png").status, 200);
 }
 
@@ -210,7 +210,7 @@ TEST(HttpServer, SlowClientsAreCutAndOthersServed) {
     ::close(slow[k]);
   }
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(20));
-  EXPECT_GE(server->counters().civetweb_errors, 1u) << "cuts are counted";
+  EXPECT_GE(server->counters().rejected_before_routing, 1u) << "cuts are counted";
 }
 
 // More connections than workers: the extra ones wait (and idle ones are cut at

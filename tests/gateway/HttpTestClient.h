@@ -58,7 +58,7 @@ inline Reply Exchange(int port, const std::string& request) {
     if (n <= 0) break;
     sent += static_cast<size_t>(n);
   }
-  ::shutdown(fd, SHUT_WR);  // "that is all": civetweb answers a cut-short request now
+  ::shutdown(fd, SHUT_WR);  // "that is all": the server answers a cut-short request now
   std::string all;
   char buf[8192];
   for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) all.append(buf, static_cast<size_t>(n));

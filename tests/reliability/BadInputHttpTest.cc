@@ -1,6 +1,6 @@
 // Bad-input matrix, row "HTTP requests" (gateway/HttpServer, docs/reliability.md).
 // Every request goes out byte for byte through a raw socket. Per cell: the answer is
-// an error status with a text/plain reason (or, where civetweb refuses the bytes
+// an error status with a text/plain reason (or, where the server refuses the bytes
 // before routing, no 200 and the connection closed), the matching counter moves,
 // and the map is unchanged: HTTP is read-only, so "unchanged" is the source's
 // version and the served tile's bytes, and the next good request is answered.
@@ -17,6 +17,8 @@
 namespace tessera {
 namespace {
 
+using http_test::Conversation;
+using http_test::Converse;
 using http_test::Exchange;
 using http_test::Get;
 using http_test::IsPng;
@@ -54,12 +56,12 @@ class BadInputHttp : public ::testing::Test {
     EXPECT_EQ(r.header("Content-Type"), "text/plain; charset=utf-8") << what;
     EXPECT_FALSE(r.body.empty()) << what << ": no reason given";
   }
-  // Refused by civetweb before routing: never a 200, at most a 4xx, counted.
+  // Refused before routing: never a 200, at most a 4xx, counted.
   void ExpectRefusedBeforeRouting(const std::string& request, const std::string& what) {
-    const uint64_t before = server->counters().civetweb_errors;
+    const uint64_t before = server->counters().rejected_before_routing;
     const Reply r = Exchange(port, request);
     EXPECT_TRUE(r.status == 0 || (r.status >= 400 && r.status < 500)) << what << " -> " << r.status;
-    EXPECT_GT(server->counters().civetweb_errors, before) << what << ": not counted";
+    EXPECT_GT(server->counters().rejected_before_routing, before) << what << ": not counted";
   }
   WorldGridMapSource source{0.05};
   std::unique_ptr<HttpServer> server;
@@ -70,7 +72,7 @@ class BadInputHttp : public ::testing::Test {
 
 TEST_F(BadInputHttp, Http_Truncated) {
   // A request head cut short (the client half-closes mid-header, or before the blank
-  // line): civetweb never routes it.
+  // line): never routed.
   ExpectRefusedBeforeRouting("GET /tiles/0/0/0.png HTTP/1.1\r\nHo", "head cut mid-header");
   ExpectRefusedBeforeRouting("GET /tiles/0/0/0.png HTTP/1.1\r\nHost: x\r\n", "no blank line");
   ExpectRefusedBeforeRouting("GET /tiles/0/0/0.p", "request line cut");
@@ -92,8 +94,8 @@ TEST_F(BadInputHttp, Http_Oversized) {
   ExpectErrorAnswer(Get(port, "/tiles/0/0/99999999999.png"), 400, "y beyond int");
   ExpectErrorAnswer(Get(port, "/map.pgm"), 413, "export above the cell limit");
   ExpectErrorAnswer(Get(port, "/map.png?level=41"), 400, "level beyond 40");
-  // More header lines than civetweb parses (64): a framing header among the unparsed
-  // ones would go unseen, so the request is refused whole.
+  // More header lines than the server takes (64), a framing header among them: the
+  // request is refused whole, and its body is not read as a request.
   std::string many = "GET /tiles/0/0/0.png HTTP/1.1\r\nHost: x\r\n";
   for (int i = 1; i < 64; ++i) many += "X-Filler-" + std::to_string(i) + ": v\r\n";
   const Reply lines = Exchange(port, many + "Content-Length: 5\r\n\r\nGET /");
@@ -135,15 +137,28 @@ TEST_F(BadInputHttp, Http_InconsistentSizes) {
 
   // A GET whose body is shorter than it says, lengths that disagree (the
   // request-smuggling pair), a length beside Transfer-Encoding: 400, never a tile,
-  // never a second request read out of the first one's body.
+  // never a second request read out of the first one's body. The first is the
+  // router's (a GET takes no body); the framing conflicts are the parser's, refused
+  // before routing.
   const std::string get = "GET /tiles/0/0/0.png HTTP/1.1\r\nHost: x\r\n";
+  const uint64_t rejected_before = server->counters().rejected_before_routing;
   ExpectErrorAnswer(Exchange(port, get + "Content-Length: 100\r\n\r\nabc"), 400, "short body");
   const Reply two = Exchange(port, get + "Content-Length: 5\r\nContent-Length: 40\r\n\r\n" + get + "\r\n");
   ExpectErrorAnswer(two, 400, "two Content-Length");
   EXPECT_EQ(two.body.find("200 OK"), std::string::npos) << "a smuggled request was answered";
   ExpectErrorAnswer(Exchange(port, get + "Content-Length: 3\r\nTransfer-Encoding: chunked\r\n\r\n0\r\n\r\n"), 400,
                     "Content-Length and Transfer-Encoding");
-  EXPECT_EQ(server->counters().bad_requests, 3u);
+  EXPECT_EQ(server->counters().bad_requests, 1u);
+  EXPECT_EQ(server->counters().rejected_before_routing, rejected_before + 2);
+  // A body that is a whole request, on a connection the client keeps open: one
+  // answer, and the connection closes (the body is never read as a request).
+  const std::string inner = get + "\r\n";
+  const Conversation c = Converse(port, get + "Content-Length: " + std::to_string(inner.size()) + "\r\n\r\n" + inner);
+  EXPECT_EQ(c.status(), 400) << c.bytes.substr(0, 200);
+  EXPECT_EQ(c.responses(), 1) << "the body was answered as a request:\n" << c.bytes;
+  EXPECT_TRUE(c.closed_by_server);
+  EXPECT_EQ(server->counters().bad_requests, 2u);
+  EXPECT_EQ(server->counters().rejected_before_routing, rejected_before + 2);
   EXPECT_EQ(server->counters().tiles_served, 1u);  // SetUp's only
   // An empty body declared as such is fine.
   EXPECT_EQ(Exchange(port, get + "Content-Length: 0\r\nConnection: close\r\n\r\n").status, 200);
@@ -162,21 +177,21 @@ TEST_F(BadInputHttp, Http_UnknownEnum) {
   ExpectErrorAnswer(Get(port, "/tiles/0/0/0.jpg"), 400, ".jpg");
   ExpectErrorAnswer(Get(port, "/nope"), 404, "/nope");
   EXPECT_EQ(server->counters().not_found, 1u);
-  // Methods civetweb does not know, and OPTIONS *, which it does not route: 405 too,
+  // TRACE, methods HTTP does not define, and OPTIONS *, which is not a path: 405 too,
   // answered before routing (counted there), then the connection closes.
   for (const char* line : {"TRACE /tiles/0/0/0.png HTTP/1.1", "BREW /pot HTTP/1.1", "OPTIONS * HTTP/1.1"}) {
-    const uint64_t before = server->counters().civetweb_errors;
+    const uint64_t before = server->counters().rejected_before_routing;
     const Reply r = Exchange(port, std::string(line) + "\r\nHost: x\r\n\r\n");
     ExpectErrorAnswer(r, 405, line);
     EXPECT_EQ(r.header("Allow"), "GET, HEAD") << line;
     EXPECT_EQ(r.header("Connection"), "close") << line;
-    EXPECT_EQ(server->counters().civetweb_errors, before + 1) << line;
+    EXPECT_EQ(server->counters().rejected_before_routing, before + 1) << line;
   }
-  // A protocol version civetweb does not speak: 505 (as HTTP/1.1), counted.
-  const uint64_t before = server->counters().civetweb_errors;
+  // A protocol version the server does not speak: 505 (as HTTP/1.1), counted.
+  const uint64_t before = server->counters().rejected_before_routing;
   const Reply v = Exchange(port, "GET /tiles/0/0/0.png HTTP/9.9\r\nHost: x\r\n\r\n");
   EXPECT_EQ(v.head.rfind("HTTP/1.1 505 ", 0), 0u) << v.head;
-  EXPECT_EQ(server->counters().civetweb_errors, before + 1);
+  EXPECT_EQ(server->counters().rejected_before_routing, before + 1);
   EXPECT_EQ(server->counters().method_not_allowed, 5u);  // routed ones only
   ExpectMapUnchangedAndServed();
 }

@@ -1,6 +1,6 @@
 // The routing table's rules before any route: HEAD, methods, odd paths, header
-// lines beyond what civetweb parses (gateway/http/Router.h), and the requests
-// civetweb refuses before routing (gateway/HttpServer.h).
+// lines beyond what the server takes (gateway/http/Router.h), and the requests
+// refused before routing (gateway/http/EarlyRefusal.h).
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -57,9 +57,10 @@ std::string HeadWithLines(const std::string& request_line, int lines) {
   return h;
 }
 
-// civetweb parses the first 64 header lines and drops the rest unseen, so a
-// Content-Length or Transfer-Encoding beyond them would escape the body check, and
-// the body would be read as a second request on the same connection (smuggling).
+// A server that parsed only the first 64 header lines and dropped the rest unseen
+// (civetweb did) let a Content-Length or Transfer-Encoding beyond them escape the
+// body check, and the body was read as a second request on the same connection
+// (smuggling). Such heads are refused whole.
 TEST(HttpServer, MoreHeaderLinesThanParsedAre431AndClose) {
   using namespace std::chrono_literals;
   FakeSource source;
@@ -80,7 +81,7 @@ TEST(HttpServer, MoreHeaderLinesThanParsedAre431AndClose) {
     EXPECT_TRUE(c.closed_by_server) << framing;
     EXPECT_LT(c.took, 2500ms) << framing;
   }
-  // 64 lines with nothing after them: refused all the same (civetweb cannot tell
+  // 64 lines with nothing after them: refused all the same (the bound is on lines,
   // 64 from more).
   EXPECT_EQ(Converse(port, HeadWithLines("GET /api/status HTTP/1.1", 64) + "\r\n").status(), 431);
   EXPECT_EQ(server->counters().too_many_headers, 3u);
@@ -92,7 +93,7 @@ TEST(HttpServer, MoreHeaderLinesThanParsedAre431AndClose) {
   EXPECT_EQ(Get(port, "/tiles/0/0/0.png").status, 200);
 }
 
-// Methods civetweb does not know (TRACE among them) and request targets it does not
+// Methods the router does not take (TRACE among them) and request targets it does not
 // route (OPTIONS *, GET *, an absolute URI for another host) are answered, not cut
 // without a word; the connection closes after the answer.
 TEST_F(HttpServerTest, UnroutableMethodsAndTargetsAreAnswered) {
@@ -117,7 +118,7 @@ TEST_F(HttpServerTest, UnroutableMethodsAndTargetsAreAnswered) {
   EXPECT_NE(mine.status(), 0) << mine.bytes;
   EXPECT_EQ(mine.responses(), 1) << mine.bytes;
   EXPECT_TRUE(mine.closed_by_server);
-  EXPECT_GE(server->counters().civetweb_errors, 7u) << "refusals before routing are counted";
+  EXPECT_GE(server->counters().rejected_before_routing, 7u) << "refusals before routing are counted";
   EXPECT_EQ(server->counters().tiles_served, 0u);
   EXPECT_EQ(Get(port, "/tiles/0/0/0.png").status, 200);
 }

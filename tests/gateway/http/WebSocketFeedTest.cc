@@ -1,9 +1,8 @@
 // /ws: hello, changed tiles, coalescing, reloads, limits, tokens, a client that
 // never reads (gateway/http/WebSocketFeed.h), and what a client may send
-// (gateway/http/WebSocketReader.h).
+// (gateway/http/WebSocketSession.h).
 #include <gtest/gtest.h>
 
-#include <CivetServer.h>
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -21,6 +20,9 @@
 #include <utility>
 #include <vector>
 
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
 #include <nlohmann/json.hpp>
 
 #include "tests/gateway/http/HttpServerFixture.h"
@@ -59,36 +61,57 @@ struct WsInbox {
   }
 };
 
-int OnWsClientData(mg_connection*, int bits, char* data, size_t len, void* user) {
-  auto* in = static_cast<WsInbox*>(user);
-  if ((bits & 0x0f) == MG_WEBSOCKET_OPCODE_TEXT) {
-    const auto j = nlohmann::json::parse(std::string(data, len), nullptr, false);
-    std::lock_guard lock(in->mu);
-    in->messages.push_back(j);
-    in->cv.notify_all();
-  }
-  return 1;
-}
-
-void OnWsClientClose(const mg_connection*, void* user) {
-  auto* in = static_cast<WsInbox*>(user);
-  std::lock_guard lock(in->mu);
-  in->closed = true;
-  in->cv.notify_all();
-}
-
+// A WebSocket client (Boost.Beast, blocking, on a thread of its own): the handshake
+// to `path`, then every text message into the inbox until the connection ends.
 struct WsClient {
   WsInbox inbox;
-  mg_connection* conn = nullptr;
+  bool connected = false;
   std::string error;
+  boost::asio::io_context ioc;
+  boost::beast::websocket::stream<boost::asio::ip::tcp::socket> ws{ioc};
+  std::thread reader;
+
   WsClient(int port, const std::string& path) {
-    char err[256] = {};
-    conn = mg_connect_websocket_client("127.0.0.1", port, 0, err, sizeof err, path.c_str(), nullptr, OnWsClientData,
-                                       OnWsClientClose, &inbox);
-    error = err;
+    try {
+      ws.next_layer().connect({boost::asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(port)});
+      ws.handshake("127.0.0.1", path);
+      connected = true;
+    } catch (const std::exception& e) {
+      error = e.what();
+      return;
+    }
+    reader = std::thread([this] {
+      boost::beast::flat_buffer buf;
+      boost::beast::error_code ec;
+      while (!ec) {
+        ws.read(buf, ec);
+        if (ec) break;
+        if (ws.got_text()) {
+          const auto j = nlohmann::json::parse(boost::beast::buffers_to_string(buf.data()), nullptr, false);
+          std::lock_guard lock(inbox.mu);
+          inbox.messages.push_back(j);
+          inbox.cv.notify_all();
+        }
+        buf.consume(buf.size());
+      }
+      std::lock_guard lock(inbox.mu);
+      inbox.closed = true;
+      inbox.cv.notify_all();
+    });
+  }
+  // One text message to the server (its reader thread reads meanwhile: Beast allows
+  // one read and one write at a time).
+  bool send(const std::string& text) {
+    boost::beast::error_code ec;
+    ws.text(true);
+    ws.write(boost::asio::buffer(text), ec);
+    return !ec;
   }
   ~WsClient() {
-    if (conn != nullptr) mg_close_connection(conn);
+    boost::beast::error_code ec;
+    ws.next_layer().shutdown(boost::asio::ip::tcp::socket::shutdown_both, ec);
+    ws.next_layer().close(ec);
+    if (reader.joinable()) reader.join();
   }
 };
 
@@ -101,7 +124,7 @@ TEST(HttpServer, WebSocketPushesChangedTiles) {
   auto server = StartOrDie(source, o);
   ASSERT_NE(server, nullptr);
   WsClient ws(server->port(), "/ws");
-  ASSERT_NE(ws.conn, nullptr) << ws.error;
+  ASSERT_TRUE(ws.connected) << ws.error;
   const auto hello = ws.inbox.waitFor("hello", 0, std::chrono::seconds(5));
   ASSERT_FALSE(hello.is_null());
   EXPECT_EQ(hello.at("version"), 2);
@@ -181,7 +204,7 @@ TEST(HttpServer, WebSocketLimitsAndPlainGet) {
   ASSERT_NE(server, nullptr);
   EXPECT_EQ(Get(server->port(), "/ws").status, 400);  // no upgrade
   WsClient first(server->port(), "/ws");
-  ASSERT_NE(first.conn, nullptr) << first.error;
+  ASSERT_TRUE(first.connected) << first.error;
   ASSERT_FALSE(first.inbox.waitFor("hello", 0, std::chrono::seconds(5)).is_null());
   const Reply second = Exchange(server->port(),
                                 "GET /ws HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
@@ -189,8 +212,7 @@ TEST(HttpServer, WebSocketLimitsAndPlainGet) {
   EXPECT_EQ(second.status, 503);
   EXPECT_EQ(server->counters().websocket_clients, 1u);
   // Client messages are ignored, the connection stays.
-  const char hi[] = "hello server";
-  EXPECT_GT(mg_websocket_client_write(first.conn, MG_WEBSOCKET_OPCODE_TEXT, hi, sizeof hi - 1), 0);
+  EXPECT_TRUE(first.send("hello server"));
   EXPECT_EQ(Get(server->port(), "/api/status").status, 200);
 }
 
@@ -201,9 +223,9 @@ TEST(HttpServer, WebSocketTokenInQuery) {
   auto server = StartOrDie(source, o);
   ASSERT_NE(server, nullptr);
   WsClient bad(server->port(), "/ws?token=nope");
-  EXPECT_EQ(bad.conn, nullptr);
+  EXPECT_FALSE(bad.connected);
   WsClient good(server->port(), std::string("/ws?token=") + kToken);
-  ASSERT_NE(good.conn, nullptr) << good.error;
+  ASSERT_TRUE(good.connected) << good.error;
   EXPECT_FALSE(good.inbox.waitFor("hello", 0, std::chrono::seconds(5)).is_null());
 }
 
@@ -364,6 +386,9 @@ TEST(HttpServer, WebSocketRefusesAFrameOverTheCapBeforeReadingIt) {
   EXPECT_TRUE(ws.gotClose(1009)) << "no close frame with 1009 (message too big)";
   const uint64_t grown = ResidentBytes() - std::min(ResidentBytes(), rss_before);
   EXPECT_LT(grown, uint64_t{16} << 20) << "the server buffered what the client sent (" << sent << " bytes sent)";
+  for (const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+       server->counters().websocket_refused < 1 && std::chrono::steady_clock::now() < end;)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_EQ(server->counters().websocket_refused, 1u);
   // Its slot is free again, and others are served.
   for (int i = 0; i < 100 && server->counters().websocket_clients != 0; ++i)
@@ -400,6 +425,11 @@ TEST(HttpServer, WebSocketClosesOnProtocolViolations) {
     EXPECT_TRUE(ws.closedByServer(std::chrono::seconds(5))) << c.what << ": still open";
     EXPECT_TRUE(ws.gotClose(1002)) << c.what << ": no close frame with 1002 (protocol error)";
   }
+  // Counted when the server's side of the close is done, which ends when the client
+  // has closed its socket too (the last one just now).
+  for (const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+       server->counters().websocket_refused < cases.size() && std::chrono::steady_clock::now() < end;)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_EQ(server->counters().websocket_refused, cases.size());
   // Within the rules the connection stays: small data frames (one of exactly the
   // cap) are ignored, a ping is answered with a pong carrying its payload.
@@ -417,8 +447,10 @@ TEST(HttpServer, WebSocketClosesOnProtocolViolations) {
   EXPECT_EQ(server->counters().websocket_refused, cases.size());
 }
 
-// A frame begun must be whole within the ping interval (request_timeout_ms, at
-// least 1 s): a client that stops mid-frame is closed, not waited for.
+// A client silent for two ping intervals (request_timeout_ms, at least 1 s), one
+// that stopped mid-frame included, is cut, not waited for: it was pinged after one
+// interval, and its socket is closed after the second (no close frame: a client
+// that answers nothing is not expected to read one).
 TEST(HttpServer, WebSocketClosesAFrameCutShort) {
   FakeSource source;
   HttpServerOptions o;
@@ -430,7 +462,7 @@ TEST(HttpServer, WebSocketClosesAFrameCutShort) {
   const auto t0 = std::chrono::steady_clock::now();
   ws.send(FrameHead(0x81, 10, true) + "abc");  // 3 of 10 bytes
   EXPECT_TRUE(ws.closedByServer(std::chrono::seconds(5)));
-  EXPECT_TRUE(ws.gotClose(1001)) << "no close frame with 1001 (going away)";
+  EXPECT_NE(ws.after_upgrade.find(std::string("\x89", 1)), std::string::npos) << "not pinged first";
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(3));
   EXPECT_EQ(Get(server->port(), "/api/status").status, 200);
 }
