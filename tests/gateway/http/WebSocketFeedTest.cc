@@ -70,11 +70,13 @@ struct WsClient {
   boost::asio::io_context ioc;
   boost::beast::websocket::stream<boost::asio::ip::tcp::socket> ws{ioc};
   std::thread reader;
+  int fd = -1;  // read here once, so that no other thread touches the stream
 
   WsClient(int port, const std::string& path) {
     try {
       ws.next_layer().connect({boost::asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(port)});
       ws.handshake("127.0.0.1", path);
+      fd = ws.next_layer().native_handle();
       connected = true;
     } catch (const std::exception& e) {
       error = e.what();
@@ -99,21 +101,26 @@ struct WsClient {
       inbox.cv.notify_all();
     });
   }
-  // One text message to the server (its reader thread reads meanwhile: Beast allows
-  // one read and one write at a time).
+  // One text message to the server, written as raw bytes (a masked frame) on the
+  // socket: Beast's stream is read by the reader thread and may not be used from
+  // two threads at once.
   bool send(const std::string& text) {
-    boost::beast::error_code ec;
-    ws.text(true);
-    ws.write(boost::asio::buffer(text), ec);
-    return !ec;
+    if (text.size() > 125) return false;
+    std::string frame{static_cast<char>(0x81), static_cast<char>(0x80 | text.size())};
+    const char mask[4] = {0x11, 0x22, 0x33, 0x44};
+    frame.append(mask, 4);
+    for (size_t i = 0; i < text.size(); ++i) frame += static_cast<char>(text[i] ^ mask[i % 4]);
+    return ::send(fd, frame.data(), frame.size(), MSG_NOSIGNAL) ==
+           static_cast<ssize_t>(frame.size());
   }
   ~WsClient() {
-    boost::beast::error_code ec;
-    ws.next_layer().shutdown(boost::asio::ip::tcp::socket::shutdown_both, ec);
-    ws.next_layer().close(ec);
+    // shutdown(2) ends the reader's read without touching the stream's state from
+    // this thread; the socket is closed once the reader has gone.
+    if (connected) ::shutdown(fd, SHUT_RDWR);
     if (reader.joinable()) reader.join();
   }
 };
+
 
 TEST(HttpServer, WebSocketPushesChangedTiles) {
   WorldGridMapSource source(0.1);
