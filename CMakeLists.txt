@@ -65,6 +65,7 @@ enable_testing()
 set(TESSERA_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Real datasets (shared/data)")
 
 add_subdirectory(core)
+add_subdirectory(tf)
 add_subdirectory(idl)
 add_subdirectory(dds)
 add_subdirectory(components)

@@ -9,6 +9,7 @@ void AddBenchCommand(CLI::App& app) {
   AddBenchWaveletCommand(*bench);
   AddBenchWireCommand(*bench);
   AddBenchFusionCommand(*bench);
+  AddBenchTfCommand(*bench);
 }
 
 }  // namespace tessera

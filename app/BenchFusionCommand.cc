@@ -6,6 +6,7 @@
 
 #include "app/ChildProcess.h"
 #include "app/Commands.h"
+#include "app/OptionChecks.h"
 #include "app/DdsCli.h"
 #include "bench/FusionBenchmark.h"
 #include "bench/FusionReport.h"
@@ -56,18 +57,18 @@ void AddBenchFusionCommand(CLI::App& bench) {
   auto o = std::make_shared<FusionBenchmarkOptions>();
   auto json_path = std::make_shared<std::string>();
   CLI::App* cmd = bench.add_subcommand("fusion", "N simulated sensors through DDS into a real fusion process");
-  cmd->add_option("--sensors", o->sensors, "number of simulated sensors (DataWriters)")->check(CLI::Range(1, 1000));
-  cmd->add_option("--rate", o->rate_hz, "scans per second per sensor (Hz)")->check(CLI::Range(0.1, 1000.0));
-  cmd->add_option("--duration", o->duration_s, "seconds of publishing")->check(CLI::Range(1.0, 3600.0));
+  cmd->add_option("--sensors", o->sensors, "number of simulated sensors (DataWriters)")->check(FiniteIn(1, 1000));
+  cmd->add_option("--rate", o->rate_hz, "scans per second per sensor (Hz)")->check(FiniteIn(0.1, 1000.0));
+  cmd->add_option("--duration", o->duration_s, "seconds of publishing")->check(FiniteIn(1.0, 3600.0));
   cmd->add_option("--backend", o->backend,
                   "fusion's warp backend (tessera fusion --backend); the default is tessera fusion's own")
       ->capture_default_str();
   cmd->add_option("--overflow", o->overflow, "fusion's overflow policy (tessera fusion --overflow)");
   cmd->add_option("--prefault-mb", o->prefault_mb, "fusion's heap prefault (tessera fusion --prefault-mb; MB)")
-      ->check(CLI::Range(0, 1024));
+      ->check(FiniteIn(0, 1024));
   cmd->add_option("--lanes", o->lanes, "samples fusion warps at once (tessera fusion --lanes; 0: its default)")
-      ->check(CLI::Range(0, 64));
-  cmd->add_option("--domain", o->domain_id, "DDS domain (default: 200 + pid % 30)")->check(CLI::Range(0, 232));
+      ->check(FiniteIn(0, 64));
+  cmd->add_option("--domain", o->domain_id, "DDS domain (default: 200 + pid % 30)")->check(FiniteIn(0, 232));
   cmd->add_option("--json", *json_path, "write the result here");
   cmd->callback([o, json_path] { RunBenchFusion(*o, *json_path); });
 }

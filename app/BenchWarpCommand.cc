@@ -7,6 +7,7 @@
 #include <string>
 
 #include "app/Commands.h"
+#include "app/OptionChecks.h"
 #include "bench/JsonReportFile.h"
 #include "bench/RemapComparator.h"
 #include "bench/WarpBenchmark.h"
@@ -64,9 +65,11 @@ void AddBenchWarpOptions(CLI::App& cmd, std::vector<WarpComparatorFactory> extra
   cmd.add_option("--log", o->log, "CARMEN log (.log or .log.gz)")->required();
   cmd.add_option("--backend", o->backends, "backends, comma-separated (exact,sampling,line,cpu,gl) or 'all'")
       ->required();
-  cmd.add_option("--scans", o->scans, "number of scans to replay from the start of the log")->capture_default_str();
+  cmd.add_option("--scans", o->scans, "number of scans to replay from the start of the log")
+      ->check(FiniteIn(1, 1000000))
+      ->capture_default_str();
   cmd.add_option("--grid-m", o->grid_m, "grid extent WxH in metres, centred on the sensor")->capture_default_str();
-  cmd.add_option("--cell-m", o->cell_m, "cell size in metres")->capture_default_str();
+  cmd.add_option("--cell-m", o->cell_m, "cell size in metres")->check(FiniteIn(0.005, 10.0))->capture_default_str();
   cmd.add_option("--json", o->json, "output JSON file")->required();
   cmd.callback([o, extra = std::move(extra_comparators)] { RunBenchWarp(*o, extra); });
 }

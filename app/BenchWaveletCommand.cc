@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "app/Commands.h"
+#include "app/OptionChecks.h"
 #include "bench/JsonReportFile.h"
 #include "bench/WaveletBenchmark.h"
 #include "bench/WaveletReport.h"
@@ -45,7 +46,8 @@ void AddBenchWaveletCommand(CLI::App& bench) {
   CLI::App* cmd = bench.add_subcommand(
       "wavelet", "Memory of the wavelet world map against a dense grid over a whole log (paper 001); docs/wavelet.md");
   cmd->add_option("--log", o->log, "CARMEN log (.log or .log.gz)")->required();
-  cmd->add_option("--cell-m", o->cell_m, "cell size in metres")->capture_default_str();
+  // The wavelet map's cell sizes (WaveletMapOptions).
+  cmd->add_option("--cell-m", o->cell_m, "cell size in metres")->check(FiniteIn(1e-4, 1e3))->capture_default_str();
   cmd->add_option("--json", o->json, "output JSON file")->required();
   cmd->add_option("--method", o->method,
                   "how scans enter the wavelet map: lazy (hierarchical rasterization, Algorithm 2), patch "
@@ -54,7 +56,8 @@ void AddBenchWaveletCommand(CLI::App& bench) {
       ->capture_default_str();
   cmd->add_option("--compress", o->compress,
                   "also report lossy compress(T) of the final map for these thresholds (log-odds), comma-separated")
-      ->delimiter(',');
+      ->delimiter(',')
+      ->check(FiniteIn(0.0, 1e6));
   cmd->callback([o] { RunBenchWavelet(*o); });
 }
 

@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "app/Commands.h"
+#include "app/OptionChecks.h"
 #include "bench/JsonReportFile.h"
 #include "bench/WireBenchmark.h"
 
@@ -38,8 +39,9 @@ void AddBenchWireCommand(CLI::App& bench) {
   auto o = std::make_shared<WireCliOptions>();
   CLI::App* cmd = bench.add_subcommand("wire", "Size on the wire of sensor model samples (Dirac and Gaussian)");
   cmd->add_option("--log", o->benchmark.log_path, "CARMEN log with the scans")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--scans", o->benchmark.scans, "number of scans")->check(CLI::Range(1, 100000));
-  cmd->add_option("--cell-m", o->benchmark.cell_m, "radial cell size (m)");
+  cmd->add_option("--scans", o->benchmark.scans, "number of scans")->check(FiniteIn(1, 100000));
+  // The sensor models' radial cell sizes (DiracModelOptions, TelemetricModelOptions).
+  cmd->add_option("--cell-m", o->benchmark.cell_m, "radial cell size (m)")->check(FiniteIn(0.001, 10.0));
   cmd->add_option("--json", o->json_path, "write the result here too");
   cmd->callback([o] {
     if (const int rc = RunBenchWire(*o); rc != 0) throw CLI::RuntimeError(rc);

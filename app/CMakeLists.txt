@@ -4,6 +4,7 @@ add_executable(tessera
   ShutdownSignal.cc
   ChildProcess.cc
   HeapPrefault.cc
+  OptionChecks.cc
   DemoCommand.cc
   LaserCommand.cc
   FusionCommand.cc
@@ -15,6 +16,7 @@ add_executable(tessera
   BenchWaveletCommand.cc
   BenchWireCommand.cc
   BenchFusionCommand.cc
+  BenchTfCommand.cc
 )
 target_link_libraries(tessera PRIVATE tessera_sensors tessera_depth_io tessera_fusion tessera_warp_factory
   tessera_wavelet tessera_worldmap tessera_mapfeed tessera_http tessera_dds tessera_fusion_dds tessera_sensor_dds tessera_bench CLI11::CLI11)
@@ -24,5 +26,6 @@ target_link_libraries(tessera PRIVATE tessera_sensors tessera_depth_io tessera_f
 add_executable(tessera-bench-octomap
   BenchOctomapMain.cc
   BenchWarpCommand.cc
+  OptionChecks.cc
 )
 target_link_libraries(tessera-bench-octomap PRIVATE tessera_bench tessera_bench_octomap CLI11::CLI11)

@@ -24,5 +24,6 @@ void AddBenchWarpCommand(CLI::App& bench);     // app/BenchWarpCommand.cc
 void AddBenchWaveletCommand(CLI::App& bench);  // app/BenchWaveletCommand.cc
 void AddBenchWireCommand(CLI::App& bench);     // app/BenchWireCommand.cc
 void AddBenchFusionCommand(CLI::App& bench);   // app/BenchFusionCommand.cc
+void AddBenchTfCommand(CLI::App& bench);       // app/BenchTfCommand.cc
 void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown);  // app/DepthCommand.cc
 }  // namespace tessera

@@ -3,12 +3,13 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
+#include "app/OptionChecks.h"
 #include "dds/DdsContext.h"
 
 namespace tessera {
 
 inline void AddDdsOptions(CLI::App& cmd, DdsOptions& o) {
-  cmd.add_option("--domain", o.domain_id, "DDS domain id")->check(CLI::Range(0, 232));
+  cmd.add_option("--domain", o.domain_id, "DDS domain id")->check(FiniteIn(0, 232));
   cmd.add_option("--transport", o.transport, "udp (default; hosts and containers) or shm (shared memory on one host)")
       ->transform(CLI::CheckedTransformer(std::map<std::string, TransportKind>{{"udp", TransportKind::kUdp},
                                                                              {"shm", TransportKind::kSharedMemory}},

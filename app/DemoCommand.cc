@@ -13,6 +13,7 @@
 
 #include "app/ChildProcess.h"
 #include "app/Commands.h"
+#include "app/OptionChecks.h"
 #include "app/ShutdownSignal.h"
 
 namespace tessera {
@@ -149,13 +150,13 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
 void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown) {
   auto o = std::make_shared<DemoOptions>();
   CLI::App* cmd = app.add_subcommand("demo", "Run a full deployment on this host (simulated sensors by default)");
-  cmd->add_option("--port", o->port, "gateway HTTP port")->check(CLI::Range(1, 65535));
+  cmd->add_option("--port", o->port, "gateway HTTP port")->check(FiniteIn(1, 65535));
   cmd->add_option("--log", o->log_path, "replay this CARMEN log (.log or .log.gz) instead of the simulator")
       ->check(CLI::ExistingFile);
   cmd->add_option("--duration", o->duration_s, "stop after this many seconds (0: run until Ctrl-C)")
-      ->check(CLI::Range(0.0, 1e7));
-  cmd->add_option("--domain", o->domain_id, "DDS domain id")->check(CLI::Range(0, 232));
-  cmd->add_option("--rate-hz", o->sim_rate_hz, "scan rate of each simulated sensor (Hz)")->check(CLI::Range(0.1, 75.0));
+      ->check(FiniteIn(0.0, 1e7));
+  cmd->add_option("--domain", o->domain_id, "DDS domain id")->check(FiniteIn(0, 232));
+  cmd->add_option("--rate-hz", o->sim_rate_hz, "scan rate of each simulated sensor (Hz)")->check(FiniteIn(0.1, 75.0));
   cmd->add_option("--replay", o->replay, "log replay: fast (as fast as fusion takes it) or recorded (recorded rate)")
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
@@ -168,7 +169,8 @@ void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--profile-name", o->profile_name, "participant profile in that file (default: its default one)");
   cmd->add_option("--no-return-at-or-above-m", o->no_return_at_or_above_m,
                   "with --log: the laser's --no-return-at-or-above-m (m, finite, > 0): readings at or above it "
-                  "are no return (default: known and detected codes)");
+                  "are no return (default: known and detected codes)")
+      ->check(FiniteIn(0.0, 1e4, IntervalEnds::kOpenLow));
   cmd->add_option("--map-file", o->map_file,
                   "the gateway keeps the world map in this file: loaded at start, saved every 2 s and at exit");
   cmd->callback([o, &shutdown] { RunDemo(*o, shutdown); });

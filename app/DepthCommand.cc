@@ -9,6 +9,7 @@
 #include <stop_token>
 
 #include "app/Commands.h"
+#include "app/OptionChecks.h"
 #include "app/DdsCli.h"
 #include "app/ShutdownSignal.h"
 #include "components/DepthFrameReplay.h"
@@ -38,8 +39,7 @@ struct DepthCliOptions {
 void RunDepth(const DepthCliOptions& opts, ShutdownSignal& shutdown) {
   const char* role = "depth";
   DepthCliOptions o = opts;
-  if (o.sensor_id.empty() || o.sensor_id.size() > 64)
-    Fail(role, MakeError(ErrorKind::kInvalidArgument, "--sensor-id must have 1..64 characters"));
+  if (const std::string e = SensorIdError(o.sensor_id); !e.empty()) Fail(role, MakeError(ErrorKind::kInvalidArgument, e));
   if (o.band_rows > 0) {
     o.scan.rows = DepthScanOptions::RowSelection::kNearestInBand;
     o.scan.band_half_height_px = o.band_rows;
@@ -111,34 +111,44 @@ void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--replay", o->replay.replay, "recorded (tum: frame stamps; nyu: --rate-hz) or fast (paced by fusion)")
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
-  cmd->add_option("--rate-hz", o->rate_hz, "nyu: rate of the repeated frame with --loop (Hz)")->check(CLI::Range(0.1, 60.0));
+  cmd->add_option("--rate-hz", o->rate_hz, "nyu: rate of the repeated frame with --loop (Hz)")->check(FiniteIn(0.1, 60.0));
   cmd->add_option("--max-frames", o->replay.max_frames, "stop after this many published frames (0: no limit)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(FiniteIn(0, 9.2e18));
   cmd->add_flag_function("--loop", [o](std::int64_t) { o->replay.looping = DepthLooping::kLoop; },
                          "start over at the end (tum: the sequence; nyu: the one frame)");
-  cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing");
+  cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing (s)")
+      ->check(FiniteIn(0.0, 86400.0));
   // Scan extraction.
   cmd->add_option("--band-rows", o->band_rows, "nearest range over the principal row ± this many rows (0: that row)")
-      ->check(CLI::Range(0, 240));
-  cmd->add_option("--null-band-px", o->scan.null_band_right_px, "columns without data on the right of the image");
-  cmd->add_option("--min-range-m", o->scan.min_range_m, "planar ranges below are dropped (m)");
-  cmd->add_option("--max-range-m", o->scan.max_range_m, "planar ranges at or beyond are no return (m)");
+      ->check(FiniteIn(0, 240));
+  // The ranges are DepthScanOptions' and KinectModelOptions' (validate()), which also
+  // check the options against each other (min below max, p_free < prior < p_occ).
+  cmd->add_option("--null-band-px", o->scan.null_band_right_px, "columns without data on the right of the image")
+      ->check(FiniteIn(0, 16384));  // the largest image side DepthScan reads
+  cmd->add_option("--min-range-m", o->scan.min_range_m, "planar ranges below are dropped (m)")
+      ->check(FiniteIn(0.0, 1e4, IntervalEnds::kOpenHigh));
+  cmd->add_option("--max-range-m", o->scan.max_range_m, "planar ranges at or beyond are no return (m)")
+      ->check(FiniteIn(0.0, 1e4, IntervalEnds::kOpen));
   // Sensor model.
   cmd->add_option("--model", o->replay.model.kind, "ideal, gaussian or half-gaussian (paper 002's choice)")
       ->transform(CLI::CheckedTransformer(std::map<std::string, KinectModelKind>{
           {"ideal", KinectModelKind::kIdeal}, {"gaussian", KinectModelKind::kGaussian},
           {"half-gaussian", KinectModelKind::kHalfGaussian}}));
-  cmd->add_option("--p-occ", o->replay.model.p_occ, "p(m|z) at the hit");
-  cmd->add_option("--p-free", o->replay.model.p_free, "p(m|z) before the hit");
-  cmd->add_option("--prior", o->replay.model.prior, "prior p(m) (paper 002: 0.2 to 0.5)");
-  cmd->add_option("--range-cell-m", o->replay.model.range_cell_m, "radial cell size of the model (m)");
+  cmd->add_option("--p-occ", o->replay.model.p_occ, "p(m|z) at the hit")->check(FiniteIn(0.0, 1.0, IntervalEnds::kOpen));
+  cmd->add_option("--p-free", o->replay.model.p_free, "p(m|z) before the hit")
+      ->check(FiniteIn(0.0, 1.0, IntervalEnds::kOpen));
+  cmd->add_option("--prior", o->replay.model.prior, "prior p(m) (paper 002: 0.2 to 0.5)")
+      ->check(FiniteIn(0.0, 1.0, IntervalEnds::kOpen));
+  cmd->add_option("--range-cell-m", o->replay.model.range_cell_m, "radial cell size of the model (m)")
+      ->check(FiniteIn(0.001, 10.0));
   cmd->add_option("--no-return", o->replay.model.no_return, "discard (unknown) or no-impact (free along the beam)")
       ->transform(CLI::CheckedTransformer(std::map<std::string, NoReturnPolicy>{
           {"discard", NoReturnPolicy::kDiscard}, {"no-impact", NoReturnPolicy::kNoImpact}}));
   cmd->add_option("--overlap", o->replay.model.overlap, "protect-hits (paper 002's overlapping-cell rule) or none")
       ->transform(CLI::CheckedTransformer(std::map<std::string, OverlapRule>{
           {"none", OverlapRule::kNone}, {"protect-hits", OverlapRule::kProtectHitCells}}));
-  cmd->add_option("--grid-cell-m", o->replay.model.grid_cell_m, "fusion's grid cell size, for the overlapping-cell rule (m)");
+  cmd->add_option("--grid-cell-m", o->replay.model.grid_cell_m, "fusion's grid cell size, for the overlapping-cell rule (m)")
+      ->check(FiniteIn(0.001, 10.0));
   cmd->callback([o, &shutdown] { RunDepth(*o, shutdown); });
 }
 

@@ -11,6 +11,7 @@
 #include "app/Commands.h"
 #include "app/DdsCli.h"
 #include "app/HeapPrefault.h"
+#include "app/OptionChecks.h"
 #include "app/ShutdownSignal.h"
 #include "dds/FusionNode.h"
 #include "fusion/FusionLanes.h"
@@ -69,39 +70,50 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
   FusionServiceOptions& s = o->service;
   CLI::App* cmd = app.add_subcommand("fusion", "Fuse every sensor's models into the world grid");
   AddDdsOptions(*cmd, o->node.dds);
-  cmd->add_option("--cell-m", s.fuser.cell_m, "grid cell size (m)");
-  cmd->add_option("--clamp", s.fuser.clamp_log_odds, "log-odds clamp |L| (paper 002: 7)");
+  // The ranges are the options structs' (validate()); FusionServiceOptions::validate()
+  // checks what spans several options (the window against the cell size).
+  cmd->add_option("--cell-m", s.fuser.cell_m, "grid cell size (m)")->check(FiniteIn(0.001, 10.0));
+  cmd->add_option("--clamp", s.fuser.clamp_log_odds, "log-odds clamp |L| (paper 002: 7)")
+      ->check(FiniteIn(0.1, 100.0));
   cmd->add_option("--safety-radius-m", s.fuser.safety_radius_m,
-                  "cells this close to a sensor take the worst-case occupancy (m; 0: off)");
+                  "cells this close to a sensor take the worst-case occupancy (m; 0: off)")
+      ->check(FiniteIn(0.0, 100.0));
   cmd->add_option("--backend", o->backend, "warp backend: exact, sampling, line, cpu or gl");
   cmd->add_option("--lanes", o->lanes,
                   "samples decoded and warped at once, one per thread (0: one per hardware thread; gl: always 1)")
-      ->check(CLI::Range(0, 64));
+      ->check(FiniteIn(0, 64));
   cmd->add_option("--publish-hz", s.publish_hz, "rate of grid chunk and rt/map_updates publication (Hz)")
-      ->check(CLI::Range(0.1, 100.0));
-  cmd->add_option("--map-hz", s.map_hz, "rate of full rt/map publication (Hz)")->check(CLI::Range(0.01, 100.0));
+      ->check(FiniteIn(0.1, 100.0));
+  cmd->add_option("--map-hz", s.map_hz, "rate of full rt/map publication (Hz)")->check(FiniteIn(0.01, 100.0));
   cmd->add_option("--status-hz", s.status_hz, "rate of fusion and sensor status publication (Hz)")
-      ->check(CLI::Range(0.1, 100.0));
-  cmd->add_option("--queue", s.queues.capacity_per_sensor, "samples queued in fusion per back-pressure sensor");
+      ->check(FiniteIn(0.1, 100.0));
+  cmd->add_option("--queue", s.queues.capacity_per_sensor, "samples queued in fusion per back-pressure sensor")
+      ->check(FiniteIn(1, 4096));
   cmd->add_option("--queue-newest-wins", s.queues.newest_wins_capacity,
-                  "samples queued in fusion per newest-wins sensor (older ones are dropped)");
+                  "samples queued in fusion per newest-wins sensor (older ones are dropped; at most --queue)")
+      ->check(FiniteIn(1, 4096));
   cmd->add_option("--overflow", s.overflow,
                   "auto (lossless until a sensor drops models itself, then newest-wins), newest-wins or back-pressure")
       ->transform(CLI::CheckedTransformer(std::map<std::string, OverflowMode>{{"auto", OverflowMode::kAuto},
                                                                               {"newest-wins", OverflowMode::kNewestWins},
                                                                               {"back-pressure", OverflowMode::kBackPressure}}));
-  cmd->add_option("--stale-after-s", s.health.silence_stale_s, "a sensor silent this long is stale (s)");
-  cmd->add_option("--window-m", s.window.width_m, "rolling window width along x (m)");
-  cmd->add_option("--window-height-m", s.window.height_m, "rolling window height along y (m)");
-  cmd->add_option("--window-step-cells", s.window.shift_step_cells, "the window moves in steps of this many cells");
+  cmd->add_option("--stale-after-s", s.health.silence_stale_s, "a sensor silent this long is stale (s)")
+      ->check(FiniteIn(0.0, 86400.0, IntervalEnds::kOpenLow));
+  // At most 65536 cells of the largest cell size; validate() holds them to 65536 cells.
+  cmd->add_option("--window-m", s.window.width_m, "rolling window width along x (m)")
+      ->check(FiniteIn(0.001, 655360.0));
+  cmd->add_option("--window-height-m", s.window.height_m, "rolling window height along y (m)")
+      ->check(FiniteIn(0.001, 655360.0));
+  cmd->add_option("--window-step-cells", s.window.shift_step_cells, "the window moves in steps of this many cells")
+      ->check(FiniteIn(1, 65536));
   cmd->add_option("--follow", s.follow_sensor, "the window follows this sensor's vehicle pose (default: any, newest)");
   cmd->add_option("--evict-radius-m", s.evict_radius_m,
                   "published chunks farther than this from the vehicle leave fusion's memory (m; 0: never)")
-      ->check(CLI::Range(0.0, 1e6));
+      ->check(FiniteIn(0.0, 1e6));
   cmd->add_option("--map-frame", o->node.map_frame, "frame_id of rt/map");
   cmd->add_option("--prefault-mb", o->prefault_mb,
                   "heap faulted in at start, so the first samples do not pay first-touch page faults (MB; 0: none)")
-      ->check(CLI::Range(0, 1024));
+      ->check(FiniteIn(0, 1024));
   cmd->add_option("--stats-json", o->stats_json, "write counters and latency percentiles here at exit");
   cmd->callback([o, &shutdown] { RunFusion(*o, shutdown); });
 }

@@ -14,11 +14,14 @@
 #include "StatusPubSubTypes.h"
 #include "app/Commands.h"
 #include "app/DdsCli.h"
+#include "app/OptionChecks.h"
 #include "app/ShutdownSignal.h"
+#include "core/LogEscape.h"
 #include "gateway/HttpServer.h"
 #include "gateway/MapFeed.h"
 #include "gateway/MapStore.h"
 #include "gateway/WorldMap.h"
+#include "wavelet/WaveletMap.h"
 
 namespace tessera {
 
@@ -83,7 +86,10 @@ Status LoadAndReport(MapStore& store, WorldMap& map) {
 
 void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
   const char* role = "gateway";
+  // Every options struct before anything is built from it: their constructors
+  // TESSERA_CHECK what validate() refuses.
   if (auto s = o.map.validate(); !s) Fail(role, s.error());
+  if (auto s = WaveletMapOptions{o.map.cell_m}.validate(); !s) Fail(role, s.error());
   if (!o.token_file.empty()) {
     auto token = ReadTokenFile(o.token_file);
     if (!token) Fail(role, token.error());
@@ -153,7 +159,10 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
   msg::FusionStatus status;
   MapFeed feed(map, feed_options);
   dds::SampleInfo info;
-  auto log_rejected = [](const Error& e) { std::fprintf(stderr, "tessera gateway: rejected: %s\n", e.ToString().c_str()); };
+  // What fusion sent, quoted in the error (sensor ids, frame ids), escaped: one line each.
+  auto log_rejected = [](const Error& e) {
+    std::fprintf(stderr, "tessera gateway: rejected: %s\n", EscapeForLog(e.ToString()).c_str());
+  };
   while (!shutdown.requested()) {
     dds::ConditionSeq active;
     waitset.wait(active, eprosima::fastrtps::Duration_t(1, 0));
@@ -206,18 +215,19 @@ void AddGatewayCommand(CLI::App& app, ShutdownSignal& shutdown) {
   auto o = std::make_shared<GatewayCliOptions>();
   CLI::App* cmd = app.add_subcommand("gateway", "Serve the world map as tiles, status and a viewer over HTTP");
   AddDdsOptions(*cmd, o->dds);
-  cmd->add_option("--port", o->http.port, "HTTP port (0: any free port)")->check(CLI::Range(0, 65535));
+  cmd->add_option("--port", o->http.port, "HTTP port (0: any free port)")->check(FiniteIn(0, 65535));
   cmd->add_option("--bind", o->http.bind_address, "address to listen on");
-  cmd->add_option("--cell-m", o->map.cell_m, "grid cell size (m); must match fusion");
+  // fusion's bounds (GridFuserOptions), within the wavelet map's.
+  cmd->add_option("--cell-m", o->map.cell_m, "grid cell size (m); must match fusion")->check(FiniteIn(0.001, 10.0));
   cmd->add_option("--clamp", o->map.clamp_log_odds, "log-odds clamp |L| of the world map (fusion's: 7)")
-      ->check(CLI::Range(0.1, 100.0));
+      ->check(FiniteIn(0.1, 100.0));
   cmd->add_option("--map-file", o->map_file,
                   "save the world map here (atomically, every --save-period-s and at exit) and load it at start "
                   "(default: none, no persistence)");
   cmd->add_option("--save-period-s", o->save_period_s, "seconds between saves of a changed map (s)")
-      ->check(CLI::Range(0.05, 3600.0));
+      ->check(FiniteIn(0.05, 3600.0));
   cmd->add_option("--max-map-file-mb", o->max_map_file_mb, "a map file larger than this is refused on load (MiB)")
-      ->check(CLI::Range(1.0, 1e6));
+      ->check(FiniteIn(1.0, 1e6));
   cmd->add_option("--token-file", o->token_file,
                   "bearer token file (first line, >= 16 characters; or TESSERA_GATEWAY_TOKEN): every request then "
                   "needs 'Authorization: Bearer TOKEN' or ?token=TOKEN; required with a non-loopback --bind");

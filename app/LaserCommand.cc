@@ -10,6 +10,7 @@
 #include <stop_token>
 
 #include "app/Commands.h"
+#include "app/OptionChecks.h"
 #include "app/DdsCli.h"
 #include "app/ShutdownSignal.h"
 #include "components/CarmenLogReplay.h"
@@ -43,10 +44,12 @@ struct LaserCliOptions {
   SensorModelCodecOptions codec;
 };
 
+// A cap beyond any replay's rate: a larger one would be no cap, said differently.
+constexpr double kMaxReplayHz = 1e6;
+
 void Validate(const LaserCliOptions& o) {
   const char* role = "laser";
-  if (o.sensor_id.empty() || o.sensor_id.size() > 64)
-    Fail(role, MakeError(ErrorKind::kInvalidArgument, "--sensor-id must have 1..64 characters"));
+  if (const std::string e = SensorIdError(o.sensor_id); !e.empty()) Fail(role, MakeError(ErrorKind::kInvalidArgument, e));
   if (auto s = o.model.model.validate(); !s) Fail(role, s.error());
   if (o.source == SourceKind::kLog && o.log.log_path.empty())
     Fail(role, MakeError(ErrorKind::kInvalidArgument, "--source log needs --log PATH"));
@@ -72,6 +75,8 @@ void Validate(const LaserCliOptions& o) {
   }
   if (!(o.log.replay_max_hz >= 0.0) || !std::isfinite(o.log.replay_max_hz))
     Fail(role, MakeError(ErrorKind::kInvalidArgument, "--replay-max-hz must be a finite number >= 0"));
+  if (o.log.replay_max_hz > kMaxReplayHz)
+    Fail(role, MakeError(ErrorKind::kInvalidArgument, "--replay-max-hz must be at most 1e6 (scans/s)"));
   if (o.log.replay_max_hz > 0.0 && (o.source != SourceKind::kLog || o.log.replay != ReplayMode::kFast))
     Fail(role, MakeError(ErrorKind::kInvalidArgument,
                          "--replay-max-hz applies to --source log --replay fast only (recorded replay keeps the "
@@ -83,6 +88,9 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
   Validate(o);
   std::stop_source stop;
   const ShutdownSignal::Registration on_shutdown = shutdown.onShutdown([&stop] { stop.request_stop(); });
+  // The model before DDS: options it refuses are refused before the process joins.
+  auto builder = LaserModelBuilder::Create(o.model);
+  if (!builder) Fail(role, builder.error());
   auto ctx = DdsContext::Create(o.dds);
   if (!ctx) Fail(role, ctx.error());
   SensorModelPublisherOptions po;
@@ -94,8 +102,6 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
   po.codec = o.codec;
   auto publisher = SensorModelPublisher::Create(**ctx, po, stop.get_token());
   if (!publisher) Fail(role, publisher.error());
-  auto builder = LaserModelBuilder::Create(o.model);
-  if (!builder) Fail(role, builder.error());
   LaserPipeline pipeline(o.sensor_id, std::move(*builder), **publisher);
   switch (o.source) {
     case SourceKind::kSim:
@@ -141,35 +147,50 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->transform(CLI::CheckedTransformer(std::map<std::string, SourceKind>{
           {"sim", SourceKind::kSim}, {"log", SourceKind::kLog}, {"ros2", SourceKind::kRos2}}));
   cmd->add_option("--ros-topic", o->ros_topic, "ros2: DDS topic of the LaserScan (ROS 2 /scan is rt/scan)");
-  cmd->add_option("--pose", o->pose_world_vehicle, "ros2: vehicle pose in the world: x_m y_m yaw_rad")->expected(3);
-  cmd->add_option("--mount", o->mount_vehicle_sensor, "ros2: sensor mount on the vehicle: x_m y_m yaw_rad")->expected(3);
+  // Poses within 10,000 km (and radians of the same magnitude, which are harmless).
+  cmd->add_option("--pose", o->pose_world_vehicle, "ros2: vehicle pose in the world: x_m y_m yaw_rad")
+      ->expected(3)
+      ->check(FiniteIn(-1e7, 1e7));
+  cmd->add_option("--mount", o->mount_vehicle_sensor, "ros2: sensor mount on the vehicle: x_m y_m yaw_rad")
+      ->expected(3)
+      ->check(FiniteIn(-1e7, 1e7));
   cmd->add_option("--log", o->log.log_path, "CARMEN log (.log or .log.gz)")->check(CLI::ExistingFile);
   cmd->add_option("--sensor-id", o->sensor_id, "unique id of this sensor (DDS key)")->required();
   cmd->add_option("--corner", o->sim.corner, "sim: mount corner 0 front-left, 1 rear-left, 2 rear-right, 3 front-right")
-      ->check(CLI::Range(0, 3));
-  cmd->add_option("--epoch-ns", o->sim.epoch_ns, "sim: vehicle clock origin (ns since the Unix epoch; default now)");
-  cmd->add_option("--rate-hz", o->sim.rate_hz, "sim: scan rate (Hz)")->check(CLI::Range(0.1, 75.0));
+      ->check(FiniteIn(0, 3));
+  cmd->add_option("--epoch-ns", o->sim.epoch_ns, "sim: vehicle clock origin (ns since the Unix epoch; default now)")
+      ->check(FiniteIn(0, 9.2e18));
+  cmd->add_option("--rate-hz", o->sim.rate_hz, "sim: scan rate (Hz)")->check(FiniteIn(0.1, 75.0));
   cmd->add_option("--replay", o->log.replay, "log: recorded (recorded rate) or fast (paced by fusion)")
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
+  // Checked by Validate(), with what it applies to.
   cmd->add_option("--replay-max-hz", o->log.replay_max_hz,
                   "log, fast replay: at most this many scans per second (0: no cap; still lossless)");
-  cmd->add_option("--max-scans", o->max_scans, "stop after this many published scans (0: no limit)");
+  cmd->add_option("--max-scans", o->max_scans, "stop after this many published scans (0: no limit)")
+      ->check(FiniteIn(0, 9.2e18));
   cmd->add_option("--skip-scans", o->log.skip_scans,
                   "log: skip the log's first N scans, e.g. to resume a replay after a crash (--max-scans counts "
-                  "after them)");
+                  "after them)")
+      ->check(FiniteIn(0, 9.2e18));
   cmd->add_option("--no-return-at-or-above-m", o->no_return_at_or_above_m,
                   "log: readings at or above this range (m, finite, > 0) are no return, for a sensor whose "
                   "no-return code the reader cannot detect (default: the known codes and the code detected in "
-                  "the log: a value above every other reading that recurs exactly in many scans)");
-  cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing");
-  cmd->add_option("--prior-empty", o->model.model.prior_empty, "Dirac model: prior probability that a cell is empty (u)");
-  cmd->add_option("--p-on", o->model.model.p_on, "Dirac model: probability that a reading is correct");
-  cmd->add_option("--range-cell-m", o->model.model.range_cell_m, "radial cell size of the model (m)");
+                  "the log: a value above every other reading that recurs exactly in many scans)")
+      ->check(FiniteIn(0.0, 1e4, IntervalEnds::kOpenLow));
+  cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing (s)")
+      ->check(FiniteIn(0.0, 86400.0));
+  // The model's ranges are DiracModelOptions::validate()'s.
+  cmd->add_option("--prior-empty", o->model.model.prior_empty, "Dirac model: prior probability that a cell is empty (u)")
+      ->check(FiniteIn(0.0, 1.0, IntervalEnds::kOpen));
+  cmd->add_option("--p-on", o->model.model.p_on, "Dirac model: probability that a reading is correct")
+      ->check(FiniteIn(0.0, 1.0));
+  cmd->add_option("--range-cell-m", o->model.model.range_cell_m, "radial cell size of the model (m)")
+      ->check(FiniteIn(0.001, 10.0));
   cmd->add_option("--elementary", o->model.elementary,
                   "elementary model: dirac (closed form), gaussian or short-reflection")
       ->check(CLI::IsMember({"dirac", "gaussian", "short-reflection"}));
-  cmd->add_option("--sigma-m", o->model.sigma_m, "gaussian models: range noise sigma (m)");
+  cmd->add_option("--sigma-m", o->model.sigma_m, "gaussian models: range noise sigma (m)")->check(FiniteIn(0.0, 1000.0));
   cmd->add_option("--no-return", o->model.model.no_return, "discard (unknown) or no-impact (free along the beam)")
       ->transform(CLI::CheckedTransformer(std::map<std::string, NoReturnPolicy>{
           {"discard", NoReturnPolicy::kDiscard}, {"no-impact", NoReturnPolicy::kNoImpact}}));

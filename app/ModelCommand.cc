@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "app/OptionChecks.h"
 #include "components/TelemetricModel.h"
 
 namespace tessera {
@@ -92,14 +93,19 @@ void AddModelCommand(CLI::App& app) {
   cmd->add_option("--elementary", o->elementary, "Elementary sensor model: dirac, gaussian or short-reflection")
       ->check(CLI::IsMember({"dirac", "gaussian", "short-reflection"}))
       ->capture_default_str();
+  // The ranges are TelemetricModelOptions::validate()'s; the sigma's upper bound is
+  // far beyond any range sensor's.
   cmd->add_option("--sigma-m", o->model.sigma_m, "Standard deviation of a reading (m), Gaussian models")
+      ->check(FiniteIn(0.0, 1000.0))
       ->capture_default_str();
   cmd->add_option("--prior-empty", o->model.prior_empty, "u: prior probability that a cell is empty, in ]0, 1[")
+      ->check(FiniteIn(0.0, 1.0, IntervalEnds::kOpen))
       ->capture_default_str();
   cmd->add_option("--p-on", o->model.p_on, "Probability that a reading is correct (error model), in [0, 1]")
+      ->check(FiniteIn(0.0, 1.0))
       ->capture_default_str();
-  cmd->add_option("--cell-m", o->model.cell_m, "Radial cell size (m)")->capture_default_str();
-  cmd->add_option("--cells", o->model.cells, "N: number of radial cells")->capture_default_str();
+  cmd->add_option("--cell-m", o->model.cell_m, "Radial cell size (m)")->check(FiniteIn(0.001, 10.0))->capture_default_str();
+  cmd->add_option("--cells", o->model.cells, "N: number of radial cells")->check(FiniteIn(1, 1000000))->capture_default_str();
   cmd->add_option("--reading-m", o->reading_m,
                   "The reading: a range in metres (cell ceil(r / cell-m); 0 is cell 1; beyond the last cell is "
                   "'no impact'), or 'none' for no impact")

@@ -1,4 +1,4 @@
-# The benchmarks behind `tessera bench` (warp, wavelet, fusion, wire) as a library: the
+# The benchmarks behind `tessera bench` (warp, wavelet, fusion, wire, tf) as a library: the
 # commands in app/ only turn options into these calls.
 add_library(tessera_bench
   MachineDescription.cc
@@ -11,9 +11,10 @@ add_library(tessera_bench
   FusionBenchmark.cc
   FusionReport.cc
   WireBenchmark.cc
+  TfBenchmark.cc
 )
 target_include_directories(tessera_bench PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(tessera_bench PUBLIC tessera_sensors tessera_warp_factory tessera_wavelet tessera_dds
+target_link_libraries(tessera_bench PUBLIC tessera_sensors tessera_warp_factory tessera_wavelet tessera_dds tessera_tf
   nlohmann_json::nlohmann_json opencv_core opencv_imgproc)
 
 # The OctoMap comparator of `bench warp`, apart so that only tessera-bench-octomap

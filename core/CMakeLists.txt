@@ -1,6 +1,7 @@
 # Pure core: Eigen only. No DDS, GL or sockets.
 add_library(tessera_core
   Expected.cc
+  LogEscape.cc
   PolarModel.cc
   WorldGrid.cc
 )

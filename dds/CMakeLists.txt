@@ -7,6 +7,7 @@ add_library(tessera_dds
   Ros2ScanCodec.cc
   OccupancyGridCodec.cc  # rt/map, rt/map_updates
   MapUpdateCodec.cc  # tessera/map_update
+  SensorIdentity.cc  # which sensor ids a writer may write (DDS Security)
 )
 target_link_libraries(tessera_dds PUBLIC tessera_core tessera_idl)
 # LaserScan (the ROS 2 input's target type) is a components type.
@@ -25,6 +26,7 @@ add_library(tessera_fusion_dds
   FusionNode.cc
   FusionModelReader.cc
   FusionLivelinessListener.cc
+  WriterIdentityListener.cc
   FusionWireDecoder.cc
   FusionPublisher.cc
 )

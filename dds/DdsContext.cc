@@ -6,7 +6,9 @@
 #include <filesystem>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fstream>
 #include <sstream>
@@ -255,7 +257,8 @@ Status ApplySecurity(const SecurityOptions& sec, dds::DomainParticipantQos& pqos
 }
 }  // namespace
 
-Expected<std::unique_ptr<DdsContext>> DdsContext::Create(const DdsOptions& options) {
+Expected<std::unique_ptr<DdsContext>> DdsContext::Create(const DdsOptions& options,
+                                                         dds::DomainParticipantListener* listener) {
   if (auto s = options.validate(); !s) return s.error();
   dds::DomainParticipantQos pqos = dds::PARTICIPANT_QOS_DEFAULT;
   std::string profile_file = options.profile_file;
@@ -280,7 +283,10 @@ Expected<std::unique_ptr<DdsContext>> DdsContext::Create(const DdsOptions& optio
   }
   if (auto s = ApplySecurity(options.security, pqos); !s) return s.error();
   std::unique_ptr<DdsContext> ctx(new DdsContext());
-  ctx->participant_ = dds::DomainParticipantFactory::get_instance()->create_participant(options.domain_id, pqos);
+  // No status callbacks: the participant listener is there for discovery only,
+  // and must not take data or liveliness events from the readers' own listeners.
+  ctx->participant_ = dds::DomainParticipantFactory::get_instance()->create_participant(
+      options.domain_id, pqos, listener, dds::StatusMask::none());
   if (ctx->participant_ == nullptr)
     return MakeError(ErrorKind::kEnvironment,
                      "cannot create a DDS participant on domain " + std::to_string(options.domain_id) +
@@ -294,10 +300,9 @@ Expected<std::unique_ptr<DdsContext>> DdsContext::Create(const DdsOptions& optio
                                     options.security.name +
                                     ".cert.pem` and `openssl smime -verify -CAfile permissions_ca.pem -in "
                                     "governance.p7s` and permissions.p7s)"));
-  ctx->publisher_ = ctx->participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
-  ctx->subscriber_ = ctx->participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
-  if (ctx->publisher_ == nullptr || ctx->subscriber_ == nullptr)
-    return MakeError(ErrorKind::kEnvironment, "cannot create a DDS publisher/subscriber");
+  ctx->secured_ = !options.security.dir.empty();
+  if (auto p = ctx->publisherIn(""); !p) return p.error();
+  if (auto sub = ctx->subscriberIn(""); !sub) return sub.error();
   return ctx;
 }
 
@@ -317,36 +322,79 @@ Expected<dds::Topic*> DdsContext::topic(const std::string& name, dds::TypeSuppor
   return t;
 }
 
-Expected<dds::DataWriter*> DdsContext::createWriter(TopicKind kind, dds::TypeSupport type) {
-  return createWriterOn(kind, TopicName(kind), type);
+Expected<dds::Publisher*> DdsContext::publisherIn(const std::string& partition) {
+  if (auto it = publishers_.find(partition); it != publishers_.end()) return it->second;
+  dds::PublisherQos q = dds::PUBLISHER_QOS_DEFAULT;
+  if (!partition.empty()) q.partition().push_back(partition.c_str());
+  dds::Publisher* p = participant_->create_publisher(q);
+  if (p == nullptr) return MakeError(ErrorKind::kEnvironment, "cannot create a DDS publisher in partition '" + partition + "'");
+  publishers_.emplace(partition, p);
+  return p;
 }
 
-Expected<dds::DataReader*> DdsContext::createReader(TopicKind kind, dds::TypeSupport type) {
-  return createReaderOn(kind, TopicName(kind), type);
+Expected<dds::Subscriber*> DdsContext::subscriberIn(const std::string& partition) {
+  if (auto it = subscribers_.find(partition); it != subscribers_.end()) return it->second;
+  dds::SubscriberQos q = dds::SUBSCRIBER_QOS_DEFAULT;
+  if (!partition.empty()) q.partition().push_back(partition.c_str());
+  dds::Subscriber* s = participant_->create_subscriber(q);
+  if (s == nullptr)
+    return MakeError(ErrorKind::kEnvironment, "cannot create a DDS subscriber in partition '" + partition + "'");
+  subscribers_.emplace(partition, s);
+  return s;
+}
+
+namespace {
+// " in partition P" for an error message, and what a refusal under DDS Security means.
+std::string PartitionNote(const std::string& partition, bool secured) {
+  std::string s = partition.empty() ? "" : " in partition " + partition;
+  if (secured)
+    s += " (DDS Security: check that the identity's grant in the permissions document allows this topic" +
+         std::string(partition.empty() ? "" : " in this partition") +
+         "; a sensor identity may publish only under the sensor ids granted to it, SECURITY.md)";
+  return s;
+}
+}  // namespace
+
+Expected<dds::DataWriter*> DdsContext::createWriter(TopicKind kind, dds::TypeSupport type,
+                                                    const std::string& partition) {
+  return createWriterOn(kind, TopicName(kind), type, partition);
+}
+
+Expected<dds::DataReader*> DdsContext::createReader(TopicKind kind, dds::TypeSupport type,
+                                                    const std::string& partition) {
+  return createReaderOn(kind, TopicName(kind), type, partition);
 }
 
 Expected<dds::DataWriter*> DdsContext::createWriterOn(TopicKind kind, const std::string& topic_name,
-                                                      dds::TypeSupport type) {
+                                                      dds::TypeSupport type, const std::string& partition) {
   auto t = topic(topic_name, type);
   if (!t) return t.error();
+  auto publisher = publisherIn(partition);
+  if (!publisher) return publisher.error();
   dds::DataWriterQos q = dds::DATAWRITER_QOS_DEFAULT;
   ApplyTopicQos(kind, Side::kWriter, q);
   ApplyWriterTimes(q);
   // Large samples (grid chunks) go out asynchronously so a write never blocks on fragmentation.
   q.publish_mode().kind = dds::ASYNCHRONOUS_PUBLISH_MODE;
-  dds::DataWriter* w = publisher_->create_datawriter(*t, q);
-  if (w == nullptr) return MakeError(ErrorKind::kEnvironment, "cannot create DDS writer on " + topic_name);
+  dds::DataWriter* w = (*publisher)->create_datawriter(*t, q);
+  if (w == nullptr)
+    return MakeError(ErrorKind::kEnvironment,
+                     "cannot create DDS writer on " + topic_name + PartitionNote(partition, secured_));
   return w;
 }
 
 Expected<dds::DataReader*> DdsContext::createReaderOn(TopicKind kind, const std::string& topic_name,
-                                                      dds::TypeSupport type) {
+                                                      dds::TypeSupport type, const std::string& partition) {
   auto t = topic(topic_name, type);
   if (!t) return t.error();
+  auto subscriber = subscriberIn(partition);
+  if (!subscriber) return subscriber.error();
   dds::DataReaderQos q = dds::DATAREADER_QOS_DEFAULT;
   ApplyTopicQos(kind, Side::kReader, q);
-  dds::DataReader* r = subscriber_->create_datareader(*t, q);
-  if (r == nullptr) return MakeError(ErrorKind::kEnvironment, "cannot create DDS reader on " + topic_name);
+  dds::DataReader* r = (*subscriber)->create_datareader(*t, q);
+  if (r == nullptr)
+    return MakeError(ErrorKind::kEnvironment,
+                     "cannot create DDS reader on " + topic_name + PartitionNote(partition, secured_));
   return r;
 }
 

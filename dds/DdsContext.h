@@ -5,6 +5,7 @@
 #include <fastdds/dds/core/condition/GuardCondition.hpp>
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -12,6 +13,7 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <map>
 #include <memory>
 #include <string>
 
@@ -85,25 +87,39 @@ struct DdsOptions {
 
 class DdsContext {
  public:
-  static Expected<std::unique_ptr<DdsContext>> Create(const DdsOptions& options);
+  // `listener` (may be null) hears the participant's discovery from its creation on,
+  // so it misses no peer; it must outlive the context.
+  static Expected<std::unique_ptr<DdsContext>> Create(const DdsOptions& options,
+                                                      dds::DomainParticipantListener* listener = nullptr);
   ~DdsContext();
   DdsContext(const DdsContext&) = delete;
   DdsContext& operator=(const DdsContext&) = delete;
 
   // The types are registered once per name; the writer/reader belong to this context.
-  Expected<dds::DataWriter*> createWriter(TopicKind kind, dds::TypeSupport type);
-  Expected<dds::DataReader*> createReader(TopicKind kind, dds::TypeSupport type);
+  // `partition`: the DDS partition of the writer's publisher (the reader's
+  // subscriber); empty: the default partition. Under DDS Security the grant must
+  // allow it (sensor models: dds/SensorIdentity.h).
+  Expected<dds::DataWriter*> createWriter(TopicKind kind, dds::TypeSupport type, const std::string& partition = {});
+  Expected<dds::DataReader*> createReader(TopicKind kind, dds::TypeSupport type, const std::string& partition = {});
   // The same, on a topic name other than the kind's default (e.g. "rt/front/scan").
-  Expected<dds::DataReader*> createReaderOn(TopicKind kind, const std::string& topic_name, dds::TypeSupport type);
-  Expected<dds::DataWriter*> createWriterOn(TopicKind kind, const std::string& topic_name, dds::TypeSupport type);
+  Expected<dds::DataReader*> createReaderOn(TopicKind kind, const std::string& topic_name, dds::TypeSupport type,
+                                            const std::string& partition = {});
+  Expected<dds::DataWriter*> createWriterOn(TopicKind kind, const std::string& topic_name, dds::TypeSupport type,
+                                            const std::string& partition = {});
   dds::DomainParticipant* participant() { return participant_; }
+  // Whether the participant runs DDS Security (SecurityOptions::dir given).
+  bool secured() const { return secured_; }
 
  private:
   DdsContext() = default;
   Expected<dds::Topic*> topic(const std::string& name, dds::TypeSupport& type);
+  // The publisher (subscriber) of one partition, made on first use.
+  Expected<dds::Publisher*> publisherIn(const std::string& partition);
+  Expected<dds::Subscriber*> subscriberIn(const std::string& partition);
   dds::DomainParticipant* participant_ = nullptr;
-  dds::Publisher* publisher_ = nullptr;
-  dds::Subscriber* subscriber_ = nullptr;
+  bool secured_ = false;
+  std::map<std::string, dds::Publisher*> publishers_;    // by partition; "" is the default one
+  std::map<std::string, dds::Subscriber*> subscribers_;
 };
 
 enum class TakeResult { kSample, kNone, kMalformed };

@@ -14,7 +14,8 @@ namespace {
 constexpr const char* kUndeserializable = "sensor model sample: payload could not be deserialized";
 }  // namespace
 
-FusionModelReader::FusionModelReader(dds::DataReader& reader) : reader_(reader) {
+FusionModelReader::FusionModelReader(dds::DataReader& reader, const WriterBindings* bindings)
+    : reader_(reader), bindings_(bindings) {
   // Own one element: take copies into it (no loans to return). Fast DDS appends
   // after the current length, so every take starts from length 0 (resetTake).
   take_seq_.length(1);
@@ -90,12 +91,31 @@ void FusionModelReader::accept(FusionService& service, msg::SensorModel& m, cons
     // An instance state change: the sensor's writers are gone (unregistered or
     // lost liveliness). Samples already queued are still fused.
     auto it = instance_sensor_.find(info.instance_handle);
-    if (it != instance_sensor_.end() && info.instance_state != dds::ALIVE_INSTANCE_STATE)
-      service.onInstanceNotAlive(it->second);
+    if (it == instance_sensor_.end() || info.instance_state == dds::ALIVE_INSTANCE_STATE) return;
+    // A dispose is one writer's word (any writer of the key may send one): under DDS
+    // Security only the sensor's own writer may end its instance, or another
+    // identity could mark a live sensor stale.
+    if (bindings_ != nullptr && info.instance_state == dds::NOT_ALIVE_DISPOSED_INSTANCE_STATE) {
+      const IdentityVerdict v = bindings_->check(WriterKeyOf(info.publication_handle), it->second);
+      if (v.check != IdentityCheck::kMatch) {
+        service.rejectIdentity(DescribeRefusal(v, it->second));
+        return;
+      }
+    }
+    service.onInstanceNotAlive(it->second);
     return;
   }
   const std::string id = m.sensor_id().to_string();
   instance_sensor_.emplace(info.instance_handle, id);
+  if (bindings_ != nullptr) {
+    // Before the sample reaches the sensor's queue, health or sequence tracking: a
+    // forged sample must not touch the sensor it claims to be.
+    const IdentityVerdict v = bindings_->check(WriterKeyOf(info.publication_handle), id);
+    if (v.check != IdentityCheck::kMatch) {
+      service.rejectIdentity(DescribeRefusal(v, id));
+      return;
+    }
+  }
   const uint64_t seq = m.sequence_number();
   service.accept(id, seq, WriterKeyOf(info.publication_handle), std::make_unique<FusionWireModel>(std::move(m)),
                  now_wall, now_mono);

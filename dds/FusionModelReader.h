@@ -13,13 +13,16 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include "SensorModel.h"  // generated from idl/SensorModel.idl
+#include "dds/SensorIdentity.h"
 #include "fusion/FusionService.h"
 
 namespace tessera {
 
 class FusionModelReader {
  public:
-  explicit FusionModelReader(eprosima::fastdds::dds::DataReader& reader);
+  // `bindings` (DDS Security; null without it): every sample's sensor_id must be its
+  // writer's bound id, or the sample is refused and counted (dds/SensorIdentity.h).
+  explicit FusionModelReader(eprosima::fastdds::dds::DataReader& reader, const WriterBindings* bindings = nullptr);
   FusionModelReader(const FusionModelReader&) = delete;
   FusionModelReader& operator=(const FusionModelReader&) = delete;
 
@@ -35,6 +38,7 @@ class FusionModelReader {
               int64_t now_wall, int64_t now_mono);
 
   eprosima::fastdds::dds::DataReader& reader_;
+  const WriterBindings* bindings_;
   eprosima::fastdds::dds::LoanableSequence<msg::SensorModel> take_seq_;
   eprosima::fastdds::dds::SampleInfoSeq take_infos_;
   std::map<eprosima::fastdds::dds::InstanceHandle_t, std::string> instance_sensor_;

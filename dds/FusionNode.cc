@@ -13,10 +13,19 @@ Expected<std::unique_ptr<FusionNode>> FusionNode::Create(const FusionNodeOptions
                                                          FusionServiceOptions service_options,
                                                          std::vector<std::unique_ptr<WarpBackend>> lanes) {
   std::unique_ptr<FusionNode> n(new FusionNode(options));
-  auto ctx = DdsContext::Create(options.dds);
+  // Under DDS Security every sensor writes in the partition of its sensor id, which
+  // its grant must allow: fusion reads them all and binds each writer to its id
+  // (dds/SensorIdentity.h). Without security there is no identity to bind.
+  const bool secured = !options.dds.security.dir.empty();
+  if (secured) {
+    n->bindings_ = std::make_unique<WriterBindings>();
+    n->identity_listener_ = std::make_unique<WriterIdentityListener>(*n->bindings_);
+  }
+  auto ctx = DdsContext::Create(options.dds, n->identity_listener_.get());
   if (!ctx) return ctx.error();
   n->ctx_ = std::move(*ctx);
-  auto reader = n->ctx_->createReader(TopicKind::kSensorModel, SensorModelTypeSupport());
+  auto reader = n->ctx_->createReader(TopicKind::kSensorModel, SensorModelTypeSupport(),
+                                      secured ? kAnySensorPartition : "");
   if (!reader) return reader.error();
   n->reader_ = *reader;
   n->listener_ = std::make_unique<FusionLivelinessListener>(*n->reader_, n->wake_);
@@ -26,7 +35,7 @@ Expected<std::unique_ptr<FusionNode>> FusionNode::Create(const FusionNodeOptions
   n->decoder_ = std::make_unique<FusionWireDecoder>(FusionService::kMaxBatch);
   n->service_ =
       std::make_unique<FusionService>(std::move(service_options), std::move(lanes), *n->decoder_, *n->publisher_);
-  n->model_reader_ = std::make_unique<FusionModelReader>(*n->reader_);
+  n->model_reader_ = std::make_unique<FusionModelReader>(*n->reader_, n->bindings_.get());
   return n;
 }
 

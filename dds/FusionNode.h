@@ -14,6 +14,8 @@
 #include "dds/FusionModelReader.h"
 #include "dds/FusionPublisher.h"
 #include "dds/FusionWireDecoder.h"
+#include "dds/SensorIdentity.h"
+#include "dds/WriterIdentityListener.h"
 #include "fusion/FusionService.h"
 
 namespace tessera {
@@ -43,6 +45,11 @@ class FusionNode {
   explicit FusionNode(const FusionNodeOptions& options) : options_(options) {}
 
   FusionNodeOptions options_;
+  // DDS Security only: each sensor-model writer's bound sensor id, fed by the
+  // participant's listener, which must outlive the participant (declared before
+  // the context, so destroyed after it).
+  std::unique_ptr<WriterBindings> bindings_;
+  std::unique_ptr<WriterIdentityListener> identity_listener_;
   // Declaration order is destruction order reversed: the listener goes first (it
   // detaches from the reader), the context, with the reader and writers, last.
   std::unique_ptr<DdsContext> ctx_;

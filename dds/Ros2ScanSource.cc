@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "Ros2LaserScanPubSubTypes.h"
+#include "core/LogEscape.h"
 #include "dds/Ros2ScanCodec.h"
 
 namespace tessera {
@@ -31,8 +32,9 @@ Status RunRos2ScanSource(DdsContext& ctx, const Ros2ScanSourceOptions& o, LaserP
                       : Expected<LaserScan>(MakeError(ErrorKind::kParse, "payload could not be deserialized"));
       if (!scan) {
         ++rejected;
+        // The error is built from what a remote writer sent: escaped, it stays one line.
         std::fprintf(stderr, "tessera laser %s: LaserScan rejected (%llu so far): %s\n", id,
-                     static_cast<unsigned long long>(rejected), scan.error().ToString().c_str());
+                     static_cast<unsigned long long>(rejected), EscapeForLog(scan.error().ToString()).c_str());
         continue;
       }
       scan->T_world_vehicle = o.T_world_vehicle;

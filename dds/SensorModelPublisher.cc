@@ -5,13 +5,23 @@
 #include <thread>
 
 #include "dds/KeyGuardedType.h"
+#include "dds/SensorIdentity.h"
 #include "core/Clock.h"
 
 namespace tessera {
 Expected<std::unique_ptr<SensorModelPublisher>> SensorModelPublisher::Create(DdsContext& ctx,
                                                                              const SensorModelPublisherOptions& o,
                                                                              std::stop_token stop) {
-  auto writer = ctx.createWriter(TopicKind::kSensorModel, SensorModelTypeSupport());
+  // Under DDS Security the writer's partition names the sensor id, which the
+  // identity's grant must allow and fusion checks every sample against
+  // (dds/SensorIdentity.h); without it, the default partition.
+  std::string partition;
+  if (ctx.secured()) {
+    auto p = SensorPartition(o.sensor_id);
+    if (!p) return p.error();
+    partition = std::move(*p);
+  }
+  auto writer = ctx.createWriter(TopicKind::kSensorModel, SensorModelTypeSupport(), partition);
   if (!writer) return writer.error();
   const char* role = o.role.c_str();
   const char* id = o.sensor_id.c_str();

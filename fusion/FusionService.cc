@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <random>
 
+#include "core/LogEscape.h"
+
 namespace tessera {
 
 Status FusionServiceOptions::validate() const {
@@ -44,8 +46,8 @@ void FusionService::accept(const std::string& id, uint64_t seq, const WriterKey&
     r.source_gaps += seq - r.last_received_sequence - 1;
     if (o_.overflow == OverflowMode::kAuto && queues_.policy(id) == OverflowPolicy::kBackPressure) {
       queues_.setPolicy(id, OverflowPolicy::kNewestWins);
-      sink_.note("sensor '" + id + "' drops models itself (sequence " + std::to_string(seq) + " after " +
-                 std::to_string(r.last_received_sequence) + "): newest-wins");
+      sink_.note(EscapeForLog("sensor '" + id + "' drops models itself (sequence " + std::to_string(seq) + " after " +
+                 std::to_string(r.last_received_sequence) + "): newest-wins"));
     }
   }
   r.last_received_sequence = seq;
@@ -62,9 +64,20 @@ void FusionService::rejectUnreadable(const std::string& reason) {
   last_error_ = reason;
 }
 
+void FusionService::rejectIdentity(const std::string& reason) {
+  ++received_;
+  ++rejected_identity_;
+  last_error_ = reason;
+  // The first refusal and then one line per 1000: a host that forges at full rate
+  // must not flood the log (the counter has them all).
+  if (rejected_identity_ % 1000 == 1)
+    sink_.note(EscapeForLog("rejected sample: " + reason + " (" + std::to_string(rejected_identity_) +
+               " identity mismatches so far)"));
+}
+
 void FusionService::reject(const std::string& error) {
   last_error_ = error;
-  sink_.note("rejected sample: " + last_error_);
+  sink_.note(EscapeForLog("rejected sample: " + last_error_));
 }
 
 size_t FusionService::fuseBatch() {
@@ -231,7 +244,7 @@ void FusionService::writeWorldUpdate(MapUpdate& u) {
   // falls more than the history behind sees a sequence gap (counted there).
   if (!w.written) {
     last_error_ = "tessera/map_update: write failed for sequence " + std::to_string(u.sequence);
-    sink_.note(last_error_);
+    sink_.note(EscapeForLog(last_error_));
   }
   u.chunks.clear();
 }
@@ -274,8 +287,8 @@ void FusionService::checkHealth(int64_t now_mono_ns) {
     const bool stale = health_.stale(id, now_mono_ns), alive = health_.alive(id);
     if (r.published_health == std::make_pair(stale, alive)) continue;
     if (!r.published_health || r.published_health->first != stale)
-      sink_.note("sensor '" + id + "' is " +
-                 (stale ? std::string("stale: ") + ToString(health_.staleReason(id, now_mono_ns)) : std::string("live")));
+      sink_.note(EscapeForLog("sensor '" + id + "' is " +
+                 (stale ? std::string("stale: ") + ToString(health_.staleReason(id, now_mono_ns)) : std::string("live"))));
     r.published_health = std::make_pair(stale, alive);
     const int64_t stamp = clock_.wall_ns();
     sink_.publishSensorStatus(o_.fusion_id, stamp, statOf(id, now_mono_ns));
@@ -288,7 +301,7 @@ void FusionService::publishStatus(int64_t now_mono_ns) {
   st.stamp_ns = clock_.wall_ns();
   st.samples_received = received_;
   st.samples_fused = fuser_.counters().fused;
-  st.samples_rejected = fuser_.counters().rejected + rejected_on_decode_;
+  st.samples_rejected = fuser_.counters().rejected + rejected_on_decode_ + rejected_identity_;
   st.chunks_published = chunks_published_;
   st.last_error = last_error_;
   st.samples_dropped = queues_.totalDropped();
@@ -329,7 +342,8 @@ FusionStats FusionService::stats() const {
   s.fused = fuser_.counters().fused;
   s.cells_updated = fuser_.counters().cells_updated;
   s.dropped = queues_.totalDropped();
-  s.rejected = fuser_.counters().rejected + rejected_on_decode_;
+  s.rejected = fuser_.counters().rejected + rejected_on_decode_ + rejected_identity_;
+  s.identity_mismatch = rejected_identity_;
   s.latency_p50_ms = latency_.quantileMs(0.5);
   s.latency_p99_ms = latency_.quantileMs(0.99);
   s.latency_count = latency_.count();

@@ -93,6 +93,11 @@ class FusionService {
               std::unique_ptr<EncodedModel> wire, int64_t now_wall_ns, int64_t now_mono_ns);
   // A sample that could not be read at all (its payload did not deserialize).
   void rejectUnreadable(const std::string& reason);
+  // A sample whose sensor_id is not the one its writer's identity may write (DDS
+  // Security, dds/SensorIdentity.h): counted as rejected and as an identity
+  // mismatch, never as a sample of the sensor it claims (no record is made for it).
+  void rejectIdentity(const std::string& reason);
+  uint64_t identityMismatches() const { return rejected_identity_; }
   void onInstanceNotAlive(const std::string& sensor_id) { health_.onInstanceNotAlive(sensor_id); }
   void onLiveliness(const WriterKey& writer, bool alive) { health_.onLiveliness(writer, alive); }
 
@@ -165,7 +170,7 @@ class FusionService {
   int64_t first_fused_mono_ns_ = 0;
   std::vector<double> latency_max_per_s_;
   uint64_t received_ = 0, rejected_on_decode_ = 0, chunks_published_ = 0, revision_ = 0, maps_published_ = 0,
-           map_updates_published_ = 0;
+           map_updates_published_ = 0, rejected_identity_ = 0;
   std::string last_error_;
   std::optional<Pose2> T_world_vehicle_;
   int64_t vehicle_stamp_ns_ = 0;

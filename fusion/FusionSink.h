@@ -39,7 +39,8 @@ class FusionSink {
   // tessera/sensor_status and tessera/fusion_status.
   virtual void publishSensorStatus(const std::string& fusion_id, int64_t stamp_ns, const SensorStatReport& stat) = 0;
   virtual void publishFusionStatus(const FusionStatusReport& status) = 0;
-  // A line for the operator (a sensor switched policy or went stale, a rejected sample).
+  // A line for the operator (a sensor switched policy or went stale, a rejected sample),
+  // with what sensors sent (their ids) already escaped (core/LogEscape.h): print it as is.
   virtual void note(const std::string& line) = 0;
 };
 

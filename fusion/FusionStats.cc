@@ -20,6 +20,7 @@ nlohmann::json ToJson(const FusionStats& s) {
           {"cells_updated", s.cells_updated},
           {"dropped", s.dropped},
           {"rejected", s.rejected},
+          {"identity_mismatch", s.identity_mismatch},
           {"latency_ms", {{"p50", s.latency_p50_ms}, {"p99", s.latency_p99_ms}, {"count", s.latency_count}}},
           {"latency_max_ms_per_s", s.latency_max_ms_per_s},
           {"chunks_resident", s.chunks_resident},

@@ -27,7 +27,8 @@ struct FusionStats {
   uint64_t fused = 0;
   uint64_t cells_updated = 0;
   uint64_t dropped = 0;
-  uint64_t rejected = 0;
+  uint64_t rejected = 0;           // every rejection, identity_mismatch included
+  uint64_t identity_mismatch = 0;  // sensor_id not the writer's bound id (DDS Security, dds/SensorIdentity.h)
   double latency_p50_ms = 0.0;
   double latency_p99_ms = 0.0;
   uint64_t latency_count = 0;

@@ -34,7 +34,8 @@ Status WorldMapOptions::validate() const {
   if (!(clamp_log_odds > 0.0f) || !std::isfinite(clamp_log_odds))
     return MakeError(ErrorKind::kInvalidArgument, "clamp_log_odds must be finite and > 0");
   if (change_log_entries == 0) return MakeError(ErrorKind::kInvalidArgument, "change_log_entries must be >= 1");
-  return OkStatus();
+  // The tree inside has bounds of its own on cell_m (it would stop on them).
+  return WaveletMapOptions{cell_m}.validate();
 }
 
 WorldMap::WorldMap(WorldMapOptions options, SeedMode seed)

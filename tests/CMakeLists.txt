@@ -26,8 +26,11 @@ endfunction()
 
 tessera_unit_test(core_test
   SOURCES core/Pose2Test.cc core/WorldGridTest.cc core/PolarModelTest.cc core/FastAtan2Test.cc
-    core/IntegerDivisionTest.cc
+    core/IntegerDivisionTest.cc core/LogEscapeTest.cc
   LIBS tessera_core)
+tessera_unit_test(tf_test
+  SOURCES tf/Transform3Test.cc tf/PlanarProjectionTest.cc tf/TransformHistoryTest.cc tf/TransformBufferTest.cc
+  LIBS tessera_tf Threads::Threads)
 # The app's signal watcher (a source of the tessera executable, not of a library).
 tessera_unit_test(shutdown_signal_test
   SOURCES app/ShutdownSignalTest.cc ${PROJECT_SOURCE_DIR}/app/ShutdownSignal.cc
@@ -44,6 +47,13 @@ tessera_unit_test(heap_prefault_test
   SOURCES app/HeapPrefaultTest.cc ${PROJECT_SOURCE_DIR}/app/HeapPrefault.cc
   LIBS tessera_core)
 target_include_directories(heap_prefault_test PRIVATE ${PROJECT_SOURCE_DIR})
+# Every numeric option of every `tessera` command refuses NaN, infinities and values out
+# of range with a message and an exit status, not an abort (the built binary, run).
+tessera_unit_test(option_refusal_test
+  SOURCES app/OptionRefusalTest.cc
+  LABELS app)
+target_compile_definitions(option_refusal_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
+add_dependencies(option_refusal_test tessera)
 tessera_unit_test(carmen_log_reader_test
   SOURCES components/CarmenLineTest.cc components/CarmenLogReaderTest.cc components/CarmenLogReaderRealLogTest.cc
   LIBS tessera_sensors)
@@ -98,14 +108,21 @@ tessera_unit_test(tile_cache_test
   SOURCES gateway/TileCacheTest.cc
   LIBS tessera_tiles)
 tessera_unit_test(http_test
-  SOURCES gateway/HttpServerTest.cc gateway/MetricsTest.cc
-    gateway/http/BearerAuthTest.cc gateway/http/ExportEndpointTest.cc gateway/http/MetricsEndpointTest.cc
+  SOURCES gateway/HttpServerTest.cc gateway/HttpServerLoadTest.cc gateway/MetricsTest.cc
+    gateway/http/BearerAuthTest.cc gateway/http/EarlyRefusalTest.cc gateway/http/ExportEndpointTest.cc gateway/http/MetricsEndpointTest.cc
     gateway/http/RouterTest.cc gateway/http/StatusEndpointTest.cc gateway/http/TileEndpointTest.cc
     gateway/http/ViewerEndpointTest.cc gateway/http/WebSocketFeedTest.cc
   LIBS tessera_http)
 tessera_unit_test(dds_codec_test
   SOURCES dds/SensorModelCodecTest.cc dds/Ros2ScanCodecTest.cc dds/KeyGuardedTypeTest.cc
   LIBS tessera_dds)
+tessera_unit_test(sensor_identity_test
+  SOURCES dds/SensorIdentityTest.cc
+  LIBS tessera_dds)
+tessera_unit_test(fusion_model_reader_test
+  SOURCES dds/FusionModelReaderIdentityTest.cc
+  LIBS tessera_fusion_dds
+  LABELS dds)
 tessera_unit_test(dds_loopback_test
   SOURCES dds/DdsLoopbackTest.cc
   LIBS tessera_dds
@@ -162,7 +179,7 @@ tessera_unit_test(fusion_scale_test
   LIBS tessera_fusion)
 # The fusion service's loop without DDS: batching, sequence gaps, grid and deltas.
 tessera_unit_test(fusion_service_test
-  SOURCES fusion/FusionServiceTest.cc
+  SOURCES fusion/FusionServiceTest.cc fusion/FusionServiceLogTest.cc fusion/FusionServiceIdentityTest.cc
   LIBS tessera_fusion_service)
 
 # Fusion service end to end: health (SIGKILL, join/leave) and the ROS 2 map.
@@ -223,7 +240,8 @@ foreach(t security_options_test:SecurityOptionsTest security_deployment_test:Sec
   list(GET parts 0 name)
   list(GET parts 1 src)
   add_executable(${name} security/${src}.cc)
-  target_link_libraries(${name} PRIVATE tessera_dds nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+  # tessera_sensor_dds: the impersonating sensor of SecureDeploymentTest writes through it.
+  target_link_libraries(${name} PRIVATE tessera_sensor_dds nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>"
     TESSERA_MAKE_TEST_CA="${PROJECT_SOURCE_DIR}/deploy/security/make-test-ca.sh")

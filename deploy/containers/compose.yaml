@@ -16,6 +16,11 @@
 # clock origin; the path is periodic, so any fixed value shared by the four lasers
 # keeps them on one car).
 #
+# The gateway keeps its map in the named volume "map" (tessera_map): a `down` and
+# an `up` start from it. compose.secure.yaml adds DDS Security to every service;
+# the sensor ids begin with the name of the identity it gives each sensor
+# (sensor-*, sensor2-*), as a sensor identity's grant requires.
+#
 # Transports: the built-in UDP transport with 4 MiB buffers. Containers have
 # their own IPC namespaces, so shared memory between them matches nothing: do not
 # give them deploy/profiles/lan.xml unless they share `ipc: host`. The profiles are
@@ -40,8 +45,14 @@ services:
   gateway:
     <<: *tessera
     image: localhost/tessera-gateway:latest
-    command: ["--domain", "${TESSERA_DOMAIN:-0}", "--bind", "0.0.0.0", "--port", "8080"]
+    command: ["--domain", "${TESSERA_DOMAIN:-0}", "--bind", "0.0.0.0", "--port", "8080",
+              "--map-file", "/var/lib/tessera/world.twmf"]
     ports: ["127.0.0.1:${TESSERA_HTTP_PORT:-8080}:8080"]
+    # The world map survives `down` and `up` (and a new image): saved every 2 s and
+    # at exit to the named volume, loaded at start (docs/persistence.md). The image
+    # makes /var/lib/tessera the unprivileged user's, and a new volume takes that
+    # ownership. `down -v` (or `podman volume rm tessera_map`) starts a new map.
+    volumes: ["map:/var/lib/tessera"]
     # Listening beyond the container's loopback needs a bearer token (>= 16
     # characters): the gateway refuses to start without one. Clients send
     # "Authorization: Bearer TOKEN"; the viewer is opened as /?token=TOKEN.
@@ -51,33 +62,36 @@ services:
   laser-front-left:
     <<: *tessera
     image: localhost/tessera-laser:latest
-    command: ["--domain", "${TESSERA_DOMAIN:-0}", "--source", "sim", "--corner", "0", "--sensor-id", "sick-front-left",
+    command: ["--domain", "${TESSERA_DOMAIN:-0}", "--source", "sim", "--corner", "0", "--sensor-id", "sensor-front-left",
               "--epoch-ns", "${TESSERA_EPOCH_NS:-1700000000000000000}", "--rate-hz", "10"]
 
   laser-rear-left:
     <<: *tessera
     image: localhost/tessera-laser:latest
-    command: ["--domain", "${TESSERA_DOMAIN:-0}", "--source", "sim", "--corner", "1", "--sensor-id", "sick-rear-left",
+    command: ["--domain", "${TESSERA_DOMAIN:-0}", "--source", "sim", "--corner", "1", "--sensor-id", "sensor-rear-left",
               "--epoch-ns", "${TESSERA_EPOCH_NS:-1700000000000000000}", "--rate-hz", "10"]
 
   laser-rear-right:
     <<: *tessera
     image: localhost/tessera-laser:latest
-    command: ["--domain", "${TESSERA_DOMAIN:-0}", "--source", "sim", "--corner", "2", "--sensor-id", "sick-rear-right",
+    command: ["--domain", "${TESSERA_DOMAIN:-0}", "--source", "sim", "--corner", "2", "--sensor-id", "sensor-rear-right",
               "--epoch-ns", "${TESSERA_EPOCH_NS:-1700000000000000000}", "--rate-hz", "10"]
 
   laser-front-right:
     <<: *tessera
     image: localhost/tessera-laser:latest
-    command: ["--domain", "${TESSERA_DOMAIN:-0}", "--source", "sim", "--corner", "3", "--sensor-id", "sick-front-right",
+    command: ["--domain", "${TESSERA_DOMAIN:-0}", "--source", "sim", "--corner", "3", "--sensor-id", "sensor-front-right",
               "--epoch-ns", "${TESSERA_EPOCH_NS:-1700000000000000000}", "--rate-hz", "10"]
 
   depth-kinect:
     <<: *tessera
     image: localhost/tessera-depth:latest
     command: ["--domain", "${TESSERA_DOMAIN:-0}", "--source", "tum", "--path", "/data/tum-rgbd-fr1-rpy",
-              "--sensor-id", "kinect", "--replay", "recorded", "--loop"]
+              "--sensor-id", "sensor2-kinect", "--replay", "recorded", "--loop"]
     volumes: ["${TESSERA_DATA_DIR:-../../../shared/data}:/data:ro"]
 
 networks:
   tessera: {}
+
+volumes:
+  map: {}

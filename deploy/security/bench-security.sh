@@ -50,7 +50,7 @@ run() {
   if [ "$mode" = secure ]; then
     sec_f=(--security-dir "$WORK/pki" --security-name fusion)
     sec_g=(--security-dir "$WORK/pki" --security-name gateway)
-    sec_l=(--security-dir "$WORK/pki" --security-name sensor)
+    sec_l=(--security-dir "$WORK/pki" --security-name sensor)  # may write the ids sensor and sensor-* only
   fi
   local d="$WORK/$mode-$r"
   mkdir -p "$d"
@@ -63,7 +63,7 @@ run() {
   sleep 2
   local t0 t1
   t0=$(now_ms)
-  /usr/bin/time -f '%U %S' -o "$d/laser.time" "$TESSERA" laser --source log --log "$LOG" --sensor-id bench \
+  /usr/bin/time -f '%U %S' -o "$d/laser.time" "$TESSERA" laser --source log --log "$LOG" --sensor-id sensor-bench \
     --replay fast --max-scans "$SCANS" --domain "$DOMAIN" "${sec_l[@]}" >"$d/laser.out" 2>"$d/laser.err"
   t1=$(now_ms)
   # The first line the laser prints after matching (its replay start) is not
@@ -75,7 +75,7 @@ run() {
   PIDS+=("$fusion")
   sleep 2
   t2=$(now_ms)
-  "$TESSERA" laser --source log --log "$LOG" --sensor-id bench-match --replay fast --max-scans 1 \
+  "$TESSERA" laser --source log --log "$LOG" --sensor-id sensor-bench-match --replay fast --max-scans 1 \
     --domain "$DOMAIN" "${sec_l[@]}" >/dev/null 2>&1
   t3=$(now_ms)
   kill "$fusion"

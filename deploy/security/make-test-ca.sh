@@ -14,8 +14,13 @@
 #   governance.p7s       signed deploy/security/governance.xml
 #   permissions.p7s      signed permissions (one grant per identity below)
 #   NAME.cert.pem / NAME.key.pem   one identity each:
-#     sensor, sensor2   may publish tessera/sensor_model (and read ROS 2 scans)
-#     fusion    reads tessera/sensor_model, writes the grid, status and ROS 2 map topics
+#     sensor, sensor2   may publish tessera/sensor_model (and read ROS 2 scans) under
+#               their own sensor ids only: NAME and NAME-* (sensor-front, sensor2-b, ...),
+#               i.e. in the DDS partitions tessera.sensor.NAME and tessera.sensor.NAME-*
+#               (dds/SensorIdentity.h; fusion refuses a sample whose sensor_id is not
+#               its writer's partition's)
+#     fusion    reads tessera/sensor_model (every tessera.sensor.* partition), writes
+#               the grid, status and ROS 2 map topics
 #     gateway   reads the grid, status and map topics
 #     observer  a valid identity that may only read status: its sensor_model writer is refused
 #   ca.key.pem           the CA's private key (keep it offline in a real deployment)
@@ -97,22 +102,32 @@ make_identity() {
 subject_of() { openssl x509 -in "$1" -noout -subject -nameopt RFC2253 | sed 's/^subject=//'; }
 
 topics() { local t; for t in "$@"; do printf '          <topic>%s</topic>\n' "$t"; done; }
+partitions() { local p; for p in "$@"; do printf '          <partition>%s</partition>\n' "$p"; done; }
 
-# grant NAME CERT "PUBLISH TOPICS" "SUBSCRIBE TOPICS": one <grant>, default DENY.
+# criteria publish|subscribe "TOPICS" "PARTITIONS": one <publish> or <subscribe>.
+# Without partitions only the default partition is allowed.
+criteria() {
+  local kind=$1 tops=$2 parts=$3
+  local -; set -f  # partitions are patterns (tessera.sensor.*): split them, never glob them
+  # shellcheck disable=SC2086
+  printf '        <%s>\n          <topics>\n%s\n          </topics>\n' "$kind" "$(topics $tops)"
+  if [ -n "$parts" ]; then
+    # shellcheck disable=SC2086
+    printf '          <partitions>\n%s\n          </partitions>\n' "$(partitions $parts)"
+  fi
+  printf '        </%s>\n' "$kind"
+}
+
+# grant NAME CERT "PUBLISH TOPICS" "SUBSCRIBE TOPICS" ["PUBLISH PARTITIONS" ["SUBSCRIBE
+# PARTITIONS"]]: one <grant>, default DENY.
 grant() {
-  local name=$1 cert=$2 pub=$3 sub=$4
+  local name=$1 cert=$2 pub=$3 sub=$4 pub_parts=${5:-} sub_parts=${6:-}
   printf '    <grant name="%s">\n      <subject_name>%s</subject_name>\n' "$name" "$(subject_of "$cert")"
   printf '      <validity>\n        <not_before>%s</not_before>\n        <not_after>%s</not_after>\n      </validity>\n' \
     "$NOT_BEFORE" "$NOT_AFTER"
   printf '      <allow_rule>\n        <domains><id_range><min>0</min><max>232</max></id_range></domains>\n'
-  if [ -n "$pub" ]; then
-    # shellcheck disable=SC2086
-    printf '        <publish>\n          <topics>\n%s\n          </topics>\n        </publish>\n' "$(topics $pub)"
-  fi
-  if [ -n "$sub" ]; then
-    # shellcheck disable=SC2086
-    printf '        <subscribe>\n          <topics>\n%s\n          </topics>\n        </subscribe>\n' "$(topics $sub)"
-  fi
+  if [ -n "$pub" ]; then criteria publish "$pub" "$pub_parts"; fi
+  if [ -n "$sub" ]; then criteria subscribe "$sub" "$sub_parts"; fi
   printf '      </allow_rule>\n      <default>DENY</default>\n    </grant>\n'
 }
 
@@ -132,14 +147,18 @@ sign() {
 
 # Topic sets (dds/DdsContext.h names).
 SENSOR_MODEL="tessera/sensor_model"
+# The partitions of tessera/sensor_model (dds/SensorIdentity.h): a sensor identity's
+# own ids, and every sensor for fusion.
+sensor_ids() { printf 'tessera.sensor.%s tessera.sensor.%s-*' "$1" "$1"; }
+ANY_SENSOR="tessera.sensor.*"
 FUSION_OUT="tessera/grid tessera/map_update tessera/fusion_status tessera/sensor_status rt/map rt/map_updates"
 
 make_ca "$OUT" "Tessera test CA"
 for n in sensor sensor2 fusion gateway observer; do make_identity "$OUT" "$n"; done
 {
-  grant sensor "$OUT/sensor.cert.pem" "$SENSOR_MODEL" "rt/scan"
-  grant sensor2 "$OUT/sensor2.cert.pem" "$SENSOR_MODEL" "rt/scan"
-  grant fusion "$OUT/fusion.cert.pem" "$FUSION_OUT" "$SENSOR_MODEL"
+  grant sensor "$OUT/sensor.cert.pem" "$SENSOR_MODEL" "rt/scan" "$(sensor_ids sensor)"
+  grant sensor2 "$OUT/sensor2.cert.pem" "$SENSOR_MODEL" "rt/scan" "$(sensor_ids sensor2)"
+  grant fusion "$OUT/fusion.cert.pem" "$FUSION_OUT" "$SENSOR_MODEL" "" "$ANY_SENSOR"
   grant gateway "$OUT/gateway.cert.pem" "" "$FUSION_OUT"
   grant observer "$OUT/observer.cert.pem" "" "tessera/fusion_status"
 } | permissions_xml >"$OUT/permissions.xml"
@@ -151,7 +170,7 @@ sign "$OUT" "$OUT/permissions.xml" "$OUT/permissions.p7s"
 mkdir -p "$OUT/intruder"
 make_ca "$OUT/intruder" "Intruder CA"
 make_identity "$OUT/intruder" intruder
-grant intruder "$OUT/intruder/intruder.cert.pem" "$SENSOR_MODEL $FUSION_OUT" "$SENSOR_MODEL $FUSION_OUT" |
+grant intruder "$OUT/intruder/intruder.cert.pem" "$SENSOR_MODEL $FUSION_OUT" "$SENSOR_MODEL $FUSION_OUT" "*" "*" |
   permissions_xml >"$OUT/intruder/permissions.xml"
 cp "$HERE/governance.xml" "$OUT/intruder/governance.xml"
 sign "$OUT/intruder" "$OUT/intruder/governance.xml" "$OUT/intruder/governance.p7s"

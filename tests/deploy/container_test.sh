@@ -4,8 +4,12 @@
 # deploy/containers/compose.yaml (four lasers, a depth camera, fusion, gateway)
 # composed up with podman-compose on an internal network, checked through the
 # gateway (/api/status and tiles), one laser container's network namespace
-# faulted (20% loss, then its link down for 3 s) and recovered, and everything
-# torn down: containers, network, images, storage, nft tables, shared memory.
+# faulted (20% loss, then its link down for 3 s) and recovered; then the map kept
+# across `down` and `up` (the gateway alone restarts from its file on the named
+# volume, with no fusion to send it anything), and the secured variant
+# (compose.secure.yaml, a fresh test CA from deploy/security/make-test-ca.sh) up
+# and fusing every sensor; and everything torn down: containers, network, images,
+# storage, volumes, nft tables, shared memory.
 #
 # podman runs daemonless and rootful with private CONTAINERS_CONF and
 # CONTAINERS_STORAGE_CONF files (runc, cgroupfs, nofile/nproc ulimits, storage
@@ -17,7 +21,7 @@
 # downloads anything.
 #
 # Needs root, podman, podman-compose, runc, nft, iptables (netavark's firewall),
-# nsenter, curl, python3, debootstrap (or the cached tarball) and the TUM data.
+# nsenter, curl, python3, openssl, debootstrap (or the cached tarball) and the TUM data.
 # Without them: SKIP and exit 77 (CTest's SKIP_RETURN_CODE).
 #
 #   bash tests/deploy/container_test.sh --source . --tessera build/app/tessera --data ../shared/data [--keep-logs]
@@ -37,7 +41,7 @@ skip() { echo "SKIP: containers: $*"; exit 77; }
 [ -f "$SOURCE/deploy/containers/Containerfile" ] || { echo "containers: --source must name the repository" >&2; exit 2; }
 [ -x "$TESSERA" ] || { echo "containers: --tessera must name the tessera binary" >&2; exit 2; }
 [ "$(id -u)" -eq 0 ] || skip "needs root (rootful podman without a daemon; run as root, e.g. in CI)"
-for tool in podman podman-compose runc nft iptables nsenter curl python3; do
+for tool in podman podman-compose runc nft iptables nsenter curl python3 openssl; do
   command -v "$tool" >/dev/null || skip "needs $tool (deploy/install-deps.sh installs it)"
 done
 CACHE="${TESSERA_CACHE_DIR:-/var/cache/tessera}"
@@ -178,9 +182,10 @@ sensor_stale() { [ "$(json "[s.get('stale') for s in j.get('sensors',[]) if s['s
 sensor_fresh() { [ "$(json "[s.get('stale') for s in j.get('sensors',[]) if s['sensor_id']=='$1']")" = "[false]" ]; }
 has_stale_field() { [ "$(json 'any("stale" in s for s in j.get("sensors",[]))')" = "true" ]; }
 
+SENSOR_IDS='["sensor-front-left", "sensor-front-right", "sensor-rear-left", "sensor-rear-right", "sensor2-kinect"]'
 check "all five sensors fused through the gateway's /api/status (20 models each)" wait_for 90 all_sensors_fused
 check "the four lasers and the depth camera are known by name" \
-  test "$(json 'sorted(s["sensor_id"] for s in j["sensors"])')" = '["kinect", "sick-front-left", "sick-front-right", "sick-rear-left", "sick-rear-right"]'
+  test "$(json 'sorted(s["sensor_id"] for s in j["sensors"])')" = "$SENSOR_IDS"
 check "fusion rejected nothing" test "$(json 'j.get("samples_rejected")')" = 0
 
 # A tile with the map in it: 256x256 8-bit palette PNG with free, occupied and unknown cells.
@@ -225,7 +230,7 @@ check "a tile outside the pyramid is a 404" \
   test "$(nsenter -t "$GW_PID" -n curl -s -o /dev/null -w '%{http_code}' -H "$AUTH" "http://127.0.0.1:8080/tiles/$((z + 1))/0/0.png")" = 404
 
 # ------------------------------------------------------------------ fault
-VICTIM=laser-front-left SENSOR=sick-front-left
+VICTIM=laser-front-left SENSOR=sensor-front-left
 VPID="$(netns_pid "$VICTIM")"
 log "fault: 20% loss on $VICTIM's eth0 for 5 s"
 nsenter -t "$VPID" -n nft -f - <<'EOF'
@@ -247,7 +252,7 @@ g0="$(sensor_fused "$SENSOR")" stale_seen=0
 end=$(( $(date +%s) + 2 ))
 while [ "$(date +%s)" -lt "$end" ]; do sensor_stale "$SENSOR" && stale_seen=1; sleep 0.3; done
 g1="$(sensor_fused "$SENSOR")"
-other0="$(sensor_fused sick-rear-right)"
+other0="$(sensor_fused sensor-rear-right)"
 nsenter -t "$VPID" -n ip link set eth0 up
 # /api/status describes fusion as it was up to 1 s ago (status at 1 Hz): a stale
 # flag raised near the end of the outage shows just after it.
@@ -256,8 +261,8 @@ while [ "$stale_seen" -eq 0 ] && [ "$(date +%s)" -lt "$end" ]; do sensor_stale "
 check "nothing from $SENSOR while its link was down ($g0 -> $g1)" test -n "$g0" -a "$g0" = "$g1"
 recovered() { local n; n="$(sensor_fused "$SENSOR")"; [ -n "$n" ] && [ "$n" -ge $((g1 + 10)) ]; }
 check "$SENSOR recovered: 10 more models fused within 20 s" wait_for 20 recovered
-check "the other sensors went on meanwhile (sick-rear-right: $other0 -> more)" \
-  test "$(sensor_fused sick-rear-right)" -gt "${other0:-0}"
+check "the other sensors went on meanwhile (sensor-rear-right: $other0 -> more)" \
+  test "$(sensor_fused sensor-rear-right)" -gt "${other0:-0}"
 if has_stale_field; then
   check "$SENSOR reported stale for its link-down (status up to 1 s late)" test "$stale_seen" -eq 1
   check "$SENSOR reported recovered" wait_for 15 sensor_fresh "$SENSOR"
@@ -266,10 +271,60 @@ else
 fi
 check "every container still running" test "$(podman ps --filter "label=io.podman.compose.project=$PROJECT" --format '{{.Names}}' | wc -l)" -eq 7
 
-# ------------------------------------------------------------------ down
+# ------------------------------------------------------------------ the map is kept
+# The sensors and fusion stop first, so that the map the gateway holds is final;
+# then `down` (the gateway saves at exit) and `up` of the gateway alone: what it
+# serves then can only come from its file on the named volume.
+map_state() { json '[j["map"].get("known_cells"), j["map"].get("bounds_m")]'; }
+"${COMPOSE[@]}" stop -t 5 laser-front-left laser-rear-left laser-rear-right laser-front-right depth-kinect fusion \
+  >"$D/compose-stop.log" 2>&1
+sleep 2  # the gateway applies the last deltas (fusion publishes at 4 Hz)
+kept="$(map_state)"
+log "map before down: $kept (known cells, bounds in m)"
+check "the map before down is not empty" test "$(json 'j["map"].get("known_cells", 0)')" -gt 1000
 t0=$(date +%s)
 "${COMPOSE[@]}" down -t 5 >"$D/compose-down.log" 2>&1
 log "compose down in $(( $(date +%s) - t0 )) s"
+check "no container left" test "$(podman ps -a --format '{{.Names}}' | wc -l)" -eq 0
+check "the map's volume is kept" podman volume exists "${PROJECT}_map"
+"${COMPOSE[@]}" up -d gateway >"$D/compose-up-gateway.log" 2>&1 || { tail -30 "$D/compose-up-gateway.log"; exit 1; }
+GW_PID="$(netns_pid gateway)"
+map_back() { [ "$(map_state)" = "$kept" ]; }
+check "the gateway alone, restarted, serves the map it had ($kept)" wait_for 30 map_back
+check "no fusion status reached it (nothing new was fused)" test "$(json 'j.get("samples_fused", 0)')" = 0
+check "the gateway says it loaded its file" sh -c "podman logs '$(container gateway)' 2>&1 | grep -q 'loaded /var/lib/tessera/world.twmf'"
+"${COMPOSE[@]}" down -t 5 >>"$D/compose-down.log" 2>&1
+
+# ------------------------------------------------------------------ secured
+# compose.secure.yaml over the same files: a fresh test CA, its public files and
+# the four identities' keys (never the CA's key) readable by the images' user.
+bash "$SOURCE/deploy/security/make-test-ca.sh" "$D/ca" >"$D/make-test-ca.log" 2>&1 || { cat "$D/make-test-ca.log"; exit 1; }
+install -d -m 0700 "$D/pki"
+cp "$D"/ca/{identity_ca,permissions_ca}.pem "$D"/ca/{governance,permissions}.p7s \
+  "$D"/ca/{sensor,sensor2,fusion,gateway}.{cert,key}.pem "$D/pki/"
+chown -R 10001 "$D/pki"
+export TESSERA_PKI_DIR="$D/pki"
+SECURE=("${COMPOSE[@]}" -f "$SOURCE/deploy/containers/compose.secure.yaml")
+t0=$(date +%s)
+"${SECURE[@]}" up -d >"$D/compose-up-secure.log" 2>&1 || { tail -30 "$D/compose-up-secure.log"; exit 1; }
+log "secured compose up in $(( $(date +%s) - t0 )) s"
+GW_PID="$(netns_pid gateway)"
+check "secured: seven containers running" test "$(podman ps --filter "label=io.podman.compose.project=$PROJECT" --format '{{.Names}}' | wc -l)" -eq 7
+secured_entrypoints() {  # every container runs tessera with --security-name
+  local c
+  for c in $(podman ps --filter "label=io.podman.compose.project=$PROJECT" --format '{{.Names}}'); do
+    podman inspect -f '{{.Config.Entrypoint}}' "$c" | grep -q -- '--security-name' || return 1
+  done
+}
+check "secured: every container runs with a DDS Security identity" secured_entrypoints
+check "secured: all five sensors fused (20 models each)" wait_for 120 all_sensors_fused
+check "secured: the same sensors by name" test "$(json 'sorted(s["sensor_id"] for s in j["sensors"])')" = "$SENSOR_IDS"
+check "secured: fusion rejected nothing" test "$(json 'j.get("samples_rejected")')" = 0
+check "secured: the gateway started from the kept map (it loaded its file)" \
+  sh -c "podman logs '$(container gateway)' 2>&1 | grep -q 'loaded /var/lib/tessera/world.twmf'"
+t0=$(date +%s)
+"${SECURE[@]}" down -t 5 >>"$D/compose-down.log" 2>&1
+log "secured compose down in $(( $(date +%s) - t0 )) s"
 check "no container left" test "$(podman ps -a --format '{{.Names}}' | wc -l)" -eq 0
 
 log "containers: $PASS passed, $FAIL failed in $(( $(date +%s) - t_start )) s (teardown follows)"

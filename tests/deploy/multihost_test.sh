@@ -8,21 +8,59 @@
 #   s2 10.77.0.12  laser B (Freiburg 079 log)   gw 10.77.0.31  gateway (HTTP on its 127.0.0.1)
 #   ds 10.77.0.2   fastdds discovery server (discovery-server run only)
 #
-# Three runs, each with fresh processes:
-#   1. multicast discovery (deploy/profiles/lan.xml), no faults: the reference map;
+# Four runs, each with fresh processes; in every run both lasers publish at the
+# same time, as real sensors do:
+#   0. the references: laser A alone and laser B alone, each to its own fusion and
+#      gateway (two domains at once), no faults;
+#   1. multicast discovery (deploy/profiles/lan.xml), no faults;
 #   2. multicast discovery with faults;
 #   3. discovery server (deploy/profiles/discovery-server.xml) with the same faults.
-# Faults (nftables; this kernel has no netem): 20% loss both ways on s1 while laser A
-# publishes, s1's link down for 3 s in the middle of it, and a partition
-# {s1, s2} | {fu, gw, ds} at the bridge for 3 s while laser B publishes, then healed;
-# in run 3 the bridge also drops every multicast frame, so discovery must use the
-# server. Nothing may cross a fault, the sensor cut off must be reported stale in
-# /api/status and then recovered (when the status has per-sensor "stale" flags).
-# Reliable QoS must make the faulted maps equal to the reference, cell for cell:
-# the finest-zoom tiles (8-bit palette PNGs, deterministic encoding) must hash the
-# same. The lasers publish one after the other because fused log-odds are clamped
-# per sample (GridFuser): where two sensors overlap, their interleaving changes
-# the map, so with both at once not even two fault-free runs would agree.
+# Faults (nftables; this kernel has no netem): 20% loss both ways on s1 all along,
+# s1's link down for 3 s (laser A cut off, laser B not), then a partition
+# {s1, s2} | {fu, gw, ds} at the bridge for 3 s (both cut off), then healed; in
+# run 3 the bridge also drops every multicast frame, so discovery must use the
+# server. Nothing may cross a fault, a sensor cut off must be reported stale in
+# /api/status and then recovered.
+#
+# Nothing accepted may be lost: each laser's writer keeps 16 models
+# (dds/DdsContext.cc), which at RATE_HZ = 2 outlast a 3 s outage by 5 s, the time
+# reliable delivery has to bring the backlog in once the link is back; a write
+# that still timed out is a dropped scan, printed by the laser and failed here
+# ("write timeouts 0"). Fusion runs --overflow back-pressure,
+# so it never drops a sample it received either (samples_dropped 0 is checked).
+#
+# What "the same map" means when the arrival order differs. Fusion adds each
+# model's log-odds delta d to a cell and clamps: L <- clamp(L + d, -c, c), with
+# c = clamp_log_odds = 7 (fusion/GridFuser.h). Let f_d(x) = clamp(x + d, -c, c).
+#   (a) f_d is monotone and 1-Lipschitz: a difference between two runs' values of a
+#       cell never grows under later deltas.
+#   (b) Deltas of the same sign commute: f_b(f_a(x)) = f_a(f_b(x)) = clamp(x + a + b)
+#       when a b >= 0 (up to float rounding).
+#   (c) Deltas of opposite signs commute up to min(|a|, |b|): with a > 0 > b,
+#       |f_b(f_a(x)) - f_a(f_b(x))| <= min(a, |b|) (by cases: an inner clamp at +c
+#       costs at most a and leaves the other order at most |b| away, and the same at
+#       -c; with no inner clamp both are x + a + b).
+# Each sensor's own models reach fusion in order (reliable, and fusion's sequence
+# rule), so one arrival order turns into another by swapping adjacent models of
+# different sensors, once per pair (i, j) of A's and B's models whose order
+# differs. By (a)-(c), for a cell:
+#   |L_run1 - L_run2| <= min(2c, sum over those pairs with a_i b_j < 0 of min(|a_i|, |b_j|))
+# so a cell one sensor alone observed has the same value in fusion, bit for bit,
+# whatever the order (as long as fusion evicts none of them: these scans stay well
+# inside its eviction radius); a cell both observed can differ, and the partition makes the bound the
+# whole clamp range here: about 6 models of each sensor (3 s at 2 Hz) queue behind
+# it and arrive interleaved in any order, up to 36 pairs per cell. The check
+# (map_compare below, on /map.png: one palette index per cell, docs/tiles.md):
+#   - the cells observed are exactly those either reference observed;
+#   - a cell only one reference observed has that reference's index, or one step
+#     beside it: the gateway's copy is rebuilt from per-publication deltas
+#     (value now - value then, added again) in a wavelet tree whose coarse
+#     coefficients the other sensor's cells share, which rounds differently with
+#     another mix, and a value on a palette step's edge can move by one step
+#     (tests/integration/GatewayPersistenceTest.cc allows the same);
+#   - a cell both observed is observed (any index: within 2c);
+# with counts of the cells in each class, and of the shared cells whose index
+# differs from the fault-free run, in the log.
 #
 # Needs root, ip netns, nft, curl, python3, the shared data and, for run 3,
 # fastdds (fastdds-tools). Without them it prints SKIP and exits 77 (CTest's
@@ -32,7 +70,7 @@
 #        --profiles deploy/profiles --data ../shared/data [--scans 40] [--keep-logs]
 set -euo pipefail
 
-TESSERA="" PROFILES="" DATA="" SCANS=40 RATE_HZ=3 KEEP_LOGS=0
+TESSERA="" PROFILES="" DATA="" SCANS=40 RATE_HZ=2 KEEP_LOGS=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --tessera) TESSERA="$2"; shift 2 ;;
@@ -84,9 +122,11 @@ kill_host_processes() {  # every process in one namespace, by PID: TERM, then KI
   kill -9 $pids 2>/dev/null || true
 }
 
+TRACER=""  # the running run's status tracer
 teardown() {
   local rc=$?
   set +e
+  [ -n "$TRACER" ] && kill "$TRACER" 2>/dev/null
   for h in "${NS[@]}"; do kill_host_processes "$h"; done
   sleep 0.2
   for h in "${NS[@]}"; do
@@ -143,8 +183,9 @@ run_on() {
   echo $! >"$WORK/$name.pid"
 }
 
+GW_PORT=8080  # the gateway http_get and json read (the reference run has two)
 http_get() {  # http_get PATH: from the gateway host's loopback
-  ip netns exec "$(ns gw)" curl -sf --max-time 5 "http://127.0.0.1:8080$1"
+  ip netns exec "$(ns gw)" curl -sf --max-time 5 "http://127.0.0.1:$GW_PORT$1"
 }
 json() {  # json EXPR: evaluates EXPR on the /api/status object j; empty if unreachable
   local body; body="$(http_get /api/status 2>/dev/null)" || return 0
@@ -161,19 +202,20 @@ exited() {  # exited PID: gone or a zombie (our child, not reaped until `wait`)
   local st; st="$(awk '{print $3}' "/proc/$1/stat" 2>/dev/null || true)"
   [ -z "$st" ] || [ "$st" = Z ]
 }
-fused_at_least() { local n; n="$(json 'j.get("samples_fused",0)')"; [ -n "$n" ] && [ "$n" -ge "$1" ]; }
-has_stale_field() { [ "$(json 'any("stale" in s for s in j.get("sensors",[]))')" = "true" ]; }
+sensor_fused() { json "sum(s['samples_fused'] for s in j.get('sensors',[]) if s['sensor_id']=='$1')"; }
+sensor_fused_is() { [ "$(sensor_fused "$1")" = "$2" ]; }
+each_fused_at_least() {  # each_fused_at_least N: laser-a and laser-b N samples each
+  local id n
+  for id in laser-a laser-b; do n="$(sensor_fused "$id")"; [ -n "$n" ] && [ "$n" -ge "$1" ] || return 1; done
+}
 sensor_stale() { [ "$(json "[s.get('stale') for s in j.get('sensors',[]) if s['sensor_id']=='$1']")" = "[true]" ]; }
 sensor_fresh() { [ "$(json "[s.get('stale') for s in j.get('sensors',[]) if s['sensor_id']=='$1']")" = "[false]" ]; }
 
 # The first $SCANS scans of a CARMEN log with their stamps rewritten to $RATE_HZ, so
 # that `--replay recorded` publishes at a steady rate whatever the log's own stamps
-# (the Intel log keeps one scan every ~3 s). Derived data, in $WORK only.
-# Why 3 Hz: a recorded-rate laser is a live sensor, which drops a scan it cannot
-# write within its writer history (16 models, dds/DdsContext.cc), and fusion then
-# treats it newest-wins; 16 models at 3 Hz outlast a 3 s outage with 2 s to spare,
-# so reliable delivery alone has to bring every scan in. "write timeouts 0" in the
-# laser's summary is checked: a failure there means that margin was not enough.
+# (the Intel log keeps one scan every ~3 s). Derived data, in $WORK only. A
+# recorded-rate laser is a live sensor: it drops a scan it cannot write within its
+# writer history; why 2 Hz is enough to lose none is in the header.
 paced_log() {
   python3 - "$1" "$2" "$SCANS" "$RATE_HZ" <<'EOF'
 import gzip, sys
@@ -195,19 +237,96 @@ with gzip.open(src, "rt", errors="replace") as f, open(dst, "w") as out:
 EOF
 }
 
-# finest-zoom tiles: "x y sha256" per tile, sorted
-tile_hashes() {
-  local z size_m cell n
-  z="$(json 'j["pyramid"]["max_zoom"]')"
-  [ -n "$z" ] || return 1
-  n=$(( 1 << z ))
-  local x y
-  for ((x = 0; x < n; x++)); do
-    for ((y = 0; y < n; y++)); do
-      local png; png="$(http_get "/tiles/$z/$x/$y.png" | sha256sum | cut -c1-16)" || png=missing
-      printf '%d %d %s\n' "$x" "$y" "$png"
-    done
+# save_map FILE: the whole map as one palette PNG (one index per cell, row 0 north)
+# in FILE and its map.yaml (origin) in FILE.yaml. Fails when the gateway has none.
+save_map() {
+  http_get /map.png >"$1" && http_get /map.yaml >"$1.yaml" && [ -s "$1" ]
+}
+# settle_map FILE: waits until two reads of the map 1 s apart are equal (the last
+# chunks go out at fusion's next publication, 4 Hz), leaves the last read in FILE.
+settle_map() {
+  local before="" after=""
+  sleep 1
+  for _ in $(seq 10); do
+    save_map "$1" && before="$(sha256sum <"$1")"
+    sleep 1
+    save_map "$1" && after="$(sha256sum <"$1")"
+    [ -n "$before" ] && [ "$before" = "$after" ] && return 0
   done
+  return 1
+}
+
+# map_compare A B RUN [BASE]: RUN's map against the references A (laser A alone) and
+# B (laser B alone), as the header says; BASE, when given, the fault-free run,
+# only for the count of shared cells whose index differs from it. Prints one line
+# of counts; fails on any cell outside the bound.
+map_compare() {
+  python3 - "$@" <<'EOF_PY'
+import re, struct, sys, zlib
+
+UNKNOWN = 250  # palette index of a never observed cell (docs/tiles.md)
+
+def load(path):
+    """{(ix, iy): palette index} of the observed cells of a /map.png + map.yaml."""
+    data = open(path, "rb").read()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", path + ": not a PNG"
+    pos, idat, w = 8, b"", 0
+    while pos < len(data):
+        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        body = data[pos + 8:pos + 8 + n]
+        if kind == b"IHDR":
+            w, h, depth, colour = struct.unpack(">IIBB", body[:10])
+            assert depth == 8 and colour == 3, path + ": not an 8-bit palette PNG"
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + n
+    raw, rows, prev = zlib.decompress(idat), [], bytearray(w)
+    for y in range(h):
+        f, line = raw[y * (w + 1)], bytearray(raw[y * (w + 1) + 1:(y + 1) * (w + 1)])
+        for x in range(w):
+            a, b = (line[x - 1] if x else 0), prev[x]
+            c = prev[x - 1] if x else 0
+            if f == 1: line[x] = (line[x] + a) & 255
+            elif f == 2: line[x] = (line[x] + b) & 255
+            elif f == 3: line[x] = (line[x] + (a + b) // 2) & 255
+            elif f == 4:
+                p = a + b - c
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                line[x] = (line[x] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        rows.append(line)
+        prev = line
+    yaml = open(path + ".yaml").read()
+    res = float(re.search(r"resolution: *([-0-9.e+]+)", yaml).group(1))
+    ox, oy = (float(v) for v in re.search(r"origin: *\[([^,]+), *([^,]+),", yaml).groups())
+    x0, y0 = round(ox / res), round(oy / res)
+    return {(x0 + x, y0 + (h - 1 - y)): rows[y][x]
+            for y in range(h) for x in range(w) if rows[y][x] != UNKNOWN}
+
+a, b, run = load(sys.argv[1]), load(sys.argv[2]), load(sys.argv[3])
+base = load(sys.argv[4]) if len(sys.argv) > 4 else None
+bad, only_a, only_b, shared, moved, step = [], 0, 0, 0, 0, 0
+for cell in set(a) | set(b) | set(run):
+    ia, ib, ir = a.get(cell), b.get(cell), run.get(cell)
+    if ir is None:
+        bad.append((cell, "observed by a reference, unknown here"))
+    elif ia is None and ib is None:
+        bad.append((cell, "observed here, by no reference"))
+    elif ia is not None and ib is not None:
+        shared += 1  # within the bound: any index of an observed cell
+        if base is not None and base.get(cell) != ir: moved += 1
+    else:
+        ref, who = (ia, "A") if ia is not None else (ib, "B")
+        if who == "A": only_a += 1
+        else: only_b += 1
+        step += abs(ir - ref) == 1
+        if abs(ir - ref) > 1: bad.append((cell, "%s alone saw it: index %d, reference %d" % (who, ir, ref)))
+print("cells: %d laser A's alone, %d laser B's alone (%d of them one step off, float rounding), "
+      "%d both (bound 2c)%s; %d outside"
+      % (only_a, only_b, step, shared, "" if base is None else ", %d of them not as in the fault-free run" % moved,
+         len(bad)))
+for cell, why in sorted(bad)[:10]: print("  cell %s: %s" % (cell, why))
+sys.exit(1 if bad or only_a == 0 or only_b == 0 else 0)
+EOF_PY
 }
 
 # ---------------------------------------------------------------- faults
@@ -252,16 +371,17 @@ now_ms() { date +%s%3N; }
 sleep_until_ms() { local d=$(( $1 - $(now_ms) )); [ "$d" -le 0 ] || sleep "$(printf '%d.%03d' $((d / 1000)) $((d % 1000)))"; }
 # outage SENSOR MS: watches /api/status while a fault already in place lasts MS
 # milliseconds from now, and returns at that moment (the caller then removes the
-# fault). FUSED_FROZEN=1 when fusion's count did not move between the first read
-# 1.3 s in and the last one (fusion publishes its status once a second, so both
-# describe moments inside the fault); STALE_SEEN=1 when SENSOR was reported stale.
+# fault). FUSED_FROZEN=1 when fusion's count of SENSOR's samples did not move between
+# the first read 1.3 s in and the last one (fusion publishes its status once a
+# second, so both describe moments inside the fault; the other laser may go on);
+# STALE_SEEN=1 when SENSOR was reported stale.
 outage() {
   local sensor="$1" t0 end f1="" f2="" st
   t0="$(now_ms)" end=$(( $(now_ms) + $2 ))
   STALE_SEEN=0 FUSED_FROZEN=0
   sleep_until_ms $((t0 + 1300))
   while [ $(( $(now_ms) + 400 )) -lt "$end" ]; do
-    st="$(json "[j.get('samples_fused'), [s.get('stale') for s in j.get('sensors',[]) if s['sensor_id']=='$sensor']]")"
+    st="$(json "[sum(s['samples_fused'] for s in j.get('sensors',[]) if s['sensor_id']=='$sensor'), [s.get('stale') for s in j.get('sensors',[]) if s['sensor_id']=='$sensor']]")"
     [ -n "$f1" ] || f1="${st%%,*}"
     f2="${st%%,*}"
     [ "${st#*, }" = "[true]]" ] && STALE_SEEN=1
@@ -283,8 +403,69 @@ stale_lag() {
 }
 
 # ---------------------------------------------------------------- one run
-# run MODE FAULTS: MODE multicast|server, FAULTS none|all. Leaves the tile hashes
-# in $WORK/tiles-$MODE-$FAULTS and the status in $WORK/status-$MODE-$FAULTS.json.
+# laser HOST TAG NAME LOG ID DDS...: a laser replaying LOG at RATE_HZ as sensor ID.
+laser() {
+  local h="$1" tag="$2" name="$3" logf="$4" id="$5"; shift 5
+  run_on "$h" "$tag-$name" "$TESSERA" laser --source log --log "$logf" --sensor-id "$id" \
+    --replay recorded --max-scans "$SCANS" "$@"
+}
+# fusion TAG NAME DDS...: a fusion that never drops what it received (the header).
+fusion() {
+  local tag="$1" name="$2"; shift 2
+  run_on fu "$tag-$name" "$TESSERA" fusion --overflow back-pressure "$@"
+}
+# laser_done TAG NAME: waits for a laser's exit; checks its status and that it
+# published every scan without a write timeout (a dropped scan).
+laser_done() {
+  local pid; pid="$(cat "$WORK/$1-$2.pid")"
+  wait_for 90 exited "$pid" || { log "$2 did not finish"; return 1; }
+  check "$1: $2 exited with status 0" wait "$pid"
+  check "$1: $2 published $SCANS scans without a write timeout" \
+    grep -q "published $SCANS, .*write timeouts 0)" "$WORK/$1-$2.log"
+}
+# all_fused TAG ID...: fusion fused every scan of each sensor, and dropped nothing.
+all_fused() {
+  local tag="$1" id; shift
+  for id in "$@"; do
+    check "$tag: fusion fused all $SCANS scans of $id" \
+      wait_for 30 sensor_fused_is "$id" "$SCANS"
+  done
+  check "$tag: fusion dropped no sample it received" [ "$(json 'j.get("samples_dropped")')" = 0 ]
+  check "$tag: fusion rejected nothing" [ "$(json 'j.get("samples_rejected")')" = 0 ]
+}
+
+# references: laser A to fusion and gateway on one domain (gateway port 8080),
+# laser B to another fusion and gateway on the next (8081), at the same time, no
+# faults. Leaves the maps in $WORK/map-ref-a.png and $WORK/map-ref-b.png.
+references() {
+  local tag=ref t0; t0=$(date +%s)
+  unset ROS_DISCOVERY_SERVER
+  local da=$((DOMAIN + 1)) db=$((DOMAIN + 2))
+  DOMAIN=$db
+  log "run $tag: laser A and laser B each alone (domains $da, $db)"
+  fusion "$tag" fusion-a --domain "$da" --profile "$PROFILES/lan.xml"
+  fusion "$tag" fusion-b --domain "$db" --profile "$PROFILES/lan.xml"
+  run_on gw "$tag-gateway-a" "$TESSERA" gateway --domain "$da" --profile "$PROFILES/lan.xml" --port 8080
+  run_on gw "$tag-gateway-b" "$TESSERA" gateway --domain "$db" --profile "$PROFILES/lan.xml" --port 8081
+  for g in a b; do
+    wait_for 20 grep -qs "^http://" "$WORK/$tag-gateway-$g.log" || { log "gateway $g did not start"; return 1; }
+  done
+  laser s1 "$tag" laser-a "$WORK/a.log" laser-a --domain "$da" --profile "$PROFILES/lan.xml"
+  laser s2 "$tag" laser-b "$WORK/b.log" laser-b --domain "$db" --profile "$PROFILES/lan.xml"
+  laser_done "$tag" laser-a
+  laser_done "$tag" laser-b
+  GW_PORT=8080; all_fused "$tag-a" laser-a
+  check "$tag: laser A's map settled" settle_map "$WORK/map-ref-a.png"
+  GW_PORT=8081; all_fused "$tag-b" laser-b
+  check "$tag: laser B's map settled" settle_map "$WORK/map-ref-b.png"
+  GW_PORT=8080
+  for h in s1 s2 fu gw; do kill_host_processes "$h"; done
+  log "run $tag: done in $(( $(date +%s) - t0 )) s"
+}
+
+# run MODE FAULTS: MODE multicast|server, FAULTS none|all. Both lasers at once.
+# Leaves the map in $WORK/map-$MODE-$FAULTS.png and the status in
+# $WORK/status-$MODE-$FAULTS.json.
 run() {
   local mode="$1" faults="$2" tag="$1-$2"
   local t0; t0=$(date +%s)
@@ -302,22 +483,25 @@ run() {
   DOMAIN=$((DOMAIN + 1))  # a fresh domain per run: nothing of the previous run can match
   local dds=(--domain "$DOMAIN" "${profile[@]}")
   log "run $tag: start fusion and gateway ($mode discovery)"
-  run_on fu "$tag-fusion" "$TESSERA" fusion "${dds[@]}"
+  fusion "$tag" fusion "${dds[@]}"
   run_on gw "$tag-gateway" "$TESSERA" gateway "${dds[@]}" --port 8080
-  wait_for 20 grep -q "^http://" "$WORK/$tag-gateway.log" || { log "gateway did not start"; cat "$WORK/$tag-gateway.log"; return 1; }
+  wait_for 20 grep -qs "^http://" "$WORK/$tag-gateway.log" || { log "gateway did not start"; cat "$WORK/$tag-gateway.log"; return 1; }
   # A trace of fusion's counters once a second, for the log of a failed run.
   ( while sleep 1; do
       printf '%s %s\n' "$(( $(date +%s) - t_start ))" \
         "$(json '[j.get("samples_received"), j.get("samples_fused"), [(s["sensor_id"], s["samples_fused"], s.get("stale")) for s in j.get("sensors", [])]]')"
     done ) >"$WORK/trace-$tag.log" 2>&1 &
-  local tracer=$!
+  TRACER=$!
 
-  # Laser A on s1: with faults, 20% loss all along and the link down for 3 s.
+  # Both lasers at once; with faults, 20% loss on s1 all along.
   [ "$faults" = all ] && loss_on s1
-  run_on s1 "$tag-laser-a" "$TESSERA" laser --source log --log "$WORK/a.log" --sensor-id laser-a \
-    --replay recorded --max-scans "$SCANS" "${dds[@]}"
+  laser s1 "$tag" laser-a "$WORK/a.log" laser-a "${dds[@]}"
+  laser s2 "$tag" laser-b "$WORK/b.log" laser-b "${dds[@]}"
   if [ "$faults" = all ]; then
-    wait_for 60 fused_at_least 6 || { log "laser A: nothing fused"; return 1; }
+    # Each laser heard first (laser A's discovery goes through the loss), so that
+    # each fault cuts off a sensor fusion knows.
+    wait_for 60 each_fused_at_least 3 || { log "a laser was not heard: $(json 'j.get("sensors")')"; return 1; }
+    # s1's link down for 3 s: laser A cut off, laser B goes on.
     log "run $tag: s1 link down for 3 s"
     link_down s1
     outage laser-a 3000
@@ -325,30 +509,9 @@ run() {
     log "run $tag: s1 link up"
     stale_lag laser-a
     check "$tag: nothing from laser A reached fusion while s1's link was down" [ "$FUSED_FROZEN" -eq 1 ]
-    if has_stale_field; then
-      check "$tag: laser-a reported stale for its link-down (status up to 1 s late)" [ "$STALE_SEEN" -eq 1 ]
-      check "$tag: laser-a reported recovered once its link was back" wait_for 15 sensor_fresh laser-a
-    else
-      log "note: /api/status has no per-sensor \"stale\" field yet: stale/recovered not checked"
-    fi
-  fi
-  local pa; pa="$(cat "$WORK/$tag-laser-a.pid")"
-  wait_for 90 exited "$pa" || { log "laser A did not finish"; return 1; }
-  check "$tag: laser A exited with status 0" wait "$pa"
-  if [ "$faults" = all ]; then
-    local lost; lost="$(dropped s1 "inet tessera_loss")"
-    check "$tag: the 20% loss rules dropped packets on s1 ($lost)" [ "$lost" -gt 0 ]
-    loss_off s1
-  fi
-  check "$tag: laser A published $SCANS scans without a write timeout" \
-    grep -q "published $SCANS, .*write timeouts 0)" "$WORK/$tag-laser-a.log"
-  check "$tag: fusion fused laser A's $SCANS scans" wait_for 30 fused_at_least "$SCANS"
-
-  # Laser B on s2: with faults, a partition that heals after 3 s.
-  run_on s2 "$tag-laser-b" "$TESSERA" laser --source log --log "$WORK/b.log" --sensor-id laser-b \
-    --replay recorded --max-scans "$SCANS" "${dds[@]}"
-  if [ "$faults" = all ]; then
-    wait_for 60 fused_at_least $((SCANS + 6)) || { log "laser B: nothing fused"; return 1; }
+    check "$tag: laser-a reported stale for its link-down (status up to 1 s late)" [ "$STALE_SEEN" -eq 1 ]
+    check "$tag: laser-a reported recovered once its link was back" wait_for 15 sensor_fresh laser-a
+    # The partition cuts both lasers off.
     log "run $tag: partition {s1,s2} | {fu,gw,ds} for 3 s"
     partition
     outage laser-b 3000
@@ -358,33 +521,24 @@ run() {
     stale_lag laser-b
     check "$tag: nothing from laser B crossed the partition ($cut frames dropped)" \
       test "$FUSED_FROZEN" -eq 1 -a "$cut" -gt 0
-    if has_stale_field; then
-      check "$tag: laser-b reported stale for the partition (status up to 1 s late)" [ "$STALE_SEEN" -eq 1 ]
-      check "$tag: laser-b reported recovered once it healed" wait_for 15 sensor_fresh laser-b
-    fi
+    check "$tag: laser-b reported stale for the partition (status up to 1 s late)" [ "$STALE_SEEN" -eq 1 ]
+    check "$tag: laser-b reported recovered once it healed" wait_for 15 sensor_fresh laser-b
+    check "$tag: laser-a recovered from the partition too" wait_for 15 sensor_fresh laser-a
   fi
-  local pb; pb="$(cat "$WORK/$tag-laser-b.pid")"
-  wait_for 90 exited "$pb" || { log "laser B did not finish"; return 1; }
-  check "$tag: laser B exited with status 0" wait "$pb"
-  check "$tag: laser B published $SCANS scans without a write timeout" \
-    grep -q "published $SCANS, .*write timeouts 0)" "$WORK/$tag-laser-b.log"
-  check "$tag: fusion fused all $((2 * SCANS)) scans" wait_for 30 fused_at_least $((2 * SCANS))
-
-  # Settled: the last chunks go out at fusion's next publication (4 Hz); two equal
-  # reads of every tile one second apart.
-  local before after
-  sleep 1
-  for _ in $(seq 10); do
-    before="$(tile_hashes)"; sleep 1; after="$(tile_hashes)"
-    [ -n "$before" ] && [ "$before" = "$after" ] && break
-  done
-  echo "$after" >"$WORK/tiles-$tag"
+  laser_done "$tag" laser-a
+  laser_done "$tag" laser-b
+  if [ "$faults" = all ]; then
+    local lost; lost="$(dropped s1 "inet tessera_loss")"
+    check "$tag: the 20% loss rules dropped packets on s1 ($lost)" [ "$lost" -gt 0 ]
+    loss_off s1
+  fi
+  all_fused "$tag" laser-a laser-b
+  check "$tag: the map settled (read twice, 1 s apart, the same)" settle_map "$WORK/map-$tag.png"
   http_get /api/status >"$WORK/status-$tag.json" || true
-  check "$tag: the map settled (every tile read twice, 1 s apart, the same)" test -n "$after" -a "$before" == "$after"
-  check "$tag: fusion rejected nothing" [ "$(json 'j.get("samples_rejected")')" = 0 ]
   check "$tag: two sensors seen" [ "$(json 'j.get("sensors_seen")')" = 2 ]
 
-  kill "$tracer" 2>/dev/null; wait "$tracer" 2>/dev/null || true
+  kill "$TRACER" 2>/dev/null; wait "$TRACER" 2>/dev/null || true
+  TRACER=""
   for h in s1 s2 fu gw ds; do kill_host_processes "$h"; done
   check "$tag: fusion stopped cleanly" grep -q "tessera fusion: stopping" "$WORK/$tag-fusion.log"
   if [ "$mode" = server ]; then
@@ -395,25 +549,29 @@ run() {
   log "run $tag: done in $(( $(date +%s) - t0 )) s"
 }
 
-same_map() {  # same_map TAG: its tiles equal the reference's
-  if cmp -s "$WORK/tiles-multicast-none" "$WORK/tiles-$1"; then return 0; fi
-  diff "$WORK/tiles-multicast-none" "$WORK/tiles-$1" | head -20
-  return 1
+within_bound() {  # within_bound TAG: its map against the references (the header's rule)
+  local out rc=0
+  out="$(map_compare "$WORK/map-ref-a.png" "$WORK/map-ref-b.png" "$WORK/map-$1.png" \
+    ${2:+"$WORK/map-$2.png"})" || rc=$?
+  log "$1: $out"
+  return "$rc"
 }
 
 setup_hosts
 paced_log "$LOG_A" "$WORK/a.log"
 paced_log "$LOG_B" "$WORK/b.log"
-log "hosts up: $(ip netns list | grep -c "^$P-") namespaces; $SCANS scans per laser at $RATE_HZ Hz"
+log "hosts up: $(ip netns list | grep -c "^$P-") namespaces; $SCANS scans per laser at $RATE_HZ Hz, both at once"
 
+references
 run multicast none
 known_cells() { python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["map"]["known_cells"])' "$1"; }
-check "the reference map is not empty (more than 20000 known cells; 40 + 40 scans make about 80000)" \
+check "the fault-free map is not empty (more than 20000 known cells; 40 + 40 scans make about 80000)" \
   test "$(known_cells "$WORK/status-multicast-none.json")" -gt 20000
+check "fault-free, both lasers at once: the map is within the bound of the references" within_bound multicast-none
 run multicast all
-check "multicast with faults: the map equals the fault-free one (every finest-zoom tile)" same_map multicast-all
+check "multicast with faults: the map is within the bound of the references" within_bound multicast-all multicast-none
 run server all
-check "discovery server with faults: the map equals the fault-free one (every finest-zoom tile)" same_map server-all
+check "discovery server with faults: the map is within the bound of the references" within_bound server-all multicast-none
 
 log "multihost: $PASS passed, $FAIL failed in $(( $(date +%s) - t_start )) s"
 [ "$FAIL" -eq 0 ]

@@ -407,3 +407,20 @@ TEST(WorldMap, RestoreRefusesRevisionsWithoutTrackingAndChunksOutOfReach) {
 
 }  // namespace
 }  // namespace tessera
+
+namespace tessera {
+namespace {
+
+// A cell size the wavelet tree inside refuses is refused by the options, not
+// stopped on in the constructor.
+TEST(WorldMapOptions, RefuseWhatTheTreeRefuses) {
+  for (double cell_m : {1e-9, 1e6, 1e300, 0.0, -0.05}) {
+    WorldMapOptions o;
+    o.cell_m = cell_m;
+    EXPECT_FALSE(o.validate().ok()) << cell_m;
+  }
+  EXPECT_TRUE(WorldMapOptions{}.validate().ok());
+}
+
+}  // namespace
+}  // namespace tessera

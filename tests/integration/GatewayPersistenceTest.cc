@@ -122,11 +122,22 @@ TEST_F(GatewayPersistence, SigkilledGatewayRestartsFromItsFileThenFollowsFusion)
   laser("laser2", 80);  // the same 40 again, then 40 more: the map changes everywhere
   auto done = [](const json& s) { return s.value("samples_fused", 0) == 120; };
   st = Settled(port, done);
-  const json ref = Settled(fresh_port, done);
+  // The reference reads two transient-local histories, the deltas and the grid's
+  // absolute chunks, in whichever order its readers match. Grid chunks first: they
+  // seed. Deltas first, with the history beginning at the session's first update:
+  // every chunk's deltas chain from unknown, the map holds fusion's values exactly,
+  // and the grid chunks are ignored as covered. Either way each chunk received is
+  // one or the other (and the maps below are equal).
+  auto accounted = [&](const json& s) {
+    const json& w = s["world_map"];
+    return done(s) && s.value("grid_chunks_received", 0) > 0 &&
+           w.value("grid_chunks_seeded", 0) + w.value("grid_chunks_ignored", 0) == s.value("grid_chunks_received", 0);
+  };
+  const json ref = Settled(fresh_port, accounted);
   ASSERT_EQ(st.value("samples_fused", 0), 120) << st.dump();
   EXPECT_GT(st["world_map"]["updates_applied"].get<int>(), 0);
   EXPECT_EQ(st["world_map"]["sequence_gaps"], 0) << st.dump();
-  EXPECT_TRUE(ref["world_map"]["grid_chunks_seeded"].get<int>() > 0) << ref.dump();
+  EXPECT_TRUE(accounted(ref)) << ref.dump();
 
   const Indexed a = DecodeIndices(MapPng(port)), b = DecodeIndices(MapPng(fresh_port));
   ASSERT_EQ(a.width, b.width);

@@ -150,9 +150,10 @@ async function main() {
   const cellsPng = outPng.replace(/\.png$/, "") + "_cells.png";
   for (const f of [outPng, cellsPng]) fs.rmSync(f, { force: true });  // none from an earlier run
   const port = await freePort();
-  // A DDS domain of this run in 200..232, which the C++ tests never claim
-  // (tests/support/TestIds.h): apart from demos (0) and every other test.
-  const domain = 200 + (process.pid % 33);
+  // A DDS domain of this run in 215..232, which the C++ tests never claim
+  // (tests/support/TestIds.h): apart from demos (0) and every other test, and with its
+  // discovery port above the kernel's ephemeral range (tests/support/TestDomains.h).
+  const domain = 215 + (process.pid % 18);
   log(`tessera demo on port ${port}, DDS domain ${domain}`);
   const demo = new Demo(args.tessera, port, domain, outDir);
   let browser = null;

@@ -23,6 +23,8 @@
 #include <sstream>
 #include <string_view>
 
+#include "core/Clock.h"
+#include "dds/SensorModelPublisher.h"
 #include "security/SecurityTestSupport.h"
 
 namespace tessera {
@@ -62,17 +64,35 @@ class SecureDeployment : public SecurityDirFixture {
   }
 };
 
+// No domain the fixture claims can be silenced by another program's socket: a UDP
+// socket bound without SO_REUSEADDR to a domain's discovery multicast port
+// (7400 + 250 d) stops all discovery on it, with no error (tests/support/TestDomains.h),
+// and the kernel hands out its ephemeral ports (every Fast DDS participant holds two,
+// so a test of one domain can hold another's) from net.ipv4.ip_local_port_range.
+// With the whole of 1..199, domains 102..199 were exposed: the cause of a
+// StrangersAreNeitherFusedNorServed run in which nothing matched at all.
+TEST(SecureDeploymentDomains, NoClaimableDomainHasItsDiscoveryPortInTheEphemeralRange) {
+  const PortRange ephemeral = EphemeralPortRange();
+  const DomainRange domains = SecurityDirFixture::Domains();
+  ASSERT_GT(domains.count, 0);
+  int exposed = 0;
+  for (int d = domains.first; d < domains.first + domains.count; ++d)
+    exposed += ephemeral.contains(SpdpMulticastPort(d)) ? 1 : 0;
+  EXPECT_EQ(exposed, 0) << "of domains " << domains.first << ".." << domains.first + domains.count - 1
+                        << ", with ephemeral ports " << ephemeral.first << "-" << ephemeral.last;
+}
+
 TEST_F(SecureDeployment, SecuredLaserFusionGatewayFillTheMap) {
   TesseraProcess fusion("fusion", Cat(Dds({"fusion"}), Identity("fusion")), dir_);
   TesseraProcess gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
   const int port = GatewayPort(gateway, 30.0);
   ASSERT_GT(port, 0) << "gateway printed no URL; stderr:\n" << gateway.err();
-  TesseraProcess laser("laser", Laser("secure-laser", Cat({"--max-scans", "20"}, Identity("sensor"))), dir_);
+  TesseraProcess laser("laser", Laser("sensor-secure", Cat({"--max-scans", "20"}, Identity("sensor"))), dir_);
   const json st = WaitStatus(port, 60.0, [](const json& s) { return s.value("samples_fused", 0) >= 20; });
   ASSERT_TRUE(st.is_object()) << gateway.err();
   EXPECT_EQ(st.value("samples_fused", 0), 20) << st.dump() << "\nfusion:\n" << fusion.err() << "\nlaser:\n" << laser.err();
   EXPECT_EQ(st.value("samples_rejected", -1), 0) << st.dump();
-  EXPECT_EQ(SensorIds(st), std::vector<std::string>{"secure-laser"}) << st.dump();
+  EXPECT_EQ(SensorIds(st), std::vector<std::string>{"sensor-secure"}) << st.dump();
   const json filled = WaitStatus(port, 10.0, Filled);
   EXPECT_GT(filled.value("grid_chunks_received", 0), 0) << filled.dump();
   EXPECT_EQ(laser.waitExit(30.0), 0) << laser.err();
@@ -96,7 +116,7 @@ TEST_F(SecureDeployment, StrangersAreNeitherFusedNorServed) {
   TesseraProcess plain("plain-laser", Laser("stranger-plain", {"--wait-match-s", "4"}), dir_);
   TesseraProcess intruder("intruder-laser",
                           Laser("stranger-ca", Cat({"--wait-match-s", "4"}, Identity("intruder", "intruder"))), dir_);
-  TesseraProcess laser("laser", Laser("secure-laser", Identity("sensor")), dir_);
+  TesseraProcess laser("laser", Laser("sensor-secure", Identity("sensor")), dir_);
 
   // The authorised reader gets the map...
   const json st = WaitStatus(port, 60.0, Filled);
@@ -116,7 +136,7 @@ TEST_F(SecureDeployment, StrangersAreNeitherFusedNorServed) {
   std::this_thread::sleep_for(std::chrono::seconds(3));
   const json after = GatewayStatus(port);
   const std::vector<std::string> ids = SensorIds(after);
-  EXPECT_EQ(ids, std::vector<std::string>{"secure-laser"}) << after.dump();
+  EXPECT_EQ(ids, std::vector<std::string>{"sensor-secure"}) << after.dump();
   EXPECT_FALSE(Contains(ids, "stranger-plain"));
   EXPECT_FALSE(Contains(ids, "stranger-ca"));
   EXPECT_EQ(after.value("samples_rejected", -1), 0) << after.dump();  // nothing even reached validation
@@ -143,7 +163,7 @@ TEST_F(SecureDeployment, IdentityWithoutPublishGrantIsRefused) {
   TesseraProcess gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
   const int port = GatewayPort(gateway, 30.0);
   ASSERT_GT(port, 0) << gateway.err();
-  TesseraProcess laser("laser", Laser("secure-laser", Identity("sensor")), dir_);
+  TesseraProcess laser("laser", Laser("sensor-secure", Identity("sensor")), dir_);
   // "observer" has a valid certificate from the right CA, but its grant allows only
   // reading tessera/fusion_status: its participant joins, its writer is refused.
   TesseraProcess observer("observer-laser", Laser("observer-sensor", Identity("observer")), dir_);
@@ -152,7 +172,7 @@ TEST_F(SecureDeployment, IdentityWithoutPublishGrantIsRefused) {
       << observer.err();
   const json st = WaitStatus(port, 60.0, Filled);
   ASSERT_TRUE(Filled(st)) << st.dump();
-  EXPECT_EQ(SensorIds(st), std::vector<std::string>{"secure-laser"}) << st.dump();
+  EXPECT_EQ(SensorIds(st), std::vector<std::string>{"sensor-secure"}) << st.dump();
 }
 
 // A sensor whose certificate the CA revoked (identity_crl.pem given to fusion and
@@ -167,8 +187,8 @@ TEST_F(SecureDeployment, RevokedSensorIsNotHeard) {
   TesseraProcess gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), with_crl("gateway")), dir_);
   const int port = GatewayPort(gateway, 30.0);
   ASSERT_GT(port, 0) << gateway.err();
-  TesseraProcess old("revoked-laser", Laser("revoked-sensor", Cat({"--wait-match-s", "4"}, Identity("sensor"))), dir_);
-  TesseraProcess good("laser", Laser("good-sensor", with_crl("sensor2")), dir_);
+  TesseraProcess old("revoked-laser", Laser("sensor-revoked", Cat({"--wait-match-s", "4"}, Identity("sensor"))), dir_);
+  TesseraProcess good("laser", Laser("sensor2-good", with_crl("sensor2")), dir_);
   const json st = WaitStatus(port, 60.0, Filled);
   ASSERT_TRUE(Filled(st)) << st.dump() << "\nfusion:\n" << fusion.err();
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
@@ -177,7 +197,66 @@ TEST_F(SecureDeployment, RevokedSensorIsNotHeard) {
   EXPECT_NE(old.err().find("no fusion process matched"), std::string::npos) << old.err();
   std::this_thread::sleep_for(std::chrono::seconds(2));
   const json after = GatewayStatus(port);
-  EXPECT_EQ(SensorIds(after), std::vector<std::string>{"good-sensor"}) << after.dump();
+  EXPECT_EQ(SensorIds(after), std::vector<std::string>{"sensor2-good"}) << after.dump();
+}
+
+// A sensor identity may write only the sensor ids its grant binds to it (SECURITY.md,
+// "Which sensor id a sensor identity may write"). Beside the honest laser of
+// identity `sensor` (id sensor-a), identity `sensor2` writes models that claim
+// sensor-a on the only writer it may have, its own sensor's (sensor2-b): fusion
+// fuses every honest scan and rejects and counts every forged sample.
+TEST_F(SecureDeployment, ImpersonatedSensorIdIsRejected) {
+  constexpr int kScans = 20, kForged = 10;
+  const fs::path stats = dir_ / "fusion-stats.json";
+  TesseraProcess fusion("fusion", Cat(Dds({"fusion", "--stats-json", stats.string()}), Identity("fusion")), dir_);
+  TesseraProcess gateway("gateway", Cat(Dds({"gateway", "--port", "0"}), Identity("gateway")), dir_);
+  const int port = GatewayPort(gateway, 30.0);
+  ASSERT_GT(port, 0) << gateway.err();
+  TesseraProcess laser("laser", Laser("sensor-a", Cat({"--max-scans", std::to_string(kScans)}, Identity("sensor"))),
+                       dir_);
+  {
+    DdsOptions o;
+    o.domain_id = domain_id_;
+    o.participant_name = "impersonator";
+    o.security = {pki_.string(), "sensor2"};
+    auto ctx = DdsContext::Create(o);
+    ASSERT_TRUE(ctx.ok()) << ctx.error().ToString();
+    SensorModelPublisherOptions po;
+    po.role = "impersonator";
+    po.sensor_id = "sensor2-b";
+    po.wait_match_s = 30.0;
+    auto pub = SensorModelPublisher::Create(**ctx, po, std::stop_token());
+    ASSERT_TRUE(pub.ok()) << pub.error().ToString();
+    dds::DataWriter& w = (*pub)->writer();
+    ASSERT_TRUE(WaitForMatch(&w, 1, 1.0)) << "the impersonator matched no fusion";
+    for (int i = 0; i < kForged; ++i) {
+      SensorModelSample forged;
+      forged.sensor_id = "sensor-a";
+      forged.sequence = 1000 + i;  // above the honest laser's: fused unless refused
+      forged.stamp_ns = WallClockNs();
+      forged.model = PolarModel({-M_PI / 2, M_PI / 180, 180, M_PI / 180}, {0.0, 0.05, 100});
+      forged.model.at(0, 10) = 5.0f;
+      msg::SensorModel m;
+      ASSERT_TRUE(EncodeSensorModel(forged, {}, m).ok());
+      ASSERT_TRUE(w.write(&m));
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    w.wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+  }
+  EXPECT_EQ(laser.waitExit(30.0), 0) << laser.err();
+  const json st = WaitStatus(port, 30.0, [&](const json& s) {
+    return s.value("samples_fused", 0) + s.value("samples_rejected", 0) >= kScans + kForged;
+  });
+  EXPECT_EQ(st.value("samples_fused", 0), kScans) << st.dump();
+  EXPECT_EQ(st.value("samples_rejected", 0), kForged) << st.dump();
+  EXPECT_EQ(SensorIds(st), std::vector<std::string>{"sensor-a"}) << st.dump();
+  ASSERT_EQ(fusion.stop(), 0) << fusion.err();
+  std::ifstream in(stats);
+  const json counters = json::parse(in, nullptr, false);
+  ASSERT_TRUE(counters.is_object()) << "no stats file " << stats;
+  EXPECT_EQ(counters.value("identity_mismatch", -1), kForged) << counters.dump();
+  EXPECT_EQ(counters["sensors"]["sensor-a"].value("fused", 0), kScans) << counters.dump();
+  EXPECT_NE(fusion.err().find("bound to sensor id 'sensor2-b'"), std::string::npos) << fusion.err();
 }
 
 // The Fast DDS shared-memory files that some processes have mapped (their
@@ -269,7 +348,7 @@ TEST_F(SecureDeployment, SharedMemoryCarriesCiphertext) {
     SCOPED_TRACE(secured ? "secured" : "plain");
     // A sensor id long enough that only the payload can hold it in clear (keys of
     // more than 16 bytes travel as an MD5 key hash).
-    const std::string marker = std::string("shm-clear-text-marker-") + (secured ? "sec-" : "plain-") +
+    const std::string marker = std::string("sensor-shm-clear-text-marker-") + (secured ? "sec-" : "plain-") +
                                std::to_string(getpid()) + "-" + std::to_string(std::random_device{}());
     auto id = [&](const std::string& n) { return secured ? Identity(n) : std::vector<std::string>{}; };
     const std::string tag = secured ? "-sec" : "-plain";

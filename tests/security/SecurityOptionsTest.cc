@@ -6,7 +6,10 @@
 
 #include <fstream>
 
+#include "SensorModelPubSubTypes.h"
 #include "dds/DdsContext.h"
+#include "dds/SensorIdentity.h"
+#include "dds/SensorModelPublisher.h"
 #include "security/SecurityTestSupport.h"
 #include "support/TestIds.h"
 
@@ -128,6 +131,37 @@ TEST_F(SecurityOptionsTest, ProfileCannotCarrySecurityProperties) {
   auto ctx = DdsContext::Create(o);
   ASSERT_FALSE(ctx.ok());
   EXPECT_NE(ctx.error().ToString().find("--security-dir only"), std::string::npos) << ctx.error().ToString();
+}
+
+// A sensor identity's grant lets it publish sensor models only under its own ids
+// (make-test-ca.sh: sensor2 and sensor2-*): the access-control plugin refuses a
+// writer in another sensor's partition, in the default partition or in a wildcard
+// one, so the partition a fusion sees is the one the grant allowed.
+TEST_F(SecurityOptionsTest, SensorMayWriteOnlyUnderItsOwnIds) {
+  auto ctx = DdsContext::Create(Options(pki_, "sensor2"));
+  ASSERT_TRUE(ctx.ok()) << ctx.error().ToString();
+  ASSERT_TRUE((*ctx)->secured());
+  SensorModelPublisherOptions o;
+  o.role = "laser";
+  o.wait_match_s = 0.0;
+  o.sensor_id = "sensor2-b";
+  auto own = SensorModelPublisher::Create(**ctx, o, std::stop_token());
+  ASSERT_TRUE(own.ok()) << own.error().ToString();
+  o.sensor_id = "sensor-a";  // sensor's id
+  auto other = SensorModelPublisher::Create(**ctx, o, std::stop_token());
+  ASSERT_FALSE(other.ok());
+  EXPECT_NE(other.error().ToString().find("cannot create DDS writer on tessera/sensor_model in partition "
+                                          "tessera.sensor.sensor-a"),
+            std::string::npos)
+      << other.error().ToString();
+  o.sensor_id = "sensor2-*";  // a pattern is not an id
+  auto pattern = SensorModelPublisher::Create(**ctx, o, std::stop_token());
+  ASSERT_FALSE(pattern.ok());
+  EXPECT_NE(pattern.error().ToString().find("may not hold"), std::string::npos) << pattern.error().ToString();
+  for (const std::string partition : {std::string(), std::string(kAnySensorPartition), std::string("tessera.sensor.sensor-a")}) {
+    auto w = (*ctx)->createWriter(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()), partition);
+    EXPECT_FALSE(w.ok()) << "partition '" << partition << "' was allowed";
+  }
 }
 
 }  // namespace

@@ -4,15 +4,18 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <thread>
 
 #include "integration/GatewayHttp.h"
 #include "integration/IntegrationTest.h"
 #include "integration/TesseraProcess.h"
+#include "support/TestDomains.h"
 
 namespace tessera {
 
@@ -35,12 +38,42 @@ inline std::string RevokeIdentity(const fs::path& dir, const std::string& name) 
 // The integration fixture (temp dir, claimed domain, the logs' ends printed on a
 // failure) with a fresh PKI in dir_/pki.
 class SecurityDirFixture : public IntegrationTest {
+ public:
+  // The domains the fixture claims from: those whose discovery port no other
+  // program's socket can hold by chance (tests/support/TestDomains.h).
+  static DomainRange Domains() { return SafeTestDomains(); }
+
  protected:
   SecurityDirFixture() : IntegrationTest("security") {}
   void SetUp() override {
     IntegrationTest::SetUp();
+    if (IsSkipped() || HasFatalFailure()) return;
+    // In place of the integration fixture's domain (which stays claimed until the
+    // test process exits; harmless).
+    const DomainRange r = Domains();
+    domain_id_ = ClaimTestId("domain", r.first, r.count);
+    domain_ = std::to_string(domain_id_);
     pki_ = dir_ / "pki";
     if (const std::string why = MakeTestPki(pki_); !why.empty()) FAIL() << why;
+  }
+  // On a failure, who still holds the domain's discovery port once the test's own
+  // processes are gone: a socket there (another program's, or another test's
+  // process) silences the domain (tests/support/TestDomains.h); none points at a
+  // failure between the test's own participants.
+  void TearDown() override {
+    if (HasFailure() && domain_id_ > 0) {
+      const std::string port = ":" + std::to_string(SpdpMulticastPort(domain_id_)) + " ";
+      std::string holders;
+      if (FILE* ss = ::popen("ss -uanp 2>/dev/null", "r")) {
+        char line[512];
+        while (std::fgets(line, sizeof line, ss) != nullptr)
+          if (std::string_view(line).find(port) != std::string_view::npos) holders += line;
+        ::pclose(ss);
+      }
+      std::printf("UDP sockets on domain %d's discovery port%s:\n%s", domain_id_, port.c_str(),
+                  holders.empty() ? "  none\n" : holders.c_str());
+    }
+    IntegrationTest::TearDown();
   }
   // The --security-dir/--security-name arguments for identity `name` in `sub` ("" or "intruder").
   std::vector<std::string> Identity(const std::string& name, const std::string& sub = "") const {

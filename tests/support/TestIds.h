@@ -21,6 +21,8 @@
 #include <utility>
 #include <vector>
 
+#include "support/TestDomains.h"
+
 namespace tessera {
 
 // The free id in [first, first + count) that was claimed longest ago (by the lock file's
@@ -58,11 +60,16 @@ inline int ClaimTestId(const char* kind, int first, int count) {
   std::abort();
 }
 
-// A DDS domain no other test process holds: 1..199. Domain 0 is the demos'; 200..232
-// are the viewer test's (tests/integration/viewer_test.mjs: Node has no flock(), and it
-// runs once per suite); 232 is the highest whose RTPS ports, 7400 + 250 * domain +
-// offsets, stay below 65536.
-inline int ClaimTestDomain() { return ClaimTestId("domain", 1, 199); }
+// A DDS domain no other test process holds, among those whose discovery port no
+// process can hold by chance (tests/support/TestDomains.h: 1..101 with Linux's default
+// ephemeral range). Domain 0 is the demos'; 215..232 are the viewer test's
+// (tests/integration/viewer_test.mjs: Node has no flock(), and it runs once per
+// suite), above the ephemeral range; 232 is the highest whose RTPS ports,
+// 7400 + 250 * domain + offsets, stay below 65536.
+inline int ClaimTestDomain() {
+  const DomainRange safe = SafeTestDomains();
+  return ClaimTestId("domain", safe.first, safe.count);
+}
 
 // A TCP port in [first, first + count) that no other test process holds (other programs
 // may still use it: only for tests that cannot ask the kernel for port 0).
