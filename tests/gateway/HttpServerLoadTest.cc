@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "tests/gateway/http/HttpServerFixture.h"
+#include "tests/support/WaitUntil.h"
 
 namespace tessera {
 namespace {
@@ -84,10 +85,7 @@ TEST(HttpServerLoad, NormalClientIsAnsweredBesideIdleAndSlowConnections) {
     }
   });
   // Every connection is open at the server before the normal client starts.
-  for (const auto end = std::chrono::steady_clock::now() + 10s;
-       server->counters().connections_open < static_cast<uint64_t>(kIdle + kSlow) &&
-       std::chrono::steady_clock::now() < end;)
-    std::this_thread::sleep_for(10ms);
+  WaitUntil(10, [&] { return server->counters().connections_open >= static_cast<uint64_t>(kIdle + kSlow); });
   EXPECT_GE(server->counters().connections_open, static_cast<uint64_t>(kIdle + kSlow));
 
   std::vector<double> ms;
@@ -123,9 +121,7 @@ TEST(HttpServerLoad, ConnectionsBeyondTheLimitAreClosedAtAcceptAndCounted) {
   const int port = server->port();
   Held held;
   for (int i = 0; i < 16; ++i) held.fds.push_back(Connect(port));
-  for (const auto end = std::chrono::steady_clock::now() + 5s;
-       server->counters().connections_open < 16 && std::chrono::steady_clock::now() < end;)
-    std::this_thread::sleep_for(5ms);
+  WaitUntil(5, [&] { return server->counters().connections_open >= 16; });
   ASSERT_EQ(server->counters().connections_open, 16u);
   // The 17th is accepted and closed at once: no answer, an orderly close.
   const Reply refused = Get(port, "/api/status");
@@ -134,9 +130,7 @@ TEST(HttpServerLoad, ConnectionsBeyondTheLimitAreClosedAtAcceptAndCounted) {
   // Once the held ones go, the server answers again.
   for (int fd : held.fds) ::close(fd);
   held.fds.clear();
-  for (const auto end = std::chrono::steady_clock::now() + 5s;
-       server->counters().connections_open > 0 && std::chrono::steady_clock::now() < end;)
-    std::this_thread::sleep_for(5ms);
+  WaitUntil(5, [&] { return server->counters().connections_open == 0; });
   EXPECT_EQ(Get(port, "/api/status").status, 200);
 }
 

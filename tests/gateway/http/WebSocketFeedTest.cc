@@ -26,6 +26,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/gateway/http/HttpServerFixture.h"
+#include "tests/support/WaitUntil.h"
 
 namespace tessera {
 namespace {
@@ -393,9 +394,7 @@ TEST(HttpServer, WebSocketRefusesAFrameOverTheCapBeforeReadingIt) {
   EXPECT_TRUE(ws.gotClose(1009)) << "no close frame with 1009 (message too big)";
   const uint64_t grown = ResidentBytes() - std::min(ResidentBytes(), rss_before);
   EXPECT_LT(grown, uint64_t{16} << 20) << "the server buffered what the client sent (" << sent << " bytes sent)";
-  for (const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-       server->counters().websocket_refused < 1 && std::chrono::steady_clock::now() < end;)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  WaitUntil(2, [&] { return server->counters().websocket_refused >= 1; });
   EXPECT_EQ(server->counters().websocket_refused, 1u);
   // Its slot is free again, and others are served.
   for (int i = 0; i < 100 && server->counters().websocket_clients != 0; ++i)
@@ -434,9 +433,7 @@ TEST(HttpServer, WebSocketClosesOnProtocolViolations) {
   }
   // Counted when the server's side of the close is done, which ends when the client
   // has closed its socket too (the last one just now).
-  for (const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-       server->counters().websocket_refused < cases.size() && std::chrono::steady_clock::now() < end;)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  WaitUntil(2, [&] { return server->counters().websocket_refused >= cases.size(); });
   EXPECT_EQ(server->counters().websocket_refused, cases.size());
   // Within the rules the connection stays: small data frames (one of exactly the
   // cap) are ignored, a ping is answered with a pong carrying its payload.
