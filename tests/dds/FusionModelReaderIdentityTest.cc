@@ -17,23 +17,10 @@
 #include "dds/SensorModelCodec.h"
 #include "fusion/SamplingWarp.h"
 #include "support/TestIds.h"
+#include "tests/fusion/NoteRecordingSink.h"
 
 namespace tessera {
 namespace {
-
-class StatusSink final : public FusionSink {
- public:
-  bool publishChunk(ChunkKey, const WorldGrid::Chunk&, double, uint64_t, int64_t) override { return true; }
-  void retireChunk(ChunkKey) override {}
-  MapUpdateWrite publishMapUpdate(const MapUpdate&) override { return {}; }
-  bool publishWindow(const std::vector<int8_t>&, const RollingWindow&, int64_t, int64_t) override { return true; }
-  bool publishWindowUpdate(const std::vector<int8_t>&, const RasterRect&, int64_t) override { return true; }
-  void publishSensorStatus(const std::string&, int64_t, const SensorStatReport&) override {}
-  void publishFusionStatus(const FusionStatusReport& s) override { status.push_back(s); }
-  void note(const std::string& line) override { notes.push_back(line); }
-  std::vector<std::string> notes;
-  std::vector<FusionStatusReport> status;
-};
 
 msg::SensorModel Model(const std::string& id, uint64_t seq) {
   SensorModelSample s;
@@ -68,7 +55,7 @@ TEST(FusionModelReaderIdentity, AnotherWritersModelsAndDisposeAreRefused) {
   std::vector<std::unique_ptr<WarpBackend>> lanes;
   lanes.push_back(std::make_unique<SamplingWarp>());
   FusionWireDecoder decoder(FusionService::kMaxBatch);
-  StatusSink sink;
+  NoteRecordingSink sink;
   FusionService service(so, std::move(lanes), decoder, sink);
   FusionModelReader model_reader(**reader, &bindings);
   service.start(service.clock().monotonic_ns());

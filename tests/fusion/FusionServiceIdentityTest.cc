@@ -9,6 +9,7 @@
 
 #include "fusion/FusionService.h"
 #include "fusion/SamplingWarp.h"
+#include "tests/fusion/NoteRecordingSink.h"
 
 namespace tessera {
 namespace {
@@ -20,21 +21,6 @@ class NoDecoder final : public FusionModelDecoder {
   }
 };
 
-// Keeps the notes and the fusion status; the rest is dropped.
-class NotesSink final : public FusionSink {
- public:
-  bool publishChunk(ChunkKey, const WorldGrid::Chunk&, double, uint64_t, int64_t) override { return true; }
-  void retireChunk(ChunkKey) override {}
-  MapUpdateWrite publishMapUpdate(const MapUpdate&) override { return {}; }
-  bool publishWindow(const std::vector<int8_t>&, const RollingWindow&, int64_t, int64_t) override { return true; }
-  bool publishWindowUpdate(const std::vector<int8_t>&, const RasterRect&, int64_t) override { return true; }
-  void publishSensorStatus(const std::string&, int64_t, const SensorStatReport&) override {}
-  void publishFusionStatus(const FusionStatusReport& s) override { status.push_back(s); }
-  void note(const std::string& line) override { notes.push_back(line); }
-  std::vector<std::string> notes;
-  std::vector<FusionStatusReport> status;
-};
-
 TEST(FusionServiceIdentity, AMismatchIsRejectedCountedAndLeavesTheClaimedSensorAlone) {
   FusionServiceOptions o;
   o.fuser.cell_m = 0.5;
@@ -42,7 +28,7 @@ TEST(FusionServiceIdentity, AMismatchIsRejectedCountedAndLeavesTheClaimedSensorA
   std::vector<std::unique_ptr<WarpBackend>> lanes;
   lanes.push_back(std::make_unique<SamplingWarp>());
   NoDecoder decoder;
-  NotesSink sink;
+  NoteRecordingSink sink;
   FusionService s(o, std::move(lanes), decoder, sink);
   for (int i = 0; i < 2001; ++i) s.rejectIdentity("sensor model sample for sensor id 'a' ...: identity mismatch");
   const FusionStats st = s.stats();
