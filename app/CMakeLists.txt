@@ -5,6 +5,7 @@ add_executable(tessera
   ChildProcess.cc
   HeapPrefault.cc
   OptionChecks.cc
+  Ros2PoseCli.cc
   DemoCommand.cc
   LaserCommand.cc
   FusionCommand.cc

@@ -1,8 +1,10 @@
 // `tessera depth`: one process per depth camera. Takes depth frames from a TUM RGB-D
-// sequence (16-bit PNG + mocap poses) or a raw Kinect disparity PGM (NYU Depth V2),
-// turns each into one planar scan and its Kinect sensor model, and publishes it on
-// tessera/sensor_model. The frame loop is library code (components/DepthSequence.h,
-// DepthFrameReplay.h; dds/SensorModelPublisher.h); this file maps options onto it.
+// sequence (16-bit PNG + mocap poses), a raw Kinect disparity PGM (NYU Depth V2) or a
+// ROS 2 camera driver (sensor_msgs/Image + CameraInfo, posed through the robot's
+// transforms), turns each into one planar scan and its Kinect sensor model, and
+// publishes it on tessera/sensor_model. The frame loops are library code
+// (components/DepthSequence.h, DepthFrameReplay.h; dds/Ros2DepthSource.h,
+// SensorModelPublisher.h); this file maps options onto them.
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -11,16 +13,19 @@
 #include "app/Commands.h"
 #include "app/OptionChecks.h"
 #include "app/DdsCli.h"
+#include "app/Ros2PoseCli.h"
 #include "app/ShutdownSignal.h"
 #include "components/DepthFrameReplay.h"
 #include "components/DepthSequence.h"
+#include "dds/Ros2DepthSource.h"
 #include "dds/SensorModelPublisher.h"
+#include "dds/SourceStatusPublisher.h"
 
 namespace tessera {
 
 namespace {
 
-enum class DepthSource { kTum, kNyu };
+enum class DepthSource { kTum, kNyu, kRos2 };
 
 struct DepthCliOptions {
   DdsOptions dds;
@@ -34,7 +39,72 @@ struct DepthCliOptions {
   DepthScanOptions scan;
   DepthFrameReplayOptions replay;  // replay mode, max frames, looping, Kinect model
   SensorModelCodecOptions codec;
+  // ros2
+  std::string image_topic = kRos2DepthImageTopic;
+  std::string camera_info_topic = kRos2DepthCameraInfoTopic;
+  std::string camera_frame;  // empty: each image's header.frame_id
+  Ros2PoseCliOptions pose;
+  bool pose_options_given = false;   // any of them on the command line (they apply to ros2 only)
+  bool file_options_given = false;   // --path, --calibration, --replay, --rate-hz, --loop (tum, nyu only)
+  bool ros2_options_given = false;   // --image-topic, --camera-info-topic, --camera-frame (ros2 only)
 };
+
+// The ROS 2 camera: frames posed at their header stamps, their models stamped with it.
+void RunRos2Depth(const DepthCliOptions& o, const Ros2PoseOptions& pose, ShutdownSignal& shutdown) {
+  const char* role = "depth";
+  std::stop_source stop;
+  const ShutdownSignal::Registration on_shutdown = shutdown.onShutdown([&stop] { stop.request_stop(); });
+  auto ctx = DdsContext::Create(o.dds);
+  if (!ctx) Fail(role, ctx.error());
+  // A live camera: a frame fusion cannot take in time is dropped for the next one.
+  SensorModelPublisherOptions po;
+  po.role = role;
+  po.sensor_id = o.sensor_id;
+  po.reading = "frame";
+  po.policy = WritePolicy::kDropOnTimeout;
+  po.stamp = ModelStamp::kFromReading;
+  po.wait_match_s = o.wait_match_s;
+  po.codec = o.codec;
+  auto publisher = SensorModelPublisher::Create(**ctx, po, stop.get_token());
+  if (!publisher) Fail(role, publisher.error());
+  SourceStatusPublisherOptions so;
+  so.sensor_id = o.sensor_id;
+  so.source = "ros2";
+  so.pose_source = ToString(pose.source);
+  auto status = SourceStatusPublisher::Create(**ctx, so);
+  // Without it (a permissions file older than the topic) the counters reach this log
+  // only; the readings still do their work.
+  if (!status)
+    std::fprintf(stderr, "tessera depth %s: no tessera/source_status writer, the input counters go to this log only: %s\n",
+                 o.sensor_id.c_str(), status.error().ToString().c_str());
+  Ros2DepthSourceOptions ro;
+  ro.sensor_id = o.sensor_id;
+  ro.image_topic = o.image_topic;
+  ro.camera_info_topic = o.camera_info_topic;
+  ro.camera_frame = o.camera_frame;
+  ro.pose = pose;
+  ro.scan = o.scan;
+  ro.model = o.replay.model;
+  ro.max_frames = o.replay.max_frames;
+  auto c = RunRos2DepthSource(**ctx, ro, **publisher, status ? status->get() : nullptr, stop.get_token());
+  (*publisher)->finish();
+  if (!c) Fail(role, c.error());
+  std::fprintf(stderr,
+               "tessera depth %s: stopping (ROS 2 input: %llu frames received, %llu published, %llu rejected, %llu "
+               "without matching camera info, %llu without a transform, %llu tilted, %llu posed late, %llu not "
+               "modelled; camera info: %llu received, %llu rejected; write timeouts %llu; beams hit %llu, no return "
+               "%llu, no data %llu)\n",
+               o.sensor_id.c_str(), static_cast<unsigned long long>(c->received),
+               static_cast<unsigned long long>(c->published), static_cast<unsigned long long>(c->rejected),
+               static_cast<unsigned long long>(c->no_camera_info), static_cast<unsigned long long>(c->pose.no_transform),
+               static_cast<unsigned long long>(c->pose.tilted), static_cast<unsigned long long>(c->pose.late),
+               static_cast<unsigned long long>(c->depth.bad_frames),
+               static_cast<unsigned long long>(c->camera_info_received),
+               static_cast<unsigned long long>(c->camera_info_rejected),
+               static_cast<unsigned long long>(c->depth.write_failures),
+               static_cast<unsigned long long>(c->depth.beams_hit), static_cast<unsigned long long>(c->depth.beams_no_return),
+               static_cast<unsigned long long>(c->depth.beams_no_data));
+}
 
 void RunDepth(const DepthCliOptions& opts, ShutdownSignal& shutdown) {
   const char* role = "depth";
@@ -46,6 +116,19 @@ void RunDepth(const DepthCliOptions& opts, ShutdownSignal& shutdown) {
   }
   if (auto s = o.scan.validate(); !s) Fail(role, s.error());
   if (auto s = o.replay.model.validate(); !s) Fail(role, s.error());
+  if (o.source == DepthSource::kRos2) {
+    if (o.file_options_given)
+      Fail(role, MakeError(ErrorKind::kInvalidArgument,
+                           "--path, --calibration, --replay, --rate-hz and --loop apply to --source tum or nyu only"));
+    auto pose = ToRos2PoseOptions(o.pose);
+    if (!pose) Fail(role, pose.error());
+    return RunRos2Depth(o, *pose, shutdown);
+  }
+  if (o.pose_options_given || o.ros2_options_given)
+    Fail(role, MakeError(ErrorKind::kInvalidArgument,
+                         "the ROS 2 options (--image-topic, --camera-info-topic, --camera-frame, --pose-source, --pose, "
+                         "--mount, --world-frame, ...) apply to --source ros2 only"));
+  if (o.path.empty()) Fail(role, MakeError(ErrorKind::kInvalidArgument, "--path is required with --source tum or nyu"));
   auto seq = o.source == DepthSource::kTum ? DepthSequence::OpenTum(o.path, o.calibration, o.rate_hz)
                                            : DepthSequence::OpenNyu(o.path, o.calibration, o.rate_hz);
   if (!seq) Fail(role, seq.error());
@@ -99,10 +182,13 @@ void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown) {
   auto o = std::make_shared<DepthCliOptions>();
   CLI::App* cmd = app.add_subcommand("depth", "One depth camera: depth frames in, Kinect sensor models out on DDS");
   AddDdsOptions(*cmd, o->dds);
-  cmd->add_option("--source", o->source, "tum (TUM RGB-D folder) or nyu (raw Kinect disparity PGM)")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, DepthSource>{{"tum", DepthSource::kTum}, {"nyu", DepthSource::kNyu}}));
-  cmd->add_option("--path", o->path, "tum: dataset folder (associations.txt, camera.yaml); nyu: the .pgm or its folder")
-      ->required()
+  cmd->add_option("--source", o->source,
+                  "tum (TUM RGB-D folder), nyu (raw Kinect disparity PGM) or ros2 (sensor_msgs/Image + CameraInfo "
+                  "from a ROS 2 camera driver)")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, DepthSource>{
+          {"tum", DepthSource::kTum}, {"nyu", DepthSource::kNyu}, {"ros2", DepthSource::kRos2}}));
+  cmd->add_option("--path", o->path,
+                  "tum: dataset folder (associations.txt, camera.yaml); nyu: the .pgm or its folder (required for both)")
       ->check(CLI::ExistingPath);
   cmd->add_option("--calibration", o->calibration,
                   "camera.yaml (tum) or kinect_disparity_calibration.yaml (nyu); default: the dataset folder's")
@@ -112,6 +198,14 @@ void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
   cmd->add_option("--rate-hz", o->rate_hz, "nyu: rate of the repeated frame with --loop (Hz)")->check(FiniteIn(0.1, 60.0));
+  cmd->add_option("--image-topic", o->image_topic,
+                  "ros2: DDS topic of the depth sensor_msgs/Image (16UC1 mm or 32FC1 m; ROS 2 /camera/depth/image_raw "
+                  "is rt/camera/depth/image_raw)");
+  cmd->add_option("--camera-info-topic", o->camera_info_topic, "ros2: DDS topic of its sensor_msgs/CameraInfo");
+  cmd->add_option("--camera-frame", o->camera_frame,
+                  "ros2: the camera's body frame (x forward, z up) to pose the scan in; default: each image's "
+                  "header.frame_id, taken as the optical frame (z forward, x right, y down) sensor_msgs/Image names");
+  AddRos2PoseOptions(*cmd, o->pose, "ros2");
   cmd->add_option("--max-frames", o->replay.max_frames, "stop after this many published frames (0: no limit)")
       ->check(FiniteIn(0, 9.2e18));
   cmd->add_flag_function("--loop", [o](std::int64_t) { o->replay.looping = DepthLooping::kLoop; },
@@ -149,7 +243,15 @@ void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown) {
           {"none", OverlapRule::kNone}, {"protect-hits", OverlapRule::kProtectHitCells}}));
   cmd->add_option("--grid-cell-m", o->replay.model.grid_cell_m, "fusion's grid cell size, for the overlapping-cell rule (m)")
       ->check(FiniteIn(0.001, 10.0));
-  cmd->callback([o, &shutdown] { RunDepth(*o, shutdown); });
+  cmd->callback([o, cmd, &shutdown] {
+    o->pose_options_given = AnyRos2PoseOptionGiven(*cmd);
+    o->file_options_given = cmd->count("--path") + cmd->count("--calibration") + cmd->count("--replay") +
+                                cmd->count("--rate-hz") + cmd->count("--loop") >
+                            0;
+    o->ros2_options_given =
+        cmd->count("--image-topic") + cmd->count("--camera-info-topic") + cmd->count("--camera-frame") > 0;
+    RunDepth(*o, shutdown);
+  });
 }
 
 }  // namespace tessera

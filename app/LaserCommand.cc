@@ -12,6 +12,7 @@
 #include "app/Commands.h"
 #include "app/OptionChecks.h"
 #include "app/DdsCli.h"
+#include "app/Ros2PoseCli.h"
 #include "app/ShutdownSignal.h"
 #include "components/CarmenLogReplay.h"
 #include "components/GzipLineStream.h"
@@ -19,6 +20,7 @@
 #include "components/SimLaserSource.h"
 #include "dds/Ros2ScanSource.h"
 #include "dds/SensorModelPublisher.h"
+#include "dds/SourceStatusPublisher.h"
 
 namespace tessera {
 
@@ -33,8 +35,8 @@ struct LaserCliOptions {
   SimLaserSourceOptions sim;
   CarmenLogReplayOptions log;
   std::string ros_topic = kRos2ScanTopic;
-  std::vector<double> pose_world_vehicle = {0.0, 0.0, 0.0};  // ros2: x_m, y_m, yaw_rad (no tf here)
-  std::vector<double> mount_vehicle_sensor = {0.0, 0.0, 0.0};
+  Ros2PoseCliOptions pose;  // ros2: where each scan's pose comes from
+  bool pose_options_given = false;  // any of them on the command line (they apply to ros2 only)
   int64_t max_scans = 0;  // 0: no limit
   // log: readings at or above this are no return (NoReturnRule::kAtOrAbove); unset:
   // the known codes and the log's detected one (components/CarmenNoReturnSentinel.h).
@@ -59,6 +61,12 @@ void Validate(const LaserCliOptions& o) {
     auto probe = GzipLineStream::Open(o.log.log_path, "CARMEN log", static_cast<size_t>(o.log.reader.max_line_bytes));
     if (!probe) Fail(role, probe.error());
   }
+  if (o.pose_options_given && o.source != SourceKind::kRos2)
+    Fail(role, MakeError(ErrorKind::kInvalidArgument,
+                         "the pose options (--pose-source, --pose, --mount, --world-frame, ...) apply to --source ros2 "
+                         "only"));
+  if (o.source == SourceKind::kRos2)
+    if (auto p = ToRos2PoseOptions(o.pose); !p) Fail(role, p.error());
   if (o.log.skip_scans < 0) Fail(role, MakeError(ErrorKind::kInvalidArgument, "--skip-scans must be >= 0"));
   if (o.log.skip_scans > 0 && o.source != SourceKind::kLog)
     Fail(role, MakeError(ErrorKind::kInvalidArgument, "--skip-scans applies to --source log only"));
@@ -98,6 +106,8 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
   po.sensor_id = o.sensor_id;
   po.policy = o.source == SourceKind::kLog && o.log.replay == ReplayMode::kFast ? WritePolicy::kRetryUntilWritten
                                                                                 : WritePolicy::kDropOnTimeout;
+  // A ROS 2 scan is posed at its header stamp, and its model carries that stamp.
+  po.stamp = o.source == SourceKind::kRos2 ? ModelStamp::kFromReading : ModelStamp::kAtPublication;
   po.wait_match_s = o.wait_match_s;
   po.codec = o.codec;
   auto publisher = SensorModelPublisher::Create(**ctx, po, stop.get_token());
@@ -119,10 +129,26 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
     case SourceKind::kRos2: {
       Ros2ScanSourceOptions ro;
       ro.topic = o.ros_topic;
-      ro.T_world_vehicle = Pose2{o.pose_world_vehicle[0], o.pose_world_vehicle[1], o.pose_world_vehicle[2]};
-      ro.T_vehicle_sensor = Pose2{o.mount_vehicle_sensor[0], o.mount_vehicle_sensor[1], o.mount_vehicle_sensor[2]};
+      ro.pose = *ToRos2PoseOptions(o.pose);  // checked by Validate()
       ro.max_scans = o.max_scans;
-      if (auto s = RunRos2ScanSource(**ctx, ro, pipeline, stop.get_token()); !s) Fail(role, s.error());
+      SourceStatusPublisherOptions so;
+      so.sensor_id = o.sensor_id;
+      so.source = "ros2";
+      so.pose_source = ToString(ro.pose.source);
+      auto status = SourceStatusPublisher::Create(**ctx, so);
+      // Without it (a permissions file older than the topic) the counters reach this log
+      // only; the readings still do their work.
+      if (!status)
+        std::fprintf(stderr, "tessera laser %s: no tessera/source_status writer, the input counters go to this log only: %s\n",
+                     o.sensor_id.c_str(), status.error().ToString().c_str());
+      auto c = RunRos2ScanSource(**ctx, ro, pipeline, status ? status->get() : nullptr, stop.get_token());
+      if (!c) Fail(role, c.error());
+      std::fprintf(stderr,
+                   "tessera laser %s: ROS 2 input: %llu scans received, %llu rejected, %llu without a transform, "
+                   "%llu tilted, %llu posed late (after waiting for their transforms)\n",
+                   o.sensor_id.c_str(), static_cast<unsigned long long>(c->received),
+                   static_cast<unsigned long long>(c->rejected), static_cast<unsigned long long>(c->pose.no_transform),
+                   static_cast<unsigned long long>(c->pose.tilted), static_cast<unsigned long long>(c->pose.late));
       break;
     }
   }
@@ -147,13 +173,7 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->transform(CLI::CheckedTransformer(std::map<std::string, SourceKind>{
           {"sim", SourceKind::kSim}, {"log", SourceKind::kLog}, {"ros2", SourceKind::kRos2}}));
   cmd->add_option("--ros-topic", o->ros_topic, "ros2: DDS topic of the LaserScan (ROS 2 /scan is rt/scan)");
-  // Poses within 10,000 km (and radians of the same magnitude, which are harmless).
-  cmd->add_option("--pose", o->pose_world_vehicle, "ros2: vehicle pose in the world: x_m y_m yaw_rad")
-      ->expected(3)
-      ->check(FiniteIn(-1e7, 1e7));
-  cmd->add_option("--mount", o->mount_vehicle_sensor, "ros2: sensor mount on the vehicle: x_m y_m yaw_rad")
-      ->expected(3)
-      ->check(FiniteIn(-1e7, 1e7));
+  AddRos2PoseOptions(*cmd, o->pose, "ros2");
   cmd->add_option("--log", o->log.log_path, "CARMEN log (.log or .log.gz)")->check(CLI::ExistingFile);
   cmd->add_option("--sensor-id", o->sensor_id, "unique id of this sensor (DDS key)")->required();
   cmd->add_option("--corner", o->sim.corner, "sim: mount corner 0 front-left, 1 rear-left, 2 rear-right, 3 front-right")
@@ -194,7 +214,10 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--no-return", o->model.model.no_return, "discard (unknown) or no-impact (free along the beam)")
       ->transform(CLI::CheckedTransformer(std::map<std::string, NoReturnPolicy>{
           {"discard", NoReturnPolicy::kDiscard}, {"no-impact", NoReturnPolicy::kNoImpact}}));
-  cmd->callback([o, &shutdown] { RunLaser(*o, shutdown); });
+  cmd->callback([o, cmd, &shutdown] {
+    o->pose_options_given = AnyRos2PoseOptionGiven(*cmd);
+    RunLaser(*o, shutdown);
+  });
 }
 
 }  // namespace tessera

@@ -13,6 +13,7 @@ add_library(tessera_sensors
   TelemetricScanModel.cc
   DepthScan.cc
   KinectModel.cc
+  DepthFramePipeline.cc
   LaserModelBuilder.cc
   LaserPipeline.cc
   SimLaserSource.cc

@@ -1,6 +1,7 @@
 #include "components/DepthFrameReplay.h"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 namespace tessera {
@@ -15,27 +16,13 @@ std::chrono::steady_clock::duration Seconds(double s) {
 bool DepthFrameReplay::process(const DepthFrameRef& f, const Expected<DepthImage>& image) {
   if (!image) return bad(f, image.error());
   if (!f.T_world_vehicle) return bad(f, f.T_world_vehicle.error());
-  DepthScanStats ss;
-  auto scan = scanner_.scan(*image, &ss);
-  if (!scan) return bad(f, scan.error());
-  c_.beams_hit += static_cast<uint64_t>(ss.beams_hit);
-  c_.beams_no_return += static_cast<uint64_t>(ss.beams_no_return);
-  c_.beams_no_data += static_cast<uint64_t>(ss.beams_no_data);
-  c_.pixels_no_data += static_cast<uint64_t>(ss.pixels_no_data);
-  c_.pixels_below_min += static_cast<uint64_t>(ss.pixels_below_min);
-  c_.pixels_beyond_max += static_cast<uint64_t>(ss.pixels_beyond_max);
-  scan->stamp_s = f.stamp_s;
-  scan->T_world_vehicle = *f.T_world_vehicle;
-  scan->T_vehicle_sensor = Pose2{};  // the camera is the vehicle (handheld / fixed)
-  KinectModelStats ms;
-  auto model = BuildKinectModel(*scan, o_.model, &ms);
-  if (!model) return bad(f, model.error());
-  c_.cells_protected += static_cast<uint64_t>(ms.cells_protected);
-  SensorModelSample s;
-  s.T_vehicle_sensor = scan->T_vehicle_sensor;
-  s.T_world_vehicle = scan->T_world_vehicle;
-  s.model = std::move(*model);
-  if (auto st = sink_.publish(std::move(s)); !st) return bad(f, st.error());
+  // The camera is the vehicle (handheld / fixed). The sample's stamp is the recording's
+  // (the publisher restamps replays with its own clock); one that int64 ns cannot hold is 0.
+  const bool stamp_fits = std::isfinite(f.stamp_s) && std::abs(f.stamp_s) < 9e9;
+  const DepthFramePose pose{stamp_fits ? std::llround(f.stamp_s * 1e9) : 0, f.stamp_s, *f.T_world_vehicle, Pose2{}};
+  auto s = DepthFrameToSample(scanner_, *image, o_.model, pose, &c_);
+  if (!s) return bad(f, s.error());
+  if (auto st = sink_.publish(std::move(*s)); !st) return bad(f, st.error());
   return true;
 }
 

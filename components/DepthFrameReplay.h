@@ -1,12 +1,13 @@
 #pragma once
 // `tessera depth`'s frame loop: each frame of a DepthSequence becomes one planar scan
-// (components/DepthScan.h) and its Kinect sensor model (components/KinectModel.h),
+// and its Kinect sensor model (components/DepthFramePipeline.h, as every depth source),
 // written to the sink; at the recorded rate or fast, once or in a loop. A bad frame
 // (unreadable, no pose, no model) is reported on stderr, counted and skipped.
 #include <cstdint>
 #include <stop_token>
 #include <string>
 
+#include "components/DepthFramePipeline.h"
 #include "components/DepthScan.h"
 #include "components/DepthSequence.h"
 #include "components/KinectModel.h"
@@ -23,12 +24,6 @@ struct DepthFrameReplayOptions {
   int64_t max_frames = 0;  // published frames; 0: no limit
   DepthLooping looping = DepthLooping::kOnce;
   KinectModelOptions model;
-};
-
-struct DepthCounters {
-  uint64_t published = 0, bad_frames = 0, write_failures = 0;
-  uint64_t beams_hit = 0, beams_no_return = 0, beams_no_data = 0;
-  uint64_t pixels_no_data = 0, pixels_below_min = 0, pixels_beyond_max = 0, cells_protected = 0;
 };
 
 class DepthFrameReplay {

@@ -17,6 +17,7 @@ void LaserPipeline::publish(const LaserScan& scan) {
     return;
   }
   SensorModelSample s;
+  s.stamp_ns = scan.stamp_ns;
   s.T_vehicle_sensor = scan.T_vehicle_sensor;
   s.T_world_vehicle = scan.T_world_vehicle;
   s.model = std::move(*model);

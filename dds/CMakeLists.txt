@@ -5,11 +5,13 @@ add_library(tessera_dds
   GridCodec.cc
   DdsContext.cc
   Ros2ScanCodec.cc
+  Ros2ImageCodec.cc  # sensor_msgs/Image, CameraInfo (depth cameras)
   OccupancyGridCodec.cc  # rt/map, rt/map_updates
   MapUpdateCodec.cc  # tessera/map_update
   SensorIdentity.cc  # which sensor ids a writer may write (DDS Security)
+  Ros2TfCodec.cc  # rt/tf, rt/tf_static, nav_msgs/Odometry -> the transform buffer
 )
-target_link_libraries(tessera_dds PUBLIC tessera_core tessera_idl)
+target_link_libraries(tessera_dds PUBLIC tessera_core tessera_tf tessera_idl)
 # LaserScan (the ROS 2 input's target type) is a components type.
 target_include_directories(tessera_dds PUBLIC ${CMAKE_SOURCE_DIR})
 
@@ -17,7 +19,11 @@ target_include_directories(tessera_dds PUBLIC ${CMAKE_SOURCE_DIR})
 # the ROS 2 LaserScan source.
 add_library(tessera_sensor_dds
   SensorModelPublisher.cc
+  SourceStatusPublisher.cc  # tessera/source_status
   Ros2ScanSource.cc
+  Ros2TransformListener.cc
+  Ros2Poser.cc
+  Ros2DepthSource.cc  # sensor_msgs/Image + CameraInfo (depth cameras)
 )
 target_link_libraries(tessera_sensor_dds PUBLIC tessera_dds tessera_sensors)
 
@@ -27,6 +33,7 @@ add_library(tessera_fusion_dds
   FusionModelReader.cc
   FusionLivelinessListener.cc
   WriterIdentityListener.cc
+  FusionSourceStatusReader.cc  # tessera/source_status
   FusionWireDecoder.cc
   FusionPublisher.cc
 )

@@ -27,6 +27,12 @@ const char* TopicName(TopicKind k) {
     case TopicKind::kRos2Map: return kRos2MapTopic;
     case TopicKind::kRos2MapUpdates: return kRos2MapUpdatesTopic;
     case TopicKind::kMapUpdate: return kMapUpdateTopic;
+    case TopicKind::kRos2Tf: return kRos2TfTopic;
+    case TopicKind::kRos2TfStatic: return kRos2TfStaticTopic;
+    case TopicKind::kRos2Odometry: return kRos2OdometryTopic;
+    case TopicKind::kRos2Image: return kRos2DepthImageTopic;
+    case TopicKind::kRos2CameraInfo: return kRos2DepthCameraInfoTopic;
+    case TopicKind::kSourceStatus: return kSourceStatusTopic;
   }
   return "";
 }
@@ -116,6 +122,45 @@ void ApplyTopicQos(TopicKind k, Side side, Qos& q) {
       q.resource_limits().max_samples_per_instance = kMapUpdateHistoryDepth;
       q.resource_limits().max_samples = kMapUpdateHistoryDepth;
       q.resource_limits().allocated_samples = 16;
+      break;
+    case TopicKind::kRos2Tf:
+      // tf2_ros's /tf QoS (DynamicBroadcasterQoS / DynamicListenerQoS).
+      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = 100;
+      break;
+    case TopicKind::kRos2TfStatic:
+      // tf2_ros's /tf_static QoS: each broadcaster keeps its latest TFMessage (all its
+      // static transforms) for late joiners; a reader keeps 100 so that the messages of
+      // many broadcasters (one instance: the type has no key) are not overwritten
+      // before they are taken.
+      q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = side == Side::kWriter ? 1 : 100;
+      break;
+    case TopicKind::kRos2Odometry:
+      q.reliability().kind = side == Side::kReader ? dds::BEST_EFFORT_RELIABILITY_QOS : dds::RELIABLE_RELIABILITY_QOS;
+      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = 50;
+      break;
+    case TopicKind::kRos2Image:
+    case TopicKind::kRos2CameraInfo:
+      // Sensor-data QoS (rmw_qos_profile_sensor_data): a best-effort reader matches
+      // best-effort and reliable drivers alike; a frame late is a frame lost.
+      q.reliability().kind = side == Side::kReader ? dds::BEST_EFFORT_RELIABILITY_QOS : dds::RELIABLE_RELIABILITY_QOS;
+      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = 5;
+      break;
+    case TopicKind::kSourceStatus:
+      q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = 1;
+      q.resource_limits().max_instances = 4096;  // sensors
+      q.resource_limits().max_samples_per_instance = 1;
+      q.resource_limits().max_samples = 4096;
+      q.resource_limits().allocated_samples = 64;
       break;
   }
 }

@@ -41,9 +41,22 @@ enum class TopicKind {
   kRos2Map,        // nav_msgs/OccupancyGrid: reliable, transient local, keep last 1 (what ROS 2 map users expect)
   kRos2MapUpdates, // map_msgs/OccupancyGridUpdate: reliable, volatile, keep last 64 (a map's worth of blocks)
   kMapUpdate,      // world map deltas: reliable, transient local, keep last kMapUpdateHistoryDepth samples
+  // ROS 2 inputs of live robots, with the QoS ROS 2 gives them (tf2_ros, sensor drivers):
+  kRos2Tf,          // tf2_msgs/TFMessage: reliable, volatile, keep last 100
+  kRos2TfStatic,    // tf2_msgs/TFMessage: reliable, transient local, keep last 1 (writer) / 100 (reader)
+  kRos2Odometry,    // nav_msgs/Odometry: best effort reader (matches either publisher), keep last 50
+  kRos2Image,       // sensor_msgs/Image: best effort reader, keep last 5
+  kRos2CameraInfo,  // sensor_msgs/CameraInfo: best effort reader, keep last 5
+  kSourceStatus,    // tessera/source_status: reliable, transient local, keep last 1 per sensor
 };
 
 inline constexpr const char* kRos2ScanTopic = "rt/scan";
+inline constexpr const char* kRos2TfTopic = "rt/tf";                // ROS 2 /tf
+inline constexpr const char* kRos2TfStaticTopic = "rt/tf_static";  // ROS 2 /tf_static
+inline constexpr const char* kRos2OdometryTopic = "rt/odom";       // ROS 2 /odom
+inline constexpr const char* kRos2DepthImageTopic = "rt/camera/depth/image_raw";
+inline constexpr const char* kRos2DepthCameraInfoTopic = "rt/camera/depth/camera_info";
+inline constexpr const char* kSourceStatusTopic = "tessera/source_status";
 
 // tessera/map_update history kept by the writer (and asked by readers): about 4 min
 // of samples at fusion's default 4 Hz publication (one sample per publication of up

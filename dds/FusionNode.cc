@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "SensorModelPubSubTypes.h"
+#include "SourceStatusPubSubTypes.h"
 #include "dds/KeyGuardedType.h"
 #include "dds/SensorModelCodec.h"
 
@@ -28,6 +29,21 @@ Expected<std::unique_ptr<FusionNode>> FusionNode::Create(const FusionNodeOptions
                                       secured ? kAnySensorPartition : "");
   if (!reader) return reader.error();
   n->reader_ = *reader;
+  // Sensor processes' own counters, in their partitions as their models are.
+  auto source_reader = n->ctx_->createReader(TopicKind::kSourceStatus,
+                                             dds::TypeSupport(new KeyGuardedType<msg::SourceStatusPubSubType>()),
+                                             secured ? kAnySensorPartition : "");
+  if (source_reader) {
+    n->source_reader_ = *source_reader;
+  } else if (secured) {
+    // A permissions document from before tessera/source_status (SECURITY.md) does not
+    // grant it: fusion runs on without the sensors' source counters, and says so.
+    std::fprintf(stderr,
+                 "tessera fusion: no tessera/source_status reader (%s): sensors' source counters are not reported\n",
+                 source_reader.error().ToString().c_str());
+  } else {
+    return source_reader.error();
+  }
   n->listener_ = std::make_unique<FusionLivelinessListener>(*n->reader_, n->wake_);
   auto publisher = FusionPublisher::Create(*n->ctx_, options.map_frame);
   if (!publisher) return publisher.error();
@@ -36,6 +52,8 @@ Expected<std::unique_ptr<FusionNode>> FusionNode::Create(const FusionNodeOptions
   n->service_ =
       std::make_unique<FusionService>(std::move(service_options), std::move(lanes), *n->decoder_, *n->publisher_);
   n->model_reader_ = std::make_unique<FusionModelReader>(*n->reader_, n->bindings_.get());
+  if (n->source_reader_ != nullptr)
+    n->source_status_reader_ = std::make_unique<FusionSourceStatusReader>(*n->source_reader_, n->bindings_.get());
   return n;
 }
 
@@ -45,6 +63,10 @@ void FusionNode::run(const std::function<bool()>& stop_requested) {
   dds::WaitSet waitset;
   reader_->get_statuscondition().set_enabled_statuses(dds::StatusMask::data_available());
   waitset.attach_condition(reader_->get_statuscondition());
+  if (source_reader_ != nullptr) {
+    source_reader_->get_statuscondition().set_enabled_statuses(dds::StatusMask::data_available());
+    waitset.attach_condition(source_reader_->get_statuscondition());
+  }
   waitset.attach_condition(stop_);
   waitset.attach_condition(wake_);
   service.start(clock.monotonic_ns());
@@ -66,6 +88,7 @@ void FusionNode::run(const std::function<bool()>& stop_requested) {
     }
     for (const auto& e : listener_->take()) service.onLiveliness(e.writer, e.alive);
     model_reader_->drain(service);
+    if (source_status_reader_) source_status_reader_->drain(service);
     service.fuseBatch();
     service.publishDue(clock.monotonic_ns());
   }

@@ -1,7 +1,7 @@
 #pragma once
 // The fusion service on DDS: FusionService (fusion/FusionService.h) fed by the
-// tessera/sensor_model reader (FusionModelReader) and writer liveliness
-// (FusionLivelinessListener), publishing through FusionPublisher. run() is the
+// tessera/sensor_model reader (FusionModelReader), the tessera/source_status reader
+// (FusionSourceStatusReader) and writer liveliness (FusionLivelinessListener), publishing through FusionPublisher. run() is the
 // WaitSet loop: wait (only when nothing is queued) until data, a liveliness event,
 // a stop or the next publication is due; then drain, fuse one batch, publish.
 #include <functional>
@@ -13,6 +13,7 @@
 #include "dds/FusionLivelinessListener.h"
 #include "dds/FusionModelReader.h"
 #include "dds/FusionPublisher.h"
+#include "dds/FusionSourceStatusReader.h"
 #include "dds/FusionWireDecoder.h"
 #include "dds/SensorIdentity.h"
 #include "dds/WriterIdentityListener.h"
@@ -54,11 +55,13 @@ class FusionNode {
   // detaches from the reader), the context, with the reader and writers, last.
   std::unique_ptr<DdsContext> ctx_;
   dds::DataReader* reader_ = nullptr;
+  dds::DataReader* source_reader_ = nullptr;  // tessera/source_status
   dds::GuardCondition wake_, stop_;
   std::unique_ptr<FusionPublisher> publisher_;
   std::unique_ptr<FusionWireDecoder> decoder_;
   std::unique_ptr<FusionService> service_;
   std::unique_ptr<FusionModelReader> model_reader_;
+  std::unique_ptr<FusionSourceStatusReader> source_status_reader_;
   std::unique_ptr<FusionLivelinessListener> listener_;
 };
 

@@ -28,6 +28,23 @@ msg::SensorStat ToMsg(const SensorStatReport& r) {
   s.samples_dropped(r.samples_dropped);
   s.queue_depth(r.queue_depth);
   s.overflow(r.overflow);
+  s.source_reported(r.source_reported);
+  if (r.source_reported) {
+    const SourceStatReport& in = r.source.stat;
+    msg::SourceStat& out = s.source();
+    out.readings_received(in.readings_received);
+    out.readings_published(in.readings_published);
+    out.readings_rejected(in.readings_rejected);
+    out.no_transform(in.no_transform);
+    out.tilted(in.tilted);
+    out.late(in.late);
+    out.no_camera_info(in.no_camera_info);
+    out.transform_seen(in.transform_seen);
+    out.newest_transform_age_s(in.newest_transform_age_s);
+    s.source_kind(r.source.source.substr(0, 16));
+    s.pose_source(r.source.pose_source.substr(0, 16));
+    s.source_received_ns(r.source.received_ns);
+  }
   return s;
 }
 

@@ -18,9 +18,9 @@ inline constexpr double kRos2ScanMaxRangeLimitM = 1e4;
 // are not 0 <= range_min < range_max < kRos2ScanMaxRangeLimitM; a header stamp with
 // negative seconds or nanosec >= 1e9 (not a builtin_interfaces/Time). Single bad
 // readings (NaN, negative) are kept: the models count them as invalid beams.
-// The header stamp is converted but not judged against earlier scans: it is not
-// used downstream (the model's stamp is the laser's clock at publication, which
-// fusion checks: docs/reliability.md).
+// The header stamp is converted but not judged against earlier scans here: the ROS 2
+// source poses the scan at it and its model carries it, and fusion judges it against
+// the sensor's earlier stamps (docs/reliability.md, "Timestamps").
 Expected<LaserScan> LaserScanFromRos2(const sensor_msgs::msg::dds_::LaserScan_& in);
 
 }  // namespace tessera

@@ -40,7 +40,7 @@ Expected<std::unique_ptr<SensorModelPublisher>> SensorModelPublisher::Create(Dds
 Status SensorModelPublisher::publish(SensorModelSample s) {
   s.sensor_id = o_.sensor_id;
   s.sequence = ++sequence_;
-  s.stamp_ns = WallClockNs();
+  if (o_.stamp == ModelStamp::kAtPublication) s.stamp_ns = WallClockNs();
   if (auto st = EncodeSensorModel(s, o_.codec, msg_); !st) return st;
   const char* role = o_.role.c_str();
   const char* id = o_.sensor_id.c_str();

@@ -21,11 +21,19 @@ namespace tessera {
 // worth less than the next one. A log replayed fast retries: every scan gets in.
 enum class WritePolicy { kDropOnTimeout, kRetryUntilWritten };
 
+// Which clock a sample's stamp_ns is on.
+enum class ModelStamp {
+  kAtPublication,  // the sensor process's wall clock when it writes (replays, the simulator)
+  kFromReading,    // the sample's own stamp_ns, as the source set it (a ROS 2 header stamp:
+                   // the time the robot's pose was looked up at)
+};
+
 struct SensorModelPublisherOptions {
   std::string role;       // "laser", "depth"
   std::string sensor_id;  // the DDS key
   std::string reading = "scan";  // what one sample is called in the lines ("scan", "frame")
   WritePolicy policy = WritePolicy::kDropOnTimeout;
+  ModelStamp stamp = ModelStamp::kAtPublication;
   double wait_match_s = 30.0;  // how long to wait for a fusion process before publishing
   SensorModelCodecOptions codec;
 };

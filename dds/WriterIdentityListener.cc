@@ -1,6 +1,7 @@
 #include "dds/WriterIdentityListener.h"
 
 #include <fastdds/rtps/writer/WriterDiscoveryInfo.h>
+#include <string>
 
 #include "dds/DdsContext.h"
 #include "dds/FusionWriterKey.h"
@@ -11,7 +12,10 @@ void WriterIdentityListener::on_publisher_discovery(eprosima::fastdds::dds::Doma
                                                     eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) {
   using Info = eprosima::fastrtps::rtps::WriterDiscoveryInfo;
   const auto& w = info.info;
-  if (w.topicName().to_string() != kSensorModelTopic) return;
+  // The topics whose samples fusion checks against their writer's sensor id: models
+  // and source statuses (writer GUIDs are unique, so one binding map holds both).
+  const std::string topic = w.topicName().to_string();
+  if (topic != kSensorModelTopic && topic != kSourceStatusTopic) return;
   // The key a sample's SampleInfo::publication_handle gives (dds/FusionWriterKey.h).
   const WriterBindings::Key key = WriterKeyOf(eprosima::fastrtps::rtps::InstanceHandle_t(w.guid()));
   switch (info.status) {

@@ -1,6 +1,6 @@
 #pragma once
-// Fusion's participant listener: the partitions of every tessera/sensor_model writer
-// as discovery announces them, stored in WriterBindings (dds/SensorIdentity.h). DDS
+// Fusion's participant listener: the partitions of every tessera/sensor_model and
+// tessera/source_status writer as discovery announces them, stored in WriterBindings (dds/SensorIdentity.h). DDS
 // calls it on a DDS thread, so it only stores, under the bindings' lock. It must be
 // given to the participant when the participant is made (DdsContext::Create), so
 // that no writer is discovered before it listens, and must outlive the participant.

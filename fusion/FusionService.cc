@@ -1,6 +1,7 @@
 #include "fusion/FusionService.h"
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "core/LogEscape.h"
@@ -73,6 +74,36 @@ void FusionService::rejectIdentity(const std::string& reason) {
   if (rejected_identity_ % 1000 == 1)
     sink_.note(EscapeForLog("rejected sample: " + reason + " (" + std::to_string(rejected_identity_) +
                " identity mismatches so far)"));
+}
+
+void FusionService::onSourceStatus(const std::string& id, SourceStatusReport status) {
+  ++source_status_received_;
+  const double age_s = status.stat.newest_transform_age_s;
+  std::string error;
+  if (id.empty() || id.size() > kMaxSensorIdChars)
+    error = "source status: sensor id must have 1.." + std::to_string(kMaxSensorIdChars) + " characters";
+  else if (!std::isfinite(age_s) || age_s < 0.0)
+    error = "source status of sensor '" + id + "': newest_transform_age_s must be finite and >= 0";
+  if (!error.empty()) {
+    ++source_status_rejected_;
+    last_error_ = error;
+    // The first refusal and then one line per 1000, as for identity mismatches.
+    if (source_status_rejected_ % 1000 == 1) sink_.note(EscapeForLog("rejected " + error));
+    return;
+  }
+  auto it = sources_.find(id);
+  if (it == sources_.end() && sources_.size() >= kMaxSourceSensors) {
+    // O(kMaxSourceSensors), only when a new sensor arrives at the bound.
+    auto oldest = std::min_element(sources_.begin(), sources_.end(), [](const auto& a, const auto& b) {
+      return a.second.received_ns < b.second.received_ns;
+    });
+    sources_.erase(oldest);
+    if (++source_status_evicted_ % 1000 == 1)
+      sink_.note("more than " + std::to_string(kMaxSourceSensors) +
+                 " sensors report their source status: the one heard from longest ago is forgotten (" +
+                 std::to_string(source_status_evicted_) + " so far)");
+  }
+  sources_[id] = std::move(status);
 }
 
 void FusionService::reject(const std::string& error) {
@@ -254,9 +285,8 @@ void FusionService::publishMap(int64_t stamp_ns) {
   if (sink_.publishWindow(raster_, window_, stamp_ns, map_load_ns_)) ++maps_published_;
 }
 
-SensorStatReport FusionService::statOf(const std::string& id, int64_t now_mono_ns) {
+SensorStatReport FusionService::statOf(const std::string& id, int64_t now_mono_ns) const {
   SensorStatReport s;
-  SensorRecord& r = sensors_[id];
   s.sensor_id = id;
   auto fc = fuser_.sensors().find(id);
   if (fc != fuser_.sensors().end()) {
@@ -264,20 +294,38 @@ SensorStatReport FusionService::statOf(const std::string& id, int64_t now_mono_n
     s.last_sequence = fc->second.last_sequence;
     s.last_stamp_ns = fc->second.last_stamp_ns;
   }
-  s.last_received_ns = r.last_received_ns;
+  // A sensor known only by its source status has no record: its model counters stay 0.
+  if (auto it = sensors_.find(id); it != sensors_.end()) {
+    const SensorRecord& r = it->second;
+    s.last_received_ns = r.last_received_ns;
+    s.samples_received = r.received;
+    s.samples_rejected = r.rejected;
+    s.source_gaps = r.source_gaps;
+    s.received_per_s = static_cast<float>(r.received_rate.ratePerSecond(now_mono_ns));
+    s.fused_per_s = static_cast<float>(r.fused_rate.ratePerSecond(now_mono_ns));
+  }
   s.stale = health_.stale(id, now_mono_ns);
   s.alive = health_.alive(id);
-  s.samples_received = r.received;
-  s.samples_rejected = r.rejected;
-  s.source_gaps = r.source_gaps;
-  s.received_per_s = static_cast<float>(r.received_rate.ratePerSecond(now_mono_ns));
-  s.fused_per_s = static_cast<float>(r.fused_rate.ratePerSecond(now_mono_ns));
   if (const SensorQueueCounters* q = queues_.counters(id)) {
     s.samples_dropped = q->dropped;
     s.queue_depth = static_cast<uint16_t>(q->depth);
   }
   s.overflow = ToString(queues_.policy(id));
+  if (auto it = sources_.find(id); it != sources_.end()) {
+    s.source_reported = true;
+    s.source = it->second;
+  }
   return s;
+}
+
+std::vector<std::string> FusionService::reportedSensors() const {
+  std::vector<std::string> ids;
+  ids.reserve(sensors_.size() + sources_.size());
+  for (const auto& [id, r] : sensors_) ids.push_back(id);
+  for (const auto& [id, src] : sources_)
+    if (!sensors_.count(id)) ids.push_back(id);
+  std::sort(ids.begin(), ids.end());
+  return ids;
 }
 
 void FusionService::checkHealth(int64_t now_mono_ns) {
@@ -315,7 +363,7 @@ void FusionService::publishStatus(int64_t now_mono_ns) {
   st.session_id = session_id_;
   st.map_update_sequence = world_update_sequence_;
   st.samples_fused_published = fused_published_;
-  for (const auto& [id, r] : sensors_) {
+  for (const std::string& id : reportedSensors()) {
     SensorStatReport s = statOf(id, now_mono_ns);
     st.sensors_stale += s.stale ? 1 : 0;
     sink_.publishSensorStatus(o_.fusion_id, st.stamp_ns, s);
@@ -344,6 +392,9 @@ FusionStats FusionService::stats() const {
   s.dropped = queues_.totalDropped();
   s.rejected = fuser_.counters().rejected + rejected_on_decode_ + rejected_identity_;
   s.identity_mismatch = rejected_identity_;
+  s.source_status_received = source_status_received_;
+  s.source_status_rejected = source_status_rejected_;
+  s.source_status_evicted = source_status_evicted_;
   s.latency_p50_ms = latency_.quantileMs(0.5);
   s.latency_p99_ms = latency_.quantileMs(0.99);
   s.latency_count = latency_.count();

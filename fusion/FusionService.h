@@ -98,6 +98,16 @@ class FusionService {
   // mismatch, never as a sample of the sensor it claims (no record is made for it).
   void rejectIdentity(const std::string& reason);
   uint64_t identityMismatches() const { return rejected_identity_; }
+  // A sensor process's tessera/source_status (idl/SourceStatus.idl), received at
+  // status.received_ns. The newest one of each sensor is reported with the sensor
+  // (SensorStatReport::source), also for a sensor that never sent a model. Refused
+  // and counted: an empty or over-long id, a negative or non-finite transform age.
+  // At most kMaxSourceSensors sensors are kept: a new one beyond that replaces the
+  // one heard from longest ago (counted as evicted), so a flood of ids cannot grow
+  // fusion's memory.
+  void onSourceStatus(const std::string& sensor_id, SourceStatusReport status);
+  // The instance bound of fusion's per-sensor DDS readers (dds/DdsContext.cc).
+  static constexpr size_t kMaxSourceSensors = 4096;
   void onInstanceNotAlive(const std::string& sensor_id) { health_.onInstanceNotAlive(sensor_id); }
   void onLiveliness(const WriterKey& writer, bool alive) { health_.onLiveliness(writer, alive); }
 
@@ -151,7 +161,10 @@ class FusionService {
   void publishWorldUpdates(const std::vector<std::pair<ChunkKey, uint64_t>>& published, int64_t stamp_ns);
   void writeWorldUpdate(MapUpdate& u);
   void evictFarChunks();
-  SensorStatReport statOf(const std::string& id, int64_t now_mono_ns);
+  SensorStatReport statOf(const std::string& id, int64_t now_mono_ns) const;
+  // Every sensor reported, each once, in id order: those that sent models and those
+  // known only by their source status.
+  std::vector<std::string> reportedSensors() const;
   void reject(const std::string& error);
 
   FusionServiceOptions o_;
@@ -164,6 +177,8 @@ class FusionService {
   SensorHealth health_;
   RollingWindow window_;
   std::map<std::string, SensorRecord> sensors_;
+  std::map<std::string, SourceStatusReport> sources_;  // newest tessera/source_status per sensor
+  uint64_t source_status_received_ = 0, source_status_rejected_ = 0, source_status_evicted_ = 0;
   RateMeter received_rate_, fused_rate_;
   LatencyHistogram latency_;
   static constexpr size_t kLatencySecondsKept = 3600;

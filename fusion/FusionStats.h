@@ -29,6 +29,11 @@ struct FusionStats {
   uint64_t dropped = 0;
   uint64_t rejected = 0;           // every rejection, identity_mismatch included
   uint64_t identity_mismatch = 0;  // sensor_id not the writer's bound id (DDS Security, dds/SensorIdentity.h)
+  // tessera/source_status samples: taken, refused (empty id, a negative or non-finite
+  // transform age), and sensors forgotten to keep at most kMaxSourceSensors.
+  uint64_t source_status_received = 0;
+  uint64_t source_status_rejected = 0;
+  uint64_t source_status_evicted = 0;
   double latency_p50_ms = 0.0;
   double latency_p99_ms = 0.0;
   uint64_t latency_count = 0;

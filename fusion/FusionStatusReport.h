@@ -8,6 +8,29 @@
 
 namespace tessera {
 
+// What a sensor process took from its source and what became of it
+// (tessera/source_status, idl/SourceStatus.idl, which documents each counter).
+struct SourceStatReport {
+  uint64_t readings_received = 0;
+  uint64_t readings_published = 0;
+  uint64_t readings_rejected = 0;
+  uint64_t no_transform = 0;
+  uint64_t tilted = 0;
+  uint64_t late = 0;
+  uint64_t no_camera_info = 0;
+  bool transform_seen = false;
+  double newest_transform_age_s = 0.0;
+};
+
+// A sensor's newest source status as fusion received it.
+struct SourceStatusReport {
+  std::string source;       // "sim", "log", "ros2", "tum", "nyu"
+  std::string pose_source;  // "tf", "odom", "fixed", "recorded"
+  int64_t stamp_ns = 0;     // the sensor process's wall clock
+  int64_t received_ns = 0;  // fusion's wall clock when it arrived
+  SourceStatReport stat;
+};
+
 struct SensorStatReport {
   std::string sensor_id;
   uint64_t samples_fused = 0;
@@ -24,6 +47,8 @@ struct SensorStatReport {
   float fused_per_s = 0.0f;
   uint16_t queue_depth = 0;
   std::string overflow;  // fusion/SensorQueues.h ToString(OverflowPolicy)
+  bool source_reported = false;  // a tessera/source_status arrived: `source` holds the newest
+  SourceStatusReport source;
 };
 
 struct FusionStatusReport {

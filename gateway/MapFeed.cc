@@ -89,6 +89,27 @@ Error MapFeed::onMalformed(FeedTopic topic) {
   return rejected(counters_.fusion_status_malformed, std::move(e));
 }
 
+namespace {
+// A sensor's source counters (tessera/source_status as fusion last received it;
+// idl/SourceStatus.idl documents each), or null when fusion has none for it.
+nlohmann::json SourceJson(const msg::SensorStat& s) {
+  if (!s.source_reported()) return nullptr;
+  const msg::SourceStat& c = s.source();
+  return {{"kind", s.source_kind().to_string()},
+          {"pose_source", s.pose_source().to_string()},
+          {"received_ns", s.source_received_ns()},
+          {"readings_received", c.readings_received()},
+          {"readings_published", c.readings_published()},
+          {"readings_rejected", c.readings_rejected()},
+          {"no_transform", c.no_transform()},
+          {"tilted", c.tilted()},
+          {"late", c.late()},
+          {"no_camera_info", c.no_camera_info()},
+          {"transform_seen", c.transform_seen()},
+          {"newest_transform_age_s", c.newest_transform_age_s()}};
+}
+}  // namespace
+
 // The keys /api/status shows (tests and the viewer read sensors, sensors_seen,
 // samples_fused, ...): fusion's status as it sent it, then the gateway's feed counters.
 void MapFeed::publishStatus() {
@@ -105,6 +126,7 @@ void MapFeed::publishStatus() {
   nlohmann::json sensors = nlohmann::json::array();
   for (const auto& s : fusion_.sensors())
     sensors.push_back({{"sensor_id", s.sensor_id().to_string()},
+                       {"source", SourceJson(s)},
                        {"samples_fused", s.samples_fused()},
                        {"last_sequence", s.last_sequence()},
                        {"last_stamp_ns", s.last_stamp_ns()},

@@ -30,6 +30,7 @@ tessera_unit_test(core_test
   LIBS tessera_core)
 tessera_unit_test(tf_test
   SOURCES tf/Transform3Test.cc tf/PlanarProjectionTest.cc tf/TransformHistoryTest.cc tf/TransformBufferTest.cc
+    tf/SensorPoseLookupTest.cc tf/PoseWaitQueueTest.cc
   LIBS tessera_tf Threads::Threads)
 # The app's signal watcher (a source of the tessera executable, not of a library).
 tessera_unit_test(shutdown_signal_test
@@ -114,7 +115,7 @@ tessera_unit_test(http_test
     gateway/http/ViewerEndpointTest.cc gateway/http/WebSocketFeedTest.cc
   LIBS tessera_http)
 tessera_unit_test(dds_codec_test
-  SOURCES dds/SensorModelCodecTest.cc dds/Ros2ScanCodecTest.cc dds/KeyGuardedTypeTest.cc
+  SOURCES dds/SensorModelCodecTest.cc dds/Ros2ScanCodecTest.cc dds/Ros2ImageCodecTest.cc dds/Ros2TfCodecTest.cc dds/KeyGuardedTypeTest.cc
   LIBS tessera_dds)
 tessera_unit_test(sensor_identity_test
   SOURCES dds/SensorIdentityTest.cc
@@ -144,6 +145,18 @@ target_include_directories(ros2_scan_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(ros2_scan_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
 add_dependencies(ros2_scan_test tessera)
 gtest_discover_tests(ros2_scan_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
+# ROS 2 scans posed by rt/tf, rt/tf_static and rt/odom, in-process: a test robot's
+# writers, the source on its own participant, the closed loop through SimWorld.
+tessera_unit_test(ros2_tf_posed_scan_test
+  SOURCES integration/Ros2TfPosedScanTest.cc
+  LIBS tessera_sensor_dds tessera_fusion
+  LABELS integration)
+target_include_directories(ros2_tf_posed_scan_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# The ROS 2 depth camera source in-process: a Fast DDS camera and tf publisher, a fake sink.
+add_executable(ros2_depth_source_test integration/Ros2DepthSourceTest.cc)
+target_link_libraries(ros2_depth_source_test PRIVATE tessera_sensor_dds GTest::gtest GTest::gtest_main)
+target_include_directories(ros2_depth_source_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+gtest_discover_tests(ros2_depth_source_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
 
 # Deployment (deploy/, docs/deploy.md): the Fast DDS profiles as loaded by every
 # process, then the whole system across network namespaces and in containers.
@@ -180,6 +193,7 @@ tessera_unit_test(fusion_scale_test
 # The fusion service's loop without DDS: batching, sequence gaps, grid and deltas.
 tessera_unit_test(fusion_service_test
   SOURCES fusion/FusionServiceTest.cc fusion/FusionServiceLogTest.cc fusion/FusionServiceIdentityTest.cc
+    fusion/FusionServiceSourceStatusTest.cc
   LIBS tessera_fusion_service)
 
 # Fusion service end to end: health (SIGKILL, join/leave) and the ROS 2 map.
@@ -194,6 +208,12 @@ foreach(t fusion_health_test:FusionHealthTest fusion_ros2_map_test:FusionRos2Map
   add_dependencies(${name} tessera)
   gtest_discover_tests(${name} PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
 endforeach()
+# A sensor process's tessera/source_status reaching fusion's tessera/sensor_status
+# (in one process, on real Fast DDS), and its identity check.
+tessera_unit_test(source_status_test
+  SOURCES integration/SourceStatusTest.cc
+  LIBS tessera_fusion_dds tessera_sensor_dds
+  LABELS integration)
 # --- end fusion at scale ---
 
 # The laser's fast-replay cap (--replay-max-hz) and the values it refuses.
@@ -261,7 +281,7 @@ set_tests_properties(fuzz_smoke PROPERTIES LABELS "fuzz" SKIP_RETURN_CODE 77 TIM
 # The bad-input matrix: one test per cell, BadInput.<Boundary>_<Kind> (docs/reliability.md).
 tessera_unit_test(reliability_test
   SOURCES reliability/BadInputCarmenTest.cc reliability/BadInputDepthTest.cc reliability/BadInputSensorModelTest.cc
-    reliability/BadInputRos2ScanTest.cc reliability/BadInputGridTest.cc reliability/BadInputGatewayFeedTest.cc
+    reliability/BadInputRos2ScanTest.cc reliability/BadInputRos2TfTest.cc reliability/BadInputGridTest.cc reliability/BadInputGatewayFeedTest.cc
     reliability/BadInputMapFileTest.cc reliability/BadInputHttpTest.cc
   LIBS tessera_sensors tessera_depth_io tessera_dds tessera_fusion tessera_mapfeed tessera_http ZLIB::ZLIB
   LABELS reliability)

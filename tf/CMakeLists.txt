@@ -6,6 +6,7 @@ add_library(tessera_tf
   LookupFailure.cc
   TransformHistory.cc
   TransformBuffer.cc
+  SensorPoseLookup.cc
 )
 target_include_directories(tessera_tf PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(tessera_tf PUBLIC tessera_core Eigen3::Eigen)

@@ -14,12 +14,14 @@
 #   governance.p7s       signed deploy/security/governance.xml
 #   permissions.p7s      signed permissions (one grant per identity below)
 #   NAME.cert.pem / NAME.key.pem   one identity each:
-#     sensor, sensor2   may publish tessera/sensor_model (and read ROS 2 scans) under
+#     sensor, sensor2   may publish tessera/sensor_model and tessera/source_status (and
+#               read ROS 2 scans, transforms, odometry and camera topics) under
 #               their own sensor ids only: NAME and NAME-* (sensor-front, sensor2-b, ...),
 #               i.e. in the DDS partitions tessera.sensor.NAME and tessera.sensor.NAME-*
 #               (dds/SensorIdentity.h; fusion refuses a sample whose sensor_id is not
 #               its writer's partition's)
-#     fusion    reads tessera/sensor_model (every tessera.sensor.* partition), writes
+#     fusion    reads tessera/sensor_model and tessera/source_status (every
+#               tessera.sensor.* partition), writes
 #               the grid, status and ROS 2 map topics
 #     gateway   reads the grid, status and map topics
 #     observer  a valid identity that may only read status: its sensor_model writer is refused
@@ -147,6 +149,12 @@ sign() {
 
 # Topic sets (dds/DdsContext.h names).
 SENSOR_MODEL="tessera/sensor_model"
+# What a sensor process writes in its own partitions: its models and its source
+# counters (tessera/source_status, which fusion checks against the partition too).
+SENSOR_OUT="$SENSOR_MODEL tessera/source_status"
+# What it reads from a ROS 2 robot, in the default partition: scans, transforms,
+# odometry and camera topics (rt/camera/* is a pattern: depth images, camera info).
+SENSOR_IN="rt/scan rt/tf rt/tf_static rt/odom rt/camera/*"
 # The partitions of tessera/sensor_model (dds/SensorIdentity.h): a sensor identity's
 # own ids, and every sensor for fusion.
 sensor_ids() { printf 'tessera.sensor.%s tessera.sensor.%s-*' "$1" "$1"; }
@@ -156,9 +164,9 @@ FUSION_OUT="tessera/grid tessera/map_update tessera/fusion_status tessera/sensor
 make_ca "$OUT" "Tessera test CA"
 for n in sensor sensor2 fusion gateway observer; do make_identity "$OUT" "$n"; done
 {
-  grant sensor "$OUT/sensor.cert.pem" "$SENSOR_MODEL" "rt/scan" "$(sensor_ids sensor)"
-  grant sensor2 "$OUT/sensor2.cert.pem" "$SENSOR_MODEL" "rt/scan" "$(sensor_ids sensor2)"
-  grant fusion "$OUT/fusion.cert.pem" "$FUSION_OUT" "$SENSOR_MODEL" "" "$ANY_SENSOR"
+  grant sensor "$OUT/sensor.cert.pem" "$SENSOR_OUT" "$SENSOR_IN" "$(sensor_ids sensor)"
+  grant sensor2 "$OUT/sensor2.cert.pem" "$SENSOR_OUT" "$SENSOR_IN" "$(sensor_ids sensor2)"
+  grant fusion "$OUT/fusion.cert.pem" "$FUSION_OUT" "$SENSOR_OUT" "" "$ANY_SENSOR"
   grant gateway "$OUT/gateway.cert.pem" "" "$FUSION_OUT"
   grant observer "$OUT/observer.cert.pem" "" "tessera/fusion_status"
 } | permissions_xml >"$OUT/permissions.xml"
@@ -170,7 +178,7 @@ sign "$OUT" "$OUT/permissions.xml" "$OUT/permissions.p7s"
 mkdir -p "$OUT/intruder"
 make_ca "$OUT/intruder" "Intruder CA"
 make_identity "$OUT/intruder" intruder
-grant intruder "$OUT/intruder/intruder.cert.pem" "$SENSOR_MODEL $FUSION_OUT" "$SENSOR_MODEL $FUSION_OUT" "*" "*" |
+grant intruder "$OUT/intruder/intruder.cert.pem" "$SENSOR_OUT $FUSION_OUT" "$SENSOR_OUT $SENSOR_IN $FUSION_OUT" "*" "*" |
   permissions_xml >"$OUT/intruder/permissions.xml"
 cp "$HERE/governance.xml" "$OUT/intruder/governance.xml"
 sign "$OUT/intruder" "$OUT/intruder/governance.xml" "$OUT/intruder/governance.p7s"

@@ -26,6 +26,62 @@ std::map<std::string, double> SourceSamples(const nlohmann::json& st) {
   return samples;
 }
 
+// Per-sensor series from each sensor's "source" object in the status (fusion's copy
+// of its tessera/source_status, gateway/MapFeed.cc), labelled by sensor id. A sensor
+// without one adds no series; a status without a sensors array adds none.
+void SensorSourceSeries(PrometheusText& m, const nlohmann::json& st) {
+  if (!st.is_object()) return;
+  const auto sensors = st.find("sensors");
+  if (sensors == st.end() || !sensors->is_array()) return;
+  struct Series {
+    const char* key;
+    const char* name;
+    const char* help;
+  };
+  static constexpr Series kCounters[] = {
+      {"readings_received", "tessera_sensor_source_readings_received_total",
+       "Readings (scans, frames) the sensor process took from its source."},
+      {"readings_published", "tessera_sensor_source_readings_published_total",
+       "Readings the sensor process published as models."},
+      {"readings_rejected", "tessera_sensor_source_readings_rejected_total",
+       "Readings the sensor process refused as malformed or invalid."},
+      {"no_transform", "tessera_sensor_source_no_transform_total",
+       "Readings never fused: no pose found for their stamp within the wait."},
+      {"tilted", "tessera_sensor_source_tilted_total", "Readings refused: the sensor leaned beyond the tilt limit."},
+      {"late", "tessera_sensor_source_late_total", "Readings published only after waiting for their transforms."},
+      {"no_camera_info", "tessera_sensor_source_no_camera_info_total",
+       "Depth frames without matching camera info."},
+  };
+  const auto each = [&](const auto& emit) {
+    for (const nlohmann::json& s : *sensors) {
+      if (!s.is_object()) continue;
+      const auto id = s.find("sensor_id"), src = s.find("source");
+      if (id == s.end() || !id->is_string() || src == s.end() || !src->is_object()) continue;
+      emit(id->get<std::string>(), *src);
+    }
+  };
+  for (const Series& c : kCounters) {
+    bool any = false;
+    each([&](const std::string& id, const nlohmann::json& src) {
+      const auto v = src.find(c.key);
+      if (v == src.end() || !v->is_number()) return;
+      if (!any) m.family(c.name, "counter", c.help);
+      any = true;
+      m.sample(c.name, v->get<double>(), {{"sensor", id}});
+    });
+  }
+  // The age only once a transform was seen (before that it means nothing).
+  const char* age = "tessera_sensor_source_transform_age_seconds";
+  bool any = false;
+  each([&](const std::string& id, const nlohmann::json& src) {
+    const auto seen = src.find("transform_seen"), v = src.find("newest_transform_age_s");
+    if (seen == src.end() || *seen != true || v == src.end() || !v->is_number()) return;
+    if (!any) m.family(age, "gauge", "Seconds since the newest transform the sensor process received.");
+    any = true;
+    m.sample(age, v->get<double>(), {{"sensor", id}});
+  });
+}
+
 void Counter(PrometheusText& m, const std::string& name, const std::string& type, const std::string& help,
              double value) {
   m.family(name, type, help);
@@ -76,10 +132,12 @@ Response MetricsEndpoint::get() const {
   Counter(m, "tessera_map_version", "gauge", "The map source's version.", static_cast<double>(source_.version()));
   m.family("tessera_http_request_duration_seconds", "histogram", "Time to answer a request (routed ones).");
   m.histogram("tessera_http_request_duration_seconds", counters_.latency.snapshot());
-  for (const auto& [k, v] : SourceSamples(source_.status())) {
+  const nlohmann::json status = source_.status();
+  for (const auto& [k, v] : SourceSamples(status)) {
     const std::string name = "tessera_" + k + "_total";
     Counter(m, name, "counter", "The map source's " + k + " (from its status).", v);
   }
+  SensorSourceSeries(m, status);
   Response r;
   r.content_type = "text/plain; version=0.0.4; charset=utf-8";
   r.body = m.text();

@@ -1,8 +1,10 @@
 #pragma once
 // /metrics: Prometheus text format 0.0.4 (gateway/Metrics.h): requests by status
 // code, the rejections before routing, connections, odd paths, tiles, exports, the tile cache, the
-// WebSocket feed, the map version, request latency, and the MapSource's sample
-// counters wherever in its status (top level or one object down) they are.
+// WebSocket feed, the map version, request latency, the MapSource's sample
+// counters wherever in its status (top level or one object down) they are, and each
+// sensor's source counters (tessera_sensor_source_*{sensor="..."}) from its status's
+// sensors array.
 #include "gateway/MapSource.h"
 #include "gateway/TileCache.h"
 #include "gateway/http/RequestCounters.h"

@@ -22,4 +22,6 @@ tessera_fuzz_target(fuzz_tum_associations SOURCES fuzz_tum_associations.cc LIBS 
 tessera_fuzz_target(fuzz_tum_camera_yaml SOURCES fuzz_tum_camera_yaml.cc LIBS tessera_depth_io TIME_DIVISOR 3)
 tessera_fuzz_target(fuzz_kinect_calibration SOURCES fuzz_kinect_calibration.cc LIBS tessera_depth_io TIME_DIVISOR 3)
 tessera_fuzz_target(fuzz_ros2_scan SOURCES fuzz_ros2_scan.cc LIBS tessera_dds tessera_sensors TIME_DIVISOR 2)
+tessera_fuzz_target(fuzz_ros2_tf SOURCES fuzz_ros2_tf.cc LIBS tessera_dds TIME_DIVISOR 2)
+tessera_fuzz_target(fuzz_ros2_image SOURCES fuzz_ros2_image.cc LIBS tessera_dds tessera_sensors TIME_DIVISOR 2)
 tessera_fuzz_target(fuzz_grid_chunk SOURCES fuzz_grid_chunk.cc LIBS tessera_dds tessera_worldmap TIME_DIVISOR 2)

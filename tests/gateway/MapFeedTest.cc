@@ -94,5 +94,49 @@ TEST(MapFeed, AnotherSessionsUpdatesDoNotCount) {
   EXPECT_EQ(g.status()["map_caught_up"], true);
 }
 
+// A sensor's source counters (tessera/source_status, carried in its SensorStat) show
+// in /api/status as the sensor's "source" object; a sensor without one shows null.
+TEST(MapFeed, ASensorsSourceCountersReachTheStatus) {
+  Gateway g;
+  msg::FusionStatus st = Status(kSession, 0, 0, 0);
+  msg::SensorStat front;
+  front.sensor_id("front");
+  front.source_reported(true);
+  front.source_kind("ros2");
+  front.pose_source("tf");
+  front.source_received_ns(1'700'000'000'000'000'000);
+  front.source().readings_received(40);
+  front.source().readings_published(2);
+  front.source().readings_rejected(1);
+  front.source().no_transform(37);
+  front.source().tilted(4);
+  front.source().late(3);
+  front.source().no_camera_info(0);
+  front.source().transform_seen(true);
+  front.source().newest_transform_age_s(0.5);
+  msg::SensorStat rear;
+  rear.sensor_id("rear");
+  st.sensors().push_back(front);
+  st.sensors().push_back(rear);
+  g.feed.onFusionStatus(st);
+  const nlohmann::json j = g.status();
+  ASSERT_EQ(j["sensors"].size(), 2u) << j.dump();
+  const nlohmann::json& src = j["sensors"][0]["source"];
+  ASSERT_TRUE(src.is_object()) << j.dump();
+  EXPECT_EQ(src["kind"], "ros2");
+  EXPECT_EQ(src["pose_source"], "tf");
+  EXPECT_EQ(src["received_ns"], 1'700'000'000'000'000'000);
+  EXPECT_EQ(src["readings_received"], 40);
+  EXPECT_EQ(src["readings_published"], 2);
+  EXPECT_EQ(src["readings_rejected"], 1);
+  EXPECT_EQ(src["no_transform"], 37);
+  EXPECT_EQ(src["tilted"], 4);
+  EXPECT_EQ(src["late"], 3);
+  EXPECT_EQ(src["no_camera_info"], 0);
+  EXPECT_EQ(src["transform_seen"], true);
+  EXPECT_EQ(src["newest_transform_age_s"], 0.5);
+  EXPECT_TRUE(j["sensors"][1]["source"].is_null()) << j.dump();
+}
+
 }  // namespace
 }  // namespace tessera

@@ -63,5 +63,37 @@ TEST_F(HttpServerTest, MetricsParseAndCountersMove) {
   EXPECT_LE(b.at("tessera_http_request_duration_seconds_bucket{le=\"0.001\"}"), count);
 }
 
+// Each sensor's source counters (its "source" object in the status, gateway/MapFeed.cc)
+// become per-sensor series, the sensor id an escaped label; a sensor without one, or a
+// status whose sensors are no array, adds none.
+TEST_F(HttpServerTest, MetricsCarryEachSensorsSourceCounters) {
+  const nlohmann::json source = {{"kind", "ros2"},          {"pose_source", "tf"},  {"readings_received", 40},
+                                 {"readings_published", 2}, {"readings_rejected", 1}, {"no_transform", 37},
+                                 {"tilted", 4},             {"late", 3},            {"no_camera_info", 5},
+                                 {"transform_seen", true},  {"newest_transform_age_s", 0.5}};
+  nlohmann::json unseen = source;
+  unseen["transform_seen"] = false;
+  this->source.setStatus({{"sensors",
+                           {{{"sensor_id", "front"}, {"source", source}},
+                            {{"sensor_id", "back\\slash"}, {"source", unseen}},
+                            {{"sensor_id", "models-only"}, {"source", nullptr}}}}});
+  bool ok = false;
+  const auto m = ParseMetrics(Get(port, "/metrics").body, &ok);
+  ASSERT_TRUE(ok);
+  const std::string front = "{sensor=\"front\"}";
+  EXPECT_EQ(m.at("tessera_sensor_source_readings_received_total" + front), 40);
+  EXPECT_EQ(m.at("tessera_sensor_source_readings_published_total" + front), 2);
+  EXPECT_EQ(m.at("tessera_sensor_source_readings_rejected_total" + front), 1);
+  EXPECT_EQ(m.at("tessera_sensor_source_no_transform_total" + front), 37);
+  EXPECT_EQ(m.at("tessera_sensor_source_tilted_total" + front), 4);
+  EXPECT_EQ(m.at("tessera_sensor_source_late_total" + front), 3);
+  EXPECT_EQ(m.at("tessera_sensor_source_no_camera_info_total" + front), 5);
+  EXPECT_EQ(m.at("tessera_sensor_source_transform_age_seconds" + front), 0.5);
+  const std::string back = "{sensor=\"back\\\\slash\"}";  // the backslash escaped
+  EXPECT_EQ(m.at("tessera_sensor_source_no_transform_total" + back), 37);
+  EXPECT_EQ(m.count("tessera_sensor_source_transform_age_seconds" + back), 0u);  // no transform yet
+  for (const auto& [k, v] : m) EXPECT_EQ(k.find("models-only"), std::string::npos) << k;
+}
+
 }  // namespace
 }  // namespace tessera
