@@ -9,6 +9,7 @@
 #include "bench/BenchClock.h"
 #include "bench/MachineDescription.h"
 #include "bench/SampleStatistics.h"
+#include "tf/SensorPoseLookup.h"
 #include "tf/TransformBuffer.h"
 
 namespace tessera {
@@ -99,10 +100,27 @@ Expected<nlohmann::json> RunTfBenchmark(const TfBenchmarkOptions& o) {
   const auto random_stamp = [&] { return static_cast<int64_t>(rng() % static_cast<uint64_t>(newest_ns + 1)); };
   const auto random_of = [&](size_t n) { return static_cast<size_t>(rng() % n); };
 
-  Timed per_scan, any_pair;
+  double checksum = 0.0;  // keeps the lookups from being optimised away
+  Timed per_scan, any_pair, sensor_pose;
   per_scan.ns.reserve(o.lookups);
   any_pair.ns.reserve(o.lookups);
-  double checksum = 0.0;  // keeps the lookups from being optimised away
+  sensor_pose.ns.reserve(o.lookups);
+  // A ROS 2 scan's whole pose (tf/SensorPoseLookup.h): map <- base_link and map <- the
+  // sensor, both projected to the plane, the tilt judged.
+  SensorPoseLookupOptions pose_options;
+  pose_options.world_frame = FrameName(0);
+  pose_options.base_frame = FrameName(kBase);
+  pose_options.max_tilt_rad = M_PI / 2;  // the bench's mounts are turned every way: time, not refuse
+  const auto time_pose = [&](const std::string& sensor, int64_t stamp_ns) {
+    const int64_t t0 = BenchMonotonicNs();
+    const SensorPoseResult r = LookupSensorPose(buffer, pose_options, sensor, stamp_ns);
+    const int64_t t1 = BenchMonotonicNs();
+    sensor_pose.ns.push_back(static_cast<double>(t1 - t0));
+    if (r.outcome == PoseOutcome::kNoTransform)
+      ++sensor_pose.failed;
+    else
+      checksum += r.T_vehicle_sensor.x_m;
+  };
   const auto time_one = [&](Timed& timed, const std::string& target, const std::string& source, int64_t stamp_ns) {
     const int64_t t0 = BenchMonotonicNs();
     auto T = buffer.lookup(target, source, stamp_ns);
@@ -116,6 +134,7 @@ Expected<nlohmann::json> RunTfBenchmark(const TfBenchmarkOptions& o) {
   for (int i = 0; i < o.lookups; ++i) {
     time_one(per_scan, names[0], names[leaves[random_of(leaves.size())]], random_stamp());
     time_one(any_pair, names[random_of(names.size())], names[random_of(names.size())], random_stamp());
+    time_pose(names[leaves[random_of(leaves.size())]], random_stamp());
   }
 
   nlohmann::json j;
@@ -132,6 +151,7 @@ Expected<nlohmann::json> RunTfBenchmark(const TfBenchmarkOptions& o) {
   j["seed"] = o.seed;
   j["per_scan_lookup"] = per_scan.summary();
   j["any_pair_lookup"] = any_pair.summary();
+  j["per_scan_sensor_pose"] = sensor_pose.summary();
   j["checksum"] = checksum;
   return j;
 }
