@@ -179,13 +179,7 @@ Expected<Ros2DepthCounters> RunRos2DepthSource(DdsContext& ctx, const Ros2DepthS
   sensor_msgs::msg::dds_::Image_ image_in;
   sensor_msgs::msg::dds_::CameraInfo_ info_in;
   while (!stop.stop_requested() && !done()) {
-    // Wake for news, for the head's deadline, and at least once a second for status.
-    auto timeout = std::chrono::nanoseconds(std::chrono::seconds(1));
-    if (const auto deadline = waiting.nextDeadline())
-      timeout = std::clamp<std::chrono::nanoseconds>(*deadline - Clock::now(), std::chrono::nanoseconds(0), timeout);
-    dds::ConditionSeq active;
-    ws.wait(active, eprosima::fastrtps::Duration_t(static_cast<int32_t>(timeout.count() / 1000000000),
-                                                    static_cast<uint32_t>(timeout.count() % 1000000000)));
+    WaitForNewsOrDeadline(ws, waiting.nextDeadline());
     // Transforms and calibrations first: an image and the transform or calibration it
     // needs, taken in one wake, are used at once.
     (*poser)->drain();

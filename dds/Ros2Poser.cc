@@ -1,5 +1,6 @@
 #include "dds/Ros2Poser.h"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "core/LogEscape.h"
@@ -13,6 +14,16 @@ const char* ToString(PoseSource source) {
     case PoseSource::kFixed: return "fixed";
   }
   return "?";
+}
+
+void WaitForNewsOrDeadline(dds::WaitSet& waitset, std::optional<std::chrono::steady_clock::time_point> deadline) {
+  auto timeout = std::chrono::nanoseconds(std::chrono::seconds(1));
+  if (deadline)
+    timeout = std::clamp<std::chrono::nanoseconds>(*deadline - std::chrono::steady_clock::now(),
+                                                   std::chrono::nanoseconds(0), timeout);
+  dds::ConditionSeq active;
+  waitset.wait(active, eprosima::fastrtps::Duration_t(static_cast<int32_t>(timeout.count() / 1000000000),
+                                                      static_cast<uint32_t>(timeout.count() % 1000000000)));
 }
 
 Status Ros2PoseOptions::validate() const {

@@ -46,6 +46,11 @@ struct PoseCounters {
   uint64_t late = 0;          // posed only after waiting for their transforms (published)
 };
 
+// Waits on `waitset` for news, for `deadline` (a PoseWaitQueue's nextDeadline: a
+// reading's wait running out), and at most one second, so that a source loop writes
+// its status and sees a stop without news.
+void WaitForNewsOrDeadline(dds::WaitSet& waitset, std::optional<std::chrono::steady_clock::time_point> deadline);
+
 class Ros2Poser {
  public:
   // kTf, kOdometry: creates the transform readers. Errors: invalid options, a reader.

@@ -76,14 +76,8 @@ Expected<Ros2ScanCounters> RunRos2ScanSource(DdsContext& ctx, const Ros2ScanSour
 
   sensor_msgs::msg::dds_::LaserScan_ in;
   while (!stop.stop_requested() && !done()) {
-    // Wake for news, for the head's deadline, and at least once a second for status.
     using Clock = std::chrono::steady_clock;
-    auto timeout = std::chrono::nanoseconds(std::chrono::seconds(1));
-    if (const auto deadline = waiting.nextDeadline())
-      timeout = std::clamp<std::chrono::nanoseconds>(*deadline - Clock::now(), std::chrono::nanoseconds(0), timeout);
-    dds::ConditionSeq active;
-    ws.wait(active, eprosima::fastrtps::Duration_t(static_cast<int32_t>(timeout.count() / 1000000000),
-                                                    static_cast<uint32_t>(timeout.count() % 1000000000)));
+    WaitForNewsOrDeadline(ws, waiting.nextDeadline());
     // Transforms first: a scan and the transform of its stamp taken in one wake are
     // posed at once, not held.
     (*poser)->drain();
