@@ -23,7 +23,7 @@
 #include "dds/DdsContext.h"
 #include "dds/Ros2ScanSource.h"
 #include "fusion/GridFuser.h"
-#include "fusion/SamplingWarp.h"
+#include "fusion/CpuWarp.h"
 #include "support/TestIds.h"
 #include "support/WaitUntil.h"
 
@@ -49,6 +49,11 @@ class RecordingSink final : public SensorModelSink {
   std::vector<SensorModelSample> samples() const {
     std::lock_guard lock(mutex_);
     return samples_;
+  }
+  // The samples, moved out: a lap's models are hundreds of megabytes to copy.
+  std::vector<SensorModelSample> take() {
+    std::lock_guard lock(mutex_);
+    return std::move(samples_);
   }
 
  private:
@@ -156,7 +161,11 @@ class SourceUnderTest {
     auto ctx = DdsContext::Create(d);
     EXPECT_TRUE(ctx.ok());
     ctx_ = std::move(*ctx);
-    auto builder = LaserModelBuilder::Create(LaserModelOptions{});
+    // 0.1 m radial cells: a lap's 415 models stay a few hundred MB, and sanitizer
+    // builds fuse them in seconds; the comparison is between two maps of the same models.
+    LaserModelOptions mo;
+    mo.model.range_cell_m = 0.1;
+    auto builder = LaserModelBuilder::Create(mo);
     EXPECT_TRUE(builder.ok());
     pipeline_ = std::make_unique<LaserPipeline>("robot-laser", std::move(*builder), sink_);
     thread_ = std::jthread([this, o](std::stop_token stop) {
@@ -192,10 +201,13 @@ CellClass ClassOf(float l) {
   return l > 0 ? CellClass::kOccupied : CellClass::kFree;
 }
 
+// Fusion's own CPU backend, on the calling thread (ctest runs tests side by side).
 GridFuser MakeFuser() {
   GridFuserOptions o;
-  o.cell_m = 0.2;
-  return GridFuser(o, std::make_unique<SamplingWarp>());
+  o.cell_m = 0.25;
+  CpuWarpOptions w;
+  w.thread_count = 1;
+  return GridFuser(o, std::make_unique<CpuWarp>(w));
 }
 
 class Ros2TfPosedScan : public ::testing::Test {
@@ -233,6 +245,9 @@ TEST_F(Ros2TfPosedScan, AClosedLoopFusedThroughTfMatchesTheTruePoseMap) {
   const VehiclePath path = VehiclePath::DefaultLoop();
   SimulatedLaserOptions lo;  // LMS-291, noise seeded: the same scans every run
   lo.seed = 7;
+  // Nothing in the car park is farther than 42 m from the loop: a shorter range keeps
+  // each model, and each footprint, to the building.
+  lo.max_range_m = 45.0;
   SimulatedLaser laser(world, lo, Mount());
   // Localisation's correction: odom sits off the map by a constant transform, which
   // map -> odom carries and odom -> base_link undoes.
@@ -270,12 +285,12 @@ TEST_F(Ros2TfPosedScan, AClosedLoopFusedThroughTfMatchesTheTruePoseMap) {
   EXPECT_EQ(c.pose.tilted, 0u);
   EXPECT_EQ(c.transforms.transforms_refused, 0u);
 
-  const std::vector<SensorModelSample> posed = source.sink().samples();
+  std::vector<SensorModelSample> posed = source.sink().take();
   ASSERT_EQ(posed.size(), true_vehicle.size());
   GridFuser through_tf = MakeFuser(), truth = MakeFuser();
   double worst_m = 0.0, worst_rad = 0.0;
   for (size_t i = 0; i < posed.size(); ++i) {
-    SensorModelSample s = posed[i];
+    SensorModelSample& s = posed[i];
     s.sensor_id = "laser";
     EXPECT_EQ(s.stamp_ns, t0_ns + static_cast<int64_t>(i + 1) * kS / 10 - kS / 20) << "the model keeps the scan's stamp";
     const Pose2 got = s.T_world_sensor(), want = true_vehicle[i] * Mount();
