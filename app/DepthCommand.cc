@@ -49,6 +49,20 @@ struct DepthCliOptions {
   bool ros2_options_given = false;   // --image-topic, --camera-info-topic, --camera-frame (ros2 only)
 };
 
+// The tessera/sensor_model writer's options, the same for every depth source but its
+// write policy and its stamps' clock.
+SensorModelPublisherOptions PublisherOptions(const DepthCliOptions& o, WritePolicy policy, ModelStamp stamp) {
+  SensorModelPublisherOptions po;
+  po.role = "depth";
+  po.sensor_id = o.sensor_id;
+  po.reading = "frame";
+  po.policy = policy;
+  po.stamp = stamp;
+  po.wait_match_s = o.wait_match_s;
+  po.codec = o.codec;
+  return po;
+}
+
 // The ROS 2 camera: frames posed at their header stamps, their models stamped with it.
 void RunRos2Depth(const DepthCliOptions& o, const Ros2PoseOptions& pose, ShutdownSignal& shutdown) {
   const char* role = "depth";
@@ -57,14 +71,8 @@ void RunRos2Depth(const DepthCliOptions& o, const Ros2PoseOptions& pose, Shutdow
   auto ctx = DdsContext::Create(o.dds);
   if (!ctx) Fail(role, ctx.error());
   // A live camera: a frame fusion cannot take in time is dropped for the next one.
-  SensorModelPublisherOptions po;
-  po.role = role;
-  po.sensor_id = o.sensor_id;
-  po.reading = "frame";
-  po.policy = WritePolicy::kDropOnTimeout;
-  po.stamp = ModelStamp::kFromReading;
-  po.wait_match_s = o.wait_match_s;
-  po.codec = o.codec;
+  const SensorModelPublisherOptions po =
+      PublisherOptions(o, WritePolicy::kDropOnTimeout, ModelStamp::kFromReading);
   auto publisher = SensorModelPublisher::Create(**ctx, po, stop.get_token());
   if (!publisher) Fail(role, publisher.error());
   SourceStatusPublisherOptions so;
@@ -150,13 +158,9 @@ void RunDepth(const DepthCliOptions& opts, ShutdownSignal& shutdown) {
   if (!ctx) Fail(role, ctx.error());
   // As the laser: a fast replay waits for fusion (every frame gets in), a paced one
   // drops a frame fusion cannot take in time.
-  SensorModelPublisherOptions po;
-  po.role = role;
-  po.sensor_id = o.sensor_id;
-  po.reading = "frame";
-  po.policy = o.replay.replay == ReplayMode::kFast ? WritePolicy::kRetryUntilWritten : WritePolicy::kDropOnTimeout;
-  po.wait_match_s = o.wait_match_s;
-  po.codec = o.codec;
+  const SensorModelPublisherOptions po = PublisherOptions(
+      o, o.replay.replay == ReplayMode::kFast ? WritePolicy::kRetryUntilWritten : WritePolicy::kDropOnTimeout,
+      ModelStamp::kAtPublication);
   auto publisher = SensorModelPublisher::Create(**ctx, po, stop.get_token());
   if (!publisher) Fail(role, publisher.error());
   o.replay.sensor_id = o.sensor_id;

@@ -12,6 +12,7 @@
 
 #include "fusion/FusionService.h"
 #include "fusion/SamplingWarp.h"
+#include "tests/fusion/NoteRecordingSink.h"
 
 namespace tessera {
 namespace {
@@ -23,21 +24,7 @@ class NoDecoder final : public FusionModelDecoder {
   }
 };
 
-// Keeps the fusion and sensor status reports and the log lines.
-class ReportSink final : public FusionSink {
- public:
-  bool publishChunk(ChunkKey, const WorldGrid::Chunk&, double, uint64_t, int64_t) override { return true; }
-  void retireChunk(ChunkKey) override {}
-  MapUpdateWrite publishMapUpdate(const MapUpdate&) override { return {}; }
-  bool publishWindow(const std::vector<int8_t>&, const RollingWindow&, int64_t, int64_t) override { return true; }
-  bool publishWindowUpdate(const std::vector<int8_t>&, const RasterRect&, int64_t) override { return true; }
-  void publishSensorStatus(const std::string&, int64_t, const SensorStatReport& s) override { sensor.push_back(s); }
-  void publishFusionStatus(const FusionStatusReport& s) override { status.push_back(s); }
-  void note(const std::string& line) override { notes.push_back(line); }
-  std::vector<SensorStatReport> sensor;
-  std::vector<FusionStatusReport> status;
-  std::vector<std::string> notes;
-};
+using ReportSink = NoteRecordingSink;  // keeps the fusion and sensor status reports and the log lines
 
 struct Fixture {
   NoDecoder decoder;
