@@ -68,6 +68,9 @@ void AddBenchFusionCommand(CLI::App& bench) {
       ->check(FiniteIn(0, 1024));
   cmd->add_option("--lanes", o->lanes, "samples fusion warps at once (tessera fusion --lanes; 0: its default)")
       ->check(FiniteIn(0, 64));
+  cmd->add_option("--cpu-simd", o->cpu_simd, "fusion's cpu row kernels (tessera fusion --cpu-simd): best|sse2|avx2|avx512")
+      ->check(CLI::IsMember({"best", "sse2", "avx2", "avx512"}))
+      ->capture_default_str();
   cmd->add_option("--domain", o->domain_id, "DDS domain (default: 200 + pid % 30)")->check(FiniteIn(0, 232));
   cmd->add_option("--json", *json_path, "write the result here");
   cmd->callback([o, json_path] { RunBenchFusion(*o, *json_path); });

@@ -12,6 +12,7 @@
 #include "bench/RemapComparator.h"
 #include "bench/WarpBenchmark.h"
 #include "bench/WarpReport.h"
+#include "fusion/cpu/SimdLevel.h"
 
 namespace tessera {
 
@@ -23,6 +24,7 @@ struct BenchWarpCliOptions {
   int scans = 20;
   std::string grid_m = "60x30";
   double cell_m = 0.05;
+  std::string cpu_simd = "best";
   std::string json;
 };
 
@@ -44,6 +46,9 @@ void RunBenchWarp(const BenchWarpCliOptions& cli, const std::vector<WarpComparat
   if (auto s = ParseGridExtent(cli.grid_m, o); !s) throw CLI::ValidationError("--grid-m", s.error().message);
   if (auto s = o.validate(); !s) throw CLI::ValidationError(s.error().message);
   if (auto s = ParseBackendList(cli.backends, o); !s) throw CLI::ValidationError("--backend", s.error().message);
+  o.cpu_simd = *cpu::ParseSimdLevel(cli.cpu_simd);  // checked by the option's IsMember
+  if (!cpu::SimdLevelSupported(o.cpu_simd))
+    throw CLI::ValidationError("--cpu-simd", "this CPU does not run " + cli.cpu_simd);
 
   std::vector<std::unique_ptr<WarpComparator>> comparators;
   comparators.push_back(std::make_unique<RemapComparator>(kClampLogOdds));
@@ -70,6 +75,10 @@ void AddBenchWarpOptions(CLI::App& cmd, std::vector<WarpComparatorFactory> extra
       ->capture_default_str();
   cmd.add_option("--grid-m", o->grid_m, "grid extent WxH in metres, centred on the sensor")->capture_default_str();
   cmd.add_option("--cell-m", o->cell_m, "cell size in metres")->check(FiniteIn(0.005, 10.0))->capture_default_str();
+  cmd.add_option("--cpu-simd", o->cpu_simd,
+                 "instruction set of the cpu backend's row kernels: best|sse2|avx2|avx512 (best: the widest this CPU runs)")
+      ->check(CLI::IsMember({"best", "sse2", "avx2", "avx512"}))
+      ->capture_default_str();
   cmd.add_option("--json", o->json, "output JSON file")->required();
   cmd.callback([o, extra = std::move(extra_comparators)] { RunBenchWarp(*o, extra); });
 }

@@ -7,6 +7,7 @@
 // dds/FusionNode.h.
 #include <cstdio>
 #include <memory>
+#include <string>
 
 #include "app/Commands.h"
 #include "app/DdsCli.h"
@@ -18,6 +19,7 @@
 #include "fusion/FusionService.h"
 #include "fusion/FusionStats.h"
 #include "fusion/WarpBackendFactory.h"
+#include "fusion/cpu/SimdLevel.h"
 
 namespace tessera {
 
@@ -28,6 +30,7 @@ struct FusionCliOptions {
   FusionServiceOptions service;
   std::string backend = "cpu";  // its accuracy and cost against exact: docs/warp.md
   int lanes = 0;                // samples decoded and warped at once; 0: one per hardware thread (gl: 1)
+  std::string cpu_simd = "best";  // the cpu backend's row kernels (fusion/cpu/SimdLevel.h)
   std::string stats_json;       // written at exit (the benchmark reads it)
   // Heap faulted in at start (app/HeapPrefault.h), sized to fusion's anonymous
   // memory at many sensors (docs/fusion.md, "Heap prefault"). 0: none, malloc as glibc sets it.
@@ -47,8 +50,13 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   if (auto s = o.service.validate(); !s) Fail(role, s.error());
   auto kind = ParseWarpBackendKind(o.backend);
   if (!kind) Fail(role, kind.error());
-  auto lanes = MakeFusionLanes(*kind, o.lanes);
+  WarpBackendSettings settings;
+  settings.cpu_simd = *cpu::ParseSimdLevel(o.cpu_simd);  // checked by the option's IsMember
+  auto lanes = MakeFusionLanes(*kind, o.lanes, settings);
   if (!lanes) Fail(role, lanes.error());
+  if (*kind == WarpBackendKind::kCpu)
+    std::fprintf(stderr, "tessera fusion: cpu warp on %zu lanes, row kernels %s\n", lanes->size(),
+                 std::string(cpu::SimdLevelName(cpu::ResolveSimdLevel(settings.cpu_simd))).c_str());
   auto node = FusionNode::Create(o.node, o.service, std::move(*lanes));
   if (!node) Fail(role, node.error());
   FusionNode& n = **node;
@@ -82,6 +90,10 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--lanes", o->lanes,
                   "samples decoded and warped at once, one per thread (0: one per hardware thread; gl: always 1)")
       ->check(FiniteIn(0, 64));
+  cmd->add_option("--cpu-simd", o->cpu_simd,
+                  "instruction set of the cpu backend's row kernels: best|sse2|avx2|avx512 (best: the widest this CPU runs)")
+      ->check(CLI::IsMember({"best", "sse2", "avx2", "avx512"}))
+      ->capture_default_str();
   cmd->add_option("--publish-hz", s.publish_hz, "rate of grid chunk and rt/map_updates publication (Hz)")
       ->check(FiniteIn(0.1, 100.0));
   cmd->add_option("--map-hz", s.map_hz, "rate of full rt/map publication (Hz)")->check(FiniteIn(0.01, 100.0));

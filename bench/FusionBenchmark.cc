@@ -21,6 +21,7 @@
 #include "dds/DdsContext.h"
 #include "dds/KeyGuardedType.h"
 #include "dds/SensorModelCodec.h"
+#include "fusion/cpu/SimdLevel.h"
 
 namespace tessera {
 
@@ -86,7 +87,7 @@ Error Environment(const std::string& message) { return MakeError(ErrorKind::kEnv
 
 // The sensors' threads: each writes its corner's models at its phase until the end.
 struct Publishing {
-  std::atomic<uint64_t> offered{0}, write_failures{0};
+  std::atomic<uint64_t> attempts{0}, write_failures{0};
   std::mutex failures_mutex;
   std::vector<FusionWriteFailure> failures;
   static constexpr uint64_t kFailuresListed = 20;
@@ -110,7 +111,7 @@ struct Publishing {
           m.sensor_id(id);
           m.sequence_number(static_cast<uint64_t>(k + 1));
           m.stamp_ns(BenchWallClockNs());
-          ++offered;
+          ++attempts;
           const int64_t write_ns = BenchWallClockNs();
           const ReturnCode_t rc = writers[static_cast<size_t>(i)]->write(&m, dds::HANDLE_NIL);
           if (rc != ReturnCode_t::RETCODE_OK) {
@@ -145,7 +146,8 @@ Expected<FusionBenchmarkResult> RunFusionBenchmark(const FusionBenchmarkOptions&
                                       ("tessera-bench-fusion-" + std::to_string(getpid()) + ".json");
   std::vector<std::string> fusion_args = {"tessera", "fusion", "--domain", std::to_string(domain),
                                           "--backend", o.backend, "--overflow", o.overflow,
-                                          "--lanes", std::to_string(o.lanes), "--status-hz", "4",
+                                          "--lanes", std::to_string(o.lanes), "--cpu-simd", o.cpu_simd,
+                                          "--status-hz", "4",
                                           "--stats-json", stats.string()};
   if (o.prefault_mb) fusion_args.insert(fusion_args.end(), {"--prefault-mb", std::to_string(*o.prefault_mb)});
   auto fusion_or = spawn(fusion_args);
@@ -200,22 +202,59 @@ Expected<FusionBenchmarkResult> RunFusionBenchmark(const FusionBenchmarkOptions&
   std::filesystem::remove(stats);
   if (fusion_status != 0 || !fs.is_object())
     return Environment("fusion exited with status " + std::to_string(fusion_status));
-  const double status_span_s = static_cast<double>(s1.stamp_ns - s0.stamp_ns) * 1e-9;
-  FusionBenchmarkResult r;
-  r.sensors = o.sensors;
-  r.offered_per_s = static_cast<double>(publishing.offered.load()) / o.duration_s;
-  r.fused_per_s = status_span_s > 0 ? static_cast<double>(s1.fused - s0.fused) / status_span_s : 0.0;
-  r.write_failures = publishing.write_failures.load();
-  r.dropped = fs["dropped"].get<uint64_t>() + r.write_failures;
-  r.latency_p50_ms = fs["latency_ms"]["p50"];
-  r.latency_p99_ms = fs["latency_ms"]["p99"];
-  r.cpu_percent = 100.0 * (cpu1 - cpu0) / wall_s;
-  r.rss_mb = rss_mb;
-  r.publishers_cpu_percent = 100.0 * (self_cpu1 - self_cpu0) / wall_s;
-  r.fusion_lanes = fs.value("lanes", 0);
+  FusionRunMeasurements m;
+  m.sensors = o.sensors;
+  m.write_attempts = publishing.attempts.load();
+  m.write_failures = publishing.write_failures.load();
+  m.publishing_s = wall_s;
+  m.status_span_s = static_cast<double>(s1.stamp_ns - s0.stamp_ns) * 1e-9;
+  m.status_fused = s1.fused - s0.fused;
+  m.fusion_cpu_s = cpu1 - cpu0;
+  m.publishers_cpu_s = self_cpu1 - self_cpu0;
+  m.fusion_rss_mb = rss_mb;
+  FusionBenchmarkResult r = SummariseFusionRun(m, std::move(fs));
+  // The child is this binary on this CPU: it resolves "best" the same way.
+  if (auto level = cpu::ParseSimdLevel(o.cpu_simd)) r.cpu_simd = std::string(cpu::SimdLevelName(cpu::ResolveSimdLevel(*level)));
   r.failures = std::move(publishing.failures);
   std::sort(r.failures.begin(), r.failures.end(),
             [](const FusionWriteFailure& a, const FusionWriteFailure& b) { return a.at_s < b.at_s; });
+  return r;
+}
+
+namespace {
+template <typename T>
+T NumberAt(const nlohmann::json& j, const nlohmann::json::json_pointer& at) {
+  return j.contains(at) && j.at(at).is_number() ? j.at(at).get<T>() : T{};
+}
+}  // namespace
+
+FusionBenchmarkResult SummariseFusionRun(const FusionRunMeasurements& m, nlohmann::json fs) {
+  using Ptr = nlohmann::json::json_pointer;
+  if (!fs.is_object()) fs = nlohmann::json::object();
+  FusionBenchmarkResult r;
+  r.sensors = m.sensors;
+  r.write_failures = m.write_failures;
+  r.written = m.write_attempts - std::min(m.write_attempts, m.write_failures);
+  // What was written, not what was due: a write that timed out offered nothing.
+  r.offered_per_s = m.publishing_s > 0 ? static_cast<double>(r.written) / m.publishing_s : 0.0;
+  r.fused_per_s = m.status_span_s > 0 ? static_cast<double>(m.status_fused) / m.status_span_s : 0.0;
+  const uint64_t queue_drops = NumberAt<uint64_t>(fs, Ptr("/dropped"));
+  r.dropped = queue_drops + r.write_failures;
+  r.fused = NumberAt<uint64_t>(fs, Ptr("/fused"));
+  r.rejected = NumberAt<uint64_t>(fs, Ptr("/rejected"));
+  r.in_flight_end = static_cast<int64_t>(r.written) - static_cast<int64_t>(r.fused) -
+                    static_cast<int64_t>(queue_drops) - static_cast<int64_t>(r.rejected);
+  r.latency_p50_ms = fs.contains(Ptr("/latency_ms/p50")) ? fs.at(Ptr("/latency_ms/p50")) : nlohmann::json(nullptr);
+  r.latency_p99_ms = fs.contains(Ptr("/latency_ms/p99")) ? fs.at(Ptr("/latency_ms/p99")) : nlohmann::json(nullptr);
+  r.cpu_percent = m.publishing_s > 0 ? 100.0 * m.fusion_cpu_s / m.publishing_s : 0.0;
+  r.rss_mb = m.fusion_rss_mb;
+  r.publishers_cpu_percent = m.publishing_s > 0 ? 100.0 * m.publishers_cpu_s / m.publishing_s : 0.0;
+  r.fusion_lanes = NumberAt<int>(fs, Ptr("/lanes"));
+  const double process_cpu_ms = NumberAt<double>(fs, Ptr("/threads_cpu_ms/process"));
+  r.fusion_cpu_ms_per_model = r.fused > 0 ? process_cpu_ms / static_cast<double>(r.fused) : 0.0;
+  r.warp_ms_median = NumberAt<double>(fs, Ptr("/warp_ms/p50"));
+  r.stages = fs.contains("stages") ? fs["stages"] : nlohmann::json::object();
+  r.threads_cpu_ms = fs.contains("threads_cpu_ms") ? fs["threads_cpu_ms"] : nlohmann::json::object();
   r.fusion_stats = std::move(fs);
   return r;
 }

@@ -40,6 +40,7 @@ struct FusionBenchmarkOptions {
   // newest-wins measures the steady state; "auto" adds the switch-over transient.
   std::string overflow = "newest-wins";
   int lanes = 0;                   // fusion's --lanes (0: its default, one per hardware thread)
+  std::string cpu_simd = "best";   // fusion's --cpu-simd
   std::optional<int> prefault_mb;  // fusion's --prefault-mb (unset: its default)
   int domain_id = 0;               // 0: 200 + pid % 30, apart from demos and tests
   int ticks = 50;                  // distinct precomputed scans per corner (5 s of the loop at 10 Hz)
@@ -66,15 +67,40 @@ struct FusionWriteFailure {
 
 struct FusionBenchmarkResult {
   int sensors = 0;
-  double offered_per_s = 0.0, fused_per_s = 0.0;
-  uint64_t dropped = 0;  // fusion's queue drops plus failed writes
+  double offered_per_s = 0.0;  // successful writes per second of the publishing window
+  double fused_per_s = 0.0;    // from fusion's status over the publishing window
+  uint64_t dropped = 0;        // fusion's queue drops plus failed writes
   nlohmann::json latency_p50_ms, latency_p99_ms;
   double cpu_percent = 0.0, rss_mb = 0.0, publishers_cpu_percent = 0.0;
   int fusion_lanes = 0;
+  std::string cpu_simd;  // the cpu backend's row kernels in fusion (fusion/cpu/SimdLevel.h)
+  uint64_t written = 0;  // models the publishers wrote (write() returned OK)
   uint64_t write_failures = 0;
+  uint64_t fused = 0;     // fusion's total, its final flush included
+  uint64_t rejected = 0;  // fusion's total
+  // written - fused - fusion's queue drops - rejected: still in DDS (never taken)
+  // when fusion stopped.
+  int64_t in_flight_end = 0;
+  double fusion_cpu_ms_per_model = 0.0;  // fusion's process CPU from its loop's start to its end / fused
+  double warp_ms_median = 0.0;           // fusion's warp time per model (its stats' warp_ms.p50)
+  nlohmann::json stages, threads_cpu_ms;  // fusion's stats' (docs/fusion.md, "Where fusion's time goes")
   std::vector<FusionWriteFailure> failures;  // the first few, by time
   nlohmann::json fusion_stats;               // fusion's own --stats-json
 };
+
+// What the bench measured itself, before fusion's stats are read.
+struct FusionRunMeasurements {
+  int sensors = 0;
+  uint64_t write_attempts = 0, write_failures = 0;
+  double publishing_s = 0.0;  // from the first write's due time to the last thread's end
+  double status_span_s = 0.0;  // between fusion's status samples bracketing the publishing
+  uint64_t status_fused = 0;   // models fused within that span, by those status samples
+  double fusion_cpu_s = 0.0, publishers_cpu_s = 0.0;  // over the publishing window
+  double fusion_rss_mb = 0.0;
+};
+
+// The result from the measurements and fusion's --stats-json (fields it lacks read 0).
+FusionBenchmarkResult SummariseFusionRun(const FusionRunMeasurements& m, nlohmann::json fusion_stats);
 
 Expected<FusionBenchmarkResult> RunFusionBenchmark(const FusionBenchmarkOptions& o, const SpawnFusionProcess& spawn);
 

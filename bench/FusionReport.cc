@@ -16,7 +16,20 @@ nlohmann::ordered_json FusionReportJson(const FusionBenchmarkResult& r) {
           // The simulated sensors (this process: N writers and their DDS threads), so a
           // reader can see that publishing is not what limits the measurement.
           {"publishers_cpu_percent", r.publishers_cpu_percent},
-          {"fusion_lanes", r.fusion_lanes}};
+          {"fusion_lanes", r.fusion_lanes},
+          {"cpu_simd", r.cpu_simd},
+          // Every model written is fused, dropped by fusion's queues, rejected, or
+          // still in DDS at the end: written = fused + (dropped - write_failures) +
+          // rejected + in_flight_end (a failed write was never written).
+          {"written", r.written},
+          {"write_failures", r.write_failures},
+          {"fused", r.fused},
+          {"rejected", r.rejected},
+          {"in_flight_end", r.in_flight_end},
+          {"fusion_cpu_ms_per_model", r.fusion_cpu_ms_per_model},
+          {"warp_ms_median", r.warp_ms_median},
+          {"stages", r.stages},
+          {"threads_cpu_ms", r.threads_cpu_ms}};
 }
 
 void PrintFusionDiagnostics(const FusionBenchmarkResult& r, double slow_model_ms) {

@@ -94,7 +94,9 @@ Expected<std::vector<BackendRun>> MakeBackends(const WarpBenchmarkOptions& o, st
   methods.emplace_back().name = "exact";
   for (WarpBackendKind k : o.backends) {
     if (k == WarpBackendKind::kExact) continue;
-    auto b = MakeWarpBackend(k);
+    WarpBackendSettings settings;
+    settings.cpu_simd = o.cpu_simd;
+    auto b = MakeWarpBackend(k, settings);
     if (!b) {
       if (o.skip_unavailable) {
         std::fprintf(stderr, "tessera bench warp: skipping '%s': %s\n", std::string(ToString(k)).c_str(),

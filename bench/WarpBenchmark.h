@@ -28,6 +28,7 @@
 #include "bench/WarpComparator.h"
 #include "core/Expected.h"
 #include "fusion/WarpBackendFactory.h"
+#include "fusion/cpu/SimdLevel.h"
 
 namespace tessera {
 
@@ -38,6 +39,7 @@ struct WarpBenchmarkOptions {
   int scans = 20;                         // from the start of the log
   double width_m = 60.0, height_m = 30.0;
   double cell_m = 0.05;
+  cpu::SimdLevel cpu_simd = cpu::SimdLevel::kBest;  // the cpu backend's row kernels
   int64_t widthCells() const;
   int64_t heightCells() const;
   Status validate() const;  // message names the option: "--scans: ..."

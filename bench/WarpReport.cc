@@ -1,6 +1,7 @@
 #include "bench/WarpReport.h"
 
 #include <cstdio>
+#include <string>
 
 #include "bench/MachineDescription.h"
 
@@ -10,6 +11,7 @@ void PrintWarpReport(const WarpBenchmarkOptions& o, const std::string& grid_text
   std::printf("%d scans from %s into %lld x %lld cells of %g m (%s)\n", r.scans, o.log_path.c_str(),
               static_cast<long long>(o.widthCells()), static_cast<long long>(o.heightCells()), o.cell_m,
               grid_text.c_str());
+  std::printf("cpu row kernels: %s\n", std::string(cpu::SimdLevelName(cpu::ResolveSimdLevel(o.cpu_simd))).c_str());
   std::printf("%-14s %14s %14s %11s %11s %15s %15s\n", "method", "mean_abs_err", "max_abs_err", "median_ms", "p90_ms",
               "mean_err_>=3m", "median_cpu_ms");
   for (const WarpMethodRow& m : r.rows)
@@ -26,6 +28,7 @@ nlohmann::json WarpReportJson(const WarpBenchmarkOptions& o, const WarpBenchmark
   nlohmann::json j;
   j["machine"] = MachineDescription();
   j["commit"] = CommitDescription();
+  j["cpu_simd"] = std::string(cpu::SimdLevelName(cpu::ResolveSimdLevel(o.cpu_simd)));
   j["grid"] = {{"width_m", o.width_m},         {"height_m", o.height_m},          {"cell_m", o.cell_m},
                {"width_cells", o.widthCells()}, {"height_cells", o.heightCells()}};
   j["results"] = nlohmann::json::array();

@@ -83,12 +83,15 @@ void FusionNode::run(const std::function<bool()>& stop_requested) {
     if (service.queued() == 0) {
       const int64_t wait_ns = std::clamp<int64_t>(service.nextDueNs() - now, 0, 100 * 1000 * 1000);
       dds::ConditionSeq active;
+      service.lap(FusionStage::kQueue);
       waitset.wait(active, eprosima::fastrtps::Duration_t(0, static_cast<uint32_t>(wait_ns)));
+      service.lap(FusionStage::kWait);
       wake_.set_trigger_value(false);
     }
     for (const auto& e : listener_->take()) service.onLiveliness(e.writer, e.alive);
     model_reader_->drain(service);
     if (source_status_reader_) source_status_reader_->drain(service);
+    service.lap(FusionStage::kTake);
     service.fuseBatch();
     service.publishDue(clock.monotonic_ns());
   }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -111,6 +112,9 @@ Status CpuWarpOptions::validate() const {
     return MakeError(ErrorKind::kInvalidArgument, "near_radius_cells must be in [0, 64]");
   if (max_samples_per_axis < 1 || max_samples_per_axis > 256)
     return MakeError(ErrorKind::kInvalidArgument, "max_samples_per_axis must be in 1..256");
+  if (!cpu::SimdLevelSupported(simd))
+    return MakeError(ErrorKind::kEnvironment,
+                     "this CPU does not run the " + std::string(cpu::SimdLevelName(simd)) + " row kernels");
   return OkStatus();
 }
 
@@ -124,7 +128,11 @@ struct CpuWarp::Scan {
   std::vector<std::vector<float>> block_values;     // sparse output: values per row block
 };
 
-CpuWarp::CpuWarp(CpuWarpOptions options) : options_(options), scan_(std::make_unique<Scan>()) {
+CpuWarp::CpuWarp(CpuWarpOptions options)
+    : options_(options),
+      simd_(cpu::ResolveSimdLevel(options.simd)),
+      directions_(options.directions != nullptr ? options.directions : std::make_shared<cpu::BeamDirectionCache>(4)),
+      scan_(std::make_unique<Scan>()) {
   if (!options_.validate()) return;
   int threads = options_.thread_count;
   if (threads == 0) threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
@@ -169,7 +177,7 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
   cpu::BeamTables& beams = sc.beams;
 
   // 1. The beam tables: directions, extents, reach.
-  beams.setGeometry(g);
+  beams.setGeometry(g, *directions_);
   beams.readExtents(model, *pool_);
   const cpu::CellScale scale = cpu::CellScale::Of(beams, rg, cell_m);
   const double reach_max = beams.computeReach(rg, scale.h);
@@ -212,7 +220,7 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
 
   // 5. The cells: each row's candidates walked with the cell kernels.
   const cpu::CellKernels kernels(beams, sc.copy, scale, frame.ex, frame.ey, options_.max_samples_per_axis);
-  const cpu::RowWalk walk(kernels, frame, sc.zero.zero_r2.data(), near_r);
+  const cpu::RowWalk walk(kernels, frame, sc.zero.zero_r2.data(), near_r, beams, sc.copy, simd_);
   const int64_t rows = frame.rows(), per = options_.rows_per_task;
   if (dense != nullptr) {
     WriteDense(*pool_, candidates, walk, rows, per, frame.width, *dense);

@@ -53,6 +53,8 @@
 #include <memory>
 
 #include "fusion/WarpBackend.h"
+#include "fusion/cpu/BeamDirections.h"
+#include "fusion/cpu/SimdLevel.h"
 
 namespace tessera {
 
@@ -68,6 +70,12 @@ struct CpuWarpOptions {
   // lattice barely changes the error against ExactOverlayWarp at a higher cost
   // (docs/warp.md).
   int max_samples_per_axis = 8;
+  // The row kernels' instruction set: kBest picks the widest this CPU runs; naming a
+  // level it lacks is an error (kEnvironment). Every level gives the same cells.
+  cpu::SimdLevel simd = cpu::SimdLevel::kBest;
+  // Direction tables by beam geometry, shared with the other warps that get the same
+  // cache (fusion's lanes); null: a cache of this warp's own.
+  std::shared_ptr<cpu::BeamDirectionCache> directions;
   Status validate() const;
 };
 
@@ -89,6 +97,8 @@ class CpuWarp final : public WarpBackend {
 
   // Threads that share a warp (workers plus the caller).
   int threadCount() const;
+  // The row kernels' level (options' simd, kBest resolved for this CPU).
+  cpu::SimdLevel simdLevel() const { return simd_; }
 
  private:
   struct Scan;
@@ -96,6 +106,8 @@ class CpuWarp final : public WarpBackend {
   Status run(const PolarModel& model, const Pose2& T_world_sensor, const CellBounds& clip, double cell_m,
              GridPatch* dense, SparsePatch* sparse);
   CpuWarpOptions options_;
+  cpu::SimdLevel simd_;
+  std::shared_ptr<cpu::BeamDirectionCache> directions_;
   std::unique_ptr<cpu::WorkerPool> pool_;
   std::unique_ptr<Scan> scan_;  // per-scan tables, kept to reuse their memory
 };

@@ -14,6 +14,7 @@ namespace tessera {
 // bound to the fusing thread: always one lane. cpu lanes warp on one thread each,
 // since the lanes already fill the cores (its results do not depend on its thread
 // count). Fails as MakeWarpBackend does.
-Expected<std::vector<std::unique_ptr<WarpBackend>>> MakeFusionLanes(WarpBackendKind kind, int lanes);
+Expected<std::vector<std::unique_ptr<WarpBackend>>> MakeFusionLanes(WarpBackendKind kind, int lanes,
+                                                                    const WarpBackendSettings& settings = {});
 
 }  // namespace tessera

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "core/LogEscape.h"
+#include "fusion/ThreadCpu.h"
 
 namespace tessera {
 
@@ -133,7 +134,8 @@ size_t FusionService::fuseBatch() {
           return;
         }
         afterFuse(id, *sample, st);
-      });
+      },
+      &loop_laps_);
   return batch_.size();
 }
 
@@ -169,7 +171,28 @@ void FusionService::recordLatency(int64_t stamp_ns, int64_t now_mono_ns) {
   latency_max_per_s_[second] = std::max(latency_max_per_s_[second], ms);
 }
 
+namespace {
+// The CPU time of the calling (loop) thread, the fuser's other lanes and the process.
+// The process is read first at the start and last at the end, so that its span holds
+// the threads' spans and "other" is never negative.
+enum class ProcessRead { kFirst, kLast };
+FusionThreadsCpu ReadThreadsCpu(const GridFuser& fuser, ProcessRead when) {
+  FusionThreadsCpu c;
+  if (when == ProcessRead::kFirst) c.process_ms = static_cast<double>(ProcessCpuNs()) * 1e-6;
+  const std::optional<int64_t> loop = ThreadCpuNs(pthread_self()), lanes = fuser.laneThreadsCpuNs();
+  if (when == ProcessRead::kLast) c.process_ms = static_cast<double>(ProcessCpuNs()) * 1e-6;
+  c.measured = loop.has_value() && lanes.has_value();
+  c.loop_ms = static_cast<double>(loop.value_or(0)) * 1e-6;
+  c.lanes_ms = static_cast<double>(lanes.value_or(0)) * 1e-6;
+  return c;
+}
+}  // namespace
+
 void FusionService::start(int64_t now_mono_ns) {
+  // Start-up (heap prefault, DDS discovery) is not the loop's cost: both the stage
+  // times and the thread CPU count from here.
+  cpu_at_start_ = ReadThreadsCpu(fuser_, ProcessRead::kFirst);
+  loop_laps_.start(MonotonicClockNs());
   next_publish_ = now_mono_ns + static_cast<int64_t>(1e9 / o_.publish_hz);
   next_map_ = now_mono_ns + static_cast<int64_t>(1e9 / o_.map_hz);
   next_status_ = now_mono_ns;
@@ -179,30 +202,45 @@ void FusionService::start(int64_t now_mono_ns) {
 int64_t FusionService::nextDueNs() const { return std::min({next_publish_, next_map_, next_status_, next_health_}); }
 
 void FusionService::publishDue(int64_t t) {
+  if (t < nextDueNs()) return;  // most calls: no clock read for the stage times
+  lap(FusionStage::kQueue);
   if (t >= next_publish_) {
     next_publish_ = t + static_cast<int64_t>(1e9 / o_.publish_hz);
     publishGrid();
+    lap(FusionStage::kPublish);
   }
   if (t >= next_map_) {
     next_map_ = t + static_cast<int64_t>(1e9 / o_.map_hz);
     publishMap(clock_.wall_ns());
+    lap(FusionStage::kPublish);
   }
   if (t >= next_health_) {
     next_health_ = t + kHealthPeriodNs;
     checkHealth(t);
+    lap(FusionStage::kStatus);
   }
   if (t >= next_status_) {
     next_status_ = t + static_cast<int64_t>(1e9 / o_.status_hz);
     publishStatus(t);
+    lap(FusionStage::kStatus);
   }
 }
 
 void FusionService::finish() {
   while (fuseBatch() > 0) {
   }
+  lap(FusionStage::kQueue);
   publishGrid();
   publishMap(clock_.wall_ns());
+  lap(FusionStage::kPublish);
   publishStatus(clock_.monotonic_ns());
+  lap(FusionStage::kStatus);
+  // The lanes' threads still run (the fuser owns them), and this is the loop thread.
+  const FusionThreadsCpu end = ReadThreadsCpu(fuser_, ProcessRead::kLast);
+  threads_cpu_.measured = end.measured && cpu_at_start_.measured;
+  threads_cpu_.loop_ms = end.loop_ms - cpu_at_start_.loop_ms;
+  threads_cpu_.lanes_ms = end.lanes_ms - cpu_at_start_.lanes_ms;
+  threads_cpu_.process_ms = end.process_ms - cpu_at_start_.process_ms;
 }
 
 void FusionService::publishGrid() {
@@ -406,6 +444,12 @@ FusionStats FusionService::stats() const {
   s.world_update_samples = world_update_sequence_;
   s.world_update_chunks = world_update_chunks_;
   s.world_update_bytes = world_update_bytes_;
+  s.loop_stages = loop_laps_.times();
+  s.lane_stages = fuser_.laneStageTimes();
+  s.warp_ms_p50 = fuser_.warpTimesMs().quantileMs(0.5);
+  s.warp_ms_p99 = fuser_.warpTimesMs().quantileMs(0.99);
+  s.warp_count = fuser_.warpTimesMs().count();
+  s.threads_cpu = threads_cpu_;
   s.backend = std::string(fuser_.backend().name());
   s.lanes = fuser_.laneCount();
   return s;

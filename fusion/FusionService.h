@@ -32,6 +32,7 @@
 #include "fusion/RollingWindow.h"
 #include "fusion/SensorHealth.h"
 #include "fusion/SensorQueues.h"
+#include "fusion/StageTimes.h"
 
 namespace tessera {
 
@@ -116,15 +117,22 @@ class FusionService {
   // taken from the queues.
   size_t fuseBatch();
   size_t queued() const { return queues_.totalDepth(); }
-  // Starts the publication periods: the first status and health check are due now.
+  // Starts the publication periods (the first status and health check are due now)
+  // and the loop thread's stage times. On the loop thread.
   void start(int64_t now_mono_ns);
   // The earliest time (monotonic) at which publishDue() has something to do.
   int64_t nextDueNs() const;
   // Publishes whatever is due at now_mono_ns: grid chunks and their deltas, rt/map,
   // health changes (within kHealthPeriodNs of their cause), status.
   void publishDue(int64_t now_mono_ns);
-  // At shutdown: fuses what is queued (bounded: sensors x capacity) and publishes it.
+  // At shutdown: fuses what is queued (bounded: sensors x capacity) and publishes it,
+  // then reads the CPU time of its threads since start() (stats()'s threads_cpu, over
+  // the same span as the stage times). On the loop thread.
   void finish();
+  // Charges the loop thread's time since its previous lap to `stage` (the adapter's
+  // own stages: the wait, the DDS take). Stage times are real monotonic time, also
+  // under a test's FusionClock.
+  void lap(FusionStage stage) { loop_laps_.lap(stage, MonotonicClockNs()); }
 
   // --- the publications, one by one ---
   void publishGrid();
@@ -199,6 +207,9 @@ class FusionService {
   uint64_t session_id_ = 0;     // random per process: the gateway tells restarts apart
   uint64_t world_update_sequence_ = 0, world_update_bytes_ = 0, world_update_chunks_ = 0;
   uint64_t fused_published_ = 0;  // samples fused when publishGrid() last took the dirty chunks
+  StageLaps loop_laps_;           // the loop thread's wall time by stage, since start()
+  FusionThreadsCpu threads_cpu_;  // read by finish(), less what start() read
+  FusionThreadsCpu cpu_at_start_;
 };
 
 }  // namespace tessera

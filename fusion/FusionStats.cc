@@ -15,6 +15,19 @@ nlohmann::json ToJson(const FusionStats& s) {
                    {"max_queue_depth", r.max_queue_depth},
                    {"overflow", r.overflow}};
   }
+  // Per stage: loop thread plus lanes, and per fused sample, so a stage's share of
+  // a model's cost reads directly (docs/fusion.md, "Where fusion's time goes").
+  nlohmann::json stages = nlohmann::json::object();
+  const double models = static_cast<double>(s.fused);
+  for (FusionStage stage : kFusionStages) {
+    const double loop_ms = static_cast<double>(s.loop_stages.ns(stage)) * 1e-6;
+    const double lanes_ms = static_cast<double>(s.lane_stages.ns(stage)) * 1e-6;
+    stages[std::string(ToString(stage))] = {{"total_ms", loop_ms + lanes_ms},
+                                            {"per_model_us", models > 0 ? (loop_ms + lanes_ms) * 1e3 / models : 0.0},
+                                            {"loop_ms", loop_ms},
+                                            {"lanes_ms", lanes_ms}};
+  }
+  const FusionThreadsCpu& cpu = s.threads_cpu;
   return {{"received", s.received},
           {"fused", s.fused},
           {"cells_updated", s.cells_updated},
@@ -35,6 +48,18 @@ nlohmann::json ToJson(const FusionStats& s) {
            {{"samples", s.world_update_samples},
             {"chunks", s.world_update_chunks},
             {"serialized_bytes", s.world_update_bytes}}},
+          {"stages", stages},
+          // What the stages where a thread runs add up to, to hold against threads_cpu_ms.
+          {"stages_busy_ms",
+           {{"loop", static_cast<double>(s.loop_stages.busyNs()) * 1e-6},
+            {"lanes", static_cast<double>(s.lane_stages.busyNs()) * 1e-6}}},
+          {"threads_cpu_ms",
+           {{"measured", cpu.measured},
+            {"loop", cpu.loop_ms},
+            {"lanes", cpu.lanes_ms},
+            {"other", cpu.otherMs()},
+            {"process", cpu.process_ms}}},
+          {"warp_ms", {{"p50", s.warp_ms_p50}, {"p99", s.warp_ms_p99}, {"count", s.warp_count}}},
           {"backend", s.backend},
           {"lanes", s.lanes},
           {"sensors", sensors}};

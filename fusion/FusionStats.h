@@ -10,7 +10,19 @@
 
 #include <nlohmann/json.hpp>
 
+#include "fusion/StageTimes.h"
+
 namespace tessera {
+
+// CPU time the OS charged to fusion's threads (fusion/ThreadCpu.h) from the loop's
+// start to its finish (FusionService::start() and finish()), the span of the stage
+// times. "Other" is the process less the loop and the lanes: Fast DDS's own threads
+// and the signal watcher.
+struct FusionThreadsCpu {
+  bool measured = false;
+  double loop_ms = 0.0, lanes_ms = 0.0, process_ms = 0.0;
+  double otherMs() const { return process_ms - loop_ms - lanes_ms; }
+};
 
 struct FusionSensorStats {
   uint64_t received = 0;
@@ -45,6 +57,13 @@ struct FusionStats {
   uint64_t world_update_samples = 0;
   uint64_t world_update_chunks = 0;
   uint64_t world_update_bytes = 0;
+  // Wall time by stage (fusion/StageTimes.h) since the loop started: the loop
+  // thread's (lane 0 included), and decode and warp on the other lanes.
+  StageTimes loop_stages, lane_stages;
+  // Warp time per warped sample, every lane.
+  double warp_ms_p50 = 0.0, warp_ms_p99 = 0.0;
+  uint64_t warp_count = 0;
+  FusionThreadsCpu threads_cpu;
   std::string backend;
   int lanes = 0;
   std::map<std::string, FusionSensorStats> sensors;

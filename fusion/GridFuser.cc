@@ -9,6 +9,8 @@
 #include <unordered_set>
 
 #include "core/Check.h"
+#include "core/Clock.h"
+#include "fusion/ThreadCpu.h"
 
 namespace tessera {
 
@@ -85,6 +87,15 @@ class GridFuser::LanePool {
       ++generation_;
     }
     wake_.notify_all();
+  }
+  std::optional<int64_t> cpuNs() {
+    int64_t sum = 0;
+    for (std::thread& t : workers_) {
+      const std::optional<int64_t> ns = ThreadCpuNs(t.native_handle());
+      if (!ns) return std::nullopt;
+      sum += *ns;
+    }
+    return sum;
   }
   void wait() {
     std::unique_lock<std::mutex> lock(mutex_);
@@ -341,9 +352,17 @@ Status GridFuser::commit(const SensorModelSample& sample, const PreparedUpdate& 
   return apply(sample, *sc, update);
 }
 
-void GridFuser::fuseBatch(size_t count, const BatchSource& source, const BatchDone& done) {
+std::optional<int64_t> GridFuser::laneThreadsCpuNs() const {
+  if (!pool_) return 0;
+  return pool_->cpuNs();
+}
+
+void GridFuser::fuseBatch(size_t count, const BatchSource& source, const BatchDone& done, StageLaps* caller_laps) {
   if (count == 0) return;
   if (batch_.size() < count) batch_.resize(count);
+  if (item_times_.size() < count) item_times_.resize(count);
+  StageLaps untimed;  // the caller's time when it does not ask for it
+  StageLaps& laps = caller_laps != nullptr ? *caller_laps : untimed;
   // Per item: the source's answer, and whether its update is ready to be added.
   std::vector<std::optional<Expected<const SensorModelSample*>>> items(count);
   std::vector<char> ready(count, 0);
@@ -355,9 +374,22 @@ void GridFuser::fuseBatch(size_t count, const BatchSource& source, const BatchDo
     if (next >= count) return std::nullopt;
     return next++;
   };
+  // Three clock reads per item; what they measure is added up on this thread (the
+  // other lanes' at the item's turn), so no lane shares a counter.
   auto prepareItem = [&](size_t i, int lane) {
+    ItemTimes& t = item_times_[i];
+    t.lane = lane;
+    t.start_ns = MonotonicClockNs();
     Expected<const SensorModelSample*> got = source(i);
-    if (got && *got != nullptr) prepare(**got, *lanes_[static_cast<size_t>(lane)], batch_[i]);
+    t.decoded_ns = MonotonicClockNs();
+    t.warped = false;
+    t.warped_ns = t.decoded_ns;
+    if (got && *got != nullptr) {
+      PreparedUpdate& u = batch_[i];
+      prepare(**got, *lanes_[static_cast<size_t>(lane)], u);
+      t.warped_ns = MonotonicClockNs();
+      t.warped = u.warped && !u.empty_footprint;  // a warp ran (the histogram holds only those)
+    }
     {
       std::lock_guard<std::mutex> lock(mutex);
       items[i].emplace(std::move(got));
@@ -379,24 +411,43 @@ void GridFuser::fuseBatch(size_t count, const BatchSource& source, const BatchDo
     }
     if (!is_ready) {
       if (auto i = take()) {
+        const ItemTimes& t = item_times_[*i];
         prepareItem(*i, 0);
+        laps.lap(FusionStage::kQueue, t.start_ns);
+        laps.lap(FusionStage::kDecode, t.decoded_ns);
+        laps.lap(FusionStage::kWarp, t.warped_ns);
         continue;
       }
+      laps.lap(FusionStage::kQueue, MonotonicClockNs());
       std::unique_lock<std::mutex> lock(mutex);
       ready_cv.wait(lock, [&] { return ready[due] != 0; });
+      lock.unlock();
+      laps.lap(FusionStage::kLaneWait, MonotonicClockNs());
     }
+    const ItemTimes& t = item_times_[due];  // written before ready[due], under the mutex
+    if (t.lane != 0) {
+      lane_times_.add(FusionStage::kDecode, t.decoded_ns - t.start_ns);
+      lane_times_.add(FusionStage::kWarp, t.warped_ns - t.decoded_ns);
+    }
+    if (t.warped) warp_ms_.add(static_cast<double>(t.warped_ns - t.decoded_ns) * 1e-6);
     const Expected<const SensorModelSample*>& got = *items[due];
     if (!got) {
       done(due, nullptr, got.error());
     } else if (*got == nullptr) {
       done(due, nullptr, OkStatus());
     } else {
+      laps.lap(FusionStage::kQueue, MonotonicClockNs());
       const Status st = commit(**got, batch_[due]);
+      laps.lap(FusionStage::kAdd, MonotonicClockNs());
       done(due, *got, st);
     }
     ++due;
   }
-  if (pool_) pool_->wait();
+  laps.lap(FusionStage::kQueue, MonotonicClockNs());
+  if (pool_) {
+    pool_->wait();
+    laps.lap(FusionStage::kLaneWait, MonotonicClockNs());
+  }
 }
 
 std::vector<ChunkKey> GridFuser::evictChunksFarFrom(double x_m, double y_m, double radius_m, size_t min_evictable) {

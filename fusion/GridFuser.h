@@ -30,6 +30,8 @@
 
 #include "core/PolarModel.h"
 #include "core/WorldGrid.h"
+#include "fusion/LatencyHistogram.h"
+#include "fusion/StageTimes.h"
 #include "fusion/WarpBackend.h"
 
 namespace tessera {
@@ -121,8 +123,20 @@ class GridFuser {
   // sequence and stamp rules need the previous samples). Items of one sensor may
   // repeat. done(i) comes as soon as item i is in the grid, so a sample's latency
   // does not wait for the rest of its batch.
-  void fuseBatch(size_t count, const BatchSource& source, const BatchDone& done);
+  //
+  // Timing (fusion/StageTimes.h): the calling thread's time goes to caller_laps when
+  // given (decode, warp, add, lane waits, and queue for the rest, done() included);
+  // the other lanes' decode and warp go to laneStageTimes(), and every warped
+  // sample's warp time to warpTimesMs().
+  void fuseBatch(size_t count, const BatchSource& source, const BatchDone& done, StageLaps* caller_laps = nullptr);
   int laneCount() const { return static_cast<int>(lanes_.size()); }
+  // Decode and warp on lanes 1..n-1 (threads of the fuser), summed.
+  const StageTimes& laneStageTimes() const { return lane_times_; }
+  // Warp time per warped sample (ms), whichever lane warped it.
+  const LatencyHistogram& warpTimesMs() const { return warp_ms_; }
+  // CPU time of lanes 1..n-1's threads so far, summed (0 with one lane); nullopt
+  // when a thread's CPU clock cannot be read.
+  std::optional<int64_t> laneThreadsCpuNs() const;
 
   // Drops the chunks whose centre is farther than radius_m from (x_m, y_m) in the
   // world frame, except chunks changed since the last grid().takeDirty() (they
@@ -155,6 +169,15 @@ class GridFuser {
   WorldGrid grid_;
   PreparedUpdate scratch_;           // fuse()'s update, kept for its memory
   std::vector<PreparedUpdate> batch_;  // fuseBatch()'s, one per item, kept likewise
+  // When item i's decode started, ended, and its warp ended (monotonic), and its lane.
+  struct ItemTimes {
+    int64_t start_ns = 0, decoded_ns = 0, warped_ns = 0;
+    int lane = 0;
+    bool warped = false;
+  };
+  std::vector<ItemTimes> item_times_;
+  StageTimes lane_times_;
+  LatencyHistogram warp_ms_;
   FuserCounters counters_;
   std::map<std::string, SensorCounters> sensors_;
 };

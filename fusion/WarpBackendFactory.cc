@@ -35,12 +35,17 @@ Expected<WarpBackendKind> ParseWarpBackendKind(std::string_view name) {
 
 std::vector<WarpBackendKind> AllWarpBackendKinds() { return {std::begin(kAllKinds), std::end(kAllKinds)}; }
 
-Expected<std::unique_ptr<WarpBackend>> MakeWarpBackend(WarpBackendKind kind) {
+Expected<std::unique_ptr<WarpBackend>> MakeWarpBackend(WarpBackendKind kind, const WarpBackendSettings& settings) {
   switch (kind) {
     case WarpBackendKind::kExact: return std::unique_ptr<WarpBackend>(std::make_unique<ExactOverlayWarp>());
     case WarpBackendKind::kSampling: return std::unique_ptr<WarpBackend>(std::make_unique<SamplingWarp>());
     case WarpBackendKind::kLine: return std::unique_ptr<WarpBackend>(std::make_unique<LineWarp>());
-    case WarpBackendKind::kCpu: return std::unique_ptr<WarpBackend>(std::make_unique<CpuWarp>());
+    case WarpBackendKind::kCpu: {
+      CpuWarpOptions o;
+      o.simd = settings.cpu_simd;
+      if (auto s = o.validate(); !s) return s.error();
+      return std::unique_ptr<WarpBackend>(std::make_unique<CpuWarp>(o));
+    }
     case WarpBackendKind::kGl: {
       // Its own EGL context (hardware device first, llvmpipe otherwise); kEnvironment
       // when there is no EGL device at all, which the suite reports as a skip.

@@ -7,6 +7,7 @@
 
 #include "core/Expected.h"
 #include "fusion/WarpBackend.h"
+#include "fusion/cpu/SimdLevel.h"
 
 namespace tessera {
 
@@ -23,7 +24,13 @@ Expected<WarpBackendKind> ParseWarpBackendKind(std::string_view name);
 std::string_view ToString(WarpBackendKind kind);
 // Every kind, in declaration order.
 std::vector<WarpBackendKind> AllWarpBackendKinds();
-// Fails with kEnvironment when the backend cannot run here (not built, no EGL device).
-Expected<std::unique_ptr<WarpBackend>> MakeWarpBackend(WarpBackendKind kind);
+// What a backend is built with beyond its kind.
+struct WarpBackendSettings {
+  cpu::SimdLevel cpu_simd = cpu::SimdLevel::kBest;  // cpu: its row kernels' instruction set
+};
+
+// Fails with kEnvironment when the backend cannot run here (not built, no EGL device,
+// a cpu_simd level this CPU lacks).
+Expected<std::unique_ptr<WarpBackend>> MakeWarpBackend(WarpBackendKind kind, const WarpBackendSettings& settings = {});
 
 }  // namespace tessera

@@ -76,6 +76,19 @@ tessera_unit_test(warp_suite_test
 tessera_unit_test(cpu_warp_test
   SOURCES fusion/CpuWarpTest.cc
   LIBS tessera_fusion)
+tessera_unit_test(cpu_warp_simd_test
+  SOURCES fusion/CpuWarpSimdTest.cc
+  LIBS tessera_fusion tessera_sensors)
+# The per-instruction-set objects export their entry points and nothing else: an
+# inline function or template they emitted for the linker to pick could run AVX-512
+# code on a CPU without it (fusion/cpu/LaneTables.h).
+add_test(NAME LaneKernelObjects.ExportOnlyTheirEntryPoints
+  COMMAND ${CMAKE_COMMAND} -DOBJECTS=$<TARGET_OBJECTS:tessera_lane_kernels> -DALLOWED=FillRowAvx2|FillRowAvx512
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/fusion/check_exported_symbols.cmake)
+set_tests_properties(LaneKernelObjects.ExportOnlyTheirEntryPoints PROPERTIES LABELS unit)
+tessera_unit_test(beam_directions_test
+  SOURCES fusion/BeamDirectionsTest.cc
+  LIBS tessera_fusion)
 tessera_unit_test(gl_warp_test
   SOURCES fusion/GlWarpTest.cc
   LIBS tessera_gl
@@ -189,12 +202,17 @@ set_tests_properties(containers_compose PROPERTIES LABELS "containers" SKIP_RETU
 tessera_unit_test(fusion_scale_test
   SOURCES fusion/SensorQueuesTest.cc fusion/RateMeterTest.cc fusion/LatencyHistogramTest.cc
           fusion/SensorHealthTest.cc fusion/RollingWindowTest.cc fusion/OccupancyRasterTest.cc
+          fusion/StageTimesTest.cc
   LIBS tessera_fusion)
 # The fusion service's loop without DDS: batching, sequence gaps, grid and deltas.
 tessera_unit_test(fusion_service_test
   SOURCES fusion/FusionServiceTest.cc fusion/FusionServiceLogTest.cc fusion/FusionServiceIdentityTest.cc
-    fusion/FusionServiceSourceStatusTest.cc
+    fusion/FusionServiceSourceStatusTest.cc fusion/FusionStageStatsTest.cc
   LIBS tessera_fusion_service)
+# `bench fusion`'s result and JSON from its measurements and fusion's stats (no DDS run).
+tessera_unit_test(fusion_report_test
+  SOURCES bench/FusionReportTest.cc
+  LIBS tessera_bench)
 
 # Fusion service end to end: health (SIGKILL, join/leave) and the ROS 2 map.
 foreach(t fusion_health_test:FusionHealthTest fusion_ros2_map_test:FusionRos2MapTest)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace tessera::cpu {
 namespace {
@@ -28,6 +29,7 @@ int64_t BeamCopy::prepare(const BeamTables& beams, const CellScale& scale, int c
                   longest + 2));
   stride = static_cast<size_t>(near_cells) + 1;
   sat.resize(static_cast<size_t>(count + 1) * stride);
+  spans.resize(count);
   return (count + kCopyBeamsPerTask - 1) / kCopyBeamsPerTask;
 }
 
@@ -56,7 +58,8 @@ void BeamCopy::copyBeams(const PolarModel& model, const BeamTables& beams, int64
       if (n == 0) p[1] = 0.0;
       prefix = p;
     }
-    beam[j] = {beams.lo_edge[j], beams.hi_edge[j], prefix, q, m};
+    beam[j] = {beams.lo_edge()[j], beams.hi_edge()[j], prefix, q, m};
+    spans[j] = {static_cast<int32_t>(std::min<size_t>(offset[j] + 3 * static_cast<size_t>(j), INT32_MAX)), m};
     // Column j + 1 of the table: beam j's cumulative sum over its first min(k, m) cells.
     double* column = sat.data() + (j + 1) * stride;
     double acc = 0.0;
@@ -65,6 +68,12 @@ void BeamCopy::copyBeams(const PolarModel& model, const BeamTables& beams, int64
       if (k < m) acc += q[k + 1];
     }
   }
+}
+
+bool BeamCopy::indexable32() const {
+  // Gathers address up to two past an index (a cell and the next one).
+  constexpr size_t kLimit = static_cast<size_t>(INT32_MAX) - 4;
+  return padded_values.size() < kLimit && sat.size() < kLimit;
 }
 
 void BeamCopy::sumColumns(int count) {

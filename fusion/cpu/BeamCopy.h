@@ -19,6 +19,7 @@
 #include "core/PolarModel.h"
 #include "fusion/cpu/BeamTables.h"
 #include "fusion/cpu/CellScale.h"
+#include "fusion/cpu/LaneTables.h"
 #include "fusion/cpu/Vec.h"
 
 namespace tessera::cpu {
@@ -45,6 +46,10 @@ struct BeamCopy {
   std::vector<double> sat;
   int near_cells = 1;
   size_t stride = 2;  // one column of the table
+  // Per beam, for the vector row kernels: where its cells lie in padded_values.
+  std::vector<LaneBeamSpan> spans;
+  // Whether every index of padded_values and sat fits a 32-bit gather index.
+  bool indexable32() const;
 
   // Offsets and buffer sizes (serial, one add per beam) for copies of at most
   // copy_limit cells a beam; returns the number of copyBeams() tasks.

@@ -7,39 +7,14 @@
 
 namespace tessera::cpu {
 
-void BeamTables::setGeometry(const BeamGeometry& g) {
+void BeamTables::setGeometry(const BeamGeometry& g, BeamDirectionCache& cache) {
+  if (directions == nullptr || !directions->isFor(g)) directions = cache.get(g);
   count = g.beam_count;
   ccw = g.angle_increment_rad >= 0.0;
-  inc = count > 1 ? std::abs(g.angle_increment_rad) : g.beam_aperture_rad;
-  // Footprints wider than the spacing overlap; like SamplingWarp, the nearer beam wins.
-  half_width = 0.5 * std::min(g.beam_aperture_rad, inc);
-  first_centre = -0.5 * (count - 1) * inc;
+  inc = directions->inc;
+  half_width = directions->half_width;
+  first_centre = directions->first_centre;
   cells.resize(count);
-  // Edge and slot directions depend only on the beam geometry: recomputed (three
-  // sincos a beam) only when it changes, as for a new sensor.
-  if (geometry_count_ == count && geometry_increment_ == g.angle_increment_rad &&
-      geometry_aperture_ == g.beam_aperture_rad)
-    return;
-  geometry_count_ = count;
-  geometry_increment_ = g.angle_increment_rad;
-  geometry_aperture_ = g.beam_aperture_rad;
-  lo_edge.resize(count);
-  hi_edge.resize(count);
-  slot.resize(count + 1);
-  for (int j = 0; j < count; ++j) {
-    const double c = first_centre + j * inc;
-    lo_edge[j] = Dir(c - half_width);
-    hi_edge[j] = Dir(c + half_width);
-    slot[j] = Dir(c - 0.5 * inc);
-  }
-  slot[count] = Dir(first_centre + (count - 0.5) * inc);
-  reciprocal.resize(count + 1);
-  reciprocal[0] = 0.0;
-  for (int n = 1; n <= count; ++n) reciprocal[n] = 1.0 / n;
-  edge_sum.resize(count + 1);
-  edge_sum[0] = {0.0, 0.0};
-  for (int j = 0; j < count; ++j)
-    edge_sum[j + 1] = {edge_sum[j].x + lo_edge[j].x - hi_edge[j].x, edge_sum[j].y + lo_edge[j].y - hi_edge[j].y};
 }
 
 void BeamTables::readExtents(const PolarModel& model, WorkerPool& pool) {

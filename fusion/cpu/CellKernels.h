@@ -63,9 +63,9 @@ class CellKernels {
         ex(ex),
         ey(ey),
         beam(copy.beam.data()),
-        slot(beams.slot.data()),
-        edge_sum(beams.edge_sum.data()),
-        reciprocal(beams.reciprocal.data()),
+        slot(beams.slot().data()),
+        edge_sum(beams.edge_sum().data()),
+        reciprocal(beams.reciprocal().data()),
         sat(copy.sat.data()) {}
 
   // Integral of beam b's model over radial cells [u - hu, u + hu]: the cumulative sum is
@@ -94,7 +94,7 @@ class CellKernels {
   // (grid cells no larger than radial cells, the usual case) that is two cells, read
   // straight from the values; a beam whose cells end before the box (k >= its cells)
   // reads its two trailing zeros.
-  double beamTerm(int j, double px, double py, const RadialBox& rb) const {
+  [[gnu::always_inline]] double beamTerm(int j, double px, double py, const RadialBox& rb) const {
     const Beam& b = beam[j];
     const double weight = std::max(0.0, beamWeight(b, px, py));
     if (!narrow) return weight * box(b, rb.u);

@@ -4,8 +4,87 @@
 #include <cmath>
 
 namespace tessera::cpu {
+namespace {
+
+// LaneTables reads the direction tables as (x, y) pairs of doubles.
+static_assert(sizeof(Vec) == 2 * sizeof(double));
+
+void ScalarFill(const void* walk, int64_t r, int64_t begin, int64_t end, float* dst) {
+  static_cast<const RowWalk*>(walk)->fillScalar(r, begin, end, dst);
+}
+
+SimdLevel LevelFor(SimdLevel level, const CellKernels& k, const BeamCopy& copy) {
+  if (level == SimdLevel::kBest) level = ResolveSimdLevel(level);
+  // The vector kernels take the narrow box only (the two-cell read of beamTerm), and
+  // beams narrow enough for their short sine series (|x| <= 0.5 rad).
+  if (!k.narrow || !copy.indexable32() || copy.spans.size() != static_cast<size_t>(k.count) || k.inc > 0.2)
+    return SimdLevel::kSse2;
+  return level;
+}
+
+}  // namespace
+
+RowWalk::RowWalk(const CellKernels& kernels, const RowFrame& frame, const double* zero_r2, double near_radius_m,
+                 const BeamTables& beams, const BeamCopy& copy, SimdLevel level)
+    : k_(kernels),
+      frame_(frame),
+      zero_r2_(zero_r2),
+      near_r2_(near_radius_m * near_radius_m),
+      rho1_bound2_(kernels.s.rho1 * kernels.s.rho1 * (1.0 + 1e-9)),
+      level_(LevelFor(level, kernels, copy)) {
+  if (level_ == SimdLevel::kSse2) return;
+  const CellKernels& k = kernels;
+  LaneTables& t = lanes_;
+  t.near_r2 = near_r2_;
+  t.rho1 = k.s.rho1;
+  t.h = k.s.h, t.r0 = k.s.r0, t.inv_dr = k.s.inv_dr, t.hu = k.s.hu, t.scale = k.scale;
+  t.inc = k.inc, t.inv_inc = k.inv_inc, t.slot0 = k.slot0, t.first_centre = k.first_centre, t.half_width = k.half_width;
+  t.count = k.count;
+  t.wrap = k.wrap;
+  t.slot = &beams.slot().data()->x;
+  t.zero_r2 = zero_r2;
+  t.lo_edge = &beams.lo_edge().data()->x;
+  t.hi_edge = &beams.hi_edge().data()->x;
+  t.spans = copy.spans.data();
+  for (int o = -1; o <= 1; ++o)
+    for (int side = 0; side < 2; ++side) {
+      const double delta = (o + 0.5) * k.inc + (side == 0 ? -k.half_width : k.half_width);
+      t.edge_cos[2 * (o + 1) + side] = std::cos(delta);
+      t.edge_sin[2 * (o + 1) + side] = std::sin(delta);
+    }
+  t.slot_cos = std::cos(k.inc), t.slot_sin = std::sin(k.inc);
+  t.short_series = k.inc <= 0.02;
+  t.padded = copy.padded_values.data();
+  t.edge_sum = &beams.edge_sum().data()->x;
+  t.reciprocal = beams.reciprocal().data();
+  t.sat = copy.sat.data();
+  t.stride = static_cast<int32_t>(copy.stride);
+  t.near_cells = copy.near_cells;
+  t.ex_x = frame.ex.x, t.ex_y = frame.ex.y;
+}
 
 void RowWalk::fill(int64_t r, int64_t begin, int64_t end, float* dst) const {
+  if (level_ == SimdLevel::kSse2) {
+    fillScalar(r, begin, end, dst);
+    return;
+  }
+  const Eigen::Vector2d c0 = frame_.origin(r);
+  LaneRow row;
+  row.tables = &lanes_;
+  row.scalar = &ScalarFill;
+  row.walk = this;
+  row.r = r;
+  row.p0x = c0.x(), row.p0y = c0.y();
+  row.begin = begin, row.end = end;
+  row.dst = dst;
+  if (level_ == SimdLevel::kAvx512) {
+    FillRowAvx512(row);
+  } else {
+    FillRowAvx2(row);
+  }
+}
+
+void RowWalk::fillScalar(int64_t r, int64_t begin, int64_t end, float* dst) const {
   const CellKernels& k = k_;
   const int count = k.count;
   const bool wrap = k.wrap;

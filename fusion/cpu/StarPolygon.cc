@@ -24,7 +24,7 @@ void StarPolygon::build(const BeamTables& beams, const ZeroRadii& zero, const Po
     poly_.push_back({w.x() / dx - 0.5 - region.min_x, w.y() / dx - 0.5 - region.min_y});
   };
   // Slot boundary b: the cached directions inside the field of view, computed outside.
-  auto boundary = [&](int b) -> Vec { return b < 0 || b > count ? Dir(slot0 + b * beams.inc) : beams.slot[b]; };
+  auto boundary = [&](int b) -> Vec { return b < 0 || b > count ? Dir(slot0 + b * beams.inc) : beams.slot()[b]; };
   add({1.0, 0.0}, 0.0);
   Vec lo = boundary(-extra_slots);
   for (int s = -extra_slots; s < count + extra_slots; ++s) {

@@ -1,0 +1,97 @@
+// `tessera bench fusion`'s result from its measurements and fusion's stats file, and
+// the JSON it writes (bench/FusionReport.h): every field the results are checked by.
+#include "bench/FusionReport.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace tessera {
+namespace {
+
+nlohmann::json FusionStatsFile() {
+  return nlohmann::json::parse(R"({
+    "received": 950, "fused": 900, "dropped": 30, "rejected": 5, "lanes": 2,
+    "latency_ms": {"p50": 4.0, "p99": 20.0, "count": 900},
+    "warp_ms": {"p50": 1.25, "p99": 3.0, "count": 900},
+    "threads_cpu_ms": {"measured": true, "loop": 900.0, "lanes": 700.0, "other": 200.0, "process": 1800.0},
+    "stages": {"warp": {"total_ms": 1125.0, "per_model_us": 1250.0, "loop_ms": 500.0, "lanes_ms": 625.0}}
+  })");
+}
+
+FusionRunMeasurements Measured() {
+  FusionRunMeasurements m;
+  m.sensors = 50;
+  m.write_attempts = 1000;
+  m.write_failures = 10;
+  m.publishing_s = 2.2;  // longer than the nominal 2 s: the writes that blocked
+  m.status_span_s = 2.0;
+  m.status_fused = 880;
+  m.fusion_cpu_s = 1.1;
+  m.publishers_cpu_s = 0.22;
+  m.fusion_rss_mb = 120.0;
+  return m;
+}
+
+TEST(FusionReport, OfferedIsTheRateOfSuccessfulWritesOverTheActualWindow) {
+  const FusionBenchmarkResult r = SummariseFusionRun(Measured(), FusionStatsFile());
+  EXPECT_EQ(r.written, 990u);
+  EXPECT_DOUBLE_EQ(r.offered_per_s, 990 / 2.2);
+  EXPECT_DOUBLE_EQ(r.fused_per_s, 440.0);
+  EXPECT_DOUBLE_EQ(r.cpu_percent, 50.0);
+  EXPECT_DOUBLE_EQ(r.publishers_cpu_percent, 10.0);
+}
+
+TEST(FusionReport, EveryModelWrittenIsFusedDroppedRejectedOrInFlight) {
+  const FusionBenchmarkResult r = SummariseFusionRun(Measured(), FusionStatsFile());
+  EXPECT_EQ(r.dropped, 40u);  // fusion's 30 queue drops and the 10 failed writes
+  EXPECT_EQ(r.fused, 900u);
+  EXPECT_EQ(r.rejected, 5u);
+  EXPECT_EQ(r.in_flight_end, 990 - 900 - 30 - 5);
+  EXPECT_EQ(static_cast<int64_t>(r.fused + (r.dropped - r.write_failures) + r.rejected) + r.in_flight_end,
+            static_cast<int64_t>(r.written));
+}
+
+TEST(FusionReport, FusionsOwnFiguresComeFromItsStats) {
+  const FusionBenchmarkResult r = SummariseFusionRun(Measured(), FusionStatsFile());
+  EXPECT_DOUBLE_EQ(r.fusion_cpu_ms_per_model, 2.0);  // 1800 ms of process CPU / 900 fused
+  EXPECT_DOUBLE_EQ(r.warp_ms_median, 1.25);
+  EXPECT_EQ(r.stages["warp"]["per_model_us"].get<double>(), 1250.0);
+  EXPECT_EQ(r.threads_cpu_ms["other"].get<double>(), 200.0);
+  EXPECT_EQ(r.fusion_lanes, 2);
+}
+
+TEST(FusionReport, AStatsFileWithoutTheNewFiguresReadsZero) {
+  const FusionBenchmarkResult r = SummariseFusionRun(Measured(), nlohmann::json::parse(R"({"fused": 10})"));
+  EXPECT_EQ(r.fusion_cpu_ms_per_model, 0.0);
+  EXPECT_EQ(r.warp_ms_median, 0.0);
+  EXPECT_TRUE(r.stages.is_object() && r.stages.empty());
+  EXPECT_EQ(r.dropped, 10u);
+}
+
+TEST(FusionReport, TheJsonKeepsItsFieldsInOrderAndAddsTheNewOnes) {
+  const nlohmann::ordered_json j = FusionReportJson(SummariseFusionRun(Measured(), FusionStatsFile()));
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : j.items()) keys.push_back(k);
+  const std::vector<std::string> expected = {
+      "sensors",  "offered_per_s", "fused_per_s",   "dropped", "latency_ms",   "cpu_percent",
+      "rss_mb",   "publishers_cpu_percent",         "fusion_lanes",           "cpu_simd",               "written",
+      "write_failures", "fused",   "rejected",      "in_flight_end",          "fusion_cpu_ms_per_model",
+      "warp_ms_median", "stages",  "threads_cpu_ms"};
+  EXPECT_EQ(keys, expected);
+  EXPECT_DOUBLE_EQ(j["offered_per_s"].get<double>(), 990 / 2.2);
+  EXPECT_EQ(j["written"].get<uint64_t>(), 990u);
+  EXPECT_EQ(j["write_failures"].get<uint64_t>(), 10u);
+  EXPECT_EQ(j["fused"].get<uint64_t>(), 900u);
+  EXPECT_EQ(j["rejected"].get<uint64_t>(), 5u);
+  EXPECT_EQ(j["in_flight_end"].get<int64_t>(), 55);
+  EXPECT_DOUBLE_EQ(j["fusion_cpu_ms_per_model"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(j["warp_ms_median"].get<double>(), 1.25);
+  EXPECT_EQ(j["stages"]["warp"]["total_ms"].get<double>(), 1125.0);
+  EXPECT_EQ(j["threads_cpu_ms"]["process"].get<double>(), 1800.0);
+  EXPECT_EQ(j["latency_ms"]["p99"].get<double>(), 20.0);
+  EXPECT_EQ(j["dropped"].get<uint64_t>(), 40u);
+}
+
+}  // namespace
+}  // namespace tessera
