@@ -6,6 +6,7 @@
 
 #include "app/ChildProcess.h"
 #include "app/Commands.h"
+#include "app/CliHelp.h"
 #include "app/OptionChecks.h"
 #include "app/DdsCli.h"
 #include "bench/FusionBenchmark.h"
@@ -59,20 +60,21 @@ void AddBenchFusionCommand(CLI::App& bench) {
   CLI::App* cmd = bench.add_subcommand("fusion", "N simulated sensors through DDS into a real fusion process");
   cmd->add_option("--sensors", o->sensors, "number of simulated sensors (DataWriters)")->check(FiniteIn(1, 1000));
   cmd->add_option("--rate", o->rate_hz, "scans per second per sensor (Hz)")->check(FiniteIn(0.1, 1000.0));
-  cmd->add_option("--duration", o->duration_s, "seconds of publishing")->check(FiniteIn(1.0, 3600.0));
-  cmd->add_option("--backend", o->backend,
-                  "fusion's warp backend (tessera fusion --backend); the default is tessera fusion's own")
-      ->capture_default_str();
-  cmd->add_option("--overflow", o->overflow, "fusion's overflow policy (tessera fusion --overflow)");
-  cmd->add_option("--prefault-mb", o->prefault_mb, "fusion's heap prefault (tessera fusion --prefault-mb; MB)")
+  cmd->add_option("--duration", o->duration_s, "time of publishing (s)")->check(FiniteIn(1.0, 3600.0));
+  AddChoiceOption(*cmd, "--backend", o->backend, {"exact", "sampling", "line", "cpu", "gl"},
+                  "fusion's warp backend (tessera fusion --backend); the default is tessera fusion's own");
+  AddChoiceOption(*cmd, "--overflow", o->overflow, {"auto", "newest-wins", "back-pressure"},
+                  "fusion's overflow policy (tessera fusion --overflow)");
+  cmd->add_option("--prefault-mb", o->prefault_mb,
+                  "fusion's heap prefault, tessera fusion --prefault-mb (MB) (default: fusion's own)")
       ->check(FiniteIn(0, 1024));
   cmd->add_option("--lanes", o->lanes, "samples fusion warps at once (tessera fusion --lanes; 0: its default)")
       ->check(FiniteIn(0, 64));
-  cmd->add_option("--cpu-simd", o->cpu_simd, "fusion's cpu row kernels (tessera fusion --cpu-simd): best|sse2|avx2|avx512")
-      ->check(CLI::IsMember({"best", "sse2", "avx2", "avx512"}))
-      ->capture_default_str();
-  cmd->add_option("--domain", o->domain_id, "DDS domain (default: 200 + pid % 30)")->check(FiniteIn(0, 232));
-  cmd->add_option("--json", *json_path, "write the result here");
+  AddChoiceOption(*cmd, "--cpu-simd", o->cpu_simd, {"best", "sse2", "avx2", "avx512"},
+                  "fusion's cpu row kernels (tessera fusion --cpu-simd)");
+  cmd->add_option("--domain", o->domain_id, "DDS domain (0: 200 + pid % 30, apart from demos and tests)")
+      ->check(FiniteIn(0, 232));
+  cmd->add_option("--json", *json_path, "write the result here too (default: stdout only)");
   cmd->callback([o, json_path] { RunBenchFusion(*o, *json_path); });
 }
 

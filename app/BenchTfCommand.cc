@@ -5,6 +5,7 @@
 #include <string>
 
 #include "app/Commands.h"
+#include "app/CliHelp.h"
 #include "app/OptionChecks.h"
 #include "bench/JsonReportFile.h"
 #include "bench/TfBenchmark.h"
@@ -40,9 +41,8 @@ void AddBenchTfCommand(CLI::App& bench) {
   auto o = std::make_shared<TfCliOptions>();
   CLI::App* cmd = bench.add_subcommand("tf", "Cost of one transform lookup in a tree of 100 frames (docs/tf.md)");
   cmd->add_option("--lookups", o->benchmark.lookups, "lookups of each kind (per scan, any two frames)")
-      ->check(FiniteIn(1, 10000000))
-      ->capture_default_str();
-  cmd->add_option("--json", o->json_path, "write the result here too");
+      ->check(FiniteIn(1, 10000000));
+  cmd->add_option("--json", o->json_path, "write the result here too (default: stdout only)");
   cmd->callback([o] {
     if (const int rc = RunBenchTf(*o); rc != 0) throw CLI::RuntimeError(rc);
   });

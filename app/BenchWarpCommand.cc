@@ -7,6 +7,7 @@
 #include <string>
 
 #include "app/Commands.h"
+#include "app/CliHelp.h"
 #include "app/OptionChecks.h"
 #include "bench/JsonReportFile.h"
 #include "bench/RemapComparator.h"
@@ -69,16 +70,14 @@ void AddBenchWarpOptions(CLI::App& cmd, std::vector<WarpComparatorFactory> extra
   auto o = std::make_shared<BenchWarpCliOptions>();
   cmd.add_option("--log", o->log, "CARMEN log (.log or .log.gz)")->required();
   cmd.add_option("--backend", o->backends, "backends, comma-separated (exact,sampling,line,cpu,gl) or 'all'")
+      ->type_name("exact|sampling|line|cpu|gl[,...]|all")
       ->required();
   cmd.add_option("--scans", o->scans, "number of scans to replay from the start of the log")
-      ->check(FiniteIn(1, 1000000))
-      ->capture_default_str();
-  cmd.add_option("--grid-m", o->grid_m, "grid extent WxH in metres, centred on the sensor")->capture_default_str();
-  cmd.add_option("--cell-m", o->cell_m, "cell size in metres")->check(FiniteIn(0.005, 10.0))->capture_default_str();
-  cmd.add_option("--cpu-simd", o->cpu_simd,
-                 "instruction set of the cpu backend's row kernels: best|sse2|avx2|avx512 (best: the widest this CPU runs)")
-      ->check(CLI::IsMember({"best", "sse2", "avx2", "avx512"}))
-      ->capture_default_str();
+      ->check(FiniteIn(1, 1000000));
+  cmd.add_option("--grid-m", o->grid_m, "grid extent WxH, centred on the sensor (m)");
+  cmd.add_option("--cell-m", o->cell_m, "cell size (m)")->check(FiniteIn(0.005, 10.0));
+  AddChoiceOption(cmd, "--cpu-simd", o->cpu_simd, {"best", "sse2", "avx2", "avx512"},
+                  "instruction set of the cpu backend's row kernels (best: the widest this CPU runs)");
   cmd.add_option("--json", o->json, "output JSON file")->required();
   cmd.callback([o, extra = std::move(extra_comparators)] { RunBenchWarp(*o, extra); });
 }

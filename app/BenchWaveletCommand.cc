@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "app/Commands.h"
+#include "app/CliHelp.h"
 #include "app/OptionChecks.h"
 #include "bench/JsonReportFile.h"
 #include "bench/WaveletBenchmark.h"
@@ -47,16 +48,16 @@ void AddBenchWaveletCommand(CLI::App& bench) {
       "wavelet", "Memory of the wavelet world map against a dense grid over a whole log (paper 001); docs/wavelet.md");
   cmd->add_option("--log", o->log, "CARMEN log (.log or .log.gz)")->required();
   // The wavelet map's cell sizes (WaveletMapOptions).
-  cmd->add_option("--cell-m", o->cell_m, "cell size in metres")->check(FiniteIn(1e-4, 1e3))->capture_default_str();
+  cmd->add_option("--cell-m", o->cell_m, "cell size (m)")->check(FiniteIn(1e-4, 1e3));
   cmd->add_option("--json", o->json, "output JSON file")->required();
-  cmd->add_option("--method", o->method,
+  AddChoiceOption(*cmd, "--method", o->method, {"lazy", "patch", "fuse"},
                   "how scans enter the wavelet map: lazy (hierarchical rasterization, Algorithm 2), patch "
-                  "(addPatch of clamped_new - old from the dense reference) or fuse (fusePatch of the update)")
-      ->check(CLI::IsMember({"lazy", "patch", "fuse"}))
-      ->capture_default_str();
+                  "(addPatch of clamped_new - old from the dense reference) or fuse (fusePatch of the update)");
   cmd->add_option("--compress", o->compress,
-                  "also report lossy compress(T) of the final map for these thresholds (log-odds), comma-separated")
+                  "also report lossy compress(T) of the final map for these thresholds (log-odds), comma-separated "
+                  "(default: none)")
       ->delimiter(',')
+      ->default_str("")
       ->check(FiniteIn(0.0, 1e6));
   cmd->callback([o] { RunBenchWavelet(*o); });
 }

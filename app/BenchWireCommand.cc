@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "app/Commands.h"
+#include "app/CliHelp.h"
 #include "app/OptionChecks.h"
 #include "bench/JsonReportFile.h"
 #include "bench/WireBenchmark.h"
@@ -42,7 +43,7 @@ void AddBenchWireCommand(CLI::App& bench) {
   cmd->add_option("--scans", o->benchmark.scans, "number of scans")->check(FiniteIn(1, 100000));
   // The sensor models' radial cell sizes (DiracModelOptions, TelemetricModelOptions).
   cmd->add_option("--cell-m", o->benchmark.cell_m, "radial cell size (m)")->check(FiniteIn(0.001, 10.0));
-  cmd->add_option("--json", o->json_path, "write the result here too");
+  cmd->add_option("--json", o->json_path, "write the result here too (default: stdout only)");
   cmd->callback([o] {
     if (const int rc = RunBenchWire(*o); rc != 0) throw CLI::RuntimeError(rc);
   });

@@ -1,6 +1,8 @@
-# The one command users learn: `tessera <role> ...`.
-add_executable(tessera
-  main.cc
+# The one command users learn: `tessera <role> ...`. Its commands are a library so
+# that tests/app/CliHelpTest.cc walks the very options main() parses.
+add_library(tessera_app STATIC
+  TesseraApp.cc
+  CliHelp.cc
   ShutdownSignal.cc
   ChildProcess.cc
   HeapPrefault.cc
@@ -19,14 +21,31 @@ add_executable(tessera
   BenchFusionCommand.cc
   BenchTfCommand.cc
 )
-target_link_libraries(tessera PRIVATE tessera_sensors tessera_depth_io tessera_fusion tessera_warp_factory
+target_link_libraries(tessera_app PUBLIC tessera_sensors tessera_depth_io tessera_fusion tessera_warp_factory
   tessera_wavelet tessera_worldmap tessera_mapfeed tessera_http tessera_dds tessera_fusion_dds tessera_sensor_dds tessera_bench CLI11::CLI11)
+
+# `tessera --version`: the project's version and the commit it was built from. The
+# commit is read at every build, not only when CMake configures, so that a rebuild
+# after a new commit names it; the header is rewritten only when it changes.
+set(TESSERA_VERSION_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/TesseraVersion.h)
+add_custom_target(tessera_version_header
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${TESSERA_VERSION_HEADER}
+    -DVERSION=${PROJECT_VERSION} -P ${CMAKE_CURRENT_SOURCE_DIR}/WriteVersionHeader.cmake
+  BYPRODUCTS ${TESSERA_VERSION_HEADER}
+  COMMENT "tessera --version: reading the commit"
+  VERBATIM)
+add_dependencies(tessera_app tessera_version_header)
+target_include_directories(tessera_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+
+add_executable(tessera main.cc)
+target_link_libraries(tessera PRIVATE tessera_app)
 
 # `tessera bench warp` with the OctoMap comparator row: a program of its own, so that
 # `tessera` links no comparator.
 add_executable(tessera-bench-octomap
   BenchOctomapMain.cc
   BenchWarpCommand.cc
+  CliHelp.cc
   OptionChecks.cc
 )
 target_link_libraries(tessera-bench-octomap PRIVATE tessera_bench tessera_bench_octomap CLI11::CLI11)

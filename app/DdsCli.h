@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
+#include "app/CliHelp.h"
 #include "app/OptionChecks.h"
 #include "dds/DdsContext.h"
 
@@ -10,10 +11,9 @@ namespace tessera {
 
 inline void AddDdsOptions(CLI::App& cmd, DdsOptions& o) {
   cmd.add_option("--domain", o.domain_id, "DDS domain id")->check(FiniteIn(0, 232));
-  cmd.add_option("--transport", o.transport, "udp (default; hosts and containers) or shm (shared memory on one host)")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, TransportKind>{{"udp", TransportKind::kUdp},
-                                                                             {"shm", TransportKind::kSharedMemory}},
-                                          CLI::ignore_case));
+  AddChoiceOption(cmd, "--transport", o.transport,
+                  Choices<TransportKind>{{"udp", TransportKind::kUdp}, {"shm", TransportKind::kSharedMemory}},
+                  "udp (hosts and containers) or shm (shared memory on one host)");
   cmd.add_option("--profile", o.profile_file,
                  "Fast DDS XML profile file (deploy/profiles/): transports and discovery; replaces --transport "
                  "(default: $FASTRTPS_DEFAULT_PROFILES_FILE if set)")
@@ -22,10 +22,10 @@ inline void AddDdsOptions(CLI::App& cmd, DdsOptions& o) {
                  "participant profile in that file (default: its is_default_profile=\"true\" one)");
   cmd.add_option("--security-dir", o.security.dir,
                  "DDS Security: directory with identity_ca.pem, permissions_ca.pem, governance.p7s, permissions.p7s "
-                 "and NAME.cert.pem/NAME.key.pem (deploy/security/make-test-ca.sh; SECURITY.md); needs --security-name")
+                 "and NAME.cert.pem/NAME.key.pem (deploy/security/make-test-ca.sh; SECURITY.md); needs --security-name (default: none, no DDS Security)")
       ->check(CLI::ExistingDirectory);
   cmd.add_option("--security-name", o.security.name,
-                 "DDS Security: this participant's identity in --security-dir (e.g. sensor, fusion, gateway)");
+                 "DDS Security: this participant's identity in --security-dir (e.g. sensor, fusion, gateway) (default: none)");
 }
 
 // Exit with a message for an environment failure (used by the command adapters only).

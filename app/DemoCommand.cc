@@ -13,6 +13,7 @@
 
 #include "app/ChildProcess.h"
 #include "app/Commands.h"
+#include "app/CliHelp.h"
 #include "app/OptionChecks.h"
 #include "app/ShutdownSignal.h"
 
@@ -29,6 +30,9 @@ struct DemoOptions {
   int domain_id = 0;
   double sim_rate_hz = 10.0;
   ReplayMode replay = ReplayMode::kFast;
+  // A fast replay's cap, passed to the laser: a viewer can follow the robot at this
+  // rate, where uncapped the whole log is in in seconds (LMS-291: at most 75 Hz).
+  double replay_max_hz = 40.0;
   std::string transport = "udp";
   std::string depth_path;  // TUM RGB-D folder: adds a depth sensor process
   std::string profile_file;  // Fast DDS profile file, passed to every child
@@ -98,6 +102,11 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
   } else {
     std::vector<std::string> laser_args = {"laser", "--source", "log", "--log", o.log_path, "--sensor-id", "log-laser",
                                            "--replay", o.replay == ReplayMode::kFast ? "fast" : "recorded"};
+    if (o.replay == ReplayMode::kFast) {
+      char hz[32];
+      std::snprintf(hz, sizeof hz, "%.17g", o.replay_max_hz);
+      laser_args.insert(laser_args.end(), {"--replay-max-hz", hz});
+    }
     if (o.no_return_at_or_above_m) {
       char metres[32];
       std::snprintf(metres, sizeof metres, "%.17g", *o.no_return_at_or_above_m);
@@ -151,20 +160,27 @@ void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown) {
   auto o = std::make_shared<DemoOptions>();
   CLI::App* cmd = app.add_subcommand("demo", "Run a full deployment on this host (simulated sensors by default)");
   cmd->add_option("--port", o->port, "gateway HTTP port")->check(FiniteIn(1, 65535));
-  cmd->add_option("--log", o->log_path, "replay this CARMEN log (.log or .log.gz) instead of the simulator")
+  cmd->add_option("--log", o->log_path,
+                  "replay this CARMEN log (.log or .log.gz) instead of the simulator (default: none, the simulator)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--duration", o->duration_s, "stop after this many seconds (0: run until Ctrl-C)")
+  cmd->add_option("--duration", o->duration_s, "stop after this many seconds (s; 0: run until Ctrl-C)")
       ->check(FiniteIn(0.0, 1e7));
   cmd->add_option("--domain", o->domain_id, "DDS domain id")->check(FiniteIn(0, 232));
   cmd->add_option("--rate-hz", o->sim_rate_hz, "scan rate of each simulated sensor (Hz)")->check(FiniteIn(0.1, 75.0));
-  cmd->add_option("--replay", o->replay, "log replay: fast (as fast as fusion takes it) or recorded (recorded rate)")
-      ->transform(CLI::CheckedTransformer(
-          std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
+  AddChoiceOption(*cmd, "--replay", o->replay,
+                  Choices<ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}},
+                  "log replay: fast (as fast as fusion takes it) or recorded (recorded rate)");
+  cmd->add_option("--replay-max-hz", o->replay_max_hz,
+                  "with --log and a fast replay: the laser's --replay-max-hz (Hz; 0: no cap; still lossless)")
+      ->check(FiniteIn(0.0, 1000.0))
+      ->capture_default_str();
   cmd->add_option("--depth", o->depth_path,
-                  "also run a depth sensor replaying this TUM RGB-D folder in a loop (e.g. ../shared/data/tum-rgbd-fr1-rpy)")
+                  "also run a depth sensor replaying this TUM RGB-D folder in a loop, e.g. "
+                  "../shared/data/tum-rgbd-fr1-rpy (default: none)")
       ->check(CLI::ExistingDirectory);
-  cmd->add_option("--transport", o->transport, "DDS transport: udp or shm")->check(CLI::IsMember({"udp", "shm"}));
-  cmd->add_option("--profile", o->profile_file, "Fast DDS XML profile file for every process (deploy/profiles/)")
+  AddChoiceOption(*cmd, "--transport", o->transport, {"udp", "shm"}, "DDS transport of every process: udp or shm");
+  cmd->add_option("--profile", o->profile_file,
+                  "Fast DDS XML profile file for every process (deploy/profiles/) (default: none)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--profile-name", o->profile_name, "participant profile in that file (default: its default one)");
   cmd->add_option("--no-return-at-or-above-m", o->no_return_at_or_above_m,
@@ -172,7 +188,8 @@ void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown) {
                   "are no return (default: known and detected codes)")
       ->check(FiniteIn(0.0, 1e4, IntervalEnds::kOpenLow));
   cmd->add_option("--map-file", o->map_file,
-                  "the gateway keeps the world map in this file: loaded at start, saved every 2 s and at exit");
+                  "the gateway keeps the world map in this file: loaded at start, saved every 2 s and at exit "
+                  "(default: none, no persistence)");
   cmd->callback([o, &shutdown] { RunDemo(*o, shutdown); });
 }
 

@@ -10,6 +10,7 @@
 #include <memory>
 #include <stop_token>
 
+#include "app/CliHelp.h"
 #include "app/Commands.h"
 #include "app/OptionChecks.h"
 #include "app/DdsCli.h"
@@ -186,34 +187,33 @@ void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown) {
   auto o = std::make_shared<DepthCliOptions>();
   CLI::App* cmd = app.add_subcommand("depth", "One depth camera: depth frames in, Kinect sensor models out on DDS");
   AddDdsOptions(*cmd, o->dds);
-  cmd->add_option("--source", o->source,
+  AddChoiceOption(*cmd, "--source", o->source,
+                  Choices<DepthSource>{{"tum", DepthSource::kTum}, {"nyu", DepthSource::kNyu}, {"ros2", DepthSource::kRos2}},
                   "tum (TUM RGB-D folder), nyu (raw Kinect disparity PGM) or ros2 (sensor_msgs/Image + CameraInfo "
-                  "from a ROS 2 camera driver)")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, DepthSource>{
-          {"tum", DepthSource::kTum}, {"nyu", DepthSource::kNyu}, {"ros2", DepthSource::kRos2}}));
+                  "from a ROS 2 camera driver)");
   cmd->add_option("--path", o->path,
-                  "tum: dataset folder (associations.txt, camera.yaml); nyu: the .pgm or its folder (required for both)")
+                  "tum: dataset folder (associations.txt, camera.yaml); nyu: the .pgm or its folder; required for both (default: none)")
       ->check(CLI::ExistingPath);
   cmd->add_option("--calibration", o->calibration,
-                  "camera.yaml (tum) or kinect_disparity_calibration.yaml (nyu); default: the dataset folder's")
+                  "camera.yaml (tum) or kinect_disparity_calibration.yaml (nyu) (default: the dataset folder's)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--sensor-id", o->sensor_id, "unique id of this sensor (DDS key)")->required();
-  cmd->add_option("--replay", o->replay.replay, "recorded (tum: frame stamps; nyu: --rate-hz) or fast (paced by fusion)")
-      ->transform(CLI::CheckedTransformer(
-          std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
+  AddChoiceOption(*cmd, "--replay", o->replay.replay,
+                  Choices<ReplayMode>{{"recorded", ReplayMode::kRecorded}, {"fast", ReplayMode::kFast}},
+                  "recorded (tum: frame stamps; nyu: --rate-hz) or fast (paced by fusion)");
   cmd->add_option("--rate-hz", o->rate_hz, "nyu: rate of the repeated frame with --loop (Hz)")->check(FiniteIn(0.1, 60.0));
   cmd->add_option("--image-topic", o->image_topic,
                   "ros2: DDS topic of the depth sensor_msgs/Image (16UC1 mm or 32FC1 m; ROS 2 /camera/depth/image_raw "
                   "is rt/camera/depth/image_raw)");
   cmd->add_option("--camera-info-topic", o->camera_info_topic, "ros2: DDS topic of its sensor_msgs/CameraInfo");
   cmd->add_option("--camera-frame", o->camera_frame,
-                  "ros2: the camera's body frame (x forward, z up) to pose the scan in; default: each image's "
-                  "header.frame_id, taken as the optical frame (z forward, x right, y down) sensor_msgs/Image names");
+                  "ros2: the camera's body frame (x forward, z up) to pose the scan in (default: each image's "
+                  "header.frame_id, taken as the optical frame (z forward, x right, y down) sensor_msgs/Image names)");
   AddRos2PoseOptions(*cmd, o->pose, "ros2");
   cmd->add_option("--max-frames", o->replay.max_frames, "stop after this many published frames (0: no limit)")
       ->check(FiniteIn(0, 9.2e18));
   cmd->add_flag_function("--loop", [o](std::int64_t) { o->replay.looping = DepthLooping::kLoop; },
-                         "start over at the end (tum: the sequence; nyu: the one frame)");
+                         "start over at the end (tum: the sequence; nyu: the one frame) (default: off)");
   cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing (s)")
       ->check(FiniteIn(0.0, 86400.0));
   // Scan extraction.
@@ -221,17 +221,18 @@ void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->check(FiniteIn(0, 240));
   // The ranges are DepthScanOptions' and KinectModelOptions' (validate()), which also
   // check the options against each other (min below max, p_free < prior < p_occ).
-  cmd->add_option("--null-band-px", o->scan.null_band_right_px, "columns without data on the right of the image")
+  cmd->add_option("--null-band-px", o->scan.null_band_right_px, "columns without data on the right of the image (px)")
       ->check(FiniteIn(0, 16384));  // the largest image side DepthScan reads
   cmd->add_option("--min-range-m", o->scan.min_range_m, "planar ranges below are dropped (m)")
       ->check(FiniteIn(0.0, 1e4, IntervalEnds::kOpenHigh));
   cmd->add_option("--max-range-m", o->scan.max_range_m, "planar ranges at or beyond are no return (m)")
       ->check(FiniteIn(0.0, 1e4, IntervalEnds::kOpen));
   // Sensor model.
-  cmd->add_option("--model", o->replay.model.kind, "ideal, gaussian or half-gaussian (paper 002's choice)")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, KinectModelKind>{
-          {"ideal", KinectModelKind::kIdeal}, {"gaussian", KinectModelKind::kGaussian},
-          {"half-gaussian", KinectModelKind::kHalfGaussian}}));
+  AddChoiceOption(*cmd, "--model", o->replay.model.kind,
+                  Choices<KinectModelKind>{{"ideal", KinectModelKind::kIdeal},
+                                           {"gaussian", KinectModelKind::kGaussian},
+                                           {"half-gaussian", KinectModelKind::kHalfGaussian}},
+                  "ideal, gaussian or half-gaussian (paper 002's choice)");
   cmd->add_option("--p-occ", o->replay.model.p_occ, "p(m|z) at the hit")->check(FiniteIn(0.0, 1.0, IntervalEnds::kOpen));
   cmd->add_option("--p-free", o->replay.model.p_free, "p(m|z) before the hit")
       ->check(FiniteIn(0.0, 1.0, IntervalEnds::kOpen));
@@ -239,12 +240,13 @@ void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->check(FiniteIn(0.0, 1.0, IntervalEnds::kOpen));
   cmd->add_option("--range-cell-m", o->replay.model.range_cell_m, "radial cell size of the model (m)")
       ->check(FiniteIn(0.001, 10.0));
-  cmd->add_option("--no-return", o->replay.model.no_return, "discard (unknown) or no-impact (free along the beam)")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, NoReturnPolicy>{
-          {"discard", NoReturnPolicy::kDiscard}, {"no-impact", NoReturnPolicy::kNoImpact}}));
-  cmd->add_option("--overlap", o->replay.model.overlap, "protect-hits (paper 002's overlapping-cell rule) or none")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, OverlapRule>{
-          {"none", OverlapRule::kNone}, {"protect-hits", OverlapRule::kProtectHitCells}}));
+  AddChoiceOption(*cmd, "--no-return", o->replay.model.no_return,
+                  Choices<NoReturnPolicy>{{"discard", NoReturnPolicy::kDiscard},
+                                          {"no-impact", NoReturnPolicy::kNoImpact}},
+                  "discard (unknown) or no-impact (free along the beam)");
+  AddChoiceOption(*cmd, "--overlap", o->replay.model.overlap,
+                  Choices<OverlapRule>{{"protect-hits", OverlapRule::kProtectHitCells}, {"none", OverlapRule::kNone}},
+                  "protect-hits (paper 002's overlapping-cell rule) or none");
   cmd->add_option("--grid-cell-m", o->replay.model.grid_cell_m, "fusion's grid cell size, for the overlapping-cell rule (m)")
       ->check(FiniteIn(0.001, 10.0));
   cmd->callback([o, cmd, &shutdown] {

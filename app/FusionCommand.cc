@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "app/CliHelp.h"
 #include "app/Commands.h"
 #include "app/DdsCli.h"
 #include "app/HeapPrefault.h"
@@ -39,19 +40,23 @@ struct FusionCliOptions {
 
 void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   const char* role = "fusion";
-  // First, before the DDS and lane threads exist (they would get malloc arenas of
-  // their own, not faulted in). Only latency depends on it: where malloc is not
-  // glibc's (ASan's allocator refuses mallopt) fusion says so and goes on without.
+  // Every option before any start-up work: a refused one costs no prefault and
+  // starts no thread.
+  if (auto s = o.service.validate(); !s) Fail(role, s.error());
+  auto kind = ParseWarpBackendKind(o.backend);
+  if (!kind) Fail(role, kind.error());
+  WarpBackendSettings settings;
+  settings.cpu_simd = *cpu::ParseSimdLevel(o.cpu_simd);  // checked by the option's choices
+  if (*kind == WarpBackendKind::kCpu && !cpu::SimdLevelSupported(settings.cpu_simd))
+    Fail(role, MakeError(ErrorKind::kInvalidArgument, "--cpu-simd: this CPU does not run " + o.cpu_simd));
+  // Then the prefault, before the DDS and lane threads exist (they would get malloc
+  // arenas of their own, not faulted in). Only latency depends on it: where malloc is
+  // not glibc's (ASan's allocator refuses mallopt) fusion says so and goes on without.
   if (auto prefault = PrefaultHeap(static_cast<size_t>(o.prefault_mb) << 20); !prefault)
     std::fprintf(stderr, "tessera fusion: no heap prefault: %s\n", prefault.error().ToString().c_str());
   else if (prefault->bytes > 0)
     std::fprintf(stderr, "tessera fusion: heap prefault: %zu MB in %.2f s (%ld page faults)\n", prefault->bytes >> 20,
                  prefault->seconds, prefault->minor_faults);
-  if (auto s = o.service.validate(); !s) Fail(role, s.error());
-  auto kind = ParseWarpBackendKind(o.backend);
-  if (!kind) Fail(role, kind.error());
-  WarpBackendSettings settings;
-  settings.cpu_simd = *cpu::ParseSimdLevel(o.cpu_simd);  // checked by the option's IsMember
   auto lanes = MakeFusionLanes(*kind, o.lanes, settings);
   if (!lanes) Fail(role, lanes.error());
   if (*kind == WarpBackendKind::kCpu)
@@ -86,14 +91,13 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--safety-radius-m", s.fuser.safety_radius_m,
                   "cells this close to a sensor take the worst-case occupancy (m; 0: off)")
       ->check(FiniteIn(0.0, 100.0));
-  cmd->add_option("--backend", o->backend, "warp backend: exact, sampling, line, cpu or gl");
+  AddChoiceOption(*cmd, "--backend", o->backend, {"exact", "sampling", "line", "cpu", "gl"},
+                  "warp backend: exact (the map overlay), sampling, line, cpu or gl (docs/warp.md)");
   cmd->add_option("--lanes", o->lanes,
                   "samples decoded and warped at once, one per thread (0: one per hardware thread; gl: always 1)")
       ->check(FiniteIn(0, 64));
-  cmd->add_option("--cpu-simd", o->cpu_simd,
-                  "instruction set of the cpu backend's row kernels: best|sse2|avx2|avx512 (best: the widest this CPU runs)")
-      ->check(CLI::IsMember({"best", "sse2", "avx2", "avx512"}))
-      ->capture_default_str();
+  AddChoiceOption(*cmd, "--cpu-simd", o->cpu_simd, {"best", "sse2", "avx2", "avx512"},
+                  "instruction set of the cpu backend's row kernels (best: the widest this CPU runs)");
   cmd->add_option("--publish-hz", s.publish_hz, "rate of grid chunk and rt/map_updates publication (Hz)")
       ->check(FiniteIn(0.1, 100.0));
   cmd->add_option("--map-hz", s.map_hz, "rate of full rt/map publication (Hz)")->check(FiniteIn(0.01, 100.0));
@@ -104,11 +108,11 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--queue-newest-wins", s.queues.newest_wins_capacity,
                   "samples queued in fusion per newest-wins sensor (older ones are dropped; at most --queue)")
       ->check(FiniteIn(1, 4096));
-  cmd->add_option("--overflow", s.overflow,
-                  "auto (lossless until a sensor drops models itself, then newest-wins), newest-wins or back-pressure")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, OverflowMode>{{"auto", OverflowMode::kAuto},
-                                                                              {"newest-wins", OverflowMode::kNewestWins},
-                                                                              {"back-pressure", OverflowMode::kBackPressure}}));
+  AddChoiceOption(*cmd, "--overflow", s.overflow,
+                  Choices<OverflowMode>{{"auto", OverflowMode::kAuto},
+                                        {"newest-wins", OverflowMode::kNewestWins},
+                                        {"back-pressure", OverflowMode::kBackPressure}},
+                  "auto (lossless until a sensor drops models itself, then newest-wins), newest-wins or back-pressure");
   cmd->add_option("--stale-after-s", s.health.silence_stale_s, "a sensor silent this long is stale (s)")
       ->check(FiniteIn(0.0, 86400.0, IntervalEnds::kOpenLow));
   // At most 65536 cells of the largest cell size; validate() holds them to 65536 cells.
@@ -126,7 +130,7 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--prefault-mb", o->prefault_mb,
                   "heap faulted in at start, so the first samples do not pay first-touch page faults (MB; 0: none)")
       ->check(FiniteIn(0, 1024));
-  cmd->add_option("--stats-json", o->stats_json, "write counters and latency percentiles here at exit");
+  cmd->add_option("--stats-json", o->stats_json, "write counters and latency percentiles here at exit (default: none)");
   cmd->callback([o, &shutdown] { RunFusion(*o, shutdown); });
 }
 

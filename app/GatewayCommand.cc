@@ -203,7 +203,7 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
   std::fprintf(stderr, "tessera gateway: stopping\n");
   if (saver) {
     saver->stop();  // the last save
-    const nlohmann::json s = map.status()["world_map"]["last_save"];
+    const nlohmann::json s = map.status()["map"]["last_save"];
     if (!s.is_null() && !s["ok"].get<bool>())
       std::fprintf(stderr, "tessera gateway: the last save failed: %s\n", s["error"].get<std::string>().c_str());
   }
@@ -230,7 +230,7 @@ void AddGatewayCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->check(FiniteIn(1.0, 1e6));
   cmd->add_option("--token-file", o->token_file,
                   "bearer token file (first line, >= 16 characters; or TESSERA_GATEWAY_TOKEN): every request then "
-                  "needs 'Authorization: Bearer TOKEN' or ?token=TOKEN; required with a non-loopback --bind");
+                  "needs 'Authorization: Bearer TOKEN' or ?token=TOKEN; required with a non-loopback --bind (default: none)");
   cmd->callback([o, &shutdown] { RunGateway(*o, shutdown); });
 }
 

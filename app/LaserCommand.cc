@@ -9,6 +9,7 @@
 #include <optional>
 #include <stop_token>
 
+#include "app/CliHelp.h"
 #include "app/Commands.h"
 #include "app/OptionChecks.h"
 #include "app/DdsCli.h"
@@ -113,6 +114,22 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
   auto publisher = SensorModelPublisher::Create(**ctx, po, stop.get_token());
   if (!publisher) Fail(role, publisher.error());
   LaserPipeline pipeline(o.sensor_id, std::move(*builder), **publisher);
+  // A replay or a simulated run says when it starts and how it ended, so that fusion
+  // and the viewer tell a replay that reached its end from a sensor that failed.
+  std::unique_ptr<SourceStatusPublisher> run_status;
+  if (o.source != SourceKind::kRos2) {
+    SourceStatusPublisherOptions so;
+    so.sensor_id = o.sensor_id;
+    so.source = o.source == SourceKind::kLog ? "log" : "sim";
+    so.pose_source = o.source == SourceKind::kLog ? "recorded" : "sim";
+    if (auto status = SourceStatusPublisher::Create(**ctx, so)) {
+      run_status = std::move(*status);
+      run_status->publish(msg::SourceStat{});
+    } else {
+      std::fprintf(stderr, "tessera laser %s: no tessera/source_status writer, the end of the run goes to this log only: %s\n",
+                   o.sensor_id.c_str(), status.error().ToString().c_str());
+    }
+  }
   switch (o.source) {
     case SourceKind::kSim:
       o.sim.max_scans = o.max_scans;
@@ -154,6 +171,13 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
   }
   (*publisher)->finish();
   const LaserCounters c = pipeline.counters();
+  if (run_status) {
+    msg::SourceStat stat;
+    stat.readings_received(c.published + c.scans_rejected);
+    stat.readings_published(c.published);
+    stat.readings_rejected(c.scans_rejected);
+    run_status->publish(stat, stop.stop_requested() ? SourceState::kStopped : SourceState::kFinished);
+  }
   std::fprintf(stderr,
                "tessera laser %s: stopping (published %llu, scans rejected %llu, invalid beams %llu, no-return beams "
                "%llu, beams beyond the model %llu, write timeouts %llu)\n",
@@ -169,24 +193,25 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
   auto o = std::make_shared<LaserCliOptions>();
   CLI::App* cmd = app.add_subcommand("laser", "One laser range-finder: scans in, sensor models out on DDS");
   AddDdsOptions(*cmd, o->dds);
-  cmd->add_option("--source", o->source, "sim (built-in car park), log (CARMEN log) or ros2 (sensor_msgs/LaserScan)")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, SourceKind>{
-          {"sim", SourceKind::kSim}, {"log", SourceKind::kLog}, {"ros2", SourceKind::kRos2}}));
+  AddChoiceOption(*cmd, "--source", o->source,
+                  Choices<SourceKind>{{"sim", SourceKind::kSim}, {"log", SourceKind::kLog}, {"ros2", SourceKind::kRos2}},
+                  "sim (built-in car park), log (CARMEN log) or ros2 (sensor_msgs/LaserScan)");
   cmd->add_option("--ros-topic", o->ros_topic, "ros2: DDS topic of the LaserScan (ROS 2 /scan is rt/scan)");
   AddRos2PoseOptions(*cmd, o->pose, "ros2");
-  cmd->add_option("--log", o->log.log_path, "CARMEN log (.log or .log.gz)")->check(CLI::ExistingFile);
+  cmd->add_option("--log", o->log.log_path, "CARMEN log (.log or .log.gz); needed by --source log (default: none)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--sensor-id", o->sensor_id, "unique id of this sensor (DDS key)")->required();
   cmd->add_option("--corner", o->sim.corner, "sim: mount corner 0 front-left, 1 rear-left, 2 rear-right, 3 front-right")
       ->check(FiniteIn(0, 3));
-  cmd->add_option("--epoch-ns", o->sim.epoch_ns, "sim: vehicle clock origin (ns since the Unix epoch; default now)")
+  cmd->add_option("--epoch-ns", o->sim.epoch_ns, "sim: vehicle clock origin (ns since the Unix epoch; 0: now)")
       ->check(FiniteIn(0, 9.2e18));
   cmd->add_option("--rate-hz", o->sim.rate_hz, "sim: scan rate (Hz)")->check(FiniteIn(0.1, 75.0));
-  cmd->add_option("--replay", o->log.replay, "log: recorded (recorded rate) or fast (paced by fusion)")
-      ->transform(CLI::CheckedTransformer(
-          std::map<std::string, ReplayMode>{{"fast", ReplayMode::kFast}, {"recorded", ReplayMode::kRecorded}}));
+  AddChoiceOption(*cmd, "--replay", o->log.replay,
+                  Choices<ReplayMode>{{"recorded", ReplayMode::kRecorded}, {"fast", ReplayMode::kFast}},
+                  "log: recorded (recorded rate) or fast (paced by fusion)");
   // Checked by Validate(), with what it applies to.
   cmd->add_option("--replay-max-hz", o->log.replay_max_hz,
-                  "log, fast replay: at most this many scans per second (0: no cap; still lossless)");
+                  "log, fast replay: at most this many scans per second (Hz; 0: no cap; still lossless)");
   cmd->add_option("--max-scans", o->max_scans, "stop after this many published scans (0: no limit)")
       ->check(FiniteIn(0, 9.2e18));
   cmd->add_option("--skip-scans", o->log.skip_scans,
@@ -207,13 +232,13 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->check(FiniteIn(0.0, 1.0));
   cmd->add_option("--range-cell-m", o->model.model.range_cell_m, "radial cell size of the model (m)")
       ->check(FiniteIn(0.001, 10.0));
-  cmd->add_option("--elementary", o->model.elementary,
-                  "elementary model: dirac (closed form), gaussian or short-reflection")
-      ->check(CLI::IsMember({"dirac", "gaussian", "short-reflection"}));
+  AddChoiceOption(*cmd, "--elementary", o->model.elementary, {"dirac", "gaussian", "short-reflection"},
+                  "elementary model: dirac (closed form), gaussian or short-reflection");
   cmd->add_option("--sigma-m", o->model.sigma_m, "gaussian models: range noise sigma (m)")->check(FiniteIn(0.0, 1000.0));
-  cmd->add_option("--no-return", o->model.model.no_return, "discard (unknown) or no-impact (free along the beam)")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, NoReturnPolicy>{
-          {"discard", NoReturnPolicy::kDiscard}, {"no-impact", NoReturnPolicy::kNoImpact}}));
+  AddChoiceOption(*cmd, "--no-return", o->model.model.no_return,
+                  Choices<NoReturnPolicy>{{"discard", NoReturnPolicy::kDiscard},
+                                          {"no-impact", NoReturnPolicy::kNoImpact}},
+                  "discard (unknown) or no-impact (free along the beam)");
   cmd->callback([o, cmd, &shutdown] {
     o->pose_options_given = AnyRos2PoseOptionGiven(*cmd);
     RunLaser(*o, shutdown);

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "app/CliHelp.h"
 #include "app/OptionChecks.h"
 #include "components/TelemetricModel.h"
 
@@ -90,27 +91,23 @@ void AddModelCommand(CLI::App& app) {
       "]k-1, k] * cell-m; range_m is k * cell-m, the cell's FAR edge. log_odds = "
       "ln P'(z|occ)/P'(z|emp), printed with %.17g ('inf'/'-inf' when p-on = 1 rules a case out). "
       "p_z_occ/p_z_emp are the error-model probabilities P'.");
-  cmd->add_option("--elementary", o->elementary, "Elementary sensor model: dirac, gaussian or short-reflection")
-      ->check(CLI::IsMember({"dirac", "gaussian", "short-reflection"}))
-      ->capture_default_str();
+  AddChoiceOption(*cmd, "--elementary", o->elementary, {"dirac", "gaussian", "short-reflection"},
+                  "Elementary sensor model: dirac, gaussian or short-reflection");
   // The ranges are TelemetricModelOptions::validate()'s; the sigma's upper bound is
   // far beyond any range sensor's.
   cmd->add_option("--sigma-m", o->model.sigma_m, "Standard deviation of a reading (m), Gaussian models")
-      ->check(FiniteIn(0.0, 1000.0))
-      ->capture_default_str();
+      ->check(FiniteIn(0.0, 1000.0));
   cmd->add_option("--prior-empty", o->model.prior_empty, "u: prior probability that a cell is empty, in ]0, 1[")
-      ->check(FiniteIn(0.0, 1.0, IntervalEnds::kOpen))
-      ->capture_default_str();
+      ->check(FiniteIn(0.0, 1.0, IntervalEnds::kOpen));
   cmd->add_option("--p-on", o->model.p_on, "Probability that a reading is correct (error model), in [0, 1]")
-      ->check(FiniteIn(0.0, 1.0))
-      ->capture_default_str();
-  cmd->add_option("--cell-m", o->model.cell_m, "Radial cell size (m)")->check(FiniteIn(0.001, 10.0))->capture_default_str();
-  cmd->add_option("--cells", o->model.cells, "N: number of radial cells")->check(FiniteIn(1, 1000000))->capture_default_str();
+      ->check(FiniteIn(0.0, 1.0));
+  cmd->add_option("--cell-m", o->model.cell_m, "Radial cell size (m)")->check(FiniteIn(0.001, 10.0));
+  cmd->add_option("--cells", o->model.cells, "N: number of radial cells")->check(FiniteIn(1, 1000000));
   cmd->add_option("--reading-m", o->reading_m,
-                  "The reading: a range in metres (cell ceil(r / cell-m); 0 is cell 1; beyond the last cell is "
+                  "The reading (m, or 'none'): a range in metres (cell ceil(r / cell-m); 0 is cell 1; beyond the last cell is "
                   "'no impact'), or 'none' for no impact")
       ->required();
-  cmd->add_flag("--probabilities", o->probabilities, "Add the columns p_z_occ,p_z_emp");
+  cmd->add_flag("--probabilities", o->probabilities, "Add the columns p_z_occ,p_z_emp (default: off)");
   cmd->callback([o] { RunModel(*o); });
 }
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <map>
 
+#include "app/CliHelp.h"
 #include "app/OptionChecks.h"
 
 namespace tessera {
@@ -15,12 +16,11 @@ const char* const kPoseOptionNames[] = {"--pose-source", "--world-frame", "--bas
 
 void AddRos2PoseOptions(CLI::App& cmd, Ros2PoseCliOptions& o, const std::string& applies) {
   const std::string a = applies + ": ";
-  cmd.add_option("--pose-source", o.pose_source,
-                 a + "where poses come from: tf (rt/tf + rt/tf_static, the default), odom (nav_msgs/Odometry for "
-                     "the vehicle; the mount from rt/tf_static or --mount) or fixed (--pose/--mount; giving --pose "
-                     "implies it)")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, PoseSource>{
-          {"tf", PoseSource::kTf}, {"odom", PoseSource::kOdometry}, {"fixed", PoseSource::kFixed}}));
+  AddChoiceOption(cmd, "--pose-source", o.pose_source,
+                  Choices<PoseSource>{{"tf", PoseSource::kTf}, {"odom", PoseSource::kOdometry}, {"fixed", PoseSource::kFixed}},
+                  a + "where poses come from: tf (rt/tf + rt/tf_static), odom (nav_msgs/Odometry for the vehicle; the "
+                      "mount from rt/tf_static or --mount) or fixed (--pose/--mount) (default: fixed when --pose is "
+                      "given, tf otherwise)");
   cmd.add_option("--world-frame", o.world_frame,
                  a + "the map's frame in the transform tree (odom for a robot without localisation)");
   cmd.add_option("--base-frame", o.base_frame, a + "the vehicle's frame in the transform tree");
@@ -38,11 +38,13 @@ void AddRos2PoseOptions(CLI::App& cmd, Ros2PoseCliOptions& o, const std::string&
   cmd.add_option("--tf-static-topic", o.tf_static_topic, a + "DDS topic of the static transforms");
   cmd.add_option("--odom-topic", o.odom_topic, a + "odom: DDS topic of nav_msgs/Odometry (ROS 2 /odom is rt/odom)");
   // Poses within 10,000 km (and radians of the same magnitude, which are harmless).
-  cmd.add_option("--pose", o.pose_world_vehicle, a + "fixed vehicle pose in the world: x_m y_m yaw_rad")
+  cmd.add_option("--pose", o.pose_world_vehicle, a + "fixed vehicle pose in the world: x_m y_m yaw_rad (default: none)")
       ->expected(3)
+      ->default_str("")
       ->check(FiniteIn(-1e7, 1e7));
-  cmd.add_option("--mount", o.mount_vehicle_sensor, a + "sensor mount on the vehicle: x_m y_m yaw_rad")
+  cmd.add_option("--mount", o.mount_vehicle_sensor, a + "sensor mount on the vehicle: x_m y_m yaw_rad (default: none)")
       ->expected(3)
+      ->default_str("")
       ->check(FiniteIn(-1e7, 1e7));
 }
 

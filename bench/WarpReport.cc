@@ -12,10 +12,11 @@ void PrintWarpReport(const WarpBenchmarkOptions& o, const std::string& grid_text
               static_cast<long long>(o.widthCells()), static_cast<long long>(o.heightCells()), o.cell_m,
               grid_text.c_str());
   std::printf("cpu row kernels: %s\n", std::string(cpu::SimdLevelName(cpu::ResolveSimdLevel(o.cpu_simd))).c_str());
-  std::printf("%-14s %14s %14s %11s %11s %15s %15s\n", "method", "mean_abs_err", "max_abs_err", "median_ms", "p90_ms",
-              "mean_err_>=3m", "median_cpu_ms");
+  // The errors are differences of log-odds (the grid's own unit), not probabilities.
+  std::printf("%-14s %23s %22s %11s %11s %24s %15s\n", "method", "mean_abs_err (log-odds)", "max_abs_err (log-odds)",
+              "median_ms", "p90_ms", "mean_err_>=3m (log-odds)", "median_cpu_ms");
   for (const WarpMethodRow& m : r.rows)
-    std::printf("%-14s %14.4f %14.3f %11.3f %11.3f %15.4f %15.3f\n", m.name.c_str(), m.mean_abs_err, m.max_abs_err,
+    std::printf("%-14s %23.4f %22.3f %11.3f %11.3f %24.4f %15.3f\n", m.name.c_str(), m.mean_abs_err, m.max_abs_err,
                 m.median_ms, m.p90_ms, m.far_mean_abs_err, m.median_cpu_ms);
   std::printf("error cells (touched by any method, all scans): %lld, of which %lld at 3 m or more\n",
               static_cast<long long>(r.error_cells), static_cast<long long>(r.far_error_cells));
@@ -28,6 +29,7 @@ nlohmann::json WarpReportJson(const WarpBenchmarkOptions& o, const WarpBenchmark
   nlohmann::json j;
   j["machine"] = MachineDescription();
   j["commit"] = CommitDescription();
+  j["error_unit"] = "log-odds";  // of mean_abs_err and max_abs_err in results[]
   j["cpu_simd"] = std::string(cpu::SimdLevelName(cpu::ResolveSimdLevel(o.cpu_simd)));
   j["grid"] = {{"width_m", o.width_m},         {"height_m", o.height_m},          {"cell_m", o.cell_m},
                {"width_cells", o.widthCells()}, {"height_cells", o.heightCells()}};

@@ -29,6 +29,19 @@ msg::SensorStat ToMsg(const SensorStatReport& r) {
   s.queue_depth(r.queue_depth);
   s.overflow(r.overflow);
   s.source_reported(r.source_reported);
+  s.pose_known(r.pose_known);
+  auto pose = [](const Pose2& p) {
+    msg::Pose2D m;
+    m.x_m(p.x_m);
+    m.y_m(p.y_m);
+    m.yaw_rad(p.yaw_rad);
+    return m;
+  };
+  s.T_world_vehicle(pose(r.T_world_vehicle));
+  s.T_world_sensor(pose(r.T_world_sensor));
+  s.fov_first_angle_rad(r.fov_first_angle_rad);
+  s.fov_span_rad(r.fov_span_rad);
+  s.max_range_m(r.max_range_m);
   if (r.source_reported) {
     const SourceStatReport& in = r.source.stat;
     msg::SourceStat& out = s.source();
@@ -43,6 +56,7 @@ msg::SensorStat ToMsg(const SensorStatReport& r) {
     out.newest_transform_age_s(in.newest_transform_age_s);
     s.source_kind(r.source.source.substr(0, 16));
     s.pose_source(r.source.pose_source.substr(0, 16));
+    s.source_state(r.source.state.substr(0, 16));
     s.source_received_ns(r.source.received_ns);
   }
   return s;

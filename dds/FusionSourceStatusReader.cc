@@ -54,6 +54,7 @@ void FusionSourceStatusReader::drain(FusionService& service) {
     SourceStatusReport r;
     r.source = sample_.source().to_string();
     r.pose_source = sample_.pose_source().to_string();
+    r.state = sample_.state().to_string();
     r.stamp_ns = sample_.stamp_ns();
     r.received_ns = service.clock().wall_ns();
     r.stat = FromMsg(sample_.stat());

@@ -242,7 +242,8 @@ Expected<Ros2DepthCounters> RunRos2DepthSource(DdsContext& ctx, const Ros2DepthS
   c.published = sink.published();
   c.depth.published = c.published;
   c.depth.write_failures = sink.writeFailures();
-  if (status) status->publish(ToSourceStat(c, **poser));
+  // Asked to stop, or its --max-frames reached (the source as the user wanted it ended).
+  if (status) status->publish(ToSourceStat(c, **poser), stop.stop_requested() ? SourceState::kStopped : SourceState::kFinished);
   return c;
 }
 

@@ -111,7 +111,8 @@ Expected<Ros2ScanCounters> RunRos2ScanSource(DdsContext& ctx, const Ros2ScanSour
   waiting.drain(std::chrono::steady_clock::time_point::max(), lookup, on_posed, on_failed);
   c.pose = (*poser)->counters();
   c.transforms = (*poser)->transformCounters();
-  if (status) status->publish(ToSourceStat(c, pub, **poser));
+  // Asked to stop, or its --max-scans reached (the source as the user wanted it ended).
+  if (status) status->publish(ToSourceStat(c, pub, **poser), stop.stop_requested() ? SourceState::kStopped : SourceState::kFinished);
   return c;
 }
 

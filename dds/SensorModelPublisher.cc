@@ -49,8 +49,10 @@ Status SensorModelPublisher::publish(SensorModelSample s) {
   for (int attempt = 0; !writer_->write(&msg_); ++attempt) {
     ++write_failures_;
     // One line per dropped reading (at most two a second: each write blocks first),
-    // and one per blocked reading of a lossless replay, with the time since start,
-    // so a log shows when the link or fusion fell behind.
+    // so a log shows when the link or fusion fell behind. A lossless replay blocks
+    // whenever it runs ahead of fusion: that is its pacing, not a fault, so only the
+    // first blocked reading says so (the wait at start-up for fusion to acknowledge);
+    // the count is in writeFailures().
     const double t_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     if (o_.policy == WritePolicy::kDropOnTimeout)
       std::fprintf(stderr,
@@ -58,10 +60,10 @@ Status SensorModelPublisher::publish(SensorModelSample s) {
                    "fusion has not acknowledged (%llu write timeouts so far)\n",
                    role, id, reading, static_cast<unsigned long long>(s.sequence), t_s,
                    static_cast<unsigned long long>(write_failures_));
-    else if (attempt == 0)
+    else if (attempt == 0 && ++blocked_readings_ == 1)
       std::fprintf(stderr,
-                   "tessera %s %s: %s %llu blocked at %.1f s: fusion has not acknowledged the history; "
-                   "retrying until it does\n",
+                   "tessera %s %s: %s %llu waits at %.1f s for fusion to acknowledge the history (a fast "
+                   "replay goes at fusion's pace: later waits are not reported)\n",
                    role, id, reading, static_cast<unsigned long long>(s.sequence), t_s);
     if (o_.policy == WritePolicy::kDropOnTimeout || stop_.stop_requested()) return OkStatus();
     // Retrying is not stopping: without this, 1 s of blocked writes (a killed fusion

@@ -68,6 +68,7 @@ class SensorModelPublisher final : public SensorModelSink {
   uint64_t sequence_ = 0;
   uint64_t published_ = 0;
   uint64_t write_failures_ = 0;
+  uint64_t blocked_readings_ = 0;  // lossless replay: readings whose first write blocked
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 

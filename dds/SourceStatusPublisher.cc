@@ -49,16 +49,29 @@ void SourceStatusPublisher::publishIfDue(const msg::SourceStat& stat) {
   publish(stat);
 }
 
-void SourceStatusPublisher::publish(const msg::SourceStat& stat) {
+std::string_view ToString(SourceState state) {
+  switch (state) {
+    case SourceState::kRunning: return "running";
+    case SourceState::kFinished: return "finished";
+    case SourceState::kStopped: return "stopped";
+  }
+  return "running";
+}
+
+void SourceStatusPublisher::publish(const msg::SourceStat& stat, SourceState state) {
   last_ = std::chrono::steady_clock::now();
   msg_.sensor_id(o_.sensor_id);
   msg_.stamp_ns(WallClockNs());
   msg_.source(o_.source);
   msg_.pose_source(o_.pose_source);
   msg_.stat(stat);
+  msg_.state(std::string(ToString(state)));
   // Keep last 1, transient local: a write never blocks for long, and one that fails
   // is replaced by the next period's, which holds every count anyway.
   (void)writer_->write(&msg_);
+  // The last one says how the run ended: give fusion a moment to have it before the
+  // process (and its participant) goes away.
+  if (state != SourceState::kRunning) (void)writer_->wait_for_acknowledgments({1, 0});
 }
 
 }  // namespace tessera

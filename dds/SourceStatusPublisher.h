@@ -7,12 +7,21 @@
 #include <chrono>
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include "SourceStatus.h"
 #include "core/Expected.h"
 #include "dds/DdsContext.h"
 
 namespace tessera {
+
+// What a sensor's source is doing (SourceStatus.state).
+enum class SourceState {
+  kRunning,
+  kFinished,  // the source ended: a replay read its last reading
+  kStopped,   // asked to stop before its source ended
+};
+std::string_view ToString(SourceState state);
 
 struct SourceStatusPublisherOptions {
   std::string sensor_id;
@@ -25,10 +34,11 @@ class SourceStatusPublisher {
  public:
   static Expected<std::unique_ptr<SourceStatusPublisher>> Create(DdsContext& ctx,
                                                                  const SourceStatusPublisherOptions& options);
-  // Writes `stat` when period_s has passed since the last write (steady clock).
+  // Writes `stat` (state running) when period_s has passed since the last write
+  // (steady clock).
   void publishIfDue(const msg::SourceStat& stat);
-  // Writes `stat` now (at the end of a run: the final counts).
-  void publish(const msg::SourceStat& stat);
+  // Writes `stat` now: at the end of a run, the final counts and how it ended.
+  void publish(const msg::SourceStat& stat, SourceState state = SourceState::kRunning);
 
  private:
   SourceStatusPublisher(SourceStatusPublisherOptions options, dds::DataWriter* writer)

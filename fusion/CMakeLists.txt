@@ -24,6 +24,7 @@ add_library(tessera_fusion
   SensorHealth.cc
   RollingWindow.cc
   OccupancyRaster.cc
+  FieldOfView.cc
 )
 target_link_libraries(tessera_fusion PUBLIC tessera_core Threads::Threads)
 # The row kernels of each instruction set, chosen at run time (fusion/cpu/SimdLevel.h),

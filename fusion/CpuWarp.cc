@@ -193,7 +193,8 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
 
   // 3. The beam copy and its prefix sums, on the workers, while the caller works out the
   // candidate region (which reads only the extents), then joins the copy.
-  const int64_t copy_tasks = sc.copy.prepare(beams, scale, CopyLimit(region, T_world_sensor, rg, cell_m));
+  const int64_t copy_tasks =
+      sc.copy.prepare(beams, scale, CopyLimit(region, T_world_sensor, rg, cell_m), rg.cell_count);
   const cpu::WorkerPool::Task copy_task = [&](int64_t task) { sc.copy.copyBeams(model, beams, task); };
   cpu::WorkerPool::TaskSet copying(*pool_, copy_tasks, copy_task);
 

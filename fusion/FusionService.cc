@@ -5,6 +5,7 @@
 #include <random>
 
 #include "core/LogEscape.h"
+#include "fusion/FieldOfView.h"
 #include "fusion/ThreadCpu.h"
 
 namespace tessera {
@@ -148,6 +149,11 @@ void FusionService::afterFuse(const std::string& id, const SensorModelSample& sa
   }
   const int64_t now_mono = clock_.monotonic_ns();
   r.fused_rate.add(now_mono);
+  r.pose_known = true;
+  r.T_world_vehicle = sample.T_world_vehicle;
+  r.T_vehicle_sensor = sample.T_vehicle_sensor;
+  r.beams = sample.model.beams();
+  r.max_range_m = sample.model.radial().maxRange();
   fused_rate_.add(now_mono);
   if (sample.stamp_ns > 0) recordLatency(sample.stamp_ns, now_mono);
   if ((o_.follow_sensor.empty() || o_.follow_sensor == id) && sample.stamp_ns >= vehicle_stamp_ns_) {
@@ -341,6 +347,15 @@ SensorStatReport FusionService::statOf(const std::string& id, int64_t now_mono_n
     s.source_gaps = r.source_gaps;
     s.received_per_s = static_cast<float>(r.received_rate.ratePerSecond(now_mono_ns));
     s.fused_per_s = static_cast<float>(r.fused_rate.ratePerSecond(now_mono_ns));
+    if (r.pose_known) {
+      s.pose_known = true;
+      s.T_world_vehicle = r.T_world_vehicle;
+      s.T_world_sensor = r.T_world_vehicle * r.T_vehicle_sensor;
+      const FieldOfView fov = FieldOfViewOf(r.beams);
+      s.fov_first_angle_rad = fov.first_angle_rad;
+      s.fov_span_rad = fov.span_rad;
+      s.max_range_m = r.max_range_m;
+    }
   }
   s.stale = health_.stale(id, now_mono_ns);
   s.alive = health_.alive(id);

@@ -158,6 +158,12 @@ class FusionService {
     int64_t last_received_ns = 0;
     RateMeter received_rate, fused_rate;
     std::optional<std::pair<bool, bool>> published_health;  // (stale, alive) last published
+    // The last fused sample's poses and geometry, as it came: composed into
+    // T_world_sensor and a field of view only when a status is reported.
+    bool pose_known = false;
+    Pose2 T_world_vehicle, T_vehicle_sensor;
+    BeamGeometry beams;
+    double max_range_m = 0.0;
   };
   struct Queued {
     std::unique_ptr<EncodedModel> wire;

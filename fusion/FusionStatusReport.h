@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "core/Pose2.h"
+
 namespace tessera {
 
 // What a sensor process took from its source and what became of it
@@ -26,6 +28,7 @@ struct SourceStatReport {
 struct SourceStatusReport {
   std::string source;       // "sim", "log", "ros2", "tum", "nyu"
   std::string pose_source;  // "tf", "odom", "fixed", "recorded"
+  std::string state;        // "running", "finished", "stopped" (idl/SourceStatus.idl)
   int64_t stamp_ns = 0;     // the sensor process's wall clock
   int64_t received_ns = 0;  // fusion's wall clock when it arrived
   SourceStatReport stat;
@@ -49,6 +52,13 @@ struct SensorStatReport {
   std::string overflow;  // fusion/SensorQueues.h ToString(OverflowPolicy)
   bool source_reported = false;  // a tessera/source_status arrived: `source` holds the newest
   SourceStatusReport source;
+  // The last fused sample's poses and the span of its beams (idl/Status.idl).
+  bool pose_known = false;
+  Pose2 T_world_vehicle;
+  Pose2 T_world_sensor;
+  double fov_first_angle_rad = 0.0;
+  double fov_span_rad = 0.0;
+  double max_range_m = 0.0;
 };
 
 struct FusionStatusReport {

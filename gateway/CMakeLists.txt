@@ -3,6 +3,7 @@
 # and its atomic persistence (docs/persistence.md): pure, no DDS.
 add_library(tessera_worldmap
   WorldMap.cc
+  BlockMaxPyramid.cc
   MapStore.cc
 )
 target_link_libraries(tessera_worldmap PUBLIC tessera_wavelet nlohmann_json::nlohmann_json ZLIB::ZLIB)
@@ -10,7 +11,7 @@ target_link_libraries(tessera_worldmap PUBLIC tessera_wavelet nlohmann_json::nlo
 # The gateway's inputs (map_update, grid, fusion_status samples as the generated
 # types) decoded, counted and applied to the world map: no DataReader, so the
 # bad-input matrix runs it without DDS.
-add_library(tessera_mapfeed MapFeed.cc)
+add_library(tessera_mapfeed MapFeed.cc VehicleGroups.cc)
 target_link_libraries(tessera_mapfeed PUBLIC tessera_worldmap tessera_dds)
 
 add_library(tessera_tiles
@@ -23,6 +24,16 @@ add_library(tessera_tiles
 )
 target_link_libraries(tessera_tiles PUBLIC tessera_core PNG::PNG nlohmann_json::nlohmann_json)
 
+# The map as ROS 2 messages and the Foxglove WebSocket protocol's messages (pure;
+# the CDR from the generated types of idl/Ros2OccupancyGrid.idl).
+add_library(tessera_foxglove
+  foxglove/FoxgloveProtocol.cc
+  foxglove/OccupancyGridMessages.cc
+  foxglove/Ros2MapSchemas.cc
+  foxglove/TfMessages.cc
+)
+target_link_libraries(tessera_foxglove PUBLIC tessera_tiles tessera_idl nlohmann_json::nlohmann_json)
+
 # The viewer page (gateway/web/, docs/viewer.md): Leaflet from npm inlined at build
 # time, embedded as a byte array in the generated ${TESSERA_VIEWER_CC}.
 include(web/viewer.cmake)
@@ -34,6 +45,8 @@ add_library(tessera_http
   http/ChangePoller.cc
   http/EarlyRefusal.cc
   http/ExportEndpoint.cc
+  http/FoxgloveFeed.cc
+  http/FoxgloveSession.cc
   http/HttpSession.cc
   http/Listener.cc
   http/MapSync.cc
@@ -50,7 +63,7 @@ add_library(tessera_http
   "${TESSERA_VIEWER_CC}"
 )
 # Beast and Asio are header-only (Boost.System too, since 1.69); Threads for Asio.
-target_link_libraries(tessera_http PUBLIC tessera_tiles Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
+target_link_libraries(tessera_http PUBLIC tessera_tiles tessera_foxglove Boost::headers Threads::Threads nlohmann_json::nlohmann_json)
 
 # Load benchmark server (deploy/bench/tiles_wrk.sh, docs/gateway.md): the HTTP server
 # over the world map that `tessera gateway` serves, fed through MapFeed.

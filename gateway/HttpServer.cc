@@ -15,6 +15,7 @@
 
 #include "gateway/http/BearerAuth.h"
 #include "gateway/http/ChangePoller.h"
+#include "gateway/http/FoxgloveFeed.h"
 #include "gateway/http/Listener.h"
 #include "gateway/http/MapSync.h"
 #include "gateway/http/RequestCounters.h"
@@ -98,6 +99,10 @@ Status HttpServerOptions::validate() const {
     return MakeError(ErrorKind::kInvalidArgument,
                      "max_websocket_clients " + std::to_string(max_websocket_clients) + " outside [0, 1024]");
   }
+  if (max_foxglove_clients < 0 || max_foxglove_clients > 1024) {
+    return MakeError(ErrorKind::kInvalidArgument,
+                     "max_foxglove_clients " + std::to_string(max_foxglove_clients) + " outside [0, 1024]");
+  }
   if (websocket_min_interval_ms < 1 || change_poll_interval_ms < 1 || websocket_max_tiles < 1) {
     return MakeError(ErrorKind::kInvalidArgument,
                      "websocket_min_interval_ms, change_poll_interval_ms and websocket_max_tiles must be positive");
@@ -116,8 +121,9 @@ struct HttpServer::Impl {
         started(Clock::now()),
         cache(options.tile_cache),
         feed(options, source),
+        foxglove(options, source),
         sync(source, cache, feed),
-        router(options, source, cache, sync, counters, feed, started),
+        router(options, source, cache, sync, counters, feed, foxglove, started),
         ioc(options.num_threads),
         work(boost::asio::make_work_guard(ioc)) {}
   ~Impl() { Stop(); }
@@ -128,9 +134,12 @@ struct HttpServer::Impl {
     // WebSocket clients are told (1001) and given a moment to go; then their
     // senders are stopped, then the threads.
     feed.closeAll();
-    for (const auto end = Clock::now() + std::chrono::milliseconds(200); feed.admitted() > 0 && Clock::now() < end;)
+    foxglove.closeAll();
+    for (const auto end = Clock::now() + std::chrono::milliseconds(200);
+         (feed.admitted() > 0 || foxglove.admitted() > 0) && Clock::now() < end;)
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     feed.stopAll();
+    foxglove.stopAll();
     ioc.stop();
     for (std::thread& t : threads)
       if (t.joinable()) t.join();
@@ -155,6 +164,7 @@ struct HttpServer::Impl {
   TileCache cache;
   http::RequestCounters counters;
   http::WebSocketFeed feed;
+  http::FoxgloveFeed foxglove;
   http::MapSync sync;
   http::Router router;
   http::ChangePoller poller;
@@ -176,7 +186,8 @@ Expected<std::unique_ptr<HttpServer>> HttpServer::Start(HttpServerOptions option
   if (!listener.ok()) return listener.error();
   impl->listener = std::move(*listener);
   impl->context = std::make_unique<http::SessionContext>(
-      http::SessionContext{o, impl->router, impl->feed, impl->sync, impl->counters, impl->listener->port()});
+      http::SessionContext{o, impl->router, impl->feed, impl->foxglove, impl->sync, impl->counters,
+                           impl->listener->port()});
   impl->sync.sync();
   impl->listener->start(impl->context.get(), FitConnections(o.max_connections));
   try {
@@ -198,6 +209,11 @@ HttpCounters HttpServer::counters() const {
   c.websocket_messages = i.feed.messages();
   c.websocket_dropped = i.feed.dropped();
   c.websocket_refused = i.feed.refused();
+  c.foxglove_clients = static_cast<uint64_t>(std::max(i.foxglove.admitted(), 0));
+  c.foxglove_messages = i.foxglove.messages();
+  c.foxglove_dropped = i.foxglove.dropped();
+  c.foxglove_refused = i.foxglove.refused();
+  c.foxglove_bad_messages = i.foxglove.badMessages();
   return c;
 }
 

@@ -6,8 +6,9 @@
 // all read through a MapSource. docs/gateway.md is the user's guide to all of it.
 // The routing table and one file per endpoint family are in gateway/http/
 // (Router.h, BearerAuth.h, TileEndpoint.h, ExportEndpoint.h, WebSocketFeed.h,
-// StatusEndpoint.h, MetricsEndpoint.h, ViewerEndpoint.h); the connections are
-// Listener.h, HttpSession.h and WebSocketSession.h.
+// FoxgloveFeed.h, StatusEndpoint.h, MetricsEndpoint.h, ViewerEndpoint.h); the
+// connections are Listener.h, HttpSession.h, WebSocketSession.h and
+// FoxgloveSession.h. The Foxglove protocol's messages are gateway/foxglove/.
 //
 // Routes (GET and HEAD only; any other method -> 405 with "Allow: GET, HEAD", and
 // TRACE, CONNECT and methods HTTP does not define also close the connection; a
@@ -32,6 +33,12 @@
 //                           -> 400. Client messages over 4 KiB, unmasked frames
 //                           or anything against RFC 6455 -> closed (1009, 1002),
 //                           before the payload is read (http::WebSocketSession).
+//   /foxglove               WebSocket, the Foxglove protocol (foxglove.websocket.v1;
+//                           gateway/http/FoxgloveFeed.h, docs/gateway.md
+//                           "Foxglove"): /map, /map_updates, /tessera/sensor_status.
+//                           An upgrade that does not offer the subprotocol -> 400; at
+//                           most max_foxglove_clients at once (503 beyond); client
+//                           messages over 16 KiB or against RFC 6455 -> closed.
 //   /api/status             200 application/json: "gateway" (counters, uptime_s),
 //                           "pyramid" (max_zoom, tile_px, cell_m, origin_m = the
 //                           top-left corner [x, y] in metres, size_m = the square's
@@ -90,10 +97,13 @@ struct HttpServerOptions {
   // [A-Za-z0-9-._~+/=] (RFC 6750 b64token).
   std::string bearer_token;
   int max_websocket_clients = 4;         // each has a sender thread of its own
-  int websocket_min_interval_ms = 250;   // at most one message per client per interval
+  int max_foxglove_clients = 4;          // /foxglove; each has a sender thread of its own
+  // At most one /ws message, and one batch of /foxglove map updates, per client per interval.
+  int websocket_min_interval_ms = 250;
   int websocket_max_tiles = 4096;        // more changed tiles -> one "pyramid" message
-  int change_poll_interval_ms = 50;      // how often the background thread polls changesSince
-  uint64_t max_export_cells = uint64_t{64} << 20;  // /map.* larger than this -> 413
+  int change_poll_interval_ms = 50;      // how often the background thread (and each /foxglove sender) polls
+  // /map.* larger than this -> 413; /foxglove sends its map at the finest level within it.
+  uint64_t max_export_cells = uint64_t{64} << 20;
   TileCacheOptions tile_cache;
   TileRenderOptions tiles;
   Status validate() const;
@@ -120,6 +130,11 @@ struct HttpCounters {
   uint64_t websocket_messages = 0;  // sent, hello included
   uint64_t websocket_dropped = 0;   // clients cut because a send failed or timed out
   uint64_t websocket_refused = 0;   // clients closed for a frame over the cap or against RFC 6455
+  uint64_t foxglove_clients = 0;    // /foxglove clients connected now
+  uint64_t foxglove_messages = 0;   // sent, serverInfo and advertise included
+  uint64_t foxglove_dropped = 0;    // clients cut because a send failed or timed out
+  uint64_t foxglove_refused = 0;    // clients closed for a frame over the cap or against RFC 6455
+  uint64_t foxglove_bad_messages = 0;  // client messages malformed, of an unsupported op, or binary
 };
 
 class HttpServer {

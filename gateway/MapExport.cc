@@ -30,7 +30,7 @@ Status ForEachRow(const MapSource& source, const MapRaster& r,
     // Image rows [top, top + rows) are block rows max_y - top - rows .. max_y - top.
     const CellBounds b{r.blocks.min_x, r.blocks.max_y - top - rows, r.blocks.max_x, r.blocks.max_y - top};
     strip.resize(static_cast<size_t>(rows * r.width));
-    if (Status s = source.readLevel(r.level, b, strip.data()); !s) return s;
+    if (Status s = source.readLevel(r.level, b, r.reduction, strip.data()); !s) return s;
     for (int64_t i = 0; i < rows; ++i) row_out(top + i, &strip[static_cast<size_t>((rows - 1 - i) * r.width)]);
   }
   return OkStatus();
@@ -56,6 +56,7 @@ Expected<MapRaster> PlanMapExport(const MapSource& source, const MapExportOption
   if (Status s = options.validate(); !s) return s.error();
   MapRaster r;
   r.level = options.level;
+  r.reduction = options.reduction;
   r.version = source.version();
   const CellBounds cells = source.bounds();
   const int64_t k = int64_t{1} << std::min(options.level, 62);

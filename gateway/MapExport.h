@@ -31,6 +31,7 @@ inline constexpr uint8_t kPgmOccupied = 0, kPgmFree = 254, kPgmUnknown = 205;
 
 struct MapExportOptions {
   int level = 0;                            // K in [0, 40]
+  BlockReduction reduction = BlockReduction::kMax;  // how a block of level K > 0 becomes a pixel
   uint64_t max_cells = uint64_t{64} << 20;  // width * height above this: kOutOfRange
   Status validate() const;
 };
@@ -38,6 +39,7 @@ struct MapExportOptions {
 // The exported raster's geometry (what map.yaml says).
 struct MapRaster {
   int level = 0;
+  BlockReduction reduction = BlockReduction::kMax;
   CellBounds blocks;  // in level-K block indices
   int64_t width = 0, height = 0;
   double resolution_m = 0;

@@ -5,6 +5,7 @@
 #include "core/Check.h"
 #include "core/Clock.h"
 #include "dds/GridCodec.h"
+#include "gateway/VehicleGroups.h"
 
 namespace tessera {
 namespace {
@@ -97,6 +98,7 @@ nlohmann::json SourceJson(const msg::SensorStat& s) {
   const msg::SourceStat& c = s.source();
   return {{"kind", s.source_kind().to_string()},
           {"pose_source", s.pose_source().to_string()},
+          {"state", s.source_state().to_string()},
           {"received_ns", s.source_received_ns()},
           {"readings_received", c.readings_received()},
           {"readings_published", c.readings_published()},
@@ -108,6 +110,10 @@ nlohmann::json SourceJson(const msg::SensorStat& s) {
           {"transform_seen", c.transform_seen()},
           {"newest_transform_age_s", c.newest_transform_age_s()}};
 }
+
+Pose2 ToPose(const msg::Pose2D& p) { return {p.x_m(), p.y_m(), p.yaw_rad()}; }
+
+nlohmann::json PoseJson(const Pose2& p) { return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_rad", p.yaw_rad}}; }
 }  // namespace
 
 // The keys /api/status shows (tests and the viewer read sensors, sensors_seen,
@@ -123,21 +129,56 @@ void MapFeed::publishStatus() {
   const uint64_t behind = written > applied ? written - applied : 0;
   const bool caught_up = fusion_.session_id() != 0 && behind == 0 &&
                          fusion_.samples_fused_published() == fusion_.samples_fused();
+  // Vehicles first: each sensor names its own.
+  std::vector<SensorVehiclePose> posed;
+  std::vector<size_t> posed_index;  // into fusion_.sensors()
+  for (size_t i = 0; i < fusion_.sensors().size(); ++i) {
+    const msg::SensorStat& s = fusion_.sensors()[i];
+    if (!s.pose_known()) continue;
+    posed.push_back({s.sensor_id().to_string(), s.last_received_ns(), ToPose(s.T_world_vehicle())});
+    posed_index.push_back(i);
+  }
+  std::vector<std::string> vehicle_of(fusion_.sensors().size());
+  nlohmann::json vehicles = nlohmann::json::array();
+  for (const VehicleGroup& g : GroupSensorsIntoVehicles(posed, VehicleGroupingOptions{})) {
+    nlohmann::json ids = nlohmann::json::array();
+    for (size_t k : g.sensors) {
+      vehicle_of[posed_index[k]] = g.vehicle_id;
+      ids.push_back(posed[k].sensor_id);
+    }
+    vehicles.push_back({{"vehicle_id", g.vehicle_id},
+                        {"sensors", std::move(ids)},
+                        {"T_world_vehicle", PoseJson(g.T_world_vehicle)},
+                        {"last_sample_ns", g.last_received_ns}});
+  }
   nlohmann::json sensors = nlohmann::json::array();
-  for (const auto& s : fusion_.sensors())
+  for (size_t i = 0; i < fusion_.sensors().size(); ++i) {
+    const msg::SensorStat& s = fusion_.sensors()[i];
+    const bool posed_now = s.pose_known();
     sensors.push_back({{"sensor_id", s.sensor_id().to_string()},
                        {"source", SourceJson(s)},
                        {"samples_fused", s.samples_fused()},
                        {"last_sequence", s.last_sequence()},
                        {"last_stamp_ns", s.last_stamp_ns()},
+                       {"last_sample_ns", s.last_received_ns()},
                        {"stale", s.stale()},
                        {"alive", s.alive()},
                        {"received_per_s", s.received_per_s()},
                        {"fused_per_s", s.fused_per_s()},
                        {"samples_dropped", s.samples_dropped()},
                        {"queue_depth", s.queue_depth()},
-                       {"overflow", s.overflow().to_string()}});
+                       {"overflow", s.overflow().to_string()},
+                       {"vehicle_id", posed_now ? nlohmann::json(vehicle_of[i]) : nlohmann::json(nullptr)},
+                       {"T_world_sensor", posed_now ? PoseJson(ToPose(s.T_world_sensor())) : nlohmann::json(nullptr)},
+                       {"T_world_vehicle", posed_now ? PoseJson(ToPose(s.T_world_vehicle())) : nlohmann::json(nullptr)},
+                       {"fov", posed_now ? nlohmann::json{{"first_angle_rad", s.fov_first_angle_rad()},
+                                                          {"span_rad", s.fov_span_rad()},
+                                                          {"max_range_m", s.max_range_m()}}
+                                         : nlohmann::json(nullptr)}});
+  }
   map_.setFusionStatus({{"sensors", sensors},
+                        {"vehicles", vehicles},
+                        {"fusion_stamp_ns", fusion_.stamp_ns()},
                         {"sensors_seen", fusion_.sensors().size()},
                         {"sensors_stale", fusion_.sensors_stale()},
                         {"received_per_s", fusion_.received_per_s()},

@@ -113,7 +113,7 @@ class MapStore {
 // gateway then does not start (docs/persistence.md);
 // otherwise "loaded" with "bytes", "saved_unix_ns", "sessions" (and "saved_in_future":
 // true when saved more than a day after now_unix_s: loaded all the same). The report (also
-// what the map's status shows under world_map.load) is returned for the caller to log.
+// what the map's status shows under map.load) is returned for the caller to log.
 nlohmann::json LoadMapFile(MapStore& store, WorldMap& map, int64_t now_unix_s);
 
 // Saves a WorldMap periodically on a thread of its own: when the map's version moved,

@@ -7,7 +7,7 @@ namespace tessera {
 
 size_t TileKeyHash::operator()(const TileKey& k) const {
   size_t h = std::hash<int64_t>()(k.origin_x) * 31 + std::hash<int64_t>()(k.origin_top);
-  for (int v : {k.max_zoom, k.z, k.x, k.y}) h = h * 1000003u ^ std::hash<int>()(v);
+  for (int v : {k.max_zoom, k.z, k.x, k.y, static_cast<int>(k.reduction)}) h = h * 1000003u ^ std::hash<int>()(v);
   return h;
 }
 

@@ -21,6 +21,7 @@
 
 #include "core/Expected.h"
 #include "core/WorldGrid.h"
+#include "gateway/MapSource.h"
 #include "gateway/TilePyramid.h"
 
 namespace tessera {
@@ -34,6 +35,7 @@ struct TileKey {
   int max_zoom = 0;
   int64_t origin_x = 0, origin_top = 0;
   int z = 0, x = 0, y = 0;
+  BlockReduction reduction = BlockReduction::kMax;
   bool operator==(const TileKey&) const = default;
 };
 

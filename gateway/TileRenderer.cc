@@ -98,11 +98,11 @@ Status TileRenderOptions::validate() const {
 }
 
 Expected<std::vector<uint8_t>> RenderTileIndices(const MapSource& source, const TilePyramid& pyramid, int z, int x,
-                                                 int y) {
+                                                 int y, BlockReduction reduction) {
   auto b = pyramid.tileBlocks(z, x, y);
   if (!b) return b.error();
   std::vector<float> values(static_cast<size_t>(kN) * kN);
-  if (Status s = source.readLevel(b->level, b->blocks, values.data()); !s) return s.error();
+  if (Status s = source.readLevel(b->level, b->blocks, reduction, values.data()); !s) return s.error();
   std::vector<uint8_t> indices(values.size());
   // readLevel's row 0 is the southmost block row, a tile's row 0 the northmost.
   for (int row = 0; row < kN; ++row) {
@@ -155,9 +155,9 @@ Expected<std::vector<uint8_t>> EncodePalettePng(const std::vector<uint8_t>& indi
 }
 
 Expected<std::vector<uint8_t>> RenderTilePng(const MapSource& source, const TilePyramid& pyramid, int z, int x, int y,
-                                             const TileRenderOptions& options) {
+                                             BlockReduction reduction, const TileRenderOptions& options) {
   if (Status s = options.validate(); !s) return s.error();
-  auto indices = RenderTileIndices(source, pyramid, z, x, y);
+  auto indices = RenderTileIndices(source, pyramid, z, x, y, reduction);
   if (!indices) return indices.error();
   return EncodeTilePng(*indices, options);
 }

@@ -13,10 +13,11 @@
 // The palette has kPaletteSize = 251 entries; no transparency.
 //
 // Coarse zooms: a pixel covering s x s cells shows its block's value at level
-// log2(s) as the MapSource gives it: the MEAN log-odds over the block's observed
-// cells (unknown when none is observed). That is the wavelet map's own scaling
-// coefficient (docs/models.md §4), so a tile of any zoom is one readLevel call and costs
-// the same as a finest-zoom tile; docs/tiles.md says what this shows.
+// log2(s) as the MapSource gives it, reduced by the caller's BlockReduction: walls
+// first (kMax: an occupied cell makes its block occupied, docs/tiles.md) or the MEAN
+// log-odds over the block's observed cells, the wavelet map's own scaling coefficient
+// (docs/models.md §4). Unknown when none is observed. A tile of any zoom is one
+// readLevel call.
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -53,7 +54,7 @@ struct TileRenderOptions {
 // kOutOfRange when (z, x, y) is outside the pyramid, kInvalidArgument for a pyramid
 // that is not aligned; the source's error otherwise.
 Expected<std::vector<uint8_t>> RenderTileIndices(const MapSource& source, const TilePyramid& pyramid, int z, int x,
-                                                 int y);
+                                                 int y, BlockReduction reduction);
 
 // Encodes width x height palette indices (row 0 first) as a PNG
 // (PNG_COLOR_TYPE_PALETTE, bit depth 8, the palette above). kInvalidArgument for a
@@ -65,6 +66,6 @@ Expected<std::vector<uint8_t>> EncodeTilePng(const std::vector<uint8_t>& indices
 
 // RenderTileIndices then EncodeTilePng.
 Expected<std::vector<uint8_t>> RenderTilePng(const MapSource& source, const TilePyramid& pyramid, int z, int x, int y,
-                                             const TileRenderOptions& options = {});
+                                             BlockReduction reduction, const TileRenderOptions& options = {});
 
 }  // namespace tessera

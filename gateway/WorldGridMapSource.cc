@@ -170,7 +170,7 @@ nlohmann::json WorldGridMapSource::status() const {
   return status_;
 }
 
-Status WorldGridMapSource::readLevel(int level, const CellBounds& blocks, float* out) const {
+Status WorldGridMapSource::readLevel(int level, const CellBounds& blocks, BlockReduction reduction, float* out) const {
   if (level < 0 || level > 40) {
     return MakeError(ErrorKind::kInvalidArgument, "level " + std::to_string(level) + " outside [0, 40]");
   }
@@ -183,6 +183,9 @@ Status WorldGridMapSource::readLevel(int level, const CellBounds& blocks, float*
   }
   std::vector<double> sum(w * h, 0.0);
   std::vector<uint32_t> count(w * h, 0);
+  // kMax: the maxima too, from the cells (the summaries hold sums only).
+  const bool walls = reduction == BlockReduction::kMax && level > 0;
+  std::vector<float> maxima(walls ? w * h : 0, std::numeric_limits<float>::quiet_NaN());
   // The region in cells (saturated: no chunk exists beyond the int32 key range).
   const int64_t cx_min = BlockToCell(blocks.min_x, level), cx_max = BlockToCell(blocks.max_x, level);
   const int64_t cy_min = BlockToCell(blocks.min_y, level), cy_max = BlockToCell(blocks.max_y, level);
@@ -190,7 +193,7 @@ Status WorldGridMapSource::readLevel(int level, const CellBounds& blocks, float*
   std::shared_lock lock(mu_);
   // Entries of level m = min(level, 6) inside each chunk: cells (m = 0) or the
   // chunk's summary; an entry lies wholly inside or outside the (level-aligned) region.
-  const int m = std::min(level, kSummaryLevels);
+  const int m = walls ? 0 : std::min(level, kSummaryLevels);
   const auto visit = [&](ChunkKey k, const WorldGrid::Chunk& c) {
     const int64_t bx = int64_t{k.cx} * kC, by = int64_t{k.cy} * kC;
     const int64_t x0 = std::max(cx_min, bx), x1 = std::min(cx_max, bx + kC);
@@ -208,6 +211,7 @@ Status WorldGridMapSource::readLevel(int level, const CellBounds& blocks, float*
             const size_t i = static_cast<size_t>((y >> level) - blocks.min_y) * w + static_cast<size_t>((x >> level) - blocks.min_x);
             sum[i] += v;
             ++count[i];
+            if (walls) maxima[i] = std::fmax(maxima[i], v);
           }
         return;
       }
@@ -225,6 +229,7 @@ Status WorldGridMapSource::readLevel(int level, const CellBounds& blocks, float*
           if (std::isnan(v)) continue;
           sum[i] += v;
           ++count[i];
+          if (walls) maxima[i] = std::fmax(maxima[i], v);
         } else {
           sum[i] += sm->sum[m - 1][e];
           count[i] += sm->count[m - 1][e];
@@ -256,6 +261,9 @@ Status WorldGridMapSource::readLevel(int level, const CellBounds& blocks, float*
   for (size_t i = 0; i < w * h; ++i)
     out[i] = count[i] == 0 ? std::numeric_limits<float>::quiet_NaN()
                            : static_cast<float>(sum[i] / static_cast<double>(count[i]));
+  if (walls)
+    for (size_t i = 0; i < w * h; ++i)
+      if (maxima[i] >= kWallLogOdds) out[i] = maxima[i];
   return OkStatus();
 }
 

@@ -53,7 +53,8 @@ class WorldGridMapSource : public MapSource {
 
   double cellSize() const override { return cell_m_; }
   CellBounds bounds() const override;
-  Status readLevel(int level, const CellBounds& blocks, float* out) const override;
+  using MapSource::readLevel;
+  Status readLevel(int level, const CellBounds& blocks, BlockReduction reduction, float* out) const override;
   uint64_t version() const override;
   MapChanges changesSince(uint64_t version) const override;
   nlohmann::json status() const override;

@@ -1,6 +1,7 @@
 #include "gateway/WorldMap.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -8,6 +9,7 @@
 
 #include "core/Check.h"
 #include "core/Clock.h"
+#include "core/IntegerDivision.h"
 
 namespace tessera {
 
@@ -93,6 +95,21 @@ Status WorldMap::restore(WaveletMap map, const std::vector<SessionSequence>& ses
   std::unique_lock lock(mu_);
   map_ = std::move(map);
   bounds_ = bounds;
+  // The maxima are derived: rebuilt from the observed chunks (a level-6 block is one
+  // chunk; the unobserved ones are skipped by one coarse read).
+  maxima_.clear();
+  if (!bounds_.empty()) {
+    const CellBounds chunks{FloorDiv(bounds_.min_x, kChunkCells), FloorDiv(bounds_.min_y, kChunkCells),
+                            CeilDiv(bounds_.max_x, kChunkCells), CeilDiv(bounds_.max_y, kChunkCells)};
+    const int64_t cw = chunks.max_x - chunks.min_x;
+    std::vector<float> mean(static_cast<size_t>(cw)), frac(static_cast<size_t>(cw));
+    for (int64_t cy = chunks.min_y; cy < chunks.max_y; ++cy) {
+      TESSERA_CHECK(map_.readLevel(6, {chunks.min_x, cy, chunks.max_x, cy + 1}, mean.data(), frac.data()).ok());
+      for (int64_t cx = chunks.min_x; cx < chunks.max_x; ++cx)
+        if (frac[static_cast<size_t>(cx - chunks.min_x)] > 0.0f)
+          refreshMaximaLocked({static_cast<int32_t>(cx), static_cast<int32_t>(cy)});
+    }
+  }
   sessions_.clear();
   for (const SessionSequence& s : sessions) sessions_[s.session_id] = {s.last_sequence, ++use_counter_};
   // The file's map is newer knowledge than nothing: deltas follow it, no more seeding.
@@ -201,8 +218,46 @@ Status WorldMap::applyChunkLocked(const ChunkDelta& d) {
   if (!any) return OkStatus();
   if (auto s = map_.fusePatch(cells, d.delta.data(), options_.clamp_log_odds); !s) return s;
   markObservedLocked(d);
+  refreshMaximaLocked(d.key);
   growBoundsLocked(touched);
   recordChangeLocked(cells);
+  return OkStatus();
+}
+
+void WorldMap::refreshMaximaLocked(ChunkKey key) {
+  const CellBounds cells{int64_t{key.cx} * kChunkCells, int64_t{key.cy} * kChunkCells,
+                         (int64_t{key.cx} + 1) * kChunkCells, (int64_t{key.cy} + 1) * kChunkCells};
+  std::array<float, kCells> v, f;
+  TESSERA_CHECK(map_.readLevel(0, cells, v.data(), f.data()).ok());
+  for (int i = 0; i < kCells; ++i)
+    if (f[static_cast<size_t>(i)] == 0.0f) v[static_cast<size_t>(i)] = std::numeric_limits<float>::quiet_NaN();
+  maxima_.setChunk(key, v.data());
+}
+
+Status WorldMap::readMaximaLocked(int level, const CellBounds& blocks, float* out) const {
+  if (level >= BlockMaxPyramid::kFirstLevel) return maxima_.read(level, blocks, out);
+  // Level 1: from the cells, a strip of block rows at a time.
+  const int64_t w = blocks.max_x - blocks.min_x;
+  constexpr int64_t kStripRows = 64;
+  std::vector<float> v, f;
+  for (int64_t y0 = blocks.min_y; y0 < blocks.max_y; y0 += kStripRows) {
+    const int64_t y1 = std::min(blocks.max_y, y0 + kStripRows);
+    const CellBounds cells{2 * blocks.min_x, 2 * y0, 2 * blocks.max_x, 2 * y1};
+    const size_t n = static_cast<size_t>((cells.max_x - cells.min_x) * (cells.max_y - cells.min_y));
+    v.resize(n), f.resize(n);
+    if (auto s = map_.readLevel(0, cells, v.data(), f.data()); !s) return s;
+    const int64_t cw = 2 * w;
+    for (int64_t by = y0; by < y1; ++by)
+      for (int64_t bx = 0; bx < w; ++bx) {
+        float m = std::numeric_limits<float>::quiet_NaN();
+        for (int64_t dy = 0; dy < 2; ++dy)
+          for (int64_t dx = 0; dx < 2; ++dx) {
+            const size_t i = static_cast<size_t>((2 * (by - y0) + dy) * cw + 2 * bx + dx);
+            if (f[i] > 0.0f) m = std::fmax(m, v[i]);
+          }
+        out[(by - blocks.min_y) * w + bx] = m;
+      }
+  }
   return OkStatus();
 }
 
@@ -328,21 +383,29 @@ CellBounds WorldMap::bounds() const {
   return bounds_;
 }
 
-Status WorldMap::readLevel(int level, const CellBounds& blocks, float* out) const {
+Status WorldMap::readLevel(int level, const CellBounds& blocks, BlockReduction reduction, float* out) const {
   if (level < 0 || level > 40) return MakeError(ErrorKind::kInvalidArgument, "level must be in [0, 40]");
   if (blocks.empty()) return MakeError(ErrorKind::kInvalidArgument, "region is empty");
   const int64_t w = blocks.max_x - blocks.min_x, h = blocks.max_y - blocks.min_y;
   if (w > (int64_t{1} << 16) || h > (int64_t{1} << 16))
     return MakeError(ErrorKind::kOutOfRange, "region is too large (at most 65536 blocks a side)");
   const size_t n = static_cast<size_t>(w * h);
-  std::vector<float> frac(n);
+  std::vector<float> frac(n), maxima;
+  const bool walls = reduction == BlockReduction::kMax && level > 0;
   {
     std::shared_lock lock(mu_);
     if (auto s = map_.readLevel(level, blocks, out, frac.data()); !s) return s;
+    if (walls) {
+      maxima.resize(n);
+      if (auto s = readMaximaLocked(level, blocks, maxima.data()); !s) return s;
+    }
   }
   // WaveletMap's block mean counts unobserved cells as 0: the mean over the observed
   // ones is mean / fraction observed.
   for (size_t i = 0; i < n; ++i) out[i] = frac[i] > 0.0f ? out[i] / frac[i] : std::numeric_limits<float>::quiet_NaN();
+  if (walls)
+    for (size_t i = 0; i < n; ++i)
+      if (maxima[i] >= kWallLogOdds) out[i] = maxima[i];
   return OkStatus();
 }
 
@@ -391,30 +454,30 @@ nlohmann::json WorldMap::status() const {
     save = {{"unix_ns", last_save_->unix_ns}, {"ok", last_save_->ok},       {"error", last_save_->error},
             {"version", last_save_->version}, {"bytes", last_save_->bytes},
             {"duration_ms", last_save_->duration_ms}};
-  // Joins the server's "map" object (HttpServer.h): what the map holds.
-  j["map"] = {{"known_cells", map_.observedCount()}, {"bytes_used", map_.bytesUsed()}, {"nodes", map_.nodeCount()}};
-  j["world_map"] = {{"version", version_},
-                    {"updates_applied", counters_.applied},
-                    {"duplicates", counters_.duplicates},
-                    {"sequence_gaps", counters_.gaps},
-                    {"updates_lost", counters_.lost},
-                    {"late_joins", counters_.late_joins},
-                    {"updates_rejected", counters_.rejected},
-                    {"chunks_applied", counters_.chunks_applied},
-                    {"chunks_skipped_as_seeded", counters_.chunks_skipped},
-                    {"grid_chunks_seeded", counters_.seeded},
-                    {"grid_chunks_ignored", counters_.seed_ignored},
-                    {"seeding", seeding_},
-                    {"revision_tracking", tracking_},
-                    {"last_error", last_error_},
-                    {"last_update_ns", last_update_ns_},
-                    {"sessions", sessions},
-                    {"bytes_used", map_.bytesUsed()},
-                    {"nodes", map_.nodeCount()},
-                    {"observed_cells", map_.observedCount()},
-                    {"clamp_log_odds", options_.clamp_log_odds},
-                    {"last_save", save},
-                    {"load", load_report_}};
+  // Joins the server's "map" object (gateway/http/StatusEndpoint.h), whose version
+  // and bounds stand: one block for what the map holds and what became of its inputs.
+  j["map"] = {{"version", version_},
+              {"known_cells", map_.observedCount()},
+              {"bytes_used", map_.bytesUsed()},
+              {"nodes", map_.nodeCount()},
+              {"updates_applied", counters_.applied},
+              {"duplicates", counters_.duplicates},
+              {"sequence_gaps", counters_.gaps},
+              {"updates_lost", counters_.lost},
+              {"late_joins", counters_.late_joins},
+              {"updates_rejected", counters_.rejected},
+              {"chunks_applied", counters_.chunks_applied},
+              {"chunks_skipped_as_seeded", counters_.chunks_skipped},
+              {"grid_chunks_seeded", counters_.seeded},
+              {"grid_chunks_ignored", counters_.seed_ignored},
+              {"seeding", seeding_},
+              {"revision_tracking", tracking_},
+              {"last_error", last_error_},
+              {"last_update_ns", last_update_ns_},
+              {"sessions", sessions},
+              {"clamp_log_odds", options_.clamp_log_odds},
+              {"last_save", save},
+              {"load", load_report_}};
   return j;
 }
 

@@ -48,6 +48,7 @@
 #include <vector>
 
 #include "core/MapUpdate.h"
+#include "gateway/BlockMaxPyramid.h"
 #include "gateway/MapSource.h"
 #include "wavelet/WaveletMap.h"
 
@@ -146,7 +147,8 @@ class WorldMap final : public MapSource {
   // --- MapSource -----------------------------------------------------------------------
   double cellSize() const override { return options_.cell_m; }
   CellBounds bounds() const override;
-  Status readLevel(int level, const CellBounds& blocks, float* out) const override;
+  using MapSource::readLevel;
+  Status readLevel(int level, const CellBounds& blocks, BlockReduction reduction, float* out) const override;
   uint64_t version() const override;
   MapChanges changesSince(uint64_t version) const override;
   nlohmann::json status() const override;
@@ -167,6 +169,10 @@ class WorldMap final : public MapSource {
     uint64_t last_seen = 0;  // order of last use, for eviction
   };
   Status applyChunkLocked(const ChunkDelta& d);
+  // The chunk's cells (NaN: not observed) into maxima_.
+  void refreshMaximaLocked(ChunkKey key);
+  // BlockReduction::kMax's maxima of `blocks` at `level` >= 1 (NaN: none observed).
+  Status readMaximaLocked(int level, const CellBounds& blocks, float* out) const;
   void markObservedLocked(const ChunkDelta& d);
   void recordChangeLocked(const CellBounds& cells);
   void growBoundsLocked(const CellBounds& cells);
@@ -176,6 +182,7 @@ class WorldMap final : public MapSource {
   const WorldMapOptions options_;
   mutable std::shared_mutex mu_;
   WaveletMap map_;
+  BlockMaxPyramid maxima_;  // beside the tree: what the means lose (BlockReduction::kMax)
   CellBounds bounds_;  // observed cells' bounding box (never shrinks)
   uint64_t version_ = 0;
   uint64_t log_floor_ = 0;  // changesSince(v) for v < this: everything

@@ -2,7 +2,8 @@
 set(TESSERA_IDLS SensorModel Grid Status Ros2Common Ros2LaserScan Ros2OccupancyGrid Ros2Tf Ros2Odometry Ros2Image MapUpdate SourceStatus)
 set(GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/gen)
 # IDLs that others #include: a change regenerates their includers too.
-set(TESSERA_IDL_INCLUDES ${CMAKE_CURRENT_SOURCE_DIR}/Ros2Common.idl ${CMAKE_CURRENT_SOURCE_DIR}/SourceStatus.idl)
+set(TESSERA_IDL_INCLUDES ${CMAKE_CURRENT_SOURCE_DIR}/Ros2Common.idl ${CMAKE_CURRENT_SOURCE_DIR}/SourceStatus.idl
+    ${CMAKE_CURRENT_SOURCE_DIR}/SensorModel.idl)
 file(MAKE_DIRECTORY ${GEN_DIR})
 set(GEN_SOURCES)
 foreach(name ${TESSERA_IDLS})

@@ -55,6 +55,15 @@ tessera_unit_test(option_refusal_test
   LABELS app)
 target_compile_definitions(option_refusal_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
 add_dependencies(option_refusal_test tessera)
+# Every option of every `tessera` command shows its default, its unit and its choices
+# in --help (app/CliHelp.h), walked over the app main() parses; --version; and options
+# refused before a command's slow start-up (the built binary, run).
+tessera_unit_test(cli_help_test
+  SOURCES app/CliHelpTest.cc
+  LIBS tessera_app
+  LABELS app)
+target_compile_definitions(cli_help_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
+add_dependencies(cli_help_test tessera)
 tessera_unit_test(carmen_log_reader_test
   SOURCES components/CarmenLineTest.cc components/CarmenLogReaderTest.cc components/CarmenLogReaderRealLogTest.cc
   LIBS tessera_sensors)
@@ -106,10 +115,10 @@ tessera_unit_test(wavelet_test
     wavelet/WaveletMapCodecTest.cc wavelet/HaarStepTest.cc
   LIBS tessera_wavelet)
 tessera_unit_test(world_map_test
-  SOURCES gateway/WorldMapTest.cc gateway/MapStoreTest.cc gateway/MapStoreSafetyTest.cc
+  SOURCES gateway/WorldMapTest.cc gateway/MapStoreTest.cc gateway/MapStoreSafetyTest.cc gateway/BlockMaxPyramidTest.cc
   LIBS tessera_worldmap)
 tessera_unit_test(map_feed_test
-  SOURCES gateway/MapFeedTest.cc
+  SOURCES gateway/MapFeedTest.cc gateway/VehicleGroupsTest.cc
   LIBS tessera_mapfeed)
 tessera_unit_test(map_update_codec_test
   SOURCES dds/MapUpdateCodecTest.cc
@@ -125,8 +134,12 @@ tessera_unit_test(http_test
   SOURCES gateway/HttpServerTest.cc gateway/HttpServerLoadTest.cc gateway/MetricsTest.cc
     gateway/http/BearerAuthTest.cc gateway/http/EarlyRefusalTest.cc gateway/http/ExportEndpointTest.cc gateway/http/MetricsEndpointTest.cc
     gateway/http/RouterTest.cc gateway/http/StatusEndpointTest.cc gateway/http/TileEndpointTest.cc
-    gateway/http/ViewerEndpointTest.cc gateway/http/WebSocketFeedTest.cc
+    gateway/http/ViewerEndpointTest.cc gateway/http/WebSocketFeedTest.cc gateway/http/FoxgloveFeedTest.cc
   LIBS tessera_http)
+tessera_unit_test(foxglove_test
+  SOURCES gateway/foxglove/FoxgloveProtocolTest.cc gateway/foxglove/OccupancyGridMessagesTest.cc
+    gateway/foxglove/TfMessagesTest.cc
+  LIBS tessera_foxglove)
 tessera_unit_test(dds_codec_test
   SOURCES dds/SensorModelCodecTest.cc dds/Ros2ScanCodecTest.cc dds/Ros2ImageCodecTest.cc dds/Ros2TfCodecTest.cc dds/KeyGuardedTypeTest.cc
   LIBS tessera_dds)
@@ -207,7 +220,7 @@ tessera_unit_test(fusion_scale_test
 # The fusion service's loop without DDS: batching, sequence gaps, grid and deltas.
 tessera_unit_test(fusion_service_test
   SOURCES fusion/FusionServiceTest.cc fusion/FusionServiceLogTest.cc fusion/FusionServiceIdentityTest.cc
-    fusion/FusionServiceSourceStatusTest.cc fusion/FusionStageStatsTest.cc
+    fusion/FusionServiceSourceStatusTest.cc fusion/FusionStageStatsTest.cc fusion/FieldOfViewTest.cc
   LIBS tessera_fusion_service)
 # `bench fusion`'s result and JSON from its measurements and fusion's stats (no DDS run).
 tessera_unit_test(fusion_report_test
@@ -312,4 +325,14 @@ add_test(NAME viewer_chromium
     --tessera "$<TARGET_FILE:tessera>" --web-dir "${TESSERA_WEB_BIN}"
     --out "${CMAKE_CURRENT_BINARY_DIR}/viewer_screenshot.png")
 set_tests_properties(viewer_chromium PROPERTIES LABELS "viewer" SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL TRUE)
+# The gateway's /foxglove endpoint with Foxglove's own client libraries (docs/gateway.md
+# "Foxglove"): fusion, gateway and a simulated laser, FoxgloveClient over ws, the map
+# decoded by @foxglove/rosmsg2-serialization against /map.pgm. gateway/web/viewer.cmake
+# requires node at configure time, so this test has no skip: it runs wherever the
+# build does. RUN_SERIAL: three processes on two cores.
+add_test(NAME foxglove_client
+  COMMAND "${TESSERA_NODE}" "${CMAKE_CURRENT_SOURCE_DIR}/integration/foxglove_test.mjs"
+    --tessera "$<TARGET_FILE:tessera>" --web-dir "${TESSERA_WEB_BIN}"
+    --out-dir "${CMAKE_CURRENT_BINARY_DIR}/foxglove")
+set_tests_properties(foxglove_client PROPERTIES LABELS "foxglove" TIMEOUT 180 RUN_SERIAL TRUE)
 # --- end viewer ---

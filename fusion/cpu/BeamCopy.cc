@@ -11,7 +11,7 @@ constexpr int kCopyBeamsPerTask = 32, kPrefetchBeamsAhead = 4, kMaxPrefetchCells
 
 }  // namespace
 
-int64_t BeamCopy::prepare(const BeamTables& beams, const CellScale& scale, int copy_limit) {
+int64_t BeamCopy::prepare(const BeamTables& beams, const CellScale& scale, int copy_limit, int radial_cells) {
   const int count = beams.count;
   copy_limit_ = copy_limit;
   wide_box_ = scale.wideBox();
@@ -21,7 +21,12 @@ int64_t BeamCopy::prepare(const BeamTables& beams, const CellScale& scale, int c
   for (int j = 0; j < count; ++j)
     offset[j + 1] = offset[j] + static_cast<size_t>(std::max(std::min(beams.cells[j], copy_limit), 1));
   const size_t total_cells = offset[count];
-  padded_values.resize(total_cells + 3 * static_cast<size_t>(count));
+  const size_t stride_now = static_cast<size_t>(std::max(radial_cells, 1)) + 3;
+  if (stride_now != beam_stride || padded_values.size() != stride_now * static_cast<size_t>(count)) {
+    beam_stride = stride_now;
+    padded_values.assign(beam_stride * static_cast<size_t>(count), 0.0f);
+    dirty_.assign(count, 0);
+  }
   if (wide_box_) prefix_values.resize(total_cells + static_cast<size_t>(count));
   const int longest = *std::max_element(beams.cells.begin(), beams.cells.end());
   near_cells = std::max(
@@ -29,7 +34,6 @@ int64_t BeamCopy::prepare(const BeamTables& beams, const CellScale& scale, int c
                   longest + 2));
   stride = static_cast<size_t>(near_cells) + 1;
   sat.resize(static_cast<size_t>(count + 1) * stride);
-  spans.resize(count);
   return (count + kCopyBeamsPerTask - 1) / kCopyBeamsPerTask;
 }
 
@@ -44,11 +48,13 @@ void BeamCopy::copyBeams(const PolarModel& model, const BeamTables& beams, int64
       for (int at = 0; at < bytes; at += 64) __builtin_prefetch(next + at);
     }
     const float* v = model.beam(beams.model_beam(j));
-    float* q = padded_values.data() + offset[j] + 3 * static_cast<size_t>(j);
+    float* q = padded_values.data() + static_cast<size_t>(j) * beam_stride;
     const int n = std::min(beams.cells[j], copy_limit_), m = std::max(n, 1);  // an empty beam is one cell of 0
     q[0] = 0.0f;
     std::copy(v, v + n, q + 1);
-    std::fill(q + n + 1, q + m + 3, 0.0f);
+    // Past the cells: zeros (the last scan's longer copy cleared).
+    if (dirty_[j] > n + 1) std::fill(q + n + 1, q + dirty_[j], 0.0f);
+    dirty_[j] = n + 1;
     const double* prefix = nullptr;
     if (wide_box_) {
       double* p = prefix_values.data() + offset[j] + static_cast<size_t>(j);
@@ -59,7 +65,6 @@ void BeamCopy::copyBeams(const PolarModel& model, const BeamTables& beams, int64
       prefix = p;
     }
     beam[j] = {beams.lo_edge()[j], beams.hi_edge()[j], prefix, q, m};
-    spans[j] = {static_cast<int32_t>(std::min<size_t>(offset[j] + 3 * static_cast<size_t>(j), INT32_MAX)), m};
     // Column j + 1 of the table: beam j's cumulative sum over its first min(k, m) cells.
     double* column = sat.data() + (j + 1) * stride;
     double acc = 0.0;

@@ -13,12 +13,6 @@
 
 namespace tessera::cpu {
 
-// Where a beam's copied cells lie in BeamCopy::padded_values: one 64-bit gather.
-struct LaneBeamSpan {
-  int32_t start;  // index of its leading 0
-  int32_t cells;  // copied cells (>= 1)
-};
-
 struct LaneTables {
   // Cell classes (RowWalk): nearer than near_r2 supersampled, nearer than rho1 the near
   // sum, else at most three beams.
@@ -41,8 +35,8 @@ struct LaneTables {
   const double* zero_r2 = nullptr;     // per slot s (index s + 1): squared radius from which its cells are 0
   const double* lo_edge = nullptr;     // per beam: clockwise edge ray
   const double* hi_edge = nullptr;     // per beam: counter-clockwise edge ray
-  const LaneBeamSpan* spans = nullptr;  // per beam
-  const float* padded = nullptr;       // every beam's cells, a 0 before and two after
+  const float* padded = nullptr;       // beam j's cells from j * beam_stride + 1, a 0 before and zeros after
+  int32_t beam_stride = 3;
   const double* edge_sum = nullptr;    // count + 1 running sums of lo_edge - hi_edge
   const double* reciprocal = nullptr;  // 1 / n, n = 0..count
   const double* sat = nullptr;         // near summed-area table, (count + 1) columns of `stride`

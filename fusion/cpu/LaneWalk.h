@@ -18,7 +18,7 @@
 // edge's signed distance from the cell, Cross(edge, p) = rho sin(theta - edge angle),
 // comes from the cell's angle (FastAtan2, within 3e-9 rad) and sine and cosine series instead
 // of from the edge directions gathered per lane, so that a cell reads from memory only
-// each beam's span and its two model cells. The slot itself is the arctangent's
+// each beam's two model cells. The slot itself is the arctangent's
 // (exact away from the boundaries, hence the margin above). A weight then differs from
 // the scalar one by at most rho * 3e-9 m (plus the series' 3e-16 rad) against dx / 2:
 // the bound CpuWarpSimdTest checks per cell.
@@ -29,8 +29,8 @@
 // Expects the operations: D (doubles), M (lane mask), I (int32 indices), kWidth;
 // set, iota, add, sub, mul, div, min, max, sqrt, floor, abs, neg; lt, le, gt, ge,
 // mand, mor, mandnot (a and not b), none, firstN; sel(m, a, b) = m ? a : b; index(D),
-// gather(const double*, I); span(const LaneBeamSpan*, I, start, cells) and
-// pair(const float*, I, v0, v1) (two adjacent floats), widened to double;
+// gather(const double*, I); pair(const float*, I, M, v0, v1) (two adjacent floats of
+// the active lanes, widened to double);
 // store(float*, D, n) (the first n lanes).
 
 namespace lane_walk {
@@ -92,13 +92,15 @@ struct Walk {
     const D w = O::add(O::min(c(t.h), cross(t.lo_edge, j, px, py)), O::min(c(t.h), O::neg(cross(t.hi_edge, j, px, py))));
     return O::max(w, c(0.0));
   }
-  // Beam j's radial box (clamped into range): the two model cells of the narrow box.
-  // Only the `active` lanes are read (the others are 0).
+  // Beam j's radial box (clamped into range): the two model cells of the narrow box,
+  // at j * beam_stride + min(k, beam_stride - 3) + 1 (zeros past the beam's cells, as
+  // the scalar walk's min(k, cells) reads). Only the `active` lanes are read (the
+  // others are 0).
   D value(D j_raw, const Box& b, M active) const {
-    const auto ji = O::index(clamp(j_raw, 0.0, t.count - 1.0));
-    D start, cells, v0, v1;
-    O::span(t.spans, ji, active, start, cells);
-    const D at = O::add(O::add(start, O::min(b.k, cells)), c(1.0));
+    const D j = clamp(j_raw, 0.0, t.count - 1.0);
+    const D at = O::add(O::add(O::mul(j, c(static_cast<double>(t.beam_stride))), O::min(b.k, c(t.beam_stride - 3.0))),
+                        c(1.0));
+    D v0, v1;
     O::pair(t.padded, O::index(at), active, v0, v1);
     return O::add(O::mul(b.wa, v0), O::mul(b.wb, v1));
   }

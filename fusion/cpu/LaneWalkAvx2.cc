@@ -56,11 +56,6 @@ struct Avx2 {
   }
   // Lanes' low 32-bit halves into the low 128 bits, high halves into the high ones.
   static __m256i halves(__m256i v) { return _mm256_permutevar8x32_epi32(v, _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7)); }
-  static void span(const LaneBeamSpan* base, I j, M active, D& start, D& cells) {
-    const __m256i h = halves(gather64(base, j, active, 0));
-    start = _mm256_cvtepi32_pd(_mm256_castsi256_si128(h));
-    cells = _mm256_cvtepi32_pd(_mm256_extracti128_si256(h, 1));
-  }
   static void pair(const float* base, I at, M active, D& v0, D& v1) {
     const __m256i h = halves(gather64(base, at, active, 1));
     v0 = _mm256_cvtps_pd(_mm_castsi128_ps(_mm256_castsi256_si128(h)));

@@ -56,11 +56,6 @@ struct Avx512 {
   // The masked gathers with a zero source: the plain ones start from an undefined
   // register, which GCC 12 warns of.
   static D gather(const double* base, I i) { return _mm512_mask_i32gather_pd(_mm512_setzero_pd(), 0xFF, i, base, 8); }
-  static void span(const LaneBeamSpan* base, I j, M active, D& start, D& cells) {
-    const __m512i v = _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), active, j, base, 8);
-    start = _mm512_cvtepi32_pd(_mm512_cvtepi64_epi32(v));
-    cells = _mm512_cvtepi32_pd(_mm512_cvtepi64_epi32(_mm512_srli_epi64(v, 32)));
-  }
   // Two adjacent floats per lane: one 64-bit gather at a float index.
   static void pair(const float* base, I at, M active, D& v0, D& v1) {
     const __m512i v = _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), active, at, base, 4);

@@ -17,7 +17,7 @@ SimdLevel LevelFor(SimdLevel level, const CellKernels& k, const BeamCopy& copy) 
   if (level == SimdLevel::kBest) level = ResolveSimdLevel(level);
   // The vector kernels take the narrow box only (the two-cell read of beamTerm), and
   // beams narrow enough for their short sine series (|x| <= 0.5 rad).
-  if (!k.narrow || !copy.indexable32() || copy.spans.size() != static_cast<size_t>(k.count) || k.inc > 0.2)
+  if (!k.narrow || !copy.indexable32() || k.inc > 0.2)
     return SimdLevel::kSse2;
   return level;
 }
@@ -45,7 +45,7 @@ RowWalk::RowWalk(const CellKernels& kernels, const RowFrame& frame, const double
   t.zero_r2 = zero_r2;
   t.lo_edge = &beams.lo_edge().data()->x;
   t.hi_edge = &beams.hi_edge().data()->x;
-  t.spans = copy.spans.data();
+  t.beam_stride = static_cast<int32_t>(copy.beam_stride);
   for (int o = -1; o <= 1; ++o)
     for (int side = 0; side < 2; ++side) {
       const double delta = (o + 0.5) * k.inc + (side == 0 ? -k.half_width : k.half_width);

@@ -19,11 +19,23 @@ std::optional<int> LevelParam(std::string_view query) {
   return v <= 40 ? v : -1;
 }
 
+std::optional<BlockReduction> ReduceParam(std::string_view query) {
+  if (!HasQueryParameter(query, "reduce")) return BlockReduction::kMax;
+  std::string value;
+  if (!QueryValue(query, "reduce", &value)) return std::nullopt;
+  if (value == "max") return BlockReduction::kMax;
+  if (value == "mean") return BlockReduction::kMean;
+  return std::nullopt;
+}
+
 Response ExportEndpoint::get(std::string_view path, std::string_view query) {
   const std::optional<int> level = LevelParam(query);
   if (level && *level < 0) return TextResponse(400, "bad level: expected ?level=K with K a decimal in [0, 40]");
+  const std::optional<BlockReduction> reduction = ReduceParam(query);
+  if (!reduction) return TextResponse(400, "bad reduce: expected ?reduce=max (walls first, the default) or ?reduce=mean");
   MapExportOptions eo;
   eo.level = level.value_or(0);
+  eo.reduction = *reduction;
   eo.max_cells = options_.max_export_cells;
   std::lock_guard lock(mu_);
   auto plan = PlanMapExport(source_, eo);

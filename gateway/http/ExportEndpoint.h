@@ -33,5 +33,8 @@ class ExportEndpoint {
 
 // ?level=K: nullopt when absent, -1 when malformed (not 1 or 2 decimal digits, or above 40).
 std::optional<int> LevelParam(std::string_view query);
+// ?reduce=mean|max (tiles and exports): absent -> kMax, walls first (MapSource.h);
+// nullopt for any other value.
+std::optional<BlockReduction> ReduceParam(std::string_view query);
 
 }  // namespace tessera::http

@@ -8,6 +8,8 @@
 #include <boost/asio/write.hpp>
 
 #include "gateway/http/EarlyRefusal.h"
+#include "gateway/http/FoxgloveFeed.h"
+#include "gateway/http/FoxgloveSession.h"
 #include "gateway/http/Request.h"
 #include "gateway/http/RequestCounters.h"
 #include "gateway/http/Router.h"
@@ -109,9 +111,14 @@ void HttpSession::onHead(beast::error_code ec) {
   rq.method = method;
   rq.path = target->path;
   rq.query = target->query;
+  std::string protocols;  // Sec-WebSocket-Protocol headers, joined as RFC 9110 joins a list
   for (const auto& f : req) {
     ++rq.header_lines;
     switch (f.name()) {
+      case bhttp::field::sec_websocket_protocol:
+        if (!protocols.empty()) protocols += ", ";
+        protocols.append(f.value().data(), f.value().size());
+        break;
       case bhttp::field::if_none_match: rq.if_none_match = View(f.value()); break;
       case bhttp::field::authorization: rq.authorization = View(f.value()); break;
       case bhttp::field::upgrade: rq.upgrade = View(f.value()); break;
@@ -122,8 +129,9 @@ void HttpSession::onHead(beast::error_code ec) {
       default: break;
     }
   }
+  rq.websocket_protocol = protocols;
   Response r;
-  bool upgrade = false;
+  Upgrade upgrade = Upgrade::kNone;
   try {
     r = ctx_.router.handle(rq, &upgrade);
   } catch (const std::exception& e) {
@@ -131,13 +139,20 @@ void HttpSession::onHead(beast::error_code ec) {
   } catch (...) {
     r = InternalError("internal error");
   }
-  if (upgrade) {
+  if (upgrade == Upgrade::kChangeFeed) {
     if (ctx_.feed.admit()) {
       auto ws = std::make_shared<WebSocketSession>(std::move(stream_), std::move(ticket_), ctx_);
       ws->start(parser_->release());
       return;
     }
     r = TextResponse(503, "too many WebSocket clients (" + std::to_string(ctx_.options.max_websocket_clients) + ")");
+  } else if (upgrade == Upgrade::kFoxglove) {
+    if (ctx_.foxglove.admit()) {
+      auto ws = std::make_shared<FoxgloveSession>(std::move(stream_), std::move(ticket_), ctx_);
+      ws->start(parser_->release());
+      return;
+    }
+    r = TextResponse(503, "too many Foxglove clients (" + std::to_string(ctx_.options.max_foxglove_clients) + ")");
   }
   // An absolute URI closes after its answer: the server does not proxy, and a client
   // that sends one is not a browser keeping a connection.

@@ -1,7 +1,8 @@
 #pragma once
 // One HTTP connection of the gateway's server (Boost.Beast on Asio, on the
 // connection's strand): reads request heads one after another, answers each through
-// the Router, and hands an admitted /ws upgrade to a WebSocketSession. No thread
+// the Router, and hands an admitted /ws upgrade to a WebSocketSession (/foxglove to
+// a FoxgloveSession). No thread
 // waits on a client: a connection costs its socket, its buffer (at most
 // max_request_bytes) and a timer, whatever it sends or does not send.
 //

@@ -129,6 +129,18 @@ Response MetricsEndpoint::get() const {
   Counter(m, "tessera_websocket_refused_total", "counter",
           "WebSocket clients closed for a frame over the cap or against RFC 6455.",
           static_cast<double>(feed_.refused()));
+  Counter(m, "tessera_foxglove_clients", "gauge", "Foxglove WebSocket clients connected.",
+          static_cast<double>(std::max(foxglove_.admitted(), 0)));
+  Counter(m, "tessera_foxglove_messages_total", "counter", "Foxglove messages sent.",
+          static_cast<double>(foxglove_.messages()));
+  Counter(m, "tessera_foxglove_dropped_total", "counter", "Foxglove clients cut because a send failed.",
+          static_cast<double>(foxglove_.dropped()));
+  Counter(m, "tessera_foxglove_refused_total", "counter",
+          "Foxglove clients closed for a frame over the cap or against RFC 6455.",
+          static_cast<double>(foxglove_.refused()));
+  Counter(m, "tessera_foxglove_bad_messages_total", "counter",
+          "Foxglove client messages malformed, of an unsupported op, or binary.",
+          static_cast<double>(foxglove_.badMessages()));
   Counter(m, "tessera_map_version", "gauge", "The map source's version.", static_cast<double>(source_.version()));
   m.family("tessera_http_request_duration_seconds", "histogram", "Time to answer a request (routed ones).");
   m.histogram("tessera_http_request_duration_seconds", counters_.latency.snapshot());

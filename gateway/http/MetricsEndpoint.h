@@ -1,12 +1,13 @@
 #pragma once
 // /metrics: Prometheus text format 0.0.4 (gateway/Metrics.h): requests by status
 // code, the rejections before routing, connections, odd paths, tiles, exports, the tile cache, the
-// WebSocket feed, the map version, request latency, the MapSource's sample
+// WebSocket feed, the Foxglove feed, the map version, request latency, the MapSource's sample
 // counters wherever in its status (top level or one object down) they are, and each
 // sensor's source counters (tessera_sensor_source_*{sensor="..."}) from its status's
 // sensors array.
 #include "gateway/MapSource.h"
 #include "gateway/TileCache.h"
+#include "gateway/http/FoxgloveFeed.h"
 #include "gateway/http/RequestCounters.h"
 #include "gateway/http/Response.h"
 #include "gateway/http/WebSocketFeed.h"
@@ -17,8 +18,8 @@ class MetricsEndpoint {
  public:
   // All must outlive this.
   MetricsEndpoint(const MapSource& source, const TileCache& cache, const RequestCounters& counters,
-                  const WebSocketFeed& feed)
-      : source_(source), cache_(cache), counters_(counters), feed_(feed) {}
+                  const WebSocketFeed& feed, const FoxgloveFeed& foxglove)
+      : source_(source), cache_(cache), counters_(counters), feed_(feed), foxglove_(foxglove) {}
 
   Response get() const;
 
@@ -27,6 +28,7 @@ class MetricsEndpoint {
   const TileCache& cache_;
   const RequestCounters& counters_;
   const WebSocketFeed& feed_;
+  const FoxgloveFeed& foxglove_;
 };
 
 }  // namespace tessera::http

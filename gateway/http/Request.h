@@ -10,6 +10,8 @@ struct Request {
   std::string_view method, path, query;  // path exactly as sent: no %-decoding
   // Empty when the header is absent.
   std::string_view if_none_match, authorization, upgrade;
+  // Sec-WebSocket-Protocol, several headers joined with ", " (empty when absent).
+  std::string_view websocket_protocol;
   // Message framing (RFC 9112 section 6): how many Content-Length headers, the first
   // one's value, and whether Transfer-Encoding came.
   int content_length_headers = 0;

@@ -14,6 +14,10 @@ namespace {
 
 constexpr std::string_view kTiles = "/tiles/";
 
+bool IsWebSocketUpgrade(const Request& rq) {
+  return rq.upgrade.size() == 9 && strncasecmp(rq.upgrade.data(), "websocket", 9) == 0;
+}
+
 bool IsOddPath(std::string_view path) {
   return path.find("..") != std::string_view::npos || path.find('%') != std::string_view::npos ||
          path.find('\\') != std::string_view::npos || path.find("//") != std::string_view::npos;
@@ -22,17 +26,19 @@ bool IsOddPath(std::string_view path) {
 }  // namespace
 
 Router::Router(const HttpServerOptions& options, const MapSource& source, TileCache& cache, MapSync& sync,
-               RequestCounters& counters, const WebSocketFeed& feed, std::chrono::steady_clock::time_point started)
+               RequestCounters& counters, const WebSocketFeed& feed, const FoxgloveFeed& foxglove,
+               std::chrono::steady_clock::time_point started)
     : options_(options),
       counters_(counters),
       feed_(feed),
+      foxglove_(foxglove),
       auth_(options.bearer_token),
       tiles_(options, source, cache, sync, counters),
       exports_(options, source, counters),
       status_(options, source, cache, sync, counters, feed, started),
-      metrics_(source, cache, counters, feed) {}
+      metrics_(source, cache, counters, feed, foxglove) {}
 
-Response Router::handle(const Request& rq, bool* upgrade) {
+Response Router::handle(const Request& rq, Upgrade* upgrade) {
   ++counters_.requests;
   // First of all: a head of more header lines than the server takes is refused
   // whole, and the connection closed (what follows it is not read as a request).
@@ -67,16 +73,19 @@ Response Router::handle(const Request& rq, bool* upgrade) {
 }
 
 // The routes, exact paths except the tile prefix.
-Response Router::route(const Request& rq, bool* upgrade) {
+Response Router::route(const Request& rq, Upgrade* upgrade) {
   const std::string_view path = rq.path;
   if (path.substr(0, kTiles.size()) == kTiles || path == "/tiles") {
     const std::optional<TileAddress> t = path == "/tiles" ? std::nullopt : ParseTilePath(path.substr(kTiles.size()));
     if (!t) return TextResponse(400, "bad tile path: expected /tiles/{z}/{x}/{y}.png with decimal z, x, y");
-    return tiles_.get(t->z, t->x, t->y, rq.if_none_match);
+    const std::optional<BlockReduction> reduction = ReduceParam(rq.query);
+    if (!reduction) return TextResponse(400, "bad reduce: expected ?reduce=max (walls first, the default) or ?reduce=mean");
+    return tiles_.get(t->z, t->x, t->y, *reduction, rq.if_none_match);
   }
   if (ExportEndpoint::Serves(path)) return exports_.get(path, rq.query);
   if (path == "/ws") return webSocket(rq, upgrade);
-  if (path == "/api/status") return status_.get();
+  if (path == "/foxglove") return foxgloveSocket(rq, upgrade);
+  if (path == "/api/status") return status_.get(rq.query);
   if (path == "/metrics") return metrics_.get();
   if (ViewerEndpoint::Serves(path)) return ViewerEndpoint::Get();
   return TextResponse(404, "not found");
@@ -84,14 +93,31 @@ Response Router::route(const Request& rq, bool* upgrade) {
 
 // A plain GET is a 400; beyond max_websocket_clients a 503; else the upgrade goes
 // on (WebSocketFeed::admit decides for good).
-Response Router::webSocket(const Request& rq, bool* upgrade) const {
-  if (rq.upgrade.size() != 9 || strncasecmp(rq.upgrade.data(), "websocket", 9) != 0) {
-    return TextResponse(400, "/ws is a WebSocket: send Upgrade: websocket");
-  }
+Response Router::webSocket(const Request& rq, Upgrade* upgrade) const {
+  if (!IsWebSocketUpgrade(rq)) return TextResponse(400, "/ws is a WebSocket: send Upgrade: websocket");
   if (feed_.full()) {
     return TextResponse(503, "too many WebSocket clients (" + std::to_string(options_.max_websocket_clients) + ")");
   }
-  *upgrade = true;
+  *upgrade = Upgrade::kChangeFeed;
+  return {};
+}
+
+// As /ws, and the client must offer the one subprotocol spoken here: a WebSocket
+// client that did not ask for it would not understand a word.
+Response Router::foxgloveSocket(const Request& rq, Upgrade* upgrade) const {
+  const std::string proto(foxglove::kSubprotocol);
+  if (!IsWebSocketUpgrade(rq)) {
+    return TextResponse(400, "/foxglove is a WebSocket (Foxglove protocol): send Upgrade: websocket and "
+                             "Sec-WebSocket-Protocol: " + proto);
+  }
+  if (!foxglove::OffersSubprotocol(rq.websocket_protocol)) {
+    return TextResponse(400, "/foxglove speaks only the WebSocket subprotocol " + proto +
+                             ": send Sec-WebSocket-Protocol: " + proto);
+  }
+  if (foxglove_.full()) {
+    return TextResponse(503, "too many Foxglove clients (" + std::to_string(options_.max_foxglove_clients) + ")");
+  }
+  *upgrade = Upgrade::kFoxglove;
   return {};
 }
 

@@ -15,6 +15,7 @@
 #include "gateway/TileCache.h"
 #include "gateway/http/BearerAuth.h"
 #include "gateway/http/ExportEndpoint.h"
+#include "gateway/http/FoxgloveFeed.h"
 #include "gateway/http/MapSync.h"
 #include "gateway/http/MetricsEndpoint.h"
 #include "gateway/http/Request.h"
@@ -26,24 +27,30 @@
 
 namespace tessera::http {
 
+// A WebSocket upgrade the router lets through, by route.
+enum class Upgrade { kNone, kChangeFeed /* /ws */, kFoxglove /* /foxglove */ };
+
 class Router {
  public:
   // All must outlive this.
   Router(const HttpServerOptions& options, const MapSource& source, TileCache& cache, MapSync& sync,
-         RequestCounters& counters, const WebSocketFeed& feed, std::chrono::steady_clock::time_point started);
+         RequestCounters& counters, const WebSocketFeed& feed, const FoxgloveFeed& foxglove,
+         std::chrono::steady_clock::time_point started);
 
-  // The answer; *upgrade = true instead for a WebSocket upgrade the router lets
-  // through (the connection then becomes a WebSocketSession if the feed admits it,
-  // and the returned Response is not sent).
-  Response handle(const Request& rq, bool* upgrade);
+  // The answer; *upgrade set instead for a WebSocket upgrade the router lets
+  // through (the connection then becomes a WebSocketSession or FoxgloveSession if
+  // that feed admits it, and the returned Response is not sent).
+  Response handle(const Request& rq, Upgrade* upgrade);
 
  private:
-  Response route(const Request& rq, bool* upgrade);
-  Response webSocket(const Request& rq, bool* upgrade) const;
+  Response route(const Request& rq, Upgrade* upgrade);
+  Response webSocket(const Request& rq, Upgrade* upgrade) const;
+  Response foxgloveSocket(const Request& rq, Upgrade* upgrade) const;
 
   const HttpServerOptions& options_;
   RequestCounters& counters_;
   const WebSocketFeed& feed_;
+  const FoxgloveFeed& foxglove_;
   const BearerAuth auth_;
   TileEndpoint tiles_;
   ExportEndpoint exports_;

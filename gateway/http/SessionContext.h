@@ -10,6 +10,7 @@
 
 namespace tessera::http {
 
+class FoxgloveFeed;
 class MapSync;
 class RequestCounters;
 class Router;
@@ -19,6 +20,7 @@ struct SessionContext {
   const HttpServerOptions& options;
   Router& router;
   WebSocketFeed& feed;
+  FoxgloveFeed& foxglove;
   MapSync& sync;
   RequestCounters& counters;
   int port = 0;  // the bound port: absolute request URIs name it

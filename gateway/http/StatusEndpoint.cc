@@ -1,6 +1,10 @@
 #include "gateway/http/StatusEndpoint.h"
 
 #include <algorithm>
+#include <string>
+#include <vector>
+
+#include "core/Clock.h"
 
 #include "gateway/http/PyramidJson.h"
 
@@ -45,7 +49,48 @@ void MergeSourceStatus(nlohmann::json& j, const nlohmann::json& extra) {
   }
 }
 
-Response StatusEndpoint::get() {
+namespace {
+// 2001-09-09 in ns since the Unix epoch: below it, an `_ns` value is a duration or a
+// count, not a stamp of this century.
+constexpr int64_t kStampFloorNs = 1'000'000'000'000'000'000;
+constexpr std::string_view kNs = "_ns";
+}  // namespace
+
+void AddStampAges(nlohmann::json& j, int64_t now_unix_ns) {
+  if (j.is_array()) {
+    for (auto& e : j) AddStampAges(e, now_unix_ns);
+    return;
+  }
+  if (!j.is_object()) return;
+  std::vector<std::pair<std::string, nlohmann::json>> ages;
+  for (auto& [key, value] : j.items()) {
+    if (value.is_structured()) {
+      AddStampAges(value, now_unix_ns);
+      continue;
+    }
+    if (!value.is_number_integer() || key.size() <= kNs.size() || !key.ends_with(kNs)) continue;
+    const int64_t stamp = value.get<int64_t>();
+    if (stamp != 0 && stamp < kStampFloorNs) continue;
+    const std::string age_key = key.substr(0, key.size() - kNs.size()) + "_age_s";
+    ages.emplace_back(age_key, stamp == 0 ? nlohmann::json(nullptr)
+                                          : nlohmann::json(static_cast<double>(now_unix_ns - stamp) * 1e-9));
+  }
+  for (auto& [key, age] : ages)
+    if (!j.contains(key)) j[key] = std::move(age);
+}
+
+bool PrettyParam(std::string_view query) {
+  while (!query.empty()) {
+    const size_t amp = query.find('&');
+    const std::string_view kv = query.substr(0, amp);
+    if (kv == "pretty" || kv == "pretty=1" || kv == "pretty=true") return true;
+    if (amp == std::string_view::npos) break;
+    query.remove_prefix(amp + 1);
+  }
+  return false;
+}
+
+Response StatusEndpoint::get(std::string_view query) {
   using nlohmann::json;
   const TilePyramid p = sync_.sync();
   const double cell_m = source_.cellSize();
@@ -66,10 +111,12 @@ Response StatusEndpoint::get() {
                     {"dropped", feed_.dropped()},
                     {"refused", feed_.refused()}};
   MergeSourceStatus(j, source_.status());
+  AddStampAges(j, WallClockNs());
   Response r;
   r.content_type = "application/json";
   // replace: a source string with bad UTF-8 must not fail the whole status.
-  r.body = j.dump(-1, ' ', false, json::error_handler_t::replace);
+  r.body = j.dump(PrettyParam(query) ? 2 : -1, ' ', false, json::error_handler_t::replace);
+  if (PrettyParam(query)) r.body += '\n';
   return r;
 }
 

@@ -44,13 +44,13 @@ bool EtagMatches(std::string_view header, std::string_view etag) {
   return false;
 }
 
-Response TileEndpoint::get(int z, int x, int y, std::string_view if_none_match) {
+Response TileEndpoint::get(int z, int x, int y, BlockReduction reduction, std::string_view if_none_match) {
   const TilePyramid p = sync_.sync();
   const uint64_t version = sync_.version();  // read before the render: see TileCache.h
   if (auto cells = p.tileCells(z, x, y); !cells) {
     return TextResponse(404, "tile not in the pyramid: " + cells.error().message);
   }
-  const TileKey key{p.maxZoom(), p.originX(), p.originTop(), z, x, y};
+  const TileKey key{p.maxZoom(), p.originX(), p.originTop(), z, x, y, reduction};
   std::shared_ptr<const CachedTile> t = cache_.find(key);
   if (!t) {
     RenderResult rendered = renderOnce(key, p, version);
@@ -109,7 +109,7 @@ TileEndpoint::RenderResult TileEndpoint::renderOnce(const TileKey& key, const Ti
 
 TileEndpoint::RenderResult TileEndpoint::render(const TileKey& key, const TilePyramid& p, uint64_t version) {
   try {
-    auto indices = RenderTileIndices(source_, p, key.z, key.x, key.y);
+    auto indices = RenderTileIndices(source_, p, key.z, key.x, key.y, key.reduction);
     if (!indices) {
       if (indices.error().kind == ErrorKind::kOutOfRange) {
         return {nullptr, TextResponse(404, "tile not in the pyramid: " + indices.error().message)};

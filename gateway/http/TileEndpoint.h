@@ -30,7 +30,7 @@ class TileEndpoint {
       : options_(options), source_(source), cache_(cache), sync_(sync), counters_(counters) {}
 
   // The tile z/x/y (already parsed from the path); if_none_match may be null.
-  Response get(int z, int x, int y, std::string_view if_none_match);
+  Response get(int z, int x, int y, BlockReduction reduction, std::string_view if_none_match);
 
  private:
   struct RenderResult {

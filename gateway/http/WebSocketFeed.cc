@@ -7,10 +7,34 @@
 #include "core/IntegerDivision.h"
 #include "gateway/http/MapSync.h"
 #include "gateway/http/PyramidJson.h"
+#include "gateway/http/SenderThread.h"
 
 namespace tessera::http {
 
 using Clock = std::chrono::steady_clock;
+
+nlohmann::json PosesMessage(const nlohmann::json& status) {
+  using nlohmann::json;
+  if (!status.is_object()) return nullptr;
+  const auto stamp = status.find("fusion_stamp_ns");
+  if (stamp == status.end() || !stamp->is_number_integer() || stamp->get<int64_t>() == 0) return nullptr;
+  json sensors = json::array();
+  if (const auto list = status.find("sensors"); list != status.end() && list->is_array()) {
+    for (const json& s : *list) {
+      if (!s.is_object() || !s.contains("T_world_sensor") || !s["T_world_sensor"].is_object()) continue;
+      sensors.push_back({{"sensor_id", s.value("sensor_id", "")},
+                         {"vehicle_id", s.value("vehicle_id", json(nullptr))},
+                         {"T_world_sensor", s["T_world_sensor"]},
+                         {"fov", s.value("fov", json(nullptr))},
+                         {"last_sample_ns", s.value("last_sample_ns", int64_t{0})}});
+    }
+  }
+  const auto vehicles = status.find("vehicles");
+  return {{"type", "poses"},
+          {"stamp_ns", *stamp},
+          {"vehicles", vehicles != status.end() && vehicles->is_array() ? *vehicles : json::array()},
+          {"sensors", std::move(sensors)}};
+}
 
 WebSocketFeed::WebSocketFeed(const HttpServerOptions& options, const MapSource& source)
     : max_clients_(options.max_websocket_clients),
@@ -33,20 +57,7 @@ void WebSocketFeed::release() {
   if (admitted_ > 0) reserved_ = --admitted_;
 }
 
-void WebSocketFeed::StopSender(Client& c) {
-  {
-    std::lock_guard lock(c.mu);
-    c.closing = true;
-  }
-  c.cv.notify_all();
-  if (!c.sender.joinable()) return;
-  // The sender may hold the last reference to its session, whose end detaches it.
-  if (c.sender.get_id() == std::this_thread::get_id()) {
-    c.sender.detach();
-  } else {
-    c.sender.join();
-  }
-}
+void WebSocketFeed::StopSender(Client& c) { StopSenderThread(c); }
 
 uint64_t WebSocketFeed::attach(Connection conn, MapSync& sync) {
   auto c = std::make_shared<Client>();
@@ -156,6 +167,21 @@ void WebSocketFeed::notify(const TilePyramid& p, const MapChanges& ch, bool move
   }
 }
 
+std::pair<int64_t, std::shared_ptr<const std::string>> WebSocketFeed::poses() {
+  std::lock_guard lock(poses_mu_);
+  const auto now = Clock::now();
+  if (now - poses_read_ >= std::chrono::milliseconds(kPosesPollMs)) {
+    poses_read_ = now;
+    const nlohmann::json m = PosesMessage(source_.status());
+    const int64_t stamp = m.is_null() ? 0 : m["stamp_ns"].get<int64_t>();
+    if (stamp != poses_stamp_ns_) {
+      poses_stamp_ns_ = stamp;
+      poses_text_ = stamp == 0 ? nullptr : std::make_shared<const std::string>(m.dump());
+    }
+  }
+  return {poses_stamp_ns_, poses_text_};
+}
+
 void WebSocketFeed::senderLoop(Client* c) {
   const auto interval = std::chrono::milliseconds(min_interval_ms_);
   std::unique_lock lock(c->mu);
@@ -175,10 +201,24 @@ void WebSocketFeed::senderLoop(Client* c) {
       }
       ++messages_;
     }
-    c->cv.wait(lock, [&] { return c->closing || c->reload || !c->tiles.empty(); });
+    const auto map_changed = [&] { return c->reload || !c->tiles.empty(); };
+    // A map change wakes the sender at once; new poses are looked for every kPosesPollMs.
+    c->cv.wait_for(lock, std::chrono::milliseconds(kPosesPollMs), [&] { return c->closing || map_changed(); });
     if (c->closing) return;
+    lock.unlock();
+    const auto [poses_stamp, poses_text] = poses();  // reads the source: not under the client's lock
+    lock.lock();
+    const bool poses_changed = poses_stamp != 0 && poses_stamp != c->poses_stamp_ns;
+    if (!map_changed() && !poses_changed) continue;
     // At most one message per interval: wait out the rest of it (changes coalesce).
     if (c->cv.wait_until(lock, last + interval, [&] { return c->closing; })) return;
+    // New poses first: they come once per fusion status, while a busy map changes in
+    // every interval and would hold them back forever; its tiles wait one interval.
+    if (poses_changed) {
+      c->poses_stamp_ns = poses_stamp;
+      msg = *poses_text;
+      continue;
+    }
     nlohmann::json j;
     if (c->reload) {
       j = {{"type", "pyramid"}, {"version", c->version}, {"pyramid", c->pyramid_json}};

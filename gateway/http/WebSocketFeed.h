@@ -1,7 +1,9 @@
 #pragma once
 // /ws, the change feed: server -> client JSON messages (docs/gateway.md). "hello"
 // first (version and pyramid), then "tiles" (the finest-zoom tiles changed) or
-// "pyramid" (reload everything: the pyramid moved, or too many tiles changed).
+// "pyramid" (reload everything: the pyramid moved, or too many tiles changed), and
+// "poses" (where the vehicles and sensors are) whenever fusion's status brings new
+// ones: each sender looks at the source's status every kPosesPollMs.
 //
 // One sender thread per client (at most max_websocket_clients), so a client that
 // does not read blocks only itself (for at most the write timeout, request_timeout_ms,
@@ -32,6 +34,12 @@
 namespace tessera::http {
 
 class MapSync;
+
+// The "poses" message of a source status (MapSource::status(): "fusion_stamp_ns",
+// "vehicles", "sensors" as gateway/MapFeed.cc writes them): the vehicles as they are,
+// and of each sensor with a known pose its id, vehicle, T_world_sensor and field of
+// view. Null when the status has no fusion stamp (no fusion status yet).
+nlohmann::json PosesMessage(const nlohmann::json& status);
 
 class WebSocketFeed {
  public:
@@ -73,6 +81,9 @@ class WebSocketFeed {
   std::chrono::milliseconds writeTimeout() const { return write_timeout_; }
   // Bytes a client may send in one message (what it sends is ignored).
   static constexpr size_t kMaxClientMessageBytes = 4096;
+  // How often a sender looks for new poses: well within fusion's status period, so a
+  // marker moves as soon as the gateway knows.
+  static constexpr int kPosesPollMs = 250;
 
   // MapSync's report of a change (called under its lock, before the synced version
   // moves): queues the finest-zoom tiles the regions meet, or a reload.
@@ -95,6 +106,7 @@ class WebSocketFeed {
     uint64_t version = 0;                         // newest version the pending state covers
     nlohmann::json pyramid_json;                  // for "pyramid" messages
     int max_zoom = 0;
+    int64_t poses_stamp_ns = 0;                   // fusion stamp of the last "poses" sent
     bool closing = false, dead = false;
     std::thread sender;
   };
@@ -103,6 +115,9 @@ class WebSocketFeed {
   // websocket_max_tiles (the clients reload instead).
   bool changedTiles(const TilePyramid& p, const MapChanges& ch, std::set<std::pair<int64_t, int64_t>>* tiles) const;
   static void StopSender(Client& c);
+  // The newest "poses" message (stamp, text), read from the source at most once per
+  // kPosesPollMs for all clients; stamp 0 when there is none.
+  std::pair<int64_t, std::shared_ptr<const std::string>> poses();
 
   const int max_clients_, min_interval_ms_, max_tiles_;
   const std::chrono::milliseconds ping_interval_, write_timeout_;
@@ -113,6 +128,10 @@ class WebSocketFeed {
   std::atomic<int> reserved_{0};  // admitted_
   uint64_t next_id_ = 1;
   std::atomic<uint64_t> messages_{0}, dropped_{0}, refused_{0};
+  std::mutex poses_mu_;  // guards the three below
+  std::chrono::steady_clock::time_point poses_read_{};
+  int64_t poses_stamp_ns_ = 0;
+  std::shared_ptr<const std::string> poses_text_;
 };
 
 }  // namespace tessera::http

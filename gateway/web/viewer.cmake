@@ -2,7 +2,8 @@
 # so that the generated ViewerHtml.cc is a source of tessera_http in that directory.
 #
 # 1. npm ci installs the exact versions of package-lock.json (Leaflet; playwright-core
-#    for tests/integration/viewer_test.mjs) into <build>/gateway/web/node_modules.
+#    for tests/integration/viewer_test.mjs; Foxglove's client libraries and ws for
+#    tests/integration/foxglove_test.mjs) into <build>/gateway/web/node_modules.
 #    Nothing is fetched at run time and nothing from a CDN.
 # 2. InlineViewer.cmake inlines leaflet.js/.css and the viewer's own viewer.js/.css
 #    into index.html: one self-contained page, so the server needs one route.
@@ -34,7 +35,7 @@ add_custom_command(
           --loglevel=error
   COMMAND "${CMAKE_COMMAND}" -E touch "${TESSERA_NPM_STAMP}"
   DEPENDS "${TESSERA_WEB_SRC}/package.json" "${TESSERA_WEB_SRC}/package-lock.json"
-  COMMENT "npm ci: Leaflet and playwright-core for the viewer"
+  COMMENT "npm ci: Leaflet, playwright-core and Foxglove's client for the viewer and its tests"
   VERBATIM)
 
 set(TESSERA_VIEWER_PAGE "${TESSERA_WEB_BIN}/index.html")

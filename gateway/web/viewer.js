@@ -1,6 +1,8 @@
 // Tessera viewer (docs/viewer.md): Leaflet with L.CRS.Simple over the gateway's XYZ
 // tiles (docs/tiles.md), live refreshes from the /ws WebSocket, the sensor list and
-// map counters from /api/status.
+// map counters from /api/status, and over the map each vehicle (heading and trail)
+// with its sensors' mounts and fields of view ("poses" from /ws, or the status).
+// The view is kept in the URL's hash (#x=..&y=..&z=..: world metres and zoom).
 //
 // Coordinates. The pyramid P = {max_zoom Z, tile_px 256, cell_m, origin_m [x, y] =
 // top-left corner, size_m = side of the square}. With L.CRS.Simple the whole map
@@ -16,6 +18,8 @@
   const kFallbackRefreshMs = 2000;  // without /ws: refetch visible tiles this often
   const kBackoffMs = [500, 1000, 2000, 4000, 8000];
   const kMaxVersions = 200000;  // per-tile versions remembered before starting afresh
+  const kTrailS = 300;          // each vehicle's trail: its last five minutes
+  const kMaxTrailPoints = 2000; // per vehicle, whatever the pose rate
 
   // The token is read raw and percent-decoded only: URLSearchParams form-decodes, which
   // would turn a "+" of the token into a space (the gateway decodes ?token= the same way).
@@ -30,7 +34,7 @@
   const stats = {
     ws: "connecting",  // connecting | open | closed
     wsOpened: 0,
-    messages: { hello: 0, tiles: 0, pyramid: 0, unknown: 0 },
+    messages: { hello: 0, tiles: 0, pyramid: 0, poses: 0, unknown: 0 },
     badMessages: 0,    // messages or fields that were not what the protocol says
     version: null,     // last version from /ws
     lastTiles: null,   // the last "tiles" message
@@ -45,6 +49,10 @@
     statusPolls: 0,
     statusErrors: 0,
     sensors: 0,
+    sensorStates: {},  // sensor id -> live | stale | dead | finished (what the list shows)
+    posesStamp: null,  // fusion stamp of the poses shown
+    posesUpdates: 0,   // pose sets drawn (from /ws or from a status poll)
+    vehicles: [],      // [{id, x_m, y_m, yaw_rad, sensors, trail}] as drawn
   };
   window.tesseraStats = stats;
 
@@ -64,6 +72,15 @@
     fadeAnimation: false,
   });
   map.setView([-128, 128], 0);
+
+  // ---- Permalink: #x=<m>&y=<m>&z=<zoom>, the view's centre in world metres. ----
+  const parseHash = () => {
+    const h = new URLSearchParams(location.hash.slice(1));
+    const v = { x: Number(h.get("x")), y: Number(h.get("y")), z: Number(h.get("z")) };
+    return h.has("x") && h.has("y") && h.has("z") && [v.x, v.y, v.z].every(Number.isFinite) ? v : null;
+  };
+  let hashView = parseHash();  // applied once a pyramid is known; then the view is the user's
+  let userView = hashView !== null;
 
   let pyr = null;       // the pyramid the layer shows
   let layer = null;
@@ -119,10 +136,29 @@
     return l;
   }
 
+  function applyHashView() {
+    if (!pyr || !hashView) return false;
+    const z = Math.max(map.getMinZoom(), Math.min(map.getMaxZoom(), Math.round(hashView.z)));
+    map.setView(toLatLng(pyr, hashView.x, hashView.y), z, { animate: false });
+    hashView = null;
+    return true;
+  }
+  function writeHash() {
+    if (!pyr) return;
+    const [x, y] = toWorld(pyr, map.getCenter());
+    const h = `#x=${x.toFixed(2)}&y=${y.toFixed(2)}&z=${map.getZoom()}`;
+    if (location.hash !== h) history.replaceState(null, "", `${location.pathname}${location.search}${h}`);
+  }
+  addEventListener("hashchange", () => {
+    hashView = parseHash();
+    if (hashView) { userView = true; applyHashView(); }
+  });
+
+  // The observed area (status.map.bounds_m), else the vehicles, else the pyramid.
   function fitMap() {
     if (!pyr) return;
-    const b = mapBounds || [pyr.origin_m[0], pyr.origin_m[1] - pyr.size_m,
-                            pyr.origin_m[0] + pyr.size_m, pyr.origin_m[1]];
+    const b = mapBounds || vehicleBounds() || [pyr.origin_m[0], pyr.origin_m[1] - pyr.size_m,
+                                               pyr.origin_m[0] + pyr.size_m, pyr.origin_m[1]];
     map.fitBounds(L.latLngBounds(toLatLng(pyr, b[0], b[1]), toLatLng(pyr, b[2], b[3])),
                   { padding: [20, 20], animate: false });
   }
@@ -150,9 +186,10 @@
     if (old) {
       const zoom = Math.round(Math.log2(p.size_m / (kTilePx * metresPerPx)));
       map.setView(toLatLng(p, centre[0], centre[1]), zoom, { animate: false });
-    } else {
+    } else if (!applyHashView()) {
       fitMap();
     }
+    redrawFleet();  // world metres to new Leaflet coordinates
     showZoom();
     showScale();
   }
@@ -210,7 +247,112 @@
     for (const k of shown) refreshTile(k, v, "change");
   }
 
-  // ---- WebSocket /ws: hello, tiles, pyramid (server -> client only). ----
+  // ---- Vehicles and sensors: markers with heading, trails, mounts, fields of view. ----
+  const fleetLayer = L.layerGroup().addTo(map);
+  const trails = new Map();  // vehicle id -> [{t, x, y}], t in seconds (its samples' clock)
+  let fleet = { vehicles: [], sensors: [] };  // the last pose set, validated
+  const isPose = (p) => !!p && typeof p === "object" && [p.x_m, p.y_m, p.yaw_rad].every(Number.isFinite);
+  const isFov = (f) => !!f && [f.first_angle_rad, f.span_rad, f.max_range_m].every(Number.isFinite) &&
+    f.span_rad > 0 && f.max_range_m > 0;
+
+  // Where the vehicles are (and were), padded: what to frame before any cell is observed.
+  function vehicleBounds() {
+    const pts = [];
+    for (const tr of trails.values()) for (const p of tr) pts.push([p.x, p.y]);
+    if (!pts.length) return null;
+    const pad = 10;
+    return [Math.min(...pts.map((p) => p[0])) - pad, Math.min(...pts.map((p) => p[1])) - pad,
+            Math.max(...pts.map((p) => p[0])) + pad, Math.max(...pts.map((p) => p[1])) + pad];
+  }
+
+  // A pose set: from a "poses" message, or from a status poll without /ws. Each set
+  // is drawn once (fusion's stamp names it).
+  function onPoses(stamp, vehicles, sensors) {
+    if (!Number.isFinite(stamp) || stamp === stats.posesStamp) return;
+    const vs = (Array.isArray(vehicles) ? vehicles : []).filter((v) => v && typeof v.vehicle_id === "string" &&
+                                                                          isPose(v.T_world_vehicle));
+    const ss = (Array.isArray(sensors) ? sensors : []).filter((x) => x && isPose(x.T_world_sensor));
+    if (vs.length !== (Array.isArray(vehicles) ? vehicles.length : 0)) stats.badMessages++;
+    const first = stats.posesStamp === null;
+    stats.posesStamp = stamp;
+    stats.posesUpdates++;
+    fleet = { vehicles: vs, sensors: ss };
+    for (const v of vs) {
+      const t = (Number.isFinite(v.last_sample_ns) && v.last_sample_ns > 0 ? v.last_sample_ns : stamp) / 1e9;
+      const tr = trails.get(v.vehicle_id) ?? [];
+      const last = tr[tr.length - 1];
+      const p = v.T_world_vehicle;
+      if (!last || last.x !== p.x_m || last.y !== p.y_m) tr.push({ t, x: p.x_m, y: p.y_m });
+      trails.set(v.vehicle_id, tr);
+    }
+    // Older than kTrailS behind the newest sample: gone (a vehicle no longer seen too).
+    const newest = Math.max(...[...trails.values()].flatMap((tr) => tr.map((q) => q.t)), -Infinity);
+    for (const [id, tr] of trails) {
+      while (tr.length && (tr[0].t < newest - kTrailS || tr.length > kMaxTrailPoints)) tr.shift();
+      if (!tr.length) trails.delete(id);
+    }
+    redrawFleet();
+    if (first && !userView && !mapBounds) fitMap();
+  }
+
+  // A sector from the sensor's mount: its field of view in world coordinates, drawn out
+  // to at most kFovDrawM (a laser's 80 m would cover the map it shows; the full range
+  // is in the mount's tooltip).
+  const kFovDrawM = 12;
+  function fovLatLngs(p, s) {
+    const f = s.fov, o = s.T_world_sensor;
+    const r = Math.min(f.max_range_m, kFovDrawM);
+    const steps = Math.max(2, Math.ceil(f.span_rad / (Math.PI / 36)));
+    const out = [toLatLng(p, o.x_m, o.y_m)];
+    for (let i = 0; i <= steps; i++) {
+      const a = o.yaw_rad + f.first_angle_rad + (f.span_rad * i) / steps;
+      out.push(toLatLng(p, o.x_m + r * Math.cos(a), o.y_m + r * Math.sin(a)));
+    }
+    return out;
+  }
+
+  function redrawFleet() {
+    fleetLayer.clearLayers();
+    if (!pyr) return;
+    const p = pyr;
+    for (const [id, tr] of trails) {
+      if (tr.length > 1) {
+        L.polyline(tr.map((q) => toLatLng(p, q.x, q.y)),
+                   { className: "tessera-trail", color: "#d9480f", weight: 2, opacity: 0.7, interactive: false })
+          .addTo(fleetLayer);
+      }
+    }
+    for (const s of fleet.sensors) {
+      if (isFov(s.fov)) {
+        L.polygon(fovLatLngs(p, s), { className: "tessera-fov", color: "#1971c2", weight: 1, opacity: 0.5,
+                                      fillOpacity: 0.06, interactive: false }).addTo(fleetLayer);
+      }
+      L.circleMarker(toLatLng(p, s.T_world_sensor.x_m, s.T_world_sensor.y_m),
+                     { className: "tessera-mount", radius: 3, color: "#1971c2", weight: 1, fillOpacity: 1 })
+        .bindTooltip(isFov(s.fov) ? `${s.sensor_id}: range ${s.fov.max_range_m.toFixed(0)} m` : String(s.sensor_id))
+        .addTo(fleetLayer);
+    }
+    for (const v of fleet.vehicles) {
+      const q = v.T_world_vehicle;
+      // Screen y points down: a counter-clockwise world yaw is a negative CSS rotation.
+      const icon = L.divIcon({
+        className: "tessera-vehicle",
+        html: `<svg viewBox="-11 -11 22 22" width="22" height="22" style="transform: rotate(${-q.yaw_rad}rad)">` +
+              `<path d="M 10 0 L -7 7 L -3 0 L -7 -7 Z"/></svg>`,
+        iconSize: [22, 22],
+        iconAnchor: [11, 11],
+      });
+      const m = L.marker(toLatLng(p, q.x_m, q.y_m), { icon, keyboard: false })
+        .bindTooltip(`${v.vehicle_id}: x ${q.x_m.toFixed(2)} m, y ${q.y_m.toFixed(2)} m`).addTo(fleetLayer);
+      m.getElement()?.setAttribute("data-vehicle-id", v.vehicle_id);
+    }
+    stats.vehicles = fleet.vehicles.map((v) => ({
+      id: v.vehicle_id, x_m: v.T_world_vehicle.x_m, y_m: v.T_world_vehicle.y_m, yaw_rad: v.T_world_vehicle.yaw_rad,
+      sensors: Array.isArray(v.sensors) ? v.sensors : [], trail: (trails.get(v.vehicle_id) ?? []).length,
+    }));
+  }
+
+  // ---- WebSocket /ws: hello, tiles, pyramid, poses (server -> client only). ----
   let ws = null, attempt = 0, fallbackTimer = null;
   function setConn(state, text) {
     stats.ws = state;
@@ -265,6 +407,10 @@
           if (isPyramid(msg.pyramid) && samePyramid(msg.pyramid, pyr)) reloadAll(msg.version, "change");
           else setPyramid(msg.pyramid, msg.version);
           break;
+        case "poses":
+          stats.messages.poses++;
+          onPoses(msg.stamp_ns, msg.vehicles, msg.sensors);
+          break;
         default:
           stats.messages.unknown++;
       }
@@ -286,14 +432,42 @@
   // ---- /api/status every second: sensors, map counters, the pyramid without /ws. ----
   const fmt = (v, digits = 1) => (typeof v === "number" ? (Number.isInteger(v) ? `${v}` : v.toFixed(digits)) : "–");
 
+  // One state per sensor, for the list, its dot and the count in its heading alike.
+  // A replay that reached its end (its source status says "finished") is not a
+  // fault, though its writer is gone.
+  const sensorState = (s) => {
+    if (s.source && s.source.state === "finished") return "finished";
+    if (s.alive === false) return "dead";
+    return s.stale ? "stale" : "live";
+  };
+  const kStateTitles = {
+    live: "publishing",
+    stale: "stale: no recent sample",
+    dead: "not alive (liveliness lost)",
+    finished: "its replay ended: the map keeps what it sent",
+  };
+  const ago = (age) => {
+    if (typeof age !== "number" || !Number.isFinite(age)) return null;
+    const a = Math.max(0, age);
+    if (a < 90) return `${a.toFixed(a < 10 ? 1 : 0)} s ago`;
+    if (a < 5400) return `${Math.round(a / 60)} min ago`;
+    return `${(a / 3600).toFixed(1)} h ago`;
+  };
+  // When fusion last heard of the sensor: its last sample, else its source status.
+  const lastSeen = (s) => ago(s.last_sample_age_s) ??
+    (s.source ? ago(s.source.received_age_s) : null);
+
   function showSensors(list) {
     const ul = $("sensors");
     ul.replaceChildren();
     const sensors = [...(Array.isArray(list) ? list : [])]
       .sort((a, b) => String(a.sensor_id).localeCompare(String(b.sensor_id)));
     stats.sensors = sensors.length;
-    const stale = sensors.filter((s) => s.stale || s.alive === false).length;
-    $("sensor-count").textContent = sensors.length ? `${sensors.length}${stale ? `, ${stale} stale` : ""}` : "";
+    const states = sensors.map(sensorState);
+    stats.sensorStates = Object.fromEntries(sensors.map((s, i) => [String(s.sensor_id), states[i]]));
+    const count = (st) => states.filter((x) => x === st).length;
+    const notes = ["stale", "dead", "finished"].filter((st) => count(st)).map((st) => `${count(st)} ${st}`);
+    $("sensor-count").textContent = sensors.length ? [`${sensors.length}`, ...notes].join(", ") : "";
     if (!sensors.length) {
       const li = document.createElement("li");
       li.className = "dim";
@@ -301,12 +475,13 @@
       ul.append(li);
       return;
     }
-    for (const s of sensors) {
+    sensors.forEach((s, i) => {
       const li = document.createElement("li");
-      const state = s.alive === false ? "dead" : s.stale ? "stale" : "live";
+      const state = states[i];
       li.className = `sensor ${state}`;
       li.dataset.sensorId = s.sensor_id;
-      li.title = state === "live" ? "publishing" : state === "stale" ? "stale: no recent sample" : "not alive (liveliness lost)";
+      li.dataset.state = state;
+      li.title = kStateTitles[state];
       const dot = document.createElement("span");
       dot.className = "dot";
       const name = document.createElement("span");
@@ -315,18 +490,22 @@
       if (state !== "live") {
         const b = document.createElement("span");
         b.className = "badge";
-        b.textContent = state === "stale" ? "STALE" : "DEAD";
+        b.textContent = state.toUpperCase();
         name.append(b);
       }
       const rate = document.createElement("span");
       rate.className = "rate";
-      rate.textContent = `${fmt(s.fused_per_s)} /s`;
+      rate.textContent = state === "finished" ? "done" : `${fmt(s.fused_per_s)} /s`;
       const detail = document.createElement("span");
       detail.className = "detail";
-      detail.textContent = `dropped ${fmt(s.samples_dropped, 0)}`;
+      const seen = lastSeen(s);
+      const parts = [state === "finished" ? `last sample ${seen ?? "never"}` : `last seen ${seen ?? "never"}`];
+      if (typeof s.samples_fused === "number") parts.push(`${s.samples_fused.toLocaleString("en")} fused`);
+      parts.push(`dropped ${fmt(s.samples_dropped, 0)}`);
+      detail.textContent = parts.join(" · ");
       li.append(dot, name, rate, detail);
       ul.append(li);
-    }
+    });
   }
 
   function showMapInfo(s) {
@@ -371,8 +550,10 @@
       // /ws is the authority on the pyramid while it is open (a poll answered just
       // before a "pyramid" message would step back); otherwise the poll is.
       if (s.pyramid && !(ws && ws.readyState === WebSocket.OPEN && stats.messages.hello)) setPyramid(s.pyramid);
-      if (!hadBounds && mapBounds) fitMap();  // first data: frame it
+      if (!hadBounds && mapBounds && !userView) fitMap();  // first data: frame it
       showSensors(s.sensors);
+      // Without /ws the status brings the poses (the same fields as "poses").
+      if (!(ws && ws.readyState === WebSocket.OPEN)) onPoses(s.fusion_stamp_ns, s.vehicles, s.sensors);
       showMapInfo(s);
       setError("status", null);
     } catch (e) {
@@ -427,10 +608,23 @@
     el.textContent = m >= 1 ? `${m} m` : `${Math.round(m * 100)} cm`;
   }
   map.on("zoomend", () => { showZoom(); showScale(); });
+  map.on("moveend", writeHash);
+  // The user moved the view: no automatic framing from now on.
+  map.on("dragstart", () => { userView = true; });
+  for (const ev of ["wheel", "dblclick"]) map.getContainer().addEventListener(ev, () => { userView = true; });
+  map.zoomControl.getContainer().addEventListener("click", () => { userView = true; });
   $("fit").addEventListener("click", fitMap);
+  // Exports (docs/gateway.md "Exports"): links, so that the token goes along and the
+  // browser saves them. map.yaml names map.pgm: save the two side by side.
+  for (const [id, file] of [["export-yaml", "map.yaml"], ["export-pgm", "map.pgm"], ["export-png", "map.png"]]) {
+    const a = $(id);
+    a.href = withToken(`/${file}`);
+    a.download = file;
+  }
 
   // For people in devtools and for the end-to-end test.
-  window.tesseraViewer = { map, toLatLng: (x, y) => pyr && toLatLng(pyr, x, y), pyramid: () => pyr };
+  window.tesseraViewer = { map, toLatLng: (x, y) => pyr && toLatLng(pyr, x, y), pyramid: () => pyr,
+                           toWorld: (ll) => pyr && toWorld(pyr, ll) };
 
   pollStatus();
   setInterval(pollStatus, kStatusPeriodMs);

@@ -70,7 +70,7 @@ const std::vector<NumericOption> kNumericOptions = {
     {"depth", "--p-free"}, {"depth", "--prior"}, {"depth", "--range-cell-m"}, {"depth", "--grid-cell-m"},
     {"depth", "--tf-wait-s"}, {"depth", "--tf-history-s"}, {"depth", "--max-tilt-deg"}, {"depth", "--pose"},
     {"depth", "--mount"},
-    {"demo", "--port"}, {"demo", "--duration"}, {"demo", "--domain"}, {"demo", "--rate-hz"},
+    {"demo", "--port"}, {"demo", "--duration"}, {"demo", "--domain"}, {"demo", "--rate-hz"}, {"demo", "--replay-max-hz"},
     {"demo", "--no-return-at-or-above-m"},
     {"model", "--sigma-m"}, {"model", "--prior-empty"}, {"model", "--p-on"}, {"model", "--cell-m"}, {"model", "--cells"},
     {"bench warp", "--scans"}, {"bench warp", "--cell-m"},

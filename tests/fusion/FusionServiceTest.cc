@@ -258,6 +258,35 @@ TEST_F(FusionServiceTest, StatusCarriesEverySensorAndHealthChangesArePublished) 
             sink_.notes.end());
 }
 
+TEST_F(FusionServiceTest, StatusCarriesTheLastFusedPosesAndFieldOfView) {
+  auto s = Make();
+  s->publishStatus(mono_ns_);
+  Accept(*s, "a", 1);
+  s->publishStatus(mono_ns_);  // received, not fused yet: no pose
+  ASSERT_EQ(sink_.fusion_status.back().sensors.size(), 1u);
+  EXPECT_FALSE(sink_.fusion_status.back().sensors[0].pose_known);
+
+  // A second model, mounted 1 m ahead and turned left, on a vehicle at (10, 20)
+  // facing north: the status shows the last one fused.
+  auto m = Model("a", 2, 1.0f);
+  m->sample.T_world_vehicle = {10.0, 20.0, M_PI / 2};
+  m->sample.T_vehicle_sensor = {1.0, 0.0, M_PI / 2};
+  m->sample.model = PolarModel({-0.5, 0.25, 5, 0.1}, {0.0, 1.0, 4});  // beams -0.5 .. 0.5 rad
+  s->accept("a", 2, kWriterA, std::move(m), wall_ns_, mono_ns_);
+  s->fuseBatch();
+  s->publishStatus(mono_ns_);
+  const SensorStatReport& a = sink_.fusion_status.back().sensors[0];
+  ASSERT_TRUE(a.pose_known);
+  EXPECT_DOUBLE_EQ(a.T_world_vehicle.x_m, 10.0);
+  EXPECT_DOUBLE_EQ(a.T_world_vehicle.yaw_rad, M_PI / 2);
+  EXPECT_NEAR(a.T_world_sensor.x_m, 10.0, 1e-12);
+  EXPECT_NEAR(a.T_world_sensor.y_m, 21.0, 1e-12);
+  EXPECT_NEAR(std::abs(a.T_world_sensor.yaw_rad), M_PI, 1e-12);  // north, then left: west
+  EXPECT_NEAR(a.fov_first_angle_rad, -0.55, 1e-12);
+  EXPECT_NEAR(a.fov_span_rad, 1.1, 1e-12);
+  EXPECT_DOUBLE_EQ(a.max_range_m, 4.0);
+}
+
 TEST(FusionStats, JsonKeepsItsFieldNames) {
   FusionStats s;
   s.received = 3;

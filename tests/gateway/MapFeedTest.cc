@@ -138,5 +138,66 @@ TEST(MapFeed, ASensorsSourceCountersReachTheStatus) {
   EXPECT_TRUE(j["sensors"][1]["source"].is_null()) << j.dump();
 }
 
+msg::SensorStat Posed(const std::string& id, int64_t received_ns, double x_m, double y_m, double yaw_rad) {
+  msg::SensorStat s;
+  s.sensor_id(id);
+  s.last_received_ns(received_ns);
+  s.pose_known(true);
+  s.T_world_vehicle().x_m(x_m);
+  s.T_world_vehicle().y_m(y_m);
+  s.T_world_vehicle().yaw_rad(yaw_rad);
+  s.T_world_sensor().x_m(x_m + 1.0);
+  s.T_world_sensor().y_m(y_m);
+  s.T_world_sensor().yaw_rad(yaw_rad);
+  s.fov_first_angle_rad(-1.0);
+  s.fov_span_rad(2.0);
+  s.max_range_m(30.0);
+  return s;
+}
+
+TEST(MapFeed, SensorsPosesAndTheirVehiclesReachTheStatus) {
+  Gateway g;
+  msg::FusionStatus st = Status(kSession, 0, 0, 0);
+  st.stamp_ns(1'700'000'000'500'000'000);
+  // Two sensors on one car a scan apart, one on a robot 40 m away, one never fused.
+  st.sensors().push_back(Posed("car-front", 1'700'000'000'100'000'000, 5.0, 6.0, 0.5));
+  st.sensors().push_back(Posed("car-rear", 1'700'000'000'200'000'000, 5.2, 6.0, 0.52));
+  st.sensors().push_back(Posed("robot", 1'700'000'000'300'000'000, 45.0, 6.0, 0.0));
+  msg::SensorStat quiet;
+  quiet.sensor_id("quiet");
+  st.sensors().push_back(quiet);
+  g.feed.onFusionStatus(st);
+  const nlohmann::json j = g.status();
+  EXPECT_EQ(j["fusion_stamp_ns"], 1'700'000'000'500'000'000);
+  const nlohmann::json& front = j["sensors"][0];
+  EXPECT_EQ(front["vehicle_id"], "car-front");
+  EXPECT_EQ(front["last_sample_ns"], 1'700'000'000'100'000'000);
+  EXPECT_EQ(front["T_world_sensor"], (nlohmann::json{{"x_m", 6.0}, {"y_m", 6.0}, {"yaw_rad", 0.5}}));
+  EXPECT_EQ(front["fov"], (nlohmann::json{{"first_angle_rad", -1.0}, {"span_rad", 2.0}, {"max_range_m", 30.0}}));
+  EXPECT_EQ(j["sensors"][1]["vehicle_id"], "car-front");
+  EXPECT_EQ(j["sensors"][2]["vehicle_id"], "robot");
+  EXPECT_TRUE(j["sensors"][3]["vehicle_id"].is_null());
+  EXPECT_TRUE(j["sensors"][3]["T_world_sensor"].is_null());
+  EXPECT_TRUE(j["sensors"][3]["fov"].is_null());
+  ASSERT_EQ(j["vehicles"].size(), 2u) << j.dump();
+  const nlohmann::json& car = j["vehicles"][0];
+  EXPECT_EQ(car["vehicle_id"], "car-front");
+  EXPECT_EQ(car["sensors"], (nlohmann::json{"car-front", "car-rear"}));
+  EXPECT_EQ(car["T_world_vehicle"]["x_m"], 5.2);  // the newest of its sensors'
+  EXPECT_EQ(car["last_sample_ns"], 1'700'000'000'200'000'000);
+  EXPECT_EQ(j["vehicles"][1]["sensors"], (nlohmann::json{"robot"}));
+}
+
+TEST(MapFeed, TheMapIsOneBlock) {
+  Gateway g;
+  ASSERT_TRUE(g.feed.onMapUpdate(Wire(1)));
+  const nlohmann::json j = g.status();
+  EXPECT_FALSE(j.contains("world_map")) << j.dump();
+  EXPECT_EQ(j["map"]["version"], 1);
+  EXPECT_EQ(j["map"]["updates_applied"], 1);
+  EXPECT_EQ(j["map"]["known_cells"], 1);
+  EXPECT_FALSE(j["map"].contains("observed_cells"));  // known_cells says it once
+}
+
 }  // namespace
 }  // namespace tessera

@@ -258,7 +258,7 @@ TEST_F(MapStoreSafety, ACorruptMapThatCannotBeSetAsideIsNeverOverwritten) {
   const Status s = saver.saveIfChanged();
   ASSERT_FALSE(s.ok()) << "saved over the refused file";
   EXPECT_TRUE(HasText(s.error().message, "could not be set aside")) << s.error().ToString();
-  EXPECT_EQ(map.status()["world_map"]["last_save"]["ok"], false);
+  EXPECT_EQ(map.status()["map"]["last_save"]["ok"], false);
   saver.stop();
   EXPECT_TRUE(Slurp(path) == corrupt) << "the refused file was overwritten";
   EXPECT_EQ(Names(dir.path()), std::vector<std::string>{"map.twmf"});

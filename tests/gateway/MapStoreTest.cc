@@ -266,7 +266,7 @@ TEST_F(MapStoreTest, TheSaverWritesAChangedMapAndOnceMoreAtStop) {
   ASSERT_TRUE(c.ok()) << c.error().ToString();
   ASSERT_EQ(c->sessions.size(), 1u);
   EXPECT_EQ(c->sessions[0].last_sequence, 1u);
-  const auto st = m.status()["world_map"]["last_save"];
+  const auto st = m.status()["map"]["last_save"];
   EXPECT_EQ(st["ok"], true);
   EXPECT_EQ(st["version"], m.version());
   // The periodic thread: a short period saves the next change without stop().
@@ -296,12 +296,12 @@ TEST_F(MapStoreTest, AFailedSaveIsReportedAndKeepsTheOldFile) {
   ASSERT_TRUE(m.apply(u).ok());
   MapSaver saver(m, store, 3600.0, 0);
   EXPECT_FALSE(saver.saveIfChanged().ok());  // the directory does not exist
-  const auto st = m.status()["world_map"]["last_save"];
+  const auto st = m.status()["map"]["last_save"];
   EXPECT_EQ(st["ok"], false);
   EXPECT_NE(st["error"].get<std::string>().find("cannot create"), std::string::npos) << st.dump();
   std::filesystem::create_directories(dir_ / "sub");
   EXPECT_TRUE(saver.saveIfChanged().ok());  // retried: the map is still unsaved
-  EXPECT_EQ(m.status()["world_map"]["last_save"]["ok"], true);
+  EXPECT_EQ(m.status()["map"]["last_save"]["ok"], true);
 }
 
 }  // namespace

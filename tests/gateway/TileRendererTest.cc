@@ -57,7 +57,7 @@ Decoded DecodePng(const std::vector<uint8_t>& png) {
 }
 
 Decoded RenderAndDecode(const MapSource& g, const TilePyramid& p, int z, int x, int y) {
-  auto png = RenderTilePng(g, p, z, x, y);
+  auto png = RenderTilePng(g, p, z, x, y, BlockReduction::kMean);
   EXPECT_TRUE(png.ok()) << (png.ok() ? "" : png.error().ToString());
   if (!png.ok()) return {};
   return DecodePng(*png);
@@ -182,8 +182,9 @@ TEST(TileRenderer, CoarseZoomIsTheMeanOfObservedCells) {
   EXPECT_EQ(f2.at(62, 1), kWhite);
 }
 
-// Every tile of every zoom equals the per-cell definition: the mean of the
-// observed cells under each pixel (get() per cell), unknown when none.
+// Every tile of every zoom equals the per-cell definition, for both reductions: the
+// mean of the observed cells under each pixel (get() per cell), or walls first (their
+// maximum when it reaches kWallLogOdds, else the mean); unknown when none.
 TEST(TileRenderer, MatchesPerCellReference) {
   WorldGridMapSource g(0.05);
   std::mt19937 rng(7);
@@ -202,7 +203,8 @@ TEST(TileRenderer, MatchesPerCellReference) {
       const int n = 1 << z;
       for (int ty = 0; ty < n; ++ty) {
         for (int tx = 0; tx < n; ++tx) {
-          auto got = RenderTileIndices(g, p, z, tx, ty);
+          for (const BlockReduction reduction : {BlockReduction::kMean, BlockReduction::kMax}) {
+          auto got = RenderTileIndices(g, p, z, tx, ty, reduction);
           ASSERT_TRUE(got.ok());
           const TileRect r = *p.tileCells(z, tx, ty);
           for (int py = 0; py < kN; ++py) {
@@ -210,18 +212,23 @@ TEST(TileRenderer, MatchesPerCellReference) {
               const CellBounds b = r.pixelCells(px, py);
               double sum = 0;
               int count = 0;
+              float biggest = -std::numeric_limits<float>::infinity();
               for (int64_t iy = b.min_y; iy < b.max_y; ++iy)
                 for (int64_t ix = b.min_x; ix < b.max_x; ++ix) {
                   const float v = grid.get(ix, iy);
                   if (!std::isnan(v)) {
                     sum += v;
                     ++count;
+                    biggest = std::max(biggest, v);
                   }
                 }
-              const float m = count == 0 ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(sum / count);
+              float m = count == 0 ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(sum / count);
+              if (reduction == BlockReduction::kMax && count > 0 && biggest >= kWallLogOdds) m = biggest;
               ASSERT_EQ((*got)[static_cast<size_t>(py * kN + px)], PaletteIndexOf(m))
-                  << "tile " << z << "/" << tx << "/" << ty << " pixel " << px << "," << py;
+                  << "tile " << z << "/" << tx << "/" << ty << " pixel " << px << "," << py << " reduction "
+                  << static_cast<int>(reduction);
             }
+          }
           }
         }
       }
@@ -233,16 +240,16 @@ TEST(TileRenderer, Errors) {
   WorldGridMapSource g(0.1);
   Set(g, 0, 0, 1.0f);
   const TilePyramid p = TilePyramid::FitAligned(g.bounds());
-  auto out = RenderTilePng(g, p, 1, 0, 0);
+  auto out = RenderTilePng(g, p, 1, 0, 0, BlockReduction::kMean);
   ASSERT_FALSE(out.ok());
   EXPECT_EQ(out.error().kind, ErrorKind::kOutOfRange);
-  out = RenderTilePng(g, p, 0, 0, -1);
+  out = RenderTilePng(g, p, 0, 0, -1, BlockReduction::kMean);
   ASSERT_FALSE(out.ok());
   EXPECT_EQ(out.error().kind, ErrorKind::kOutOfRange);
 
   TileRenderOptions bad;
   bad.zlib_level = 10;
-  out = RenderTilePng(g, p, 0, 0, 0, bad);
+  out = RenderTilePng(g, p, 0, 0, 0, BlockReduction::kMean, bad);
   ASSERT_FALSE(out.ok());
   EXPECT_EQ(out.error().kind, ErrorKind::kInvalidArgument);
 
@@ -256,7 +263,7 @@ TEST(TileRenderer, Errors) {
   ASSERT_FALSE(enc.ok());
   EXPECT_EQ(enc.error().kind, ErrorKind::kInvalidArgument);
   // An unaligned pyramid cannot be rendered from levels.
-  out = RenderTilePng(g, TilePyramid::Make(1, 1, 0), 0, 0, 0);
+  out = RenderTilePng(g, TilePyramid::Make(1, 1, 0), 0, 0, 0, BlockReduction::kMean);
   ASSERT_FALSE(out.ok());
   EXPECT_EQ(out.error().kind, ErrorKind::kInvalidArgument);
 }
@@ -285,12 +292,12 @@ TEST(TileRenderer, DenseTileRendersTheSameBytesEachTime) {
   for (int64_t iy = 0; iy < 256; ++iy)
     for (int64_t ix = 0; ix < 256; ++ix) g.add(ix, iy, val(rng), kClamp);
   const TilePyramid p = TilePyramid::FitAligned(g.bounds());
-  auto first = RenderTilePng(g, p, 0, 0, 0);
+  auto first = RenderTilePng(g, p, 0, 0, 0, BlockReduction::kMean);
   ASSERT_TRUE(first.ok());
   ASSERT_GT(first->size(), 8u);
   EXPECT_EQ(std::memcmp(first->data(), "\x89PNG\r\n\x1a\n", 8), 0);
   for (int i = 0; i < 3; ++i) {
-    auto again = RenderTilePng(g, p, 0, 0, 0);
+    auto again = RenderTilePng(g, p, 0, 0, 0, BlockReduction::kMean);
     ASSERT_TRUE(again.ok());
     EXPECT_EQ(*again, *first);
   }

@@ -83,9 +83,9 @@ TEST(WorldMap, RandomFusedDeltasEqualTheDenseClampedGrid) {
   ExpectEqualToGrid(m, f.grid);
   // The clamp held, and saturated areas pruned rather than grew the tree.
   auto st = m.status();
-  EXPECT_EQ(st["world_map"]["updates_applied"], 30);
-  EXPECT_EQ(st["world_map"]["duplicates"], 0);
-  EXPECT_GT(st["world_map"]["nodes"].get<int>(), 1);
+  EXPECT_EQ(st["map"]["updates_applied"], 30);
+  EXPECT_EQ(st["map"]["duplicates"], 0);
+  EXPECT_GT(st["map"]["nodes"].get<int>(), 1);
 }
 
 TEST(WorldMap, AnObservedZeroIsToldFromUnknown) {
@@ -145,7 +145,7 @@ TEST(WorldMap, DuplicatesAreSkippedGapsCountedSessionsSeparate) {
   ASSERT_EQ(*m.apply(g.publish()), ApplyOutcome::kApplied);
   EXPECT_NEAR(m.cell(1, 1), 2.5f, 1e-6f);
 
-  const auto st = m.status()["world_map"];
+  const auto st = m.status()["map"];
   EXPECT_EQ(st["updates_applied"], 4);
   EXPECT_EQ(st["duplicates"], 2);
   EXPECT_EQ(st["sequence_gaps"], 1);
@@ -188,7 +188,7 @@ TEST(WorldMap, ARejectedSampleLeavesTheMapUnchanged) {
   }
   EXPECT_EQ(m.version(), v);
   EXPECT_EQ(m.snapshot().wavelet, bytes);
-  EXPECT_EQ(m.status()["world_map"]["updates_rejected"], 5);
+  EXPECT_EQ(m.status()["map"]["updates_rejected"], 5);
   // The rejected samples did not consume the sequence: the good one still applies.
   EXPECT_EQ(*m.apply(good), ApplyOutcome::kApplied);
   EXPECT_NEAR(m.cell(70, 5), 2.0f, 1e-6f);
@@ -228,6 +228,75 @@ TEST(WorldMap, ReadLevelIsTheMeanOverObservedCells) {
   float one;
   EXPECT_FALSE(m.readLevel(41, {0, 0, 1, 1}, &one).ok());
   EXPECT_FALSE(m.readLevel(0, {0, 0, 0, 1}, &one).ok());
+}
+
+// Walls first (BlockReduction::kMax): the largest observed log-odds of a block when it
+// reaches kWallLogOdds, else the mean; checked against the cells at every level, after
+// updates that raise and lower cells, and in a map restored from a snapshot (its
+// maxima rebuilt from the tree).
+void ExpectWallsFirst(const WorldMap& m, const WorldGrid& g) {
+  for (int level : {1, 2, 3, 5, 6, 7, 9}) {
+    const int64_t n = int64_t{1} << level;
+    const CellBounds blocks{-250 / n - 1, -250 / n - 1, 250 / n + 1, 250 / n + 1};
+    const int64_t w = blocks.max_x - blocks.min_x, h = blocks.max_y - blocks.min_y;
+    std::vector<float> out(static_cast<size_t>(w * h));
+    ASSERT_TRUE(m.readLevel(level, blocks, BlockReduction::kMax, out.data()).ok());
+    int walls = 0;
+    for (int64_t jy = blocks.min_y; jy < blocks.max_y; ++jy)
+      for (int64_t jx = blocks.min_x; jx < blocks.max_x; ++jx) {
+        double sum = 0.0;
+        int count = 0;
+        float biggest = -std::numeric_limits<float>::infinity();
+        for (int64_t iy = jy * n; iy < (jy + 1) * n; ++iy)
+          for (int64_t ix = jx * n; ix < (jx + 1) * n; ++ix) {
+            const float v = g.get(ix, iy);
+            if (std::isnan(v)) continue;
+            sum += v;
+            ++count;
+            biggest = std::max(biggest, v);
+          }
+        const float got = out[static_cast<size_t>((jy - blocks.min_y) * w + (jx - blocks.min_x))];
+        if (count == 0) {
+          ASSERT_TRUE(std::isnan(got)) << "level " << level << " block " << jx << "," << jy;
+          continue;
+        }
+        // The tree holds cells to 2e-4 (ExpectEqualToGrid); a maximum near the wall
+        // threshold may fall either side of it by that much.
+        if (std::abs(biggest - kWallLogOdds) < 2e-4f) continue;
+        const double want = biggest >= kWallLogOdds ? biggest : sum / count;
+        walls += biggest >= kWallLogOdds;
+        ASSERT_NEAR(got, want, 2e-4) << "level " << level << " block " << jx << "," << jy;
+      }
+    EXPECT_GT(walls, 0) << "level " << level;
+  }
+}
+
+TEST(WorldMap, WallsFirstIsTheMaximumWhereItIsOccupiedElseTheMean) {
+  const uint32_t seed = 20261224;
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  std::mt19937 rng(seed);
+  Fusion f;
+  WorldMap m(WorldMapOptions{});
+  for (int round = 0; round < 12; ++round) {  // rectangles of either sign: maxima rise and fall
+    RandomUpdates(f.grid, rng, 15);
+    ASSERT_TRUE(m.apply(f.publish()).ok());
+  }
+  ExpectWallsFirst(m, f.grid);
+  // A wall one cell thick across free space stays a wall at level 5 (32 x 32 cells),
+  // where the mean would call it free.
+  for (int x = 300; x < 400; ++x)
+    for (int y = 300; y < 400; ++y) f.grid.add(x, y, y == 350 ? 3.0f : -2.0f, kClamp);
+  ASSERT_TRUE(m.apply(f.publish()).ok());
+  float mean = 0.0f, walls = 0.0f;
+  ASSERT_TRUE(m.readLevel(5, {10, 10, 11, 11}, BlockReduction::kMean, &mean).ok());  // cells 320..351
+  ASSERT_TRUE(m.readLevel(5, {10, 10, 11, 11}, BlockReduction::kMax, &walls).ok());
+  EXPECT_LT(mean, 0.0f);
+  EXPECT_NEAR(walls, f.grid.get(320, 350), 2e-4);
+  // Restored from its snapshot: the same.
+  const WorldMapSnapshot s = m.snapshot();
+  WorldMap restored(WorldMapOptions{});
+  ASSERT_TRUE(restored.restore(*WaveletMap::Deserialize(s.wavelet), s.sessions, s.bounds, s.chunk_revisions).ok());
+  ExpectWallsFirst(restored, f.grid);
 }
 
 TEST(WorldMap, ChangesSinceListsAppliedChunksAndSaysEverythingWhenTooOld) {
@@ -291,7 +360,7 @@ TEST(WorldMap, SeedingFromAbsoluteChunksThenDeltasSkipsWhatTheSeedHolds) {
   std::vector<float> zeros(ChunkDelta::kCells, 0.0f);
   EXPECT_FALSE(m.seedChunk(k, live.chunks[0].revision - 1, zeros.data()));
   ExpectEqualToGrid(m, f.grid);
-  EXPECT_EQ(m.status()["world_map"]["late_joins"], 1);
+  EXPECT_EQ(m.status()["map"]["late_joins"], 1);
 
   // Another fusion session ends seeding: its absolute chunks know less than the map.
   Fusion g;
@@ -307,7 +376,7 @@ TEST(WorldMap, SeedingIsOffUnlessAsked) {
   std::vector<float> v(ChunkDelta::kCells, 1.0f);
   EXPECT_FALSE(m.seedChunk({0, 0}, 1, v.data()));
   EXPECT_FALSE(m.observed(0, 0));
-  EXPECT_EQ(m.status()["world_map"]["grid_chunks_ignored"], 1);
+  EXPECT_EQ(m.status()["map"]["grid_chunks_ignored"], 1);
 }
 
 TEST(WorldMap, RestoreChecksCellSizeAndBounds) {
@@ -368,7 +437,7 @@ TEST(WorldMap, ARestoredSeedingMapSkipsTheDeltasItsSeededChunksAlreadyHold) {
   ASSERT_TRUE(map.ok());
   ASSERT_TRUE(restored.restore(std::move(*map), saved.sessions, saved.bounds, saved.chunk_revisions).ok());
   EXPECT_FALSE(restored.seeding());  // no more absolute chunks after a restore
-  EXPECT_EQ(restored.status()["world_map"]["revision_tracking"], true);
+  EXPECT_EQ(restored.status()["map"]["revision_tracking"], true);
 
   // Fusion's history re-delivers `second` to the restored map, then both go on.
   RandomUpdates(f.grid, rng, 10);
@@ -378,14 +447,14 @@ TEST(WorldMap, ARestoredSeedingMapSkipsTheDeltasItsSeededChunksAlreadyHold) {
     ASSERT_EQ(*m->apply(third), ApplyOutcome::kApplied);
     ExpectEqualToGrid(*m, f.grid);
   }
-  EXPECT_EQ(restored.status()["world_map"]["chunks_skipped_as_seeded"], second.chunks.size());
+  EXPECT_EQ(restored.status()["map"]["chunks_skipped_as_seeded"], second.chunks.size());
 
   // Another session ends the tracking, here as in the live map.
   Fusion g;
   g.session = 99;
   g.grid.add(0, 0, 0.5f, kClamp);
   ASSERT_TRUE(restored.apply(g.publish()).ok());
-  EXPECT_EQ(restored.status()["world_map"]["revision_tracking"], false);
+  EXPECT_EQ(restored.status()["map"]["revision_tracking"], false);
   EXPECT_EQ(restored.snapshot().chunk_revisions.tracking, RevisionTracking::kOff);
 }
 

@@ -202,7 +202,7 @@ class CrashRestart : public IntegrationTest {
     int same = 0;
     while (std::chrono::steady_clock::now() < end) {
       st = Status(port);
-      const std::pair<uint64_t, int> now{st.contains("world_map") ? st["world_map"].value("version", uint64_t{0}) : 0,
+      const std::pair<uint64_t, int> now{st.contains("map") ? st["map"].value("version", uint64_t{0}) : 0,
                                          Fused(st)};
       same = now == last && done(st) ? same + 1 : 0;
       last = now;
@@ -270,8 +270,8 @@ TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedO
   // machine too) and the gateway has saved the map.
   ASSERT_TRUE(WaitUntil(120.0, [&] {
     const json s = Status(port);
-    return (Fused(s) >= resumed_after + 20 && s["world_map"]["last_save"].is_object() &&
-            s["world_map"]["last_save"].value("ok", false)) ||
+    return (Fused(s) >= resumed_after + 20 && s["map"]["last_save"].is_object() &&
+            s["map"]["last_save"].value("ok", false)) ||
            !laser->running();
   })) << Status(port).dump();
   ASSERT_TRUE(laser->running()) << "the replay ended before the gateway was killed: " << laser->err();
@@ -280,7 +280,7 @@ TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedO
   gateway = Gateway(dir, "gateway2", &port);
   ASSERT_GT(port, 0) << gateway->err();
   st = Status(port);
-  EXPECT_EQ(st["world_map"]["load"]["result"], "loaded") << st.dump();
+  EXPECT_EQ(st["map"]["load"]["result"], "loaded") << st.dump();
 
   EXPECT_EQ(laser->waitExit(180.0), 0) << laser->err();
   st = Settle(port, [](const json& s) { return Fused(s) == kScans && CaughtUp(s); });
@@ -289,16 +289,16 @@ TEST_F(CrashRestart, KilledLaserAndGatewayRejoinAndTheMapEqualsTheUninterruptedO
   // Fusion took laser2's sequence 1 as a restart: every sample fused, none out of order.
   EXPECT_EQ(st["sensors"][0].value("last_sequence", 0), kScans - resumed_after) << st.dump();
   // The restarted gateway skipped what its file held and applied the rest, no gap.
-  EXPECT_GT(st["world_map"].value("updates_applied", 0), 0) << st.dump();
-  EXPECT_EQ(st["world_map"].value("sequence_gaps", -1), 0) << st.dump();
-  EXPECT_EQ(st["world_map"].value("updates_rejected", -1), 0) << st.dump();
-  EXPECT_EQ(st["world_map"]["sessions"].size(), 1u) << st.dump();
+  EXPECT_GT(st["map"].value("updates_applied", 0), 0) << st.dump();
+  EXPECT_EQ(st["map"].value("sequence_gaps", -1), 0) << st.dump();
+  EXPECT_EQ(st["map"].value("updates_rejected", -1), 0) << st.dump();
+  EXPECT_EQ(st["map"]["sessions"].size(), 1u) << st.dump();
   EXPECT_EQ(gateway->stop(), 0) << gateway->err();
   EXPECT_EQ(fusion->stop(), 0) << fusion->err();
 
   const Comparison c = Compare(ref, LoadSavedMap(dir / "world.twmf"));
   std::printf("laser killed after %d fused scans, gateway killed at map version %llu: %s\n", resumed_after,
-              static_cast<unsigned long long>(before_kill["world_map"].value("version", uint64_t{0})), c.str().c_str());
+              static_cast<unsigned long long>(before_kill["map"].value("version", uint64_t{0})), c.str().c_str());
   EXPECT_GT(c.observed_a, 100000) << c.str();
   EXPECT_EQ(c.observed_in_one_only, 0) << c.str();
   EXPECT_LE(c.max_abs_diff, 1e-3) << c.str() << "\nfinal status: " << st.dump() << "\n"
@@ -342,18 +342,18 @@ TEST_F(CrashRestart, KilledFusionRejoinsAndTheMapAgreesWithTheUninterruptedOne) 
   // expires: up to 20 s of blocked writes) and ends its replay.
   EXPECT_EQ(laser->waitExit(180.0), 0) << laser->err();
   json st = Settle(port, [](const json& s) {
-    return s.contains("world_map") && s["world_map"]["sessions"].size() == 2 && s.contains("sensors") &&
+    return s.contains("map") && s["map"]["sessions"].size() == 2 && s.contains("sensors") &&
            s["sensors"].size() == 1 && s["sensors"][0].value("queue_depth", -1) == 0 && CaughtUp(s);
   });
-  ASSERT_EQ(st["world_map"]["sessions"].size(), 2u) << st.dump() << "\n"
+  ASSERT_EQ(st["map"]["sessions"].size(), 2u) << st.dump() << "\n"
                                                   << Logs(dir, {"laser", "fusion1", "fusion2", "gateway"});
   const int fused_by_new = Fused(st);
   EXPECT_GT(fused_by_new, 0) << st.dump();
   EXPECT_LT(fused_by_new, kScans - kScans / 2 + 1) << st.dump();
-  EXPECT_EQ(st["world_map"].value("updates_rejected", -1), 0) << st.dump();
-  EXPECT_EQ(st["world_map"].value("sequence_gaps", -1), 0) << st.dump();
+  EXPECT_EQ(st["map"].value("updates_rejected", -1), 0) << st.dump();
+  EXPECT_EQ(st["map"].value("sequence_gaps", -1), 0) << st.dump();
   // The new session's deltas went into the map (not only the old session's map kept).
-  EXPECT_GT(st["world_map"].value("updates_applied", 0), at_kill["world_map"].value("updates_applied", 0))
+  EXPECT_GT(st["map"].value("updates_applied", 0), at_kill["map"].value("updates_applied", 0))
       << st.dump();
   EXPECT_NE(laser->err().find("published " + std::to_string(kScans)), std::string::npos) << laser->err();
   EXPECT_EQ(gateway->stop(), 0) << gateway->err();

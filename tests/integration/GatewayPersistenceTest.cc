@@ -51,7 +51,7 @@ class GatewayPersistence : public IntegrationTest {
     int same = 0;
     while (std::chrono::steady_clock::now() < end) {
       st = Status(port);
-      const uint64_t v = st.contains("world_map") ? st["world_map"].value("version", uint64_t{0}) : 0;
+      const uint64_t v = st.contains("map") ? st["map"].value("version", uint64_t{0}) : 0;
       same = v == last_version ? same + 1 : 0;
       last_version = v;
       if (same >= 5 && also(st)) break;
@@ -81,15 +81,15 @@ TEST_F(GatewayPersistence, SigkilledGatewayRestartsFromItsFileThenFollowsFusion)
   laser("laser1", 40);
   // Everything fused, applied and saved.
   json st = Settled(port, [](const json& s) {
-    return s.value("samples_fused", 0) == 40 && s["world_map"]["last_save"].is_object() &&
-           s["world_map"]["last_save"]["ok"] == true &&
-           s["world_map"]["last_save"]["version"] == s["world_map"]["version"];
+    return s.value("samples_fused", 0) == 40 && s["map"]["last_save"].is_object() &&
+           s["map"]["last_save"]["ok"] == true &&
+           s["map"]["last_save"]["version"] == s["map"]["version"];
   });
   ASSERT_EQ(st.value("samples_fused", 0), 40) << st.dump();
-  ASSERT_EQ(st["world_map"]["last_save"]["version"], st["world_map"]["version"]) << st.dump();
-  EXPECT_EQ(st["world_map"]["load"]["result"], "absent");
-  EXPECT_GT(st["world_map"]["updates_applied"].get<int>(), 0);
-  EXPECT_EQ(st["world_map"]["updates_rejected"], 0);
+  ASSERT_EQ(st["map"]["last_save"]["version"], st["map"]["version"]) << st.dump();
+  EXPECT_EQ(st["map"]["load"]["result"], "absent");
+  EXPECT_GT(st["map"]["updates_applied"].get<int>(), 0);
+  EXPECT_EQ(st["map"]["updates_rejected"], 0);
   const std::string before = MapPng(port);
   const Indexed before_px = DecodeIndices(before);
   ASSERT_GT(before_px.width, 0);
@@ -106,13 +106,13 @@ TEST_F(GatewayPersistence, SigkilledGatewayRestartsFromItsFileThenFollowsFusion)
   ASSERT_GT(port, 0) << gateway->err();
   // At once: the saved map, before anything new arrives.
   st = Status(port);
-  EXPECT_EQ(st["world_map"]["load"]["result"], "loaded") << st.dump();
+  EXPECT_EQ(st["map"]["load"]["result"], "loaded") << st.dump();
   EXPECT_EQ(MapPng(port), before);
   // The re-delivered history is skipped as duplicates; nothing changes the map.
-  st = Settled(port, [](const json& s) { return s["world_map"].value("duplicates", 0) > 0; });
-  EXPECT_GT(st["world_map"]["duplicates"].get<int>(), 0) << st.dump();
-  EXPECT_EQ(st["world_map"]["updates_applied"], 0) << st.dump();
-  EXPECT_EQ(st["world_map"]["sequence_gaps"], 0) << st.dump();
+  st = Settled(port, [](const json& s) { return s["map"].value("duplicates", 0) > 0; });
+  EXPECT_GT(st["map"]["duplicates"].get<int>(), 0) << st.dump();
+  EXPECT_EQ(st["map"]["updates_applied"], 0) << st.dump();
+  EXPECT_EQ(st["map"]["sequence_gaps"], 0) << st.dump();
   EXPECT_EQ(MapPng(port), before);
 
   // A reference that starts from nothing (seeded from tessera/grid), then more scans.
@@ -129,14 +129,14 @@ TEST_F(GatewayPersistence, SigkilledGatewayRestartsFromItsFileThenFollowsFusion)
   // and the grid chunks are ignored as covered. Either way each chunk received is
   // one or the other (and the maps below are equal).
   auto accounted = [&](const json& s) {
-    const json& w = s["world_map"];
+    const json& w = s["map"];
     return done(s) && s.value("grid_chunks_received", 0) > 0 &&
            w.value("grid_chunks_seeded", 0) + w.value("grid_chunks_ignored", 0) == s.value("grid_chunks_received", 0);
   };
   const json ref = Settled(fresh_port, accounted);
   ASSERT_EQ(st.value("samples_fused", 0), 120) << st.dump();
-  EXPECT_GT(st["world_map"]["updates_applied"].get<int>(), 0);
-  EXPECT_EQ(st["world_map"]["sequence_gaps"], 0) << st.dump();
+  EXPECT_GT(st["map"]["updates_applied"].get<int>(), 0);
+  EXPECT_EQ(st["map"]["sequence_gaps"], 0) << st.dump();
   EXPECT_TRUE(accounted(ref)) << ref.dump();
 
   const Indexed a = DecodeIndices(MapPng(port)), b = DecodeIndices(MapPng(fresh_port));
@@ -171,9 +171,9 @@ TEST_F(GatewayPersistence, ACorruptFileIsSetAsideAndTheGatewayStartsEmpty) {
   const int port = GatewayPort(gateway);
   ASSERT_GT(port, 0) << gateway.err();
   const json st = Status(port);
-  EXPECT_EQ(st["world_map"]["load"]["result"], "refused") << st.dump();
-  EXPECT_NE(st["world_map"]["load"]["error"].get<std::string>().find("map file"), std::string::npos) << st.dump();
-  const std::string aside = st["world_map"]["load"]["set_aside_as"];
+  EXPECT_EQ(st["map"]["load"]["result"], "refused") << st.dump();
+  EXPECT_NE(st["map"]["load"]["error"].get<std::string>().find("map file"), std::string::npos) << st.dump();
+  const std::string aside = st["map"]["load"]["set_aside_as"];
   EXPECT_TRUE(fs::exists(aside));
   EXPECT_NE(aside.find(".corrupt-"), std::string::npos);
   EXPECT_NE(gateway.err().find("cannot use map file"), std::string::npos) << gateway.err();

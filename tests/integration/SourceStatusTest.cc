@@ -69,7 +69,7 @@ TEST(SourceStatus, ASensorsCountersReachFusionsSensorStatusWithoutAnyModel) {
   ASSERT_TRUE(publisher.ok()) << publisher.error().ToString();
   (*publisher)->publishIfDue(Counts(5, 5));
   (*publisher)->publishIfDue(Counts(6, 6));  // within the period: not written
-  (*publisher)->publish(Counts(40, 37));     // the final counts: written now
+  (*publisher)->publish(Counts(40, 37), SourceState::kFinished);  // the final counts and how the run ended: now
 
   msg::SensorStatus got;
   bool arrived = WaitUntil(15.0, [&] {
@@ -87,6 +87,7 @@ TEST(SourceStatus, ASensorsCountersReachFusionsSensorStatusWithoutAnyModel) {
   EXPECT_EQ(s.samples_fused(), 0u);
   EXPECT_EQ(s.source_kind().to_string(), "ros2");
   EXPECT_EQ(s.pose_source().to_string(), "tf");
+  EXPECT_EQ(s.source_state().to_string(), "finished");
   EXPECT_GT(s.source_received_ns(), 0);
   EXPECT_EQ(s.source().no_transform(), 37u);
   EXPECT_EQ(s.source().tilted(), 1u);

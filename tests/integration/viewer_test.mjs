@@ -3,9 +3,13 @@
 // headless Chromium (Debian's /usr/bin/chromium driven by playwright-core from the
 // viewer's package.json). Checks that the page loads without console errors, tiles
 // with observed cells appear, a live "tiles" update arrives over /ws and is refetched,
-// the sensor list shows the four lasers, zooming reaches single cells (no tile
-// request past the pyramid's max zoom) and the cursor read-out is in world metres.
-// Saves screenshots and prints their paths.
+// the sensor list shows the four lasers (each "last seen N s ago"), the page opens
+// framed on the observed area, the car is drawn (one vehicle marker, four mounts and
+// fields of view, a trail) and moves between two reads seconds apart, the view is in
+// the URL's hash and a page opened on that URL shows the same view, the exports are
+// offered, zooming reaches single cells (no tile request past the pyramid's max
+// zoom) and the cursor read-out is in world metres. Saves screenshots (the overview,
+// the vehicle, single cells) and prints their paths.
 //
 // Usage: node viewer_test.mjs --tessera BIN --web-dir DIR --out PNG [--chromium PATH]
 //   DIR: <build>/gateway/web, where the build ran npm ci (node_modules).
@@ -148,7 +152,8 @@ async function main() {
   const outDir = path.dirname(outPng);
   fs.mkdirSync(outDir, { recursive: true });
   const cellsPng = outPng.replace(/\.png$/, "") + "_cells.png";
-  for (const f of [outPng, cellsPng]) fs.rmSync(f, { force: true });  // none from an earlier run
+  const vehiclePng = outPng.replace(/\.png$/, "") + "_vehicle.png";
+  for (const f of [outPng, cellsPng, vehiclePng]) fs.rmSync(f, { force: true });  // none from an earlier run
   const port = await freePort();
   // A DDS domain of this run in 215..232, which the C++ tests never claim
   // (tests/support/TestIds.h): apart from demos (0) and every other test, and with its
@@ -229,6 +234,94 @@ async function main() {
     check("a live update arrives over /ws and its tiles are refetched", liveOk && refetched.length > 0,
           `ws ${stats.ws}, messages ${JSON.stringify(stats.messages)}, refetched after a change ` +
           `${stats.liveRefetches} (${refetched.length} answered 200 with a "tiles" version)`);
+
+    // Every sensor says when it was last heard of.
+    const details = await page.evaluate(() =>
+      [...document.querySelectorAll("#sensors .sensor .detail")].map((d) => d.textContent));
+    check("every sensor shows when it was last seen", details.length === 4 &&
+          details.every((d) => /last seen \d+(\.\d)? s ago/.test(d)), details.join(" | "));
+
+    // Opened framed on the observed area: the view's centre is inside the map's
+    // bounds, and the view is no wider than the pyramid's square.
+    const framing = await page.evaluate(async () => {
+      const st = await (await fetch("/api/status")).json();
+      const v = window.tesseraViewer, m = v.map, b = m.getBounds();
+      const c = v.toWorld(m.getCenter()), sw = v.toWorld(b.getSouthWest()), ne = v.toWorld(b.getNorthEast());
+      return { bounds: st.map.bounds_m, centre: c, width: ne[0] - sw[0], size: v.pyramid().size_m };
+    });
+    const fb = framing.bounds;
+    check("the page opens framed on the observed area",
+          Array.isArray(fb) && framing.centre[0] >= fb[0] && framing.centre[0] <= fb[2] &&
+          framing.centre[1] >= fb[1] && framing.centre[1] <= fb[3] && framing.width <= framing.size * 1.01,
+          `centre ${framing.centre.map((x) => x.toFixed(1))}, observed ${JSON.stringify(fb)}, ` +
+          `view ${framing.width.toFixed(1)} m wide, pyramid ${framing.size} m`);
+
+    // The car: one vehicle of the four lasers, its marker, the lasers' mounts and
+    // fields of view, and it moves (2 m/s on the demo's path) between two reads.
+    const fleetOk = await waitFn(() => {
+      const s = window.tesseraStats;
+      return s.vehicles.length === 1 && s.vehicles[0].sensors.length === 4 &&
+        document.querySelectorAll(".tessera-vehicle[data-vehicle-id]").length === 1 &&
+        document.querySelectorAll("path.tessera-fov").length === 4;
+    }, null, 15000);
+    const readFleet = () => page.evaluate(() => {
+      const el = document.querySelector(".tessera-vehicle[data-vehicle-id]");
+      const r = el ? el.getBoundingClientRect() : null;
+      return { vehicles: window.tesseraStats.vehicles, poses: window.tesseraStats.messages.poses,
+               screen: r ? [r.left + r.width / 2, r.top + r.height / 2] : null,
+               mounts: document.querySelectorAll("path.tessera-mount").length };
+    });
+    const f0 = await readFleet();
+    check("the car is drawn: one vehicle marker, four mounts and fields of view", fleetOk && f0.mounts === 4,
+          JSON.stringify(f0));
+    // The view stays put between the two reads (nothing reframes it after the first
+    // data): the marker moves on screen only if the car does.
+    const fa = await readFleet();
+    await page.waitForTimeout(Math.min(4000, remaining()));
+    const fbb = await readFleet();
+    const va = fa.vehicles[0], vb = fbb.vehicles[0];
+    const moved = va && vb ? Math.hypot(vb.x_m - va.x_m, vb.y_m - va.y_m) : 0;
+    const movedPx = fa.screen && fbb.screen ? Math.hypot(fbb.screen[0] - fa.screen[0], fbb.screen[1] - fa.screen[1]) : 0;
+    check("the vehicle marker moves (poses over /ws)", moved > 2 && movedPx > 1 && fbb.poses > fa.poses &&
+          vb.trail >= 2,
+          `moved ${moved.toFixed(2)} m, ${movedPx.toFixed(1)} px on screen in 4 s; poses messages ` +
+          `${fa.poses} -> ${fbb.poses}; trail ${vb ? vb.trail : 0} points`);
+    await page.screenshot({ path: vehiclePng });
+    log(`screenshot: ${vehiclePng}`);
+
+    // Permalink: the view is in the hash, and a page opened on it shows that view.
+    const here = await page.evaluate(() => ({ href: location.href, zoom: window.tesseraViewer.map.getZoom(),
+                                             centre: window.tesseraViewer.toWorld(window.tesseraViewer.map.getCenter()) }));
+    const hashOk = /#x=-?[\d.]+&y=-?[\d.]+&z=-?\d+$/.test(here.href);
+    const page2 = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+    page2.on("pageerror", (e) => consoleErrors.push(`page error (permalink): ${e.message}`));
+    await page2.goto(here.href, { waitUntil: "load", timeout: Math.min(20000, remaining()) });
+    let there = null;
+    try {
+      await page2.waitForFunction(() => window.tesseraViewer && window.tesseraViewer.pyramid(), null,
+                                  { timeout: Math.min(10000, remaining()), polling: 100 });
+      there = await page2.evaluate(() => ({ zoom: window.tesseraViewer.map.getZoom(),
+                                            centre: window.tesseraViewer.toWorld(window.tesseraViewer.map.getCenter()) }));
+    } catch { /* reported below */ }
+    await page2.close();
+    check("the view is in the URL, and the URL opens that view",
+          hashOk && there && there.zoom === here.zoom && Math.abs(there.centre[0] - here.centre[0]) < 0.5 &&
+          Math.abs(there.centre[1] - here.centre[1]) < 0.5,
+          `${here.href}: zoom ${here.zoom} at ${here.centre.map((x) => x.toFixed(2))}; reopened: ` +
+          (there ? `zoom ${there.zoom} at ${there.centre.map((x) => x.toFixed(2))}` : "no view"));
+
+    // The exports, offered as links the browser saves.
+    const exportsOk = await page.evaluate(async () => {
+      const out = [];
+      for (const id of ["export-yaml", "export-pgm", "export-png"]) {
+        const a = document.getElementById(id);
+        const r = a && a.href ? await fetch(a.href) : null;
+        out.push({ id, href: a && a.getAttribute("href"), download: a && a.download, status: r && r.status });
+      }
+      return out;
+    });
+    check("the exports (map.yaml, map.pgm, map.png) are offered", exportsOk.every((e) => e.status === 200 && e.download),
+          JSON.stringify(exportsOk));
 
     await page.waitForTimeout(Math.min(3000, remaining()));  // let the map fill in for the picture
     await page.mouse.move(640, 400);
@@ -324,6 +417,8 @@ main().catch((e) => check("no exception in the test", false, e.stack || `${e}`))
   const failed = results.filter((r) => !r.ok).length;
   const shot = path.resolve(args.out);
   console.log(fs.existsSync(shot) ? `screenshot: ${shot}` : "no screenshot saved");
+  const vehicleShot = shot.replace(/\.png$/, "") + "_vehicle.png";
+  if (fs.existsSync(vehicleShot)) console.log(`screenshot: ${vehicleShot}`);
   console.log(`${results.length - failed} passed, ${failed} failed`);
   process.exit(failed ? 1 : 0);
 });

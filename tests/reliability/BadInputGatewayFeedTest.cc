@@ -83,7 +83,7 @@ struct Gateway {
   explicit Gateway(uint64_t samples) : Gateway() {
     for (uint64_t s = 1; s <= samples; ++s) EXPECT_TRUE(feed.onMapUpdate(Wire(Update(s))).ok());
   }
-  uint64_t counter(const char* name) const { return map.status()["world_map"][name].get<uint64_t>(); }
+  uint64_t counter(const char* name) const { return map.status()["map"][name].get<uint64_t>(); }
   WorldMap map{WorldMapOptions{}};
   MapFeed feed;
 };
@@ -242,7 +242,7 @@ class BadInputGatewaySeed : public ::testing::Test {
     EncodeGridChunk({2, -1}, c, 0.05, revision, stamp_ns, m);
     return m;
   }
-  uint64_t WorldMapCounter(const char* name) const { return map.status()["world_map"][name].get<uint64_t>(); }
+  uint64_t WorldMapCounter(const char* name) const { return map.status()["map"][name].get<uint64_t>(); }
   WorldMap map{WorldMapOptions{}, SeedMode::kFromGrid};
   MapFeed feed{map, MapFeedOptions{}};
 };

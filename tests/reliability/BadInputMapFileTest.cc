@@ -2,7 +2,7 @@
 // what the gateway does at start with the file it finds (LoadMapFile, the path
 // app/GatewayCommand.cc runs). Per cell: the file is refused with a clear error
 // (kind and reason, in the load report that /api/status shows under
-// world_map.load), set aside as PATH.corrupt-<time> with its bytes intact, and the
+// map.load), set aside as PATH.corrupt-<time> with its bytes intact, and the
 // map stays empty: nothing of a bad file is half-loaded.
 //
 // The file carries a CRC-32 over everything (and the wavelet payload one of its
@@ -101,7 +101,7 @@ class BadInputMapFile : public ::testing::Test {
     const nlohmann::json r = LoadMapFile(store, map, kNowS);
     EXPECT_EQ(r.value("result", ""), "refused") << what << ": " << r.dump();
     EXPECT_NE(r.value("error", "").find(what), std::string::npos) << r.dump();
-    EXPECT_EQ(map.status()["world_map"]["load"], r) << "the load is not reported in /api/status";
+    EXPECT_EQ(map.status()["map"]["load"], r) << "the load is not reported in /api/status";
     const std::string aside = store.path() + ".corrupt-" + std::to_string(kNowS);
     EXPECT_EQ(r.value("set_aside_as", ""), aside);
     EXPECT_FALSE(fs::exists(store.path())) << "a refused file must not be loaded again or overwritten";
@@ -238,7 +238,7 @@ TEST_F(BadInputMapFile, MapFile_DuplicateOrOutOfOrder) {
   auto r = map.apply(again);
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(*r, ApplyOutcome::kDuplicate);
-  EXPECT_EQ(map.status()["world_map"]["duplicates"].get<uint64_t>(), 1u);
+  EXPECT_EQ(map.status()["map"]["duplicates"].get<uint64_t>(), 1u);
   EXPECT_EQ(map.snapshot().wavelet, loaded);
 }
 
@@ -253,7 +253,7 @@ TEST_F(BadInputMapFile, MapFile_FarTimestamps) {
   const nlohmann::json r = LoadMapFile(store, map, kNowS);
   EXPECT_EQ(r.value("result", ""), "loaded") << r.dump();
   EXPECT_TRUE(r.value("saved_in_future", false));
-  EXPECT_EQ(map.status()["world_map"]["load"]["saved_in_future"], true);
+  EXPECT_EQ(map.status()["map"]["load"]["saved_in_future"], true);
   EXPECT_EQ(map.sessions().size(), 2u);
 }
 

@@ -46,6 +46,42 @@ TEST_F(HttpServerTest, ExportsMapServerPairAndPng) {
   EXPECT_EQ(server->counters().exports, 5u);
 }
 
+// ?reduce= on exports and tiles: walls first by default, the mean on request, and
+// anything else refused. A wall one cell thick in 8 x 8 free cells: at level 3 the
+// mean calls its block free, walls first occupied.
+TEST(HttpServer, CoarseLevelsKeepWallsUnlessTheMeanIsAsked) {
+  WorldGridMapSource source(0.05);
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x) source.add(x, y, y == 3 ? 4.0f : -3.0f, 7.0f);
+  auto server = StartOrDie(source);
+  ASSERT_NE(server, nullptr);
+  const int port = server->port();
+  auto pixel = [&](const std::string& path) -> char {
+    const Reply r = Get(port, path);
+    EXPECT_EQ(r.status, 200) << path << ": " << r.body;
+    EXPECT_NE(r.body.find("\n1 1\n255\n"), std::string::npos) << path;  // one block
+    return r.body.empty() ? '?' : Trinary(static_cast<uint8_t>(r.body.back()));
+  };
+  EXPECT_EQ(pixel("/map.pgm?level=3"), 'o');
+  EXPECT_EQ(pixel("/map.pgm?level=3&reduce=max"), 'o');
+  EXPECT_EQ(pixel("/map.pgm?level=3&reduce=mean"), 'f');
+  for (const char* bad : {"/map.pgm?reduce=min", "/map.png?reduce=", "/tiles/0/0/0.png?reduce=MAX"}) {
+    const Reply r = Get(port, bad);
+    EXPECT_EQ(r.status, 400) << bad;
+    EXPECT_NE(r.body.find("reduce"), std::string::npos) << r.body;
+  }
+  // Tiles: a cell 300 cells away makes zoom 0 level 1 (2 x 2 cells a pixel), where
+  // the wall's blocks are half wall: their mean is grey, walls first occupied. The two
+  // tiles differ, and each is cached apart.
+  source.add(300, 0, -3.0f, 7.0f);
+  const Reply walls = Get(port, "/tiles/0/0/0.png"), mean = Get(port, "/tiles/0/0/0.png?reduce=mean");
+  ASSERT_EQ(walls.status, 200);
+  ASSERT_EQ(mean.status, 200);
+  EXPECT_TRUE(walls.body != mean.body);
+  EXPECT_TRUE(Get(port, "/tiles/0/0/0.png?reduce=max").body == walls.body);
+  EXPECT_TRUE(Get(port, "/tiles/0/0/0.png?reduce=mean").body == mean.body);
+}
+
 TEST(HttpServer, ExportAboveTheLimitIs413) {
   FakeSource source;
   HttpServerOptions o;

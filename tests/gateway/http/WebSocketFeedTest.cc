@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -25,6 +26,7 @@
 #include <boost/beast/websocket.hpp>
 #include <nlohmann/json.hpp>
 
+#include "gateway/http/WebSocketFeed.h"
 #include "tests/gateway/http/HttpServerFixture.h"
 #include "tests/support/WaitUntil.h"
 
@@ -202,6 +204,70 @@ TEST(HttpServer, WebSocketPushesChangedTiles) {
        server->counters().websocket_messages < received && std::chrono::steady_clock::now() < end;)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_GE(server->counters().websocket_messages, received);
+}
+
+// A source status as gateway/MapFeed.cc writes it: one vehicle with one posed
+// sensor and one sensor never fused, at fusion stamp `stamp_ns`.
+nlohmann::json FleetStatus(int64_t stamp_ns, double x_m) {
+  const nlohmann::json pose = {{"x_m", x_m}, {"y_m", 2.0}, {"yaw_rad", 0.5}};
+  return {{"fusion_stamp_ns", stamp_ns},
+          {"vehicles", {{{"vehicle_id", "front"}, {"sensors", {"front"}}, {"T_world_vehicle", pose},
+                         {"last_sample_ns", stamp_ns - 1}}}},
+          {"sensors", {{{"sensor_id", "front"}, {"vehicle_id", "front"}, {"T_world_sensor", pose},
+                        {"fov", {{"first_angle_rad", -1.0}, {"span_rad", 2.0}, {"max_range_m", 30.0}}},
+                        {"last_sample_ns", stamp_ns - 1}, {"samples_fused", 3}},
+                       {{"sensor_id", "quiet"}, {"T_world_sensor", nullptr}}}}};
+}
+
+TEST(WebSocketPoses, TheMessageHoldsTheVehiclesAndThePosedSensors) {
+  EXPECT_TRUE(http::PosesMessage(nlohmann::json::object()).is_null());  // no fusion status yet
+  const nlohmann::json m = http::PosesMessage(FleetStatus(1'700'000'000'000'000'000, 1.0));
+  EXPECT_EQ(m.at("type"), "poses");
+  EXPECT_EQ(m.at("stamp_ns"), 1'700'000'000'000'000'000);
+  ASSERT_EQ(m.at("vehicles").size(), 1u);
+  EXPECT_EQ(m.at("vehicles")[0].at("T_world_vehicle").at("x_m"), 1.0);
+  ASSERT_EQ(m.at("sensors").size(), 1u) << m.dump();  // "quiet" has no pose
+  EXPECT_EQ(m.at("sensors")[0].at("vehicle_id"), "front");
+  EXPECT_EQ(m.at("sensors")[0].at("fov").at("max_range_m"), 30.0);
+  EXPECT_FALSE(m.at("sensors")[0].contains("samples_fused"));  // poses only
+}
+
+TEST(HttpServer, WebSocketPushesNewPoses) {
+  WorldGridMapSource source(0.1);
+  source.add(0, 0, 1.0f, 10.0f);
+  source.setStatus(FleetStatus(1'700'000'000'000'000'000, 1.0));
+  auto server = StartOrDie(source);
+  ASSERT_NE(server, nullptr);
+  WsClient ws(server->port(), "/ws");
+  ASSERT_TRUE(ws.connected) << ws.error;
+  ASSERT_FALSE(ws.inbox.waitFor("hello", 0, std::chrono::seconds(5)).is_null());
+  size_t at = 0;
+  const auto first = ws.inbox.waitFor("poses", 0, std::chrono::seconds(5), &at);
+  ASSERT_FALSE(first.is_null());
+  EXPECT_EQ(first.at("vehicles")[0].at("T_world_vehicle").at("x_m"), 1.0);
+  // Fusion's next status: the vehicle moved; one new message, not one per poll.
+  source.setStatus(FleetStatus(1'700'000'001'000'000'000, 4.0));
+  const auto second = ws.inbox.waitFor("poses", at + 1, std::chrono::seconds(5), &at);
+  ASSERT_FALSE(second.is_null());
+  EXPECT_EQ(second.at("vehicles")[0].at("T_world_vehicle").at("x_m"), 4.0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(3 * http::WebSocketFeed::kPosesPollMs));
+  EXPECT_TRUE(ws.inbox.waitFor("poses", at + 1, std::chrono::milliseconds(1)).is_null());
+
+  // A map that changes in every interval does not hold new poses back.
+  std::atomic<bool> busy{true};
+  std::thread writer([&] {
+    for (int i = 0; busy; ++i) {
+      source.add(i % 50, 3, 1.0f, 10.0f);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  ASSERT_FALSE(ws.inbox.waitFor("tiles", at + 1, std::chrono::seconds(5)).is_null());
+  source.setStatus(FleetStatus(1'700'000'002'000'000'000, 7.0));
+  const auto third = ws.inbox.waitFor("poses", at + 1, std::chrono::seconds(5));
+  busy = false;
+  writer.join();
+  ASSERT_FALSE(third.is_null());
+  EXPECT_EQ(third.at("vehicles")[0].at("T_world_vehicle").at("x_m"), 7.0);
 }
 
 TEST(HttpServer, WebSocketLimitsAndPlainGet) {
