@@ -1,7 +1,9 @@
 #include "dds/FusionPublisher.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <optional>
+#include <type_traits>
 
 #include "dds/GridCodec.h"
 #include "dds/MapUpdateCodec.h"
@@ -22,6 +24,11 @@ msg::SensorStat ToMsg(const SensorStatReport& r) {
   s.alive(r.alive);
   s.samples_received(r.samples_received);
   s.samples_rejected(r.samples_rejected);
+  const auto by = [&](RejectReason reason) { return r.rejected_by_reason[static_cast<size_t>(reason)]; };
+  s.samples_rejected_undecodable(by(RejectReason::kUndecodable));
+  s.samples_rejected_invalid(by(RejectReason::kInvalid));
+  s.samples_rejected_out_of_order(by(RejectReason::kOutOfOrder));
+  s.samples_rejected_other(by(RejectReason::kOther));
   s.source_gaps(r.source_gaps);
   s.received_per_s(r.received_per_s);
   s.fused_per_s(r.fused_per_s);
@@ -159,6 +166,19 @@ void FusionPublisher::publishFusionStatus(const FusionStatusReport& r) {
   st.session_id(r.session_id);
   st.map_update_sequence(r.map_update_sequence);
   st.samples_fused_published(r.samples_fused_published);
+  st.queue_depth(r.queue_depth);
+  // The IDL bounds (16 bounds, 17 buckets) hold LatencyHistogram's; cut to them anyway
+  // so a longer report cannot make the write fail.
+  const auto bounded = [](const auto& v, size_t n) {
+    return std::remove_cvref_t<decltype(v)>(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(std::min(v.size(), n)));
+  };
+  st.histogram_bounds_ms(bounded(r.histogram_bounds_ms, 16));
+  st.latency_buckets(bounded(r.latency_buckets, 17));
+  st.latency_sum_ms(r.latency_sum_ms);
+  st.latency_count(r.latency_count);
+  st.warp_buckets(bounded(r.warp_buckets, 17));
+  st.warp_sum_ms(r.warp_sum_ms);
+  st.warp_count(r.warp_count);
   for (const SensorStatReport& s : r.sensors) st.sensors().push_back(ToMsg(s));
   st.sensors_stale(r.sensors_stale);
   status_writer_->write(&st);

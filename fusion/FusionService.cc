@@ -130,7 +130,7 @@ size_t FusionService::fuseBatch() {
         const std::string& id = batch_[i].sensor_id;
         if (sample == nullptr) {  // never reaches the grid
           ++rejected_on_decode_;
-          ++sensors_[id].rejected;
+          countRejection(sensors_[id], RejectReason::kUndecodable);
           reject(st.ok() ? std::string("sensor model sample: not decoded") : st.error().ToString());
           return;
         }
@@ -143,7 +143,13 @@ size_t FusionService::fuseBatch() {
 void FusionService::afterFuse(const std::string& id, const SensorModelSample& sample, const Status& st) {
   SensorRecord& r = sensors_[id];
   if (!st) {
-    ++r.rejected;
+    bool broke_order_rules = false;
+    if (auto fc = fuser_.sensors().find(id); fc != fuser_.sensors().end()) {
+      const uint64_t order = fc->second.out_of_order + fc->second.bad_stamp;
+      broke_order_rules = order > r.order_rule_rejections_seen;
+      r.order_rule_rejections_seen = order;
+    }
+    countRejection(r, ClassifyFuseRejection(st.error(), broke_order_rules));
     reject(st.error().ToString());
     return;
   }
@@ -161,6 +167,11 @@ void FusionService::afterFuse(const std::string& id, const SensorModelSample& sa
     vehicle_stamp_ns_ = sample.stamp_ns;
     if (window_.follow(T_world_vehicle_->x_m, T_world_vehicle_->y_m) == WindowChange::kMoved) window_moved_ = true;
   }
+}
+
+void FusionService::countRejection(SensorRecord& r, RejectReason reason) {
+  ++r.rejected;
+  ++r.rejected_by_reason[static_cast<size_t>(reason)];
 }
 
 // Sensor stamp (wall clock, set just before its write) to the model in the grid.
@@ -344,6 +355,7 @@ SensorStatReport FusionService::statOf(const std::string& id, int64_t now_mono_n
     s.last_received_ns = r.last_received_ns;
     s.samples_received = r.received;
     s.samples_rejected = r.rejected;
+    s.rejected_by_reason = r.rejected_by_reason;
     s.source_gaps = r.source_gaps;
     s.received_per_s = static_cast<float>(r.received_rate.ratePerSecond(now_mono_ns));
     s.fused_per_s = static_cast<float>(r.fused_rate.ratePerSecond(now_mono_ns));
@@ -416,6 +428,17 @@ void FusionService::publishStatus(int64_t now_mono_ns) {
   st.session_id = session_id_;
   st.map_update_sequence = world_update_sequence_;
   st.samples_fused_published = fused_published_;
+  st.queue_depth = static_cast<uint32_t>(queues_.totalDepth());
+  st.histogram_bounds_ms.assign(LatencyHistogram::kBucketBoundsMs.begin(), LatencyHistogram::kBucketBoundsMs.end());
+  const auto latency = latency_.cumulativeBuckets();
+  st.latency_buckets.assign(latency.begin(), latency.end());
+  st.latency_sum_ms = latency_.sumMs();
+  st.latency_count = latency_.count();
+  const LatencyHistogram& warp_ms = fuser_.warpTimesMs();
+  const auto warp = warp_ms.cumulativeBuckets();
+  st.warp_buckets.assign(warp.begin(), warp.end());
+  st.warp_sum_ms = warp_ms.sumMs();
+  st.warp_count = warp_ms.count();
   for (const std::string& id : reportedSensors()) {
     SensorStatReport s = statOf(id, now_mono_ns);
     st.sensors_stale += s.stale ? 1 : 0;

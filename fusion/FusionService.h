@@ -10,6 +10,7 @@
 // at most kMaxBatch samples, taken round-robin from the queues: GridFuser::fuseBatch
 // decodes and warps them on its lanes and adds them in order on this thread, so a
 // sample waits behind at most one batch before the next drain.
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <map>
@@ -29,6 +30,7 @@
 #include "fusion/GridFuser.h"
 #include "fusion/LatencyHistogram.h"
 #include "fusion/RateMeter.h"
+#include "fusion/RejectReason.h"
 #include "fusion/RollingWindow.h"
 #include "fusion/SensorHealth.h"
 #include "fusion/SensorQueues.h"
@@ -154,6 +156,10 @@ class FusionService {
   // What fusion knows about one sensor beyond the fuser's counters.
   struct SensorRecord {
     uint64_t received = 0, rejected = 0, source_gaps = 0;
+    std::array<uint64_t, kRejectReasons> rejected_by_reason{};  // sums to `rejected`
+    // The fuser's out_of_order + bad_stamp for this sensor at its last rejection:
+    // a rejection that moved them broke the sequence or stamp rules.
+    uint64_t order_rule_rejections_seen = 0;
     uint64_t last_received_sequence = 0;
     int64_t last_received_ns = 0;
     RateMeter received_rate, fused_rate;
@@ -171,6 +177,7 @@ class FusionService {
   };
 
   void afterFuse(const std::string& id, const SensorModelSample& sample, const Status& st);
+  void countRejection(SensorRecord& r, RejectReason reason);
   void recordLatency(int64_t stamp_ns, int64_t now_mono_ns);
   void publishWorldUpdates(const std::vector<std::pair<ChunkKey, uint64_t>>& published, int64_t stamp_ns);
   void writeWorldUpdate(MapUpdate& u);

@@ -2,11 +2,13 @@
 // Fusion's health as the service reports it, in core terms: the fields of
 // tessera/fusion_status and tessera/sensor_status (idl/Status.idl, which documents
 // each). The DDS adapter copies them into the IDL types.
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include "core/Pose2.h"
+#include "fusion/RejectReason.h"
 
 namespace tessera {
 
@@ -44,7 +46,9 @@ struct SensorStatReport {
   bool alive = false;
   uint64_t samples_received = 0;
   uint64_t samples_dropped = 0;
-  uint64_t samples_rejected = 0;
+  uint64_t samples_rejected = 0;  // the sum of rejected_by_reason
+  // Indexed by RejectReason (fusion/RejectReason.h).
+  std::array<uint64_t, kRejectReasons> rejected_by_reason{};
   uint64_t source_gaps = 0;
   float received_per_s = 0.0f;
   float fused_per_s = 0.0f;
@@ -82,6 +86,16 @@ struct FusionStatusReport {
   uint64_t session_id = 0;
   uint64_t map_update_sequence = 0;
   uint64_t samples_fused_published = 0;
+  uint32_t queue_depth = 0;  // all sensors' queues
+  // LatencyHistogram::kBucketBoundsMs, and per histogram its cumulative counts at
+  // each bound and +Inf last (idl/Status.idl).
+  std::vector<double> histogram_bounds_ms;
+  std::vector<uint64_t> latency_buckets;
+  double latency_sum_ms = 0.0;
+  uint64_t latency_count = 0;
+  std::vector<uint64_t> warp_buckets;
+  double warp_sum_ms = 0.0;
+  uint64_t warp_count = 0;
 };
 
 }  // namespace tessera

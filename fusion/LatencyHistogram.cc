@@ -10,7 +10,18 @@ void LatencyHistogram::add(double latency_ms) {
   if (latency_ms > kMinMs) bin = static_cast<int>(std::floor(std::log10(latency_ms / kMinMs) * kBinsPerDecade));
   if (!(bin >= 0)) bin = 0;  // NaN lands in the first bin rather than nowhere
   ++bins_[static_cast<size_t>(std::min(bin, kBins - 1))];
+  size_t bucket = 0;  // NaN and negative values in the first, as for the bins
+  while (bucket < kBucketBoundsMs.size() && latency_ms > kBucketBoundsMs[bucket]) ++bucket;
+  ++buckets_[bucket];
+  if (std::isfinite(latency_ms)) sum_ms_ += latency_ms;
   ++count_;
+}
+
+std::array<uint64_t, LatencyHistogram::kBucketBoundsMs.size() + 1> LatencyHistogram::cumulativeBuckets() const {
+  std::array<uint64_t, kBucketBoundsMs.size() + 1> c{};
+  uint64_t sum = 0;
+  for (size_t i = 0; i < buckets_.size(); ++i) c[i] = sum += buckets_[i];
+  return c;
 }
 
 double LatencyHistogram::quantileMs(double q) const {

@@ -16,6 +16,7 @@ target_link_libraries(tessera_mapfeed PUBLIC tessera_worldmap tessera_dds)
 
 add_library(tessera_tiles
   MapExport.cc
+  TarArchive.cc
   TileCache.cc
   TilePath.cc
   TilePyramid.cc

@@ -1,6 +1,7 @@
 #include "gateway/MapFeed.h"
 
 #include <cmath>
+#include <vector>
 
 #include "core/Check.h"
 #include "core/Clock.h"
@@ -111,6 +112,22 @@ nlohmann::json SourceJson(const msg::SensorStat& s) {
           {"newest_transform_age_s", c.newest_transform_age_s()}};
 }
 
+// Fusion's rejections of the sensor's samples by reason (fusion/RejectReason.h).
+nlohmann::json RejectedByReasonJson(const msg::SensorStat& s) {
+  return {{"undecodable", s.samples_rejected_undecodable()},
+          {"invalid", s.samples_rejected_invalid()},
+          {"out_of_order", s.samples_rejected_out_of_order()},
+          {"other", s.samples_rejected_other()}};
+}
+
+// One of fusion's histograms: its finite bounds (ms), cumulative counts (one per
+// bound, +Inf last), sum (ms) and count; null before fusion sent one.
+nlohmann::json HistogramJson(const msg::FusionStatus& f, const std::vector<uint64_t>& buckets, double sum_ms,
+                             uint64_t count) {
+  if (f.histogram_bounds_ms().empty() || buckets.size() != f.histogram_bounds_ms().size() + 1) return nullptr;
+  return {{"bounds_ms", f.histogram_bounds_ms()}, {"buckets", buckets}, {"sum_ms", sum_ms}, {"count", count}};
+}
+
 Pose2 ToPose(const msg::Pose2D& p) { return {p.x_m(), p.y_m(), p.yaw_rad()}; }
 
 nlohmann::json PoseJson(const Pose2& p) { return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_rad", p.yaw_rad}}; }
@@ -157,7 +174,10 @@ void MapFeed::publishStatus() {
     const bool posed_now = s.pose_known();
     sensors.push_back({{"sensor_id", s.sensor_id().to_string()},
                        {"source", SourceJson(s)},
+                       {"samples_received", s.samples_received()},
                        {"samples_fused", s.samples_fused()},
+                       {"samples_rejected", s.samples_rejected()},
+                       {"rejected_by_reason", RejectedByReasonJson(s)},
                        {"last_sequence", s.last_sequence()},
                        {"last_stamp_ns", s.last_stamp_ns()},
                        {"last_sample_ns", s.last_received_ns()},
@@ -185,6 +205,11 @@ void MapFeed::publishStatus() {
                         {"fused_per_s", fusion_.fused_per_s()},
                         {"samples_dropped", fusion_.samples_dropped()},
                         {"latency_ms", {{"p50", fusion_.latency_p50_ms()}, {"p99", fusion_.latency_p99_ms()}}},
+                        {"latency_histogram_ms", HistogramJson(fusion_, fusion_.latency_buckets(),
+                                                               fusion_.latency_sum_ms(), fusion_.latency_count())},
+                        {"warp_histogram_ms",
+                         HistogramJson(fusion_, fusion_.warp_buckets(), fusion_.warp_sum_ms(), fusion_.warp_count())},
+                        {"queue_depth", fusion_.queue_depth()},
                         {"samples_received", fusion_.samples_received()},
                         {"samples_fused", fusion_.samples_fused()},
                         {"samples_rejected", fusion_.samples_rejected()},

@@ -79,4 +79,21 @@ void PrometheusText::histogram(const std::string& name, const LatencyHistogram::
   sample(name + "_count", static_cast<double>(s.count));
 }
 
+bool PrometheusText::histogram(const std::string& name, const std::vector<double>& bounds,
+                               const std::vector<uint64_t>& cumulative, double sum, uint64_t count,
+                               const PromLabels& labels) {
+  if (cumulative.size() != bounds.size() + 1) return false;
+  for (size_t i = 0; i < bounds.size(); ++i) {
+    PromLabels l = labels;
+    l.emplace_back("le", Number(bounds[i]));
+    sample(name + "_bucket", static_cast<double>(cumulative[i]), l);
+  }
+  PromLabels l = labels;
+  l.emplace_back("le", "+Inf");
+  sample(name + "_bucket", static_cast<double>(cumulative.back()), l);
+  sample(name + "_sum", sum, labels);
+  sample(name + "_count", static_cast<double>(count), labels);
+  return true;
+}
+
 }  // namespace tessera

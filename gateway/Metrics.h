@@ -40,6 +40,11 @@ class PrometheusText {
   void family(const std::string& name, const std::string& type, const std::string& help);
   void sample(const std::string& name, double value, const PromLabels& labels = {});
   void histogram(const std::string& name, const LatencyHistogram::Snapshot& s);
+  // A histogram counted elsewhere (fusion's, from its status): finite upper bounds
+  // (le, ascending), cumulative counts (one per bound, then +Inf), sum and count.
+  // Writes nothing and returns false when the counts do not fit the bounds.
+  bool histogram(const std::string& name, const std::vector<double>& bounds, const std::vector<uint64_t>& cumulative,
+                 double sum, uint64_t count, const PromLabels& labels = {});
   const std::string& text() const { return out_; }
 
  private:

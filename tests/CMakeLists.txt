@@ -125,7 +125,7 @@ tessera_unit_test(map_update_codec_test
   LIBS tessera_dds)
 tessera_unit_test(tiles_test
   SOURCES gateway/TilePyramidTest.cc gateway/TileRendererTest.cc gateway/WorldGridMapSourceTest.cc
-    gateway/MapExportTest.cc
+    gateway/MapExportTest.cc gateway/TarArchiveTest.cc
   LIBS tessera_tiles)
 tessera_unit_test(tile_cache_test
   SOURCES gateway/TileCacheTest.cc

@@ -1,9 +1,11 @@
 #include "gateway/http/ExportEndpoint.h"
 
 #include <charconv>
+#include <chrono>
 #include <string>
 
 #include "gateway/MapExport.h"
+#include "gateway/TarArchive.h"
 #include "gateway/http/BearerAuth.h"
 
 namespace tessera::http {
@@ -53,6 +55,19 @@ Response ExportEndpoint::get(std::string_view path, std::string_view query) {
     if (!pgm) return InternalError(pgm.error().ToString());
     r.content_type = "image/x-portable-graymap";
     r.body = std::move(*pgm);
+  } else if (path == "/map.tar") {
+    // map.yaml and map.pgm of one plan (one version): the pair map_server loads, as
+    // one download that cannot mix two versions of a live map.
+    auto pgm = MapPgm(source_, *plan);
+    if (!pgm) return InternalError(pgm.error().ToString());
+    const int64_t now_s = std::chrono::duration_cast<std::chrono::seconds>(
+                              std::chrono::system_clock::now().time_since_epoch()).count();
+    TarArchive tar;
+    if (auto s = tar.add("map.yaml", MapYaml(*plan, "map.pgm"), now_s); !s) return InternalError(s.error().ToString());
+    if (auto s = tar.add("map.pgm", *pgm, now_s); !s) return InternalError(s.error().ToString());
+    r.content_type = "application/x-tar";
+    r.headers.emplace_back("Content-Disposition", "attachment; filename=\"map.tar\"");
+    r.body = tar.finish();
   } else {
     auto png = MapPng(source_, *plan, options_.tiles);
     if (!png) return InternalError(png.error().ToString());

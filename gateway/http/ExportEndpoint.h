@@ -20,7 +20,9 @@ class ExportEndpoint {
   ExportEndpoint(const HttpServerOptions& options, const MapSource& source, RequestCounters& counters)
       : options_(options), source_(source), counters_(counters) {}
 
-  static bool Serves(std::string_view path) { return path == "/map.yaml" || path == "/map.pgm" || path == "/map.png"; }
+  static bool Serves(std::string_view path) {
+    return path == "/map.yaml" || path == "/map.pgm" || path == "/map.png" || path == "/map.tar";
+  }
   // `path` one that Serves().
   Response get(std::string_view path, std::string_view query);
 

@@ -1,9 +1,13 @@
 #include "gateway/http/MetricsEndpoint.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
+#include <vector>
 
+#include "core/Clock.h"
 #include "gateway/Metrics.h"
 
 namespace tessera::http {
@@ -82,6 +86,110 @@ void SensorSourceSeries(PrometheusText& m, const nlohmann::json& st) {
   });
 }
 
+// Per-sensor series from fusion's counters of each sensor (the status's sensors[],
+// gateway/MapFeed.cc), labelled by sensor id: a family is written only when some
+// sensor has its key, so a status without fusion's adds none.
+void SensorFusionSeries(PrometheusText& m, const nlohmann::json& st, int64_t now_unix_ns) {
+  if (!st.is_object()) return;
+  const auto sensors = st.find("sensors");
+  if (sensors == st.end() || !sensors->is_array()) return;
+  // Each sensor with a string id, and a value for it (nullopt: no sample).
+  const auto family = [&](const char* name, const char* type, const char* help, const auto& value_of) {
+    bool any = false;
+    for (const nlohmann::json& s : *sensors) {
+      if (!s.is_object()) continue;
+      const auto id = s.find("sensor_id");
+      if (id == s.end() || !id->is_string()) continue;
+      const std::optional<double> v = value_of(s);
+      if (!v) continue;
+      if (!any) m.family(name, type, help);
+      any = true;
+      m.sample(name, *v, {{"sensor", id->get<std::string>()}});
+    }
+  };
+  const auto number = [](const char* key) {
+    return [key](const nlohmann::json& s) -> std::optional<double> {
+      const auto v = s.find(key);
+      if (v == s.end() || !v->is_number()) return std::nullopt;
+      return v->get<double>();
+    };
+  };
+  family("tessera_sensor_stale", "gauge", "1 while fusion holds the sensor stale (liveliness lost, unregistered or silent).",
+         [](const nlohmann::json& s) -> std::optional<double> {
+           const auto v = s.find("stale");
+           if (v == s.end() || !v->is_boolean()) return std::nullopt;
+           return v->get<bool>() ? 1.0 : 0.0;
+         });
+  family("tessera_sensor_samples_received_total", "counter", "Models fusion received from the sensor.",
+         number("samples_received"));
+  family("tessera_sensor_samples_fused_total", "counter", "The sensor's models fused into the grid.",
+         number("samples_fused"));
+  family("tessera_sensor_samples_dropped_total", "counter",
+         "The sensor's models dropped by its newest-wins queue in fusion.", number("samples_dropped"));
+  family("tessera_sensor_queue_depth", "gauge", "The sensor's models waiting in fusion's queue.",
+         number("queue_depth"));
+  // The age as /api/status shows it, else from the arrival stamp; none before a sample.
+  family("tessera_sensor_last_sample_age_seconds", "gauge", "Seconds since fusion received the sensor's last model.",
+         [now_unix_ns](const nlohmann::json& s) -> std::optional<double> {
+           if (const auto age = s.find("last_sample_age_s"); age != s.end() && age->is_number())
+             return age->get<double>();
+           const auto ns = s.find("last_sample_ns");
+           if (ns == s.end() || !ns->is_number_integer() || ns->get<int64_t>() <= 0) return std::nullopt;
+           return std::max(0.0, static_cast<double>(now_unix_ns - ns->get<int64_t>()) * 1e-9);
+         });
+  const char* rejected = "tessera_sensor_samples_rejected_total";
+  bool any = false;
+  for (const nlohmann::json& s : *sensors) {
+    if (!s.is_object()) continue;
+    const auto id = s.find("sensor_id"), by = s.find("rejected_by_reason");
+    if (id == s.end() || !id->is_string() || by == s.end() || !by->is_object()) continue;
+    for (const auto& [reason, v] : by->items()) {
+      if (!v.is_number()) continue;
+      if (!any)
+        m.family(rejected, "counter",
+                 "The sensor's models fusion rejected, by reason (undecodable, invalid, out_of_order, other).");
+      any = true;
+      m.sample(rejected, v.get<double>(), {{"sensor", id->get<std::string>()}, {"reason", reason}});
+    }
+  }
+}
+
+// Fusion's totals beside the per-sensor series: its queue depth and its latency and
+// warp histograms (ms in the status, seconds here as Prometheus wants).
+void FusionSeries(PrometheusText& m, const nlohmann::json& st) {
+  if (!st.is_object()) return;
+  if (const auto q = st.find("queue_depth"); q != st.end() && q->is_number()) {
+    m.family("tessera_fusion_queue_depth", "gauge", "Models waiting in fusion's queues, all sensors.");
+    m.sample("tessera_fusion_queue_depth", q->get<double>());
+  }
+  const auto histogram = [&](const char* key, const std::string& name, const std::string& help) {
+    const auto h = st.find(key);
+    if (h == st.end() || !h->is_object()) return;
+    const auto bounds = h->find("bounds_ms"), buckets = h->find("buckets"), sum = h->find("sum_ms"),
+               count = h->find("count");
+    if (bounds == h->end() || !bounds->is_array() || buckets == h->end() || !buckets->is_array() ||
+        sum == h->end() || !sum->is_number() || count == h->end() || !count->is_number_integer() ||
+        count->get<int64_t>() < 0)
+      return;
+    std::vector<double> bounds_s;
+    std::vector<uint64_t> cumulative;
+    for (const nlohmann::json& b : *bounds) {
+      if (!b.is_number()) return;
+      bounds_s.push_back(b.get<double>() * 1e-3);
+    }
+    for (const nlohmann::json& c : *buckets) {
+      if (!c.is_number_integer() || c.get<int64_t>() < 0) return;
+      cumulative.push_back(c.get<uint64_t>());
+    }
+    if (cumulative.size() != bounds_s.size() + 1) return;
+    m.family(name, "histogram", help);
+    m.histogram(name, bounds_s, cumulative, sum->get<double>() * 1e-3, count->get<uint64_t>());
+  };
+  histogram("latency_histogram_ms", "tessera_fusion_latency_seconds",
+            "Fusion's latency from a sensor's stamp to its model in the grid, since fusion started.");
+  histogram("warp_histogram_ms", "tessera_fusion_warp_seconds", "Fusion's warp time per model, since fusion started.");
+}
+
 void Counter(PrometheusText& m, const std::string& name, const std::string& type, const std::string& help,
              double value) {
   m.family(name, type, help);
@@ -150,6 +258,8 @@ Response MetricsEndpoint::get() const {
     Counter(m, name, "counter", "The map source's " + k + " (from its status).", v);
   }
   SensorSourceSeries(m, status);
+  SensorFusionSeries(m, status, WallClockNs());
+  FusionSeries(m, status);
   Response r;
   r.content_type = "text/plain; version=0.0.4; charset=utf-8";
   r.body = m.text();

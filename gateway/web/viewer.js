@@ -615,8 +615,10 @@
   map.zoomControl.getContainer().addEventListener("click", () => { userView = true; });
   $("fit").addEventListener("click", fitMap);
   // Exports (docs/gateway.md "Exports"): links, so that the token goes along and the
-  // browser saves them. map.yaml names map.pgm: save the two side by side.
-  for (const [id, file] of [["export-yaml", "map.yaml"], ["export-pgm", "map.pgm"], ["export-png", "map.png"]]) {
+  // browser saves them. map.tar holds map.yaml and map.pgm of one version; the two
+  // apart: map.yaml names map.pgm, save them side by side.
+  for (const [id, file] of [["export-tar", "map.tar"], ["export-yaml", "map.yaml"], ["export-pgm", "map.pgm"],
+                            ["export-png", "map.png"]]) {
     const a = $(id);
     a.href = withToken(`/${file}`);
     a.download = file;

@@ -80,15 +80,31 @@ std::unique_ptr<TestModel> Model(const std::string& id, uint64_t seq, float v) {
   return m;
 }
 
+// SamplingWarp, except for models whose first cell holds kFailWarp: those fail as a
+// backend that lost its device would.
+constexpr float kFailWarp = 0.25f;
+class FailingWarp final : public WarpBackend {
+ public:
+  std::string_view name() const override { return "failing"; }
+  Status warp(const PolarModel& model, const Pose2& T_world_sensor, GridPatch& out) override {
+    if (model.at(0, 0) == kFailWarp) return MakeError(ErrorKind::kEnvironment, "test: warp failed");
+    return inner_.warp(model, T_world_sensor, out);
+  }
+
+ private:
+  SamplingWarp inner_;
+};
+
 class FusionServiceTest : public ::testing::Test {
  protected:
-  std::unique_ptr<FusionService> Make(OverflowMode overflow = OverflowMode::kAuto) {
+  std::unique_ptr<FusionService> Make(OverflowMode overflow = OverflowMode::kAuto,
+                                      std::unique_ptr<WarpBackend> lane = nullptr) {
     FusionServiceOptions o;
     o.fuser.cell_m = 0.5;
     o.overflow = overflow;
     EXPECT_TRUE(o.validate().ok());
     std::vector<std::unique_ptr<WarpBackend>> lanes;
-    lanes.push_back(std::make_unique<SamplingWarp>());
+    lanes.push_back(lane ? std::move(lane) : std::make_unique<SamplingWarp>());
     FusionClock clock{[this] { return wall_ns_; }, [this] { return mono_ns_; }};
     return std::make_unique<FusionService>(o, std::move(lanes), decoder_, sink_, clock);
   }
@@ -226,6 +242,52 @@ TEST_F(FusionServiceTest, AnUndecodableModelIsRejectedAndTheRestFused) {
   s->rejectUnreadable("unreadable");
   EXPECT_EQ(s->stats().received, 3u);
   EXPECT_EQ(s->stats().rejected, 2u);
+}
+
+// Each rejection lands in one reason, and samples_rejected is their sum: a stamp too
+// far ahead is kOutOfRange like a pose off the world, yet it broke the stamp rule.
+TEST_F(FusionServiceTest, EachRejectionIsCountedUnderItsReason) {
+  auto s = Make(OverflowMode::kAuto, std::make_unique<FailingWarp>());
+  const int64_t stamp = wall_ns_ - 3'000'000;  // 3 ms old when fused
+  const auto accept = [&](uint64_t seq, auto change) {
+    auto m = Model("a", seq, 1.0f);
+    m->sample.stamp_ns = stamp;
+    change(*m);
+    s->accept("a", seq, kWriterA, std::move(m), wall_ns_, mono_ns_);
+    EXPECT_EQ(s->fuseBatch(), 1u);
+  };
+  const auto as_is = [](TestModel&) {};
+  accept(1, as_is);                                                           // fused
+  accept(2, [](TestModel& m) { m.malformed = true; });                        // undecodable
+  accept(3, [](TestModel& m) { m.sample.T_world_vehicle.x_m = NAN; });        // invalid
+  accept(4, as_is);                                                           // fused
+  accept(4, as_is);                                                           // out of order: repeated sequence
+  accept(5, [&](TestModel& m) { m.sample.stamp_ns = stamp + 7200'000'000'000; });  // out of order: stamp leap
+  accept(6, [](TestModel& m) { m.sample.model.at(0, 0) = kFailWarp; });      // other: the warp failed
+  s->publishStatus(mono_ns_);
+  ASSERT_EQ(sink_.fusion_status.size(), 1u);
+  const FusionStatusReport& st = sink_.fusion_status[0];
+  ASSERT_EQ(st.sensors.size(), 1u);
+  const SensorStatReport& a = st.sensors[0];
+  const auto by = [&](RejectReason r) { return a.rejected_by_reason[static_cast<size_t>(r)]; };
+  EXPECT_EQ(a.samples_fused, 2u);
+  EXPECT_EQ(by(RejectReason::kUndecodable), 1u);
+  EXPECT_EQ(by(RejectReason::kInvalid), 1u);
+  EXPECT_EQ(by(RejectReason::kOutOfOrder), 2u);
+  EXPECT_EQ(by(RejectReason::kOther), 1u);
+  EXPECT_EQ(a.samples_rejected, 5u);
+  EXPECT_EQ(st.samples_rejected, 5u);
+
+  // The two fused samples were 3 ms old: both in le 5 ms and above, none below.
+  ASSERT_EQ(st.histogram_bounds_ms.size(), LatencyHistogram::kBucketBoundsMs.size());
+  EXPECT_EQ(st.histogram_bounds_ms[2], 5.0);
+  EXPECT_EQ(st.latency_buckets, (std::vector<uint64_t>{0, 0, 2, 2, 2, 2, 2, 2, 2, 2, 2}));
+  EXPECT_EQ(st.latency_count, 2u);
+  EXPECT_NEAR(st.latency_sum_ms, 6.0, 1e-9);
+  ASSERT_EQ(st.warp_buckets.size(), st.histogram_bounds_ms.size() + 1);
+  EXPECT_GE(st.warp_count, 2u);
+  EXPECT_EQ(st.warp_buckets.back(), st.warp_count);
+  EXPECT_EQ(st.queue_depth, 0u);
 }
 
 TEST_F(FusionServiceTest, StatusCarriesEverySensorAndHealthChangesArePublished) {

@@ -27,5 +27,25 @@ TEST(LatencyHistogram, EmptyAndOutOfRange) {
   EXPECT_NEAR(h.quantileMs(1.0), 1e5, 1e-6);
 }
 
+// The Prometheus buckets count exactly at their bounds (le: a value on a bound is in
+// its bucket), and the sum is exact; a NaN counts in the first bucket but not the sum.
+TEST(LatencyHistogram, BucketsAtFixedBoundsAndSum) {
+  LatencyHistogram h;
+  h.add(0.5);
+  h.add(2.0);   // on the bound: le 2
+  h.add(2.5);   // le 5
+  h.add(5e3);   // +Inf only
+  h.add(NAN);
+  const auto c = h.cumulativeBuckets();
+  ASSERT_EQ(c.size(), LatencyHistogram::kBucketBoundsMs.size() + 1);
+  EXPECT_EQ(c[0], 2u);  // le 1: 0.5 and the NaN
+  EXPECT_EQ(c[1], 3u);  // le 2
+  EXPECT_EQ(c[2], 4u);  // le 5
+  EXPECT_EQ(c[9], 4u);  // le 1000
+  EXPECT_EQ(c[10], 5u);
+  EXPECT_EQ(c[10], h.count());
+  EXPECT_DOUBLE_EQ(h.sumMs(), 0.5 + 2.0 + 2.5 + 5e3);
+}
+
 }  // namespace
 }  // namespace tessera

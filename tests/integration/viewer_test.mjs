@@ -313,14 +313,14 @@ async function main() {
     // The exports, offered as links the browser saves.
     const exportsOk = await page.evaluate(async () => {
       const out = [];
-      for (const id of ["export-yaml", "export-pgm", "export-png"]) {
+      for (const id of ["export-tar", "export-yaml", "export-pgm", "export-png"]) {
         const a = document.getElementById(id);
         const r = a && a.href ? await fetch(a.href) : null;
         out.push({ id, href: a && a.getAttribute("href"), download: a && a.download, status: r && r.status });
       }
       return out;
     });
-    check("the exports (map.yaml, map.pgm, map.png) are offered", exportsOk.every((e) => e.status === 200 && e.download),
+    check("the exports (map.tar, map.yaml, map.pgm, map.png) are offered", exportsOk.every((e) => e.status === 200 && e.download),
           JSON.stringify(exportsOk));
 
     await page.waitForTimeout(Math.min(3000, remaining()));  // let the map fill in for the picture

@@ -43,7 +43,19 @@ TEST_F(HttpServerTest, ExportsMapServerPairAndPng) {
   EXPECT_EQ(Get(port, "/map.pgm?level=40").status, 200);
   for (const char* bad : {"/map.pgm?level=41", "/map.pgm?level=-1", "/map.pgm?level=x", "/map.yaml?level="})
     EXPECT_EQ(Get(port, bad).status, 400) << bad;
-  EXPECT_EQ(server->counters().exports, 5u);
+  // map.tar: map.yaml then map.pgm, the same bytes as the two apart.
+  const Reply tar = Get(port, "/map.tar");
+  ASSERT_EQ(tar.status, 200);
+  EXPECT_EQ(tar.header("Content-Type"), "application/x-tar");
+  ASSERT_GT(tar.body.size(), 2048u);
+  EXPECT_EQ(tar.body.substr(0, 9), std::string("map.yaml\0", 9));
+  const size_t yaml_size = std::stoul(tar.body.substr(124, 11), nullptr, 8);
+  EXPECT_EQ(tar.body.substr(512, yaml_size), yaml.body);
+  const size_t pgm_header = 512 + (yaml_size + 511) / 512 * 512;
+  EXPECT_EQ(tar.body.substr(pgm_header, 8), std::string("map.pgm\0", 8));
+  const size_t pgm_size = std::stoul(tar.body.substr(pgm_header + 124, 11), nullptr, 8);
+  EXPECT_EQ(tar.body.substr(pgm_header + 512, pgm_size), pgm.body);
+  EXPECT_EQ(server->counters().exports, 6u);
 }
 
 // ?reduce= on exports and tiles: walls first by default, the mean on request, and
