@@ -98,6 +98,14 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
     o.http.bearer_token = env;
   }
   if (!(o.save_period_s > 0.0)) Fail(role, MakeError(ErrorKind::kInvalidArgument, "--save-period-s must be > 0"));
+  // The HTTP options too, before the map file is loaded and DDS joined: a refusal
+  // comes at once, in the command's own words where it has them.
+  if (o.http.bearer_token.empty() && !IsLoopbackAddress(o.http.bind_address))
+    Fail(role, MakeError(ErrorKind::kInvalidArgument,
+                         "--bind " + o.http.bind_address +
+                             " is not loopback: serving the map beyond this host needs --token-file (or "
+                             "TESSERA_GATEWAY_TOKEN)"));
+  if (auto s = o.http.validate(); !s) Fail(role, s.error());
   MapFeedOptions feed_options;
   feed_options.cell_m = o.map.cell_m;
   feed_options.max_abs_log_odds = o.max_abs_log_odds;

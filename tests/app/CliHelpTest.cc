@@ -219,6 +219,20 @@ TEST_F(StartUp, FusionRefusesAWindowTooLargeForTheCellBeforeItsHeapPrefault) {
   EXPECT_EQ(p.err().find("heap prefault"), std::string::npos) << "refused after its start-up work:\n" << p.err();
 }
 
+TEST_F(StartUp, GatewayRefusesANonLoopbackBindWithoutATokenBeforeLoadingAndJoining) {
+  // Without a token: refused in the command's words, before the map file is read (it
+  // does not exist: reading it would say so) and before DDS.
+  ::unsetenv("TESSERA_GATEWAY_TOKEN");
+  TesseraProcess p("gateway", {"gateway", "--domain", domain_, "--port", "0", "--bind", "0.0.0.0", "--map-file",
+                               (dir_ / "absent" / "map.twmf").string()}, dir_);
+  const int status = p.waitExit(15.0);
+  EXPECT_GT(status, 0);
+  EXPECT_LT(status, 128);
+  EXPECT_NE(p.err().find("--token-file"), std::string::npos) << p.err();
+  EXPECT_EQ(p.err().find("map.twmf"), std::string::npos) << "refused after loading the map:\n" << p.err();
+  EXPECT_EQ(p.out().find("http://"), std::string::npos) << p.out();
+}
+
 // `tessera bench warp`'s errors are differences of log-odds: its table and its JSON say so.
 TEST_F(StartUp, BenchWarpSaysItsErrorsAreLogOdds) {
   const std::string log = std::string(TESSERA_DATA_DIR) + "/fr079/freiburg-079-corrected.log.gz";

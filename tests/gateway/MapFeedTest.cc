@@ -138,6 +138,52 @@ TEST(MapFeed, ASensorsSourceCountersReachTheStatus) {
   EXPECT_TRUE(j["sensors"][1]["source"].is_null()) << j.dump();
 }
 
+// A sensor's counters and rejections by reason, fusion's queue depth and its latency
+// and warp histograms reach /api/status (the series /metrics makes of them:
+// gateway/http/MetricsEndpoint.cc); before fusion sends histograms they are null.
+TEST(MapFeed, FusionsCountersByReasonAndHistogramsReachTheStatus) {
+  Gateway g;
+  msg::FusionStatus st = Status(kSession, 0, 0, 0);
+  g.feed.onFusionStatus(st);
+  nlohmann::json j = g.status();
+  EXPECT_TRUE(j["latency_histogram_ms"].is_null()) << j.dump();
+  EXPECT_TRUE(j["warp_histogram_ms"].is_null()) << j.dump();
+
+  msg::SensorStat front;
+  front.sensor_id("front");
+  front.samples_received(20);
+  front.samples_fused(9);
+  front.samples_rejected(10);
+  front.samples_rejected_undecodable(1);
+  front.samples_rejected_invalid(2);
+  front.samples_rejected_out_of_order(3);
+  front.samples_rejected_other(4);
+  front.queue_depth(6);
+  st.sensors().push_back(front);
+  st.queue_depth(6);
+  st.histogram_bounds_ms({1.0, 10.0});
+  st.latency_buckets({1, 3, 4});
+  st.latency_sum_ms(25.5);
+  st.latency_count(4);
+  st.warp_buckets({2, 2, 2});
+  st.warp_sum_ms(0.75);
+  st.warp_count(2);
+  g.feed.onFusionStatus(st);
+  j = g.status();
+  const nlohmann::json& s = j["sensors"][0];
+  EXPECT_EQ(s["samples_received"], 20);
+  EXPECT_EQ(s["samples_rejected"], 10);
+  EXPECT_EQ(s["rejected_by_reason"],
+            (nlohmann::json{{"undecodable", 1}, {"invalid", 2}, {"out_of_order", 3}, {"other", 4}}))
+      << j.dump();
+  EXPECT_EQ(j["queue_depth"], 6);
+  EXPECT_EQ(j["latency_histogram_ms"],
+            (nlohmann::json{{"bounds_ms", {1.0, 10.0}}, {"buckets", {1, 3, 4}}, {"sum_ms", 25.5}, {"count", 4}}))
+      << j.dump();
+  EXPECT_EQ(j["warp_histogram_ms"]["buckets"], (nlohmann::json{2, 2, 2}));
+  EXPECT_EQ(j["warp_histogram_ms"]["sum_ms"], 0.75);
+}
+
 msg::SensorStat Posed(const std::string& id, int64_t received_ns, double x_m, double y_m, double yaw_rad) {
   msg::SensorStat s;
   s.sensor_id(id);

@@ -28,6 +28,22 @@ TEST(Metrics, HistogramBucketsAreCumulativeOnOutput) {
   EXPECT_NE(o.find("x_seconds_count 3\n"), std::string::npos) << o;
 }
 
+// A histogram counted elsewhere (fusion's): its cumulative counts as given, labels
+// before le; counts that do not fit the bounds write nothing.
+TEST(Metrics, AHistogramFromBoundsAndCumulativeCounts) {
+  PrometheusText t;
+  EXPECT_TRUE(t.histogram("y_seconds", {0.001, 0.01}, {1, 3, 4}, 0.0255, 4, {{"k", "v"}}));
+  EXPECT_EQ(t.text(),
+            "y_seconds_bucket{k=\"v\",le=\"0.001\"} 1\n"
+            "y_seconds_bucket{k=\"v\",le=\"0.01\"} 3\n"
+            "y_seconds_bucket{k=\"v\",le=\"+Inf\"} 4\n"
+            "y_seconds_sum{k=\"v\"} 0.0255\n"
+            "y_seconds_count{k=\"v\"} 4\n");
+  PrometheusText bad;
+  EXPECT_FALSE(bad.histogram("z_seconds", {0.001, 0.01}, {1, 3}, 0.0, 3));
+  EXPECT_EQ(bad.text(), "");
+}
+
 TEST(Metrics, LabelValuesAreEscaped) {
   PrometheusText t;
   t.sample("m", 1.5, {{"a", "q\"b\\c\nd"}});

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <string>
 
+#include "core/Clock.h"
 #include "tests/gateway/http/HttpServerFixture.h"
 
 namespace tessera {
@@ -93,6 +94,76 @@ TEST_F(HttpServerTest, MetricsCarryEachSensorsSourceCounters) {
   EXPECT_EQ(m.at("tessera_sensor_source_no_transform_total" + back), 37);
   EXPECT_EQ(m.count("tessera_sensor_source_transform_age_seconds" + back), 0u);  // no transform yet
   for (const auto& [k, v] : m) EXPECT_EQ(k.find("models-only"), std::string::npos) << k;
+}
+
+// Fusion's per-sensor counters, its rejections by reason, queue depths and its
+// latency and warp histograms (ms in the status, seconds here), from a status as
+// gateway/MapFeed.cc writes it. A sensor never heard from has no age.
+TEST_F(HttpServerTest, MetricsCarryFusionsSensorSeriesAndHistograms) {
+  const nlohmann::json by_reason = {{"undecodable", 1}, {"invalid", 2}, {"out_of_order", 3}, {"other", 4}};
+  this->source.setStatus(
+      {{"queue_depth", 7},
+       {"latency_histogram_ms", {{"bounds_ms", {1.0, 10.0}}, {"buckets", {1, 3, 4}}, {"sum_ms", 25.5}, {"count", 4}}},
+       {"warp_histogram_ms", {{"bounds_ms", {1.0, 10.0}}, {"buckets", {2, 2, 2}}, {"sum_ms", 0.75}, {"count", 2}}},
+       {"sensors",
+        {{{"sensor_id", "front"},
+          {"stale", true},
+          {"samples_received", 20},
+          {"samples_fused", 9},
+          {"samples_dropped", 1},
+          {"samples_rejected", 10},
+          {"rejected_by_reason", by_reason},
+          {"queue_depth", 5},
+          {"last_sample_ns", 1},
+          {"last_sample_age_s", 2.5}},
+         {{"sensor_id", "rear"},
+          {"stale", false},
+          {"samples_received", 0},
+          {"queue_depth", 2},
+          {"last_sample_ns", 0}}}}});
+  bool ok = false;
+  const std::string body = Get(port, "/metrics").body;
+  const auto m = ParseMetrics(body, &ok);
+  ASSERT_TRUE(ok);
+  const std::string front = "{sensor=\"front\"}", rear = "{sensor=\"rear\"}";
+  EXPECT_EQ(m.at("tessera_sensor_stale" + front), 1);
+  EXPECT_EQ(m.at("tessera_sensor_stale" + rear), 0);
+  EXPECT_EQ(m.at("tessera_sensor_samples_received_total" + front), 20);
+  EXPECT_EQ(m.at("tessera_sensor_samples_received_total" + rear), 0);
+  EXPECT_EQ(m.at("tessera_sensor_samples_fused_total" + front), 9);
+  EXPECT_EQ(m.at("tessera_sensor_samples_dropped_total" + front), 1);
+  for (const auto& [reason, n] : by_reason.items())
+    EXPECT_EQ(m.at("tessera_sensor_samples_rejected_total{sensor=\"front\",reason=\"" + reason + "\"}"),
+              n.get<double>())
+        << reason;
+  EXPECT_EQ(m.at("tessera_sensor_queue_depth" + front), 5);
+  EXPECT_EQ(m.at("tessera_sensor_queue_depth" + rear), 2);
+  EXPECT_EQ(m.at("tessera_sensor_last_sample_age_seconds" + front), 2.5);
+  EXPECT_EQ(m.count("tessera_sensor_last_sample_age_seconds" + rear), 0u);
+  EXPECT_EQ(m.at("tessera_fusion_queue_depth"), 7);
+  EXPECT_EQ(m.at("tessera_fusion_latency_seconds_bucket{le=\"0.001\"}"), 1);
+  EXPECT_EQ(m.at("tessera_fusion_latency_seconds_bucket{le=\"0.01\"}"), 3);
+  EXPECT_EQ(m.at("tessera_fusion_latency_seconds_bucket{le=\"+Inf\"}"), 4);
+  EXPECT_DOUBLE_EQ(m.at("tessera_fusion_latency_seconds_sum"), 0.0255);
+  EXPECT_EQ(m.at("tessera_fusion_latency_seconds_count"), 4);
+  EXPECT_EQ(m.at("tessera_fusion_warp_seconds_bucket{le=\"+Inf\"}"), 2);
+  EXPECT_DOUBLE_EQ(m.at("tessera_fusion_warp_seconds_sum"), 0.00075);
+  EXPECT_EQ(m.at("tessera_fusion_warp_seconds_count"), 2);
+  EXPECT_NE(body.find("# TYPE tessera_fusion_latency_seconds histogram\n"), std::string::npos);
+  EXPECT_NE(body.find("# TYPE tessera_sensor_samples_rejected_total counter\n"), std::string::npos);
+  EXPECT_NE(body.find("# TYPE tessera_sensor_stale gauge\n"), std::string::npos);
+}
+
+// The age from the arrival stamp when the status has no age beside it.
+TEST_F(HttpServerTest, MetricsSensorAgeFromItsArrivalStamp) {
+  this->source.setStatus(
+      {{"sensors", {{{"sensor_id", "front"}, {"last_sample_ns", WallClockNs() - 3'000'000'000}}}}});
+  bool ok = false;
+  const auto m = ParseMetrics(Get(port, "/metrics").body, &ok);
+  ASSERT_TRUE(ok);
+  const double age = m.at("tessera_sensor_last_sample_age_seconds{sensor=\"front\"}");
+  EXPECT_GE(age, 3.0);
+  EXPECT_LT(age, 60.0);
 }
 
 }  // namespace
