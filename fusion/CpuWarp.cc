@@ -62,43 +62,42 @@ void WriteDense(cpu::WorkerPool& pool, const cpu::CandidateRows& candidates, con
   });
 }
 
-// Sparse, in one pass over row blocks: each block writes its rows' runs and values into
-// its own buffer; the caller then concatenates them in row order.
-// row_ranges and block_values are the buffers, kept across warps.
+// Sparse, in two passes over row blocks: the candidate ranges of every row (kept per
+// row), then, with the runs laid out from them, every row's cells written straight
+// into the output. row_ranges is the buffer, kept across warps.
 void WriteSparse(cpu::WorkerPool& pool, const cpu::CandidateRows& candidates, const cpu::RowWalk& walk,
                  const CellBounds& region, int64_t per, std::vector<std::vector<cpu::Range>>& row_ranges,
-                 std::vector<std::vector<float>>& block_values, SparsePatch& out) {
+                 SparsePatch& out) {
   const int64_t rows = region.max_y - region.min_y;
   const int64_t blocks = (rows + per - 1) / per;
   row_ranges.resize(static_cast<size_t>(rows));
-  block_values.resize(static_cast<size_t>(blocks));
   pool.run(blocks, [&](int64_t task) {
     std::vector<double> xs;
     xs.reserve(64);
-    std::vector<float>& values = block_values[static_cast<size_t>(task)];
-    values.clear();
     const int64_t end = std::min(rows, (task + 1) * per);
-    for (int64_t r = task * per; r < end; ++r) {
-      std::vector<cpu::Range>& ranges = row_ranges[static_cast<size_t>(r)];
-      candidates.ranges(r, ranges, xs);
-      for (const cpu::Range& range : ranges) {
-        const size_t at = values.size();
-        values.resize(at + static_cast<size_t>(range[1] - range[0]));
-        walk.fill(r, range[0], range[1], values.data() + at);
-      }
-    }
+    for (int64_t r = task * per; r < end; ++r) candidates.ranges(r, row_ranges[static_cast<size_t>(r)], xs);
   });
   size_t total = 0;
-  for (const std::vector<float>& values : block_values) total += values.size();
-  out.values.resize(total);
-  total = 0;
   for (int64_t r = 0; r < rows; ++r)
     for (const cpu::Range& range : row_ranges[static_cast<size_t>(r)]) {
       out.runs.push_back({region.min_y + r, region.min_x + range[0], region.min_x + range[1], total});
       total += static_cast<size_t>(range[1] - range[0]);
     }
-  float* dst = out.values.data();
-  for (const std::vector<float>& values : block_values) dst = std::copy(values.begin(), values.end(), dst);
+  out.values.resize(total);
+  // Row r's first run, so that a task finds where its rows' values go.
+  std::vector<size_t> first_run(static_cast<size_t>(rows) + 1, 0);
+  for (int64_t r = 0; r < rows; ++r)
+    first_run[static_cast<size_t>(r) + 1] = first_run[static_cast<size_t>(r)] + row_ranges[static_cast<size_t>(r)].size();
+  pool.run(blocks, [&](int64_t task) {
+    const int64_t end = std::min(rows, (task + 1) * per);
+    for (int64_t r = task * per; r < end; ++r) {
+      const CellRun* run = out.runs.data() + first_run[static_cast<size_t>(r)];
+      for (const cpu::Range& range : row_ranges[static_cast<size_t>(r)]) {
+        walk.fill(r, range[0], range[1], out.values.data() + run->offset);
+        ++run;
+      }
+    }
+  });
 }
 
 }  // namespace
@@ -125,7 +124,6 @@ struct CpuWarp::Scan {
   cpu::ZeroRadii zero;
   cpu::StarPolygon polygon;
   std::vector<std::vector<cpu::Range>> row_ranges;  // sparse output: candidate ranges per row
-  std::vector<std::vector<float>> block_values;     // sparse output: values per row block
 };
 
 CpuWarp::CpuWarp(CpuWarpOptions options)
@@ -227,7 +225,7 @@ Status CpuWarp::run(const PolarModel& model, const Pose2& T_world_sensor, const 
     WriteDense(*pool_, candidates, walk, rows, per, frame.width, *dense);
     return OkStatus();
   }
-  WriteSparse(*pool_, candidates, walk, region, per, sc.row_ranges, sc.block_values, *sparse);
+  WriteSparse(*pool_, candidates, walk, region, per, sc.row_ranges, *sparse);
   return OkStatus();
 }
 

@@ -42,8 +42,12 @@ struct LaneTables {
   const double* sat = nullptr;         // near summed-area table, (count + 1) columns of `stride`
   int32_t stride = 0;
   int near_cells = 1;
-  // One cell east along a row, in the field-of-view frame.
-  double ex_x = 0.0, ex_y = 0.0;
+  // One cell east along a row and one north, in the field-of-view frame.
+  double ex_x = 0.0, ex_y = 0.0, ey_x = 0.0, ey_y = 0.0;
+  // The supersampled cells' lattice (CellKernels::nearValue).
+  double dx = 0.0, dr = 0.0;
+  int max_samples = 1;
+  bool check_aperture = false;  // beam footprints narrower than their slots
 };
 
 // The scalar walk of cells [begin, end) of row `r` into dst[0 .. end - begin).

@@ -5,15 +5,17 @@
 // anonymous namespace; nothing here calls a function shared with other translation
 // units (LaneTables.h says why).
 //
-// A group of cells takes the vector path when all of them are of one class:
-//   far:  rho >= rho1 (at most the cell's own beam and the two beside it), or
-//   near: rho < rho1 outside the supersampled disc, not a full-turn scanner (the two
-//         partial beams and the summed-area table between them),
-// and hands back to the scalar walk otherwise: the supersampled cells, groups across
-// the rho1 circle, and groups with a cell within 1e-4 of a slot of a slot boundary.
+// Each cell of a group takes its class's kernel, the group's lanes at once:
+//   far:   rho >= rho1 (at most the cell's own beam and the two beside it);
+//   near:  rho < rho1 outside the supersampled disc (the two partial beams and the
+//          summed-area table between them);
+//   super: the supersampled cells next to the sensor, one at a time, their lattice of
+//          points a row at a time.
+// A group hands back to the scalar walk only for near cells of a full-turn scanner
+// (its seam), or a far cell whose slot the one-step check does not settle.
 //
-// The near path computes the scalar walk's values with its operations in its order
-// (the translation units are built with -ffp-contract=off): bit for bit. The far path
+// The near and super paths compute the scalar walk's values with its operations in its
+// order (the translation units are built with -ffp-contract=off): bit for bit. The far path
 // is where the scalar walk spends its time, and there it differs in one way: a beam
 // edge's signed distance from the cell, Cross(edge, p) = rho sin(theta - edge angle),
 // comes from the cell's angle (FastAtan2, within 3e-9 rad) and sine and cosine series instead
@@ -147,19 +149,38 @@ struct Walk {
     return O::add(c(1.0), O::mul(x2, p));
   }
 
-  // Far cells (rho >= rho1) into `out`. False when one of `lanes` lies within the
-  // margin of a slot boundary (the scalar walk then takes the group).
+  // A Cross(slot[b], p) for the (x, y) slot directions at b (clamped into the table).
+  D slotCross(D b, D px, D py) const { return cross(t.slot, clamp(b, 0.0, t.count), px, py); }
+
+  // Far cells (rho >= rho1) into `out`. False when one of `lanes` is a slot from where
+  // the arctangent put it (the scalar walk then takes the group; it does not happen
+  // with an arctangent good to 3e-9 rad).
   bool far(D px, D py, D rho, M lanes, D& out) const {
     const D count = c(static_cast<double>(t.count));
     // The slot from the angle: f in slots from slot boundary 0.
     const D f = O::mul(O::sub(atan2(py, px), c(t.slot0)), c(t.inv_inc));
-    const D fl = O::floor(f), frac = O::sub(f, fl);
+    const D fl = O::floor(f);
     // Outside the field of view by more than a slot no beam reaches a cell beyond rho1.
     const M inside = t.wrap ? O::ge(f, c(-1e300)) : O::mand(O::ge(fl, c(-1.0)), O::le(fl, count));
+    D s = clamp(fl, -1.0, t.count);
+    // Within a margin of a slot boundary the arctangent's rounding could put a cell in
+    // the slot beside its own: there the slot comes from the boundaries' directions, the
+    // scalar walk's test (RowWalk.cc), one step either way.
     constexpr double kMargin = 1e-4;  // slots; the arctangent's error is below 1e-6 slot for 0.2 rad slots
-    const M edge = O::mor(O::lt(frac, c(kMargin)), O::gt(frac, c(1.0 - kMargin)));
-    if (!O::none(O::mand(lanes, O::mand(inside, edge)))) return false;
-    const D s = clamp(fl, -1.0, t.count);
+    const D frac0 = O::sub(f, fl);
+    const M edge = O::mand(O::mand(lanes, inside), O::mor(O::lt(frac0, c(kMargin)), O::gt(frac0, c(1.0 - kMargin))));
+    if (!O::none(edge)) {
+      const M forward = O::mand(O::lt(s, count), O::ge(slotCross(O::add(s, c(1.0)), px, py), c(0.0)));
+      s = O::sel(O::mand(edge, forward), O::add(s, c(1.0)), s);
+      const M backward = O::mand(O::ge(s, c(0.0)), O::lt(slotCross(s, px, py), c(0.0)));
+      s = O::sel(O::mand(edge, backward), O::sub(s, c(1.0)), s);
+      const M again = O::mor(O::mand(O::lt(s, count), O::ge(slotCross(O::add(s, c(1.0)), px, py), c(0.0))),
+                             O::mand(O::ge(s, c(0.0)), O::lt(slotCross(s, px, py), c(0.0))));
+      if (!O::none(O::mand(edge, again))) return false;
+    }
+    // The angle from boundary s in slots: in [0, 1) away from the margins, within 1e-4
+    // of them at them.
+    const D frac = O::sub(f, s);
     // No zero-radius test: past a beam's reach its box reads the trailing zeros of its
     // copy, so the terms are 0 there without it.
     const M live = inside;
@@ -258,6 +279,66 @@ struct Walk {
   D gatherX(const double* table, D j) const { return O::gather(table, O::index(O::add(j, j))); }
   D gatherY(const double* table, D j) const { return O::gather(table, O::index(O::add(O::add(j, j), c(1.0)))); }
 
+  // CellKernels::pointValue for W points (the supersampled cells' lattice).
+  D pointValues(D x, D y) const {
+    constexpr double kTwoPi = 2.0 * 3.14159265358979323846;
+    const D count = c(static_cast<double>(t.count));
+    const D rho = O::sqrt(O::add(O::mul(x, x), O::mul(y, y)));
+    M live = O::gt(rho, c(t.r0));
+    D theta = atan2(y, x);
+    const D f = O::div(O::sub(theta, c(t.slot0)), c(t.inc));
+    live = O::mand(live, O::mand(O::ge(f, c(0.0)), O::le(f, count)));
+    D j = O::floor(O::max(f, c(0.0)));  // f >= 0: the scalar truncation
+    const M seam = O::ge(j, count);     // f == count
+    if (!t.wrap) live = O::mandnot(live, seam);
+    j = O::sel(seam, c(0.0), j);
+    theta = O::sel(seam, O::sub(theta, c(kTwoPi)), theta);
+    if (t.check_aperture) {
+      const D off = O::abs(O::sub(theta, O::add(c(t.first_centre), O::mul(j, c(t.inc)))));
+      live = O::mandnot(live, O::gt(off, c(t.half_width + 1e-12)));
+    }
+    const D v = O::mul(O::sub(rho, c(t.r0)), c(t.inv_dr));
+    D i = O::floor(O::max(v, c(-1.0)));
+    i = O::sel(O::mand(O::ge(v, c(0.0)), O::le(v, i)), O::sub(i, c(1.0)), i);  // cell i covers ]i, i+1]
+    live = O::mand(live, O::ge(i, c(0.0)));
+    // Past a beam's cells its copy holds zeros (the scalar walk's i >= cells).
+    const D at = O::add(O::add(O::mul(O::min(j, c(t.count - 1.0)), c(static_cast<double>(t.beam_stride))),
+                               O::min(O::max(i, c(0.0)), c(t.beam_stride - 3.0))),
+                        c(1.0));
+    D v0, v1;
+    O::pair(t.padded, O::index(at), live, v0, v1);
+    return O::sel(live, v0, c(0.0));
+  }
+  // CellKernels::nearValue: the lattice a row of points at a time, W at once, summed in
+  // the scalar order (bit for bit).
+  float superValue(double px, double py, double rho) const {
+    const double dx = t.dx, h = t.h, dr = t.dr;
+    const double rho_min = rho - h * 1.41421356237309504880 > 0.5 * h ? rho - h * 1.41421356237309504880 : 0.5 * h;
+    const double a1 = __builtin_sqrt(dx * dx / ((rho > h ? rho : h) * dr * t.inc));
+    const double a2 = dx / (rho_min * 2.0 * t.half_width), a3 = dx / dr;
+    double want = a1;
+    if (want < a2) want = a2;
+    if (want < a3) want = a3;
+    double mc = __builtin_ceil(want);
+    mc = mc < 1.0 ? 1.0 : (static_cast<double>(t.max_samples) < mc ? static_cast<double>(t.max_samples) : mc);
+    const int m = static_cast<int>(mc);
+    double sum = 0.0;
+    alignas(64) double vals[W];
+    for (int a = 0; a < m; ++a) {
+      const double fy = (a + 0.5) / m - 0.5;
+      const D fyx = O::mul(c(fy), c(t.ey_x)), fyy = O::mul(c(fy), c(t.ey_y));
+      for (int b0 = 0; b0 < m; b0 += W) {
+        const D fx = O::sub(O::div(O::add(O::add(c(static_cast<double>(b0)), O::iota()), c(0.5)), c(static_cast<double>(m))),
+                            c(0.5));
+        const D x = O::add(O::add(c(px), O::mul(fx, c(t.ex_x))), fyx);
+        const D y = O::add(O::add(c(py), O::mul(fx, c(t.ex_y))), fyy);
+        O::storeD(vals, pointValues(x, y));
+        for (int b = b0; b < m && b < b0 + W; ++b) sum += vals[b - b0];
+      }
+    }
+    return static_cast<float>(sum / (m * m));
+  }
+
   void fill(const tessera::cpu::LaneRow& row) const {
     const D ex_x = c(t.ex_x), ex_y = c(t.ex_y), p0x = c(row.p0x), p0y = c(row.p0y);
     for (int64_t i0 = row.begin; i0 < row.end; i0 += W) {
@@ -270,19 +351,35 @@ struct Walk {
       const D rho = O::sqrt(r2);
       const M outside_disc = O::ge(r2, c(t.near_r2));
       const M far_cell = O::mand(outside_disc, O::ge(rho, c(t.rho1)));
-      const M far_lanes = O::mand(valid, far_cell), near_lanes = O::mandnot(valid, far_cell);
+      const M far_lanes = O::mand(valid, far_cell);
+      const M near_lanes = O::mand(O::mandnot(valid, far_cell), outside_disc);
+      const M disc_lanes = O::mandnot(valid, outside_disc);
       D far_v = c(0.0), near_v = c(0.0);
-      bool done = false;
-      if (O::none(near_lanes)) {
-        done = far(px, py, rho, far_lanes, far_v);
-      } else if (!t.wrap && O::none(O::mandnot(near_lanes, outside_disc))) {
-        // Near cells, and maybe far ones across the rho1 circle: both kernels, per lane.
-        done = near(px, py, rho, near_lanes, near_v) && (O::none(far_lanes) || far(px, py, rho, far_lanes, far_v));
-      }
-      if (done) {
-        O::store(dst, O::sel(far_cell, far_v, near_v), n);
-      } else {
+      bool done = true;
+      if (!O::none(far_lanes)) done = far(px, py, rho, far_lanes, far_v);
+      // Near cells: not for a full turn (its seam: the scalar walk).
+      if (done && !O::none(near_lanes)) done = !t.wrap && near(px, py, rho, near_lanes, near_v);
+      if (!done) {
         row.scalar(row.walk, row.r, i0, i0 + n, dst);
+        continue;
+      }
+      const D v = O::sel(far_cell, far_v, near_v);
+      if (O::none(disc_lanes)) {
+        O::store(dst, v, n);
+        continue;
+      }
+      // The supersampled cells next to the sensor, lane by lane.
+      alignas(64) double xs[W], ys[W], rs[W], out[W];
+      O::storeD(xs, px), O::storeD(ys, py), O::storeD(rs, rho), O::storeD(out, v);
+      const D disc_sel = O::sel(disc_lanes, c(1.0), c(0.0));
+      alignas(64) double is_disc[W];
+      O::storeD(is_disc, disc_sel);
+      for (int k = 0; k < n; ++k) {
+        if (is_disc[k] != 0.0) {
+          dst[k] = superValue(xs[k], ys[k], rs[k]);
+        } else {
+          dst[k] = static_cast<float>(out[k]);
+        }
       }
     }
   }

@@ -61,6 +61,7 @@ struct Avx2 {
     v0 = _mm256_cvtps_pd(_mm_castsi128_ps(_mm256_castsi256_si128(h)));
     v1 = _mm256_cvtps_pd(_mm_castsi128_ps(_mm256_extracti128_si256(h, 1)));
   }
+  static void storeD(double* dst, D v) { _mm256_storeu_pd(dst, v); }
   static void store(float* dst, D v, int n) {
     const __m128 f = _mm256_cvtpd_ps(v);
     if (n == kWidth) {

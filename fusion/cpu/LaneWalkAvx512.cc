@@ -62,6 +62,7 @@ struct Avx512 {
     v0 = _mm512_cvtps_pd(_mm256_castsi256_ps(_mm512_cvtepi64_epi32(v)));
     v1 = _mm512_cvtps_pd(_mm256_castsi256_ps(_mm512_cvtepi64_epi32(_mm512_srli_epi64(v, 32))));
   }
+  static void storeD(double* dst, D v) { _mm512_storeu_pd(dst, v); }
   static void store(float* dst, D v, int n) {
     const __m256 f = _mm512_cvtpd_ps(v);
     if (n == kWidth) {

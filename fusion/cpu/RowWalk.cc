@@ -60,7 +60,10 @@ RowWalk::RowWalk(const CellKernels& kernels, const RowFrame& frame, const double
   t.sat = copy.sat.data();
   t.stride = static_cast<int32_t>(copy.stride);
   t.near_cells = copy.near_cells;
-  t.ex_x = frame.ex.x, t.ex_y = frame.ex.y;
+  t.ex_x = frame.ex.x, t.ex_y = frame.ex.y, t.ey_x = frame.ey.x, t.ey_y = frame.ey.y;
+  t.dx = k.s.dx, t.dr = k.s.dr;
+  t.max_samples = k.max_samples;
+  t.check_aperture = k.check_aperture;
 }
 
 void RowWalk::fill(int64_t r, int64_t begin, int64_t end, float* dst) const {
