@@ -10,10 +10,12 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <functional>
 #include <map>
 #include <regex>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "app/ShutdownSignal.h"
@@ -43,9 +45,21 @@ class TesseraCli : public ::testing::Test {
     Walk(app_, "", options_);
     Disarm(app_);
   }
-  static void Disarm(CLI::App& app) {
-    app.callback([] {});
-    for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) Disarm(*sub);
+  // The commands' callbacks hold the options their option values are parsed into: a
+  // callback is replaced by a no-op but kept, or a parse would write into freed memory.
+  struct CallbackAccess : CLI::App {
+    static std::function<void()> CLI::App::*Final() { return &CallbackAccess::final_callback_; }
+    static std::function<void()> CLI::App::*Complete() { return &CallbackAccess::parse_complete_callback_; }
+  };
+  static void Disarm(CLI::App& app, std::vector<std::function<void()>>& kept) {
+    for (auto member : {CallbackAccess::Final(), CallbackAccess::Complete()})
+      if (app.*member) kept.push_back(std::exchange(app.*member, [] {}));
+    for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) Disarm(*sub, kept);
+  }
+  static void Disarm(CLI::App& app) { Disarm(app, KeptCallbacks()); }
+  static std::vector<std::function<void()>>& KeptCallbacks() {
+    static std::vector<std::function<void()>> kept;  // for the test program's life
+    return kept;
   }
   // "OPTIONS" as --help shows them after the option's name ("FLOAT:in [0, 1]=0.5").
   std::string Shown(const CLI::Option* o) const {

@@ -1,5 +1,7 @@
-# Fails unless every external symbol the objects define matches ALLOWED (a regex of
-# demangled names). Run by ctest: cmake -DOBJECTS=a.o;b.o -DALLOWED=regex -P this file.
+# Fails unless every external code symbol the objects define matches ALLOWED (a regex
+# of demangled names). Data a sanitizer adds (UBSan's type descriptors of function
+# pointer types, weak objects) is not code and cannot run, so it is not held to it.
+# Run by ctest: cmake -DOBJECTS=a.o;b.o -DALLOWED=regex -P this file.
 find_program(NM nm REQUIRED)
 set(found 0)
 foreach(object IN LISTS OBJECTS)
@@ -10,16 +12,22 @@ foreach(object IN LISTS OBJECTS)
   endif()
   string(REPLACE "\n" ";" lines "${listing}")
   foreach(line IN LISTS lines)
-    if(line STREQUAL "")
+    # "ADDRESS TYPE NAME": T text, W weak (text), i indirect function; the rest is data.
+    if(NOT line MATCHES "^[0-9a-fA-F]* ([A-Za-z]) (.*)$")
+      continue()
+    endif()
+    set(type "${CMAKE_MATCH_1}")
+    set(name "${CMAKE_MATCH_2}")
+    if(NOT type MATCHES "^[TWi]$")
       continue()
     endif()
     math(EXPR found "${found} + 1")
-    if(NOT line MATCHES "${ALLOWED}")
-      message(FATAL_ERROR "${object} exports a symbol other than its entry point: ${line}")
+    if(NOT name MATCHES "${ALLOWED}")
+      message(FATAL_ERROR "${object} exports code other than its entry point: ${line}")
     endif()
   endforeach()
 endforeach()
 if(found EQUAL 0)
-  message(FATAL_ERROR "no symbol found in ${OBJECTS}")
+  message(FATAL_ERROR "no code symbol found in ${OBJECTS}")
 endif()
-message(STATUS "${found} exported symbols, all entry points")
+message(STATUS "${found} exported code symbols, all entry points")
