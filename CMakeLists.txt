@@ -58,6 +58,7 @@ foreach(m core imgproc imgcodecs)
     INTERFACE_INCLUDE_DIRECTORIES ${OPENCV_INCLUDE_DIR})
 endforeach()
 
+include(GNUInstallDirs)
 include(CTest)
 enable_testing()
 
@@ -78,3 +79,8 @@ add_subdirectory(tests)
 if(TESSERA_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# Install rules and the Debian package (docs/deploy.md, "Install, the Debian package
+# and a service per role").
+include(deploy/package/Install.cmake)
+include(deploy/package/Package.cmake)

@@ -49,3 +49,17 @@ add_executable(tessera-bench-octomap
   OptionChecks.cc
 )
 target_link_libraries(tessera-bench-octomap PRIVATE tessera_bench tessera_bench_octomap CLI11::CLI11)
+
+# tessera(1), written from the built binary's --help (app/WriteManPage.cmake).
+set(TESSERA_MAN_PAGE ${CMAKE_CURRENT_BINARY_DIR}/tessera.1)
+add_custom_command(OUTPUT ${TESSERA_MAN_PAGE}
+  COMMAND ${CMAKE_COMMAND} -DTESSERA=$<TARGET_FILE:tessera> -DOUTPUT=${TESSERA_MAN_PAGE}
+    -DVERSION=${PROJECT_VERSION} -P ${CMAKE_CURRENT_SOURCE_DIR}/WriteManPage.cmake
+  DEPENDS tessera ${CMAKE_CURRENT_SOURCE_DIR}/WriteManPage.cmake
+  COMMENT "tessera.1 from tessera --help"
+  VERBATIM)
+add_custom_target(tessera_man_page ALL DEPENDS ${TESSERA_MAN_PAGE})
+
+# What `cmake --install` puts in the prefix (deploy/package/Install.cmake has the rest).
+install(TARGETS tessera RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${TESSERA_MAN_PAGE} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)

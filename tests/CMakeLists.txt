@@ -193,6 +193,16 @@ tessera_unit_test(deploy_profiles_test
   LABELS dds deploy)
 target_compile_definitions(deploy_profiles_test PRIVATE TESSERA_PROFILES_DIR="${PROJECT_SOURCE_DIR}/deploy/profiles")
 
+# `cmake --install` into an empty prefix, the installed binary run from an empty
+# directory with the trees hidden, the units through systemd-analyze verify
+# (tests/deploy/install_test.sh). Plain builds only: it checks the installation,
+# and the demo it runs is the sanitizers' already (DemoTest).
+if(TESSERA_SANITIZE STREQUAL "none")
+  add_test(NAME install_tree
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/install_test.sh --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
+  set_tests_properties(install_tree PROPERTIES LABELS "deploy" TIMEOUT 300)
+endif()
+
 add_test(NAME multihost_namespaces
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/multihost_test.sh
     --tessera $<TARGET_FILE:tessera> --profiles ${PROJECT_SOURCE_DIR}/deploy/profiles --data ${TESSERA_DATA_DIR})
@@ -210,6 +220,17 @@ add_test(NAME containers_compose
     --source ${PROJECT_SOURCE_DIR} --tessera $<TARGET_FILE:tessera> --data ${TESSERA_DATA_DIR})
 set_tests_properties(containers_compose PROPERTIES LABELS "containers" SKIP_RETURN_CODE 77 TIMEOUT 1800
   RUN_SERIAL TRUE)
+
+# The Debian package from this build (cpack) installed with apt in a fresh Debian 12
+# container, its demo serving a tile (tests/deploy/package_test.sh). Same switch as
+# the compose test: TESSERA_CONTAINER_TESTS=0 skips it.
+if(TESSERA_SANITIZE STREQUAL "none")
+  add_test(NAME package_deb
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/run_if_enabled.sh TESSERA_CONTAINER_TESTS
+      "installs the .deb with apt in a fresh Debian 12 container"
+      bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/package_test.sh --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
+  set_tests_properties(package_deb PROPERTIES LABELS "containers" SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)
+endif()
 
 # --- Fusion at scale ---
 tessera_unit_test(fusion_scale_test

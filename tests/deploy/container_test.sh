@@ -67,34 +67,8 @@ check() {
 
 # What the host had before: teardown removes only what this test added.
 nft_tables_before="$(nft list tables 2>/dev/null || true)"
-created_paths=()
-for p in /var/lib/containers /run/containers /run/runc /dev/shm/libpod_lock; do
-  [ -e "$p" ] || created_paths+=("$p")
-done
-
-cat >"$D/containers.conf" <<EOF
-[containers]
-default_ulimits = ["nofile=20000:20000", "nproc=32768:32768"]
-log_driver = "k8s-file"
-[engine]
-runtime = "runc"
-cgroup_manager = "cgroupfs"
-events_logger = "file"
-events_logfile_path = "$D/events.log"
-tmp_dir = "$D/tmp"
-volume_path = "$D/volumes"
-static_dir = "$D/libpod"
-[network]
-network_backend = "netavark"
-network_config_dir = "$D/networks"
-EOF
-cat >"$D/storage.conf" <<EOF
-[storage]
-driver = "overlay"
-runroot = "$D/run"
-graphroot = "$D/storage"
-EOF
-export CONTAINERS_CONF="$D/containers.conf" CONTAINERS_STORAGE_CONF="$D/storage.conf"
+source "$(dirname "${BASH_SOURCE[0]}")/podman_env.sh"
+podman_env_setup "$D"
 # The gateway listens on its container's address, so it needs a bearer token.
 TOKEN="$(head -c 16 /dev/urandom | od -An -tx1 | tr -d ' \n')"
 export TESSERA_NETWORK="$NET" TESSERA_DOMAIN="$DOMAIN" TESSERA_DATA_DIR="$DATA" TESSERA_GATEWAY_TOKEN="$TOKEN"
@@ -123,18 +97,14 @@ teardown() {
     "${COMPOSE[@]}" down -t 3 >"$D/compose-down.log" 2>&1
     podman rm -a -f -t 1 >/dev/null 2>&1
     podman network rm -f "$NET" >/dev/null 2>&1
-    podman rmi -a -f >/dev/null 2>&1
-    podman system reset -f >/dev/null 2>&1
   fi
-  # Overlay mounts left under the storage (a killed build) would keep rm from working.
-  awk -v d="$D" 'index($2, d) == 1 {print $2}' /proc/mounts | sort -r | while read -r m; do umount -l "$m"; done
+  podman_env_teardown "$D"
   # netavark's firewall tables (iptables-nft): gone if this test made them, emptied of NETAVARK chains if not.
   local t
   for t in "ip nat" "ip filter" "ip6 nat" "ip6 filter"; do
     nft list table $t >/dev/null 2>&1 || continue
     if grep -qx "table $t" <<<"$nft_tables_before"; then drop_netavark_chains $t; else nft delete table $t; fi
   done
-  for p in "${created_paths[@]}"; do rm -rf "$p"; done
   if [ "$KEEP_LOGS" -eq 1 ] || [ "$rc" -ne 0 ]; then
     rm -rf "$D/storage" "$D/run" "$D/tmp" "$D/libpod" "$D/volumes"
     log "logs kept in $D"
