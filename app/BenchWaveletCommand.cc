@@ -21,6 +21,7 @@ struct BenchWaveletCliOptions {
   std::string json;
   std::string method = "lazy";
   std::vector<float> compress;
+  double replay_hz = 0.0;
 };
 
 void RunBenchWavelet(const BenchWaveletCliOptions& cli) {
@@ -29,8 +30,10 @@ void RunBenchWavelet(const BenchWaveletCliOptions& cli) {
   o.cell_m = cli.cell_m;
   o.method = cli.method == "lazy"    ? WaveletInsertMethod::kLazy
              : cli.method == "patch" ? WaveletInsertMethod::kPatch
-                                     : WaveletInsertMethod::kFuse;
+             : cli.method == "fuse"  ? WaveletInsertMethod::kFuse
+                                     : WaveletInsertMethod::kLive;
   o.compress_thresholds = cli.compress;
+  o.live_replay_hz = cli.replay_hz;
   auto result = RunWaveletBenchmark(o);
   if (!result && result.error().kind == ErrorKind::kInvalidArgument) throw CLI::ValidationError(result.error().message);
   if (!result) throw CLI::RuntimeError("tessera bench wavelet: " + result.error().message, 2);
@@ -50,9 +53,14 @@ void AddBenchWaveletCommand(CLI::App& bench) {
   // The wavelet map's cell sizes (WaveletMapOptions).
   cmd->add_option("--cell-m", o->cell_m, "cell size (m)")->check(FiniteIn(1e-4, 1e3));
   cmd->add_option("--json", o->json, "output JSON file")->required();
-  AddChoiceOption(*cmd, "--method", o->method, {"lazy", "patch", "fuse"},
+  AddChoiceOption(*cmd, "--method", o->method, {"lazy", "patch", "fuse", "live"},
                   "how scans enter the wavelet map: lazy (hierarchical rasterization, Algorithm 2), patch "
-                  "(addPatch of clamped_new - old from the dense reference) or fuse (fusePatch of the update)");
+                  "(addPatch of clamped_new - old from the dense reference), fuse (fusePatch of the update) or live "
+                  "(the laser model, fusion's service and the gateway's map feed, as a running system builds its map)");
+  cmd->add_option("--replay-hz", o->replay_hz,
+                  "live: scans per second of fusion's clock (Hz), as a fast replay feeds it; 0: the log's stamps, the "
+                  "recorded pace")
+      ->check(FiniteIn(0.0, 1e6));
   cmd->add_option("--compress", o->compress,
                   "also report lossy compress(T) of the final map for these thresholds (log-odds), comma-separated "
                   "(default: none)")

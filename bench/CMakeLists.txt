@@ -8,6 +8,7 @@ add_library(tessera_bench
   WarpReport.cc
   WaveletBenchmark.cc
   WaveletReport.cc
+  WaveletLiveReplay.cc
   FusionBenchmark.cc
   FusionReport.cc
   WireBenchmark.cc
@@ -15,6 +16,7 @@ add_library(tessera_bench
 )
 target_include_directories(tessera_bench PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(tessera_bench PUBLIC tessera_sensors tessera_warp_factory tessera_wavelet tessera_dds tessera_tf
+  tessera_fusion_dds tessera_mapfeed
   nlohmann_json::nlohmann_json opencv_core opencv_imgproc)
 
 # The OctoMap comparator of `bench warp`, apart so that only tessera-bench-octomap

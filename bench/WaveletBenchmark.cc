@@ -6,6 +6,7 @@
 #include <random>
 
 #include "bench/SampleStatistics.h"
+#include "bench/WaveletLiveReplay.h"
 #include "components/CarmenLogReader.h"
 #include "components/DiracModel.h"
 #include "core/IntegerDivision.h"
@@ -17,6 +18,9 @@ namespace {
 
 constexpr float kClampLogOdds = 7.0f;
 constexpr int64_t kTile = 16;  // divides WorldGrid::kChunkCells
+// kLive: a cell further than this from fusion's last published value is counted off it
+// (far above the tree's rounding, far below one scan's evidence).
+constexpr float kOffPublishedLogOdds = 1e-3f;
 using Clock = std::chrono::steady_clock;
 
 double MsBetween(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
@@ -37,7 +41,8 @@ struct Bbox {
 // for kFuse the update u, for every cell of `bounds` into `patch` (row-major).
 void FuseDense(const PolarFootprint& fp, const CellBounds& bounds, double cell_m, WorldGrid& dense, Bbox& bbox,
                WaveletInsertMethod method, std::vector<float>& patch) {
-  std::vector<float>* out = method == WaveletInsertMethod::kLazy ? nullptr : &patch;
+  const bool patched = method == WaveletInsertMethod::kPatch || method == WaveletInsertMethod::kFuse;
+  std::vector<float>* out = patched ? &patch : nullptr;
   const int64_t w = bounds.max_x - bounds.min_x;
   if (out != nullptr) out->assign(static_cast<size_t>(w * (bounds.max_y - bounds.min_y)), 0.0f);
   // Tiles aligned to the world (and so to the dense chunks).
@@ -169,6 +174,69 @@ Status AddCompressedRows(const WaveletMap& map, const WorldGrid& dense, const st
   return OkStatus();
 }
 
+// kLive: the end of the log for fusion and the gateway; the gateway's tree into `map`
+// (through its file, compacted) and the per-publication times into the medians' inputs.
+Status FinishLive(WaveletLiveReplay& live, WaveletMap& map, std::vector<double>& insert_ms,
+                  std::vector<double>& dense_ms, WaveletBenchmarkResult& r) {
+  if (auto s = live.finish(); !s) return MakeError(ErrorKind::kEnvironment, s.error().ToString());
+  const WorldMap& world = live.worldMap();
+  r.bytes_wavelet_before_compact = static_cast<int64_t>(world.bytesUsed());
+  auto copy = WaveletMap::Deserialize(world.snapshot().wavelet);
+  if (!copy) return MakeError(ErrorKind::kEnvironment, copy.error().ToString());
+  map = std::move(*copy);
+  map.compact();
+  r.live_bytes_wavelet_compacted = static_cast<int64_t>(map.bytesUsed());
+  r.live_scans_fused = static_cast<int64_t>(live.scansFused());
+  r.live_scans_rejected = static_cast<int64_t>(live.scansRejected());
+  r.live_chunks_evicted = static_cast<int64_t>(live.chunksEvicted());
+  r.live_chunks_published = static_cast<int64_t>(live.publishedGrid().chunkCount());
+  r.live_publications = static_cast<int64_t>(live.publications().size());
+  double apply_ms = 0.0;
+  for (const WaveletLivePublication& p : live.publications()) {
+    apply_ms += p.apply_ms;
+    if (p.scans == 0) continue;  // finish() published with no scan of its own
+    insert_ms.push_back(p.apply_ms / static_cast<double>(p.scans));
+    dense_ms.push_back(p.fuse_ms / static_cast<double>(p.scans));
+  }
+  r.live_apply_ms_per_scan_mean = apply_ms / static_cast<double>(std::max<int64_t>(1, r.live_scans_fused));
+  return OkStatus();
+}
+
+// kLive: the gateway's tree (`map`) against what fusion published last of every
+// chunk, over both maps' extents; the same values in a tree built in one pass (no
+// history of small deltas) and the non-uniform blocks of fusion's grid, i.e. what the
+// live map's structure needs.
+Status CompareLive(const WaveletLiveReplay& live, const WaveletMap& map, const WaveletMapOptions& map_options,
+                   WaveletBenchmarkResult& r) {
+  const WorldGrid& published = live.publishedGrid();
+  const CellBounds b = Union(Union(r.bbox, live.worldMap().bounds()), published.bounds());
+  int64_t known = 0;
+  auto d = CompareWithDense(map, published, b, r.live_observed_mismatch_vs_published, known);
+  if (!d) return MakeError(ErrorKind::kEnvironment, d.error().ToString());
+  r.live_max_abs_diff_vs_published = *d;
+  WaveletMap rebuilt(map_options);
+  Status st = OkStatus();
+  std::vector<float> values, held(static_cast<size_t>(WorldGrid::kChunkCells * WorldGrid::kChunkCells));
+  published.forEachChunk([&](ChunkKey key, const WorldGrid::Chunk& c) {
+    const int64_t n = WorldGrid::kChunkCells;
+    const CellBounds cells{key.cx * n, key.cy * n, key.cx * n + n, key.cy * n + n};
+    if (st) st = map.readLevel(0, cells, held.data());
+    for (size_t i = 0; st && i < c.size(); ++i)
+      if (!std::isnan(c[i]) && std::abs(held[i] - c[i]) > kOffPublishedLogOdds) ++r.live_cells_off_published;
+    values.resize(c.size());
+    for (size_t i = 0; i < c.size(); ++i) values[i] = std::isnan(c[i]) ? 0.0f : c[i];
+    if (st) st = rebuilt.fusePatch(cells, values.data(), kClampLogOdds);
+  });
+  if (!st) return MakeError(ErrorKind::kEnvironment, st.error().ToString());
+  rebuilt.compact();
+  r.live_bytes_wavelet_rebuilt = static_cast<int64_t>(rebuilt.bytesUsed());
+  r.live_nodes_rebuilt = rebuilt.nodeCount();
+  WaveletBenchmarkResult structure;
+  CountDenseStructure(published, published.bounds(), structure);
+  r.live_published_nonuniform_blocks_level_1_to_6 = structure.nonuniform_blocks_level_1_to_6;
+  return OkStatus();
+}
+
 }  // namespace
 
 Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptions& o) {
@@ -188,8 +256,21 @@ Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptio
   raster.clamp_log_odds = kClampLogOdds;
   std::vector<double> insert_ms, dense_ms;
   std::vector<float> patch;
+  std::unique_ptr<WaveletLiveReplay> live;
+  if (method == WaveletInsertMethod::kLive) {
+    WaveletLiveOptions lo;
+    lo.cell_m = o.cell_m;
+    lo.replay_hz = o.live_replay_hz;
+    if (auto s = lo.validate(); !s) return Invalid("--replay-hz: " + s.error().message);
+    auto made = WaveletLiveReplay::Create(lo);
+    if (!made) return MakeError(ErrorKind::kEnvironment, made.error().ToString());
+    live = std::move(*made);
+  }
   const auto t_start = Clock::now();
   while (auto scan = reader->nextScan()) {
+    // The live path takes every scan the log gives; it models and rejects them itself.
+    if (live)
+      if (auto s = live->addScan(scan->scan); !s) return MakeError(ErrorKind::kEnvironment, s.error().ToString());
     auto model = BuildDiracModel(scan->scan, model_options);
     if (!model) {
       ++r.scans_rejected;
@@ -212,13 +293,16 @@ Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptio
     const auto t1 = Clock::now();
     Status s = OkStatus();
     RasterStats st;
-    if (method == WaveletInsertMethod::kLazy) s = map.rasterize(*model, T_world_sensor, raster, &st);
+    if (method == WaveletInsertMethod::kLive) s = OkStatus();  // timed per publication
+    else if (method == WaveletInsertMethod::kLazy) s = map.rasterize(*model, T_world_sensor, raster, &st);
     else if (method == WaveletInsertMethod::kPatch) s = map.addPatch(bounds, patch.data());
     else s = map.fusePatch(bounds, patch.data(), kClampLogOdds);
     const auto t2 = Clock::now();
     if (!s) return MakeError(ErrorKind::kEnvironment, s.error().ToString());
-    dense_ms.push_back(MsBetween(t0, t1));
-    insert_ms.push_back(MsBetween(t1, t2));
+    if (!live) {
+      dense_ms.push_back(MsBetween(t0, t1));
+      insert_ms.push_back(MsBetween(t1, t2));
+    }
     r.raster_cells_evaluated += st.cells_evaluated;
     r.raster_lazy_stops += st.lazy_stops;
     r.raster_uniform_updates += st.uniform_updates;
@@ -227,23 +311,29 @@ Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptio
   if (bbox.empty()) return Invalid("--log: no scan of " + o.log_path + " observed anything");
   r.replay_s = MsBetween(t_start, Clock::now()) * 1e-3;
 
-  r.bytes_wavelet_before_compact = static_cast<int64_t>(map.bytesUsed());
-  map.compact();
+  if (live) {
+    if (auto s = FinishLive(*live, map, insert_ms, dense_ms, r); !s) return s.error();
+  } else {
+    r.bytes_wavelet_before_compact = static_cast<int64_t>(map.bytesUsed());
+    map.compact();
+  }
   r.bbox = bbox.b;
   r.cells_dense = (r.bbox.max_x - r.bbox.min_x) * (r.bbox.max_y - r.bbox.min_y);
   r.bytes_dense = r.cells_dense * static_cast<int64_t>(sizeof(float));
-  r.bytes_wavelet = static_cast<int64_t>(map.bytesUsed());
+  r.bytes_wavelet = live ? r.bytes_wavelet_before_compact : static_cast<int64_t>(map.bytesUsed());
   r.saved_fraction = 1.0 - static_cast<double>(r.bytes_wavelet) / static_cast<double>(r.bytes_dense);
 
   // Equality with the dense reference, strip by strip through readLevel(0).
   auto diff = CompareWithDense(map, dense, r.bbox, r.observed_mismatch, r.observed_cells);
   if (!diff) return MakeError(ErrorKind::kEnvironment, diff.error().ToString());
   r.max_abs_diff = *diff;
+  if (live)
+    if (auto s = CompareLive(*live, map, map_options, r); !s) return s.error();
   CountDenseStructure(dense, r.bbox, r);
   r.query_ns_median = QueryNsMedian(map, r.bbox);
   r.insert_ms_median = Median(insert_ms);
   r.dense_insert_ms_median = Median(dense_ms);
-  r.nodes = map.nodeCount();
+  r.nodes = live ? live->worldMap().nodeCount() : map.nodeCount();
   r.nodes_by_level = map.nodeCountsByLevel();
   r.root_level = map.rootLevel();
   r.bytes_dense_worldgrid_chunks =

@@ -27,6 +27,26 @@
 //   - max_abs_diff: max over every cell of the bounding box of |wavelet - dense|, unknown
 //     dense cells counting as 0; observed_mismatch counts cells whose observed flag
 //     differs from "dense cell is not NaN".
+//   - kLive (bench/WaveletLiveReplay.h): the scans through the laser process's model,
+//     fusion's service (cpu warp: area-weighted, not point-sampled, and the models
+//     quantised on the wire, so it is not the dense reference's map: max_abs_diff
+//     measures how far the live map is from it) and the gateway's MapFeed and
+//     WorldMap. bytes_wavelet is the gateway's tree at the end as it holds it (it never
+//     compacts: bytes_wavelet_before_compact is the same); live_bytes_wavelet_compacted
+//     the same tree compacted. nodes: the gateway's tree. insert_ms_median: median
+//     over fusion's publications of the gateway's decode and apply of it per scan fused
+//     since the one before; dense_insert_ms_median the same of fusion's encode, decode,
+//     warp, add and publication. live_max_abs_diff_vs_published: the gateway's map
+//     against the last value fusion published of every cell
+//     (WaveletLiveReplay::publishedGrid), over both maps' extents: float rounding, but
+//     where fusion evicted a chunk and saw it again (then the gateway adds fusion's
+//     new values onto what it held, for the cells its first new publication left
+//     unknown); live_cells_off_published counts the cells more than 1e-3 off.
+//     live_bytes_wavelet_rebuilt / live_nodes_rebuilt: fusion's published values
+//     fused into a fresh tree chunk by chunk, compacted (the same values without the
+//     gateway's history of deltas); live_published_nonuniform_blocks_level_1_to_6 as
+//     nonuniform_blocks_level_1_to_6, of fusion's published grid.
+//     Query times and compress rows read the gateway's tree through its file.
 //   - compress thresholds: after the lossless numbers, a copy of the final map (through
 //     serialize/Deserialize) per threshold, compress(T), compact(): its bytes, saving,
 //     max |diff| against the dense map and compress()'s error bound.
@@ -39,13 +59,14 @@
 
 namespace tessera {
 
-enum class WaveletInsertMethod { kLazy, kPatch, kFuse };
+enum class WaveletInsertMethod { kLazy, kPatch, kFuse, kLive };
 
 struct WaveletBenchmarkOptions {
   std::string log_path;
   double cell_m = 0.05;
   WaveletInsertMethod method = WaveletInsertMethod::kLazy;
   std::vector<float> compress_thresholds;  // log-odds
+  double live_replay_hz = 0.0;  // kLive: WaveletLiveOptions::replay_hz
 };
 
 struct WaveletCompressedRow {
@@ -72,6 +93,14 @@ struct WaveletBenchmarkResult {
   std::vector<size_t> nodes_by_level;
   int root_level = 0;
   int64_t raster_cells_evaluated = 0, raster_lazy_stops = 0, raster_uniform_updates = 0;  // kLazy only
+  // kLive only (bench/WaveletLiveReplay.h).
+  int64_t live_bytes_wavelet_compacted = 0, live_scans_fused = 0, live_scans_rejected = 0;
+  int64_t live_chunks_evicted = 0, live_chunks_published = 0, live_publications = 0;
+  double live_apply_ms_per_scan_mean = 0.0, live_max_abs_diff_vs_published = 0.0;
+  int64_t live_observed_mismatch_vs_published = 0, live_cells_off_published = 0;
+  int64_t live_bytes_wavelet_rebuilt = 0;
+  size_t live_nodes_rebuilt = 0;
+  std::vector<int64_t> live_published_nonuniform_blocks_level_1_to_6;
   std::vector<WaveletCompressedRow> compressed;
 };
 

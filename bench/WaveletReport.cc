@@ -34,7 +34,8 @@ nlohmann::json WaveletReportJson(const WaveletBenchmarkOptions& o, const Wavelet
   j["cell_m"] = o.cell_m;
   j["method"] = o.method == WaveletInsertMethod::kLazy    ? "lazy (WaveletMap::rasterize, Algorithm 2, clamp 7)"
                 : o.method == WaveletInsertMethod::kPatch ? "patch (addPatch of clamped_new - old)"
-                                                          : "fuse (fusePatch of the update, clamp 7)";
+                : o.method == WaveletInsertMethod::kFuse  ? "fuse (fusePatch of the update, clamp 7)"
+                                                          : "live (laser model, fusion, the gateway's MapFeed)";
   j["scans"] = r.scans;
   j["scans_rejected"] = r.scans_rejected;
   j["scans_without_update"] = r.scans_without_update;
@@ -56,6 +57,22 @@ nlohmann::json WaveletReportJson(const WaveletBenchmarkOptions& o, const Wavelet
     j["raster_cells_evaluated"] = r.raster_cells_evaluated;
     j["raster_lazy_stops"] = r.raster_lazy_stops;
     j["raster_uniform_updates"] = r.raster_uniform_updates;
+  }
+  if (o.method == WaveletInsertMethod::kLive) {
+    j["live_replay_hz"] = o.live_replay_hz;
+    j["live_bytes_wavelet_compacted"] = r.live_bytes_wavelet_compacted;
+    j["live_scans_fused"] = r.live_scans_fused;
+    j["live_scans_rejected"] = r.live_scans_rejected;
+    j["live_chunks_evicted"] = r.live_chunks_evicted;
+    j["live_chunks_published"] = r.live_chunks_published;
+    j["live_publications"] = r.live_publications;
+    j["live_apply_ms_per_scan_mean"] = r.live_apply_ms_per_scan_mean;
+    j["live_max_abs_diff_vs_published"] = r.live_max_abs_diff_vs_published;
+    j["live_observed_mismatch_vs_published"] = r.live_observed_mismatch_vs_published;
+    j["live_cells_off_published"] = r.live_cells_off_published;
+    j["live_bytes_wavelet_rebuilt"] = r.live_bytes_wavelet_rebuilt;
+    j["live_nodes_rebuilt"] = r.live_nodes_rebuilt;
+    j["live_published_nonuniform_blocks_level_1_to_6"] = r.live_published_nonuniform_blocks_level_1_to_6;
   }
   if (!o.compress_thresholds.empty()) {
     j["compressed"] = nlohmann::json::array();

@@ -444,6 +444,16 @@ bool WorldMap::seeding() const {
   return seeding_;
 }
 
+size_t WorldMap::bytesUsed() const {
+  std::shared_lock lock(mu_);
+  return map_.bytesUsed();
+}
+
+size_t WorldMap::nodeCount() const {
+  std::shared_lock lock(mu_);
+  return map_.nodeCount();
+}
+
 nlohmann::json WorldMap::status() const {
   std::shared_lock lock(mu_);
   nlohmann::json j = fusion_status_.is_object() ? fusion_status_ : nlohmann::json::object();

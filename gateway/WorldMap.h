@@ -158,6 +158,10 @@ class WorldMap final : public MapSource {
   bool observed(int64_t ix, int64_t iy) const;
   std::vector<SessionSequence> sessions() const;
   bool seeding() const;
+  // The tree's heap bytes (WaveletMap::bytesUsed: pools with their slack) and live
+  // nodes, as status() reports them.
+  size_t bytesUsed() const;
+  size_t nodeCount() const;
 
  private:
   struct Counters {

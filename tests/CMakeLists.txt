@@ -135,7 +135,7 @@ tessera_unit_test(http_test
     gateway/http/BearerAuthTest.cc gateway/http/EarlyRefusalTest.cc gateway/http/ExportEndpointTest.cc gateway/http/MetricsEndpointTest.cc
     gateway/http/RouterTest.cc gateway/http/StatusEndpointTest.cc gateway/http/TileEndpointTest.cc
     gateway/http/ViewerEndpointTest.cc gateway/http/WebSocketFeedTest.cc gateway/http/FoxgloveFeedTest.cc
-  LIBS tessera_http)
+  LIBS tessera_http tessera_worldmap)
 tessera_unit_test(foxglove_test
   SOURCES gateway/foxglove/FoxgloveProtocolTest.cc gateway/foxglove/OccupancyGridMessagesTest.cc
     gateway/foxglove/TfMessagesTest.cc
@@ -246,6 +246,10 @@ tessera_unit_test(fusion_service_test
 # `bench fusion`'s result and JSON from its measurements and fusion's stats (no DDS run).
 tessera_unit_test(fusion_report_test
   SOURCES bench/FusionReportTest.cc
+  LIBS tessera_bench)
+# `bench wavelet --method live`: the live path's replay against the gateway path by hand.
+tessera_unit_test(wavelet_live_replay_test
+  SOURCES bench/WaveletLiveReplayTest.cc
   LIBS tessera_bench)
 
 # Fusion service end to end: health (SIGKILL, join/leave) and the ROS 2 map.

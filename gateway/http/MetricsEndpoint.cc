@@ -196,6 +196,21 @@ void Counter(PrometheusText& m, const std::string& name, const std::string& type
   m.sample(name, value);
 }
 
+// The world map's tree (gateway/WorldMap.h's status: map.bytes_used, map.nodes);
+// a source whose status has no such numbers adds none.
+void MapTreeSeries(PrometheusText& m, const nlohmann::json& st) {
+  if (!st.is_object()) return;
+  const auto map = st.find("map");
+  if (map == st.end() || !map->is_object()) return;
+  const auto gauge = [&](const char* key, const char* name, const char* help) {
+    const auto v = map->find(key);
+    if (v != map->end() && v->is_number()) Counter(m, name, "gauge", help, v->get<double>());
+  };
+  gauge("bytes_used", "tessera_map_wavelet_bytes",
+        "Heap bytes the world map's wavelet tree holds (its node pools with their slack).");
+  gauge("nodes", "tessera_map_wavelet_nodes", "Nodes of the world map's wavelet tree, root included.");
+}
+
 }  // namespace
 
 Response MetricsEndpoint::get() const {
@@ -250,9 +265,10 @@ Response MetricsEndpoint::get() const {
           "Foxglove client messages malformed, of an unsupported op, or binary.",
           static_cast<double>(foxglove_.badMessages()));
   Counter(m, "tessera_map_version", "gauge", "The map source's version.", static_cast<double>(source_.version()));
+  const nlohmann::json status = source_.status();
+  MapTreeSeries(m, status);
   m.family("tessera_http_request_duration_seconds", "histogram", "Time to answer a request (routed ones).");
   m.histogram("tessera_http_request_duration_seconds", counters_.latency.snapshot());
-  const nlohmann::json status = source_.status();
   for (const auto& [k, v] : SourceSamples(status)) {
     const std::string name = "tessera_" + k + "_total";
     Counter(m, name, "counter", "The map source's " + k + " (from its status).", v);

@@ -74,7 +74,7 @@ const std::vector<NumericOption> kNumericOptions = {
     {"demo", "--no-return-at-or-above-m"},
     {"model", "--sigma-m"}, {"model", "--prior-empty"}, {"model", "--p-on"}, {"model", "--cell-m"}, {"model", "--cells"},
     {"bench warp", "--scans"}, {"bench warp", "--cell-m"},
-    {"bench wavelet", "--cell-m"}, {"bench wavelet", "--compress"},
+    {"bench wavelet", "--cell-m"}, {"bench wavelet", "--compress"}, {"bench wavelet", "--replay-hz"},
     {"bench wire", "--scans"}, {"bench wire", "--cell-m"},
     {"bench fusion", "--sensors"}, {"bench fusion", "--rate"}, {"bench fusion", "--duration"},
     {"bench fusion", "--prefault-mb"}, {"bench fusion", "--lanes"}, {"bench fusion", "--domain"},
@@ -210,6 +210,7 @@ INSTANTIATE_TEST_SUITE_P(
                       OutOfRange{"depth", "--wait-match-s", "-1"}, OutOfRange{"model", "--cells", "0"},
                       OutOfRange{"model", "--cell-m", "0"}, OutOfRange{"bench warp", "--cell-m", "0"},
                       OutOfRange{"bench warp", "--scans", "0"}, OutOfRange{"bench wavelet", "--cell-m", "0"},
+                      OutOfRange{"bench wavelet", "--replay-hz", "-1"},
                       OutOfRange{"bench wire", "--cell-m", "0"}),
     [](const ::testing::TestParamInfo<OutOfRange>& info) {
       std::string name = info.param.command + "_" + info.param.option.substr(2) + "_" + info.param.value;

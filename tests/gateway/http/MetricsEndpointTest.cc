@@ -8,6 +8,8 @@
 #include <string>
 
 #include "core/Clock.h"
+#include "core/MapUpdate.h"
+#include "gateway/WorldMap.h"
 #include "tests/gateway/http/HttpServerFixture.h"
 
 namespace tessera {
@@ -164,6 +166,46 @@ TEST_F(HttpServerTest, MetricsSensorAgeFromItsArrivalStamp) {
   const double age = m.at("tessera_sensor_last_sample_age_seconds{sensor=\"front\"}");
   EXPECT_GE(age, 3.0);
   EXPECT_LT(age, 60.0);
+}
+
+// The world map's tree in /api/status (map.bytes_used, map.nodes) and in /metrics
+// (tessera_map_wavelet_bytes, tessera_map_wavelet_nodes), from the gateway's own map:
+// both grow when a delta goes in, and the two routes agree.
+TEST(MetricsEndpoint, TheWorldMapsTreeBytesAndNodesAreInStatusAndMetrics) {
+  WorldMap map(WorldMapOptions{0.05});
+  auto server = StartOrDie(map);
+  ASSERT_NE(server, nullptr);
+  const auto read = [&](double* bytes, double* nodes) {
+    const auto status = nlohmann::json::parse(Get(server->port(), "/api/status").body);
+    bool ok = false;
+    const auto m = ParseMetrics(Get(server->port(), "/metrics").body, &ok);
+    ASSERT_TRUE(ok);
+    ASSERT_TRUE(status["map"]["bytes_used"].is_number());
+    ASSERT_TRUE(status["map"]["nodes"].is_number());
+    *bytes = m.at("tessera_map_wavelet_bytes");
+    *nodes = m.at("tessera_map_wavelet_nodes");
+    EXPECT_EQ(*bytes, status["map"]["bytes_used"].get<double>());
+    EXPECT_EQ(*nodes, status["map"]["nodes"].get<double>());
+  };
+  double bytes0 = 0, nodes0 = 0;
+  read(&bytes0, &nodes0);
+  MapUpdate u;
+  u.session_id = 7;
+  u.sequence = 1;
+  u.cell_m = 0.05;
+  ChunkDelta d;
+  d.key = {1, -2};
+  d.revision = 1;
+  d.delta.assign(ChunkDelta::kCells, 0.0f);
+  for (int i = 0; i < 64; ++i) d.delta[static_cast<size_t>(i * 65)] = 1.5f;  // a diagonal: many nodes
+  u.chunks.push_back(d);
+  ASSERT_TRUE(map.apply(u).ok());
+  double bytes1 = 0, nodes1 = 0;
+  read(&bytes1, &nodes1);
+  EXPECT_GT(bytes1, bytes0);
+  EXPECT_GT(nodes1, nodes0);
+  EXPECT_EQ(bytes1, static_cast<double>(map.bytesUsed()));
+  EXPECT_EQ(nodes1, static_cast<double>(map.nodeCount()));
 }
 
 }  // namespace
