@@ -1,7 +1,8 @@
 # Installs what lives outside the prefix's usual folders, with paths decided at
 # install time (not at configure time) so that one build serves `cmake --install
 # --prefix P` and CPack (prefix /usr): the systemd units, which name the installed
-# binary and the configuration folder, the sysusers file, and the environment files.
+# binary and the configuration folder, their shared drop-in, the sysusers file, and
+# the environment files.
 # The configuration folder is /etc for the prefix /usr and P/etc otherwise (the
 # GNUInstallDirs rule). Run by install(SCRIPT) with TESSERA_SOURCE_DIR and TESSERA_BINARY_DIR set.
 set(prefix "${CMAKE_INSTALL_PREFIX}")
@@ -25,6 +26,8 @@ foreach(t IN LISTS unit_templates)
   list(APPEND units "${units_out}/${name}")
 endforeach()
 file(INSTALL ${units} DESTINATION "${prefix}/lib/systemd/system")
+file(INSTALL "${TESSERA_SOURCE_DIR}/deploy/systemd/tessera-.service.d/tessera.conf"
+  DESTINATION "${prefix}/lib/systemd/system/tessera-.service.d")
 file(INSTALL "${TESSERA_SOURCE_DIR}/deploy/systemd/tessera.sysusers" DESTINATION "${prefix}/lib/sysusers.d"
   RENAME tessera.conf)
 file(INSTALL "${TESSERA_SOURCE_DIR}/deploy/systemd/fusion.env" "${TESSERA_SOURCE_DIR}/deploy/systemd/gateway.env"

@@ -46,6 +46,7 @@ expected=(
   share/doc/tessera/README.md share/doc/tessera/deploy.md share/doc/tessera/SECURITY.md
   lib/systemd/system/tessera-fusion.service lib/systemd/system/tessera-gateway.service
   lib/systemd/system/tessera-laser@.service lib/systemd/system/tessera-depth@.service
+  lib/systemd/system/tessera-.service.d/tessera.conf
   lib/sysusers.d/tessera.conf etc/tessera/fusion.env etc/tessera/gateway.env
 )
 missing=()
@@ -99,13 +100,17 @@ check "the installed demo exits cleanly on SIGTERM (rc $demo_rc)" \
 # --- The units and the man page.
 if command -v systemd-analyze >/dev/null; then
   units=("$P"/lib/systemd/system/tessera-*.service)
-  # verify runs man for Documentation=man:tessera(1): the installed page.
-  out="$(cd "$P/lib/systemd/system" && MANPATH="$P/share/man" systemd-analyze verify "${units[@]}" 2>&1)" && rc=0 || rc=$?
+  # verify runs man for Documentation=man:tessera(1): the installed page. The unit
+  # path makes it load the shared drop-in (tessera-.service.d/) as systemd would.
+  out="$(cd "$P/lib/systemd/system" && MANPATH="$P/share/man" SYSTEMD_UNIT_PATH="$P/lib/systemd/system:" \
+    systemd-analyze verify "${units[@]}" 2>&1)" && rc=0 || rc=$?
   check "systemd-analyze verify: ${#units[@]} units, no warning (rc $rc${out:+: $out})" test "$rc" -eq 0 -a -z "$out"
 else
-  echo "note: no systemd-analyze here; the units are not verified"
+  check "systemd-analyze is here to verify the units (deploy/install-deps.sh installs systemd)" false
 fi
-if command -v groff >/dev/null; then
+if ! command -v groff >/dev/null; then
+  check "groff is here to check the man page (deploy/install-deps.sh installs groff-base)" false
+else
   out="$(groff -man -ww -z "$P/share/man/man1/tessera.1" 2>&1)"
   check "the man page renders with no groff warning${out:+: $out}" test -z "$out"
   check "the man page has every command's options" bash -c "

@@ -149,16 +149,26 @@ front_fused() {
 }
 running() { [ "$(podman inspect -f '{{.State.Running}}' tessera-units 2>/dev/null)" = true ]; }
 check "systemd runs tessera-fusion, tessera-gateway and tessera-laser@front" wait_for 60 all_active
+shared_dropin() {
+  local u got
+  for u in tessera-fusion tessera-gateway tessera-laser@front; do
+    got="$(in_units systemctl show -p User -p Restart -p ProtectSystem -p NoNewPrivileges "$u" | sort | tr '\n' ' ')"
+    [ "$got" = "NoNewPrivileges=yes ProtectSystem=strict Restart=on-failure User=tessera " ] || { echo "$u: $got"; return 1; }
+  done
+}
+check "every unit has the shared drop-in: user, restart policy, hardening" shared_dropin
 check "the gateway's map has the laser's models (as the service user: $(unit_prop tessera-gateway User))" wait_for 60 front_fused
 check "and serves a PNG tile" bash -c "curl -sf --max-time 5 'http://127.0.0.1:$PORT2/tiles/0/0/0.png' | head -c 4 | od -An -c | grep -q 'P   N   G'"
 in_units systemctl kill -s KILL tessera-fusion.service
 restarted() { [ "$(unit_prop tessera-fusion NRestarts)" = 1 ] && [ "$(unit_prop tessera-fusion ActiveState)" = active ]; }
 check "a killed fusion is restarted (Restart=on-failure)" wait_for 20 restarted
+log "fusion: NRestarts=$(unit_prop tessera-fusion NRestarts), $(unit_prop tessera-fusion ActiveState)"
 in_units systemctl stop tessera-gateway.service
 check "the gateway stops cleanly on SIGTERM (Result=$(unit_prop tessera-gateway Result))" \
   test "$(unit_prop tessera-gateway Result)" = success
-check "and its map file is the service user's, in /var/lib/tessera" \
-  test "$(in_units stat -c '%U %a' /var/lib/tessera /var/lib/tessera/world.twmf | tr '\n' ' ')" = "tessera 750 tessera 640 "
+map_owner="$(in_units stat -c '%U %a' /var/lib/tessera /var/lib/tessera/world.twmf 2>&1 | tr '\n' ' ')"
+check "and its map file is the service user's, in /var/lib/tessera (owner and mode: $map_owner)" \
+  test "$map_owner" = "tessera 750 tessera 640 "
 exposure="$(in_units systemd-analyze security --no-pager tessera-fusion.service tessera-gateway.service tessera-laser@front.service 2>/dev/null | awk '/Overall exposure level for/ {print $6, $7, $8}' | tr '\n' ' ')"
 log "systemd-analyze security (exposure, 0 safe to 10 unsafe): $exposure"
 if [ "$FAIL" -ne 0 ]; then
