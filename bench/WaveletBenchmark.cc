@@ -199,6 +199,10 @@ Status FinishLive(WaveletLiveReplay& live, WaveletMap& map, std::vector<double>&
     dense_ms.push_back(p.fuse_ms / static_cast<double>(p.scans));
   }
   r.live_apply_ms_per_scan_mean = apply_ms / static_cast<double>(std::max<int64_t>(1, r.live_scans_fused));
+  const nlohmann::json status = world.status()["map"];
+  r.live_compactions = status["compactions"].get<uint64_t>();
+  r.live_compaction_ms_total = status["compaction_ms_total"].get<double>();
+  r.live_compaction_ms_last = status["compaction_ms_last"].get<double>();
   return OkStatus();
 }
 
@@ -221,8 +225,12 @@ Status CompareLive(const WaveletLiveReplay& live, const WaveletMap& map, const W
     const int64_t n = WorldGrid::kChunkCells;
     const CellBounds cells{key.cx * n, key.cy * n, key.cx * n + n, key.cy * n + n};
     if (st) st = map.readLevel(0, cells, held.data());
+    const bool evicted = live.everEvicted(key);
     for (size_t i = 0; st && i < c.size(); ++i)
-      if (!std::isnan(c[i]) && std::abs(held[i] - c[i]) > kOffPublishedLogOdds) ++r.live_cells_off_published;
+      if (!std::isnan(c[i]) && std::abs(held[i] - c[i]) > kOffPublishedLogOdds) {
+        ++r.live_cells_off_published;
+        if (!evicted) ++r.live_cells_off_published_never_evicted;
+      }
     values.resize(c.size());
     for (size_t i = 0; i < c.size(); ++i) values[i] = std::isnan(c[i]) ? 0.0f : c[i];
     if (st) st = rebuilt.fusePatch(cells, values.data(), kClampLogOdds);

@@ -31,17 +31,20 @@
 //     fusion's service (cpu warp: area-weighted, not point-sampled, and the models
 //     quantised on the wire, so it is not the dense reference's map: max_abs_diff
 //     measures how far the live map is from it) and the gateway's MapFeed and
-//     WorldMap. bytes_wavelet is the gateway's tree at the end as it holds it (it never
-//     compacts: bytes_wavelet_before_compact is the same); live_bytes_wavelet_compacted
-//     the same tree compacted. nodes: the gateway's tree. insert_ms_median: median
+//     WorldMap. bytes_wavelet is the gateway's tree at the end as it holds it (it
+//     compacts by WorldMapOptions' policy: bytes_wavelet_before_compact is the same);
+//     live_bytes_wavelet_compacted the same tree compacted; live_compactions,
+//     live_compaction_ms_total and live_compaction_ms_last (the latest, on the largest
+//     tree) are the gateway's own compactions (its status's map block). nodes: the gateway's tree. insert_ms_median: median
 //     over fusion's publications of the gateway's decode and apply of it per scan fused
 //     since the one before; dense_insert_ms_median the same of fusion's encode, decode,
 //     warp, add and publication. live_max_abs_diff_vs_published: the gateway's map
 //     against the last value fusion published of every cell
 //     (WaveletLiveReplay::publishedGrid), over both maps' extents: float rounding, but
 //     where fusion evicted a chunk and saw it again (then the gateway adds fusion's
-//     new values onto what it held, for the cells its first new publication left
-//     unknown); live_cells_off_published counts the cells more than 1e-3 off.
+//     new evidence onto what it held, in every cell); live_cells_off_published counts
+//     the cells more than 1e-3 off, live_cells_off_published_never_evicted those of
+//     them in chunks fusion never evicted (float rounding only: 0 expected).
 //     live_bytes_wavelet_rebuilt / live_nodes_rebuilt: fusion's published values
 //     fused into a fresh tree chunk by chunk, compacted (the same values without the
 //     gateway's history of deltas); live_published_nonuniform_blocks_level_1_to_6 as
@@ -98,6 +101,9 @@ struct WaveletBenchmarkResult {
   int64_t live_chunks_evicted = 0, live_chunks_published = 0, live_publications = 0;
   double live_apply_ms_per_scan_mean = 0.0, live_max_abs_diff_vs_published = 0.0;
   int64_t live_observed_mismatch_vs_published = 0, live_cells_off_published = 0;
+  int64_t live_cells_off_published_never_evicted = 0;
+  uint64_t live_compactions = 0;
+  double live_compaction_ms_total = 0.0, live_compaction_ms_last = 0.0;
   int64_t live_bytes_wavelet_rebuilt = 0;
   size_t live_nodes_rebuilt = 0;
   std::vector<int64_t> live_published_nonuniform_blocks_level_1_to_6;

@@ -73,7 +73,10 @@ struct WaveletLiveReplay::Impl final : SensorModelSink, FusionSink {
       if (!std::isnan(chunk[i])) last[i] = chunk[i];
     return true;
   }
-  void retireChunk(ChunkKey) override { ++evicted; }
+  void retireChunk(ChunkKey key) override {
+    ++evicted;
+    evicted_keys.insert(key);
+  }
   MapUpdateWrite publishMapUpdate(const MapUpdate& update) override {
     updates_out.emplace_back();
     EncodeMapUpdate(update, updates_out.back());
@@ -124,6 +127,7 @@ struct WaveletLiveReplay::Impl final : SensorModelSink, FusionSink {
   int64_t now_ns = 0;
   bool started = false;
   uint64_t sequence = 0, written = 0, evicted = 0;
+  std::unordered_set<ChunkKey, ChunkKeyHash> evicted_keys;
 };
 
 WaveletLiveReplay::WaveletLiveReplay(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -176,5 +180,6 @@ uint64_t WaveletLiveReplay::scansRejected() const {
   return impl_->pipeline->counters().scans_rejected + impl_->service->fuser().counters().rejected;
 }
 uint64_t WaveletLiveReplay::chunksEvicted() const { return impl_->evicted; }
+bool WaveletLiveReplay::everEvicted(ChunkKey key) const { return impl_->evicted_keys.count(key) != 0; }
 
 }  // namespace tessera

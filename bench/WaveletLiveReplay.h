@@ -15,14 +15,15 @@
 //   - gateway: each publication's tessera/grid chunks and tessera/map_update samples
 //     encoded (GridCodec, MapUpdateCodec) and handed to MapFeed over a WorldMap that
 //     seeds from tessera/grid, the deltas first, then the chunks, as one wake of the
-//     gateway's loop takes them. The gateway never compacts its tree, so neither does
-//     this replay.
+//     gateway's loop takes them. The world map compacts its tree as the gateway's does
+//     (WorldMapOptions' defaults).
 // What a replay differs in from a live run: no transport (no sample is lost, and
 // every publication reaches the gateway before the next one), and the clock is the
 // log's.
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "components/LaserScan.h"
@@ -66,9 +67,12 @@ class WaveletLiveReplay {
   const WorldGrid& fusionGrid() const;
   // The last value fusion published on tessera/grid of every cell, evicted chunks
   // included (one evicted and seen again starts from unknown in fusion: where its new
-  // chunk is unknown the cell keeps what was published before). What a gateway that
-  // seeds holds: it takes such a chunk's absolute values, not its delta from unknown.
+  // chunk is unknown the cell keeps what was published before). The gateway holds
+  // these values in the chunks fusion never evicted; in the others it adds the new
+  // evidence onto the old (gateway/WorldMap.h), so it differs.
   const WorldGrid& publishedGrid() const;
+  // Whether fusion evicted the chunk at some point of the replay.
+  bool everEvicted(ChunkKey key) const;
   const std::vector<WaveletLivePublication>& publications() const;
   uint64_t scansFused() const;
   uint64_t scansRejected() const;  // by the model builder or by fusion

@@ -70,6 +70,10 @@ nlohmann::json WaveletReportJson(const WaveletBenchmarkOptions& o, const Wavelet
     j["live_max_abs_diff_vs_published"] = r.live_max_abs_diff_vs_published;
     j["live_observed_mismatch_vs_published"] = r.live_observed_mismatch_vs_published;
     j["live_cells_off_published"] = r.live_cells_off_published;
+    j["live_cells_off_published_never_evicted"] = r.live_cells_off_published_never_evicted;
+    j["live_compactions"] = r.live_compactions;
+    j["live_compaction_ms_total"] = r.live_compaction_ms_total;
+    j["live_compaction_ms_last"] = r.live_compaction_ms_last;
     j["live_bytes_wavelet_rebuilt"] = r.live_bytes_wavelet_rebuilt;
     j["live_nodes_rebuilt"] = r.live_nodes_rebuilt;
     j["live_published_nonuniform_blocks_level_1_to_6"] = r.live_published_nonuniform_blocks_level_1_to_6;

@@ -36,6 +36,10 @@ Status WorldMapOptions::validate() const {
   if (!(clamp_log_odds > 0.0f) || !std::isfinite(clamp_log_odds))
     return MakeError(ErrorKind::kInvalidArgument, "clamp_log_odds must be finite and > 0");
   if (change_log_entries == 0) return MakeError(ErrorKind::kInvalidArgument, "change_log_entries must be >= 1");
+  if (!(compact_slack_fraction > 0.0 && compact_slack_fraction < 1.0))
+    return MakeError(ErrorKind::kInvalidArgument, "compact_slack_fraction must be in (0, 1)");
+  if (compact_interval_writes == 0)
+    return MakeError(ErrorKind::kInvalidArgument, "compact_interval_writes must be >= 1");
   // The tree inside has bounds of its own on cell_m (it would stop on them).
   return WaveletMapOptions{cell_m}.validate();
 }
@@ -182,7 +186,11 @@ Expected<ApplyOutcome> WorldMap::apply(const MapUpdate& u) {
         ++counters_.chunks_skipped;
         continue;
       }
-      cs.exact = cs.exact && d.previous_revision == cs.revision;
+      // A delta from unknown onto a chunk the map holds: fusion evicted the chunk and
+      // sees it again. The delta carries all fusion knows of it now, so the map, adding
+      // it, holds that and what fusion forgot: more than any absolute chunk of it.
+      if (d.previous_revision == 0 && cs.revision != 0) cs.forgotten_by_fusion = true;
+      cs.exact = d.previous_revision == 0 || (cs.exact && d.previous_revision == cs.revision);
       cs.revision = d.revision;
     }
     // Validated above: fusePatch cannot fail on a chunk within +-2^23.
@@ -201,7 +209,22 @@ Expected<ApplyOutcome> WorldMap::apply(const MapUpdate& u) {
   it->second.last_seen = ++use_counter_;
   ++counters_.applied;
   last_update_ns_ = WallClockNs();
+  maybeCompactLocked();
   return outcome;
+}
+
+void WorldMap::maybeCompactLocked() {
+  if (++writes_since_compaction_check_ < options_.compact_interval_writes) return;
+  writes_since_compaction_check_ = 0;
+  const size_t held = map_.bytesUsed(), needed = map_.compactedBytes();
+  if (static_cast<double>(held - needed) <= options_.compact_slack_fraction * static_cast<double>(held)) return;
+  const int64_t t0 = MonotonicClockNs();
+  map_.compact();
+  const double ms = static_cast<double>(MonotonicClockNs() - t0) * 1e-6;
+  ++counters_.compactions;
+  counters_.compaction_ms_total += ms;
+  counters_.compaction_ms_last = ms;
+  counters_.compaction_bytes_freed += held - map_.bytesUsed();
 }
 
 Status WorldMap::applyChunkLocked(const ChunkDelta& d) {
@@ -286,12 +309,10 @@ bool WorldMap::seedChunk(ChunkKey key, uint64_t revision, const float* values) {
   // (the history began after its first publication): the absolute values are the
   // state after that delta, which the map then holds only partly.
   ChunkState& cs = chunk_state_[key];
-  if (revision < cs.revision || (revision == cs.revision && cs.exact)) {
+  if (cs.forgotten_by_fusion || revision < cs.revision || (revision == cs.revision && cs.exact)) {
     ++counters_.seed_ignored;
     return false;
   }
-  cs.revision = revision;
-  cs.exact = true;
   ChunkDelta d;
   d.key = key;
   d.revision = revision;
@@ -299,6 +320,17 @@ bool WorldMap::seedChunk(ChunkKey key, uint64_t revision, const float* values) {
   std::vector<float> now(kCells), frac(kCells);
   const CellBounds cells = d.cells();
   TESSERA_CHECK(map_.readLevel(0, cells, now.data(), frac.data()).ok());
+  // Fusion's cells never turn unknown but by eviction: an absolute chunk unknown where
+  // the map has observed is one fusion evicted and sees again, come before its delta
+  // from unknown (another topic). That delta is what the map adds; this is ignored.
+  for (int i = 0; i < kCells; ++i)
+    if (std::isnan(values[i]) && frac[static_cast<size_t>(i)] > 0.0f) {
+      cs.forgotten_by_fusion = true;
+      ++counters_.seed_ignored;
+      return false;
+    }
+  cs.revision = revision;
+  cs.exact = true;
   for (int i = 0; i < kCells; ++i) {
     const float v = values[i];
     if (std::isnan(v)) continue;
@@ -312,6 +344,7 @@ bool WorldMap::seedChunk(ChunkKey key, uint64_t revision, const float* values) {
   TESSERA_CHECK(applyChunkLocked(d).ok());
   ++counters_.seeded;
   last_update_ns_ = WallClockNs();
+  maybeCompactLocked();
   return true;
 }
 
@@ -470,6 +503,10 @@ nlohmann::json WorldMap::status() const {
               {"known_cells", map_.observedCount()},
               {"bytes_used", map_.bytesUsed()},
               {"nodes", map_.nodeCount()},
+              {"compactions", counters_.compactions},
+              {"compaction_ms_total", counters_.compaction_ms_total},
+              {"compaction_ms_last", counters_.compaction_ms_last},
+              {"compaction_bytes_freed", counters_.compaction_bytes_freed},
               {"updates_applied", counters_.applied},
               {"duplicates", counters_.duplicates},
               {"sequence_gaps", counters_.gaps},

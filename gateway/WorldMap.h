@@ -32,9 +32,21 @@
 // (or from a seed) holds fusion's values exactly, and an absolute chunk of the same
 // revision is then skipped; one whose chain is broken (the history began after the
 // chunk's first publication) takes the absolute chunk of that revision or newer. An
-// absolute chunk older than the chunk's last delta is ignored. Seeding
+// absolute chunk older than the chunk's last delta is ignored. A chunk fusion evicted
+// and sees again comes from unknown (previous revision 0) while the map holds it: its
+// deltas add onto what the map held, for every cell alike (clamped), since the world
+// map keeps all evidence ever fused and fusion's window forgets; fusion's absolute
+// values of it know less than the map and are ignored from then on (also when one
+// comes before the delta: it is unknown where the map has observed). Seeding
 // belongs to the first fusion session seen and ends when another session appears (a
 // restarted fusion's absolute chunks know less than the world map).
+//
+// Compaction. Pruning frees node slots the pools keep for reuse, and the pools grow
+// by doubling: what the tree holds can be twice what its nodes cost. The writer
+// repacks the tree (WaveletMap::compact, under the write lock it holds to apply) when
+// the slack is more than compact_slack_fraction of the bytes held, looking every
+// compact_interval_writes writes; values and observed flags are unchanged, the map's
+// version too. status() counts the compactions and their time.
 //
 // Threads: one writer (the DDS loop: apply, seedChunk, reject, setFusionStatus),
 // many readers (the HTTP workers, the saver thread): a std::shared_mutex.
@@ -58,6 +70,13 @@ struct WorldMapOptions {
   double cell_m = 0.05;         // metres per world cell; must equal fusion's
   float clamp_log_odds = 7.0f;  // |L| bound kept by apply() (fusion's default clamp)
   size_t change_log_entries = 4096;  // changed-chunk rectangles kept for changesSince
+  // Compaction (WaveletMap::compact). The tree's pools keep freed slots and growth
+  // reserve; the writer repacks them when that slack exceeds this fraction of the
+  // bytes held, in (0, 1) ...
+  double compact_slack_fraction = 0.25;
+  // ... looking at most once per this many writes (applied samples and seeded chunks),
+  // so that the write lock is never taken for a repack per delta.
+  uint64_t compact_interval_writes = 256;
   Status validate() const;
 };
 
@@ -158,8 +177,8 @@ class WorldMap final : public MapSource {
   bool observed(int64_t ix, int64_t iy) const;
   std::vector<SessionSequence> sessions() const;
   bool seeding() const;
-  // The tree's heap bytes (WaveletMap::bytesUsed: pools with their slack) and live
-  // nodes, as status() reports them.
+  // The tree's heap bytes (WaveletMap::bytesUsed: pools with the slack left since the
+  // last compaction) and live nodes, as status() reports them.
   size_t bytesUsed() const;
   size_t nodeCount() const;
 
@@ -167,6 +186,9 @@ class WorldMap final : public MapSource {
   struct Counters {
     uint64_t applied = 0, duplicates = 0, gaps = 0, lost = 0, late_joins = 0, rejected = 0;
     uint64_t chunks_applied = 0, chunks_skipped = 0, seeded = 0, seed_ignored = 0;
+    uint64_t compactions = 0;
+    double compaction_ms_total = 0.0, compaction_ms_last = 0.0;
+    size_t compaction_bytes_freed = 0;  // over all compactions
   };
   struct Session {
     uint64_t last_sequence = 0;
@@ -181,6 +203,8 @@ class WorldMap final : public MapSource {
   void recordChangeLocked(const CellBounds& cells);
   void growBoundsLocked(const CellBounds& cells);
   void endSeedingLocked();
+  // One write done: every compact_interval_writes of them, compacts if the slack is worth it.
+  void maybeCompactLocked();
   Status validateLocked(const MapUpdate& u) const;
 
   const WorldMapOptions options_;
@@ -198,10 +222,15 @@ class WorldMap final : public MapSource {
   uint64_t seed_session_ = 0;  // 0: none seen yet
   struct ChunkState {
     uint64_t revision = 0;  // of the last delta or absolute chunk applied
-    bool exact = true;      // holds fusion's values at that revision (chain unbroken)
+    bool exact = true;      // holds all fusion's evidence up to that revision (chain unbroken)
+    // Fusion evicted the chunk and published it again from unknown: the map adds its
+    // new evidence onto the old, and fusion's absolute values (which lack the old) are
+    // ignored from then on.
+    bool forgotten_by_fusion = false;
   };
   std::unordered_map<ChunkKey, ChunkState, ChunkKeyHash> chunk_state_;  // while tracking_
   Counters counters_;
+  uint64_t writes_since_compaction_check_ = 0;
   std::string last_error_;
   nlohmann::json fusion_status_ = nlohmann::json::object();
   std::optional<SaveRecord> last_save_;

@@ -410,4 +410,8 @@ std::vector<size_t> WaveletMap::nodeCountsByLevel() const {
 
 size_t WaveletMap::bytesUsed() const { return sizeof(*this) + inner_.bytes() + fine_.bytes(); }
 
+size_t WaveletMap::compactedBytes() const {
+  return sizeof(*this) + inner_.live * sizeof(InnerNode) + fine_.live * sizeof(FineNode);
+}
+
 }  // namespace tessera

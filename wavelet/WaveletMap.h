@@ -137,7 +137,8 @@ class WaveletMap {
   // kInvalidArgument for a negative or non-finite threshold.
   Expected<CompressStats> compress(float threshold);
   // Repacks the node pools in depth-first order with no slack (after many updates the
-  // pools hold freed slots and vector growth reserve; bytesUsed counts them).
+  // pools hold freed slots and growth reserve, at most a quarter of their nodes;
+  // bytesUsed counts them).
   void compact();
 
   // --- Memory ----------------------------------------------------------------------------
@@ -149,6 +150,8 @@ class WaveletMap {
   // 12 B per finest-level node, no per-node allocator header), their free lists and
   // this object.
   size_t bytesUsed() const;
+  // What bytesUsed() would be after compact(): the live nodes and this object.
+  size_t compactedBytes() const;
 
   // --- Persistence -----------------------------------------------------------------------
   // Little-endian: magic "TWVM", version, cell size, root level and scaling, node counts,

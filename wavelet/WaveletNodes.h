@@ -27,7 +27,12 @@ uint32_t WaveletMap::Pool<Node>::allocate(int size) {
   }
   TESSERA_CHECK(slots.size() + static_cast<size_t>(size) < std::numeric_limits<uint32_t>::max());
   const auto first = static_cast<uint32_t>(slots.size());
-  slots.resize(slots.size() + static_cast<size_t>(size));
+  const size_t needed = slots.size() + static_cast<size_t>(size);
+  // A quarter more, not the vector's doubling: a compacted pool (no reserve) that grew
+  // by doubling would hold up to twice its nodes again at once, so compacting a map
+  // that keeps growing (the gateway's) would save nothing. Still amortised O(1).
+  if (needed > slots.capacity()) slots.reserve(needed + needed / 4);
+  slots.resize(needed);
   return first;
 }
 

@@ -196,19 +196,26 @@ void Counter(PrometheusText& m, const std::string& name, const std::string& type
   m.sample(name, value);
 }
 
-// The world map's tree (gateway/WorldMap.h's status: map.bytes_used, map.nodes);
-// a source whose status has no such numbers adds none.
+// The world map's tree (gateway/WorldMap.h's status: map.bytes_used, map.nodes,
+// map.compactions, map.compaction_ms_total); a source whose status has no such
+// numbers adds none.
 void MapTreeSeries(PrometheusText& m, const nlohmann::json& st) {
   if (!st.is_object()) return;
   const auto map = st.find("map");
   if (map == st.end() || !map->is_object()) return;
-  const auto gauge = [&](const char* key, const char* name, const char* help) {
+  const auto series = [&](const char* key, const char* name, const char* type, const char* help, double scale) {
     const auto v = map->find(key);
-    if (v != map->end() && v->is_number()) Counter(m, name, "gauge", help, v->get<double>());
+    if (v != map->end() && v->is_number()) Counter(m, name, type, help, v->get<double>() * scale);
   };
-  gauge("bytes_used", "tessera_map_wavelet_bytes",
-        "Heap bytes the world map's wavelet tree holds (its node pools with their slack).");
-  gauge("nodes", "tessera_map_wavelet_nodes", "Nodes of the world map's wavelet tree, root included.");
+  series("bytes_used", "tessera_map_wavelet_bytes", "gauge",
+         "Heap bytes the world map's wavelet tree holds (its node pools with the slack left since the last "
+         "compaction).",
+         1.0);
+  series("nodes", "tessera_map_wavelet_nodes", "gauge", "Nodes of the world map's wavelet tree, root included.", 1.0);
+  series("compactions", "tessera_map_wavelet_compactions_total", "counter",
+         "Times the gateway repacked the world map's wavelet tree.", 1.0);
+  series("compaction_ms_total", "tessera_map_wavelet_compaction_seconds_total", "counter",
+         "Time spent repacking the world map's wavelet tree (under the map's write lock).", 1e-3);
 }
 
 }  // namespace

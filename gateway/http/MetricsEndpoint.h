@@ -1,8 +1,8 @@
 #pragma once
 // /metrics: Prometheus text format 0.0.4 (gateway/Metrics.h): requests by status
 // code, the rejections before routing, connections, odd paths, tiles, exports, the tile cache, the
-// WebSocket feed, the Foxglove feed, the map version, the world map's tree bytes and
-// nodes (tessera_map_wavelet_*, from its status's map.bytes_used and map.nodes), request latency, the MapSource's sample
+// WebSocket feed, the Foxglove feed, the map version, the world map's tree bytes, nodes
+// and compactions (tessera_map_wavelet_*, from its status's map block), request latency, the MapSource's sample
 // counters wherever in its status (top level or one object down) they are, and each
 // sensor's source counters (tessera_sensor_source_*{sensor="..."}) from its status's
 // sensors array.

@@ -154,7 +154,7 @@ TEST(WaveletLiveReplay, HoldsTheMapTheGatewayPathBuildsByHand) {
 }
 
 // The command's path: a CARMEN log of the same scans through RunWaveletBenchmark.
-TEST(WaveletLiveReplay, TheBenchmarkReportsTheGatewaysTreeUncompacted) {
+TEST(WaveletLiveReplay, TheBenchmarkReportsTheGatewaysTreeAsHeld) {
   const std::filesystem::path path =
       std::filesystem::temp_directory_path() / ("wavelet_live_" + std::to_string(getpid()) + ".log");
   {
@@ -177,13 +177,14 @@ TEST(WaveletLiveReplay, TheBenchmarkReportsTheGatewaysTreeUncompacted) {
   ASSERT_TRUE(r.ok()) << r.error().ToString();
   EXPECT_EQ(r->scans, 12);
   EXPECT_EQ(r->live_scans_fused, 12);
-  EXPECT_EQ(r->bytes_wavelet, r->bytes_wavelet_before_compact);  // the gateway never compacts
+  EXPECT_EQ(r->bytes_wavelet, r->bytes_wavelet_before_compact);  // the gateway's tree as it holds it
   EXPECT_GE(r->bytes_wavelet, r->live_bytes_wavelet_compacted);
   EXPECT_GT(r->live_bytes_wavelet_compacted, 0);
   EXPECT_GT(r->nodes, 1u);
   EXPECT_LE(r->live_max_abs_diff_vs_published, kTolerance);
   EXPECT_EQ(r->live_observed_mismatch_vs_published, 0);
   EXPECT_EQ(r->live_cells_off_published, 0);
+  EXPECT_EQ(r->live_cells_off_published_never_evicted, 0);
   EXPECT_GT(r->live_publications, 1);
   EXPECT_GT(r->bytes_dense, 0);
 }

@@ -6,7 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "core/MapUpdate.h"
@@ -371,6 +373,105 @@ TEST(WorldMap, SeedingFromAbsoluteChunksThenDeltasSkipsWhatTheSeedHolds) {
   EXPECT_FALSE(m.seedChunk(k, 1000000, zeros.data()));
 }
 
+// The world map keeps all evidence ever fused; fusion's window forgets. A chunk fusion
+// evicted and sees again is published from unknown (previous revision 0) with its
+// absolute values beside: its new evidence adds onto what the map held, in every cell
+// alike and clamped, whether fusion observed the cell in the chunk's first new
+// publication or later, and the absolute chunks (fusion's fresh values) replace none.
+TEST(WorldMap, AChunkFusionEvictedAndSawAgainAddsItsNewEvidenceToEveryCell) {
+  Fusion f;
+  WorldMap m(WorldMapOptions{}, SeedMode::kFromGrid);
+  const auto publish = [&] {
+    const MapUpdate u = f.publish();
+    ASSERT_TRUE(m.apply(u).ok());
+    for (const ChunkDelta& d : u.chunks) m.seedChunk(d.key, d.revision, f.grid.findChunk(d.key)->data());
+  };
+  const auto add = [&](int x0, int x1, float v) {
+    for (int x = x0; x < x1; ++x) f.grid.add(x, 5, v, kClamp);
+  };
+  add(0, 10, 2.0f);    // A: seen again in the first new publication
+  add(10, 20, -1.0f);  // B: seen again only later
+  add(20, 30, 6.0f);   // C: its sum saturates
+  publish();
+  // Evicted: gone from fusion's grid and its published history.
+  f.grid = WorldGrid{kCell};
+  f.tracker.forget({0, 0});
+  add(0, 10, 1.5f);
+  add(20, 30, 3.0f);
+  add(30, 40, 0.7f);  // D: new to the map
+  publish();
+  add(0, 10, 1.0f);
+  add(10, 20, 0.5f);
+  publish();
+  for (int x = 0; x < 40; ++x) {
+    const float want = x < 10 ? 2.0f + 1.5f + 1.0f : x < 20 ? -1.0f + 0.5f : x < 30 ? kClamp : 0.7f;
+    EXPECT_NEAR(m.cell(x, 5), want, 1e-5f) << x;
+    EXPECT_TRUE(m.observed(x, 5)) << x;
+  }
+  EXPECT_FALSE(m.observed(40, 5));
+}
+
+// The same when fusion's absolute chunk of the chunk seen again comes before its
+// delta (tessera/grid and tessera/map_update are separate topics): it is unknown where
+// the map has observed, so it replaces nothing, and the delta then adds.
+TEST(WorldMap, AnAbsoluteChunkOfAChunkSeenAgainBeforeItsDeltaReplacesNothing) {
+  Fusion f;
+  WorldMap m(WorldMapOptions{}, SeedMode::kFromGrid);
+  for (int x = 0; x < 20; ++x) f.grid.add(x, 5, 2.0f, kClamp);
+  ASSERT_TRUE(m.apply(f.publish()).ok());
+  f.grid = WorldGrid{kCell};
+  f.tracker.forget({0, 0});
+  for (int x = 0; x < 10; ++x) f.grid.add(x, 5, 1.5f, kClamp);
+  const MapUpdate again = f.publish();
+  ASSERT_EQ(again.chunks.size(), 1u);
+  EXPECT_FALSE(m.seedChunk({0, 0}, again.chunks[0].revision, f.grid.findChunk({0, 0})->data()));
+  EXPECT_NEAR(m.cell(3, 5), 2.0f, 1e-6f);
+  ASSERT_EQ(*m.apply(again), ApplyOutcome::kApplied);
+  EXPECT_NEAR(m.cell(3, 5), 3.5f, 1e-5f);
+  EXPECT_NEAR(m.cell(15, 5), 2.0f, 1e-5f);
+  EXPECT_EQ(m.status()["map"]["chunks_skipped_as_seeded"], 0);
+}
+
+// A tree churned by pruning holds freed slots: the writer compacts it, at most once
+// per compact_interval_writes writes (never per delta), and no cell's value or
+// observed flag moves, bit for bit, against a twin that never compacts.
+TEST(WorldMap, TheWriterCompactsAChurnedTreeAtABoundedRateChangingNoCell) {
+  WorldMapOptions o;
+  o.compact_interval_writes = 8;
+  WorldMapOptions never = o;
+  never.compact_interval_writes = std::numeric_limits<uint64_t>::max();
+  WorldMap m(o), twin(never);
+  Fusion f;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> noise(-3.0f, 3.0f);
+  const auto same = [&] {
+    for (int64_t y = -70; y < 200; ++y)
+      for (int64_t x = -70; x < 200; ++x) {
+        ASSERT_EQ(std::bit_cast<uint32_t>(m.cell(x, y)), std::bit_cast<uint32_t>(twin.cell(x, y))) << x << "," << y;
+        ASSERT_EQ(m.observed(x, y), twin.observed(x, y)) << x << "," << y;
+      }
+  };
+  const auto compactions = [&] { return m.status()["map"]["compactions"].get<uint64_t>(); };
+  for (int write = 1; write <= 24; ++write) {
+    // Noise, then all saturated (pruned away), and again: the pools fill with freed slots.
+    for (int y = -64; y < 192; ++y)
+      for (int x = -64; x < 192; ++x) f.grid.add(x, y, write % 2 ? noise(rng) : 2.0f * kClamp, kClamp);
+    const MapUpdate u = f.publish();
+    ASSERT_TRUE(m.apply(u).ok());
+    ASSERT_TRUE(twin.apply(u).ok());
+    EXPECT_EQ(compactions(), static_cast<uint64_t>(write / 8)) << write;
+    if (write % 8 == 0) {
+      EXPECT_LT(m.bytesUsed(), twin.bytesUsed()) << write;
+      EXPECT_EQ(m.nodeCount(), twin.nodeCount());
+      same();
+    }
+  }
+  EXPECT_EQ(twin.status()["map"]["compactions"], 0);
+  EXPECT_GT(m.status()["map"]["compaction_bytes_freed"].get<uint64_t>(), 0u);
+  EXPECT_EQ(m.version(), twin.version());
+  same();
+}
+
 TEST(WorldMap, SeedingIsOffUnlessAsked) {
   WorldMap m(WorldMapOptions{});
   std::vector<float> v(ChunkDelta::kCells, 1.0f);
@@ -489,6 +590,14 @@ TEST(WorldMapOptions, RefuseWhatTheTreeRefuses) {
     EXPECT_FALSE(o.validate().ok()) << cell_m;
   }
   EXPECT_TRUE(WorldMapOptions{}.validate().ok());
+  for (double f : {0.0, 1.0, -0.5, std::nan("")}) {
+    WorldMapOptions o;
+    o.compact_slack_fraction = f;
+    EXPECT_FALSE(o.validate().ok()) << f;
+  }
+  WorldMapOptions o;
+  o.compact_interval_writes = 0;
+  EXPECT_FALSE(o.validate().ok());
 }
 
 }  // namespace

@@ -339,8 +339,12 @@ TEST(WaveletMapTest, MemoryAccountingAndCompaction) {
   const size_t before = m.bytesUsed();
   // Every node costs at least a finest node's 12 bytes; pools hold no per-node header.
   EXPECT_GE(before, sizeof(WaveletMap) + (nodes - 1) * sizeof(WaveletMap::FineNode));
+  const size_t estimate = m.compactedBytes();
+  EXPECT_LT(estimate, before);  // a random map's pools hold freed slots
   m.compact();
   EXPECT_EQ(m.nodeCount(), nodes);
+  EXPECT_EQ(m.bytesUsed(), estimate);
+  EXPECT_EQ(m.compactedBytes(), estimate);
   EXPECT_LE(m.bytesUsed(), before);
   EXPECT_LE(m.bytesUsed(), sizeof(WaveletMap) + (nodes - 1) * sizeof(WaveletMap::InnerNode));
   EXPECT_EQ(sizeof(WaveletMap::FineNode), 12u);

@@ -168,11 +168,13 @@ TEST_F(HttpServerTest, MetricsSensorAgeFromItsArrivalStamp) {
   EXPECT_LT(age, 60.0);
 }
 
-// The world map's tree in /api/status (map.bytes_used, map.nodes) and in /metrics
-// (tessera_map_wavelet_bytes, tessera_map_wavelet_nodes), from the gateway's own map:
+// The world map's tree in /api/status (map.bytes_used, map.nodes, map.compactions) and
+// in /metrics (tessera_map_wavelet_bytes, _nodes, _compactions_total), from the gateway's own map:
 // both grow when a delta goes in, and the two routes agree.
 TEST(MetricsEndpoint, TheWorldMapsTreeBytesAndNodesAreInStatusAndMetrics) {
-  WorldMap map(WorldMapOptions{0.05});
+  WorldMapOptions o;
+  o.compact_interval_writes = 1;
+  WorldMap map(o);
   auto server = StartOrDie(map);
   ASSERT_NE(server, nullptr);
   const auto read = [&](double* bytes, double* nodes) {
@@ -206,6 +208,21 @@ TEST(MetricsEndpoint, TheWorldMapsTreeBytesAndNodesAreInStatusAndMetrics) {
   EXPECT_GT(nodes1, nodes0);
   EXPECT_EQ(bytes1, static_cast<double>(map.bytesUsed()));
   EXPECT_EQ(nodes1, static_cast<double>(map.nodeCount()));
+  // The chunk saturated: pruned to one block, the freed slots are compacted away (the
+  // map looks at every write here), and both routes count it.
+  u.sequence = 2;
+  d.delta.assign(ChunkDelta::kCells, 14.0f);
+  u.chunks = {d};
+  ASSERT_TRUE(map.apply(u).ok());
+  const auto status = nlohmann::json::parse(Get(server->port(), "/api/status").body);
+  bool ok = false;
+  const auto m = ParseMetrics(Get(server->port(), "/metrics").body, &ok);
+  ASSERT_TRUE(ok);
+  ASSERT_GE(status["map"]["compactions"].get<double>(), 1.0);
+  EXPECT_EQ(m.at("tessera_map_wavelet_compactions_total"), status["map"]["compactions"].get<double>());
+  EXPECT_NEAR(m.at("tessera_map_wavelet_compaction_seconds_total"),
+              status["map"]["compaction_ms_total"].get<double>() * 1e-3, 1e-9);
+  EXPECT_EQ(m.at("tessera_map_wavelet_bytes"), static_cast<double>(map.bytesUsed()));
 }
 
 }  // namespace
