@@ -1,7 +1,6 @@
-# The Debian package: `cpack --config build/CPackConfig.cmake` (or
-# deploy/package/make-deb.sh) writes tessera_VERSION_ARCH.deb with what
-# `cmake --install` installs under /usr, the services' files under /etc and
-# /usr/lib, and the maintainer scripts of this folder.
+# The Debian package: `cd build && cpack --config CPackConfig.cmake` writes
+# tessera_VERSION_ARCH.deb with what `cmake --install` installs, under /usr (the
+# services' configuration under /etc), and the maintainer scripts of this folder.
 set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME tessera)
 set(CPACK_PACKAGE_VENDOR "Tessera developers")

@@ -57,13 +57,7 @@ PROJECT="$P"
 DOMAIN=$((100 + $$ % 10))
 COMPOSE=(podman-compose -p "$PROJECT" -f "$SOURCE/deploy/containers/compose.yaml"
          -f "$SOURCE/deploy/containers/compose.internal.yaml")
-PASS=0 FAIL=0
-t_start=$(date +%s)
-log() { printf '[%3ds] %s\n' "$(( $(date +%s) - t_start ))" "$*"; }
-check() {
-  local what="$1"; shift
-  if "$@"; then PASS=$((PASS + 1)); log "ok: $what"; else FAIL=$((FAIL + 1)); log "FAILED: $what"; fi
-}
+source "$(dirname "${BASH_SOURCE[0]}")/checks.sh"
 
 # What the host had before: teardown removes only what this test added.
 nft_tables_before="$(nft list tables 2>/dev/null || true)"

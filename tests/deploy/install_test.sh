@@ -29,11 +29,7 @@ cleanup() {
   exit "$rc"
 }
 trap cleanup EXIT
-PASS=0 FAIL=0
-check() {
-  local what="$1"; shift
-  if "$@"; then PASS=$((PASS + 1)); echo "ok: $what"; else FAIL=$((FAIL + 1)); echo "FAILED: $what"; fi
-}
+source "$here/checks.sh"
 
 P="$T/prefix"
 cmake --install "$BUILD" --prefix "$P" >"$T/install.log" || { cat "$T/install.log"; exit 1; }

@@ -98,15 +98,10 @@ for f in "$LOG_A" "$LOG_B"; do [ -f "$f" ] || skip "needs $f"; done
 P="tsr$$"  # namespace names unique to this run
 NS=(sw s1 s2 fu gw ds)
 WORK="$(mktemp -d "/tmp/tessera-multihost-$$-XXXX")"
-PASS=0 FAIL=0 DOMAIN=6
-t_start=$(date +%s)
+DOMAIN=6
+source "$(dirname "${BASH_SOURCE[0]}")/checks.sh"
 
 ns() { echo "$P-$1"; }
-log() { printf '[%3ds] %s\n' "$(( $(date +%s) - t_start ))" "$*"; }
-check() {  # check "what" COMMAND...: counts and prints one assertion
-  local what="$1"; shift
-  if "$@"; then PASS=$((PASS + 1)); log "ok: $what"; else FAIL=$((FAIL + 1)); log "FAILED: $what"; fi
-}
 
 kill_host_processes() {  # every process in one namespace, by PID: TERM, then KILL
   local n; n="$(ns "$1")"

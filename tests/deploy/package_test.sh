@@ -38,13 +38,7 @@ source "$here/claim_ids.sh"
 source "$here/podman_env.sh"
 
 D="$(mktemp -d /var/tmp/tessera-package-XXXXXX)"
-PASS=0 FAIL=0
-t_start=$(date +%s)
-log() { printf '[%3ds] %s\n' "$(( $(date +%s) - t_start ))" "$*"; }
-check() {
-  local what="$1"; shift
-  if "$@"; then PASS=$((PASS + 1)); log "ok: $what"; else FAIL=$((FAIL + 1)); log "FAILED: $what"; fi
-}
+source "$here/checks.sh"
 teardown() {
   local rc=$?
   set +e
