@@ -23,9 +23,10 @@ PACKAGES=(
   # Tests.
   libgtest-dev libgmock-dev curl python3
   # The install test (tests/deploy/install_test.sh): systemd-analyze verify for the
-  # units, groff for the man page. dpkg-shlibdeps (the package's dependencies) is in
-  # dpkg-dev, which build-essential brings.
-  systemd groff-base
+  # units (which runs man for their Documentation=man:tessera(1)), groff for the man
+  # page. dpkg-shlibdeps (the package's dependencies) is in dpkg-dev, which
+  # build-essential brings.
+  systemd man-db groff-base
   # Tile server load benchmark (deploy/bench/tiles_wrk.sh, docs/gateway.md).
   wrk
   # DDS Security test PKI (deploy/security/make-test-ca.sh, tests/security/).

@@ -94,7 +94,7 @@ check "the installed demo exits cleanly on SIGTERM (rc $demo_rc)" \
 [ "$FAIL" -eq 0 ] || { echo "--- demo stderr"; tail -20 "$T/demo.err"; }
 
 # --- The units and the man page.
-if command -v systemd-analyze >/dev/null; then
+if command -v systemd-analyze >/dev/null && command -v man >/dev/null; then
   units=("$P"/lib/systemd/system/tessera-*.service)
   # verify runs man for Documentation=man:tessera(1): the installed page. The unit
   # path makes it load the shared drop-in (tessera-.service.d/) as systemd would.
@@ -102,7 +102,7 @@ if command -v systemd-analyze >/dev/null; then
     systemd-analyze verify "${units[@]}" 2>&1)" && rc=0 || rc=$?
   check "systemd-analyze verify: ${#units[@]} units, no warning (rc $rc${out:+: $out})" test "$rc" -eq 0 -a -z "$out"
 else
-  check "systemd-analyze is here to verify the units (deploy/install-deps.sh installs systemd)" false
+  check "systemd-analyze and man are here to verify the units (deploy/install-deps.sh installs systemd and man-db)" false
 fi
 if ! command -v groff >/dev/null; then
   check "groff is here to check the man page (deploy/install-deps.sh installs groff-base)" false
