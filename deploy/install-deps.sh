@@ -5,6 +5,9 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git ca-certificates
+  # The Debian package (cpack, deploy/package/): CPackDeb runs file(1) to find what
+  # dpkg-shlibdeps must read.
+  file
   # DDS: Fast DDS 2.9 (XCDR1), its code generator and tools (discovery server).
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
   # Pure core and image I/O.
