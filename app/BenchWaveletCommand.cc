@@ -22,16 +22,21 @@ struct BenchWaveletCliOptions {
   std::string method = "lazy";
   std::vector<float> compress;
   double replay_hz = 0.0;
+  std::string model = "dirac";
+  bool compare_algorithms = false;
 };
 
 void RunBenchWavelet(const BenchWaveletCliOptions& cli) {
   WaveletBenchmarkOptions o;
   o.log_path = cli.log;
   o.cell_m = cli.cell_m;
-  o.method = cli.method == "lazy"    ? WaveletInsertMethod::kLazy
-             : cli.method == "patch" ? WaveletInsertMethod::kPatch
-             : cli.method == "fuse"  ? WaveletInsertMethod::kFuse
-                                     : WaveletInsertMethod::kLive;
+  o.method = cli.method == "lazy"         ? WaveletInsertMethod::kLazy
+             : cli.method == "exhaustive" ? WaveletInsertMethod::kExhaustive
+             : cli.method == "patch"      ? WaveletInsertMethod::kPatch
+             : cli.method == "fuse"       ? WaveletInsertMethod::kFuse
+                                          : WaveletInsertMethod::kLive;
+  o.model = cli.model == "paper" ? WaveletScanModel::kPaperConstant : WaveletScanModel::kDirac;
+  o.compare_algorithms = cli.compare_algorithms;
   o.compress_thresholds = cli.compress;
   o.live_replay_hz = cli.replay_hz;
   auto result = RunWaveletBenchmark(o);
@@ -53,10 +58,17 @@ void AddBenchWaveletCommand(CLI::App& bench) {
   // The wavelet map's cell sizes (WaveletMapOptions).
   cmd->add_option("--cell-m", o->cell_m, "cell size (m)")->check(FiniteIn(1e-4, 1e3));
   cmd->add_option("--json", o->json, "output JSON file")->required();
-  AddChoiceOption(*cmd, "--method", o->method, {"lazy", "patch", "fuse", "live"},
-                  "how scans enter the wavelet map: lazy (hierarchical rasterization, Algorithm 2), patch "
-                  "(addPatch of clamped_new - old from the dense reference), fuse (fusePatch of the update) or live "
-                  "(the laser model, fusion's service and the gateway's map feed, as a running system builds its map)");
+  AddChoiceOption(*cmd, "--method", o->method, {"lazy", "exhaustive", "patch", "fuse", "live"},
+                  "how scans enter the wavelet map: lazy (hierarchical rasterization, Algorithm 2), exhaustive "
+                  "(Algorithm 1, linear: compared with the unclamped dense sum), patch (addPatch of clamped_new - old "
+                  "from the dense reference), fuse (fusePatch of the update) or live (the laser model, fusion's "
+                  "service and the gateway's map feed, as a running system builds its map)");
+  AddChoiceOption(*cmd, "--model", o->model, {"dirac", "paper"},
+                  "scan model of every method but live: dirac (BuildDiracModel's defaults) or paper (the same beams "
+                  "with paper 001's constant log-odds, -5.46 before the hit and 16.97 at it)");
+  cmd->add_flag("--compare-algorithms", o->compare_algorithms,
+                "lazy, exhaustive: also rasterize every scan with the other algorithm into a second map and report "
+                "both medians (algorithm1_ms_median, algorithm2_ms_median, algorithm2_speedup)");
   cmd->add_option("--replay-hz", o->replay_hz,
                   "live: scans per second of fusion's clock (Hz), as a fast replay feeds it; 0: the log's stamps, the "
                   "recorded pace")

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
+#include <memory>
 #include <random>
 
 #include "bench/SampleStatistics.h"
@@ -17,6 +19,8 @@ namespace tessera {
 namespace {
 
 constexpr float kClampLogOdds = 7.0f;
+// Paper 001's piecewise-constant log-odds (eq. 8, its experiments' values, footnote 5).
+constexpr float kPaperEmptyLogOdds = -5.46f, kPaperOccupiedLogOdds = 16.97f;
 constexpr int64_t kTile = 16;  // divides WorldGrid::kChunkCells
 // kLive: a cell further than this from fusion's last published value is counted off it
 // (far above the tree's rounding, far below one scan's evidence).
@@ -37,10 +41,11 @@ struct Bbox {
   bool empty() const { return b.max_x <= b.min_x; }
 };
 
-// Fuses one scan into the dense reference; for kPatch also writes (clamped_new - old),
-// for kFuse the update u, for every cell of `bounds` into `patch` (row-major).
-void FuseDense(const PolarFootprint& fp, const CellBounds& bounds, double cell_m, WorldGrid& dense, Bbox& bbox,
-               WaveletInsertMethod method, std::vector<float>& patch) {
+// Fuses one scan into the dense reference, new = clamp(old + u, +-clamp) (an infinite
+// clamp: the linear sum); for kPatch also writes (clamped_new - old), for kFuse the
+// update u, for every cell of `bounds` into `patch` (row-major).
+void FuseDense(const PolarFootprint& fp, const CellBounds& bounds, double cell_m, float clamp, WorldGrid& dense,
+               Bbox& bbox, WaveletInsertMethod method, std::vector<float>& patch) {
   const bool patched = method == WaveletInsertMethod::kPatch || method == WaveletInsertMethod::kFuse;
   std::vector<float>* out = patched ? &patch : nullptr;
   const int64_t w = bounds.max_x - bounds.min_x;
@@ -65,7 +70,7 @@ void FuseDense(const PolarFootprint& fp, const CellBounds& bounds, double cell_m
           const int64_t ly = y - int64_t{key.cy} * WorldGrid::kChunkCells;
           float& v = (*chunk)[static_cast<size_t>(ly * WorldGrid::kChunkCells + lx)];
           const float old = std::isnan(v) ? 0.0f : v;
-          v = std::clamp(old + u, -kClampLogOdds, kClampLogOdds);
+          v = std::clamp(old + u, -clamp, clamp);
           bbox.add(x, y);
           if (out != nullptr)
             (*out)[static_cast<size_t>((y - bounds.min_y) * w + (x - bounds.min_x))] =
@@ -245,12 +250,47 @@ Status CompareLive(const WaveletLiveReplay& live, const WaveletMap& map, const W
   return OkStatus();
 }
 
+// kPaperConstant: the Dirac model's beams with the same extents (the hit is the last
+// written cell), their values replaced by the paper's two constants.
+void ToPaperConstant(PolarModel& model) {
+  for (int b = 0; b < model.beams().beam_count; ++b) {
+    const int e = model.extent(b);
+    if (e == 0) continue;
+    float* v = model.beam(b);
+    std::fill(v, v + e - 1, kPaperEmptyLogOdds);
+    v[e - 1] = kPaperOccupiedLogOdds;
+    model.setWrittenExtent(b, e);
+  }
+}
+
+// compare_algorithms: the other algorithm's map and its own dense reference.
+struct OtherAlgorithm {
+  RasterOptions raster;
+  float dense_clamp = kClampLogOdds;
+  WaveletMap map;
+  WorldGrid dense;
+  std::vector<double> ms;
+  int64_t cells_evaluated = 0;
+};
+
+RasterOptions RasterFor(RasterAlgorithm algorithm) {
+  RasterOptions raster;
+  raster.algorithm = algorithm;
+  raster.clamp_log_odds = kClampLogOdds;  // read by kLazy only
+  return raster;
+}
+
 }  // namespace
 
 Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptions& o) {
   const WaveletInsertMethod method = o.method;
   WaveletMapOptions map_options{o.cell_m};
   if (auto s = map_options.validate(); !s) return Invalid("--cell-m: " + s.error().message);
+  const bool rasterized = method == WaveletInsertMethod::kLazy || method == WaveletInsertMethod::kExhaustive;
+  if (o.compare_algorithms && !rasterized)
+    return Invalid("--compare-algorithms: needs --method lazy or exhaustive (it times both rasterizations)");
+  if (o.model != WaveletScanModel::kDirac && method == WaveletInsertMethod::kLive)
+    return Invalid("--model: --method live builds its scans with the laser process's own model");
   auto reader = CarmenLogReader::Open(o.log_path);
   if (!reader) return Invalid("--log: " + reader.error().ToString());
 
@@ -259,9 +299,14 @@ Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptio
   WaveletMap map(map_options);
   Bbox bbox;
   const DiracModelOptions model_options;
-  RasterOptions raster;
-  raster.algorithm = RasterAlgorithm::kLazy;
-  raster.clamp_log_odds = kClampLogOdds;
+  const bool linear = method == WaveletInsertMethod::kExhaustive;
+  const RasterOptions raster = RasterFor(linear ? RasterAlgorithm::kExhaustive : RasterAlgorithm::kLazy);
+  const float dense_clamp = linear ? std::numeric_limits<float>::infinity() : kClampLogOdds;
+  std::unique_ptr<OtherAlgorithm> other;
+  if (o.compare_algorithms)
+    other.reset(new OtherAlgorithm{RasterFor(linear ? RasterAlgorithm::kLazy : RasterAlgorithm::kExhaustive),
+                                   linear ? kClampLogOdds : std::numeric_limits<float>::infinity(),
+                                   WaveletMap(map_options), WorldGrid(o.cell_m), {}, 0});
   std::vector<double> insert_ms, dense_ms;
   std::vector<float> patch;
   std::unique_ptr<WaveletLiveReplay> live;
@@ -284,6 +329,7 @@ Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptio
       ++r.scans_rejected;
       continue;
     }
+    if (o.model == WaveletScanModel::kPaperConstant) ToPaperConstant(*model);
     const Pose2 T_world_sensor = scan->scan.T_world_vehicle * scan->scan.T_vehicle_sensor;
     auto fp = PolarFootprint::Create(*model, T_world_sensor);
     if (!fp) {
@@ -296,17 +342,35 @@ Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptio
       ++r.scans_without_update;
       continue;
     }
+    if (other) {
+      Bbox same;  // the observed cells are those of the main reference
+      FuseDense(*fp, bounds, o.cell_m, other->dense_clamp, other->dense, same, method, patch);
+    }
+    // The other algorithm, first on odd scans and after the main one on even scans.
+    auto rasterize_other = [&]() -> Status {
+      RasterStats ost;
+      const auto a = Clock::now();
+      Status os = other->map.rasterize(*model, T_world_sensor, other->raster, &ost);
+      other->ms.push_back(MsBetween(a, Clock::now()));
+      other->cells_evaluated += ost.cells_evaluated;
+      return os;
+    };
+    const bool other_first = other && r.scans % 2 == 1;
+    if (other_first)
+      if (auto os = rasterize_other(); !os) return MakeError(ErrorKind::kEnvironment, os.error().ToString());
     const auto t0 = Clock::now();
-    FuseDense(*fp, bounds, o.cell_m, dense, bbox, method, patch);
+    FuseDense(*fp, bounds, o.cell_m, dense_clamp, dense, bbox, method, patch);
     const auto t1 = Clock::now();
     Status s = OkStatus();
     RasterStats st;
     if (method == WaveletInsertMethod::kLive) s = OkStatus();  // timed per publication
-    else if (method == WaveletInsertMethod::kLazy) s = map.rasterize(*model, T_world_sensor, raster, &st);
+    else if (rasterized) s = map.rasterize(*model, T_world_sensor, raster, &st);
     else if (method == WaveletInsertMethod::kPatch) s = map.addPatch(bounds, patch.data());
     else s = map.fusePatch(bounds, patch.data(), kClampLogOdds);
     const auto t2 = Clock::now();
     if (!s) return MakeError(ErrorKind::kEnvironment, s.error().ToString());
+    if (other && !other_first)
+      if (auto os = rasterize_other(); !os) return MakeError(ErrorKind::kEnvironment, os.error().ToString());
     if (!live) {
       dense_ms.push_back(MsBetween(t0, t1));
       insert_ms.push_back(MsBetween(t1, t2));
@@ -335,6 +399,20 @@ Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptio
   auto diff = CompareWithDense(map, dense, r.bbox, r.observed_mismatch, r.observed_cells);
   if (!diff) return MakeError(ErrorKind::kEnvironment, diff.error().ToString());
   r.max_abs_diff = *diff;
+  if (other) {
+    int64_t mismatch = 0, known = 0;
+    auto other_diff = CompareWithDense(other->map, other->dense, r.bbox, mismatch, known);
+    if (!other_diff) return MakeError(ErrorKind::kEnvironment, other_diff.error().ToString());
+    const double main_ms = Median(insert_ms), other_ms = Median(other->ms);
+    r.algorithm1_ms_median = linear ? main_ms : other_ms;
+    r.algorithm2_ms_median = linear ? other_ms : main_ms;
+    r.algorithm2_speedup = r.algorithm1_ms_median / r.algorithm2_ms_median;
+    r.algorithm1_max_abs_diff = linear ? r.max_abs_diff : *other_diff;
+    r.algorithm2_max_abs_diff = linear ? *other_diff : r.max_abs_diff;
+    r.algorithm1_cells_evaluated = linear ? r.raster_cells_evaluated : other->cells_evaluated;
+    r.algorithm2_cells_evaluated = linear ? other->cells_evaluated : r.raster_cells_evaluated;
+    other.reset();  // its maps are not needed below
+  }
   if (live)
     if (auto s = CompareLive(*live, map, map_options, r); !s) return s.error();
   CountDenseStructure(dense, r.bbox, r);

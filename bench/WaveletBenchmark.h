@@ -13,8 +13,16 @@
 //   - cells_dense / bytes_dense: the bounding box of the observed cells (any cell that
 //     ever got u != 0), times 4 bytes (one float per cell): the paper's comparison ("an
 //     OG of the size of the bounding box of all the range measurements").
+//   - Scan model (WaveletScanModel): kDirac is BuildDiracModel's (l_emp depends on the
+//     hit cell, so beams rarely share it); kPaperConstant keeps every beam's extent and
+//     replaces its values by paper 001's piecewise-constant log-odds (eq. 8, footnote 5:
+//     l_emp = -5.46 before the hit, l_occ = 16.97 at it, 0 behind): one l_emp per
+//     scan, which is what lets Algorithm 1 update a block inside the field of view as a
+//     whole across beams. Both the dense reference and the wavelet map read that model.
 //   - Wavelet map: kLazy: WaveletMap::rasterize with Algorithm 2 and the same clamp,
-//     straight from the polar model; kPatch: the dense patch delta path, addPatch of
+//     straight from the polar model; kExhaustive: rasterize with Algorithm 1, linear,
+//     and then the dense reference is the unclamped sum, new = old + u (max_abs_diff and
+//     the counts below are against that); kPatch: the dense patch delta path, addPatch of
 //     (clamped_new - old) per cell of the scan's footprint, old and new taken from the
 //     dense reference; kFuse: fusePatch (clamped in the tree) of the scan's
 //     point-sampled update u over the footprint.
@@ -50,6 +58,14 @@
 //     gateway's history of deltas); live_published_nonuniform_blocks_level_1_to_6 as
 //     nonuniform_blocks_level_1_to_6, of fusion's published grid.
 //     Query times and compress rows read the gateway's tree through its file.
+//   - compare_algorithms (kLazy or kExhaustive): every scan is also rasterized with the
+//     other algorithm into a second map, from the same model and pose, the two in
+//     alternating order (odd scans the other first) so neither always runs on warm
+//     caches. algorithm1_ms_median / algorithm2_ms_median: median per-scan
+//     rasterize of Algorithm 1 (kExhaustive) / Algorithm 2 (kLazy); algorithm2_speedup
+//     their ratio; algorithm1_max_abs_diff against the unclamped dense sum,
+//     algorithm2_max_abs_diff against the clamped one; algorithm*_cells_evaluated
+//     the finest-level samples each took (RasterStats).
 //   - compress thresholds: after the lossless numbers, a copy of the final map (through
 //     serialize/Deserialize) per threshold, compress(T), compact(): its bytes, saving,
 //     max |diff| against the dense map and compress()'s error bound.
@@ -62,7 +78,8 @@
 
 namespace tessera {
 
-enum class WaveletInsertMethod { kLazy, kPatch, kFuse, kLive };
+enum class WaveletInsertMethod { kLazy, kExhaustive, kPatch, kFuse, kLive };
+enum class WaveletScanModel { kDirac, kPaperConstant };
 
 struct WaveletBenchmarkOptions {
   std::string log_path;
@@ -70,6 +87,8 @@ struct WaveletBenchmarkOptions {
   WaveletInsertMethod method = WaveletInsertMethod::kLazy;
   std::vector<float> compress_thresholds;  // log-odds
   double live_replay_hz = 0.0;  // kLive: WaveletLiveOptions::replay_hz
+  WaveletScanModel model = WaveletScanModel::kDirac;  // not kLive (it has its own)
+  bool compare_algorithms = false;                    // kLazy or kExhaustive only
 };
 
 struct WaveletCompressedRow {
@@ -95,7 +114,11 @@ struct WaveletBenchmarkResult {
   size_t nodes = 0;
   std::vector<size_t> nodes_by_level;
   int root_level = 0;
-  int64_t raster_cells_evaluated = 0, raster_lazy_stops = 0, raster_uniform_updates = 0;  // kLazy only
+  int64_t raster_cells_evaluated = 0, raster_lazy_stops = 0, raster_uniform_updates = 0;  // kLazy, kExhaustive
+  // compare_algorithms only.
+  double algorithm1_ms_median = 0.0, algorithm2_ms_median = 0.0, algorithm2_speedup = 0.0;
+  double algorithm1_max_abs_diff = 0.0, algorithm2_max_abs_diff = 0.0;
+  int64_t algorithm1_cells_evaluated = 0, algorithm2_cells_evaluated = 0;
   // kLive only (bench/WaveletLiveReplay.h).
   int64_t live_bytes_wavelet_compacted = 0, live_scans_fused = 0, live_scans_rejected = 0;
   int64_t live_chunks_evicted = 0, live_chunks_published = 0, live_publications = 0;

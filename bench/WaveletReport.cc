@@ -18,6 +18,11 @@ void PrintWaveletReport(const WaveletBenchmarkOptions& o, const std::string& met
               static_cast<long long>(r.bytes_dense), static_cast<long long>(r.bytes_wavelet), r.nodes,
               100.0 * r.saved_fraction, r.insert_ms_median, method_name.c_str(), r.query_ns_median, r.max_abs_diff,
               static_cast<long long>(r.observed_mismatch));
+  if (o.compare_algorithms)
+    std::printf("same scans: Algorithm 1 median %.3f ms (max |diff| %.3g vs the unclamped sum), Algorithm 2 median "
+                "%.3f ms (max |diff| %.3g vs the clamped fusion): Algorithm 2 %.2fx faster\n",
+                r.algorithm1_ms_median, r.algorithm1_max_abs_diff, r.algorithm2_ms_median, r.algorithm2_max_abs_diff,
+                r.algorithm2_speedup);
 }
 
 nlohmann::json WaveletReportJson(const WaveletBenchmarkOptions& o, const WaveletBenchmarkResult& r) {
@@ -32,10 +37,14 @@ nlohmann::json WaveletReportJson(const WaveletBenchmarkOptions& o, const Wavelet
   j["max_abs_diff"] = r.max_abs_diff;
   j["log"] = o.log_path;
   j["cell_m"] = o.cell_m;
-  j["method"] = o.method == WaveletInsertMethod::kLazy    ? "lazy (WaveletMap::rasterize, Algorithm 2, clamp 7)"
+  j["method"] = o.method == WaveletInsertMethod::kLazy ? "lazy (WaveletMap::rasterize, Algorithm 2, clamp 7)"
+                : o.method == WaveletInsertMethod::kExhaustive
+                    ? "exhaustive (WaveletMap::rasterize, Algorithm 1, linear; dense reference unclamped)"
                 : o.method == WaveletInsertMethod::kPatch ? "patch (addPatch of clamped_new - old)"
                 : o.method == WaveletInsertMethod::kFuse  ? "fuse (fusePatch of the update, clamp 7)"
                                                           : "live (laser model, fusion, the gateway's MapFeed)";
+  j["model"] = o.model == WaveletScanModel::kDirac ? "dirac (BuildDiracModel)"
+                                                   : "paper (001 eq. 8: l_emp -5.46, l_occ 16.97)";
   j["scans"] = r.scans;
   j["scans_rejected"] = r.scans_rejected;
   j["scans_without_update"] = r.scans_without_update;
@@ -53,10 +62,19 @@ nlohmann::json WaveletReportJson(const WaveletBenchmarkOptions& o, const Wavelet
   j["bytes_dense_worldgrid_chunks"] = r.bytes_dense_worldgrid_chunks;
   j["dense_insert_ms_median"] = r.dense_insert_ms_median;
   j["replay_s"] = r.replay_s;
-  if (o.method == WaveletInsertMethod::kLazy) {
+  if (o.method == WaveletInsertMethod::kLazy || o.method == WaveletInsertMethod::kExhaustive) {
     j["raster_cells_evaluated"] = r.raster_cells_evaluated;
     j["raster_lazy_stops"] = r.raster_lazy_stops;
     j["raster_uniform_updates"] = r.raster_uniform_updates;
+  }
+  if (o.compare_algorithms) {
+    j["algorithm1_ms_median"] = r.algorithm1_ms_median;
+    j["algorithm2_ms_median"] = r.algorithm2_ms_median;
+    j["algorithm2_speedup"] = r.algorithm2_speedup;
+    j["algorithm1_max_abs_diff"] = r.algorithm1_max_abs_diff;
+    j["algorithm2_max_abs_diff"] = r.algorithm2_max_abs_diff;
+    j["algorithm1_cells_evaluated"] = r.algorithm1_cells_evaluated;
+    j["algorithm2_cells_evaluated"] = r.algorithm2_cells_evaluated;
   }
   if (o.method == WaveletInsertMethod::kLive) {
     j["live_replay_hz"] = o.live_replay_hz;

@@ -251,6 +251,10 @@ tessera_unit_test(fusion_report_test
 tessera_unit_test(wavelet_live_replay_test
   SOURCES bench/WaveletLiveReplayTest.cc
   LIBS tessera_bench)
+# `bench wavelet --method exhaustive` and `--compare-algorithms` on a synthetic log.
+tessera_unit_test(wavelet_benchmark_test
+  SOURCES bench/WaveletBenchmarkTest.cc
+  LIBS tessera_bench)
 
 # Fusion service end to end: health (SIGKILL, join/leave) and the ROS 2 map.
 foreach(t fusion_health_test:FusionHealthTest fusion_ros2_map_test:FusionRos2MapTest)
