@@ -68,7 +68,7 @@ void AddBenchWaveletCommand(CLI::App& bench) {
                   "with paper 001's constant log-odds, -5.46 before the hit and 16.97 at it)");
   cmd->add_flag("--compare-algorithms", o->compare_algorithms,
                 "lazy, exhaustive: also rasterize every scan with the other algorithm into a second map and report "
-                "both medians (algorithm1_ms_median, algorithm2_ms_median, algorithm2_speedup)");
+                "both medians (algorithm1_ms_median, algorithm2_ms_median, algorithm2_speedup) (default: off)");
   cmd->add_option("--replay-hz", o->replay_hz,
                   "live: scans per second of fusion's clock (Hz), as a fast replay feeds it; 0: the log's stamps, the "
                   "recorded pace")

@@ -166,7 +166,8 @@ TEST_F(TesseraCli, AWrongChoiceIsRefusedNamingTheChoices) {
       {"laser --sensor-id x --pose-source gps", "tf|odom|fixed"},
       {"gateway --transport tcp", "udp|shm"},
       {"depth --sensor-id x --model perfect", "ideal|gaussian|half-gaussian"},
-      {"bench wavelet --log x --json y --method slow", "lazy|patch|fuse"},
+      {"bench wavelet --log x --json y --method slow", "lazy|exhaustive|patch|fuse|live"},
+      {"bench wavelet --log x --json y --model exact", "dirac|paper"},
       // The enum's numbers, which CLI11's CheckedTransformer also took, are no choice.
       {"fusion --overflow 1", "auto|newest-wins|back-pressure"},
   };
