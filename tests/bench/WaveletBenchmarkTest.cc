@@ -13,6 +13,8 @@
 #include <limits>
 #include <string>
 
+#include "support/RoomRange.h"
+
 namespace tessera {
 namespace {
 
@@ -27,18 +29,6 @@ constexpr double kLinearTolerance = 2e-4;
 // Algorithm 2 snaps values within 2e-6 * clamp of a bound onto it (docs/wavelet.md).
 constexpr double kClampedTolerance = 2e-6 * 7.0 + 1e-5;
 
-// Range from (x, y) along yaw to the walls of the room [-3, 3] x [-2, 2] (no return
-// beyond kMaxRangeM).
-double RoomRange(double x, double y, double yaw) {
-  const double dx = std::cos(yaw), dy = std::sin(yaw);
-  double t = std::numeric_limits<double>::infinity();
-  if (dx > 1e-9) t = std::min(t, (3.0 - x) / dx);
-  if (dx < -1e-9) t = std::min(t, (-3.0 - x) / dx);
-  if (dy > 1e-9) t = std::min(t, (2.0 - y) / dy);
-  if (dy < -1e-9) t = std::min(t, (-2.0 - y) / dy);
-  return std::min(t, kMaxRangeM);
-}
-
 // A robot driving along the room's x axis and turning: every cell near its path is
 // seen by many scans, so the unclamped sums pass the clamp (+-7) by far (twelve
 // empty updates of -5.46 or -3.4 each) and a clamped reference would not match.
@@ -51,7 +41,7 @@ class WaveletBenchmarkLog : public ::testing::Test {
     for (int k = 0; k < kScans; ++k) {
       const double x = -1.5 + 0.25 * k, y = 0.1 * std::sin(k), yaw = 0.2 * k;
       f << "FLASER " << kBeams;
-      for (int b = 0; b < kBeams; ++b) f << ' ' << RoomRange(x, y, yaw - M_PI / 2 + b * increment);
+      for (int b = 0; b < kBeams; ++b) f << ' ' << RoomRange(x, y, yaw - M_PI / 2 + b * increment, kMaxRangeM);
       char pose[128];
       std::snprintf(pose, sizeof pose, " %.6f %.6f %.6f", x, y, yaw);
       f << pose << pose << ' ' << 1000.0 + 0.1 * k << " host " << 1000.0 + 0.1 * k << '\n';

@@ -23,6 +23,8 @@
 #include "fusion/GridFuser.h"
 #include "gateway/WorldMap.h"
 
+#include "support/RoomRange.h"
+
 namespace tessera {
 namespace {
 
@@ -30,18 +32,6 @@ constexpr double kCell = 0.05;
 constexpr float kTolerance = 2e-4f;
 constexpr int kBeams = 181;
 constexpr double kMaxRangeM = 8.0;
-
-// Range from (x, y) along yaw to the walls of the room [-3, 3] x [-2, 2] (no return
-// beyond kMaxRangeM).
-float RoomRange(double x, double y, double yaw) {
-  const double dx = std::cos(yaw), dy = std::sin(yaw);
-  double t = std::numeric_limits<double>::infinity();
-  if (dx > 1e-9) t = std::min(t, (3.0 - x) / dx);
-  if (dx < -1e-9) t = std::min(t, (-3.0 - x) / dx);
-  if (dy > 1e-9) t = std::min(t, (2.0 - y) / dy);
-  if (dy < -1e-9) t = std::min(t, (-2.0 - y) / dy);
-  return static_cast<float>(std::min(t, kMaxRangeM));
-}
 
 // A robot driving along the room's x axis, turning a little; scans `period_s` apart.
 std::vector<LaserScan> RoomScans(int count, double period_s) {
@@ -53,8 +43,8 @@ std::vector<LaserScan> RoomScans(int count, double period_s) {
     s.max_range_m = kMaxRangeM;
     s.T_world_vehicle = Pose2{-1.5 + 0.3 * k, 0.1 * std::sin(k), 0.2 * k};
     for (int b = 0; b < kBeams; ++b)
-      s.ranges_m.push_back(RoomRange(s.T_world_vehicle.x_m, s.T_world_vehicle.y_m,
-                                     s.T_world_vehicle.yaw_rad + s.geometry.angleOf(b)));
+      s.ranges_m.push_back(static_cast<float>(RoomRange(
+          s.T_world_vehicle.x_m, s.T_world_vehicle.y_m, s.T_world_vehicle.yaw_rad + s.geometry.angleOf(b), kMaxRangeM)));
     scans.push_back(s);
   }
   return scans;
