@@ -36,6 +36,7 @@ Expected<std::optional<double>> DetectNoReturnCode(const std::string& path, cons
                                                    std::stop_token stop) {
   auto input = GzipLineStream::Open(path, "CARMEN log", static_cast<size_t>(options.max_line_bytes));
   if (!input) return input.error();
+  input->endAfterBytes(options.no_return_detect_max_bytes);
   CarmenNoReturnSentinel sentinel;
   std::vector<double> kept;
   while (sentinel.scans() < options.no_return_detect_scans) {
@@ -90,6 +91,9 @@ Status CarmenReaderOptions::validate() const {
   if (no_return_detect_scans < 0 || no_return_detect_scans > 1000000)
     return MakeError(ErrorKind::kInvalidArgument,
                      "no_return_detect_scans must be in 0..1000000, got " + std::to_string(no_return_detect_scans));
+  if (no_return_detect_max_bytes < 1 || no_return_detect_max_bytes > (int64_t{1} << 40))
+    return MakeError(ErrorKind::kInvalidArgument, "no_return_detect_max_bytes must be in 1..2^40, got " +
+                                                      std::to_string(no_return_detect_max_bytes));
   if (max_line_bytes < 256 || max_line_bytes > (int64_t{64} << 20))
     return MakeError(ErrorKind::kInvalidArgument,
                      "max_line_bytes must be in 256..67108864, got " + std::to_string(max_line_bytes));

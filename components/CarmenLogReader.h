@@ -81,6 +81,10 @@ struct CarmenReaderOptions {
   // kKnownCodes: the log's own no-return code is detected over its first this many
   // scans, read once at Open before the replay starts; 0: no detection.
   int64_t no_return_detect_scans = 1000;
+  // ... and over at most this many bytes of the log's text, so that a log whose first
+  // line is endless (a sparse file of zeros) is not read to its end before the replay
+  // starts. Far above what the first no_return_detect_scans scans of a real log take.
+  int64_t no_return_detect_max_bytes = int64_t{64} << 20;
   // A recorded stamp more than this after the previous scan's is not trusted (a clock
   // jump or a corrupt field): the scan gets a synthesised stamp instead, so one bad
   // stamp cannot push every later (good) stamp "into the past". The largest real gap

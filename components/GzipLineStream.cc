@@ -5,8 +5,11 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
+
+#include "core/Check.h"
 
 namespace tessera {
 namespace {
@@ -68,12 +71,36 @@ Expected<GzipLineStream> GzipLineStream::Open(const std::string& path, const std
   return stream;
 }
 
+void GzipLineStream::endAfterBytes(int64_t bytes) {
+  TESSERA_CHECK(bytes >= 0);
+  end_after_bytes_ = bytes;
+  // What was read ahead past the limit is dropped (lines already returned stay so).
+  if (bytes_read_ > bytes) {
+    const int64_t over = bytes_read_ - bytes;
+    const int64_t unread = static_cast<int64_t>(buffer_end_ - buffer_pos_);
+    buffer_end_ -= static_cast<size_t>(std::min(over, unread));
+    bytes_read_ -= std::min(over, unread);
+    input_done_ = true;
+  }
+}
+
 bool GzipLineStream::refill() {
   if (input_done_) return false;
-  const int got = gzread(file_.get(), buffer_.data(), static_cast<unsigned>(buffer_.size()));
+  size_t want = buffer_.size();
+  if (end_after_bytes_ >= 0) {
+    const int64_t left = end_after_bytes_ - bytes_read_;
+    if (left <= 0) {
+      input_done_ = true;
+      buffer_pos_ = buffer_end_ = 0;
+      return false;
+    }
+    want = static_cast<size_t>(std::min<int64_t>(left, static_cast<int64_t>(want)));
+  }
+  const int got = gzread(file_.get(), buffer_.data(), static_cast<unsigned>(want));
   if (got > 0) {
     buffer_pos_ = 0;
     buffer_end_ = static_cast<size_t>(got);
+    bytes_read_ += got;
     return true;
   }
   input_done_ = true;

@@ -50,6 +50,13 @@ class GzipLineStream {
   // Set when the input could not be read to its end (I/O error, truncated gzip).
   const std::optional<Error>& readError() const { return read_error_; }
   const std::string& path() const { return path_; }
+  // Ends the input after `bytes` bytes of (uncompressed) text in all: readLine() then
+  // returns kEnd as at the end of the file (a line cut by the limit is returned as the
+  // last line, or kTooLong). For a look at a file's beginning that must stay bounded
+  // when its first line is endless. Must be >= 0.
+  void endAfterBytes(int64_t bytes);
+  // Uncompressed bytes read from the file so far (whole chunks, read ahead of line()).
+  int64_t bytesRead() const { return bytes_read_; }
 
  private:
   struct GzCloser {
@@ -69,6 +76,8 @@ class GzipLineStream {
   bool stopped_ = false;
   std::string line_;
   int64_t line_number_ = 0;
+  int64_t bytes_read_ = 0;
+  int64_t end_after_bytes_ = -1;  // -1: the whole file
   std::optional<Error> read_error_;
 };
 

@@ -66,6 +66,7 @@ target_compile_definitions(cli_help_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tess
 add_dependencies(cli_help_test tessera)
 tessera_unit_test(carmen_log_reader_test
   SOURCES components/CarmenLineTest.cc components/CarmenLogReaderTest.cc components/CarmenLogReaderRealLogTest.cc
+          components/GzipLineStreamTest.cc
   LIBS tessera_sensors)
 tessera_unit_test(sim_world_test
   SOURCES components/SimWorldTest.cc components/SimulatedLaserTest.cc
@@ -206,8 +207,14 @@ endif()
 add_test(NAME multihost_namespaces
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/multihost_test.sh
     --tessera $<TARGET_FILE:tessera> --profiles ${PROJECT_SOURCE_DIR}/deploy/profiles --data ${TESSERA_DATA_DIR})
+# The three deployment tests below mostly wait (replays at their rate, faults held for
+# seconds, images unpacking), so each runs beside the rest of the suite, not alone;
+# they share the host's podman, nftables and namespaces, so one at a time
+# (RESOURCE_LOCK). COST: a fresh build has no timings yet, and CTest starts the
+# costliest first, so that these long ones start at once and the short ones fill the
+# other slot.
 set_tests_properties(multihost_namespaces PROPERTIES LABELS "multihost" SKIP_RETURN_CODE 77 TIMEOUT 600
-  RUN_SERIAL TRUE)
+  RESOURCE_LOCK host_deployment COST 900)
 
 # Builds Debian images (debootstrap + apt inside podman; cached in /var/cache/tessera,
 # so only a machine's first run downloads: docs/deploy.md, "Tests"). On by default,
@@ -219,7 +226,7 @@ add_test(NAME containers_compose
     bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/container_test.sh
     --source ${PROJECT_SOURCE_DIR} --tessera $<TARGET_FILE:tessera> --data ${TESSERA_DATA_DIR})
 set_tests_properties(containers_compose PROPERTIES LABELS "containers" SKIP_RETURN_CODE 77 TIMEOUT 1800
-  RUN_SERIAL TRUE)
+  RESOURCE_LOCK host_deployment COST 700)
 
 # The Debian package from this build (cpack) installed with apt in a fresh Debian 12
 # container, its demo serving a tile (tests/deploy/package_test.sh). Same switch as
@@ -229,7 +236,8 @@ if(TESSERA_SANITIZE STREQUAL "none")
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/run_if_enabled.sh TESSERA_CONTAINER_TESTS
       "installs the .deb with apt in a fresh Debian 12 container"
       bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/package_test.sh --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
-  set_tests_properties(package_deb PROPERTIES LABELS "containers" SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)
+  set_tests_properties(package_deb PROPERTIES LABELS "containers" SKIP_RETURN_CODE 77 TIMEOUT 900
+    RESOURCE_LOCK host_deployment COST 800)
 endif()
 
 # --- Fusion at scale ---
@@ -332,12 +340,14 @@ endforeach()
 
 # --- Reliability: the fuzz smoke run (every libFuzzer target 30 s, less for those with a
 # TIME_DIVISOR in fuzz/CMakeLists.txt, ASan + UBSan, its
-# own clang build folder). Alone, because it keeps both cores busy. Why 30 s, and the
-# hour-long run: docs/reliability.md, "Fuzzing". ---
+# own clang build folder). Why 30 s, and the hour-long run: docs/reliability.md,
+# "Fuzzing". It keeps both cores busy, at the lowest priority (nice 19), so it runs
+# beside the suite and takes the CPU the other tests leave while they wait: a fuzz
+# target's time is wall time, the tests keep theirs. Costliest, so started first. ---
 add_test(NAME fuzz_smoke
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_smoke.sh --source ${PROJECT_SOURCE_DIR}
+  COMMAND nice -n 19 bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_smoke.sh --source ${PROJECT_SOURCE_DIR}
     --build ${CMAKE_BINARY_DIR}/sanitize-address --seconds 30 --jobs 2)
-set_tests_properties(fuzz_smoke PROPERTIES LABELS "fuzz" SKIP_RETURN_CODE 77 TIMEOUT 1800 RUN_SERIAL TRUE)
+set_tests_properties(fuzz_smoke PROPERTIES LABELS "fuzz" SKIP_RETURN_CODE 77 TIMEOUT 1800 COST 1000)
 # The bad-input matrix: one test per cell, BadInput.<Boundary>_<Kind> (docs/reliability.md).
 tessera_unit_test(reliability_test
   SOURCES reliability/BadInputCarmenTest.cc reliability/BadInputDepthTest.cc reliability/BadInputSensorModelTest.cc

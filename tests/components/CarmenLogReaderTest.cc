@@ -51,6 +51,9 @@ TEST(CarmenReaderOptions, RejectsBadValues) {
   o = {};
   o.no_return_detect_scans = -1;
   EXPECT_NE(o.validate().error().message.find("no_return_detect_scans"), std::string::npos);
+  o = {};
+  o.no_return_detect_max_bytes = 0;
+  EXPECT_NE(o.validate().error().message.find("no_return_detect_max_bytes"), std::string::npos);
 }
 
 TEST(CarmenLogReader, OpenRejectsInvalidOptions) {
@@ -257,6 +260,23 @@ TEST(CarmenLogReader, DetectionNeedsManyScansInItsWindowAndCanBeTurnedOff) {
   TempLog known(CodeInEveryScan(10, "81.91"), Compression::kPlain);
   CarmenLogReader reader = OpenOrDie(known.path());
   EXPECT_FALSE(reader.detectedNoReturnCode().has_value());
+}
+
+TEST(CarmenLogReader, DetectionReadsAtMostItsByteWindow) {
+  // The same scans behind a long first line: detected while the window reaches past
+  // them, not when it ends inside the long line (which a whole-file detection would
+  // read to its end before the replay starts).
+  const std::string text = std::string(100000, 'x') + "\n" + CodeInEveryScan(10, "65.535");
+  CarmenReaderOptions wide;
+  wide.no_return_detect_max_bytes = 1 << 20;
+  TempLog log(text, Compression::kGzip);
+  EXPECT_TRUE(OpenOrDie(log.path(), wide).detectedNoReturnCode().has_value());
+  CarmenReaderOptions narrow;
+  narrow.no_return_detect_max_bytes = 50000;
+  CarmenLogReader reader = OpenOrDie(log.path(), narrow);
+  EXPECT_FALSE(reader.detectedNoReturnCode().has_value());
+  // The window bounds the detection only: the replay reads every scan.
+  EXPECT_EQ(ReadAll(reader).size(), 10u);
 }
 
 // --- Reader: stamps -------------------------------------------------------------------

@@ -66,9 +66,11 @@ TEST(FusionStageStats, StagesCoverTheLoopsTimeAndEveryWarpIsTimed) {
     EXPECT_GT(st.loop_stages.ns(stage), 0) << ToString(stage);
   EXPECT_GT(st.loop_stages.ns(FusionStage::kWarp) + st.lane_stages.ns(FusionStage::kWarp), 0);
   // The other lanes only decode and warp.
-  for (FusionStage stage : kFusionStages)
-    if (stage != FusionStage::kDecode && stage != FusionStage::kWarp)
+  for (FusionStage stage : kFusionStages) {
+    if (stage != FusionStage::kDecode && stage != FusionStage::kWarp) {
       EXPECT_EQ(st.lane_stages.ns(stage), 0) << ToString(stage);
+    }
+  }
   ASSERT_TRUE(st.threads_cpu.measured);
   EXPECT_GT(st.threads_cpu.loop_ms, 0.0);
   EXPECT_GE(st.threads_cpu.lanes_ms, 0.0);

@@ -391,7 +391,9 @@ TEST(BadInput, Carmen_NoReturnSentinel) {
       EXPECT_EQ(s.max_range_m, static_cast<double>(static_cast<float>(std::stod(code)))) << "scan " << i;
       const int expected = (i % 2 == 0 ? 1 : 0) + (i % 3 == 0 ? 1 : 0);
       EXPECT_EQ(r.scans[i].no_return_count, expected) << "scan " << i;
-      if (i % 2 == 0) EXPECT_GE(s.ranges_m[3], s.max_range_m) << "scan " << i;
+      if (i % 2 == 0) {
+        EXPECT_GE(s.ranges_m[3], s.max_range_m) << "scan " << i;
+      }
       EXPECT_LT(s.ranges_m[0], s.max_range_m);
     }
     EXPECT_EQ(r.stats.malformed, 0);

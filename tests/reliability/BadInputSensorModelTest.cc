@@ -61,9 +61,15 @@ msg::SensorModel GoodWire(uint64_t seq, int64_t stamp_ns) {
   return m;
 }
 
+CpuWarpOptions SingleThreaded() {
+  CpuWarpOptions o;
+  o.thread_count = 1;
+  return o;
+}
+
 // Fusion's input path without DDS.
 struct Fusion {
-  Fusion() : fuser(Options(), std::make_unique<CpuWarp>(CpuWarpOptions{1})) {}
+  Fusion() : fuser(Options(), std::make_unique<CpuWarp>(SingleThreaded())) {}
   static GridFuserOptions Options() {
     GridFuserOptions o;
     o.cell_m = 0.1;

@@ -3,7 +3,14 @@
 # the whole project with one sanitizer into a build folder of its own and runs the
 # CTest suite in it, the integration tests spawning the instrumented `tessera`.
 #
-#   bash tests/sanitizers/sanitizer_tests.sh --kind address|thread --source . --build build/asan [ctest args...]
+#   bash tests/sanitizers/sanitizer_tests.sh --kind address|thread --source . --build build/asan
+#        [--build-only] [--costs FILE] [ctest args...]
+#
+# --build-only configures and builds, and runs nothing (deploy/test.sh builds one
+# sanitizer's tree in the background while another suite runs). --costs seeds the
+# build's CTest cost data (Testing/Temporary/CTestCostData.txt) from FILE, the plain
+# suite's, when the build has none yet: CTest then starts the longest tests first, so
+# that they do not trail the run on their own.
 #
 # address = ASan + UBSan (+ LeakSanitizer), thread = TSan. Every sanitizer report of
 # every process (tests and the `tessera` children they start, whose stderr the tests
@@ -15,12 +22,14 @@
 # them) and fuzz (fuzz_smoke is itself an ASan+UBSan clang build).
 set -euo pipefail
 
-KIND="" SOURCE="" BUILD=""
+KIND="" SOURCE="" BUILD="" BUILD_ONLY=0 COSTS=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --kind) KIND="$2"; shift 2 ;;
     --source) SOURCE="$2"; shift 2 ;;
     --build) BUILD="$2"; shift 2 ;;
+    --build-only) BUILD_ONLY=1; shift ;;
+    --costs) COSTS="$2"; shift 2 ;;
     --) shift; break ;;
     *) break ;;
   esac
@@ -49,6 +58,15 @@ echo "sanitizer_tests[$KIND]: configuring and building $BUILD"
 bash "$SOURCE/tests/sanitizers/configure.sh" --kind "$KIND" --source "$SOURCE" --build "$BUILD"
 cmake --build "$BUILD" -j "$(nproc)"
 built=$(date +%s)
+if [ "$BUILD_ONLY" = 1 ]; then
+  echo "sanitizer_tests[$KIND]: built in $((built - start)) s (--build-only)"
+  exit 0
+fi
+costs_here="$BUILD/Testing/Temporary/CTestCostData.txt"
+if [ -n "$COSTS" ] && [ -f "$COSTS" ] && [ ! -f "$costs_here" ]; then
+  mkdir -p "$(dirname "$costs_here")"
+  cp "$COSTS" "$costs_here"
+fi
 
 logs="$BUILD/sanitizer-logs"
 rm -rf "$logs"
