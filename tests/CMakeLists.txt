@@ -338,6 +338,13 @@ foreach(t security_options_test:SecurityOptionsTest security_deployment_test:Sec
 endforeach()
 # --- end DDS Security ---
 
+# --- wavelet octree ---
+# The 3D wavelet octree (wavelet/WaveletOctree.h) against a dense reference, and its file.
+tessera_unit_test(wavelet_octree_test
+  SOURCES wavelet/WaveletOctreeTest.cc wavelet/WaveletOctreeCodecTest.cc
+  LIBS tessera_wavelet)
+# --- end wavelet octree ---
+
 # --- Reliability: the fuzz smoke run (every libFuzzer target 30 s, less for those with a
 # TIME_DIVISOR in fuzz/CMakeLists.txt, ASan + UBSan, its
 # own clang build folder). Why 30 s, and the hour-long run: docs/reliability.md,

@@ -6,5 +6,9 @@ add_library(tessera_wavelet
   WaveletMap.cc
   WaveletMapCodec.cc
   WaveletRasterizer.cc
+  # The 3D octree (WaveletOctree.h): the standard library and tessera_core only.
+  WaveletOctree.cc
+  WaveletOctreeCodec.cc
 )
 target_link_libraries(tessera_wavelet PUBLIC tessera_core ZLIB::ZLIB)
+

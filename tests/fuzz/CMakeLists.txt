@@ -15,6 +15,7 @@ tessera_fuzz_target(fuzz_sensor_model SOURCES fuzz_sensor_model.cc LIBS tessera_
 tessera_fuzz_target(fuzz_kinect_pgm SOURCES fuzz_kinect_pgm.cc LIBS tessera_depth_io)
 tessera_fuzz_target(fuzz_tum_depth_png SOURCES fuzz_tum_depth_png.cc LIBS tessera_depth_io)
 tessera_fuzz_target(fuzz_wavelet_map SOURCES fuzz_wavelet_map.cc LIBS tessera_wavelet)
+tessera_fuzz_target(fuzz_wavelet_octree SOURCES fuzz_wavelet_octree.cc LIBS tessera_wavelet)
 tessera_fuzz_target(fuzz_map_file SOURCES fuzz_map_file.cc LIBS tessera_worldmap)
 tessera_fuzz_target(fuzz_map_update SOURCES fuzz_map_update.cc LIBS tessera_dds tessera_worldmap)
 tessera_fuzz_target(fuzz_http_request SOURCES fuzz_http_request.cc LIBS tessera_http)
