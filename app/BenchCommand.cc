@@ -10,6 +10,7 @@ void AddBenchCommand(CLI::App& app) {
   AddBenchWireCommand(*bench);
   AddBenchFusionCommand(*bench);
   AddBenchTfCommand(*bench);
+  AddBenchOctreeCommand(*bench);
 }
 
 }  // namespace tessera

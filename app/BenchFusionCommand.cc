@@ -42,8 +42,10 @@ Expected<std::unique_ptr<FusionProcess>> SpawnFusion(const std::vector<std::stri
 
 void RunBenchFusion(const FusionBenchmarkOptions& o, const std::string& json_path) {
   const char* role = "bench fusion";
-  std::fprintf(stderr, "tessera bench fusion: %d sensors x %.1f Hz for %.0f s, backend %s, domain %d\n", o.sensors,
-               o.rate_hz, o.duration_s, o.backend.c_str(), o.resolvedDomain());
+  std::fprintf(stderr,
+               "tessera bench fusion: %d vehicles x %d sensors x %.1f Hz for %.0f s, backend %s, %d fusion shards, "
+               "domain %d\n",
+               o.vehicles, o.sensors, o.rate_hz, o.duration_s, o.backend.c_str(), o.shards, o.resolvedDomain());
   auto result = RunFusionBenchmark(o, SpawnFusion);
   if (!result) Fail(role, result.error());
   PrintFusionDiagnostics(*result, kSlowModelMs);
@@ -58,7 +60,16 @@ void AddBenchFusionCommand(CLI::App& bench) {
   auto o = std::make_shared<FusionBenchmarkOptions>();
   auto json_path = std::make_shared<std::string>();
   CLI::App* cmd = bench.add_subcommand("fusion", "N simulated sensors through DDS into a real fusion process");
-  cmd->add_option("--sensors", o->sensors, "number of simulated sensors (DataWriters)")->check(FiniteIn(1, 1000));
+  cmd->add_option("--sensors", o->sensors, "number of simulated sensors (DataWriters) per vehicle")
+      ->check(FiniteIn(1, 1000));
+  cmd->add_option("--vehicles", o->vehicles,
+                  "simulated vehicles, each with --sensors sensors, in car parks 300 m apart on a square grid "
+                  "(default: 1)")
+      ->check(FiniteIn(1, 1000));
+  cmd->add_option("--shards", o->shards,
+                  "fusion processes, tessera fusion --shard I/N for I in 0..N-1, each subscribed to every model "
+                  "(default: 1, one unsharded fusion)")
+      ->check(FiniteIn(1, 16));
   cmd->add_option("--rate", o->rate_hz, "scans per second per sensor (Hz)")->check(FiniteIn(0.1, 1000.0));
   cmd->add_option("--duration", o->duration_s, "time of publishing (s)")->check(FiniteIn(1.0, 3600.0));
   AddChoiceOption(*cmd, "--backend", o->backend, {"exact", "sampling", "line", "cpu", "gl"},

@@ -20,6 +20,7 @@ add_library(tessera_app STATIC
   BenchWireCommand.cc
   BenchFusionCommand.cc
   BenchTfCommand.cc
+  BenchOctreeCommand.cc
 )
 target_link_libraries(tessera_app PUBLIC tessera_sensors tessera_depth_io tessera_fusion tessera_warp_factory
   tessera_wavelet tessera_worldmap tessera_mapfeed tessera_http tessera_dds tessera_fusion_dds tessera_sensor_dds tessera_bench CLI11::CLI11)

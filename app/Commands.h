@@ -25,5 +25,6 @@ void AddBenchWaveletCommand(CLI::App& bench);  // app/BenchWaveletCommand.cc
 void AddBenchWireCommand(CLI::App& bench);     // app/BenchWireCommand.cc
 void AddBenchFusionCommand(CLI::App& bench);   // app/BenchFusionCommand.cc
 void AddBenchTfCommand(CLI::App& bench);       // app/BenchTfCommand.cc
+void AddBenchOctreeCommand(CLI::App& bench);   // app/BenchOctreeCommand.cc
 void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown);  // app/DepthCommand.cc
 }  // namespace tessera

@@ -19,6 +19,7 @@
 #include "fusion/FusionLanes.h"
 #include "fusion/FusionService.h"
 #include "fusion/FusionStats.h"
+#include "fusion/ShardPartition.h"
 #include "fusion/WarpBackendFactory.h"
 #include "fusion/cpu/SimdLevel.h"
 
@@ -62,6 +63,9 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   if (*kind == WarpBackendKind::kCpu)
     std::fprintf(stderr, "tessera fusion: cpu warp on %zu lanes, row kernels %s\n", lanes->size(),
                  std::string(cpu::SimdLevelName(cpu::ResolveSimdLevel(settings.cpu_simd))).c_str());
+  if (const auto& shard = o.service.fuser.shard; shard && shard->shard_count > 1)
+    std::fprintf(stderr, "tessera fusion: shard %d of %d (super-tiles of %d chunks): writes only its own chunks\n",
+                 shard->shard_index, shard->shard_count, shard->super_tile_chunks);
   auto node = FusionNode::Create(o.node, o.service, std::move(*lanes));
   if (!node) Fail(role, node.error());
   FusionNode& n = **node;
@@ -126,6 +130,26 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--evict-radius-m", s.evict_radius_m,
                   "published chunks farther than this from the vehicle leave fusion's memory (m; 0: never)")
       ->check(FiniteIn(0.0, 1e6));
+  // Checked as it is read, so a bad value is refused, naming --shard, before any start-up work.
+  cmd->add_option_function<std::string>(
+         "--shard",
+         [o](const std::string& text) {
+           const ShardPartitionOptions shard = *ParseShardPartition(text);
+           o->service.fuser.shard = shard;
+           // tessera/fusion_status is keyed by fusion_id: each shard's status is an
+           // instance of its own, so a reader keeping the last per instance has all.
+           if (shard.shard_count > 1)
+             o->service.fusion_id =
+                 "fusion-" + std::to_string(shard.shard_index) + "-of-" + std::to_string(shard.shard_count);
+         },
+         "fuse only shard I of N of the world's chunks (I/N, 0 <= I < N <= 256): the other shards' chunks are "
+         "never written, and models that touch none of this shard's are skipped before the warp (default: off)")
+      ->check(CLI::Validator(
+          [](std::string& text) {
+            auto shard = ParseShardPartition(text);
+            return shard ? std::string() : shard.error().message;
+          },
+          "I/N"));
   cmd->add_option("--map-frame", o->node.map_frame, "frame_id of rt/map");
   cmd->add_option("--prefault-mb", o->prefault_mb,
                   "heap faulted in at start, so the first samples do not pay first-touch page faults (MB; 0: none)")

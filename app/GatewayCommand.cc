@@ -174,9 +174,16 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
   while (!shutdown.requested()) {
     dds::ConditionSeq active;
     waitset.wait(active, eprosima::fastrtps::Duration_t(1, 0));
-    bool changed = false;
+    // Statuses first: a shard's status names its session before its deltas are
+    // applied, so the map takes a concurrent shard for one (WorldMap.h, Seeding).
+    for (TakeResult t; (t = TakeNext(*status_reader, status, info)) != TakeResult::kNone;) {
+      if (t == TakeResult::kMalformed) {
+        log_rejected(feed.onMalformed(FeedTopic::kFusionStatus));
+      } else {
+        feed.onFusionStatus(status);
+      }
+    }
     for (TakeResult t; (t = TakeNext(*update_reader, update, info)) != TakeResult::kNone;) {
-      changed = true;
       if (t == TakeResult::kMalformed) {
         log_rejected(feed.onMalformed(FeedTopic::kMapUpdate));
         continue;
@@ -191,22 +198,15 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
     }
     if (grid_reader != nullptr)
       for (TakeResult t; (t = TakeNext(grid_reader, chunk, info)) != TakeResult::kNone;) {
-        changed = true;
         if (t == TakeResult::kMalformed) {
           log_rejected(feed.onMalformed(FeedTopic::kGrid));
         } else if (auto r = feed.onGridChunk(chunk); !r) {
           log_rejected(r.error());
         }
       }
-    for (TakeResult t; (t = TakeNext(*status_reader, status, info)) != TakeResult::kNone;) {
-      changed = true;
-      if (t == TakeResult::kMalformed) {
-        log_rejected(feed.onMalformed(FeedTopic::kFusionStatus));
-      } else {
-        feed.onFusionStatus(status);
-      }
-    }
-    if (changed) feed.publishStatus();
+    // Also when nothing came (at least once a second): each fusion's status age and
+    // liveness move on.
+    feed.publishStatus();
   }
   std::fprintf(stderr, "tessera gateway: stopping\n");
   if (saver) {

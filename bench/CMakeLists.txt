@@ -13,10 +13,11 @@ add_library(tessera_bench
   FusionReport.cc
   WireBenchmark.cc
   TfBenchmark.cc
+  OctreeBenchmark.cc
 )
 target_include_directories(tessera_bench PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(tessera_bench PUBLIC tessera_sensors tessera_warp_factory tessera_wavelet tessera_dds tessera_tf
-  tessera_fusion_dds tessera_mapfeed
+  tessera_fusion_dds tessera_mapfeed tessera_depth_io tessera_wavelet_depth
   nlohmann_json::nlohmann_json opencv_core opencv_imgproc)
 
 # The OctoMap comparator of `bench warp`, apart so that only tessera-bench-octomap

@@ -15,6 +15,14 @@
 // legitimate: what is measured is fusion's side, and a real sensor builds its model on
 // its own host. The bench's own CPU is reported as publishers_cpu_percent, so a reader
 // can check it is not what limits the run.
+//
+// Several vehicles (--vehicles V): each carries `sensors` sensors and drives its own
+// copy of the car park, the copies kVehicleSpacingM apart on a square grid, so that the
+// site grows with V and no two vehicles' lasers (82 m) reach the same cells. Sharded
+// (--shards N > 1): N fusion processes, `tessera fusion --shard I/N`, all subscribed
+// to every model, as DDS delivers them without a filter; each is measured as the one
+// unsharded fusion is, and the bench works out from the models' footprints what a
+// transport that delivered each shard only the models touching it would have saved.
 #include <sys/types.h>
 
 #include <cstdint>
@@ -29,8 +37,13 @@
 
 namespace tessera {
 
+// Apart enough that the footprints of two vehicles' 82 m lasers (164 m across) never meet.
+inline constexpr double kVehicleSpacingM = 300.0;
+
 struct FusionBenchmarkOptions {
-  int sensors = 4;
+  int sensors = 4;   // per vehicle
+  int vehicles = 1;  // on a square grid of car parks kVehicleSpacingM apart
+  int shards = 1;    // fusion processes, each `tessera fusion --shard I/N` (1: one, unsharded)
   double rate_hz = 10.0;
   double duration_s = 10.0;
   // fusion's --backend: the default of `tessera fusion --backend`, so the benchmark
@@ -65,8 +78,25 @@ struct FusionWriteFailure {
   uint32_t code = 0;        // Fast DDS's ReturnCode_t (10: RETCODE_TIMEOUT)
 };
 
+// One fusion process's share of a sharded run (of the only one when unsharded).
+struct FusionShardResult {
+  int shard = 0;
+  double received_per_s = 0.0;    // models its service received, per second of publishing
+  double fused_per_s = 0.0;       // from its status over the publishing window
+  double cpu_ms_per_model = 0.0;  // its process CPU / its fused models
+  // Of the models it judged (fused or foreign), those whose footprint touched none of its chunks.
+  double foreign_share = 0.0;
+  double cells_warped_per_model = 0.0;  // its warps' cells / its fused models (GridFuser's cells_warped)
+  // From the footprints of the models written: the share of them a transport filtering
+  // by ShardPartition::shardsTouching would deliver to this shard, and the foreign share
+  // among those (0 by construction: the filter and the fuser ask the same footprint).
+  double filtered_received_share = 0.0;
+  double filtered_foreign_share = 0.0;
+};
+
 struct FusionBenchmarkResult {
-  int sensors = 0;
+  int sensors = 0;  // all vehicles' together
+  int vehicles = 1;
   double offered_per_s = 0.0;  // successful writes per second of the publishing window
   double fused_per_s = 0.0;    // from fusion's status over the publishing window
   uint64_t dropped = 0;        // fusion's queue drops plus failed writes
@@ -85,12 +115,20 @@ struct FusionBenchmarkResult {
   double warp_ms_median = 0.0;           // fusion's warp time per model (its stats' warp_ms.p50)
   nlohmann::json stages, threads_cpu_ms;  // fusion's stats' (docs/fusion.md, "Where fusion's time goes")
   std::vector<FusionWriteFailure> failures;  // the first few, by time
-  nlohmann::json fusion_stats;               // fusion's own --stats-json
+  nlohmann::json fusion_stats;               // fusion's own --stats-json (shard 0's when sharded)
+  // Sharded, the fields above sum the N processes (fused, rejected, dropped, in_flight_end,
+  // fused_per_s, cpu_percent, rss_mb; fusion_cpu_ms_per_model is their CPU over their
+  // fused models, so a model fused by two shards counts twice) or are shard 0's
+  // (latency, warp, stages, threads). One entry per process, the unsharded one included.
+  std::vector<FusionShardResult> shards;
+  // Sharded: per super-tile size (chunks), each shard's foreign share that the models
+  // written would have had (from their footprints), and the share touching several shards.
+  nlohmann::json super_tile_study;
 };
 
 // What the bench measured itself, before fusion's stats are read.
 struct FusionRunMeasurements {
-  int sensors = 0;
+  int sensors = 0;  // all vehicles' together
   uint64_t write_attempts = 0, write_failures = 0;
   double publishing_s = 0.0;  // from the first write's due time to the last thread's end
   double status_span_s = 0.0;  // between fusion's status samples bracketing the publishing

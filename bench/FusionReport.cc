@@ -5,6 +5,23 @@
 
 namespace tessera {
 
+namespace {
+nlohmann::ordered_json ShardsJson(const std::vector<FusionShardResult>& shards) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (const FusionShardResult& s : shards)
+    out.push_back({{"shard", s.shard},
+                   {"received_per_s", s.received_per_s},
+                   {"fused_per_s", s.fused_per_s},
+                   {"cpu_ms_per_model", s.cpu_ms_per_model},
+                   {"foreign_share", s.foreign_share},
+                   {"cells_warped_per_model", s.cells_warped_per_model},
+                   // Had the transport delivered this shard only the models touching it.
+                   {"filtered", {{"received_share", s.filtered_received_share},
+                                 {"foreign_share", s.filtered_foreign_share}}}});
+  return out;
+}
+}  // namespace
+
 nlohmann::ordered_json FusionReportJson(const FusionBenchmarkResult& r) {
   return {{"sensors", r.sensors},
           {"offered_per_s", r.offered_per_s},
@@ -29,7 +46,10 @@ nlohmann::ordered_json FusionReportJson(const FusionBenchmarkResult& r) {
           {"fusion_cpu_ms_per_model", r.fusion_cpu_ms_per_model},
           {"warp_ms_median", r.warp_ms_median},
           {"stages", r.stages},
-          {"threads_cpu_ms", r.threads_cpu_ms}};
+          {"threads_cpu_ms", r.threads_cpu_ms},
+          {"vehicles", r.vehicles},
+          {"shards", ShardsJson(r.shards)},
+          {"super_tile_study", r.super_tile_study}};
 }
 
 void PrintFusionDiagnostics(const FusionBenchmarkResult& r, double slow_model_ms) {

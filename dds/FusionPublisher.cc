@@ -179,6 +179,9 @@ void FusionPublisher::publishFusionStatus(const FusionStatusReport& r) {
   st.warp_buckets(bounded(r.warp_buckets, 17));
   st.warp_sum_ms(r.warp_sum_ms);
   st.warp_count(r.warp_count);
+  st.shard_index(r.shard_index);
+  st.shard_count(r.shard_count);
+  st.samples_foreign(r.samples_foreign);
   for (const SensorStatReport& s : r.sensors) st.sensors().push_back(ToMsg(s));
   st.sensors_stale(r.sensors_stale);
   status_writer_->write(&st);

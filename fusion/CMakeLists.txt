@@ -1,6 +1,7 @@
 # Warp backends and the fusion core: pure (core + Eigen + Boost.Geometry headers).
 add_library(tessera_fusion
   ModelFootprint.cc
+  ShardPartition.cc
   WarpBackend.cc
   SamplingWarp.cc
   GridFuser.cc

@@ -153,15 +153,21 @@ void FusionService::afterFuse(const std::string& id, const SensorModelSample& sa
     reject(st.error().ToString());
     return;
   }
+  // A foreign sample (sharded: not this shard's) is not in the grid, so it has no
+  // latency and no fused rate; its pose still places the window, as in every shard.
+  const bool foreign = fuser_.counters().foreign != foreign_seen_;
+  foreign_seen_ = fuser_.counters().foreign;
   const int64_t now_mono = clock_.monotonic_ns();
-  r.fused_rate.add(now_mono);
+  if (!foreign) r.fused_rate.add(now_mono);
   r.pose_known = true;
   r.T_world_vehicle = sample.T_world_vehicle;
   r.T_vehicle_sensor = sample.T_vehicle_sensor;
   r.beams = sample.model.beams();
   r.max_range_m = sample.model.radial().maxRange();
-  fused_rate_.add(now_mono);
-  if (sample.stamp_ns > 0) recordLatency(sample.stamp_ns, now_mono);
+  if (!foreign) {
+    fused_rate_.add(now_mono);
+    if (sample.stamp_ns > 0) recordLatency(sample.stamp_ns, now_mono);
+  }
   if ((o_.follow_sensor.empty() || o_.follow_sensor == id) && sample.stamp_ns >= vehicle_stamp_ns_) {
     T_world_vehicle_ = sample.T_world_vehicle;
     vehicle_stamp_ns_ = sample.stamp_ns;
@@ -429,6 +435,11 @@ void FusionService::publishStatus(int64_t now_mono_ns) {
   st.map_update_sequence = world_update_sequence_;
   st.samples_fused_published = fused_published_;
   st.queue_depth = static_cast<uint32_t>(queues_.totalDepth());
+  if (const ShardPartition* shard = fuser_.shard()) {
+    st.shard_index = shard->options().shard_index;
+    st.shard_count = shard->options().shard_count;
+  }
+  st.samples_foreign = fuser_.counters().foreign;
   st.histogram_bounds_ms.assign(LatencyHistogram::kBucketBoundsMs.begin(), LatencyHistogram::kBucketBoundsMs.end());
   const auto latency = latency_.cumulativeBuckets();
   st.latency_buckets.assign(latency.begin(), latency.end());
@@ -459,15 +470,22 @@ FusionStats FusionService::stats() const {
     out.dropped = q ? q->dropped : 0;
     out.rejected = r.rejected;
     out.source_gaps = r.source_gaps;
+    out.foreign = fc == fuser_.sensors().end() ? 0 : fc->second.foreign;
     out.max_queue_depth = q ? q->max_depth : 0;
     out.overflow = ToString(queues_.policy(id));
   }
   s.received = received_;
   s.fused = fuser_.counters().fused;
   s.cells_updated = fuser_.counters().cells_updated;
+  s.cells_warped = fuser_.counters().cells_warped;
   s.dropped = queues_.totalDropped();
   s.rejected = fuser_.counters().rejected + rejected_on_decode_ + rejected_identity_;
   s.identity_mismatch = rejected_identity_;
+  if (const ShardPartition* shard = fuser_.shard()) {
+    s.shard_index = shard->options().shard_index;
+    s.shard_count = shard->options().shard_count;
+  }
+  s.received_foreign = fuser_.counters().foreign;
   s.source_status_received = source_status_received_;
   s.source_status_rejected = source_status_rejected_;
   s.source_status_evicted = source_status_evicted_;

@@ -220,6 +220,7 @@ class FusionService {
   uint64_t session_id_ = 0;     // random per process: the gateway tells restarts apart
   uint64_t world_update_sequence_ = 0, world_update_bytes_ = 0, world_update_chunks_ = 0;
   uint64_t fused_published_ = 0;  // samples fused when publishGrid() last took the dirty chunks
+  uint64_t foreign_seen_ = 0;     // the fuser's foreign count at the last afterFuse()
   StageLaps loop_laps_;           // the loop thread's wall time by stage, since start()
   FusionThreadsCpu threads_cpu_;  // read by finish(), less what start() read
   FusionThreadsCpu cpu_at_start_;

@@ -12,6 +12,7 @@ nlohmann::json ToJson(const FusionStats& s) {
                    {"dropped", r.dropped},
                    {"rejected", r.rejected},
                    {"source_gaps", r.source_gaps},
+                   {"foreign", r.foreign},
                    {"max_queue_depth", r.max_queue_depth},
                    {"overflow", r.overflow}};
   }
@@ -31,9 +32,12 @@ nlohmann::json ToJson(const FusionStats& s) {
   return {{"received", s.received},
           {"fused", s.fused},
           {"cells_updated", s.cells_updated},
+          {"cells_warped", s.cells_warped},
           {"dropped", s.dropped},
           {"rejected", s.rejected},
           {"identity_mismatch", s.identity_mismatch},
+          {"shard", {{"index", s.shard_index}, {"count", s.shard_count}}},
+          {"received_foreign", s.received_foreign},
           {"source_status",
            {{"received", s.source_status_received},
             {"rejected", s.source_status_rejected},

@@ -30,6 +30,7 @@ struct FusionSensorStats {
   uint64_t dropped = 0;
   uint64_t rejected = 0;
   uint64_t source_gaps = 0;
+  uint64_t foreign = 0;  // sharded: its samples that touched no chunk of this shard
   size_t max_queue_depth = 0;
   std::string overflow;
 };
@@ -38,9 +39,15 @@ struct FusionStats {
   uint64_t received = 0;
   uint64_t fused = 0;
   uint64_t cells_updated = 0;
+  uint64_t cells_warped = 0;  // cells the warps wrote (sharded: of this shard's rows only, GridFuser.h)
   uint64_t dropped = 0;
   uint64_t rejected = 0;           // every rejection, identity_mismatch included
   uint64_t identity_mismatch = 0;  // sensor_id not the writer's bound id (DDS Security, dds/SensorIdentity.h)
+  // Sharded (GridFuserOptions::shard): this process's shard of shard_count (1:
+  // unsharded), and the samples received whose footprint touches none of its chunks,
+  // skipped before the warp and not in `fused`.
+  int shard_index = 0, shard_count = 1;
+  uint64_t received_foreign = 0;
   // tessera/source_status samples: taken, refused (empty id, a negative or non-finite
   // transform age), and sensors forgotten to keep at most kMaxSourceSensors.
   uint64_t source_status_received = 0;

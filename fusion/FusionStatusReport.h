@@ -87,6 +87,11 @@ struct FusionStatusReport {
   uint64_t map_update_sequence = 0;
   uint64_t samples_fused_published = 0;
   uint32_t queue_depth = 0;  // all sensors' queues
+  // Sharded (GridFuserOptions::shard): this process's shard of shard_count (1:
+  // unsharded) and the samples skipped as foreign (FusionStats::received_foreign).
+  int32_t shard_index = 0;
+  int32_t shard_count = 1;
+  uint64_t samples_foreign = 0;
   // LatencyHistogram::kBucketBoundsMs, and per histogram its cumulative counts at
   // each bound and +Inf last (idl/Status.idl).
   std::vector<double> histogram_bounds_ms;

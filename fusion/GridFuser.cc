@@ -5,6 +5,7 @@
 #include <condition_variable>
 #include <mutex>
 #include <optional>
+#include <string_view>
 #include <thread>
 #include <unordered_set>
 
@@ -24,6 +25,8 @@ Status GridFuserOptions::validate() const {
   if (!(max_stamp_step_s > 0.0 && max_stamp_step_s <= 1e9))
     return MakeError(ErrorKind::kInvalidArgument, "max_stamp_step_s must be in ]0, 1e9] s");
   if (stamp_rebase_samples < 2) return MakeError(ErrorKind::kInvalidArgument, "stamp_rebase_samples must be >= 2");
+  if (shard)
+    if (auto s = shard->validate(); !s) return s;
   return OkStatus();
 }
 
@@ -143,6 +146,7 @@ GridFuser::GridFuser(GridFuserOptions options, std::unique_ptr<WarpBackend> back
 GridFuser::GridFuser(GridFuserOptions options, std::vector<std::unique_ptr<WarpBackend>> lanes)
     : options_(options), lanes_(std::move(lanes)), grid_(options.cell_m) {
   TESSERA_CHECK(options_.validate().ok());
+  if (options_.shard && options_.shard->shard_count > 1) shard_.emplace(*options_.shard);
   TESSERA_CHECK(!lanes_.empty());
   for (const auto& b : lanes_) TESSERA_CHECK(b != nullptr && b->name() == lanes_.front()->name());
   if (lanes_.size() > 1) pool_ = std::make_unique<LanePool>(static_cast<int>(lanes_.size()));
@@ -185,7 +189,7 @@ bool WorstCaseInCell(const PolarModel& model, const Pose2& T_world_sensor, doubl
 }
 
 void GridFuser::applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor, const CellBounds& fp,
-                                  PreparedUpdate& out) const {
+                                  SparsePatch& patch, std::vector<PreparedUpdate::SafetyCell>& safety) const {
   const double r = options_.safety_radius_m, cell = options_.cell_m;
   const int64_t x0 = std::max(fp.min_x, static_cast<int64_t>(std::floor((T_world_sensor.x_m - r) / cell)));
   const int64_t x1 = std::min(fp.max_x, static_cast<int64_t>(std::floor((T_world_sensor.x_m + r) / cell)) + 1);
@@ -194,8 +198,7 @@ void GridFuser::applySafetyRadius(const SensorModelSample& sample, const Pose2& 
   // 4 x 4 points per cell: a polar cell narrower than a quarter of a grid cell can
   // be missed, which at 0.5 degree beams happens only within ~1.4 m at 5 cm cells.
   constexpr int kLattice = 4;
-  out.safety.clear();
-  std::vector<CellRun>& runs = out.sparse.runs;
+  std::vector<CellRun>& runs = patch.runs;
   for (int64_t iy = y0; iy < y1; ++iy) {
     // The runs of this row (sorted by row, then x).
     auto first = std::lower_bound(runs.begin(), runs.end(), iy, [](const CellRun& a, int64_t y) { return a.iy < y; });
@@ -210,9 +213,9 @@ void GridFuser::applySafetyRadius(const SensorModelSample& sample, const Pose2& 
       auto it = first;
       while (it != runs.end() && it->iy == iy && it->x1 <= ix) ++it;
       if (it != runs.end() && it->iy == iy && it->x0 <= ix) {
-        out.sparse.values[it->offset + static_cast<size_t>(ix - it->x0)] = worst;
+        patch.values[it->offset + static_cast<size_t>(ix - it->x0)] = worst;
       } else if (worst != 0.0f) {
-        out.safety.push_back({ix, iy, worst});
+        safety.push_back({ix, iy, worst});
       }
     }
   }
@@ -240,6 +243,20 @@ std::optional<Error> PoseError(const SensorModelSample& sample) {
   return std::nullopt;
 }
 
+// Whether a backend gives every cell of a window the value it has in a warp of the
+// whole footprint when the window holds some of the footprint's rows and starts at its
+// left edge (ShardPartition::ownedBands): cpu computes a row's cell centres from the
+// window's left edge and the cell's row (an integer sum, exact), sampling likewise row
+// by row, and exact sums each cell's overlaps relative to the sensor's cell, in the
+// same order whatever the window. Not a window per owned super-tile: one that starts
+// further right moves the cpu walk's starting point, which changes a few cells in a
+// million in the last bit (tests/fusion/FusionServiceShardTest.cc). line walks its rays
+// from the window's corner and gl rasterises the window, so they warp the whole
+// footprint and the result is clipped.
+bool WarpsBandsExactly(std::string_view backend) {
+  return backend == "cpu" || backend == "sampling" || backend == "exact";
+}
+
 }  // namespace
 
 std::optional<Error> GridFuser::admit(const SensorModelSample& sample, SensorCounters** out_sc) {
@@ -257,9 +274,11 @@ std::optional<Error> GridFuser::admit(const SensorModelSample& sample, SensorCou
     return Rejected(sample, std::move(e));
   };
   // Sequence 1 after a later one starts a new incarnation of the sensor process (it
-  // restarted), with a new time base. A 1 right after a 1 is a duplicate.
-  const bool restart = sc.fused > 0 && sample.sequence == 1 && sc.last_sequence > 1;
-  if (sc.fused > 0 && !restart && sample.sequence <= sc.last_sequence) {
+  // restarted), with a new time base. A 1 right after a 1 is a duplicate. A foreign
+  // sample (sharded) sets the sensor's sequence and stamp as a fused one does.
+  const bool seen = sc.fused > 0 || sc.foreign > 0;
+  const bool restart = seen && sample.sequence == 1 && sc.last_sequence > 1;
+  if (seen && !restart && sample.sequence <= sc.last_sequence) {
     ++sc.out_of_order;
     return reject(MakeError(ErrorKind::kInconsistent, "sequence not above the last fused (" +
                                                           std::to_string(sc.last_sequence) + "): duplicate or out of order"));
@@ -269,7 +288,7 @@ std::optional<Error> GridFuser::admit(const SensorModelSample& sample, SensorCou
     ++sc.bad_stamp;
     return reject(MakeError(ErrorKind::kOutOfRange, "negative stamp_ns " + std::to_string(sample.stamp_ns)));
   }
-  if (sc.fused > 0 && !restart)
+  if (seen && !restart)
     if (auto e = CheckStamp(sc, sample.stamp_ns, options_)) return reject(*e);
   if (auto s = sample.model.beams().validate(); !s) return reject(s.error());
   if (auto s = sample.model.radial().validate(); !s) return reject(s.error());
@@ -280,8 +299,11 @@ std::optional<Error> GridFuser::admit(const SensorModelSample& sample, SensorCou
 void GridFuser::prepare(const SensorModelSample& sample, WarpBackend& backend, PreparedUpdate& out) const {
   out.warped = false;
   out.empty_footprint = false;
+  out.foreign = false;
   out.error.reset();
   out.safety.clear();
+  out.band_count = 0;
+  out.cells_warped = 0;
   // A sample that fails a check on itself alone is rejected by admit() whatever its
   // sensor's state: no work for it.
   if (!IdIsValid(sample) || PoseError(sample) || sample.stamp_ns < 0 || !sample.model.beams().validate() ||
@@ -291,7 +313,8 @@ void GridFuser::prepare(const SensorModelSample& sample, WarpBackend& backend, P
   const Pose2 T_world_sensor = sample.T_world_sensor();
   const CellBounds fp = ModelFootprint(sample.model, T_world_sensor, options_.cell_m);
   if (fp.empty()) {
-    out.empty_footprint = true;
+    // Sharded, a model that can touch no cell touches no shard either: foreign to all.
+    (shard_ ? out.foreign : out.empty_footprint) = true;
     return;
   }
   const double cells = static_cast<double>(fp.max_x - fp.min_x) * static_cast<double>(fp.max_y - fp.min_y);
@@ -300,13 +323,19 @@ void GridFuser::prepare(const SensorModelSample& sample, WarpBackend& backend, P
                           "footprint of " + std::to_string(cells) + " cells exceeds max_footprint_cells");
     return;
   }
+  if (shard_) {
+    out.sparse.clear(options_.cell_m);
+    prepareShard(sample, backend, T_world_sensor, fp, out);
+    return;
+  }
   // Sparse: the backend writes only the cells it may touch, and the add costs one
   // chunk lookup per chunk and 64-row band (WorldGrid::addRuns), not one per cell.
   if (auto s = backend.warpSparse(sample.model, T_world_sensor, fp, options_.cell_m, out.sparse); !s) {
     out.error = s.error();
     return;
   }
-  if (options_.safety_radius_m > 0.0) applySafetyRadius(sample, T_world_sensor, fp, out);
+  out.cells_warped = out.sparse.values.size();
+  if (options_.safety_radius_m > 0.0) applySafetyRadius(sample, T_world_sensor, fp, out.sparse, out.safety);
   // Check everything before touching the grid: one bad value must not half-apply a scan.
   for (float v : out.sparse.values)
     if (std::isnan(v)) {
@@ -315,24 +344,71 @@ void GridFuser::prepare(const SensorModelSample& sample, WarpBackend& backend, P
     }
 }
 
+void GridFuser::prepareShard(const SensorModelSample& sample, WarpBackend& backend, const Pose2& T_world_sensor,
+                             const CellBounds& fp, PreparedUpdate& out) const {
+  // After the footprint's own check, so that every shard rejects the same oversized
+  // model; before the warp, which is what a foreign model saves.
+  shard_->ownedBands(fp, out.band_bounds);
+  if (out.band_bounds.empty()) {
+    out.foreign = true;
+    return;
+  }
+  if (!WarpsBandsExactly(backend.name())) out.band_bounds.assign(1, fp);
+  if (out.bands.size() < out.band_bounds.size()) out.bands.resize(out.band_bounds.size());
+  for (size_t i = 0; i < out.band_bounds.size(); ++i) {
+    SparsePatch& band = out.bands[i];
+    if (auto s = backend.warpSparse(sample.model, T_world_sensor, out.band_bounds[i], options_.cell_m, band); !s) {
+      out.error = s.error();
+      return;
+    }
+    out.cells_warped += band.values.size();
+    if (options_.safety_radius_m > 0.0) applySafetyRadius(sample, T_world_sensor, out.band_bounds[i], band, out.safety);
+    // The check sees the cells warped here only: a model whose NaN lies in another
+    // shard's rows is rejected there and fused here (the unsharded fuser rejects it).
+    for (float v : band.values)
+      if (std::isnan(v)) {
+        out.error = MakeError(ErrorKind::kInvalidArgument, "model produced NaN updates");
+        return;
+      }
+    // Only this shard's chunks are written (and so created).
+    shard_->clipRuns(band.runs, out.clip_scratch);
+    std::swap(band.runs, out.clip_scratch);
+  }
+  out.band_count = out.band_bounds.size();
+  out.safety.erase(std::remove_if(out.safety.begin(), out.safety.end(),
+                                  [&](const PreparedUpdate::SafetyCell& c) { return !shard_->ownsCell(c.ix, c.iy); }),
+                   out.safety.end());
+}
+
 Status GridFuser::apply(const SensorModelSample& sample, SensorCounters& sc, const PreparedUpdate& u) {
   TESSERA_CHECK(u.warped);  // admit() passed, so did prepare()'s checks
-  if (!u.empty_footprint) {
-    if (u.error) {
-      ++sc.rejected;
-      ++counters_.rejected;
-      return Rejected(sample, *u.error);
+  if (u.foreign) {
+    ++sc.foreign;
+    ++counters_.foreign;
+  } else {
+    counters_.cells_warped += u.cells_warped;
+    if (!u.empty_footprint) {
+      if (u.error) {
+        ++sc.rejected;
+        ++counters_.rejected;
+        return Rejected(sample, *u.error);
+      }
+      // addRuns clamps, so +-inf (a probability of exactly 0 or 1) lands on +-clamp.
+      counters_.cells_updated +=
+          grid_.addRuns(u.sparse.runs.data(), u.sparse.runs.size(), u.sparse.values.data(), options_.clamp_log_odds);
+      for (size_t i = 0; i < u.band_count; ++i) {
+        const SparsePatch& band = u.bands[i];
+        counters_.cells_updated +=
+            grid_.addRuns(band.runs.data(), band.runs.size(), band.values.data(), options_.clamp_log_odds);
+      }
+      for (const PreparedUpdate::SafetyCell& c : u.safety) {
+        grid_.add(c.ix, c.iy, c.value, options_.clamp_log_odds);
+        ++counters_.cells_updated;
+      }
     }
-    // addRuns clamps, so +-inf (a probability of exactly 0 or 1) lands on +-clamp.
-    counters_.cells_updated +=
-        grid_.addRuns(u.sparse.runs.data(), u.sparse.runs.size(), u.sparse.values.data(), options_.clamp_log_odds);
-    for (const PreparedUpdate::SafetyCell& c : u.safety) {
-      grid_.add(c.ix, c.iy, c.value, options_.clamp_log_odds);
-      ++counters_.cells_updated;
-    }
+    ++sc.fused;
+    ++counters_.fused;
   }
-  ++sc.fused;
-  ++counters_.fused;
   sc.last_sequence = sample.sequence;
   sc.last_stamp_ns = sample.stamp_ns;
   sc.last_T_world_vehicle = sample.T_world_vehicle;
@@ -388,7 +464,7 @@ void GridFuser::fuseBatch(size_t count, const BatchSource& source, const BatchDo
       PreparedUpdate& u = batch_[i];
       prepare(**got, *lanes_[static_cast<size_t>(lane)], u);
       t.warped_ns = MonotonicClockNs();
-      t.warped = u.warped && !u.empty_footprint;  // a warp ran (the histogram holds only those)
+      t.warped = u.warped && !u.empty_footprint && !u.foreign;  // a warp ran (the histogram holds only those)
     }
     {
       std::lock_guard<std::mutex> lock(mutex);

@@ -31,6 +31,7 @@
 #include "core/PolarModel.h"
 #include "core/WorldGrid.h"
 #include "fusion/LatencyHistogram.h"
+#include "fusion/ShardPartition.h"
 #include "fusion/StageTimes.h"
 #include "fusion/WarpBackend.h"
 
@@ -47,6 +48,12 @@ struct GridFuserOptions {
   // sensor's clock was stepped): the last of them is fused and becomes the new base.
   double max_stamp_step_s = 3600.0;
   int stamp_rebase_samples = 5;
+  // Fusion split by region (fusion/ShardPartition.h): only the chunks this shard owns
+  // are written, and a model whose footprint touches none of them is counted as
+  // foreign and not warped. With the cpu, sampling and exact backends only the rows of
+  // the super-tiles this shard owns are warped (GridFuser::prepare says why not the
+  // others). nullopt or a shard count of 1: unsharded, at no cost.
+  std::optional<ShardPartitionOptions> shard;
   Status validate() const;
 };
 
@@ -62,6 +69,7 @@ struct SensorCounters {
   uint64_t out_of_order = 0;  // sequence not above the last fused one (dropped)
   uint64_t bad_stamp = 0;     // negative, going back or jumping ahead (dropped)
   uint64_t stamp_rebases = 0; // times its clock was taken to have stepped (GridFuserOptions)
+  uint64_t foreign = 0;       // accepted, but its footprint touches no chunk of this shard: not warped
   int stamp_streak = 0;       // samples in a row that failed the stamp rule
   int64_t streak_last_stamp_ns = 0;
   uint64_t last_sequence = 0;
@@ -73,7 +81,13 @@ struct FuserCounters {
   uint64_t fused = 0;
   uint64_t rejected = 0;
   uint64_t cells_updated = 0;
+  uint64_t cells_warped = 0;  // cells the warps wrote (SparsePatch values), before a shard's clip
   uint64_t chunks_evicted = 0;
+  // Samples that passed every rule but whose footprint touches no chunk of this shard
+  // (GridFuserOptions::shard): skipped before the warp, not counted as fused. They
+  // still advance their sensor's sequence and stamp, as in every other shard, so that
+  // all shards judge the sensor's next sample alike.
+  uint64_t foreign = 0;
 };
 
 // One sample's update as computed off the fusing thread (GridFuser::fuseBatch):
@@ -86,9 +100,18 @@ struct PreparedUpdate {
   };
   bool warped = false;         // false: a check on the sample alone failed; the commit rejects it
   bool empty_footprint = false;
+  bool foreign = false;        // sharded: the footprint touches no chunk of this shard (not warped)
   std::optional<Error> error;  // footprint too large, warp failed, NaN update
   SparsePatch sparse;
+  // Sharded, warped band by band (ShardPartition::ownedBands): bands[0, band_count)
+  // hold the update and `sparse` is empty. Bands lie in distinct rows, bottom to top,
+  // so together they are sorted as one SparsePatch would be; kept apart, they need no copy.
+  std::vector<SparsePatch> bands;
+  size_t band_count = 0;
   std::vector<SafetyCell> safety;
+  uint64_t cells_warped = 0;          // values the warps wrote, before the clip
+  std::vector<CellRun> clip_scratch;  // sharded: the runs before the clip, kept for its memory
+  std::vector<CellBounds> band_bounds;  // sharded: ShardPartition::ownedBands's, kept likewise
 };
 
 // What fuseBatch() fuses as item i: the sample (valid until done(i) returns), or the
@@ -150,6 +173,8 @@ class GridFuser {
   const std::map<std::string, SensorCounters>& sensors() const { return sensors_; }
   const WarpBackend& backend() const { return *lanes_.front(); }
   const GridFuserOptions& options() const { return options_; }
+  // The shard this fuser writes; null when unsharded (no shard, or a count of 1).
+  const ShardPartition* shard() const { return shard_ ? &*shard_ : nullptr; }
 
  private:
   class LanePool;
@@ -161,9 +186,16 @@ class GridFuser {
   // Adds an admitted sample's prepared update (or rejects it with the update's error).
   Status apply(const SensorModelSample& sample, SensorCounters& sc, const PreparedUpdate& update);
   Status commit(const SensorModelSample& sample, const PreparedUpdate& update);
-  void applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor, const CellBounds& footprint,
-                         PreparedUpdate& out) const;
+  // Sharded: warps the footprint's bands this shard owns (some), or all of it, and
+  // clips the result to this shard's chunks; the same checks as prepare()'s.
+  void prepareShard(const SensorModelSample& sample, WarpBackend& backend, const Pose2& T_world_sensor,
+                    const CellBounds& footprint, PreparedUpdate& out) const;
+  // Worst-case cells within safety_radius_m of the sensor and in `bounds`: in place in
+  // `patch`'s runs, appended to `safety` outside them.
+  void applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor, const CellBounds& bounds,
+                         SparsePatch& patch, std::vector<PreparedUpdate::SafetyCell>& safety) const;
   GridFuserOptions options_;
+  std::optional<ShardPartition> shard_;  // only when sharded: the unsharded path never asks it
   std::vector<std::unique_ptr<WarpBackend>> lanes_;
   std::unique_ptr<LanePool> pool_;   // lanes_.size() - 1 threads; none with one lane
   WorldGrid grid_;

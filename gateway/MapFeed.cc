@@ -1,6 +1,8 @@
 #include "gateway/MapFeed.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include "core/Check.h"
@@ -30,6 +32,8 @@ Status MapFeedOptions::validate() const {
     return MakeError(ErrorKind::kInvalidArgument, "cell_m must be finite and > 0");
   if (!(max_abs_log_odds > 0.0f) || !std::isfinite(max_abs_log_odds))
     return MakeError(ErrorKind::kInvalidArgument, "max_abs_log_odds must be finite and > 0");
+  if (!(fusion_live_s > 0.0) || !std::isfinite(fusion_live_s))
+    return MakeError(ErrorKind::kInvalidArgument, "fusion_live_s must be finite and > 0");
   MapUpdateLimits limits;
   limits.cell_m = cell_m;
   return limits.validate();
@@ -71,9 +75,23 @@ Expected<bool> MapFeed::onGridChunk(const msg::GridChunk& sample) {
   return seeded;
 }
 
-void MapFeed::onFusionStatus(const msg::FusionStatus& sample) {
+void MapFeed::onFusionStatus(const msg::FusionStatus& sample, int64_t received_mono_ns) {
   ++counters_.fusion_status_received;
-  fusion_ = sample;
+  const std::string id = sample.fusion_id().to_string();
+  auto it = fusions_.find(id);
+  if (it == fusions_.end()) {
+    if (fusions_.size() >= kMaxFusions) {  // forget the one heard from longest ago
+      auto oldest = std::min_element(fusions_.begin(), fusions_.end(),
+                                     [](const auto& a, const auto& b) { return a.second.order < b.second.order; });
+      fusions_.erase(oldest);
+    }
+    it = fusions_.emplace(id, HeardFusion{}).first;
+  }
+  it->second.status = sample;
+  it->second.received_mono_ns = received_mono_ns;
+  it->second.order = ++fusion_order_;
+  if (sample.session_id() != 0)
+    map_.noteShardSession(sample.session_id(), sample.shard_index(), std::max(1, sample.shard_count()));
 }
 
 Error MapFeed::onMalformed(FeedTopic topic) {
@@ -131,31 +149,99 @@ nlohmann::json HistogramJson(const msg::FusionStatus& f, const std::vector<uint6
 Pose2 ToPose(const msg::Pose2D& p) { return {p.x_m(), p.y_m(), p.yaw_rad()}; }
 
 nlohmann::json PoseJson(const Pose2& p) { return {{"x_m", p.x_m}, {"y_m", p.y_m}, {"yaw_rad", p.yaw_rad}}; }
+
+// As the map shows sessions (WorldMap::status).
+std::string Hex(uint64_t v) {
+  char b[17];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(v));
+  return b;
+}
+
+// How far the map is behind one fusion: every sample it fused is in a
+// tessera/map_update written (samples_fused_published), and the map has applied the
+// last one written in its session. A fusion that has written nothing yet (it fused
+// nothing) is caught up with.
+struct CatchUp {
+  uint64_t behind = 0;
+  bool caught_up = false;
+};
+CatchUp CatchUpWith(const msg::FusionStatus& f, const std::vector<SessionSequence>& applied_sessions) {
+  uint64_t applied = 0;
+  for (const SessionSequence& s : applied_sessions)
+    if (s.session_id == f.session_id()) applied = s.last_sequence;
+  const uint64_t written = f.map_update_sequence();
+  CatchUp c;
+  c.behind = written > applied ? written - applied : 0;
+  c.caught_up = f.session_id() != 0 && c.behind == 0 && f.samples_fused_published() == f.samples_fused();
+  return c;
+}
 }  // namespace
 
 // The keys /api/status shows (tests and the viewer read sensors, sensors_seen,
 // samples_fused, ...): fusion's status as it sent it, then the gateway's feed counters.
-void MapFeed::publishStatus() {
-  // Whether the map holds everything fusion has fused: every sample fused is in a
-  // tessera/map_update written (samples_fused_published), and the map has applied
-  // the last one written. Until a fusion status arrives: not caught up.
-  uint64_t applied = 0;
-  for (const SessionSequence& s : map_.sessions())
-    if (s.session_id == fusion_.session_id()) applied = s.last_sequence;
-  const uint64_t written = fusion_.map_update_sequence();
-  const uint64_t behind = written > applied ? written - applied : 0;
-  const bool caught_up = fusion_.session_id() != 0 && behind == 0 &&
-                         fusion_.samples_fused_published() == fusion_.samples_fused();
+void MapFeed::publishStatus(int64_t now_mono_ns) {
+  const auto live = [&](const HeardFusion& f) {
+    return static_cast<double>(now_mono_ns - f.received_mono_ns) * 1e-9 <= options_.fusion_live_s;
+  };
+  const HeardFusion* primary = nullptr;
+  for (const auto& [id, f] : fusions_) {
+    if (primary == nullptr) {
+      primary = &f;
+    } else if (live(f) != live(*primary)) {
+      if (live(f)) primary = &f;
+    } else if (live(f) && f.status.shard_index() != primary->status.shard_index()) {
+      if (f.status.shard_index() < primary->status.shard_index()) primary = &f;
+    } else if (f.order > primary->order) {
+      primary = &f;
+    }
+  }
+  static const msg::FusionStatus kNoFusion;  // before any status: zeros, not caught up
+  const msg::FusionStatus& fusion = primary != nullptr ? primary->status : kNoFusion;
+  // Whether the map holds everything fusion has fused: for every live fusion (each
+  // shard's own session), or the one above when none is live.
+  const std::vector<SessionSequence> applied_sessions = map_.sessions();
+  uint64_t behind = 0;
+  bool caught_up = primary != nullptr;
+  nlohmann::json shards = nlohmann::json::array();
+  std::vector<const HeardFusion*> heard;
+  for (const auto& [id, f] : fusions_) heard.push_back(&f);
+  const auto shard_of = [](const HeardFusion* f) {
+    return std::make_pair(std::max(1, f->status.shard_count()), f->status.shard_index());
+  };
+  std::sort(heard.begin(), heard.end(), [&](const HeardFusion* a, const HeardFusion* b) {
+    return shard_of(a) != shard_of(b) ? shard_of(a) < shard_of(b) : a->order > b->order;
+  });
+  for (const HeardFusion* f : heard) {
+    const msg::FusionStatus& s = f->status;
+    const CatchUp c = CatchUpWith(s, applied_sessions);
+    const bool is_live = live(*f);
+    if (is_live || (f == primary && !live(*primary))) {
+      behind += c.behind;
+      caught_up = caught_up && c.caught_up;
+    }
+    shards.push_back({{"shard", s.shard_index()},
+                      {"count", shard_of(f).first},
+                      {"fusion_id", s.fusion_id().to_string()},
+                      {"session_id", Hex(s.session_id())},
+                      {"live", is_live},
+                      {"last_status_age_s", static_cast<double>(now_mono_ns - f->received_mono_ns) * 1e-9},
+                      {"samples_received", s.samples_received()},
+                      {"samples_fused", s.samples_fused()},
+                      {"samples_foreign", s.samples_foreign()},
+                      {"chunks_resident", s.chunks_resident()},
+                      {"map_updates_behind", c.behind},
+                      {"map_caught_up", c.caught_up}});
+  }
   // Vehicles first: each sensor names its own.
   std::vector<SensorVehiclePose> posed;
-  std::vector<size_t> posed_index;  // into fusion_.sensors()
-  for (size_t i = 0; i < fusion_.sensors().size(); ++i) {
-    const msg::SensorStat& s = fusion_.sensors()[i];
+  std::vector<size_t> posed_index;  // into fusion.sensors()
+  for (size_t i = 0; i < fusion.sensors().size(); ++i) {
+    const msg::SensorStat& s = fusion.sensors()[i];
     if (!s.pose_known()) continue;
     posed.push_back({s.sensor_id().to_string(), s.last_received_ns(), ToPose(s.T_world_vehicle())});
     posed_index.push_back(i);
   }
-  std::vector<std::string> vehicle_of(fusion_.sensors().size());
+  std::vector<std::string> vehicle_of(fusion.sensors().size());
   nlohmann::json vehicles = nlohmann::json::array();
   for (const VehicleGroup& g : GroupSensorsIntoVehicles(posed, VehicleGroupingOptions{})) {
     nlohmann::json ids = nlohmann::json::array();
@@ -169,8 +255,8 @@ void MapFeed::publishStatus() {
                         {"last_sample_ns", g.last_received_ns}});
   }
   nlohmann::json sensors = nlohmann::json::array();
-  for (size_t i = 0; i < fusion_.sensors().size(); ++i) {
-    const msg::SensorStat& s = fusion_.sensors()[i];
+  for (size_t i = 0; i < fusion.sensors().size(); ++i) {
+    const msg::SensorStat& s = fusion.sensors()[i];
     const bool posed_now = s.pose_known();
     sensors.push_back({{"sensor_id", s.sensor_id().to_string()},
                        {"source", SourceJson(s)},
@@ -198,23 +284,23 @@ void MapFeed::publishStatus() {
   }
   map_.setFusionStatus({{"sensors", sensors},
                         {"vehicles", vehicles},
-                        {"fusion_stamp_ns", fusion_.stamp_ns()},
-                        {"sensors_seen", fusion_.sensors().size()},
-                        {"sensors_stale", fusion_.sensors_stale()},
-                        {"received_per_s", fusion_.received_per_s()},
-                        {"fused_per_s", fusion_.fused_per_s()},
-                        {"samples_dropped", fusion_.samples_dropped()},
-                        {"latency_ms", {{"p50", fusion_.latency_p50_ms()}, {"p99", fusion_.latency_p99_ms()}}},
-                        {"latency_histogram_ms", HistogramJson(fusion_, fusion_.latency_buckets(),
-                                                               fusion_.latency_sum_ms(), fusion_.latency_count())},
+                        {"fusion_stamp_ns", fusion.stamp_ns()},
+                        {"sensors_seen", fusion.sensors().size()},
+                        {"sensors_stale", fusion.sensors_stale()},
+                        {"received_per_s", fusion.received_per_s()},
+                        {"fused_per_s", fusion.fused_per_s()},
+                        {"samples_dropped", fusion.samples_dropped()},
+                        {"latency_ms", {{"p50", fusion.latency_p50_ms()}, {"p99", fusion.latency_p99_ms()}}},
+                        {"latency_histogram_ms", HistogramJson(fusion, fusion.latency_buckets(),
+                                                               fusion.latency_sum_ms(), fusion.latency_count())},
                         {"warp_histogram_ms",
-                         HistogramJson(fusion_, fusion_.warp_buckets(), fusion_.warp_sum_ms(), fusion_.warp_count())},
-                        {"queue_depth", fusion_.queue_depth()},
-                        {"samples_received", fusion_.samples_received()},
-                        {"samples_fused", fusion_.samples_fused()},
-                        {"samples_rejected", fusion_.samples_rejected()},
+                         HistogramJson(fusion, fusion.warp_buckets(), fusion.warp_sum_ms(), fusion.warp_count())},
+                        {"queue_depth", fusion.queue_depth()},
+                        {"samples_received", fusion.samples_received()},
+                        {"samples_fused", fusion.samples_fused()},
+                        {"samples_rejected", fusion.samples_rejected()},
                         {"last_update_ns", last_update_ns_},
-                        {"fusion_last_error", fusion_.last_error().to_string()},
+                        {"fusion_last_error", fusion.last_error().to_string()},
                         {"errors",
                          {{"grid_chunks_rejected", counters_.grid_chunks_rejected},
                           {"map_updates_rejected", counters_.map_updates_rejected},
@@ -223,7 +309,8 @@ void MapFeed::publishStatus() {
                         {"grid_chunks_received", counters_.grid_chunks_received},
                         {"map_updates_received", counters_.map_updates_received},
                         {"map_updates_behind", behind},
-                        {"map_caught_up", caught_up}});
+                        {"map_caught_up", caught_up},
+                        {"fusion_shards", std::move(shards)}});
 }
 
 }  // namespace tessera

@@ -1,18 +1,23 @@
 #pragma once
 // What the gateway does with each sample it takes from DDS: tessera/map_update
 // deltas and (while seeding an empty map) tessera/grid chunks are decoded, checked
-// and applied to the WorldMap; tessera/fusion_status is shown in /api/status. A
+// and applied to the WorldMap; tessera/fusion_status is shown in /api/status (one
+// status per fusion process: several when fusion is split by region, each shard
+// with its own fusion_id and session, whose disjoint chunks' deltas all go into the
+// one map). A
 // sample that fails is rejected whole, before anything of it reaches the map, and
 // counted (here, and in the map's own status); the error is returned so the command
 // can log it. Kept out of app/GatewayCommand.cc so the bad-input matrix
 // (docs/reliability.md) runs the gateway's own path without DDS: the samples come in
 // as the generated types, the DataReaders stay in the command.
 #include <cstdint>
+#include <map>
 #include <string>
 
 #include "GridPubSubTypes.h"
 #include "MapUpdatePubSubTypes.h"
 #include "StatusPubSubTypes.h"
+#include "core/Clock.h"
 #include "core/Expected.h"
 #include "dds/MapUpdateCodec.h"
 #include "gateway/WorldMap.h"
@@ -22,6 +27,9 @@ namespace tessera {
 struct MapFeedOptions {
   double cell_m = 0.05;             // the world map's; samples with another cell size are rejected
   float max_abs_log_odds = 100.0f;  // tessera/grid values beyond this are rejected
+  // A fusion whose last tessera/fusion_status is older than this is not live (s; fusion
+  // sends one a second, so three missed in a row).
+  double fusion_live_s = 3.0;
   Status validate() const;
 };
 
@@ -46,11 +54,20 @@ class MapFeed {
   // One tessera/grid chunk: decoded (dds/GridCodec.h), then offered to the map's
   // seeding; false when the map ignored it (not seeding, or older than its deltas).
   Expected<bool> onGridChunk(const msg::GridChunk& sample);
-  void onFusionStatus(const msg::FusionStatus& sample);
+  // One tessera/fusion_status, received at `received_mono_ns` (the gateway's monotonic
+  // clock). The newest of each fusion_id is kept (the kMaxFusions heard from last),
+  // and its session's shard is told to the map (WorldMap::noteShardSession).
+  void onFusionStatus(const msg::FusionStatus& sample, int64_t received_mono_ns = MonotonicClockNs());
   // A payload the generated type could not deserialize (TakeResult::kMalformed).
   Error onMalformed(FeedTopic topic);
-  // Hands fusion's status and these counters to the map's status (/api/status).
-  void publishStatus();
+  // Hands fusion's status and these counters to the map's status (/api/status), as
+  // of `now_mono_ns`: the top-level keys are one fusion's (the live one of the lowest
+  // shard index, the newest heard among equals; none live: the newest heard), so that
+  // the counters /metrics makes of them stay one fusion's from status to status;
+  // "fusion_shards" lists every fusion heard; map_caught_up holds for every live one.
+  void publishStatus(int64_t now_mono_ns = MonotonicClockNs());
+
+  static constexpr size_t kMaxFusions = 64;
 
   const MapFeedCounters& counters() const { return counters_; }
   const std::string& lastError() const { return last_error_; }
@@ -61,7 +78,13 @@ class MapFeed {
   const MapFeedOptions options_;
   MapUpdateLimits limits_;
   MapFeedCounters counters_;
-  msg::FusionStatus fusion_;
+  struct HeardFusion {
+    msg::FusionStatus status;
+    int64_t received_mono_ns = 0;
+    uint64_t order = 0;  // of arrival, for "newest" and eviction
+  };
+  std::map<std::string, HeardFusion> fusions_;  // by fusion_id
+  uint64_t fusion_order_ = 0;
   int64_t last_update_ns_ = 0;
   std::string last_error_;
 };

@@ -120,7 +120,8 @@ Status WorldMap::restore(WaveletMap map, const std::vector<SessionSequence>& ses
   // Its seed session's chunk revisions stay in force, as they would in the map saved.
   seeding_ = false;
   tracking_ = revisions.tracking == RevisionTracking::kTracking;
-  seed_session_ = tracking_ ? revisions.session_id : 0;
+  seed_sessions_.clear();
+  if (tracking_ && revisions.session_id != 0) seed_sessions_.push_back(revisions.session_id);
   chunk_state_.clear();
   for (const auto& [key, revision] : revisions.revisions) chunk_state_[key] = ChunkState{revision, true};
   ++version_;
@@ -175,8 +176,12 @@ Expected<ApplyOutcome> WorldMap::apply(const MapUpdate& u) {
   }
   if (!known && u.sequence > 1) ++counters_.late_joins;  // the history did not reach its start
   if (tracking_) {
-    if (seed_session_ == 0) seed_session_ = u.session_id;
-    else if (seed_session_ != u.session_id) endSeedingLocked();
+    if (seed_sessions_.empty()) {
+      seed_sessions_.push_back(u.session_id);
+    } else if (std::find(seed_sessions_.begin(), seed_sessions_.end(), u.session_id) == seed_sessions_.end()) {
+      if (isShardPeerLocked(u.session_id)) seed_sessions_.push_back(u.session_id);
+      else endSeedingLocked();
+    }
   }
   ++version_;
   for (const ChunkDelta& d : u.chunks) {
@@ -351,8 +356,38 @@ bool WorldMap::seedChunk(ChunkKey key, uint64_t revision, const float* values) {
 void WorldMap::endSeedingLocked() {
   seeding_ = false;
   tracking_ = false;
-  seed_session_ = 0;
+  seed_sessions_.clear();
   chunk_state_.clear();
+}
+
+bool WorldMap::isShardPeerLocked(uint64_t session_id) const {
+  auto shard = [&](uint64_t id) -> const ShardOfSession* {
+    auto it = shard_of_session_.find(id);
+    return it == shard_of_session_.end() ? nullptr : &it->second;
+  };
+  const ShardOfSession* s = shard(session_id);
+  if (s == nullptr || s->count < 2) return false;
+  for (uint64_t seed : seed_sessions_) {
+    const ShardOfSession* t = shard(seed);
+    if (t == nullptr || t->count != s->count || t->index == s->index) return false;
+  }
+  return true;
+}
+
+void WorldMap::noteShardSession(uint64_t session_id, int shard_index, int shard_count) {
+  std::unique_lock lock(mu_);
+  auto it = shard_of_session_.find(session_id);
+  if (it == shard_of_session_.end()) {
+    if (shard_of_session_.size() >= kMaxSessions) {  // forget the least recently noted
+      auto oldest = std::min_element(shard_of_session_.begin(), shard_of_session_.end(),
+                                     [](const auto& a, const auto& b) { return a.second.last_seen < b.second.last_seen; });
+      shard_of_session_.erase(oldest);
+    }
+    it = shard_of_session_.emplace(session_id, ShardOfSession{}).first;
+  }
+  it->second.index = shard_index;
+  it->second.count = shard_count;
+  it->second.last_seen = ++use_counter_;
 }
 
 void WorldMap::reject(const std::string& error) {
@@ -390,7 +425,7 @@ WorldMapSnapshot WorldMap::snapshot() const {
             [](const SessionSequence& a, const SessionSequence& b) { return a.session_id < b.session_id; });
   if (tracking_) {
     s.chunk_revisions.tracking = RevisionTracking::kTracking;
-    s.chunk_revisions.session_id = seed_session_;
+    s.chunk_revisions.session_id = seed_sessions_.empty() ? 0 : seed_sessions_.front();
     s.chunk_revisions.revisions.reserve(chunk_state_.size());
     for (const auto& [key, cs] : chunk_state_) s.chunk_revisions.revisions.emplace_back(key, cs.revision);
     std::sort(s.chunk_revisions.revisions.begin(), s.chunk_revisions.revisions.end());

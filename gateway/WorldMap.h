@@ -39,7 +39,13 @@
 // values of it know less than the map and are ignored from then on (also when one
 // comes before the delta: it is unknown where the map has observed). Seeding
 // belongs to the first fusion session seen and ends when another session appears (a
-// restarted fusion's absolute chunks know less than the world map).
+// restarted fusion's absolute chunks know less than the world map), unless the new
+// session is a concurrent shard of the seeding ones (fusion split by region,
+// fusion/ShardPartition.h): shard I of N, as noteShardSession() says, beside seeding
+// shards of the same N and other indices. Shards own disjoint chunks, so per chunk
+// there is still one fusion whose deltas and absolute values chain; seeding goes on
+// for all of them. A shard's delta that comes before any status naming its session
+// ends seeding, as a restart does.
 //
 // Compaction. Pruning frees node slots the pools keep for reuse, and the pools grow
 // by doubling: what the tree holds can be twice what its nodes cost. The writer
@@ -157,6 +163,10 @@ class WorldMap final : public MapSource {
   void reject(const std::string& error);
   // Fusion's status as the gateway reports it (top-level keys merged into status()).
   void setFusionStatus(nlohmann::json fusion_status);
+  // That fusion session `session_id` fuses shard `shard_index` of `shard_count` (its
+  // tessera/fusion_status; a count of 1: unsharded), for Seeding above. The newest
+  // kMaxSessions sessions are kept.
+  void noteShardSession(uint64_t session_id, int shard_index, int shard_count);
 
   // --- Persistence bookkeeping (the saver thread) ---------------------------------------
   WorldMapSnapshot snapshot() const;  // under the read lock
@@ -203,6 +213,8 @@ class WorldMap final : public MapSource {
   void recordChangeLocked(const CellBounds& cells);
   void growBoundsLocked(const CellBounds& cells);
   void endSeedingLocked();
+  // Whether `session_id` is a concurrent shard of every seeding session (Seeding above).
+  bool isShardPeerLocked(uint64_t session_id) const;
   // One write done: every compact_interval_writes of them, compacts if the slack is worth it.
   void maybeCompactLocked();
   Status validateLocked(const MapUpdate& u) const;
@@ -219,7 +231,14 @@ class WorldMap final : public MapSource {
   uint64_t use_counter_ = 0;
   bool seeding_ = false;   // seedChunk() takes tessera/grid chunks
   bool tracking_ = false;  // deltas are checked against chunk_state_ (seeding, or restored so)
-  uint64_t seed_session_ = 0;  // 0: none seen yet
+  // The sessions whose deltas and absolute chunks seed the map: the first seen, and
+  // the concurrent shards beside it (saved: the first). Empty: none seen yet.
+  std::vector<uint64_t> seed_sessions_;
+  struct ShardOfSession {
+    int index = 0, count = 1;
+    uint64_t last_seen = 0;  // order of last note, for eviction
+  };
+  std::unordered_map<uint64_t, ShardOfSession> shard_of_session_;
   struct ChunkState {
     uint64_t revision = 0;  // of the last delta or absolute chunk applied
     bool exact = true;      // holds all fusion's evidence up to that revision (chain unbroken)

@@ -338,12 +338,46 @@ foreach(t security_options_test:SecurityOptionsTest security_deployment_test:Sec
 endforeach()
 # --- end DDS Security ---
 
+# --- Fusion sharded by region ---
+# The partition of chunks into shards, and the sharded service against the unsharded one.
+tessera_unit_test(fusion_shard_test
+  SOURCES fusion/ShardPartitionTest.cc fusion/FusionServiceShardTest.cc
+  LIBS tessera_fusion_service)
+# --- end fusion sharded by region ---
+
 # --- wavelet octree ---
 # The 3D wavelet octree (wavelet/WaveletOctree.h) against a dense reference, and its file.
 tessera_unit_test(wavelet_octree_test
   SOURCES wavelet/WaveletOctreeTest.cc wavelet/WaveletOctreeCodecTest.cc
   LIBS tessera_wavelet)
 # --- end wavelet octree ---
+
+# --- fusion shards at the gateway ---
+# Several fusion shards on one domain as the gateway hears them (gateway/MapFeed,
+# WorldMap): statuses per shard, deltas of disjoint chunks into one map.
+tessera_unit_test(map_feed_shards_test
+  SOURCES gateway/MapFeedShardsTest.cc
+  LIBS tessera_mapfeed)
+# The shard fields of tessera/fusion_status on the wire, and an older sample without them.
+tessera_unit_test(fusion_status_wire_test
+  SOURCES dds/FusionStatusWireTest.cc
+  LIBS tessera_dds)
+# Two real `tessera fusion --shard I/2`, a simulated laser and a gateway.
+add_executable(fusion_shards_test integration/FusionShardsTest.cc)
+target_link_libraries(fusion_shards_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+target_include_directories(fusion_shards_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(fusion_shards_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
+add_dependencies(fusion_shards_test tessera)
+gtest_discover_tests(fusion_shards_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
+# --- end fusion shards at the gateway ---
+
+# --- depth frames into the wavelet octree ---
+# One depth frame per insert (wavelet/DepthFrameOctreeInserter.h): rays by hand, the
+# per-frame dedupe, an analytic room against a dense reference, refused frames.
+tessera_unit_test(depth_frame_octree_inserter_test
+  SOURCES wavelet/DepthFrameOctreeInserterTest.cc
+  LIBS tessera_wavelet_depth)
+# --- end depth frames into the wavelet octree ---
 
 # --- Reliability: the fuzz smoke run (every libFuzzer target 30 s, less for those with a
 # TIME_DIVISOR in fuzz/CMakeLists.txt, ASan + UBSan, its

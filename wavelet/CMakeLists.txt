@@ -12,3 +12,7 @@ add_library(tessera_wavelet
 )
 target_link_libraries(tessera_wavelet PUBLIC tessera_core ZLIB::ZLIB)
 
+# Depth frames into the octree (DepthFrameOctreeInserter.h): a library of its own so that
+# the map's users do not link the sensor models; pure (core, tf's Transform3, the Kinect model).
+add_library(tessera_wavelet_depth DepthFrameOctreeInserter.cc)
+target_link_libraries(tessera_wavelet_depth PUBLIC tessera_wavelet tessera_sensors tessera_tf Threads::Threads)

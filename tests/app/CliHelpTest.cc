@@ -89,7 +89,7 @@ TEST_F(TesseraCli, WalksEveryCommand) {
   std::set<std::string> commands;
   for (const WalkedOption& w : options_) commands.insert(w.command);
   for (const char* c : {"demo", "laser", "fusion", "gateway", "model", "depth", "bench warp", "bench wavelet",
-                        "bench wire", "bench fusion", "bench tf"})
+                        "bench wire", "bench fusion", "bench tf", "bench octree"})
     EXPECT_TRUE(commands.count(c)) << c;
 }
 

@@ -45,6 +45,7 @@ const std::vector<std::string>& BaseArgs(const std::string& command) {
       {"bench wire", {"bench", "wire", "--log", "{file}"}},
       {"bench fusion", {"bench", "fusion"}},
       {"bench tf", {"bench", "tf"}},
+      {"bench octree", {"bench", "octree", "--tum", "{dir}", "--json", "{dir}/out.json"}},
   };
   return args.at(command);
 }
@@ -78,7 +79,11 @@ const std::vector<NumericOption> kNumericOptions = {
     {"bench wire", "--scans"}, {"bench wire", "--cell-m"},
     {"bench fusion", "--sensors"}, {"bench fusion", "--rate"}, {"bench fusion", "--duration"},
     {"bench fusion", "--prefault-mb"}, {"bench fusion", "--lanes"}, {"bench fusion", "--domain"},
+    {"bench fusion", "--vehicles"}, {"bench fusion", "--shards"},
     {"bench tf", "--lookups"},
+    {"bench octree", "--cell-m"}, {"bench octree", "--max-frames"}, {"bench octree", "--dense-frames"},
+    {"bench octree", "--pixel-stride"}, {"bench octree", "--max-range-m"}, {"bench octree", "--p-occ"},
+    {"bench octree", "--p-free"}, {"bench octree", "--max-free-block-level"}, {"bench octree", "--threads"},
 };
 
 void PrintTo(const NumericOption& o, std::ostream* os) { *os << "tessera " << o.command << " " << o.option; }
@@ -201,7 +206,9 @@ INSTANTIATE_TEST_SUITE_P(
                       OutOfRange{"fusion", "--queue", "0"}, OutOfRange{"fusion", "--queue-newest-wins", "0"},
                       OutOfRange{"fusion", "--stale-after-s", "0"}, OutOfRange{"fusion", "--window-m", "0"},
                       OutOfRange{"fusion", "--window-step-cells", "0"},
-                      OutOfRange{"fusion", "--safety-radius-m", "-1"}, OutOfRange{"laser", "--p-on", "2"},
+                      OutOfRange{"fusion", "--safety-radius-m", "-1"}, OutOfRange{"fusion", "--shard", "2/2"},
+                      OutOfRange{"fusion", "--shard", "0/257"}, OutOfRange{"fusion", "--shard", "1"},
+                      OutOfRange{"laser", "--p-on", "2"},
                       OutOfRange{"laser", "--prior-empty", "1"}, OutOfRange{"laser", "--range-cell-m", "0"},
                       OutOfRange{"laser", "--sigma-m", "-1"}, OutOfRange{"laser", "--wait-match-s", "-1"},
                       OutOfRange{"laser", "--max-scans", "-1"}, OutOfRange{"laser", "--skip-scans", "-1"},
@@ -211,7 +218,8 @@ INSTANTIATE_TEST_SUITE_P(
                       OutOfRange{"model", "--cell-m", "0"}, OutOfRange{"bench warp", "--cell-m", "0"},
                       OutOfRange{"bench warp", "--scans", "0"}, OutOfRange{"bench wavelet", "--cell-m", "0"},
                       OutOfRange{"bench wavelet", "--replay-hz", "-1"},
-                      OutOfRange{"bench wire", "--cell-m", "0"}),
+                      OutOfRange{"bench wire", "--cell-m", "0"},
+                      OutOfRange{"bench octree", "--pixel-stride", "0"}, OutOfRange{"bench octree", "--p-free", "1"}),
     [](const ::testing::TestParamInfo<OutOfRange>& info) {
       std::string name = info.param.command + "_" + info.param.option.substr(2) + "_" + info.param.value;
       for (char& c : name)
@@ -245,7 +253,7 @@ TEST_F(OptionRefusal, TheTableListsEveryNumericOptionOfEveryCommand) {
   const std::regex numeric(R"(^\s+(?:-\w,)?(--[\w-]+) (FLOAT|INT)\b)");
   for (const std::string command :
        {"gateway", "fusion", "laser", "depth", "demo", "model", "bench warp", "bench wavelet", "bench wire",
-        "bench fusion", "bench tf"}) {
+        "bench fusion", "bench tf", "bench octree"}) {
     std::vector<std::string> args;
     std::istringstream words(command);
     for (std::string w; words >> w;) args.push_back(w);

@@ -77,7 +77,7 @@ TEST(FusionReport, TheJsonKeepsItsFieldsInOrderAndAddsTheNewOnes) {
       "sensors",  "offered_per_s", "fused_per_s",   "dropped", "latency_ms",   "cpu_percent",
       "rss_mb",   "publishers_cpu_percent",         "fusion_lanes",           "cpu_simd",               "written",
       "write_failures", "fused",   "rejected",      "in_flight_end",          "fusion_cpu_ms_per_model",
-      "warp_ms_median", "stages",  "threads_cpu_ms"};
+      "warp_ms_median", "stages",  "threads_cpu_ms", "vehicles", "shards", "super_tile_study"};
   EXPECT_EQ(keys, expected);
   EXPECT_DOUBLE_EQ(j["offered_per_s"].get<double>(), 990 / 2.2);
   EXPECT_EQ(j["written"].get<uint64_t>(), 990u);
@@ -91,6 +91,32 @@ TEST(FusionReport, TheJsonKeepsItsFieldsInOrderAndAddsTheNewOnes) {
   EXPECT_EQ(j["threads_cpu_ms"]["process"].get<double>(), 1800.0);
   EXPECT_EQ(j["latency_ms"]["p99"].get<double>(), 20.0);
   EXPECT_EQ(j["dropped"].get<uint64_t>(), 40u);
+}
+
+// Sharded, a model skipped as foreign is neither in DDS nor lost; each shard's figures
+// go under "shards", in the order of the fields.
+TEST(FusionReport, ForeignModelsAreAccountedForAndEachShardIsReported) {
+  nlohmann::json stats = FusionStatsFile();
+  stats["received_foreign"] = 20;
+  FusionBenchmarkResult r = SummariseFusionRun(Measured(), stats);
+  EXPECT_EQ(r.in_flight_end, 35);  // 990 written - 900 fused - 30 drops - 5 rejected - 20 foreign
+  FusionShardResult shard;
+  shard.shard = 1;
+  shard.foreign_share = 0.25;
+  shard.filtered_received_share = 0.75;
+  r.shards = {FusionShardResult{}, shard};
+  const nlohmann::ordered_json j = FusionReportJson(r);
+  ASSERT_EQ(j["shards"].size(), 2u);
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : j["shards"][1].items()) keys.push_back(k);
+  const std::vector<std::string> expected = {"shard",        "received_per_s",         "fused_per_s",
+                                             "cpu_ms_per_model", "foreign_share", "cells_warped_per_model",
+                                             "filtered"};
+  EXPECT_EQ(keys, expected);
+  EXPECT_EQ(j["shards"][1]["shard"].get<int>(), 1);
+  EXPECT_DOUBLE_EQ(j["shards"][1]["foreign_share"].get<double>(), 0.25);
+  EXPECT_DOUBLE_EQ(j["shards"][1]["filtered"]["received_share"].get<double>(), 0.75);
+  EXPECT_TRUE(j["super_tile_study"].is_null());
 }
 
 }  // namespace
