@@ -1,12 +1,11 @@
 #include "wavelet/WaveletMapCodec.h"
 
-#include <zlib.h>
-
 #include <bit>
 #include <cmath>
 #include <cstring>
 #include <string>
 
+#include "wavelet/ByteCodec.h"
 #include "wavelet/WaveletMap.h"
 #include "wavelet/WaveletNodes.h"
 
@@ -21,41 +20,9 @@ constexpr size_t kInnerRecordBytes = 1 + 2 + 12;
 constexpr size_t kFineRecordBytes = 12;
 constexpr size_t kCrcBytes = 4;
 
-// CRC-32 (IEEE 802.3) from zlib, already a dependency (libpng's).
-uint32_t Crc32(const uint8_t* p, size_t n) { return static_cast<uint32_t>(crc32_z(0, p, n)); }
-
-struct Writer {
-  std::vector<uint8_t>& out;
-  void u8(uint8_t v) { out.push_back(v); }
-  void u16(uint16_t v) {
-    for (int i = 0; i < 2; ++i) out.push_back(static_cast<uint8_t>(v >> (8 * i)));
-  }
-  void u32(uint32_t v) {
-    for (int i = 0; i < 4; ++i) out.push_back(static_cast<uint8_t>(v >> (8 * i)));
-  }
-  void u64(uint64_t v) {
-    for (int i = 0; i < 8; ++i) out.push_back(static_cast<uint8_t>(v >> (8 * i)));
-  }
-  void f32(float v) { u32(std::bit_cast<uint32_t>(v)); }
-  void f64(double v) { u64(std::bit_cast<uint64_t>(v)); }
-};
-
-struct Reader {
-  std::span<const uint8_t> in;
-  size_t pos = 0;
-  uint64_t le(int bytes) {
-    uint64_t v = 0;
-    for (int i = 0; i < bytes; ++i) v |= static_cast<uint64_t>(in[pos + static_cast<size_t>(i)]) << (8 * i);
-    pos += static_cast<size_t>(bytes);
-    return v;
-  }
-  uint8_t u8() { return static_cast<uint8_t>(le(1)); }
-  uint16_t u16() { return static_cast<uint16_t>(le(2)); }
-  uint32_t u32() { return static_cast<uint32_t>(le(4)); }
-  uint64_t u64() { return le(8); }
-  float f32() { return std::bit_cast<float>(u32()); }
-  double f64() { return std::bit_cast<double>(u64()); }
-};
+using wavelet_bytes::Crc32;
+using wavelet_bytes::Reader;
+using wavelet_bytes::Writer;
 
 bool CoefficientOk(float v) { return std::isfinite(v) && std::abs(v) <= WaveletMap::kMaxAbsCoefficient; }
 

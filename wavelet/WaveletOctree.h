@@ -63,7 +63,7 @@
 //
 // The Haar step is wavelet/OctreeHaarStep.h, the update walk wavelet/WaveletOctreeUpdater.h,
 // the node pools wavelet/WaveletOctreeNodes.h, the file format wavelet/WaveletOctreeCodec.h.
-// Pure: the standard library and core/ only. Not thread-safe: one writer, or readers
+// Pure: the standard library and core/ only (the codec adds zlib's CRC). Not thread-safe: one writer, or readers
 // under the owner's lock.
 #include <array>
 #include <cstddef>

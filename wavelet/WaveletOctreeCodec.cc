@@ -6,6 +6,7 @@
 #include <cstring>
 #include <string>
 
+#include "wavelet/ByteCodec.h"
 #include "wavelet/WaveletOctree.h"
 #include "wavelet/WaveletOctreeNodes.h"
 
@@ -19,53 +20,9 @@ constexpr size_t kInnerRecordBytes = 1 + 1 + 7 * 4;
 constexpr size_t kFineRecordBytes = 1 + 7 * 4;
 constexpr size_t kCrcBytes = 4;
 
-// CRC-32 (IEEE 802.3, reflected, as zlib's), table-driven; here rather than zlib's so
-// the octree depends on the standard library alone.
-constexpr std::array<uint32_t, 256> MakeCrcTable() {
-  std::array<uint32_t, 256> t{};
-  for (uint32_t i = 0; i < 256; ++i) {
-    uint32_t c = i;
-    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
-    t[i] = c;
-  }
-  return t;
-}
-constexpr std::array<uint32_t, 256> kCrcTable = MakeCrcTable();
-
-uint32_t Crc32(const uint8_t* p, size_t n) {
-  uint32_t c = 0xFFFFFFFFu;
-  for (size_t i = 0; i < n; ++i) c = kCrcTable[(c ^ p[i]) & 0xFFu] ^ (c >> 8);
-  return ~c;
-}
-
-struct Writer {
-  std::vector<uint8_t>& out;
-  void le(uint64_t v, int bytes) {
-    for (int i = 0; i < bytes; ++i) out.push_back(static_cast<uint8_t>(v >> (8 * i)));
-  }
-  void u8(uint8_t v) { out.push_back(v); }
-  void u32(uint32_t v) { le(v, 4); }
-  void u64(uint64_t v) { le(v, 8); }
-  void f32(float v) { u32(std::bit_cast<uint32_t>(v)); }
-  void f64(double v) { u64(std::bit_cast<uint64_t>(v)); }
-};
-
-// Reads without bounds checks: every caller checks the bytes are there first.
-struct Reader {
-  std::span<const uint8_t> in;
-  size_t pos = 0;
-  uint64_t le(int bytes) {
-    uint64_t v = 0;
-    for (int i = 0; i < bytes; ++i) v |= static_cast<uint64_t>(in[pos + static_cast<size_t>(i)]) << (8 * i);
-    pos += static_cast<size_t>(bytes);
-    return v;
-  }
-  uint8_t u8() { return static_cast<uint8_t>(le(1)); }
-  uint32_t u32() { return static_cast<uint32_t>(le(4)); }
-  uint64_t u64() { return le(8); }
-  float f32() { return std::bit_cast<float>(u32()); }
-  double f64() { return std::bit_cast<double>(u64()); }
-};
+using wavelet_bytes::Crc32;
+using wavelet_bytes::Reader;
+using wavelet_bytes::Writer;
 
 bool CoefficientOk(float v) { return std::isfinite(v) && std::abs(v) <= WaveletOctree::kMaxAbsCoefficient; }
 

@@ -1,7 +1,7 @@
 // Writes the seed files of tests/fuzz/corpus/wavelet_octree/ (small serialized octrees,
 // one per shape of tree the loader must handle). Not part of the build:
 //   g++ -std=c++20 -I. tests/fuzz/make_wavelet_octree_corpus.cc wavelet/WaveletOctree.cc \
-//     wavelet/WaveletOctreeCodec.cc core/Expected.cc -o /tmp/make_wavelet_octree_corpus
+//     wavelet/WaveletOctreeCodec.cc core/Expected.cc -lz -o /tmp/make_wavelet_octree_corpus
 //   /tmp/make_wavelet_octree_corpus tests/fuzz/corpus/wavelet_octree
 #include <cstdio>
 #include <fstream>
