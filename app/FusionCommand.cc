@@ -128,8 +128,11 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->check(FiniteIn(1, 65536));
   cmd->add_option("--follow", s.follow_sensor, "the window follows this sensor's vehicle pose (default: any, newest)");
   cmd->add_option("--evict-radius-m", s.evict_radius_m,
-                  "published chunks farther than this from the vehicle leave fusion's memory (m; 0: never)")
+                  "published chunks farther than this from every vehicle heard leave fusion's memory (m; 0: never)")
       ->check(FiniteIn(0.0, 1e6));
+  cmd->add_option("--evict-idle-s", s.evict_anchor_idle_s,
+                  "a sensor silent for longer than this no longer keeps the chunks near its vehicle in memory (s)")
+      ->check(FiniteIn(1e-3, 1e6));
   // Checked as it is read, so a bad value is refused, naming --shard, before any start-up work.
   cmd->add_option_function<std::string>(
          "--shard",

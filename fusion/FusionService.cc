@@ -15,6 +15,10 @@ Status FusionServiceOptions::validate() const {
   if (auto s = queues.validate(); !s) return s;
   if (auto s = health.validate(); !s) return s;
   if (auto s = window.validate(fuser.cell_m); !s) return s;
+  if (!(evict_radius_m >= 0.0 && evict_radius_m <= 1e6))
+    return MakeError(ErrorKind::kInvalidArgument, "evict_radius_m must be in [0, 1e6] m");
+  if (!(evict_anchor_idle_s > 0.0 && evict_anchor_idle_s <= 1e6))
+    return MakeError(ErrorKind::kInvalidArgument, "evict_anchor_idle_s must be in ]0, 1e6] s");
   return OkStatus();
 }
 
@@ -160,6 +164,7 @@ void FusionService::afterFuse(const std::string& id, const SensorModelSample& sa
   const int64_t now_mono = clock_.monotonic_ns();
   if (!foreign) r.fused_rate.add(now_mono);
   r.pose_known = true;
+  r.pose_mono_ns = now_mono;
   r.T_world_vehicle = sample.T_world_vehicle;
   r.T_vehicle_sensor = sample.T_vehicle_sensor;
   r.beams = sample.model.beams();
@@ -300,10 +305,22 @@ void FusionService::publishGrid() {
 // Chunks far from the vehicle are published and the gateway keeps them: they leave
 // fusion's grid and the published history, so memory stays bounded.
 void FusionService::evictFarChunks() {
-  if (o_.evict_radius_m <= 0.0 || !T_world_vehicle_) return;
+  if (o_.evict_radius_m <= 0.0) return;
+  // Every vehicle heard lately anchors its disc; sensors of one vehicle share one
+  // anchor (within a metre), so the check costs chunks x vehicles, not x sensors.
+  const int64_t now_mono = clock_.monotonic_ns();
+  const auto idle_ns = static_cast<int64_t>(o_.evict_anchor_idle_s * 1e9);
+  evict_anchors_.clear();
+  for (const auto& [id, r] : sensors_) {
+    if (!r.pose_known || now_mono - r.pose_mono_ns > idle_ns) continue;
+    const GridFuser::EvictAnchor a{r.T_world_vehicle.x_m, r.T_world_vehicle.y_m};
+    const bool known = std::any_of(evict_anchors_.begin(), evict_anchors_.end(), [&](const GridFuser::EvictAnchor& b) {
+      return (a.x_m - b.x_m) * (a.x_m - b.x_m) + (a.y_m - b.y_m) * (a.y_m - b.y_m) <= 1.0;
+    });
+    if (!known) evict_anchors_.push_back(a);
+  }
   const size_t min_evictable = std::max<size_t>(16, fuser_.grid().chunkCount() / 10);  // amortise the rebuild
-  for (const ChunkKey& k :
-       fuser_.evictChunksFarFrom(T_world_vehicle_->x_m, T_world_vehicle_->y_m, o_.evict_radius_m, min_evictable)) {
+  for (const ChunkKey& k : fuser_.evictChunksFarFrom(evict_anchors_, o_.evict_radius_m, min_evictable)) {
     sink_.retireChunk(k);
     map_deltas_.forget(k);  // seen again later, it is published from unknown (docs/persistence.md)
   }

@@ -62,6 +62,10 @@ struct FusionServiceOptions {
   RollingWindowOptions window;
   std::string follow_sensor;      // empty: the window follows the newest pose of any sensor
   double evict_radius_m = 100.0;  // 0: never evict (memory grows with the area seen)
+  // Eviction keeps what is within evict_radius_m of any vehicle fusion hears: of the
+  // last pose of every sensor heard within this long. A sensor silent for longer (its
+  // vehicle parked or gone) no longer holds its area in memory; the gateway keeps it.
+  double evict_anchor_idle_s = 60.0;
   double publish_hz = 4.0;        // grid chunks, their deltas and rt/map_updates
   double map_hz = 1.0;            // the full rt/map
   double status_hz = 1.0;
@@ -167,6 +171,7 @@ class FusionService {
     // The last fused sample's poses and geometry, as it came: composed into
     // T_world_sensor and a field of view only when a status is reported.
     bool pose_known = false;
+    int64_t pose_mono_ns = 0;  // when the pose below arrived
     Pose2 T_world_vehicle, T_vehicle_sensor;
     BeamGeometry beams;
     double max_range_m = 0.0;
@@ -209,6 +214,7 @@ class FusionService {
            map_updates_published_ = 0, rejected_identity_ = 0;
   std::string last_error_;
   std::optional<Pose2> T_world_vehicle_;
+  std::vector<GridFuser::EvictAnchor> evict_anchors_;  // evictFarChunks()'s, kept for its capacity
   int64_t vehicle_stamp_ns_ = 0;
   bool window_moved_ = false;
   std::vector<int8_t> raster_;

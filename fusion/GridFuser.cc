@@ -526,14 +526,21 @@ void GridFuser::fuseBatch(size_t count, const BatchSource& source, const BatchDo
   }
 }
 
-std::vector<ChunkKey> GridFuser::evictChunksFarFrom(double x_m, double y_m, double radius_m, size_t min_evictable) {
+std::vector<ChunkKey> GridFuser::evictChunksFarFrom(std::span<const EvictAnchor> anchors, double radius_m,
+                                                   size_t min_evictable) {
+  if (anchors.empty()) return {};
   const std::vector<ChunkKey> dirty = grid_.takeDirty();
   const std::unordered_set<ChunkKey, ChunkKeyHash> dirty_set(dirty.begin(), dirty.end());
   const double chunk_m = WorldGrid::kChunkCells * options_.cell_m;
   std::vector<ChunkKey> evict;
   grid_.forEachChunk([&](const ChunkKey& k, const WorldGrid::Chunk&) {
-    const double dx = (k.cx + 0.5) * chunk_m - x_m, dy = (k.cy + 0.5) * chunk_m - y_m;
-    if (dx * dx + dy * dy > radius_m * radius_m && !dirty_set.count(k)) evict.push_back(k);
+    if (dirty_set.count(k)) return;
+    const double cx = (k.cx + 0.5) * chunk_m, cy = (k.cy + 0.5) * chunk_m;
+    for (const EvictAnchor& a : anchors) {
+      const double dx = cx - a.x_m, dy = cy - a.y_m;
+      if (dx * dx + dy * dy <= radius_m * radius_m) return;  // near one vehicle: kept
+    }
+    evict.push_back(k);
   });
   if (evict.empty() || evict.size() < min_evictable) {
     for (const ChunkKey& k : dirty) grid_.markDirty(k);

@@ -26,6 +26,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <span>
 #include <vector>
 
 #include "core/PolarModel.h"
@@ -161,11 +162,21 @@ class GridFuser {
   // when a thread's CPU clock cannot be read.
   std::optional<int64_t> laneThreadsCpuNs() const;
 
-  // Drops the chunks whose centre is farther than radius_m from (x_m, y_m) in the
-  // world frame, except chunks changed since the last grid().takeDirty() (they
-  // are not published yet). Returns the chunks dropped. Cheap to call often: the
-  // grid is only rebuilt once min_evictable chunks qualify.
-  std::vector<ChunkKey> evictChunksFarFrom(double x_m, double y_m, double radius_m, size_t min_evictable = 1);
+  // Drops the chunks whose centre is farther than radius_m from every anchor (world
+  // frame, metres: the vehicles fusion hears), except chunks changed since the last
+  // grid().takeDirty() (they are not published yet). Returns the chunks dropped.
+  // Cheap to call often: the grid is only rebuilt once min_evictable chunks qualify.
+  // No anchor: nothing is dropped.
+  struct EvictAnchor {
+    double x_m = 0.0, y_m = 0.0;
+  };
+  std::vector<ChunkKey> evictChunksFarFrom(std::span<const EvictAnchor> anchors, double radius_m,
+                                           size_t min_evictable = 1);
+  // The same with one anchor.
+  std::vector<ChunkKey> evictChunksFarFrom(double x_m, double y_m, double radius_m, size_t min_evictable = 1) {
+    const EvictAnchor a{x_m, y_m};
+    return evictChunksFarFrom(std::span<const EvictAnchor>(&a, 1), radius_m, min_evictable);
+  }
 
   WorldGrid& grid() { return grid_; }
   const WorldGrid& grid() const { return grid_; }

@@ -60,6 +60,7 @@ const std::vector<NumericOption> kNumericOptions = {
     {"fusion", "--publish-hz"}, {"fusion", "--map-hz"}, {"fusion", "--status-hz"}, {"fusion", "--queue"},
     {"fusion", "--queue-newest-wins"}, {"fusion", "--stale-after-s"}, {"fusion", "--window-m"},
     {"fusion", "--window-height-m"}, {"fusion", "--window-step-cells"}, {"fusion", "--evict-radius-m"},
+    {"fusion", "--evict-idle-s"},
     {"fusion", "--prefault-mb"},
     {"laser", "--pose"}, {"laser", "--mount"}, {"laser", "--corner"}, {"laser", "--epoch-ns"}, {"laser", "--rate-hz"},
     {"laser", "--replay-max-hz"}, {"laser", "--max-scans"}, {"laser", "--skip-scans"},

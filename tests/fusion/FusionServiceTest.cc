@@ -225,6 +225,65 @@ TEST_F(FusionServiceTest, AModelReachesTheGridAndItsDeltaIsPublished) {
   EXPECT_EQ(st.world_update_bytes, 200u);
 }
 
+// Two vehicles 3 km apart: eviction keeps what is near either of them, not only near
+// the one that moved last; a vehicle silent for longer than evict_anchor_idle_s no
+// longer holds its area.
+TEST_F(FusionServiceTest, EvictionKeepsWhatIsNearAnyVehicleHeardLately) {
+  FusionServiceOptions o;
+  o.fuser.cell_m = 0.5;  // 32 m chunks
+  o.evict_radius_m = 100.0;
+  o.evict_anchor_idle_s = 60.0;
+  ASSERT_TRUE(o.validate().ok());
+  std::vector<std::unique_ptr<WarpBackend>> lanes;
+  lanes.push_back(std::make_unique<SamplingWarp>());
+  FusionClock clock{[this] { return wall_ns_; }, [this] { return mono_ns_; }};
+  FusionService s(o, std::move(lanes), decoder_, sink_, clock);
+  uint64_t seq_a = 0;
+  auto at = [&](const std::string& id, uint64_t seq, double x_m, double y_m) {
+    auto m = Model(id, seq, 1.0f);
+    m->sample.T_world_vehicle = {x_m, y_m, 0.0};
+    s.accept(id, seq, id == "a" ? kWriterA : kWriterB, std::move(m), wall_ns_, mono_ns_);
+    while (s.fuseBatch() > 0) {
+    }
+  };
+  // The model's cells lie 2-4 m east of the vehicle: cell (ix, iy) with 0.5 m cells.
+  auto observed = [&](double x_m, double y_m) {
+    return !std::isnan(s.fuser().grid().get(static_cast<int64_t>((x_m + 2.2) / 0.5), static_cast<int64_t>(y_m / 0.5)));
+  };
+  at("b", 1, 0.0, 3000.0);  // vehicle B, parked
+  // Vehicle A drives 25 chunks east, one model every 40 m: its first chunks fall
+  // behind it by more than the radius, and enough of them (16) to be evicted.
+  auto drive = [&](double from_x_m) {
+    for (int k = 0; k < 25; ++k) {
+      at("a", ++seq_a, from_x_m + 40.0 * k, 0.0);
+      mono_ns_ += 100'000'000;
+      s.publishGrid();
+    }
+  };
+  drive(0.0);
+  EXPECT_FALSE(observed(0.0, 0.0));    // far behind A, far from B: evicted
+  EXPECT_TRUE(observed(960.0, 0.0));   // A's last pose
+  EXPECT_TRUE(observed(0.0, 3000.0));  // B's: kept although B did not move last
+  EXPECT_GT(s.stats().chunks_evicted, 15u);
+
+  // B falls silent beyond the idle time; A drives on: B's area is let go.
+  mono_ns_ += 61'000'000'000;
+  drive(2000.0);
+  EXPECT_FALSE(observed(0.0, 3000.0));
+  EXPECT_TRUE(observed(2960.0, 0.0));
+  const auto retired_b = std::find(sink_.retired.begin(), sink_.retired.end(),
+                                   WorldGrid::ChunkOf(static_cast<int64_t>(2.2 / 0.5), static_cast<int64_t>(3000.0 / 0.5)));
+  EXPECT_NE(retired_b, sink_.retired.end());  // unregistered on tessera/grid too
+}
+
+TEST(FusionServiceOptions, RefuseABadEvictionIdleTime) {
+  FusionServiceOptions o;
+  for (double bad : {0.0, -1.0, std::nan(""), 1e7}) {
+    o.evict_anchor_idle_s = bad;
+    EXPECT_NE(o.validate().error().message.find("evict_anchor_idle_s"), std::string::npos) << bad;
+  }
+}
+
 TEST_F(FusionServiceTest, AnUndecodableModelIsRejectedAndTheRestFused) {
   auto s = Make();
   auto bad = Model("a", 1, 1.0f);
