@@ -1,8 +1,12 @@
 // `tessera bench octree`: TUM RGB-D depth frames into the wavelet octree, per-frame time
-// and memory against a dense grid (bench/OctreeBenchmark.h).
+// and memory against a dense grid (bench/OctreeBenchmark.h). `tessera-bench-octomap
+// octree` runs it with the same options and the OctoMap comparator.
+#include "app/BenchOctreeCommand.h"
+
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "app/CliHelp.h"
 #include "app/Commands.h"
@@ -20,24 +24,24 @@ struct BenchOctreeCliOptions {
   std::string json;
 };
 
-void RunBenchOctree(BenchOctreeCliOptions& cli) {
+void RunBenchOctree(BenchOctreeCliOptions& cli, const std::string& program,
+                    const std::vector<OctreeComparatorFactory>& comparators) {
   auto kind = ParseKinectModelKind(cli.model);
   if (!kind) throw CLI::ValidationError(kind.error().message);
   cli.benchmark.insert.kind = *kind;
-  auto report = RunOctreeBenchmark(cli.benchmark);
+  auto report = RunOctreeBenchmark(cli.benchmark, comparators);
   if (!report && report.error().kind == ErrorKind::kInvalidArgument) throw CLI::ValidationError(report.error().message);
-  if (!report) throw CLI::RuntimeError("tessera bench octree: " + report.error().message, 2);
+  if (!report) throw CLI::RuntimeError(program + ": " + report.error().message, 2);
   std::printf("%s\n", report->dump(2).c_str());
   if (auto s = WriteJsonReport(cli.json, *report); !s)
-    throw CLI::RuntimeError("tessera bench octree: " + s.error().message, 2);
+    throw CLI::RuntimeError(program + ": " + s.error().message, 2);
 }
 
 }  // namespace
 
-void AddBenchOctreeCommand(CLI::App& bench) {
+void AddBenchOctreeOptions(CLI::App& command, std::string program, std::vector<OctreeComparatorFactory> comparators) {
   auto o = std::make_shared<BenchOctreeCliOptions>();
-  CLI::App* cmd = bench.add_subcommand(
-      "octree", "TUM RGB-D depth frames into the 3D wavelet octree: time per frame, memory against a dense grid");
+  CLI::App* cmd = &command;
   cmd->add_option("--tum", o->benchmark.tum_dir, "TUM RGB-D folder (associations.txt, camera.yaml, depth/)")
       ->required();
   cmd->add_option("--cell-m", o->benchmark.cell_m, "voxel edge (m) (default: 0.05)")->check(FiniteIn(0.005, 1.0));
@@ -69,7 +73,17 @@ void AddBenchOctreeCommand(CLI::App& bench) {
       ->check(FiniteIn(1, 64));
   AddChoiceOption(*cmd, "--model", o->model, {"ideal", "gaussian", "half-gaussian"},
                   "the 1D model along each ray (components/KinectModel.h) (default: half-gaussian)");
-  cmd->callback([o] { RunBenchOctree(*o); });
+  cmd->callback([o, program = std::move(program), comparators = std::move(comparators)] {
+    RunBenchOctree(*o, program, comparators);
+  });
+}
+
+void AddBenchOctreeCommand(CLI::App& bench) {
+  CLI::App* cmd = bench.add_subcommand(
+      "octree",
+      "TUM RGB-D depth frames into the 3D wavelet octree: time per frame, memory against a dense grid. "
+      "The OctoMap row: tessera-bench-octomap octree with the same options");
+  AddBenchOctreeOptions(*cmd, "tessera bench octree", {});
 }
 
 }  // namespace tessera

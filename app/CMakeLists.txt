@@ -41,11 +41,12 @@ target_include_directories(tessera_app PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/gener
 add_executable(tessera main.cc)
 target_link_libraries(tessera PRIVATE tessera_app)
 
-# `tessera bench warp` with the OctoMap comparator row: a program of its own, so that
-# `tessera` links no comparator.
+# `tessera bench warp` and `bench octree` with the OctoMap comparator rows: a program of
+# its own, so that `tessera` links no comparator.
 add_executable(tessera-bench-octomap
   BenchOctomapMain.cc
   BenchWarpCommand.cc
+  BenchOctreeCommand.cc
   CliHelp.cc
   OptionChecks.cc
 )

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -60,7 +61,8 @@ Status OctreeBenchmarkOptions::validate() const {
   return insert.validate();
 }
 
-Expected<nlohmann::ordered_json> RunOctreeBenchmark(const OctreeBenchmarkOptions& o) {
+Expected<nlohmann::ordered_json> RunOctreeBenchmark(const OctreeBenchmarkOptions& o,
+                                                    const std::vector<OctreeComparatorFactory>& comparators) {
   if (auto s = o.validate(); !s) return s.error();
   const fs::path dir(o.tum_dir);
   auto cam = ReadTumCameraYaml((dir / "camera.yaml").string());
@@ -92,6 +94,12 @@ Expected<nlohmann::ordered_json> RunOctreeBenchmark(const OctreeBenchmarkOptions
   const int64_t extent = int64_t{1} << (tree_options.max_root_level - 1);
   const float clamp = tree_options.clamp_log_odds;
   const bool clamped = o.insert.rule == UpdateRule::kAddClamped;
+  std::vector<std::unique_ptr<OctreeComparator>> others;
+  for (const OctreeComparatorFactory& make : comparators) {
+    others.push_back(make());
+    if (auto s = others.back()->begin(camera, o.insert, tree_options); !s) return s.error();
+  }
+  std::vector<std::vector<double>> others_ms(others.size()), others_cpu_ms(others.size());
 
   // The dense reference's box: a first pass over its frames (not timed).
   const size_t dense_n = std::min(n, static_cast<size_t>(o.dense_frames));
@@ -133,6 +141,12 @@ Expected<nlohmann::ordered_json> RunOctreeBenchmark(const OctreeBenchmarkOptions
     sum.voxels_occupied += st.voxels_occupied;
     sum.free_blocks += st.free_blocks;
     sum.free_block_voxels += st.free_block_voxels;
+    for (size_t c = 0; c < others.size(); ++c) {
+      const int64_t c0 = BenchMonotonicNs(), c_cpu0 = ProcessCpuNs();
+      if (auto s = others[c]->insert(frames[i].depth, frames[i].T_world_camera); !s) return s.error();
+      others_ms[c].push_back(MsSince(c0));
+      others_cpu_ms[c].push_back(CpuMsSince(c_cpu0));
+    }
     if (i >= dense_n) continue;
     auto up = reference->computeUpdate(frames[i].depth, frames[i].T_world_camera, o.cell_m, extent);
     if (!up) return up.error();
@@ -201,6 +215,16 @@ Expected<nlohmann::ordered_json> RunOctreeBenchmark(const OctreeBenchmarkOptions
       {"free_blocks", static_cast<double>(sum.free_blocks) / frames_d},
       {"free_block_voxels", static_cast<double>(sum.free_block_voxels) / frames_d},
   };
+  for (size_t c = 0; c < others.size(); ++c) {
+    auto figures = others[c]->compare(octree);
+    if (!figures) return figures.error();
+    nlohmann::ordered_json& row = j[others[c]->name()];
+    row["frame_ms_median"] = Median(others_ms[c]);
+    row["frame_ms_p90"] = Percentile(others_ms[c], 0.9);
+    row["frame_cpu_ms_median"] = Median(others_cpu_ms[c]);
+    row["frame_cpu_ms_p90"] = Percentile(others_cpu_ms[c], 0.9);
+    for (auto& [key, value] : figures->items()) row[key] = value;
+  }
   return j;
 }
 

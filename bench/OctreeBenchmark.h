@@ -10,10 +10,15 @@
 // clamp, over the first dense_frames frames (the dense box of a long sequence at 2 cm
 // would not fit); the octree is compared with it after that many frames, over every
 // voxel of the reference's box (log-odds and observed state).
+//
+// Comparators (bench/OctreeComparator.h): each takes every frame after the inserter, timed
+// the same way, and adds an object of its own under its name.
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
+#include "bench/OctreeComparator.h"
 #include "core/Expected.h"
 #include "wavelet/DepthFrameOctreeInserter.h"
 
@@ -30,7 +35,8 @@ struct OctreeBenchmarkOptions {
 
 // The report: frames, frame_ms_median / p90, bytes_octree, bytes_dense, saved_fraction,
 // max_abs_diff (with dense_reference_frames and state_mismatches), and per-frame means of
-// the inserter's counters.
-Expected<nlohmann::ordered_json> RunOctreeBenchmark(const OctreeBenchmarkOptions& o);
+// the inserter's counters; then one object per comparator.
+Expected<nlohmann::ordered_json> RunOctreeBenchmark(const OctreeBenchmarkOptions& o,
+                                                    const std::vector<OctreeComparatorFactory>& comparators = {});
 
 }  // namespace tessera

@@ -379,6 +379,22 @@ tessera_unit_test(depth_frame_octree_inserter_test
   LIBS tessera_wavelet_depth)
 # --- end depth frames into the wavelet octree ---
 
+# --- octree slice and PLY ---
+# Reads of the wavelet octree: the navigation slice into a 2D grid (wavelet/OctreeSlice.h)
+# and the PLY export (wavelet/OctreePly.h), by hand and on the fused depth-frame room.
+tessera_unit_test(octree_slice_ply_test
+  SOURCES wavelet/OctreeSliceTest.cc wavelet/OctreePlyTest.cc
+  LIBS tessera_wavelet_depth)
+# --- end octree slice and PLY ---
+
+# --- octomap octree comparator ---
+# `bench octree`'s OctoMap comparator (bench/OctomapOctreeComparator.h): its points are
+# the inserter's rays; on a wall OctoMap and the wavelet octree agree.
+tessera_unit_test(octomap_octree_comparator_test
+  SOURCES bench/OctomapOctreeComparatorTest.cc
+  LIBS tessera_bench_octomap)
+# --- end octomap octree comparator ---
+
 # --- Reliability: the fuzz smoke run (every libFuzzer target 30 s, less for those with a
 # TIME_DIVISOR in fuzz/CMakeLists.txt, ASan + UBSan, its
 # own clang build folder). Why 30 s, and the hour-long run: docs/reliability.md,

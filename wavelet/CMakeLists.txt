@@ -9,6 +9,9 @@ add_library(tessera_wavelet
   # The 3D octree (WaveletOctree.h): the standard library and tessera_core only.
   WaveletOctree.cc
   WaveletOctreeCodec.cc
+  # Reads of the octree: the navigation slice into a WorldGrid, the PLY export.
+  OctreeSlice.cc
+  OctreePly.cc
 )
 target_link_libraries(tessera_wavelet PUBLIC tessera_core ZLIB::ZLIB)
 
