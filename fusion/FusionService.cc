@@ -249,6 +249,14 @@ void FusionService::publishDue(int64_t t) {
   }
   if (t >= next_status_) {
     next_status_ = t + static_cast<int64_t>(1e9 / o_.status_hz);
+    // Whatever is fused goes out before the status: a status says how much of what
+    // was fused is published (samples_fused_published), and with models arriving in
+    // step with the status there would otherwise always be one fused and not
+    // published, so that a gateway would never see fusion caught up.
+    if (fused_published_ != fuser_.counters().fused) {
+      publishGrid();
+      lap(FusionStage::kPublish);
+    }
     publishStatus(t);
     lap(FusionStage::kStatus);
   }

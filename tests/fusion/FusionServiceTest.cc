@@ -276,6 +276,31 @@ TEST_F(FusionServiceTest, EvictionKeepsWhatIsNearAnyVehicleHeardLately) {
   EXPECT_NE(retired_b, sink_.retired.end());  // unregistered on tessera/grid too
 }
 
+// A status always finds everything fused published: samples fused just before a
+// status that comes between two grid publications go out first.
+TEST_F(FusionServiceTest, AStatusFollowsThePublicationOfEverythingFused) {
+  FusionServiceOptions o;
+  o.fuser.cell_m = 0.5;
+  o.publish_hz = 4.0;  // grid every 250 ms
+  o.status_hz = 5.0;   // status every 200 ms
+  std::vector<std::unique_ptr<WarpBackend>> lanes;
+  lanes.push_back(std::make_unique<SamplingWarp>());
+  FusionClock clock{[this] { return wall_ns_; }, [this] { return mono_ns_; }};
+  FusionService s(o, std::move(lanes), decoder_, sink_, clock);
+  const int64_t t0 = mono_ns_;
+  s.start(t0);
+  s.publishDue(t0);  // the first status
+  Accept(s, "a", 1, 1.0f);
+  ASSERT_EQ(s.fuseBatch(), 1u);
+  mono_ns_ = t0 + 200'000'000;  // the status is due, the grid is not (250 ms)
+  s.publishDue(mono_ns_);
+  ASSERT_FALSE(sink_.fusion_status.empty());
+  const FusionStatusReport& st = sink_.fusion_status.back();
+  EXPECT_EQ(st.samples_fused, 1u);
+  EXPECT_EQ(st.samples_fused_published, st.samples_fused);
+  EXPECT_FALSE(sink_.map_updates.empty());  // the delta went out with it
+}
+
 TEST(FusionServiceOptions, RefuseABadEvictionIdleTime) {
   FusionServiceOptions o;
   for (double bad : {0.0, -1.0, std::nan(""), 1e7}) {
