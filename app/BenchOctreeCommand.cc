@@ -18,6 +18,12 @@ namespace tessera {
 
 namespace {
 
+// CLI11 prints ValidationErrors but not RuntimeErrors: say why, then exit 2.
+[[noreturn]] void Fail(const std::string& program, const std::string& message) {
+  std::fprintf(stderr, "%s: %s\n", program.c_str(), message.c_str());
+  throw CLI::RuntimeError(2);
+}
+
 struct BenchOctreeCliOptions {
   OctreeBenchmarkOptions benchmark;
   std::string model = "half-gaussian";
@@ -31,10 +37,9 @@ void RunBenchOctree(BenchOctreeCliOptions& cli, const std::string& program,
   cli.benchmark.insert.kind = *kind;
   auto report = RunOctreeBenchmark(cli.benchmark, comparators);
   if (!report && report.error().kind == ErrorKind::kInvalidArgument) throw CLI::ValidationError(report.error().message);
-  if (!report) throw CLI::RuntimeError(program + ": " + report.error().message, 2);
+  if (!report) Fail(program, report.error().message);
   std::printf("%s\n", report->dump(2).c_str());
-  if (auto s = WriteJsonReport(cli.json, *report); !s)
-    throw CLI::RuntimeError(program + ": " + s.error().message, 2);
+  if (auto s = WriteJsonReport(cli.json, *report); !s) Fail(program, s.error().message);
 }
 
 }  // namespace

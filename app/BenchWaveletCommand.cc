@@ -1,5 +1,6 @@
 // `tessera bench wavelet`: the memory of the wavelet world map against a dense grid
 // over a whole log (bench/WaveletBenchmark.h; figures in docs/wavelet.md).
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
@@ -14,6 +15,12 @@
 namespace tessera {
 
 namespace {
+
+// CLI11 prints ValidationErrors but not RuntimeErrors: say why, then exit 2.
+[[noreturn]] void Fail(const std::string& message) {
+  std::fprintf(stderr, "tessera bench wavelet: %s\n", message.c_str());
+  throw CLI::RuntimeError(2);
+}
 
 struct BenchWaveletCliOptions {
   std::string log;
@@ -41,11 +48,10 @@ void RunBenchWavelet(const BenchWaveletCliOptions& cli) {
   o.live_replay_hz = cli.replay_hz;
   auto result = RunWaveletBenchmark(o);
   if (!result && result.error().kind == ErrorKind::kInvalidArgument) throw CLI::ValidationError(result.error().message);
-  if (!result) throw CLI::RuntimeError("tessera bench wavelet: " + result.error().message, 2);
+  if (!result) Fail(result.error().message);
   const nlohmann::json report = WaveletReportJson(o, *result);
   PrintWaveletReport(o, cli.method, *result);
-  if (auto s = WriteJsonReport(cli.json, report); !s)
-    throw CLI::RuntimeError("tessera bench wavelet: " + s.error().message, 2);
+  if (auto s = WriteJsonReport(cli.json, report); !s) Fail(s.error().message);
 }
 
 }  // namespace

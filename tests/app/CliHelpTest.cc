@@ -248,6 +248,22 @@ TEST_F(StartUp, GatewayRefusesANonLoopbackBindWithoutATokenBeforeLoadingAndJoini
   EXPECT_EQ(p.out().find("http://"), std::string::npos) << p.out();
 }
 
+// A benchmark that cannot run says why (CLI11 prints a ValidationError, not a
+// RuntimeError: the command must), with an exit status of its own.
+TEST_F(StartUp, AFailedBenchmarkSaysWhy) {
+  TesseraProcess octree("bench-octree", {"bench", "octree", "--tum", (dir_ / "absent").string(), "--json",
+                                         (dir_ / "octree.json").string()}, dir_);
+  EXPECT_EQ(octree.waitExit(30.0), 2) << octree.err();
+  EXPECT_NE(octree.err().find("absent"), std::string::npos) << "no reason given:\n" << octree.err();
+  // A JSON file it cannot write, after a run that worked.
+  const std::string log = std::string(TESSERA_DATA_DIR) + "/intel-lab/intel-corrected.log.gz";
+  if (!fs::exists(log)) GTEST_SKIP() << "needs " << log;
+  TesseraProcess wavelet("bench-wavelet", {"bench", "wavelet", "--log", log, "--cell-m", "0.5", "--json",
+                                           (dir_ / "absent" / "wavelet.json").string()}, dir_);
+  EXPECT_EQ(wavelet.waitExit(120.0), 2) << wavelet.err();
+  EXPECT_NE(wavelet.err().find("wavelet.json"), std::string::npos) << "no reason given:\n" << wavelet.err();
+}
+
 // `tessera bench warp`'s errors are differences of log-odds: its table and its JSON say so.
 TEST_F(StartUp, BenchWarpSaysItsErrorsAreLogOdds) {
   const std::string log = std::string(TESSERA_DATA_DIR) + "/fr079/freiburg-079-corrected.log.gz";
