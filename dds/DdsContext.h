@@ -140,12 +140,17 @@ enum class TakeResult { kSample, kNone, kMalformed };
 // take_next_sample, but a payload the generated code cannot deserialize (Fast CDR
 // throws from inside take for a bad encapsulation or truncated data) is reported
 // as kMalformed instead of unwinding through the caller: one bad packet from the
-// network must not end the process.
+// network must not end the process. Samples without data (an instance disposed or
+// left by its writers: a process that went away, a chunk fusion retired) are taken
+// and skipped: ending the caller's loop there would leave the samples behind them
+// unread until more data wakes the reader.
 template <class T>
 TakeResult TakeNext(dds::DataReader* reader, T& sample, dds::SampleInfo& info) {
   try {
-    if (reader->take_next_sample(&sample, &info) != ReturnCode_t::RETCODE_OK) return TakeResult::kNone;
-    return info.valid_data ? TakeResult::kSample : TakeResult::kNone;
+    for (;;) {
+      if (reader->take_next_sample(&sample, &info) != ReturnCode_t::RETCODE_OK) return TakeResult::kNone;
+      if (info.valid_data) return TakeResult::kSample;
+    }
   } catch (const std::exception&) {
     return TakeResult::kMalformed;
   }

@@ -57,9 +57,15 @@ TEST_F(SecurityOptionsTest, ValidIdentityGivesASecureParticipant) {
   const auto qos = (*ctx)->participant()->get_qos();
   int sec = 0;
   for (const auto& p : qos.properties().properties()) {
-    if (p.name() == "dds.sec.auth.plugin") EXPECT_EQ(p.value(), "builtin.PKI-DH");
-    if (p.name() == "dds.sec.access.plugin") EXPECT_EQ(p.value(), "builtin.Access-Permissions");
-    if (p.name() == "dds.sec.crypto.plugin") EXPECT_EQ(p.value(), "builtin.AES-GCM-GMAC");
+    if (p.name() == "dds.sec.auth.plugin") {
+      EXPECT_EQ(p.value(), "builtin.PKI-DH");
+    }
+    if (p.name() == "dds.sec.access.plugin") {
+      EXPECT_EQ(p.value(), "builtin.Access-Permissions");
+    }
+    if (p.name() == "dds.sec.crypto.plugin") {
+      EXPECT_EQ(p.value(), "builtin.AES-GCM-GMAC");
+    }
     sec += p.name().rfind("dds.sec.", 0) == 0;
   }
   EXPECT_EQ(sec, 9);  // three plugins, six files
@@ -158,7 +164,7 @@ TEST_F(SecurityOptionsTest, SensorMayWriteOnlyUnderItsOwnIds) {
   auto pattern = SensorModelPublisher::Create(**ctx, o, std::stop_token());
   ASSERT_FALSE(pattern.ok());
   EXPECT_NE(pattern.error().ToString().find("may not hold"), std::string::npos) << pattern.error().ToString();
-  for (const std::string partition : {std::string(), std::string(kAnySensorPartition), std::string("tessera.sensor.sensor-a")}) {
+  for (const std::string& partition : {std::string(), std::string(kAnySensorPartition), std::string("tessera.sensor.sensor-a")}) {
     auto w = (*ctx)->createWriter(TopicKind::kSensorModel, dds::TypeSupport(new msg::SensorModelPubSubType()), partition);
     EXPECT_FALSE(w.ok()) << "partition '" << partition << "' was allowed";
   }
