@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "core/Check.h"
+#include "wavelet/Morton3.h"
 
 namespace tessera {
 
@@ -20,17 +21,6 @@ constexpr uint64_t kEmptyKey = ~uint64_t{0};
 // Voxel keys pack each axis in 21 bits offset by 2^20 (the largest octree's extent).
 constexpr int64_t kKeyOffset = int64_t{1} << 20;
 
-// Morton interleave of 21 bits (x in bit 0, y in bit 1, z in bit 2 of each triple), so
-// that a node-aligned block of level k is a run of 8^k consecutive codes.
-uint64_t Spread(uint64_t v) {
-  v &= 0x1FFFFF;
-  v = (v | v << 32) & 0x1F00000000FFFFull;
-  v = (v | v << 16) & 0x1F0000FF0000FFull;
-  v = (v | v << 8) & 0x100F00F00F00F00Full;
-  v = (v | v << 4) & 0x10C30C30C30C30C3ull;
-  v = (v | v << 2) & 0x1249249249249249ull;
-  return v;
-}
 
 uint64_t Compact(uint64_t v) {
   v &= 0x1249249249249249ull;
@@ -43,8 +33,8 @@ uint64_t Compact(uint64_t v) {
 }
 
 uint64_t Encode(int64_t x, int64_t y, int64_t z) {
-  return Spread(static_cast<uint64_t>(x + kKeyOffset)) | Spread(static_cast<uint64_t>(y + kKeyOffset)) << 1 |
-         Spread(static_cast<uint64_t>(z + kKeyOffset)) << 2;
+  return Morton3(static_cast<uint64_t>(x + kKeyOffset), static_cast<uint64_t>(y + kKeyOffset),
+                 static_cast<uint64_t>(z + kKeyOffset));
 }
 
 VoxelKey Decode(uint64_t code) {

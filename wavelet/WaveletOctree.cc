@@ -5,6 +5,7 @@
 #include <string>
 
 #include "core/Check.h"
+#include "wavelet/Morton3.h"
 #include "wavelet/OctreeHaarStep.h"
 #include "wavelet/WaveletOctreeNodes.h"
 #include "wavelet/WaveletOctreeUpdater.h"
@@ -116,22 +117,6 @@ struct PatchPolicy {
   }
 };
 
-// Bits of (ux, uy, uz) interleaved, x lowest: 3 bits per level, so the digit at
-// 3 (l - 1) is the child index q at level l and a block of level l is one contiguous
-// range of 8^l codes.
-uint64_t Morton(uint64_t ux, uint64_t uy, uint64_t uz) {
-  auto spread = [](uint64_t v) {
-    v &= 0x1FFFFF;  // 21 bits
-    v = (v | v << 32) & 0x1F00000000FFFFull;
-    v = (v | v << 16) & 0x1F0000FF0000FFull;
-    v = (v | v << 8) & 0x100F00F00F00F00Full;
-    v = (v | v << 4) & 0x10C30C30C30C30C3ull;
-    v = (v | v << 2) & 0x1249249249249249ull;
-    return v;
-  };
-  return spread(ux) | spread(uy) << 1 | spread(uz) << 2;
-}
-
 // Scattered voxel deltas, sorted by Morton code (relative to the root's first voxel):
 // a block holds deltas iff its code range holds some, found by binary search.
 struct BatchPolicy {
@@ -145,7 +130,7 @@ struct BatchPolicy {
   double clamp;
 
   uint64_t code(int64_t x, int64_t y, int64_t z) const {
-    return Morton(static_cast<uint64_t>(x - root.min_x), static_cast<uint64_t>(y - root.min_y),
+    return Morton3(static_cast<uint64_t>(x - root.min_x), static_cast<uint64_t>(y - root.min_y),
                   static_cast<uint64_t>(z - root.min_z));
   }
   const Entry* first(uint64_t c) const {
