@@ -9,6 +9,16 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 
+# Unity builds by default: each target's sources compile in batches of eight, so the
+# heavy headers (Fast DDS, CLI11, nlohmann-json, GoogleTest, OpenCV) are parsed and
+# their templates instantiated once a batch instead of once a file, and CI builds
+# three trees (deploy/test.sh). The rule this sets: a name in a source file's
+# anonymous namespace is unique within its target (a clash is a compile error, never
+# silent). -DCMAKE_UNITY_BUILD=OFF makes one-file rebuilds quicker while editing.
+if(NOT DEFINED CMAKE_UNITY_BUILD)
+  set(CMAKE_UNITY_BUILD ON CACHE BOOL "Compile each target's sources in batches (unity build)")
+endif()
+
 # Sanitizers: one enum-like option rather than several booleans.
 set(TESSERA_SANITIZE "none" CACHE STRING "Sanitizer build: none, address (ASan+UBSan) or thread (TSan)")
 set_property(CACHE TESSERA_SANITIZE PROPERTY STRINGS none address thread)

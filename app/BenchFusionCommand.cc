@@ -67,9 +67,11 @@ void AddBenchFusionCommand(CLI::App& bench) {
                   "(default: 1)")
       ->check(FiniteIn(1, 1000));
   cmd->add_option("--shards", o->shards,
-                  "fusion processes, tessera fusion --shard I/N for I in 0..N-1, each subscribed to every model "
-                  "(default: 1, one unsharded fusion)")
+                  "fusion processes, tessera fusion --shard I/N for I in 0..N-1 (default: 1, one unsharded fusion)")
       ->check(FiniteIn(1, 16));
+  AddChoiceOption(*cmd, "--shard-delivery", o->shard_delivery, {"filtered", "every"},
+                  "with --shards: the shards' --shard-delivery (filtered: only the models that can touch a shard "
+                  "reach it; every: each shard takes every model)");
   cmd->add_option("--rate", o->rate_hz, "scans per second per sensor (Hz)")->check(FiniteIn(0.1, 1000.0));
   cmd->add_option("--duration", o->duration_s, "time of publishing (s)")->check(FiniteIn(1.0, 3600.0));
   AddChoiceOption(*cmd, "--backend", o->backend, {"exact", "sampling", "line", "cpu", "gl"},

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "app/CliHelp.h"
+#include "app/CommandFailure.h"
 #include "app/Commands.h"
 #include "app/OptionChecks.h"
 #include "bench/JsonReportFile.h"
@@ -17,12 +18,6 @@
 namespace tessera {
 
 namespace {
-
-// CLI11 prints ValidationErrors but not RuntimeErrors: say why, then exit 2.
-[[noreturn]] void Fail(const std::string& program, const std::string& message) {
-  std::fprintf(stderr, "%s: %s\n", program.c_str(), message.c_str());
-  throw CLI::RuntimeError(2);
-}
 
 struct BenchOctreeCliOptions {
   OctreeBenchmarkOptions benchmark;
@@ -37,9 +32,9 @@ void RunBenchOctree(BenchOctreeCliOptions& cli, const std::string& program,
   cli.benchmark.insert.kind = *kind;
   auto report = RunOctreeBenchmark(cli.benchmark, comparators);
   if (!report && report.error().kind == ErrorKind::kInvalidArgument) throw CLI::ValidationError(report.error().message);
-  if (!report) Fail(program, report.error().message);
+  if (!report) FailCommand(program, report.error().message);
   std::printf("%s\n", report->dump(2).c_str());
-  if (auto s = WriteJsonReport(cli.json, *report); !s) Fail(program, s.error().message);
+  if (auto s = WriteJsonReport(cli.json, *report); !s) FailCommand(program, s.error().message);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 
 #include "app/Commands.h"
 #include "app/CliHelp.h"
+#include "app/CommandFailure.h"
 #include "app/OptionChecks.h"
 #include "bench/JsonReportFile.h"
 #include "bench/RemapComparator.h"
@@ -31,12 +32,6 @@ struct BenchWarpCliOptions {
 
 constexpr float kClampLogOdds = 7.0f;  // GridFuserOptions' default, as the backends' fusion
 
-// CLI11 prints ValidationErrors but not RuntimeErrors: say why, then exit 2.
-[[noreturn]] void Fail(const std::string& message) {
-  std::fprintf(stderr, "tessera bench warp: %s\n", message.c_str());
-  throw CLI::RuntimeError(2);
-}
-
 void RunBenchWarp(const BenchWarpCliOptions& cli, const std::vector<WarpComparatorFactory>& extra) {
   WarpBenchmarkOptions o;
   o.log_path = cli.log;
@@ -56,12 +51,12 @@ void RunBenchWarp(const BenchWarpCliOptions& cli, const std::vector<WarpComparat
   for (const WarpComparatorFactory& make : extra) comparators.push_back(make(o.cell_m));
   auto result = RunWarpBenchmark(o, std::move(comparators));
   if (!result && result.error().kind == ErrorKind::kInvalidArgument) throw CLI::ValidationError(result.error().message);
-  if (!result) Fail(result.error().message);
+  if (!result) FailCommand("tessera bench warp", result.error().message);
   if (result->scans == 0) throw CLI::ValidationError("--log", "no usable scan in " + cli.log);
 
   const nlohmann::json report = WarpReportJson(o, *result);
   PrintWarpReport(o, cli.grid_m, *result);
-  if (auto s = WriteJsonReport(cli.json, report); !s) Fail(s.error().message);
+  if (auto s = WriteJsonReport(cli.json, report); !s) FailCommand("tessera bench warp", s.error().message);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 
 #include "app/Commands.h"
 #include "app/CliHelp.h"
+#include "app/CommandFailure.h"
 #include "app/OptionChecks.h"
 #include "bench/JsonReportFile.h"
 #include "bench/WaveletBenchmark.h"
@@ -15,12 +16,6 @@
 namespace tessera {
 
 namespace {
-
-// CLI11 prints ValidationErrors but not RuntimeErrors: say why, then exit 2.
-[[noreturn]] void Fail(const std::string& message) {
-  std::fprintf(stderr, "tessera bench wavelet: %s\n", message.c_str());
-  throw CLI::RuntimeError(2);
-}
 
 struct BenchWaveletCliOptions {
   std::string log;
@@ -48,10 +43,10 @@ void RunBenchWavelet(const BenchWaveletCliOptions& cli) {
   o.live_replay_hz = cli.replay_hz;
   auto result = RunWaveletBenchmark(o);
   if (!result && result.error().kind == ErrorKind::kInvalidArgument) throw CLI::ValidationError(result.error().message);
-  if (!result) Fail(result.error().message);
+  if (!result) FailCommand("tessera bench wavelet", result.error().message);
   const nlohmann::json report = WaveletReportJson(o, *result);
   PrintWaveletReport(o, cli.method, *result);
-  if (auto s = WriteJsonReport(cli.json, report); !s) Fail(s.error().message);
+  if (auto s = WriteJsonReport(cli.json, report); !s) FailCommand("tessera bench wavelet", s.error().message);
 }
 
 }  // namespace

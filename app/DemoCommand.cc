@@ -1,12 +1,15 @@
 // `tessera demo`: a full deployment on loopback, every role its own OS process.
 // Default: the simulated car park with four SICK LMS-291, one per corner of the
 // car (the GPU paper's experiment). --log replays a real CARMEN log instead.
+// --shards N runs fusion as N processes, `tessera fusion --shard I/N`.
 #include <poll.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <thread>
@@ -39,6 +42,71 @@ struct DemoOptions {
   std::string profile_name;
   std::string map_file;  // the gateway's --map-file (docs/persistence.md); empty: none
   std::optional<double> no_return_at_or_above_m;  // passed to the log laser; unset: detected
+  int shards = 1;  // fusion processes; 1: one unsharded fusion
+};
+
+enum class Role { kSensor, kFusion, kGateway };
+
+// A Fast DDS profile for a sharded demo: the transport the demo's children build
+// without a profile (dds/DdsContext.cc: UDPv4 only with 4 MiB socket buffers, or
+// Fast DDS's builtins for shm), and a participant lease of 2 s instead of Fast DDS's
+// 20 s. A stopped shard's reader stays matched at every sensor until its lease
+// expires, and each sensor's reliable KEEP_ALL writer, its history full, blocks every
+// write meanwhile, the live shards' too (docs/fusion.md, "Sharded fusion"); on one
+// host, where no network outage needs riding out, the others fuse again within about
+// 2 s rather than 20.
+std::string ShortLeaseProfileXml(const std::string& transport) {
+  const bool udp = transport == "udp";
+  std::string xml =
+      "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+      "<dds xmlns=\"http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles\"><profiles>\n";
+  if (udp)
+    xml +=
+        "  <transport_descriptors><transport_descriptor>\n"
+        "    <transport_id>tessera_demo_udp</transport_id><type>UDPv4</type>\n"
+        "    <sendBufferSize>4194304</sendBufferSize><receiveBufferSize>4194304</receiveBufferSize>\n"
+        "  </transport_descriptor></transport_descriptors>\n";
+  xml += "  <participant profile_name=\"tessera-demo-shards\" is_default_profile=\"true\"><rtps>\n";
+  if (udp)
+    xml +=
+        "    <useBuiltinTransports>false</useBuiltinTransports>\n"
+        "    <userTransports><transport_id>tessera_demo_udp</transport_id></userTransports>\n";
+  xml +=
+      "    <sendSocketBufferSize>4194304</sendSocketBufferSize>\n"
+      "    <listenSocketBufferSize>4194304</listenSocketBufferSize>\n"
+      "    <builtin><discovery_config>\n"
+      "      <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>\n"
+      "      <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>\n"
+      "    </discovery_config></builtin>\n"
+      "  </rtps></participant>\n"
+      "</profiles></dds>\n";
+  return xml;
+}
+
+// A file in the temporary folder, removed when this goes out of scope.
+class TempFile {
+ public:
+  // Empty path() when the file could not be written.
+  TempFile(const std::string& stem, const std::string& suffix, const std::string& text) {
+    std::error_code ec;
+    const std::filesystem::path dir = std::filesystem::temp_directory_path(ec);
+    if (ec) return;
+    std::string pattern = (dir / (stem + "-XXXXXX" + suffix)).string();
+    const int fd = ::mkstemps(pattern.data(), static_cast<int>(suffix.size()));
+    if (fd < 0) return;
+    const bool written = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
+    if (::close(fd) == 0 && written) path_ = pattern;
+    else ::unlink(pattern.c_str());
+  }
+  ~TempFile() {
+    if (!path_.empty()) ::unlink(path_.c_str());
+  }
+  TempFile(const TempFile&) = delete;
+  TempFile& operator=(const TempFile&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
 };
 
 // Reads one line from fd within timeout_s; empty on timeout or EOF.
@@ -62,9 +130,17 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
     std::fprintf(stderr, "tessera demo: --no-return-at-or-above-m must be a finite number > 0 (m), with --log\n");
     throw CLI::RuntimeError(2);
   }
+  if (o.shards < 1 || o.shards > 16) {
+    std::fprintf(stderr, "tessera demo: --shards must be an integer in 1..16 (fusion processes), not %d\n", o.shards);
+    throw CLI::RuntimeError(2);
+  }
   const std::string domain = std::to_string(o.domain_id);
+  // Declared before the children, so that it outlives them (they read it at start).
+  std::unique_ptr<TempFile> lease_profile;
   std::vector<std::unique_ptr<ChildProcess>> children;
-  auto spawn = [&](const std::string& name, std::vector<std::string> args, ChildStdout out) -> ChildProcess* {
+  std::vector<Role> roles;  // of children[i]
+  auto spawn = [&](const std::string& name, Role role, std::vector<std::string> args,
+                   ChildStdout out) -> ChildProcess* {
     args.insert(args.begin(), "tessera");
     auto c = ChildProcess::Spawn(name, args, out);
     if (!c) {
@@ -72,19 +148,38 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
       throw CLI::RuntimeError(2);
     }
     children.push_back(std::make_unique<ChildProcess>(std::move(*c)));
+    roles.push_back(role);
     return children.back().get();
   };
   std::vector<std::string> dds = {"--domain", domain, "--transport", o.transport};
   if (!o.profile_file.empty()) dds.insert(dds.end(), {"--profile", o.profile_file});
   if (!o.profile_name.empty()) dds.insert(dds.end(), {"--profile-name", o.profile_name});
+  // Sharded, without a profile of the user's: the short lease (ShortLeaseProfileXml).
+  // A profile given (also through FASTRTPS_DEFAULT_PROFILES_FILE) is used as it is.
+  if (o.shards > 1 && o.profile_file.empty() && o.profile_name.empty() &&
+      std::getenv("FASTRTPS_DEFAULT_PROFILES_FILE") == nullptr) {
+    lease_profile = std::make_unique<TempFile>("tessera-demo-lease", ".xml", ShortLeaseProfileXml(o.transport));
+    if (lease_profile->path().empty()) {
+      std::fprintf(stderr, "tessera demo: cannot write the short-lease DDS profile in the temporary folder\n");
+      throw CLI::RuntimeError(2);
+    }
+    dds.insert(dds.end(), {"--profile", lease_profile->path()});
+  }
   auto with = [](std::vector<std::string> a, const std::vector<std::string>& b) {
     a.insert(a.end(), b.begin(), b.end());
     return a;
   };
-  spawn("fusion", with({"fusion"}, dds), ChildStdout::kInherit);
+  if (o.shards == 1) {
+    spawn("fusion", Role::kFusion, with({"fusion"}, dds), ChildStdout::kInherit);
+  } else {
+    for (int i = 0; i < o.shards; ++i) {
+      const std::string shard = std::to_string(i) + "/" + std::to_string(o.shards);
+      spawn("fusion " + shard, Role::kFusion, with({"fusion", "--shard", shard}, dds), ChildStdout::kInherit);
+    }
+  }
   std::vector<std::string> gateway_args = {"gateway", "--port", std::to_string(o.port)};
   if (!o.map_file.empty()) gateway_args.insert(gateway_args.end(), {"--map-file", o.map_file});
-  ChildProcess* gateway = spawn("gateway", with(gateway_args, dds), ChildStdout::kPipe);
+  ChildProcess* gateway = spawn("gateway", Role::kGateway, with(gateway_args, dds), ChildStdout::kPipe);
   const std::string url = ReadLine(gateway->stdoutFd(), 10.0);
   if (url.empty()) {
     std::fprintf(stderr, "tessera demo: the gateway did not start (port %d in use?)\n", o.port);
@@ -94,7 +189,7 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
     const char* names[4] = {"front-left", "rear-left", "rear-right", "front-right"};
     const std::string epoch = std::to_string(NowNs());  // one vehicle clock for all four sensors
     for (int i = 0; i < 4; ++i)
-      spawn(std::string("laser ") + names[i],
+      spawn(std::string("laser ") + names[i], Role::kSensor,
             with({"laser", "--source", "sim", "--corner", std::to_string(i), "--sensor-id", std::string("sick-") + names[i],
                   "--epoch-ns", epoch, "--rate-hz", std::to_string(o.sim_rate_hz)},
                  dds),
@@ -112,16 +207,19 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
       std::snprintf(metres, sizeof metres, "%.17g", *o.no_return_at_or_above_m);
       laser_args.insert(laser_args.end(), {"--no-return-at-or-above-m", metres});
     }
-    spawn("laser log", with(laser_args, dds), ChildStdout::kInherit);
+    spawn("laser log", Role::kSensor, with(laser_args, dds), ChildStdout::kInherit);
   }
   if (!o.depth_path.empty())
-    spawn("depth kinect",
+    spawn("depth kinect", Role::kSensor,
           with({"depth", "--source", "tum", "--path", o.depth_path, "--sensor-id", "kinect", "--replay", "recorded",
                 "--loop"},
                dds),
           ChildStdout::kInherit);
   std::printf("%s\n", url.c_str());
   std::fflush(stdout);
+  if (o.shards > 1)
+    std::fprintf(stderr, "tessera demo: fusion in %d shards (tessera fusion --shard I/%d)%s\n", o.shards, o.shards,
+                 lease_profile ? ", every process with a 2 s DDS participant lease" : "");
   std::fprintf(stderr, "tessera demo: %zu processes running on domain %d; Ctrl-C stops them\n", children.size(),
                o.domain_id);
 
@@ -140,16 +238,15 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
-  // Sensors first, so fusion publishes their last models; the gateway last.
+  // Sensors first, so fusion publishes their last models; the gateway last. The
+  // processes of one role stop in parallel.
   int worst = 0;
-  auto is_sensor = [](const ChildProcess& c) { return c.name() != "gateway" && c.name() != "fusion"; };
-  for (auto& c : children)
-    if (is_sensor(*c)) c->terminate();
-  for (auto& c : children)
-    if (is_sensor(*c)) worst = std::max(worst, c->waitOrKill(5.0));
-  for (const char* last : {"fusion", "gateway"})
-    for (auto& c : children)
-      if (c->name() == last) worst = std::max(worst, c->stop(5.0));
+  for (const Role role : {Role::kSensor, Role::kFusion, Role::kGateway}) {
+    for (size_t i = 0; i < children.size(); ++i)
+      if (roles[i] == role) children[i]->terminate();
+    for (size_t i = 0; i < children.size(); ++i)
+      if (roles[i] == role) worst = std::max(worst, children[i]->waitOrKill(5.0));
+  }
   std::fprintf(stderr, "tessera demo: stopped (%s)\n", worst == 0 ? "all processes exited cleanly" : "some process failed");
   if (worst != 0) throw CLI::RuntimeError(1);
 }
@@ -190,6 +287,12 @@ void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--map-file", o->map_file,
                   "the gateway keeps the world map in this file: loaded at start, saved every 2 s and at exit "
                   "(default: none, no persistence)");
+  cmd->add_option("--shards", o->shards,
+                  "fusion processes: tessera fusion --shard I/N for I in 0..N-1, each owning part of the world "
+                  "(docs/fusion.md, \"Sharded fusion\"); with more than one and no --profile, every process gets "
+                  "a 2 s DDS participant lease")
+      ->check(FiniteIn(1, 16))
+      ->capture_default_str();
   cmd->callback([o, &shutdown] { RunDemo(*o, shutdown); });
 }
 

@@ -19,6 +19,7 @@
 #include "components/DepthFrameReplay.h"
 #include "components/DepthSequence.h"
 #include "dds/Ros2DepthSource.h"
+#include "dds/SensorConnection.h"
 #include "dds/SensorModelPublisher.h"
 #include "dds/SourceStatusPublisher.h"
 
@@ -34,8 +35,10 @@ struct DepthCliOptions {
   std::string path;         // TUM: dataset folder; NYU: the .pgm or its folder
   std::string calibration;  // camera.yaml / kinect_disparity_calibration.yaml; default: in the dataset folder
   std::string sensor_id;
+  std::string vehicle;  // empty: none (core/VehicleName.h)
   double rate_hz = 5.0;     // NYU: frame rate of the repeated frame (recorded replay)
   double wait_match_s = 30.0;
+  double rehandshake_after_s = SensorConnectionOptions{}.rehandshake_after_s;
   int band_rows = 0;        // nearest over the principal row ± band_rows
   DepthScanOptions scan;
   DepthFrameReplayOptions replay;  // replay mode, max frames, looping, Kinect model
@@ -52,16 +55,19 @@ struct DepthCliOptions {
 
 // The tessera/sensor_model writer's options, the same for every depth source but its
 // write policy and its stamps' clock.
-SensorModelPublisherOptions PublisherOptions(const DepthCliOptions& o, WritePolicy policy, ModelStamp stamp) {
-  SensorModelPublisherOptions po;
+SensorConnectionOptions ConnectionOptions(const DepthCliOptions& o, WritePolicy policy, ModelStamp stamp) {
+  SensorConnectionOptions co;
+  SensorModelPublisherOptions& po = co.publisher;
   po.role = "depth";
   po.sensor_id = o.sensor_id;
+  po.vehicle = o.vehicle;
   po.reading = "frame";
   po.policy = policy;
   po.stamp = stamp;
   po.wait_match_s = o.wait_match_s;
   po.codec = o.codec;
-  return po;
+  co.rehandshake_after_s = o.rehandshake_after_s;
+  return co;
 }
 
 // The ROS 2 camera: frames posed at their header stamps, their models stamped with it.
@@ -69,18 +75,19 @@ void RunRos2Depth(const DepthCliOptions& o, const Ros2PoseOptions& pose, Shutdow
   const char* role = "depth";
   std::stop_source stop;
   const ShutdownSignal::Registration on_shutdown = shutdown.onShutdown([&stop] { stop.request_stop(); });
-  auto ctx = DdsContext::Create(o.dds);
-  if (!ctx) Fail(role, ctx.error());
   // A live camera: a frame fusion cannot take in time is dropped for the next one.
-  const SensorModelPublisherOptions po =
-      PublisherOptions(o, WritePolicy::kDropOnTimeout, ModelStamp::kFromReading);
-  auto publisher = SensorModelPublisher::Create(**ctx, po, stop.get_token());
-  if (!publisher) Fail(role, publisher.error());
+  const SensorConnectionOptions co = ConnectionOptions(o, WritePolicy::kDropOnTimeout, ModelStamp::kFromReading);
+  // The participant and the writer, made again while DDS Security authenticated
+  // neither with a fusion process; the readers below go on the participant that stays.
+  auto connection = SensorConnection::Create(o.dds, co, stop.get_token());
+  if (!connection) Fail(role, connection.error());
+  DdsContext& ctx = (*connection)->context();
+  SensorModelPublisher& publisher = (*connection)->publisher();
   SourceStatusPublisherOptions so;
   so.sensor_id = o.sensor_id;
   so.source = "ros2";
   so.pose_source = ToString(pose.source);
-  auto status = SourceStatusPublisher::Create(**ctx, so);
+  auto status = SourceStatusPublisher::Create(ctx, so);
   // Without it (a permissions file older than the topic) the counters reach this log
   // only; the readings still do their work.
   if (!status)
@@ -95,8 +102,8 @@ void RunRos2Depth(const DepthCliOptions& o, const Ros2PoseOptions& pose, Shutdow
   ro.scan = o.scan;
   ro.model = o.replay.model;
   ro.max_frames = o.replay.max_frames;
-  auto c = RunRos2DepthSource(**ctx, ro, **publisher, status ? status->get() : nullptr, stop.get_token());
-  (*publisher)->finish();
+  auto c = RunRos2DepthSource(ctx, ro, publisher, status ? status->get() : nullptr, stop.get_token());
+  publisher.finish();
   if (!c) Fail(role, c.error());
   std::fprintf(stderr,
                "tessera depth %s: stopping (ROS 2 input: %llu frames received, %llu published, %llu rejected, %llu "
@@ -155,19 +162,18 @@ void RunDepth(const DepthCliOptions& opts, ShutdownSignal& shutdown) {
 
   std::stop_source stop;
   const ShutdownSignal::Registration on_shutdown = shutdown.onShutdown([&stop] { stop.request_stop(); });
-  auto ctx = DdsContext::Create(o.dds);
-  if (!ctx) Fail(role, ctx.error());
   // As the laser: a fast replay waits for fusion (every frame gets in), a paced one
   // drops a frame fusion cannot take in time.
-  const SensorModelPublisherOptions po = PublisherOptions(
+  const SensorConnectionOptions co = ConnectionOptions(
       o, o.replay.replay == ReplayMode::kFast ? WritePolicy::kRetryUntilWritten : WritePolicy::kDropOnTimeout,
       ModelStamp::kAtPublication);
-  auto publisher = SensorModelPublisher::Create(**ctx, po, stop.get_token());
-  if (!publisher) Fail(role, publisher.error());
+  auto connection = SensorConnection::Create(o.dds, co, stop.get_token());
+  if (!connection) Fail(role, connection.error());
+  SensorModelPublisher& publisher = (*connection)->publisher();
   o.replay.sensor_id = o.sensor_id;
-  DepthFrameReplay replay(o.replay, std::move(*scanner), **publisher);
+  DepthFrameReplay replay(o.replay, std::move(*scanner), publisher);
   replay.run(*seq, stop.get_token());
-  (*publisher)->finish();
+  publisher.finish();
   const DepthCounters c = replay.counters();
   std::fprintf(stderr,
                "tessera depth %s: stopping (published %llu, bad frames %llu, write timeouts %llu; beams hit %llu, "
@@ -198,6 +204,10 @@ void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown) {
                   "camera.yaml (tum) or kinect_disparity_calibration.yaml (nyu) (default: the dataset folder's)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--sensor-id", o->sensor_id, "unique id of this sensor (DDS key)")->required();
+  cmd->add_option("--vehicle", o->vehicle,
+                  "the vehicle this sensor rides on, a ROS 2 name token: fusion publishes a map window following "
+                  "it on rt/NAME/map and rt/NAME/map_updates (default: none)")
+      ->check(VehicleNameCheck());
   AddChoiceOption(*cmd, "--replay", o->replay.replay,
                   Choices<ReplayMode>{{"recorded", ReplayMode::kRecorded}, {"fast", ReplayMode::kFast}},
                   "recorded (tum: frame stamps; nyu: --rate-hz) or fast (paced by fusion)");
@@ -216,6 +226,10 @@ void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown) {
                          "start over at the end (tum: the sequence; nyu: the one frame) (default: off)");
   cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing (s)")
       ->check(FiniteIn(0.0, 86400.0));
+  cmd->add_option("--rehandshake-after-s", o->rehandshake_after_s,
+                  "under DDS Security: when no fusion process matched within this long, make the participant "
+                  "again for a fresh authentication handshake, until --wait-match-s is spent (s)")
+      ->check(FiniteIn(0.0, 86400.0, IntervalEnds::kOpenLow));
   // Scan extraction.
   cmd->add_option("--band-rows", o->band_rows, "nearest range over the principal row ± this many rows (0: that row)")
       ->check(FiniteIn(0, 240));

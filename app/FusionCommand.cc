@@ -17,6 +17,7 @@
 #include "app/ShutdownSignal.h"
 #include "dds/FusionNode.h"
 #include "fusion/FusionLanes.h"
+#include "dds/ShardModelFilter.h"
 #include "fusion/FusionService.h"
 #include "fusion/FusionStats.h"
 #include "fusion/ShardPartition.h"
@@ -26,6 +27,9 @@
 namespace tessera {
 
 namespace {
+
+// --shard-delivery: which models DDS brings a shard (dds/ShardModelFilter.h).
+enum class ShardDelivery { kFiltered, kEvery };
 
 struct FusionCliOptions {
   FusionNodeOptions node;
@@ -37,13 +41,24 @@ struct FusionCliOptions {
   // Heap faulted in at start (app/HeapPrefault.h), sized to fusion's anonymous
   // memory at many sensors (docs/fusion.md, "Heap prefault"). 0: none, malloc as glibc sets it.
   int prefault_mb = 64;
+  ShardDelivery shard_delivery = ShardDelivery::kFiltered;
 };
+
+// The service's ModelDelivery for the options: filtered only where there are shards.
+FusionServiceOptions ServiceOptionsOf(const FusionCliOptions& o) {
+  FusionServiceOptions s = o.service;
+  const bool sharded = s.fuser.shard && s.fuser.shard->shard_count > 1;
+  s.delivery = sharded && o.shard_delivery == ShardDelivery::kFiltered ? ModelDelivery::kShardFiltered
+                                                                       : ModelDelivery::kEvery;
+  return s;
+}
 
 void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   const char* role = "fusion";
   // Every option before any start-up work: a refused one costs no prefault and
   // starts no thread.
-  if (auto s = o.service.validate(); !s) Fail(role, s.error());
+  const FusionServiceOptions service = ServiceOptionsOf(o);
+  if (auto s = service.validate(); !s) Fail(role, s.error());
   auto kind = ParseWarpBackendKind(o.backend);
   if (!kind) Fail(role, kind.error());
   WarpBackendSettings settings;
@@ -63,18 +78,28 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   if (*kind == WarpBackendKind::kCpu)
     std::fprintf(stderr, "tessera fusion: cpu warp on %zu lanes, row kernels %s\n", lanes->size(),
                  std::string(cpu::SimdLevelName(cpu::ResolveSimdLevel(settings.cpu_simd))).c_str());
-  if (const auto& shard = o.service.fuser.shard; shard && shard->shard_count > 1)
-    std::fprintf(stderr, "tessera fusion: shard %d of %d (super-tiles of %d chunks): writes only its own chunks\n",
-                 shard->shard_index, shard->shard_count, shard->super_tile_chunks);
-  auto node = FusionNode::Create(o.node, o.service, std::move(*lanes));
+  if (const auto& shard = service.fuser.shard; shard && shard->shard_count > 1)
+    std::fprintf(stderr,
+                 "tessera fusion: shard %d of %d (super-tiles of %d chunks): writes only its own chunks; models "
+                 "delivered: %s\n",
+                 shard->shard_index, shard->shard_count, shard->super_tile_chunks,
+                 service.delivery == ModelDelivery::kShardFiltered ? "only those that can touch them (DDS content filter)"
+                                                                   : "every model");
+  auto node = FusionNode::Create(o.node, service, std::move(*lanes));
   if (!node) Fail(role, node.error());
   FusionNode& n = **node;
   {
     const ShutdownSignal::Registration on_shutdown = shutdown.onShutdown([&n] { n.requestStop(); });
     n.run([&shutdown] { return shutdown.requested(); });
   }
-  const FusionStats stats = n.service().stats();
+  FusionStats stats = n.service().stats();
+  const ShardFilterCounters filter = ShardModelFilterFactory::Instance().counters();
+  stats.filter_judged = filter.evaluated;
+  stats.filter_withheld = filter.withheld;
   WriteFusionStatsJson(stats, o.stats_json);
+  if (service.delivery == ModelDelivery::kShardFiltered)
+    std::fprintf(stderr, "tessera fusion: shard filter: %llu models judged, %llu withheld (they could not touch this shard)\n",
+                 static_cast<unsigned long long>(filter.evaluated), static_cast<unsigned long long>(filter.withheld));
   std::fprintf(stderr, "tessera fusion: stopping (received %llu, fused %llu, rejected %llu, dropped %llu)\n",
                static_cast<unsigned long long>(stats.received), static_cast<unsigned long long>(stats.fused),
                static_cast<unsigned long long>(stats.rejected), static_cast<unsigned long long>(stats.dropped));
@@ -153,6 +178,10 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
             return shard ? std::string() : shard.error().message;
           },
           "I/N"));
+  AddChoiceOption(*cmd, "--shard-delivery", o->shard_delivery,
+                  Choices<ShardDelivery>{{"filtered", ShardDelivery::kFiltered}, {"every", ShardDelivery::kEvery}},
+                  "with --shard: filtered (each sensor's writer sends the shard only the models that can touch its "
+                  "chunks) or every (every model, the foreign ones skipped here)");
   cmd->add_option("--map-frame", o->node.map_frame, "frame_id of rt/map");
   cmd->add_option("--prefault-mb", o->prefault_mb,
                   "heap faulted in at start, so the first samples do not pay first-touch page faults (MB; 0: none)")

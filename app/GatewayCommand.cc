@@ -175,7 +175,8 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
     dds::ConditionSeq active;
     waitset.wait(active, eprosima::fastrtps::Duration_t(1, 0));
     // Statuses first: a shard's status names its session before its deltas are
-    // applied, so the map takes a concurrent shard for one (WorldMap.h, Seeding).
+    // applied, so the map takes a concurrent shard for one (WorldMap.h, Seeding); a
+    // delta that still comes first waits for it in the feed (MapFeed::onMapUpdate).
     for (TakeResult t; (t = TakeNext(*status_reader, status, info)) != TakeResult::kNone;) {
       if (t == TakeResult::kMalformed) {
         log_rejected(feed.onMalformed(FeedTopic::kFusionStatus));
@@ -208,6 +209,7 @@ void RunGateway(GatewayCliOptions o, ShutdownSignal& shutdown) {
     // liveness move on.
     feed.publishStatus();
   }
+  feed.releaseAllHeld();
   std::fprintf(stderr, "tessera gateway: stopping\n");
   if (saver) {
     saver->stop();  // the last save

@@ -13,13 +13,11 @@
 
 namespace tessera {
 
-namespace {
-long MinorFaults() {
+long ProcessMinorFaults() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
   return u.ru_minflt;
 }
-}  // namespace
 
 Expected<HeapPrefaultReport> PrefaultHeap(size_t bytes) {
   HeapPrefaultReport r;
@@ -29,7 +27,7 @@ Expected<HeapPrefaultReport> PrefaultHeap(size_t bytes) {
     return MakeError(ErrorKind::kInvalidArgument, "heap prefault of " + std::to_string(bytes >> 20) +
                                                       " MB is above the 1024 MB this allows");
   const auto t0 = std::chrono::steady_clock::now();
-  const long f0 = MinorFaults();
+  const long f0 = ProcessMinorFaults();
   // mallopt returns 1 on success, 0 on a value it refuses.
   const int trim = static_cast<int>(std::min<size_t>(INT_MAX, bytes + (size_t{64} << 20)));
   if (mallopt(M_ARENA_MAX, 1) != 1 || mallopt(M_MMAP_THRESHOLD, 32 << 20) != 1 || mallopt(M_TRIM_THRESHOLD, trim) != 1)
@@ -49,7 +47,7 @@ Expected<HeapPrefaultReport> PrefaultHeap(size_t bytes) {
   }
   for (auto it = blocks.rbegin(); it != blocks.rend(); ++it) std::free(*it);
   r.bytes = blocks.size() * kBlock;
-  r.minor_faults = MinorFaults() - f0;
+  r.minor_faults = ProcessMinorFaults() - f0;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }

@@ -29,4 +29,7 @@ struct HeapPrefaultReport {
 // bytes == 0 changes nothing and reports zeros.
 Expected<HeapPrefaultReport> PrefaultHeap(size_t bytes);
 
+// The process's minor page faults so far (getrusage).
+long ProcessMinorFaults();
+
 }  // namespace tessera

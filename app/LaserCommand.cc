@@ -20,6 +20,7 @@
 #include "components/LaserPipeline.h"
 #include "components/SimLaserSource.h"
 #include "dds/Ros2ScanSource.h"
+#include "dds/SensorConnection.h"
 #include "dds/SensorModelPublisher.h"
 #include "dds/SourceStatusPublisher.h"
 
@@ -33,6 +34,7 @@ struct LaserCliOptions {
   DdsOptions dds;
   SourceKind source = SourceKind::kSim;
   std::string sensor_id;
+  std::string vehicle;  // empty: none (core/VehicleName.h)
   SimLaserSourceOptions sim;
   CarmenLogReplayOptions log;
   std::string ros_topic = kRos2ScanTopic;
@@ -43,6 +45,7 @@ struct LaserCliOptions {
   // the known codes and the log's detected one (components/CarmenNoReturnSentinel.h).
   std::optional<double> no_return_at_or_above_m;
   double wait_match_s = 30.0;
+  double rehandshake_after_s = SensorConnectionOptions{}.rehandshake_after_s;
   LaserModelOptions model;
   SensorModelCodecOptions codec;
 };
@@ -100,20 +103,26 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
   // The model before DDS: options it refuses are refused before the process joins.
   auto builder = LaserModelBuilder::Create(o.model);
   if (!builder) Fail(role, builder.error());
-  auto ctx = DdsContext::Create(o.dds);
-  if (!ctx) Fail(role, ctx.error());
   SensorModelPublisherOptions po;
   po.role = role;
   po.sensor_id = o.sensor_id;
+  po.vehicle = o.vehicle;
   po.policy = o.source == SourceKind::kLog && o.log.replay == ReplayMode::kFast ? WritePolicy::kRetryUntilWritten
                                                                                 : WritePolicy::kDropOnTimeout;
   // A ROS 2 scan is posed at its header stamp, and its model carries that stamp.
   po.stamp = o.source == SourceKind::kRos2 ? ModelStamp::kFromReading : ModelStamp::kAtPublication;
   po.wait_match_s = o.wait_match_s;
   po.codec = o.codec;
-  auto publisher = SensorModelPublisher::Create(**ctx, po, stop.get_token());
-  if (!publisher) Fail(role, publisher.error());
-  LaserPipeline pipeline(o.sensor_id, std::move(*builder), **publisher);
+  SensorConnectionOptions co;
+  co.publisher = po;
+  co.rehandshake_after_s = o.rehandshake_after_s;
+  // The participant and the writer, made again while DDS Security authenticated
+  // neither with a fusion process; everything below goes on the participant that stays.
+  auto connection = SensorConnection::Create(o.dds, co, stop.get_token());
+  if (!connection) Fail(role, connection.error());
+  DdsContext& ctx = (*connection)->context();
+  SensorModelPublisher& publisher = (*connection)->publisher();
+  LaserPipeline pipeline(o.sensor_id, std::move(*builder), publisher);
   // A replay or a simulated run says when it starts and how it ended, so that fusion
   // and the viewer tell a replay that reached its end from a sensor that failed.
   std::unique_ptr<SourceStatusPublisher> run_status;
@@ -122,7 +131,7 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
     so.sensor_id = o.sensor_id;
     so.source = o.source == SourceKind::kLog ? "log" : "sim";
     so.pose_source = o.source == SourceKind::kLog ? "recorded" : "sim";
-    if (auto status = SourceStatusPublisher::Create(**ctx, so)) {
+    if (auto status = SourceStatusPublisher::Create(ctx, so)) {
       run_status = std::move(*status);
       run_status->publish(msg::SourceStat{});
     } else {
@@ -152,13 +161,13 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
       so.sensor_id = o.sensor_id;
       so.source = "ros2";
       so.pose_source = ToString(ro.pose.source);
-      auto status = SourceStatusPublisher::Create(**ctx, so);
+      auto status = SourceStatusPublisher::Create(ctx, so);
       // Without it (a permissions file older than the topic) the counters reach this log
       // only; the readings still do their work.
       if (!status)
         std::fprintf(stderr, "tessera laser %s: no tessera/source_status writer, the input counters go to this log only: %s\n",
                      o.sensor_id.c_str(), status.error().ToString().c_str());
-      auto c = RunRos2ScanSource(**ctx, ro, pipeline, status ? status->get() : nullptr, stop.get_token());
+      auto c = RunRos2ScanSource(ctx, ro, pipeline, status ? status->get() : nullptr, stop.get_token());
       if (!c) Fail(role, c.error());
       std::fprintf(stderr,
                    "tessera laser %s: ROS 2 input: %llu scans received, %llu rejected, %llu without a transform, "
@@ -169,7 +178,7 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
       break;
     }
   }
-  (*publisher)->finish();
+  publisher.finish();
   const LaserCounters c = pipeline.counters();
   if (run_status) {
     msg::SourceStat stat;
@@ -201,6 +210,10 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
   cmd->add_option("--log", o->log.log_path, "CARMEN log (.log or .log.gz); needed by --source log (default: none)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--sensor-id", o->sensor_id, "unique id of this sensor (DDS key)")->required();
+  cmd->add_option("--vehicle", o->vehicle,
+                  "the vehicle this sensor rides on, a ROS 2 name token: fusion publishes a map window following "
+                  "it on rt/NAME/map and rt/NAME/map_updates (default: none)")
+      ->check(VehicleNameCheck());
   cmd->add_option("--corner", o->sim.corner, "sim: mount corner 0 front-left, 1 rear-left, 2 rear-right, 3 front-right")
       ->check(FiniteIn(0, 3));
   cmd->add_option("--epoch-ns", o->sim.epoch_ns, "sim: vehicle clock origin (ns since the Unix epoch; 0: now)")
@@ -225,6 +238,10 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->check(FiniteIn(0.0, 1e4, IntervalEnds::kOpenLow));
   cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing (s)")
       ->check(FiniteIn(0.0, 86400.0));
+  cmd->add_option("--rehandshake-after-s", o->rehandshake_after_s,
+                  "under DDS Security: when no fusion process matched within this long, make the participant "
+                  "again for a fresh authentication handshake, until --wait-match-s is spent (s)")
+      ->check(FiniteIn(0.0, 86400.0, IntervalEnds::kOpenLow));
   // The model's ranges are DiracModelOptions::validate()'s.
   cmd->add_option("--prior-empty", o->model.model.prior_empty, "Dirac model: prior probability that a cell is empty (u)")
       ->check(FiniteIn(0.0, 1.0, IntervalEnds::kOpen));

@@ -6,6 +6,9 @@
 #include <cstdlib>
 #include <string>
 
+#include "core/LogEscape.h"
+#include "core/VehicleName.h"
+
 namespace tessera {
 
 namespace {
@@ -48,6 +51,15 @@ std::string SensorIdError(const std::string& id) {
     if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f)
       return "--sensor-id must not contain control characters (it is written into log lines)";
   return "";
+}
+
+CLI::Validator VehicleNameCheck() {
+  return CLI::Validator(
+      [](std::string& name) {
+        const std::string e = VehicleNameError(name);
+        return e.empty() ? e : "'" + EscapeForLog(name) + "' " + e;
+      },
+      "ROS 2 name token");
 }
 
 CLI::Validator FiniteIn(double min, double max, IntervalEnds ends) {

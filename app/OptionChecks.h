@@ -20,4 +20,9 @@ CLI::Validator FiniteIn(double min, double max, IntervalEnds ends = IntervalEnds
 // The refusal names --sensor-id.
 std::string SensorIdError(const std::string& id);
 
+// A vehicle name as `--vehicle` takes it (core/VehicleName.h): a ROS 2 name token,
+// since fusion publishes the vehicle's map under it. CLI11 prefixes the refusal
+// with the option's name.
+CLI::Validator VehicleNameCheck();
+
 }  // namespace tessera

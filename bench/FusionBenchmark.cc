@@ -305,7 +305,7 @@ Expected<FusionBenchmarkResult> RunFusionBenchmark(const FusionBenchmarkOptions&
     if (o.prefault_mb) fusion_args.insert(fusion_args.end(), {"--prefault-mb", std::to_string(*o.prefault_mb)});
     if (o.shards > 1) {
       const std::string shard = std::to_string(i) + "/" + std::to_string(o.shards);
-      fusion_args.insert(fusion_args.end(), {"--shard", shard});
+      fusion_args.insert(fusion_args.end(), {"--shard", shard, "--shard-delivery", o.shard_delivery});
       c.fusion_id = "fusion-" + std::to_string(i) + "-of-" + std::to_string(o.shards);
     }
     auto fusion_or = spawn(fusion_args);
@@ -407,6 +407,11 @@ Expected<FusionBenchmarkResult> RunFusionBenchmark(const FusionBenchmarkOptions&
     shard.foreign_share = judged > 0 ? foreign / judged : 0.0;
     shard.cells_warped_per_model = s.fused > 0 ? fs.value("cells_warped", 0.0) / static_cast<double>(s.fused) : 0.0;
     shard.filtered_received_share = 1.0;
+    shard.delivery = fs.contains("shard") ? fs["shard"].value("delivery", std::string("every")) : "every";
+    if (fs.contains("filter")) {
+      const double judged_by_filter = fs["filter"].value("judged", 0.0);
+      shard.received_share = judged_by_filter > 0 ? 1.0 - fs["filter"].value("withheld", 0.0) / judged_by_filter : 1.0;
+    }
     shards.push_back(shard);
   }
   FusionBenchmarkResult r = Combine(std::move(per_shard));

@@ -44,6 +44,7 @@ struct FusionBenchmarkOptions {
   int sensors = 4;   // per vehicle
   int vehicles = 1;  // on a square grid of car parks kVehicleSpacingM apart
   int shards = 1;    // fusion processes, each `tessera fusion --shard I/N` (1: one, unsharded)
+  std::string shard_delivery = "filtered";  // their --shard-delivery: filtered or every
   double rate_hz = 10.0;
   double duration_s = 10.0;
   // fusion's --backend: the default of `tessera fusion --backend`, so the benchmark
@@ -92,6 +93,10 @@ struct FusionShardResult {
   // among those (0 by construction: the filter and the fuser ask the same footprint).
   double filtered_received_share = 0.0;
   double filtered_foreign_share = 0.0;
+  // Measured: its --shard-delivery, and of the models its participant judged with the
+  // content filter, the share the filter let through (1 with delivery "every").
+  std::string delivery = "every";
+  double received_share = 1.0;
 };
 
 struct FusionBenchmarkResult {

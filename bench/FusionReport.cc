@@ -15,6 +15,8 @@ nlohmann::ordered_json ShardsJson(const std::vector<FusionShardResult>& shards) 
                    {"cpu_ms_per_model", s.cpu_ms_per_model},
                    {"foreign_share", s.foreign_share},
                    {"cells_warped_per_model", s.cells_warped_per_model},
+                   {"delivery", s.delivery},
+                   {"received_share", s.received_share},
                    // Had the transport delivered this shard only the models touching it.
                    {"filtered", {{"received_share", s.filtered_received_share},
                                  {"foreign_share", s.filtered_foreign_share}}}});

@@ -16,15 +16,15 @@ namespace tessera {
 
 namespace {
 
-constexpr float kClampLogOdds = 7.0f;  // GridFuserOptions' default
+constexpr float kWarpClampLogOdds = 7.0f;  // GridFuserOptions' default
 
-std::string Trim(const std::string& s) {
+std::string TrimBlanks(const std::string& s) {
   const auto b = s.find_first_not_of(" \t\r\n");
   const auto e = s.find_last_not_of(" \t\r\n");
   return b == std::string::npos ? std::string() : s.substr(b, e - b + 1);
 }
 
-Error Invalid(const std::string& message) { return MakeError(ErrorKind::kInvalidArgument, message); }
+Error InvalidWarpOption(const std::string& message) { return MakeError(ErrorKind::kInvalidArgument, message); }
 
 // One method's accumulators over all scans.
 struct MethodAccumulator {
@@ -118,24 +118,24 @@ int64_t WarpBenchmarkOptions::widthCells() const { return std::llround(width_m /
 int64_t WarpBenchmarkOptions::heightCells() const { return std::llround(height_m / cell_m); }
 
 Status WarpBenchmarkOptions::validate() const {
-  if (scans < 1) return Invalid("--scans: must be >= 1");
-  if (!(cell_m >= 0.005 && cell_m <= 10.0)) return Invalid("--cell-m: must be in [0.005, 10] m");
+  if (scans < 1) return InvalidWarpOption("--scans: must be >= 1");
+  if (!(cell_m >= 0.005 && cell_m <= 10.0)) return InvalidWarpOption("--cell-m: must be in [0.005, 10] m");
   const int64_t gw = widthCells(), gh = heightCells();
   if (gw < 1 || gh < 1 || static_cast<double>(gw) * static_cast<double>(gh) > 64e6)
-    return Invalid("--grid-m: the grid must have between 1 and 64 million cells");
+    return InvalidWarpOption("--grid-m: the grid must have between 1 and 64 million cells");
   return OkStatus();
 }
 
 Status ParseGridExtent(const std::string& text, WarpBenchmarkOptions& o) {
   const auto x = text.find('x');
-  if (x == std::string::npos) return Invalid("expected WxH in metres, e.g. 60x30");
+  if (x == std::string::npos) return InvalidWarpOption("expected WxH in metres, e.g. 60x30");
   const std::string ws = text.substr(0, x), hs = text.substr(x + 1);
   char* end = nullptr;
   const double w = std::strtod(ws.c_str(), &end);
   const bool w_ok = !ws.empty() && end == ws.c_str() + ws.size();
   const double h = std::strtod(hs.c_str(), &end);
   const bool h_ok = !hs.empty() && end == hs.c_str() + hs.size();
-  if (!w_ok || !h_ok || !(w > 0.0 && h > 0.0)) return Invalid("'" + text + "' is not WxH in metres, e.g. 60x30");
+  if (!w_ok || !h_ok || !(w > 0.0 && h > 0.0)) return InvalidWarpOption("'" + text + "' is not WxH in metres, e.g. 60x30");
   o.width_m = w;
   o.height_m = h;
   return OkStatus();
@@ -145,8 +145,8 @@ Status ParseBackendList(const std::string& text, WarpBenchmarkOptions& o) {
   std::vector<std::string> names;
   std::stringstream ss(text);
   for (std::string item; std::getline(ss, item, ',');)
-    if (item = Trim(item); !item.empty()) names.push_back(item);
-  if (names.empty()) return Invalid("name at least one backend, or 'all'");
+    if (item = TrimBlanks(item); !item.empty()) names.push_back(item);
+  if (names.empty()) return InvalidWarpOption("name at least one backend, or 'all'");
   o.backends.clear();
   o.skip_unavailable = names.size() == 1 && names[0] == "all";
   if (o.skip_unavailable) {
@@ -155,7 +155,7 @@ Status ParseBackendList(const std::string& text, WarpBenchmarkOptions& o) {
   }
   for (const std::string& n : names) {
     auto k = ParseWarpBackendKind(n);
-    if (!k) return Invalid(k.error().message);
+    if (!k) return InvalidWarpOption(k.error().message);
     if (std::find(o.backends.begin(), o.backends.end(), *k) == o.backends.end()) o.backends.push_back(*k);
   }
   return OkStatus();
@@ -173,7 +173,7 @@ Expected<WarpBenchmarkResult> RunWarpBenchmark(const WarpBenchmarkOptions& o,
   const bool exact_listed = std::find(o.backends.begin(), o.backends.end(), WarpBackendKind::kExact) != o.backends.end();
 
   auto reader = CarmenLogReader::Open(o.log_path);
-  if (!reader) return Invalid("--log: " + reader.error().ToString());
+  if (!reader) return InvalidWarpOption("--log: " + reader.error().ToString());
 
   std::vector<double> exact_warm_ms;
   std::vector<uint8_t> touched(static_cast<size_t>(gw * gh));
@@ -198,7 +198,7 @@ Expected<WarpBenchmarkResult> RunWarpBenchmark(const WarpBenchmarkOptions& o,
       const int64_t t0 = BenchMonotonicNs(), c0 = ProcessCpuNs();
       if (auto s = r.backend->warpSparse(*model, T, grid, o.cell_m, r.sparse); !s)
         return MakeError(ErrorKind::kEnvironment, methods[m].name + ": " + s.error().ToString());
-      r.world->addRuns(r.sparse.runs.data(), r.sparse.runs.size(), r.sparse.values.data(), kClampLogOdds);
+      r.world->addRuns(r.sparse.runs.data(), r.sparse.runs.size(), r.sparse.values.data(), kWarpClampLogOdds);
       methods[m].times_ms.push_back(MsSince(t0));
       methods[m].cpu_ms.push_back(CpuMsSince(c0));
       r.patch.reset(grid, o.cell_m);  // untimed: the dense form, for the errors

@@ -18,7 +18,7 @@ namespace tessera {
 
 namespace {
 
-constexpr float kClampLogOdds = 7.0f;
+constexpr float kWaveletClampLogOdds = 7.0f;
 // Paper 001's piecewise-constant log-odds (eq. 8, its experiments' values, footnote 5).
 constexpr float kPaperEmptyLogOdds = -5.46f, kPaperOccupiedLogOdds = 16.97f;
 constexpr int64_t kTile = 16;  // divides WorldGrid::kChunkCells
@@ -27,9 +27,9 @@ constexpr int64_t kTile = 16;  // divides WorldGrid::kChunkCells
 constexpr float kOffPublishedLogOdds = 1e-3f;
 using Clock = std::chrono::steady_clock;
 
-double MsBetween(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+double WaveletMsBetween(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
 
-Error Invalid(const std::string& message) { return MakeError(ErrorKind::kInvalidArgument, message); }
+Error InvalidWaveletOption(const std::string& message) { return MakeError(ErrorKind::kInvalidArgument, message); }
 
 // Running bounding box of observed cells.
 struct Bbox {
@@ -115,8 +115,8 @@ void CountDenseStructure(const WorldGrid& dense, const CellBounds& b, WaveletBen
       const WorldGrid::Chunk* c = dense.findChunk({static_cast<int32_t>(cx), static_cast<int32_t>(cy)});
       if (c == nullptr) continue;
       for (float v : *c) {
-        if (v <= -kClampLogOdds) ++r.observed_at_clamp_min;
-        if (v >= kClampLogOdds) ++r.observed_at_clamp_max;
+        if (v <= -kWaveletClampLogOdds) ++r.observed_at_clamp_min;
+        if (v >= kWaveletClampLogOdds) ++r.observed_at_clamp_max;
       }
       for (int level = 1; level <= 6; ++level) {
         const int64_t n = int64_t{1} << level;
@@ -150,7 +150,7 @@ double QueryNsMedian(const WaveletMap& map, const CellBounds& b) {
     for (const auto& [x, y] : cells) acc += map.cell(x, y);
     const auto t1 = Clock::now();
     sink = sink + acc;
-    query_ns.push_back(MsBetween(t0, t1) * 1e6 / kBatch);
+    query_ns.push_back(WaveletMsBetween(t0, t1) * 1e6 / kBatch);
   }
   return Median(query_ns);
 }
@@ -162,7 +162,7 @@ Status AddCompressedRows(const WaveletMap& map, const WorldGrid& dense, const st
     auto copy = WaveletMap::Deserialize(bytes);
     if (!copy) return MakeError(ErrorKind::kEnvironment, copy.error().ToString());
     auto st = copy->compress(t);
-    if (!st) return Invalid("--compress: " + st.error().message);
+    if (!st) return InvalidWaveletOption("--compress: " + st.error().message);
     copy->compact();
     WaveletCompressedRow row;
     int64_t known = 0;
@@ -238,7 +238,7 @@ Status CompareLive(const WaveletLiveReplay& live, const WaveletMap& map, const W
       }
     values.resize(c.size());
     for (size_t i = 0; i < c.size(); ++i) values[i] = std::isnan(c[i]) ? 0.0f : c[i];
-    if (st) st = rebuilt.fusePatch(cells, values.data(), kClampLogOdds);
+    if (st) st = rebuilt.fusePatch(cells, values.data(), kWaveletClampLogOdds);
   });
   if (!st) return MakeError(ErrorKind::kEnvironment, st.error().ToString());
   rebuilt.compact();
@@ -266,7 +266,7 @@ void ToPaperConstant(PolarModel& model) {
 // compare_algorithms: the other algorithm's map and its own dense reference.
 struct OtherAlgorithm {
   RasterOptions raster;
-  float dense_clamp = kClampLogOdds;
+  float dense_clamp = kWaveletClampLogOdds;
   WaveletMap map;
   WorldGrid dense;
   std::vector<double> ms;
@@ -276,7 +276,7 @@ struct OtherAlgorithm {
 RasterOptions RasterFor(RasterAlgorithm algorithm) {
   RasterOptions raster;
   raster.algorithm = algorithm;
-  raster.clamp_log_odds = kClampLogOdds;  // read by kLazy only
+  raster.clamp_log_odds = kWaveletClampLogOdds;  // read by kLazy only
   return raster;
 }
 
@@ -285,14 +285,14 @@ RasterOptions RasterFor(RasterAlgorithm algorithm) {
 Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptions& o) {
   const WaveletInsertMethod method = o.method;
   WaveletMapOptions map_options{o.cell_m};
-  if (auto s = map_options.validate(); !s) return Invalid("--cell-m: " + s.error().message);
+  if (auto s = map_options.validate(); !s) return InvalidWaveletOption("--cell-m: " + s.error().message);
   const bool rasterized = method == WaveletInsertMethod::kLazy || method == WaveletInsertMethod::kExhaustive;
   if (o.compare_algorithms && !rasterized)
-    return Invalid("--compare-algorithms: needs --method lazy or exhaustive (it times both rasterizations)");
+    return InvalidWaveletOption("--compare-algorithms: needs --method lazy or exhaustive (it times both rasterizations)");
   if (o.model != WaveletScanModel::kDirac && method == WaveletInsertMethod::kLive)
-    return Invalid("--model: --method live builds its scans with the laser process's own model");
+    return InvalidWaveletOption("--model: --method live builds its scans with the laser process's own model");
   auto reader = CarmenLogReader::Open(o.log_path);
-  if (!reader) return Invalid("--log: " + reader.error().ToString());
+  if (!reader) return InvalidWaveletOption("--log: " + reader.error().ToString());
 
   WaveletBenchmarkResult r;
   WorldGrid dense(o.cell_m);
@@ -301,11 +301,11 @@ Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptio
   const DiracModelOptions model_options;
   const bool linear = method == WaveletInsertMethod::kExhaustive;
   const RasterOptions raster = RasterFor(linear ? RasterAlgorithm::kExhaustive : RasterAlgorithm::kLazy);
-  const float dense_clamp = linear ? std::numeric_limits<float>::infinity() : kClampLogOdds;
+  const float dense_clamp = linear ? std::numeric_limits<float>::infinity() : kWaveletClampLogOdds;
   std::unique_ptr<OtherAlgorithm> other;
   if (o.compare_algorithms)
     other.reset(new OtherAlgorithm{RasterFor(linear ? RasterAlgorithm::kLazy : RasterAlgorithm::kExhaustive),
-                                   linear ? kClampLogOdds : std::numeric_limits<float>::infinity(),
+                                   linear ? kWaveletClampLogOdds : std::numeric_limits<float>::infinity(),
                                    WaveletMap(map_options), WorldGrid(o.cell_m), {}, 0});
   std::vector<double> insert_ms, dense_ms;
   std::vector<float> patch;
@@ -314,7 +314,7 @@ Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptio
     WaveletLiveOptions lo;
     lo.cell_m = o.cell_m;
     lo.replay_hz = o.live_replay_hz;
-    if (auto s = lo.validate(); !s) return Invalid("--replay-hz: " + s.error().message);
+    if (auto s = lo.validate(); !s) return InvalidWaveletOption("--replay-hz: " + s.error().message);
     auto made = WaveletLiveReplay::Create(lo);
     if (!made) return MakeError(ErrorKind::kEnvironment, made.error().ToString());
     live = std::move(*made);
@@ -351,7 +351,7 @@ Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptio
       RasterStats ost;
       const auto a = Clock::now();
       Status os = other->map.rasterize(*model, T_world_sensor, other->raster, &ost);
-      other->ms.push_back(MsBetween(a, Clock::now()));
+      other->ms.push_back(WaveletMsBetween(a, Clock::now()));
       other->cells_evaluated += ost.cells_evaluated;
       return os;
     };
@@ -366,22 +366,22 @@ Expected<WaveletBenchmarkResult> RunWaveletBenchmark(const WaveletBenchmarkOptio
     if (method == WaveletInsertMethod::kLive) s = OkStatus();  // timed per publication
     else if (rasterized) s = map.rasterize(*model, T_world_sensor, raster, &st);
     else if (method == WaveletInsertMethod::kPatch) s = map.addPatch(bounds, patch.data());
-    else s = map.fusePatch(bounds, patch.data(), kClampLogOdds);
+    else s = map.fusePatch(bounds, patch.data(), kWaveletClampLogOdds);
     const auto t2 = Clock::now();
     if (!s) return MakeError(ErrorKind::kEnvironment, s.error().ToString());
     if (other && !other_first)
       if (auto os = rasterize_other(); !os) return MakeError(ErrorKind::kEnvironment, os.error().ToString());
     if (!live) {
-      dense_ms.push_back(MsBetween(t0, t1));
-      insert_ms.push_back(MsBetween(t1, t2));
+      dense_ms.push_back(WaveletMsBetween(t0, t1));
+      insert_ms.push_back(WaveletMsBetween(t1, t2));
     }
     r.raster_cells_evaluated += st.cells_evaluated;
     r.raster_lazy_stops += st.lazy_stops;
     r.raster_uniform_updates += st.uniform_updates;
   }
   if (reader->readError()) return MakeError(ErrorKind::kEnvironment, reader->readError()->ToString());
-  if (bbox.empty()) return Invalid("--log: no scan of " + o.log_path + " observed anything");
-  r.replay_s = MsBetween(t_start, Clock::now()) * 1e-3;
+  if (bbox.empty()) return InvalidWaveletOption("--log: no scan of " + o.log_path + " observed anything");
+  r.replay_s = WaveletMsBetween(t_start, Clock::now()) * 1e-3;
 
   if (live) {
     if (auto s = FinishLive(*live, map, insert_ms, dense_ms, r); !s) return s.error();

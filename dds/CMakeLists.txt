@@ -15,10 +15,16 @@ target_link_libraries(tessera_dds PUBLIC tessera_core tessera_tf tessera_idl)
 # LaserScan (the ROS 2 input's target type) is a components type.
 target_include_directories(tessera_dds PUBLIC ${CMAKE_SOURCE_DIR})
 
+# The content filter that gives each fusion shard only the models that can touch its
+# chunks (dds/ShardModelFilter.h).
+add_library(tessera_shard_filter ShardModelFilter.cc)
+target_link_libraries(tessera_shard_filter PUBLIC tessera_dds tessera_fusion)
+
 # The sensor processes' DDS side: the tessera/sensor_model writer they share, and
 # the ROS 2 LaserScan source.
 add_library(tessera_sensor_dds
   SensorModelPublisher.cc
+  SensorConnection.cc  # the participant and writer, made again when security never authenticated them
   SourceStatusPublisher.cc  # tessera/source_status
   Ros2ScanSource.cc
   Ros2TransformListener.cc
@@ -33,8 +39,9 @@ add_library(tessera_fusion_dds
   FusionModelReader.cc
   FusionLivelinessListener.cc
   WriterIdentityListener.cc
+  FusionDiscoveryListener.cc  # sensor model writers' vehicles (USER_DATA)
   FusionSourceStatusReader.cc  # tessera/source_status
   FusionWireDecoder.cc
   FusionPublisher.cc
 )
-target_link_libraries(tessera_fusion_dds PUBLIC tessera_dds tessera_fusion_service)
+target_link_libraries(tessera_fusion_dds PUBLIC tessera_dds tessera_fusion_service tessera_shard_filter)

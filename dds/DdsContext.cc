@@ -401,8 +401,8 @@ std::string PartitionNote(const std::string& partition, bool secured) {
 }  // namespace
 
 Expected<dds::DataWriter*> DdsContext::createWriter(TopicKind kind, dds::TypeSupport type,
-                                                    const std::string& partition) {
-  return createWriterOn(kind, TopicName(kind), type, partition);
+                                                    const std::string& partition, const std::string& user_data) {
+  return createWriterOn(kind, TopicName(kind), type, partition, user_data);
 }
 
 Expected<dds::DataReader*> DdsContext::createReader(TopicKind kind, dds::TypeSupport type,
@@ -411,13 +411,18 @@ Expected<dds::DataReader*> DdsContext::createReader(TopicKind kind, dds::TypeSup
 }
 
 Expected<dds::DataWriter*> DdsContext::createWriterOn(TopicKind kind, const std::string& topic_name,
-                                                      dds::TypeSupport type, const std::string& partition) {
+                                                      dds::TypeSupport type, const std::string& partition,
+                                                      const std::string& user_data) {
   auto t = topic(topic_name, type);
   if (!t) return t.error();
   auto publisher = publisherIn(partition);
   if (!publisher) return publisher.error();
   dds::DataWriterQos q = dds::DATAWRITER_QOS_DEFAULT;
   ApplyTopicQos(kind, Side::kWriter, q);
+  // Set at creation, so that the first announcement carries it (a later change would
+  // reach readers as a QoS change, after the writer's first samples may have).
+  if (!user_data.empty())
+    q.user_data() = std::vector<eprosima::fastrtps::rtps::octet>(user_data.begin(), user_data.end());
   ApplyWriterTimes(q);
   // Large samples (grid chunks) go out asynchronously so a write never blocks on fragmentation.
   q.publish_mode().kind = dds::ASYNCHRONOUS_PUBLISH_MODE;
@@ -440,6 +445,31 @@ Expected<dds::DataReader*> DdsContext::createReaderOn(TopicKind kind, const std:
   if (r == nullptr)
     return MakeError(ErrorKind::kEnvironment,
                      "cannot create DDS reader on " + topic_name + PartitionNote(partition, secured_));
+  return r;
+}
+
+Expected<dds::DataReader*> DdsContext::createFilteredReader(TopicKind kind, dds::TypeSupport type,
+                                                            const std::string& partition, const ContentFilter& filter) {
+  const std::string topic_name = TopicName(kind);
+  auto t = topic(topic_name, type);
+  if (!t) return t.error();
+  const std::string filtered_name = topic_name + "/" + filter.class_name;
+  dds::ContentFilteredTopic* cft = participant_->create_contentfilteredtopic(
+      filtered_name, *t, filter.expression, filter.parameters, filter.class_name.c_str());
+  if (cft == nullptr)
+    return MakeError(ErrorKind::kEnvironment, "cannot create the DDS content-filtered topic " + filtered_name +
+                                                  " (filter class " + filter.class_name +
+                                                  " not registered, or its expression or parameters refused)");
+  auto subscriber = subscriberIn(partition);
+  if (!subscriber) return subscriber.error();
+  dds::DataReaderQos q = dds::DATAREADER_QOS_DEFAULT;
+  ApplyTopicQos(kind, Side::kReader, q);
+  dds::DataReader* r = (*subscriber)->create_datareader(cft, q);
+  if (r == nullptr) {
+    participant_->delete_contentfilteredtopic(cft);
+    return MakeError(ErrorKind::kEnvironment,
+                     "cannot create DDS reader on " + filtered_name + PartitionNote(partition, secured_));
+  }
   return r;
 }
 

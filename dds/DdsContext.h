@@ -11,11 +11,13 @@
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/ContentFilteredTopic.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "core/Expected.h"
 
@@ -112,13 +114,27 @@ class DdsContext {
   // `partition`: the DDS partition of the writer's publisher (the reader's
   // subscriber); empty: the default partition. Under DDS Security the grant must
   // allow it (sensor models: dds/SensorIdentity.h).
-  Expected<dds::DataWriter*> createWriter(TopicKind kind, dds::TypeSupport type, const std::string& partition = {});
+  // `user_data`: the writer's USER_DATA QoS, announced with it in discovery (a sensor
+  // model writer's vehicle, core/VehicleName.h); empty: none.
+  Expected<dds::DataWriter*> createWriter(TopicKind kind, dds::TypeSupport type, const std::string& partition = {},
+                                          const std::string& user_data = {});
   Expected<dds::DataReader*> createReader(TopicKind kind, dds::TypeSupport type, const std::string& partition = {});
   // The same, on a topic name other than the kind's default (e.g. "rt/front/scan").
   Expected<dds::DataReader*> createReaderOn(TopicKind kind, const std::string& topic_name, dds::TypeSupport type,
                                             const std::string& partition = {});
   Expected<dds::DataWriter*> createWriterOn(TopicKind kind, const std::string& topic_name, dds::TypeSupport type,
-                                            const std::string& partition = {});
+                                            const std::string& partition = {}, const std::string& user_data = {});
+  // A reader of the kind's topic through a ContentFilteredTopic: only the samples
+  // the filter passes reach it (filtered at each writer that knows the filter class,
+  // on receipt otherwise). The filter class must be registered on participant()
+  // first (e.g. dds/ShardModelFilter.h). One filtered reader per kind and context.
+  struct ContentFilter {
+    std::string class_name;
+    std::string expression;
+    std::vector<std::string> parameters;
+  };
+  Expected<dds::DataReader*> createFilteredReader(TopicKind kind, dds::TypeSupport type, const std::string& partition,
+                                                  const ContentFilter& filter);
   dds::DomainParticipant* participant() { return participant_; }
   // Whether the participant runs DDS Security (SecurityOptions::dir given).
   bool secured() const { return secured_; }

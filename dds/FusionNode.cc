@@ -7,6 +7,7 @@
 #include "SourceStatusPubSubTypes.h"
 #include "dds/KeyGuardedType.h"
 #include "dds/SensorModelCodec.h"
+#include "dds/ShardModelFilter.h"
 
 namespace tessera {
 
@@ -22,11 +23,28 @@ Expected<std::unique_ptr<FusionNode>> FusionNode::Create(const FusionNodeOptions
     n->bindings_ = std::make_unique<WriterBindings>();
     n->identity_listener_ = std::make_unique<WriterIdentityListener>(*n->bindings_);
   }
-  auto ctx = DdsContext::Create(options.dds, n->identity_listener_.get());
+  n->discovery_listener_ = std::make_unique<FusionDiscoveryListener>(n->identity_listener_.get());
+  auto ctx = DdsContext::Create(options.dds, n->discovery_listener_.get());
   if (!ctx) return ctx.error();
   n->ctx_ = std::move(*ctx);
-  auto reader = n->ctx_->createReader(TopicKind::kSensorModel, SensorModelTypeSupport(),
-                                      secured ? kAnySensorPartition : "");
+  const std::string model_partition = secured ? kAnySensorPartition : "";
+  Expected<dds::DataReader*> reader = MakeError(ErrorKind::kEnvironment, "no reader");
+  if (service_options.delivery == ModelDelivery::kShardFiltered) {
+    ShardFilterSpec spec;
+    spec.partition = *service_options.fuser.shard;  // FusionServiceOptions::validate: a shard of two or more
+    spec.cell_m = service_options.fuser.cell_m;
+    if (auto s = ShardModelFilterFactory::Instance().registerWith(*n->ctx_->participant()); !s) return s.error();
+    reader = n->ctx_->createFilteredReader(
+        TopicKind::kSensorModel, SensorModelTypeSupport(), model_partition,
+        DdsContext::ContentFilter{kShardFilterClass, ShardFilterExpression(), ShardFilterParameters(spec)});
+    if (!reader) {
+      // Every model then, as an unfiltered shard takes them: slower, never wrong.
+      std::fprintf(stderr, "tessera fusion: %s; the shard takes every model instead\n",
+                   reader.error().ToString().c_str());
+      service_options.delivery = ModelDelivery::kEvery;
+    }
+  }
+  if (!reader) reader = n->ctx_->createReader(TopicKind::kSensorModel, SensorModelTypeSupport(), model_partition);
   if (!reader) return reader.error();
   n->reader_ = *reader;
   // Sensor processes' own counters, in their partitions as their models are.
@@ -89,6 +107,14 @@ void FusionNode::run(const std::function<bool()>& stop_requested) {
       wake_.set_trigger_value(false);
     }
     for (const auto& e : listener_->take()) service.onLiveliness(e.writer, e.alive);
+    // Before the models: a writer is discovered before its first model can arrive,
+    // so every model drained below finds its writer's vehicle already known.
+    for (const auto& e : discovery_listener_->take()) {
+      if (e.removed)
+        service.onWriterRemoved(e.writer);
+      else
+        service.onWriterUserData(e.writer, e.user_data);
+    }
     model_reader_->drain(service);
     if (source_status_reader_) source_status_reader_->drain(service);
     service.lap(FusionStage::kTake);

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "dds/DdsContext.h"
+#include "dds/FusionDiscoveryListener.h"
 #include "dds/FusionLivelinessListener.h"
 #include "dds/FusionModelReader.h"
 #include "dds/FusionPublisher.h"
@@ -51,6 +52,9 @@ class FusionNode {
   // the context, so destroyed after it).
   std::unique_ptr<WriterBindings> bindings_;
   std::unique_ptr<WriterIdentityListener> identity_listener_;
+  // The participant's listener: sensor model writers' vehicles, passing every
+  // announcement on to identity_listener_ (when secured). Same lifetime rule.
+  std::unique_ptr<FusionDiscoveryListener> discovery_listener_;
   // Declaration order is destruction order reversed: the listener goes first (it
   // detaches from the reader), the context, with the reader and writers, last.
   std::unique_ptr<DdsContext> ctx_;

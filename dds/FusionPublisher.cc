@@ -72,7 +72,7 @@ msg::SensorStat ToMsg(const SensorStatReport& r) {
 }  // namespace
 
 Expected<std::unique_ptr<FusionPublisher>> FusionPublisher::Create(DdsContext& ctx, std::string map_frame) {
-  std::unique_ptr<FusionPublisher> p(new FusionPublisher(std::move(map_frame)));
+  std::unique_ptr<FusionPublisher> p(new FusionPublisher(ctx, std::move(map_frame)));
   std::optional<Error> error;
   auto writer = [&](TopicKind k, dds::TopicDataType* t) -> dds::DataWriter* {
     if (error) {
@@ -121,6 +121,47 @@ MapUpdateWrite FusionPublisher::publishMapUpdate(const MapUpdate& update) {
 
 bool FusionPublisher::publishWindow(const std::vector<int8_t>& raster, const RollingWindow& window, int64_t stamp_ns,
                                     int64_t map_load_ns) {
+  return writeWindow(map_writer_, raster, window, stamp_ns, map_load_ns);
+}
+
+bool FusionPublisher::publishWindowUpdate(const std::vector<int8_t>& cells, const RasterRect& r, int64_t stamp_ns) {
+  return writeWindowUpdate(map_update_writer_, cells, r, stamp_ns);
+}
+
+bool FusionPublisher::openVehicleWindow(const std::string& vehicle) {
+  if (vehicle_writers_.count(vehicle)) return true;
+  // The ROS 2 topics /<vehicle>/map and /<vehicle>/map_updates: the vehicle's
+  // namespace, which a name token always makes valid (core/VehicleName.h).
+  auto map = ctx_.createWriterOn(TopicKind::kRos2Map, "rt/" + vehicle + "/map",
+                                 dds::TypeSupport(new nav_msgs::msg::dds_::OccupancyGrid_PubSubType()));
+  if (!map) {
+    note(map.error().ToString());
+    return false;
+  }
+  auto updates = ctx_.createWriterOn(TopicKind::kRos2MapUpdates, "rt/" + vehicle + "/map_updates",
+                                     dds::TypeSupport(new map_msgs::msg::dds_::OccupancyGridUpdate_PubSubType()));
+  if (!updates) {
+    note(updates.error().ToString());
+    return false;
+  }
+  vehicle_writers_[vehicle] = {*map, *updates};
+  return true;
+}
+
+bool FusionPublisher::publishVehicleWindow(const std::string& vehicle, const std::vector<int8_t>& raster,
+                                           const RollingWindow& window, int64_t stamp_ns, int64_t map_load_ns) {
+  auto it = vehicle_writers_.find(vehicle);
+  return it != vehicle_writers_.end() && writeWindow(it->second.map, raster, window, stamp_ns, map_load_ns);
+}
+
+bool FusionPublisher::publishVehicleWindowUpdate(const std::string& vehicle, const std::vector<int8_t>& cells,
+                                                 const RasterRect& r, int64_t stamp_ns) {
+  auto it = vehicle_writers_.find(vehicle);
+  return it != vehicle_writers_.end() && writeWindowUpdate(it->second.map_updates, cells, r, stamp_ns);
+}
+
+bool FusionPublisher::writeWindow(dds::DataWriter* writer, const std::vector<int8_t>& raster,
+                                  const RollingWindow& window, int64_t stamp_ns, int64_t map_load_ns) {
   OccupancyGridGeometry g;
   g.origin_x_m = window.originX_m();
   g.origin_y_m = window.originY_m();
@@ -128,12 +169,13 @@ bool FusionPublisher::publishWindow(const std::vector<int8_t>& raster, const Rol
   g.width_cells = static_cast<uint32_t>(window.widthCells());
   g.height_cells = static_cast<uint32_t>(window.heightCells());
   EncodeOccupancyGrid(raster, g, stamp_ns, map_load_ns, map_frame_, map_msg_);
-  return map_writer_->write(&map_msg_);
+  return writer->write(&map_msg_);
 }
 
-bool FusionPublisher::publishWindowUpdate(const std::vector<int8_t>& cells, const RasterRect& r, int64_t stamp_ns) {
+bool FusionPublisher::writeWindowUpdate(dds::DataWriter* writer, const std::vector<int8_t>& cells, const RasterRect& r,
+                                        int64_t stamp_ns) {
   EncodeOccupancyGridUpdate(cells, r.x, r.y, r.width, r.height, stamp_ns, map_frame_, update_msg_);
-  return map_update_writer_->write(&update_msg_);
+  return writer->write(&update_msg_);
 }
 
 void FusionPublisher::publishSensorStatus(const std::string& fusion_id, int64_t stamp_ns,

@@ -3,6 +3,7 @@
 // their deltas on tessera/map_update (the gateway's world map), the rolling window
 // for ROS 2 tools on rt/map and rt/map_updates, and the service's health on
 // tessera/fusion_status and tessera/sensor_status. QoS: dds/DdsContext.h.
+#include <map>
 #include <memory>
 #include <string>
 
@@ -28,15 +29,30 @@ class FusionPublisher final : public FusionSink {
   bool publishWindow(const std::vector<int8_t>& raster, const RollingWindow& window, int64_t stamp_ns,
                      int64_t map_load_ns) override;
   bool publishWindowUpdate(const std::vector<int8_t>& cells, const RasterRect& rect, int64_t stamp_ns) override;
+  // rt/<vehicle>/map and rt/<vehicle>/map_updates, with rt/map's QoS and frame.
+  bool openVehicleWindow(const std::string& vehicle) override;
+  bool publishVehicleWindow(const std::string& vehicle, const std::vector<int8_t>& raster, const RollingWindow& window,
+                            int64_t stamp_ns, int64_t map_load_ns) override;
+  bool publishVehicleWindowUpdate(const std::string& vehicle, const std::vector<int8_t>& cells, const RasterRect& rect,
+                                  int64_t stamp_ns) override;
   void publishSensorStatus(const std::string& fusion_id, int64_t stamp_ns, const SensorStatReport& stat) override;
   void publishFusionStatus(const FusionStatusReport& status) override;
   // On stderr, as "tessera fusion: <line>".
   void note(const std::string& line) override;
 
  private:
-  explicit FusionPublisher(std::string map_frame) : map_frame_(std::move(map_frame)) {}
+  FusionPublisher(DdsContext& ctx, std::string map_frame) : ctx_(ctx), map_frame_(std::move(map_frame)) {}
+  bool writeWindow(dds::DataWriter* writer, const std::vector<int8_t>& raster, const RollingWindow& window,
+                   int64_t stamp_ns, int64_t map_load_ns);
+  bool writeWindowUpdate(dds::DataWriter* writer, const std::vector<int8_t>& cells, const RasterRect& rect,
+                         int64_t stamp_ns);
 
+  DdsContext& ctx_;
   std::string map_frame_;
+  struct VehicleWriters {
+    dds::DataWriter *map = nullptr, *map_updates = nullptr;
+  };
+  std::map<std::string, VehicleWriters> vehicle_writers_;  // made by openVehicleWindow
   dds::DataWriter *grid_writer_ = nullptr, *status_writer_ = nullptr, *sensor_status_writer_ = nullptr,
                   *map_writer_ = nullptr, *map_update_writer_ = nullptr, *world_update_writer_ = nullptr;
   // Kept from sample to sample for their memory.

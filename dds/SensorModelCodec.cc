@@ -83,39 +83,72 @@ Status EncodeSensorModel(const SensorModelSample& s, const SensorModelCodecOptio
 }
 
 namespace {
-// Everything of a sample but its cells, checked; `written` says which cells of
-// s.model may hold values of an earlier sample (all of them when unknown) and is
-// updated as cells are written, so a decode that fails half-way leaves it true.
-Status DecodeInto(const msg::SensorModel& in, SensorModelSample& s, std::vector<int>& written) {
-  auto bad = [](ErrorKind k, const std::string& m) { return MakeError(k, "sensor model sample: " + m); };
-  s.sensor_id = in.sensor_id().to_string();
-  if (s.sensor_id.empty()) return bad(ErrorKind::kInvalidArgument, "empty sensor_id");
-  s.sequence = in.sequence_number();
-  s.stamp_ns = in.stamp_ns();
-  s.T_vehicle_sensor = FromMsg(in.T_vehicle_sensor());
-  s.T_world_vehicle = FromMsg(in.T_world_vehicle());
-  if (!s.T_vehicle_sensor.isFinite() || !s.T_world_vehicle.isFinite())
-    return bad(ErrorKind::kInvalidArgument, "non-finite pose");
-  BeamGeometry g{in.first_angle_rad(), in.angle_increment_rad(), static_cast<int>(std::min<uint32_t>(in.beam_count(), 1u << 20)),
-                 in.beam_aperture_rad()};
-  RadialGeometry r{in.first_range_m(), in.range_cell_m(), static_cast<int>(std::min<uint32_t>(in.cell_count(), 1u << 20))};
-  if (auto st = ValidateModelSize(g, r); !st) return bad(st.error().kind, st.error().message);
-  const float quantum = in.value_quantum();
-  if (!(quantum > 0.0f && quantum <= 1.0f)) return bad(ErrorKind::kInvalidArgument, "value_quantum must be in ]0, 1]");
+Error BadModel(ErrorKind k, const std::string& m) { return MakeError(k, "sensor model sample: " + m); }
+
+// A sample's poses, geometry and run tables, checked; nothing of its cells.
+struct CheckedHeader {
+  Pose2 T_vehicle_sensor, T_world_vehicle;
+  BeamGeometry beams;
+  RadialGeometry radial;
+  float quantum = 0.0f;
+};
+Expected<CheckedHeader> CheckHeader(const msg::SensorModel& in) {
+  CheckedHeader h;
+  h.T_vehicle_sensor = FromMsg(in.T_vehicle_sensor());
+  h.T_world_vehicle = FromMsg(in.T_world_vehicle());
+  if (!h.T_vehicle_sensor.isFinite() || !h.T_world_vehicle.isFinite())
+    return BadModel(ErrorKind::kInvalidArgument, "non-finite pose");
+  h.beams = BeamGeometry{in.first_angle_rad(), in.angle_increment_rad(),
+                         static_cast<int>(std::min<uint32_t>(in.beam_count(), 1u << 20)), in.beam_aperture_rad()};
+  h.radial = RadialGeometry{in.first_range_m(), in.range_cell_m(),
+                            static_cast<int>(std::min<uint32_t>(in.cell_count(), 1u << 20))};
+  if (auto st = ValidateModelSize(h.beams, h.radial); !st) return BadModel(st.error().kind, st.error().message);
+  h.quantum = in.value_quantum();
+  if (!(h.quantum > 0.0f && h.quantum <= 1.0f)) return BadModel(ErrorKind::kInvalidArgument, "value_quantum must be in ]0, 1]");
   const auto& counts = in.beam_run_count();
   const auto& lengths = in.run_length();
   const auto& values = in.run_value_q();
-  if (counts.size() != static_cast<size_t>(g.beam_count))
-    return bad(ErrorKind::kInconsistent, "beam_count is " + std::to_string(g.beam_count) + " but beam_run_count has " +
-                                             std::to_string(counts.size()) + " entries");
+  if (counts.size() != static_cast<size_t>(h.beams.beam_count))
+    return BadModel(ErrorKind::kInconsistent, "beam_count is " + std::to_string(h.beams.beam_count) +
+                                             " but beam_run_count has " + std::to_string(counts.size()) + " entries");
   if (lengths.size() != values.size())
-    return bad(ErrorKind::kInconsistent, "run_length has " + std::to_string(lengths.size()) + " entries, run_value_q " +
+    return BadModel(ErrorKind::kInconsistent, "run_length has " + std::to_string(lengths.size()) + " entries, run_value_q " +
                                              std::to_string(values.size()));
   size_t total_runs = 0;
   for (uint16_t c : counts) total_runs += c;
   if (total_runs != lengths.size())
-    return bad(ErrorKind::kInconsistent, "beam_run_count sums to " + std::to_string(total_runs) + " runs but " +
+    return BadModel(ErrorKind::kInconsistent, "beam_run_count sums to " + std::to_string(total_runs) + " runs but " +
                                              std::to_string(lengths.size()) + " are present");
+  return h;
+}
+
+// One run of beam b, checked against the cells before it.
+Status CheckRun(int b, int cell, int len, const RadialGeometry& r) {
+  if (len == 0) return BadModel(ErrorKind::kInconsistent, "zero-length run in beam " + std::to_string(b));
+  if (cell + len > r.cell_count)
+    return BadModel(ErrorKind::kInconsistent, "beam " + std::to_string(b) + " runs cover more than cell_count = " +
+                                             std::to_string(r.cell_count) + " cells");
+  return OkStatus();
+}
+
+// Everything of a sample but its cells, checked; `written` says which cells of
+// s.model may hold values of an earlier sample (all of them when unknown) and is
+// updated as cells are written, so a decode that fails half-way leaves it true.
+Status DecodeInto(const msg::SensorModel& in, SensorModelSample& s, std::vector<int>& written) {
+  s.sensor_id = in.sensor_id().to_string();
+  if (s.sensor_id.empty()) return BadModel(ErrorKind::kInvalidArgument, "empty sensor_id");
+  s.sequence = in.sequence_number();
+  s.stamp_ns = in.stamp_ns();
+  auto h = CheckHeader(in);
+  if (!h) return h.error();
+  s.T_vehicle_sensor = h->T_vehicle_sensor;
+  s.T_world_vehicle = h->T_world_vehicle;
+  const BeamGeometry& g = h->beams;
+  const RadialGeometry& r = h->radial;
+  const float quantum = h->quantum;
+  const auto& counts = in.beam_run_count();
+  const auto& lengths = in.run_length();
+  const auto& values = in.run_value_q();
   const BeamGeometry& og = s.model.beams();
   const RadialGeometry& orad = s.model.radial();
   const bool same_shape = og.beam_count == g.beam_count && orad.cell_count == r.cell_count &&
@@ -133,10 +166,7 @@ Status DecodeInto(const msg::SensorModel& in, SensorModelSample& s, std::vector<
     int cell = 0;
     for (uint16_t k = 0; k < counts[static_cast<size_t>(b)]; ++k, ++j) {
       const int len = lengths[j];
-      if (len == 0) return bad(ErrorKind::kInconsistent, "zero-length run in beam " + std::to_string(b));
-      if (cell + len > r.cell_count)
-        return bad(ErrorKind::kInconsistent, "beam " + std::to_string(b) + " runs cover more than cell_count = " +
-                                                 std::to_string(r.cell_count) + " cells");
+      if (auto st = CheckRun(b, cell, len, r); !st) return st;
       const float val = Dequantise(values[j], quantum);
       std::fill(v + cell, v + cell + len, val);
       cell += len;
@@ -157,6 +187,35 @@ Expected<SensorModelSample> DecodeSensorModel(const msg::SensorModel& in) {
   std::vector<int> written;
   if (auto st = DecodeInto(in, s, written); !st) return st.error();
   return s;
+}
+
+Expected<ModelReach> ReadModelReach(const msg::SensorModel& in) {
+  if (in.sensor_id().to_string().empty()) return BadModel(ErrorKind::kInvalidArgument, "empty sensor_id");
+  auto h = CheckHeader(in);
+  if (!h) return h.error();
+  const auto& counts = in.beam_run_count();
+  const auto& lengths = in.run_length();
+  const auto& values = in.run_value_q();
+  // A beam's informative cells end with its last run of a non-zero value: every
+  // quantum is in ]0, 1], so a non-zero q decodes to a non-zero value (Dequantise).
+  int best = 0;
+  size_t j = 0;
+  for (int b = 0; b < h->beams.beam_count; ++b) {
+    int cell = 0, informative = 0;
+    for (uint16_t k = 0; k < counts[static_cast<size_t>(b)]; ++k, ++j) {
+      const int len = lengths[j];
+      if (auto st = CheckRun(b, cell, len, h->radial); !st) return st.error();
+      cell += len;
+      if (values[j] != 0) informative = cell;
+    }
+    best = std::max(best, informative);
+  }
+  ModelReach reach;
+  reach.beams = h->beams;
+  reach.T_world_sensor = h->T_world_vehicle * h->T_vehicle_sensor;
+  // As PolarModel::informativeRange computes it, operation for operation.
+  reach.informative_range_m = best == 0 ? 0.0 : h->radial.first_range_m + best * h->radial.cell_m;
+  return reach;
 }
 
 Status SensorModelDecoder::decode(const msg::SensorModel& in) { return DecodeInto(in, sample_, written_); }

@@ -47,6 +47,19 @@ class SensorModelDecoder {
   std::vector<int> written_;  // per beam of sample_.model: cells [0, written_[b]) may be non-zero
 };
 
+// What decides where a model can touch the world grid (fusion/ModelFootprint.h),
+// read from the wire without decoding its cells: the content filter that gives a
+// fusion shard only the models that can touch its chunks runs it for every model
+// and shard at the writer. SectorFootprint(beams, informative_range_m,
+// T_world_sensor, cell_m) is ModelFootprint() of the decoded model, bit for bit.
+struct ModelReach {
+  BeamGeometry beams;
+  Pose2 T_world_sensor;
+  double informative_range_m = 0.0;  // PolarModel::informativeRange() of the decoded model
+};
+// An error wherever DecodeSensorModel refuses the sample.
+Expected<ModelReach> ReadModelReach(const msg::SensorModel& in);
+
 // Bytes of the serialized sample (CDR payload), for the wire-budget benchmark.
 size_t SerializedSize(const msg::SensorModel& in);
 

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <thread>
 
+#include "core/VehicleName.h"
 #include "dds/KeyGuardedType.h"
 #include "dds/SensorIdentity.h"
 #include "core/Clock.h"
@@ -12,6 +13,15 @@ namespace tessera {
 Expected<std::unique_ptr<SensorModelPublisher>> SensorModelPublisher::Create(DdsContext& ctx,
                                                                              const SensorModelPublisherOptions& o,
                                                                              std::stop_token stop) {
+  auto p = Open(ctx, o, std::move(stop));
+  if (!p) return p.error();
+  (*p)->reportStart((*p)->waitForReader(o.wait_match_s));
+  return p;
+}
+
+Expected<std::unique_ptr<SensorModelPublisher>> SensorModelPublisher::Open(DdsContext& ctx,
+                                                                           const SensorModelPublisherOptions& o,
+                                                                           std::stop_token stop) {
   // Under DDS Security the writer's partition names the sensor id, which the
   // identity's grant must allow and fusion checks every sample against
   // (dds/SensorIdentity.h); without it, the default partition.
@@ -21,20 +31,41 @@ Expected<std::unique_ptr<SensorModelPublisher>> SensorModelPublisher::Create(Dds
     if (!p) return p.error();
     partition = std::move(*p);
   }
-  auto writer = ctx.createWriter(TopicKind::kSensorModel, SensorModelTypeSupport(), partition);
+  if (!o.vehicle.empty())
+    if (const std::string e = VehicleNameError(o.vehicle); !e.empty())
+      return MakeError(ErrorKind::kInvalidArgument, "vehicle '" + o.vehicle + "' " + e);
+  auto writer = ctx.createWriter(TopicKind::kSensorModel, SensorModelTypeSupport(), partition,
+                                 o.vehicle.empty() ? std::string() : VehicleUserData(o.vehicle));
   if (!writer) return writer.error();
-  const char* role = o.role.c_str();
-  const char* id = o.sensor_id.c_str();
-  if (!WaitForMatch(*writer, 1, o.wait_match_s))
+  return std::unique_ptr<SensorModelPublisher>(new SensorModelPublisher(o, *writer, std::move(stop)));
+}
+
+bool SensorModelPublisher::waitForReader(double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  for (;;) {
+    dds::PublicationMatchedStatus st;
+    if (writer_->get_publication_matched_status(st) == ReturnCode_t::RETCODE_OK && st.current_count >= 1) return true;
+    if (stop_.stop_requested() || std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+void SensorModelPublisher::reportStart(bool matched) {
+  // The times the drop lines give count from the start of publishing, not of the wait.
+  start_ = std::chrono::steady_clock::now();
+  if (stop_.stop_requested()) return;  // the process is ending, not publishing
+  const char* role = o_.role.c_str();
+  const char* id = o_.sensor_id.c_str();
+  if (!matched)
     std::fprintf(stderr, "tessera %s %s: no fusion process matched within %.0f s; publishing anyway\n", role, id,
-                 o.wait_match_s);
-  else if (o.wait_match_s > 0)
+                 o_.wait_match_s);
+  else if (o_.wait_match_s > 0)
     std::fprintf(stderr, "tessera %s %s: a fusion process matched; publishing\n", role, id);
   // Discovery is two-sided: the writer may see the reader before the reader has
   // matched the writer, and a volatile reader drops what arrives before that; 300 ms
   // covers the gap on a loaded machine.
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  return std::unique_ptr<SensorModelPublisher>(new SensorModelPublisher(o, *writer, std::move(stop)));
+  start_ = std::chrono::steady_clock::now();
 }
 
 Status SensorModelPublisher::publish(SensorModelSample s) {

@@ -32,6 +32,9 @@ struct SensorModelPublisherOptions {
   std::string role;       // "laser", "depth"
   std::string sensor_id;  // the DDS key
   std::string reading = "scan";  // what one sample is called in the lines ("scan", "frame")
+  // The vehicle the sensor rides on (core/VehicleName.h), in the writer's USER_DATA;
+  // empty: none (the writer has no user data, as before vehicles had names).
+  std::string vehicle;
   WritePolicy policy = WritePolicy::kDropOnTimeout;
   ModelStamp stamp = ModelStamp::kAtPublication;
   double wait_match_s = 30.0;  // how long to wait for a fusion process before publishing
@@ -42,9 +45,19 @@ class SensorModelPublisher final : public SensorModelSink {
  public:
   // Creates the writer on ctx, waits up to wait_match_s for a fusion reader (and
   // says whether one matched), then lets discovery settle on the reader's side.
+  // A stop ends the wait. (A sensor process waits through dds/SensorConnection.h,
+  // which also replaces a participant whose authentication went nowhere.)
   static Expected<std::unique_ptr<SensorModelPublisher>> Create(DdsContext& ctx,
                                                                 const SensorModelPublisherOptions& options,
                                                                 std::stop_token stop);
+  // Create's steps, for a caller that waits in parts: the writer alone (no wait,
+  // nothing printed); the wait, up to timeout_s or a stop (whether a fusion reader
+  // matched); and, once, the line that says whether one matched within wait_match_s
+  // and the settling pause (neither after a stop).
+  static Expected<std::unique_ptr<SensorModelPublisher>> Open(DdsContext& ctx, const SensorModelPublisherOptions& options,
+                                                              std::stop_token stop);
+  bool waitForReader(double timeout_s);
+  void reportStart(bool matched);
 
   Status publish(SensorModelSample sample) override;
   // Sleeps until t or a stop, asserting liveliness every 250 ms meanwhile.

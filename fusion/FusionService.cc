@@ -5,6 +5,7 @@
 #include <random>
 
 #include "core/LogEscape.h"
+#include "core/VehicleName.h"
 #include "fusion/FieldOfView.h"
 #include "fusion/ThreadCpu.h"
 
@@ -19,7 +20,17 @@ Status FusionServiceOptions::validate() const {
     return MakeError(ErrorKind::kInvalidArgument, "evict_radius_m must be in [0, 1e6] m");
   if (!(evict_anchor_idle_s > 0.0 && evict_anchor_idle_s <= 1e6))
     return MakeError(ErrorKind::kInvalidArgument, "evict_anchor_idle_s must be in ]0, 1e6] s");
+  if (delivery == ModelDelivery::kShardFiltered && !(fuser.shard && fuser.shard->shard_count > 1))
+    return MakeError(ErrorKind::kInvalidArgument, "filtered model delivery needs a shard of two or more (--shard I/N)");
   return OkStatus();
+}
+
+const char* ToString(ModelDelivery d) {
+  switch (d) {
+    case ModelDelivery::kEvery: return "every";
+    case ModelDelivery::kShardFiltered: return "shard-filtered";
+  }
+  return "?";
 }
 
 FusionService::FusionService(FusionServiceOptions options, std::vector<std::unique_ptr<WarpBackend>> lanes,
@@ -49,7 +60,10 @@ void FusionService::accept(const std::string& id, uint64_t seq, const WriterKey&
   ++r.received;
   r.received_rate.add(now_mono_ns);
   r.last_received_ns = now_wall_ns;
-  if (r.last_received_sequence > 0 && seq > r.last_received_sequence + 1 && seq != 1) {
+  if (r.last_received_sequence > 0 && seq > r.last_received_sequence + 1 && seq != 1 &&
+      o_.delivery == ModelDelivery::kShardFiltered) {
+    r.not_delivered += seq - r.last_received_sequence - 1;
+  } else if (r.last_received_sequence > 0 && seq > r.last_received_sequence + 1 && seq != 1) {
     r.source_gaps += seq - r.last_received_sequence - 1;
     if (o_.overflow == OverflowMode::kAuto && queues_.policy(id) == OverflowPolicy::kBackPressure) {
       queues_.setPolicy(id, OverflowPolicy::kNewestWins);
@@ -62,7 +76,46 @@ void FusionService::accept(const std::string& id, uint64_t seq, const WriterKey&
   Queued q;
   q.wire = std::move(wire);
   q.received_ns = now_wall_ns;
+  if (auto v = writer_vehicle_.find(writer); v != writer_vehicle_.end()) q.vehicle = v->second;
   queues_.push(id, std::move(q));
+}
+
+void FusionService::onWriterUserData(const WriterKey& writer, std::string_view user_data) {
+  const VehicleTag tag = ParseVehicleUserData(user_data);
+  if (tag.kind == VehicleTagKind::kMalformed) {
+    // The first and then one line per 1000: what a peer announces must not flood the log.
+    if (++vehicle_tags_malformed_ % 1000 == 1)
+      sink_.note("a sensor model writer's user data starts " + std::string(kVehicleUserDataPrefix) +
+                 " but names no valid vehicle: its models follow no vehicle (" +
+                 std::to_string(vehicle_tags_malformed_) + " so far)");
+  }
+  if (tag.kind != VehicleTagKind::kVehicle) {
+    writer_vehicle_.erase(writer);
+    return;
+  }
+  auto it = writer_vehicle_.find(writer);
+  if (it == writer_vehicle_.end() && writer_vehicle_.size() >= kMaxVehicleWriters) {
+    if (++vehicle_writers_refused_ % 1000 == 1)
+      sink_.note(EscapeForLog("more than " + std::to_string(kMaxVehicleWriters) +
+                 " sensor model writers name a vehicle: a writer of vehicle '" + tag.name +
+                 "' follows none (" + std::to_string(vehicle_writers_refused_) + " so far)"));
+    return;
+  }
+  writer_vehicle_[writer] = tag.name;
+}
+
+void FusionService::onWriterRemoved(const WriterKey& writer) {
+  if (!writer_vehicle_.count(writer)) return;
+  removed_writers_.push_back(writer);
+  if (removed_writers_.size() > kRemovedWritersKept) {
+    writer_vehicle_.erase(removed_writers_.front());
+    removed_writers_.pop_front();
+  }
+}
+
+const RollingWindow* FusionService::vehicleWindow(const std::string& vehicle) const {
+  auto it = vehicles_.find(vehicle);
+  return it == vehicles_.end() ? nullptr : &it->second.window;
 }
 
 void FusionService::rejectUnreadable(const std::string& reason) {
@@ -109,6 +162,11 @@ void FusionService::onSourceStatus(const std::string& id, SourceStatusReport sta
                  " sensors report their source status: the one heard from longest ago is forgotten (" +
                  std::to_string(source_status_evicted_) + " so far)");
   }
+  // Filtered delivery: a sensor that published since its last status is not silent,
+  // whether or not any of those models could touch this shard.
+  if (o_.delivery == ModelDelivery::kShardFiltered && it != sources_.end() &&
+      status.stat.readings_published > it->second.stat.readings_published)
+    health_.onProgress(id, clock_.monotonic_ns());
   sources_[id] = std::move(status);
 }
 
@@ -138,13 +196,14 @@ size_t FusionService::fuseBatch() {
           reject(st.ok() ? std::string("sensor model sample: not decoded") : st.error().ToString());
           return;
         }
-        afterFuse(id, *sample, st);
+        afterFuse(id, batch_[i].sample.vehicle, *sample, st);
       },
       &loop_laps_);
   return batch_.size();
 }
 
-void FusionService::afterFuse(const std::string& id, const SensorModelSample& sample, const Status& st) {
+void FusionService::afterFuse(const std::string& id, const std::string& vehicle, const SensorModelSample& sample,
+                              const Status& st) {
   SensorRecord& r = sensors_[id];
   if (!st) {
     bool broke_order_rules = false;
@@ -178,6 +237,30 @@ void FusionService::afterFuse(const std::string& id, const SensorModelSample& sa
     vehicle_stamp_ns_ = sample.stamp_ns;
     if (window_.follow(T_world_vehicle_->x_m, T_world_vehicle_->y_m) == WindowChange::kMoved) window_moved_ = true;
   }
+  if (!vehicle.empty()) followVehicle(vehicle, sample);
+}
+
+void FusionService::followVehicle(const std::string& vehicle, const SensorModelSample& sample) {
+  auto it = vehicles_.find(vehicle);
+  if (it == vehicles_.end()) {
+    if (vehicles_.size() >= kMaxVehicles) {
+      // Each window holds a raster of the window's size: the bound caps that memory.
+      if (++vehicle_samples_refused_ == 1)
+        sink_.note(EscapeForLog("more than " + std::to_string(kMaxVehicles) + " vehicles: vehicle '" + vehicle +
+                   "' and any later one get no map window (their models are fused)"));
+      return;
+    }
+    it = vehicles_.emplace(vehicle, VehicleWindow(o_.window, o_.fuser.cell_m)).first;
+    // Its writers, on first sight; a vehicle whose writers cannot be made keeps its
+    // place (no retry per model) and publishes nothing.
+    it->second.open = sink_.openVehicleWindow(vehicle);
+    if (!it->second.open) sink_.note(EscapeForLog("vehicle '" + vehicle + "': no map window writers, no rt/" +
+                                                  vehicle + "/map"));
+  }
+  VehicleWindow& w = it->second;
+  if (sample.stamp_ns < w.pose_stamp_ns) return;
+  w.pose_stamp_ns = sample.stamp_ns;
+  if (w.window.follow(sample.T_world_vehicle.x_m, sample.T_world_vehicle.y_m) == WindowChange::kMoved) w.moved = true;
 }
 
 void FusionService::countRejection(SensorRecord& r, RejectReason reason) {
@@ -291,23 +374,45 @@ void FusionService::publishGrid() {
     published.emplace_back(key, revision_);
   }
   publishWorldUpdates(published, stamp);
-  if (window_.placed()) {
-    if (window_moved_ || raster_.empty()) {
-      raster_ = RasterizeOccupancy(fuser_.grid(), window_.bounds());
-      map_load_ns_ = stamp;
-      publishMap(stamp);  // updates are offsets into this geometry
-      window_moved_ = false;
-    } else {
-      for (const ChunkKey& key : dirty) {
-        bool changed = false;
-        const RasterRect r = UpdateRasterChunk(fuser_.grid(), window_.bounds(), key, raster_, &changed);
-        if (!changed) continue;
-        if (sink_.publishWindowUpdate(CropRaster(raster_, window_.widthCells(), r), r, stamp))
-          ++map_updates_published_;
-      }
-    }
+  map_updates_published_ += refreshWindow(
+      window_, raster_, window_moved_, map_load_ns_, dirty, stamp,
+      [&] {
+        if (sink_.publishWindow(raster_, window_, stamp, map_load_ns_)) ++maps_published_;
+      },
+      [&](const std::vector<int8_t>& cells, const RasterRect& r) { return sink_.publishWindowUpdate(cells, r, stamp); });
+  for (auto& [name, w] : vehicles_) {
+    if (!w.open) continue;
+    refreshWindow(
+        w.window, w.raster, w.moved, w.map_load_ns, dirty, stamp,
+        [&, &name = name, &w = w] { sink_.publishVehicleWindow(name, w.raster, w.window, stamp, w.map_load_ns); },
+        [&, &name = name](const std::vector<int8_t>& cells, const RasterRect& r) {
+          return sink_.publishVehicleWindowUpdate(name, cells, r, stamp);
+        });
   }
   evictFarChunks();
+}
+
+uint64_t FusionService::refreshWindow(const RollingWindow& window, std::vector<int8_t>& raster, bool& moved,
+                                      int64_t& map_load_ns, const std::vector<ChunkKey>& dirty, int64_t stamp,
+                                      const std::function<void()>& publish_map,
+                                      const std::function<bool(const std::vector<int8_t>&, const RasterRect&)>&
+                                          publish_update) {
+  if (!window.placed()) return 0;
+  if (moved || raster.empty()) {
+    raster = RasterizeOccupancy(fuser_.grid(), window.bounds());
+    map_load_ns = stamp;
+    publish_map();  // updates are offsets into this geometry
+    moved = false;
+    return 0;
+  }
+  uint64_t updates = 0;
+  for (const ChunkKey& key : dirty) {
+    bool changed = false;
+    const RasterRect r = UpdateRasterChunk(fuser_.grid(), window.bounds(), key, raster, &changed);
+    if (!changed) continue;
+    if (publish_update(CropRaster(raster, window.widthCells(), r), r)) ++updates;
+  }
+  return updates;
 }
 
 // Chunks far from the vehicle are published and the gateway keeps them: they leave
@@ -367,8 +472,10 @@ void FusionService::writeWorldUpdate(MapUpdate& u) {
 }
 
 void FusionService::publishMap(int64_t stamp_ns) {
-  if (!window_.placed()) return;
-  if (sink_.publishWindow(raster_, window_, stamp_ns, map_load_ns_)) ++maps_published_;
+  if (window_.placed() && sink_.publishWindow(raster_, window_, stamp_ns, map_load_ns_)) ++maps_published_;
+  for (const auto& [name, w] : vehicles_)
+    if (w.open && w.window.placed() && !w.raster.empty())
+      sink_.publishVehicleWindow(name, w.raster, w.window, stamp_ns, w.map_load_ns);
 }
 
 SensorStatReport FusionService::statOf(const std::string& id, int64_t now_mono_ns) const {
@@ -495,6 +602,7 @@ FusionStats FusionService::stats() const {
     out.dropped = q ? q->dropped : 0;
     out.rejected = r.rejected;
     out.source_gaps = r.source_gaps;
+    out.not_delivered = r.not_delivered;
     out.foreign = fc == fuser_.sensors().end() ? 0 : fc->second.foreign;
     out.max_queue_depth = q ? q->max_depth : 0;
     out.overflow = ToString(queues_.policy(id));
@@ -511,6 +619,7 @@ FusionStats FusionService::stats() const {
     s.shard_count = shard->options().shard_count;
   }
   s.received_foreign = fuser_.counters().foreign;
+  s.delivery = ToString(o_.delivery);
   s.source_status_received = source_status_received_;
   s.source_status_rejected = source_status_rejected_;
   s.source_status_evicted = source_status_evicted_;

@@ -13,10 +13,13 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -54,8 +57,24 @@ enum class OverflowMode {
   kBackPressure,  // every sensor lossless
 };
 
+// Which of the sensors' models the transport delivers to this fusion process.
+enum class ModelDelivery {
+  // Every model every sensor writes: a sequence number that skips is a model the
+  // sensor dropped itself, and a sensor whose models stop is silent.
+  kEvery,
+  // A fusion shard's (GridFuserOptions::shard): only the models that can touch its
+  // chunks (dds/ShardModelFilter.h), plus each sensor's first. Skipped sequence
+  // numbers are mostly other shards' models (counted as not delivered, never as
+  // source gaps, and never a reason to switch the sensor to newest-wins), and a
+  // sensor whose tessera/source_status still counts published models is not silent
+  // (SensorHealth::onProgress).
+  kShardFiltered,
+};
+const char* ToString(ModelDelivery d);
+
 struct FusionServiceOptions {
   GridFuserOptions fuser;
+  ModelDelivery delivery = ModelDelivery::kEvery;
   SensorQueuesOptions queues;
   OverflowMode overflow = OverflowMode::kAuto;
   SensorHealthOptions health;
@@ -118,6 +137,30 @@ class FusionService {
   void onInstanceNotAlive(const std::string& sensor_id) { health_.onInstanceNotAlive(sensor_id); }
   void onLiveliness(const WriterKey& writer, bool alive) { health_.onLiveliness(writer, alive); }
 
+  // --- vehicles (core/VehicleName.h) ---
+  // A tessera/sensor_model writer's USER_DATA as discovery announced it (also after a
+  // QoS change): "tessera.vehicle=NAME" ties the writer's models from then on to
+  // vehicle NAME; anything else ties it to none, and a tessera.vehicle= with a bad
+  // name is counted (vehicleTagsMalformed). The adapter hands these over before it
+  // drains the models, so a writer's first model already knows its vehicle.
+  void onWriterUserData(const WriterKey& writer, std::string_view user_data);
+  // The writer left. Its models may still wait in the reader, so its vehicle is kept
+  // until kRemovedWritersKept writers have left after it.
+  void onWriterRemoved(const WriterKey& writer);
+  // Every vehicle fused gets a window of its own (FusionServiceOptions::window),
+  // following the newest pose of its sensors' models, published as
+  // rt/<vehicle>/map and rt/<vehicle>/map_updates beside rt/map (FusionSink). At most
+  // kMaxVehicles: the models of a vehicle beyond that are fused, but it gets no window
+  // (counted as vehicleSamplesRefused, said once in the log).
+  static constexpr size_t kMaxVehicles = 64;
+  static constexpr size_t kMaxVehicleWriters = 4096;   // writers tied to a vehicle at once
+  static constexpr size_t kRemovedWritersKept = 1024;
+  // The window of `vehicle`; null if none was made (not heard yet, or refused).
+  const RollingWindow* vehicleWindow(const std::string& vehicle) const;
+  size_t vehicleCount() const { return vehicles_.size(); }
+  uint64_t vehicleTagsMalformed() const { return vehicle_tags_malformed_; }
+  uint64_t vehicleSamplesRefused() const { return vehicle_samples_refused_; }
+
   // --- the loop ---
   // Fuses up to kMaxBatch queued samples, taken round-robin; returns how many were
   // taken from the queues.
@@ -160,6 +203,7 @@ class FusionService {
   // What fusion knows about one sensor beyond the fuser's counters.
   struct SensorRecord {
     uint64_t received = 0, rejected = 0, source_gaps = 0;
+    uint64_t not_delivered = 0;  // ModelDelivery::kShardFiltered: sequence numbers skipped
     std::array<uint64_t, kRejectReasons> rejected_by_reason{};  // sums to `rejected`
     // The fuser's out_of_order + bad_stamp for this sensor at its last rejection:
     // a rejection that moved them broke the sequence or stamp rules.
@@ -179,9 +223,28 @@ class FusionService {
   struct Queued {
     std::unique_ptr<EncodedModel> wire;
     int64_t received_ns = 0;
+    std::string vehicle;  // its writer's at accept(); empty: none
+  };
+  // One vehicle's window and the raster last published of it.
+  struct VehicleWindow {
+    VehicleWindow(const RollingWindowOptions& o, double cell_m) : window(o, cell_m) {}
+    RollingWindow window;
+    std::vector<int8_t> raster;
+    bool moved = false;
+    bool open = false;  // its writers were made (FusionSink::openVehicleWindow)
+    int64_t pose_stamp_ns = 0;
+    int64_t map_load_ns = 0;
   };
 
-  void afterFuse(const std::string& id, const SensorModelSample& sample, const Status& st);
+  void afterFuse(const std::string& id, const std::string& vehicle, const SensorModelSample& sample,
+                 const Status& st);
+  void followVehicle(const std::string& vehicle, const SensorModelSample& sample);
+  // Brings a window's raster up to date with the chunks just published: the whole
+  // window after a move (or the first time: updates are offsets into its geometry),
+  // else one update per changed chunk. Returns the updates published.
+  uint64_t refreshWindow(const RollingWindow& window, std::vector<int8_t>& raster, bool& moved, int64_t& map_load_ns,
+                         const std::vector<ChunkKey>& dirty, int64_t stamp_ns, const std::function<void()>& publish_map,
+                         const std::function<bool(const std::vector<int8_t>&, const RasterRect&)>& publish_update);
   void countRejection(SensorRecord& r, RejectReason reason);
   void recordLatency(int64_t stamp_ns, int64_t now_mono_ns);
   void publishWorldUpdates(const std::vector<std::pair<ChunkKey, uint64_t>>& published, int64_t stamp_ns);
@@ -219,6 +282,10 @@ class FusionService {
   bool window_moved_ = false;
   std::vector<int8_t> raster_;
   int64_t map_load_ns_ = 0;
+  std::map<WriterKey, std::string> writer_vehicle_;
+  std::deque<WriterKey> removed_writers_;  // oldest first, at most kRemovedWritersKept
+  std::map<std::string, VehicleWindow> vehicles_;
+  uint64_t vehicle_tags_malformed_ = 0, vehicle_samples_refused_ = 0, vehicle_writers_refused_ = 0;
   // Publication schedule (monotonic).
   int64_t next_publish_ = 0, next_map_ = 0, next_status_ = 0, next_health_ = 0;
   // tessera/map_update: the world map's deltas for the gateway.

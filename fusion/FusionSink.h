@@ -36,6 +36,20 @@ class FusionSink {
                              int64_t map_load_ns) = 0;
   // rt/map_updates: one rectangle of the last published window.
   virtual bool publishWindowUpdate(const std::vector<int8_t>& cells, const RasterRect& rect, int64_t stamp_ns) = 0;
+  // rt/<vehicle>/map and rt/<vehicle>/map_updates: one vehicle's window (a valid name,
+  // core/VehicleName.h), as the two above. openVehicleWindow comes first, once per
+  // vehicle, and makes its writers; false: they could not be made, and nothing of
+  // that vehicle is published. A sink without ROS 2 outputs (a benchmark's, a test's)
+  // keeps these: it opens no vehicle window.
+  virtual bool openVehicleWindow(const std::string& /*vehicle*/) { return false; }
+  virtual bool publishVehicleWindow(const std::string& /*vehicle*/, const std::vector<int8_t>& /*raster*/,
+                                    const RollingWindow& /*window*/, int64_t /*stamp_ns*/, int64_t /*map_load_ns*/) {
+    return false;
+  }
+  virtual bool publishVehicleWindowUpdate(const std::string& /*vehicle*/, const std::vector<int8_t>& /*cells*/,
+                                          const RasterRect& /*rect*/, int64_t /*stamp_ns*/) {
+    return false;
+  }
   // tessera/sensor_status and tessera/fusion_status.
   virtual void publishSensorStatus(const std::string& fusion_id, int64_t stamp_ns, const SensorStatReport& stat) = 0;
   virtual void publishFusionStatus(const FusionStatusReport& status) = 0;

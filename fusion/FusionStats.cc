@@ -13,6 +13,7 @@ nlohmann::json ToJson(const FusionStats& s) {
                    {"rejected", r.rejected},
                    {"source_gaps", r.source_gaps},
                    {"foreign", r.foreign},
+                   {"not_delivered", r.not_delivered},
                    {"max_queue_depth", r.max_queue_depth},
                    {"overflow", r.overflow}};
   }
@@ -36,8 +37,9 @@ nlohmann::json ToJson(const FusionStats& s) {
           {"dropped", s.dropped},
           {"rejected", s.rejected},
           {"identity_mismatch", s.identity_mismatch},
-          {"shard", {{"index", s.shard_index}, {"count", s.shard_count}}},
+          {"shard", {{"index", s.shard_index}, {"count", s.shard_count}, {"delivery", s.delivery}}},
           {"received_foreign", s.received_foreign},
+          {"filter", {{"judged", s.filter_judged}, {"withheld", s.filter_withheld}}},
           {"source_status",
            {{"received", s.source_status_received},
             {"rejected", s.source_status_rejected},

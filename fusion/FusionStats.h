@@ -31,6 +31,7 @@ struct FusionSensorStats {
   uint64_t rejected = 0;
   uint64_t source_gaps = 0;
   uint64_t foreign = 0;  // sharded: its samples that touched no chunk of this shard
+  uint64_t not_delivered = 0;  // filtered delivery: sequence numbers that never reached this shard
   size_t max_queue_depth = 0;
   std::string overflow;
 };
@@ -48,6 +49,11 @@ struct FusionStats {
   // skipped before the warp and not in `fused`.
   int shard_index = 0, shard_count = 1;
   uint64_t received_foreign = 0;
+  std::string delivery = "every";  // ToString(ModelDelivery)
+  // Filtered delivery: models the transport's filter judged for this shard and
+  // withheld (they could not touch it), never received by the service. Set by the
+  // transport's adapter (dds/ShardModelFilter.h), 0 elsewhere.
+  uint64_t filter_judged = 0, filter_withheld = 0;
   // tessera/source_status samples: taken, refused (empty id, a negative or non-finite
   // transform age), and sensors forgotten to keep at most kMaxSourceSensors.
   uint64_t source_status_received = 0;

@@ -38,9 +38,13 @@ namespace {
 // by more than max_stamp_step_s. A run of stamp_rebase_samples samples that agree
 // with each other but not with the base means the sensor's clock was stepped (NTP
 // after boot): the last of them is fused and becomes the base, so a sensor is never
-// locked out, while a lone wild stamp is rejected.
-std::optional<Error> CheckStamp(SensorCounters& sc, int64_t stamp_ns, const GridFuserOptions& o) {
-  const double max_step_ns = o.max_stamp_step_s * 1e9;
+// locked out, while a lone wild stamp is rejected. The step allowed grows with the
+// sequence numbers between the two samples (`sequence_step`, at least 1): a fusion
+// shard sees a sensor again after every model of its drive elsewhere went to other
+// shards, and that absence is no wild stamp.
+std::optional<Error> CheckStamp(SensorCounters& sc, int64_t stamp_ns, uint64_t sequence_step,
+                                const GridFuserOptions& o) {
+  const double max_step_ns = o.max_stamp_step_s * 1e9 * static_cast<double>(std::max<uint64_t>(sequence_step, 1));
   const int64_t step = stamp_ns - sc.last_stamp_ns;  // both >= 0: no overflow
   if (step >= 0 && static_cast<double>(step) <= max_step_ns) {
     sc.stamp_streak = 0;
@@ -288,8 +292,16 @@ std::optional<Error> GridFuser::admit(const SensorModelSample& sample, SensorCou
     ++sc.bad_stamp;
     return reject(MakeError(ErrorKind::kOutOfRange, "negative stamp_ns " + std::to_string(sample.stamp_ns)));
   }
-  if (seen && !restart)
-    if (auto e = CheckStamp(sc, sample.stamp_ns, options_)) return reject(*e);
+  if (restart) sc.streak_last_sequence = 0;
+  if (seen && !restart) {
+    // Counted from the last sample judged, fused or refused: a run of wild stamps
+    // must not widen its own allowance.
+    const uint64_t base = std::max(sc.last_sequence, sc.streak_last_sequence);
+    if (auto e = CheckStamp(sc, sample.stamp_ns, sample.sequence > base ? sample.sequence - base : 1, options_)) {
+      sc.streak_last_sequence = sample.sequence;
+      return reject(*e);
+    }
+  }
   if (auto s = sample.model.beams().validate(); !s) return reject(s.error());
   if (auto s = sample.model.radial().validate(); !s) return reject(s.error());
   *out_sc = &sc;

@@ -44,7 +44,8 @@ struct GridFuserOptions {
   double max_footprint_cells = 16e6;  // refuses models whose footprint would exceed this
   double safety_radius_m = 0.0;       // worst-case occupancy within this radius of each sensor; 0 = off
   // Stamps are judged against the sensor's own last fused stamp (docs/reliability.md):
-  // one going back, or jumping ahead by more than max_stamp_step_s, is rejected,
+  // one going back, or jumping ahead by more than max_stamp_step_s times the
+  // sequence numbers it advanced (1 for the next model), is rejected,
   // unless stamp_rebase_samples such samples in a row agree with each other (the
   // sensor's clock was stepped): the last of them is fused and becomes the new base.
   double max_stamp_step_s = 3600.0;
@@ -73,6 +74,7 @@ struct SensorCounters {
   uint64_t foreign = 0;       // accepted, but its footprint touches no chunk of this shard: not warped
   int stamp_streak = 0;       // samples in a row that failed the stamp rule
   int64_t streak_last_stamp_ns = 0;
+  uint64_t streak_last_sequence = 0;  // of the last sample that failed the stamp rule
   uint64_t last_sequence = 0;
   int64_t last_stamp_ns = 0;
   Pose2 last_T_world_vehicle;  // of the last fused sample (the rolling window follows it)

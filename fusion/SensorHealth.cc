@@ -12,6 +12,8 @@ Status SensorHealthOptions::validate() const {
     return MakeError(ErrorKind::kInvalidArgument, "silence_stale_s must be finite and > 0");
   if (!(silence_periods >= 1.0 && std::isfinite(silence_periods)))
     return MakeError(ErrorKind::kInvalidArgument, "silence_periods must be finite and >= 1");
+  if (!(progress_stale_s > 0.0 && std::isfinite(progress_stale_s)))
+    return MakeError(ErrorKind::kInvalidArgument, "progress_stale_s must be finite and > 0");
   return OkStatus();
 }
 
@@ -50,6 +52,11 @@ void SensorHealth::onBacklog(const std::string& sensor, int64_t now_ns) {
   s.last_backlog_ns = std::max(s.last_backlog_ns, now_ns);
 }
 
+void SensorHealth::onProgress(const std::string& sensor, int64_t now_ns) {
+  auto it = sensors_.find(sensor);
+  if (it != sensors_.end()) it->second.last_progress_ns = std::max(it->second.last_progress_ns, now_ns);
+}
+
 void SensorHealth::onLiveliness(const WriterKey& writer, bool alive) { writer_alive_[writer] = alive; }
 
 void SensorHealth::onInstanceNotAlive(const std::string& sensor) {
@@ -79,8 +86,10 @@ StaleReason SensorHealth::staleReason(const std::string& sensor, int64_t now_ns)
   if (!alive(sensor)) return StaleReason::kLivelinessLost;
   const double limit_s = std::max(options_.silence_stale_s, options_.silence_periods * s.mean_interval_s);
   const int64_t last = std::max(s.last_sample_ns, s.last_backlog_ns);
-  if (static_cast<double>(now_ns - last) * 1e-9 > limit_s) return StaleReason::kSilent;
-  return StaleReason::kNone;
+  if (static_cast<double>(now_ns - last) * 1e-9 <= limit_s) return StaleReason::kNone;
+  if (s.last_progress_ns > 0 && static_cast<double>(now_ns - s.last_progress_ns) * 1e-9 <= options_.progress_stale_s)
+    return StaleReason::kNone;
+  return StaleReason::kSilent;
 }
 
 std::vector<std::string> SensorHealth::sensors() const {

@@ -34,6 +34,8 @@ Status MapFeedOptions::validate() const {
     return MakeError(ErrorKind::kInvalidArgument, "max_abs_log_odds must be finite and > 0");
   if (!(fusion_live_s > 0.0) || !std::isfinite(fusion_live_s))
     return MakeError(ErrorKind::kInvalidArgument, "fusion_live_s must be finite and > 0");
+  if (!(shard_status_wait_s >= 0.0) || !std::isfinite(shard_status_wait_s))
+    return MakeError(ErrorKind::kInvalidArgument, "shard_status_wait_s must be finite and >= 0");
   MapUpdateLimits limits;
   limits.cell_m = cell_m;
   return limits.validate();
@@ -50,17 +52,54 @@ Error MapFeed::rejected(uint64_t& counter, Error error) {
   return error;
 }
 
-Expected<ApplyOutcome> MapFeed::onMapUpdate(const msg::MapUpdate& sample) {
+Expected<ApplyOutcome> MapFeed::onMapUpdate(const msg::MapUpdate& sample, int64_t received_mono_ns) {
   ++counters_.map_updates_received;
   auto update = DecodeMapUpdate(sample, limits_);
   if (!update) {
     map_.reject(update.error().ToString());  // the map counts what never reached it too
     return rejected(counters_.map_updates_rejected, update.error());
   }
-  auto outcome = map_.apply(*update);  // counts its own rejections
+  // Behind an earlier held delta of its session, or itself awaiting the status that
+  // says whether its session is a shard: held, in order.
+  const uint64_t session = update->session_id;
+  const auto must_wait = [&] {
+    return std::any_of(held_.begin(), held_.end(), [&](const Held& h) { return h.update.session_id == session; }) ||
+           map_.awaitsShardStatus(session);
+  };
+  if (must_wait() && held_.size() >= kMaxHeld) releaseHeld(received_mono_ns, Release::kAll);
+  if (must_wait()) {
+    held_.push_back({std::move(*update), received_mono_ns});
+    ++counters_.map_updates_held;
+    return ApplyOutcome::kHeld;
+  }
+  return applyDecoded(*update);
+}
+
+Expected<ApplyOutcome> MapFeed::applyDecoded(const MapUpdate& update) {
+  auto outcome = map_.apply(update);  // counts its own rejections
   if (!outcome) return rejected(counters_.map_updates_rejected, outcome.error());
   if (*outcome != ApplyOutcome::kDuplicate) last_update_ns_ = WallClockNs();
   return outcome;
+}
+
+void MapFeed::releaseHeld(int64_t now_mono_ns, Release which) {
+  const int64_t wait_ns = static_cast<int64_t>(options_.shard_status_wait_s * 1e9);
+  // Sessions that still wait: their later deltas stay behind their earlier ones.
+  std::vector<uint64_t> waiting;
+  std::deque<Held> keep;
+  for (Held& h : held_) {
+    const uint64_t session = h.update.session_id;
+    const bool expired = now_mono_ns - h.received_mono_ns >= wait_ns;
+    const bool still_waits = std::find(waiting.begin(), waiting.end(), session) != waiting.end() ||
+                             (which == Release::kResolvedOrExpired && !expired && map_.awaitsShardStatus(session));
+    if (still_waits) {
+      if (std::find(waiting.begin(), waiting.end(), session) == waiting.end()) waiting.push_back(session);
+      keep.push_back(std::move(h));
+      continue;
+    }
+    (void)applyDecoded(h.update);  // a rejection is counted and kept as the last error
+  }
+  held_ = std::move(keep);
 }
 
 Expected<bool> MapFeed::onGridChunk(const msg::GridChunk& sample) {
@@ -92,6 +131,7 @@ void MapFeed::onFusionStatus(const msg::FusionStatus& sample, int64_t received_m
   it->second.order = ++fusion_order_;
   if (sample.session_id() != 0)
     map_.noteShardSession(sample.session_id(), sample.shard_index(), std::max(1, sample.shard_count()));
+  if (!held_.empty()) releaseHeld(received_mono_ns, Release::kResolvedOrExpired);
 }
 
 Error MapFeed::onMalformed(FeedTopic topic) {
@@ -179,7 +219,10 @@ CatchUp CatchUpWith(const msg::FusionStatus& f, const std::vector<SessionSequenc
 
 // The keys /api/status shows (tests and the viewer read sensors, sensors_seen,
 // samples_fused, ...): fusion's status as it sent it, then the gateway's feed counters.
+void MapFeed::releaseAllHeld(int64_t now_mono_ns) { releaseHeld(now_mono_ns, Release::kAll); }
+
 void MapFeed::publishStatus(int64_t now_mono_ns) {
+  if (!held_.empty()) releaseHeld(now_mono_ns, Release::kResolvedOrExpired);
   const auto live = [&](const HeardFusion& f) {
     return static_cast<double>(now_mono_ns - f.received_mono_ns) * 1e-9 <= options_.fusion_live_s;
   };
@@ -308,6 +351,8 @@ void MapFeed::publishStatus(int64_t now_mono_ns) {
                           {"last_error", last_error_}}},
                         {"grid_chunks_received", counters_.grid_chunks_received},
                         {"map_updates_received", counters_.map_updates_received},
+                        {"map_updates_held", counters_.map_updates_held},
+                        {"map_updates_holding", held_.size()},
                         {"map_updates_behind", behind},
                         {"map_caught_up", caught_up},
                         {"fusion_shards", std::move(shards)}});

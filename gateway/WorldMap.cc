@@ -374,6 +374,17 @@ bool WorldMap::isShardPeerLocked(uint64_t session_id) const {
   return true;
 }
 
+bool WorldMap::awaitsShardStatus(uint64_t session_id) const {
+  std::shared_lock lock(mu_);
+  if (!tracking_ || seed_sessions_.empty() ||
+      std::find(seed_sessions_.begin(), seed_sessions_.end(), session_id) != seed_sessions_.end())
+    return false;
+  if (!shard_of_session_.count(session_id)) return true;
+  for (uint64_t seed : seed_sessions_)
+    if (!shard_of_session_.count(seed)) return true;
+  return false;
+}
+
 void WorldMap::noteShardSession(uint64_t session_id, int shard_index, int shard_count) {
   std::unique_lock lock(mu_);
   auto it = shard_of_session_.find(session_id);
@@ -388,6 +399,15 @@ void WorldMap::noteShardSession(uint64_t session_id, int shard_index, int shard_
   it->second.index = shard_index;
   it->second.count = shard_count;
   it->second.last_seen = ++use_counter_;
+  // A new session that is no concurrent shard of the seeding ones is a restart: seeding
+  // ends now, not at its first delta, so that its absolute chunks (which know less than
+  // the map) are not taken in between and then added to by that delta.
+  if (tracking_ && !seed_sessions_.empty() &&
+      std::find(seed_sessions_.begin(), seed_sessions_.end(), session_id) == seed_sessions_.end()) {
+    bool seeds_known = true;
+    for (uint64_t seed : seed_sessions_) seeds_known = seeds_known && shard_of_session_.count(seed) > 0;
+    if (seeds_known && !isShardPeerLocked(session_id)) endSeedingLocked();
+  }
 }
 
 void WorldMap::reject(const std::string& error) {

@@ -44,8 +44,12 @@
 // fusion/ShardPartition.h): shard I of N, as noteShardSession() says, beside seeding
 // shards of the same N and other indices. Shards own disjoint chunks, so per chunk
 // there is still one fusion whose deltas and absolute values chain; seeding goes on
-// for all of them. A shard's delta that comes before any status naming its session
-// ends seeding, as a restart does.
+// for all of them. DDS keeps no order between a shard's status and its deltas: a
+// delta that comes before any status naming its session (awaitsShardStatus) waits in
+// MapFeed for that status, at most MapFeedOptions::shard_status_wait_s; with none by
+// then it ends seeding, as a restart does. The status of a session that is no
+// concurrent shard of the seeding ones (a restart) ends seeding when it comes, before
+// that session's first absolute chunk can be taken.
 //
 // Compaction. Pruning frees node slots the pools keep for reuse, and the pools grow
 // by doubling: what the tree holds can be twice what its nodes cost. The writer
@@ -95,6 +99,7 @@ enum class ApplyOutcome {
   kApplied,
   kAppliedAfterGap,  // applied, but samples of its session were lost before it
   kDuplicate,        // already applied (or older): skipped
+  kHeld,             // MapFeed: held back until its session's status (applied later)
 };
 
 struct SessionSequence {
@@ -187,6 +192,12 @@ class WorldMap final : public MapSource {
   bool observed(int64_t ix, int64_t iy) const;
   std::vector<SessionSequence> sessions() const;
   bool seeding() const;
+  // Whether a delta of `session_id` would end seeding only because no status has yet
+  // said whether it, or a seeding session, is a shard (noteShardSession): DDS keeps
+  // no order between tessera/fusion_status and tessera/map_update, so a shard's
+  // first delta can come before the status naming it. MapFeed holds such deltas
+  // back for a while instead of ending seeding at once.
+  bool awaitsShardStatus(uint64_t session_id) const;
   // The tree's heap bytes (WaveletMap::bytesUsed: pools with the slack left since the
   // last compaction) and live nodes, as status() reports them.
   size_t bytesUsed() const;

@@ -343,6 +343,11 @@ endforeach()
 tessera_unit_test(fusion_shard_test
   SOURCES fusion/ShardPartitionTest.cc fusion/FusionServiceShardTest.cc
   LIBS tessera_fusion_service)
+# The DDS content filter that delivers a shard only what can touch it, and filtered
+# shards against the unsharded service.
+tessera_unit_test(shard_filter_test
+  SOURCES dds/ShardModelFilterTest.cc
+  LIBS tessera_shard_filter tessera_fusion_service)
 # --- end fusion sharded by region ---
 
 # --- wavelet octree ---
@@ -394,6 +399,43 @@ tessera_unit_test(octomap_octree_comparator_test
   SOURCES bench/OctomapOctreeComparatorTest.cc
   LIBS tessera_bench_octomap)
 # --- end octomap octree comparator ---
+
+# --- Sensor participant re-creation under DDS Security (begin)
+# dds/SensorConnection.h: its options, an unsecured participant that is never
+# re-created, and secured ones (a fresh test CA) re-created until fusion matches.
+add_executable(sensor_connection_test security/SensorConnectionTest.cc)
+target_link_libraries(sensor_connection_test PRIVATE tessera_sensor_dds nlohmann_json::nlohmann_json GTest::gtest
+  GTest::gtest_main)
+target_include_directories(sensor_connection_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# TESSERA_BIN: the security fixture's headers name the binary; this test starts no process.
+target_compile_definitions(sensor_connection_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>"
+  TESSERA_MAKE_TEST_CA="${PROJECT_SOURCE_DIR}/deploy/security/make-test-ca.sh")
+gtest_discover_tests(sensor_connection_test PROPERTIES LABELS "security" DISCOVERY_TIMEOUT 60)
+# --- Sensor participant re-creation under DDS Security (end)
+
+# --- Multi-host sharded fusion (begin)
+# Two fusion shards, two gateways and three replayed vehicles, each on a network
+# namespace of its own (deploy/multihost_shards_test.sh, helpers in multihost_lib.sh
+# and multihost_maps.py, shared with multihost_namespaces): the merged map against
+# unsharded references, each shard's received and foreign counts, a SIGKILLed and
+# restarted shard, both gateways' tiles. Same host resources as multihost_namespaces.
+add_test(NAME multihost_shards
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/multihost_shards_test.sh
+    --tessera $<TARGET_FILE:tessera> --profiles ${PROJECT_SOURCE_DIR}/deploy/profiles --data ${TESSERA_DATA_DIR})
+set_tests_properties(multihost_shards PROPERTIES LABELS "multihost" SKIP_RETURN_CODE 77 TIMEOUT 600
+  RESOURCE_LOCK host_deployment COST 400)
+# --- Multi-host sharded fusion (end)
+
+# --- Map windows per vehicle (begin)
+# Two `tessera laser --source sim --vehicle a|b` and a fusion: rt/a/map, rt/b/map and
+# rt/a/map_updates, each window on its own car, read with the project's QoS and codecs.
+add_executable(fusion_vehicle_maps_test integration/FusionVehicleMapsTest.cc)
+target_link_libraries(fusion_vehicle_maps_test PRIVATE tessera_dds GTest::gtest GTest::gtest_main)
+target_include_directories(fusion_vehicle_maps_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(fusion_vehicle_maps_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
+add_dependencies(fusion_vehicle_maps_test tessera)
+gtest_discover_tests(fusion_vehicle_maps_test PROPERTIES LABELS "integration" DISCOVERY_TIMEOUT 60)
+# --- Map windows per vehicle (end)
 
 # --- Reliability: the fuzz smoke run (every libFuzzer target 30 s, less for those with a
 # TIME_DIVISOR in fuzz/CMakeLists.txt, ASan + UBSan, its

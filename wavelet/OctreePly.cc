@@ -15,7 +15,7 @@ namespace tessera {
 
 namespace {
 
-constexpr double kMaxAbsBoundM = 1e6;
+constexpr double kMaxAbsPlyBoundM = 1e6;
 constexpr double kFaceToleranceBlocks = 1e-9;
 
 // Block indices of any level lie in [-2^20, 2^20) (the largest root's voxels): offset by
@@ -70,7 +70,7 @@ Status OctreePlyOptions::validate() const {
     const char* names = "xyz";
     for (int a = 0; a < 3; ++a) {
       const auto [lo, hi] = axes[static_cast<size_t>(a)];
-      if (!std::isfinite(lo) || !std::isfinite(hi) || std::abs(lo) > kMaxAbsBoundM || std::abs(hi) > kMaxAbsBoundM)
+      if (!std::isfinite(lo) || !std::isfinite(hi) || std::abs(lo) > kMaxAbsPlyBoundM || std::abs(hi) > kMaxAbsPlyBoundM)
         return MakeError(ErrorKind::kInvalidArgument,
                          std::string("box_m ") + names[a] + " bounds must be finite and within +-1e6 m");
       if (!(lo < hi))

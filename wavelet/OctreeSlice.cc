@@ -8,7 +8,7 @@ namespace tessera {
 
 namespace {
 
-constexpr double kMaxAbsBoundM = 1e6;
+constexpr double kMaxAbsSliceBoundM = 1e6;
 // A bound this close to a voxel face (in voxels) is on it: 0.3 / 0.1 is 2.9999999999999996.
 constexpr double kFaceToleranceVoxels = 1e-9;
 
@@ -25,8 +25,8 @@ int64_t FloorDivChunk(int64_t a) {
 }  // namespace
 
 Status OctreeSliceOptions::validate() const {
-  if (!std::isfinite(slice_min_m) || !std::isfinite(slice_max_m) || std::abs(slice_min_m) > kMaxAbsBoundM ||
-      std::abs(slice_max_m) > kMaxAbsBoundM)
+  if (!std::isfinite(slice_min_m) || !std::isfinite(slice_max_m) || std::abs(slice_min_m) > kMaxAbsSliceBoundM ||
+      std::abs(slice_max_m) > kMaxAbsSliceBoundM)
     return MakeError(ErrorKind::kInvalidArgument, "slice_min_m and slice_max_m must be finite and within +-1e6 m");
   if (!(slice_min_m < slice_max_m))
     return MakeError(ErrorKind::kInvalidArgument, "slice_min_m (" + std::to_string(slice_min_m) + ") must be below " +

@@ -159,7 +159,7 @@ SENSOR_IN="rt/scan rt/tf rt/tf_static rt/odom rt/camera/*"
 # own ids, and every sensor for fusion.
 sensor_ids() { printf 'tessera.sensor.%s tessera.sensor.%s-*' "$1" "$1"; }
 ANY_SENSOR="tessera.sensor.*"
-FUSION_OUT="tessera/grid tessera/map_update tessera/fusion_status tessera/sensor_status rt/map rt/map_updates"
+FUSION_OUT="tessera/grid tessera/map_update tessera/fusion_status tessera/sensor_status rt/map rt/map_updates rt/*/map rt/*/map_updates"
 
 make_ca "$OUT" "Tessera test CA"
 for n in sensor sensor2 fusion gateway observer; do make_identity "$OUT" "$n"; done

@@ -1,6 +1,6 @@
 // Tessera viewer (docs/viewer.md): Leaflet with L.CRS.Simple over the gateway's XYZ
-// tiles (docs/tiles.md), live refreshes from the /ws WebSocket, the sensor list and
-// map counters from /api/status, and over the map each vehicle (heading and trail)
+// tiles (docs/tiles.md), live refreshes from the /ws WebSocket, the sensor list, the
+// fusion processes (shards) and map counters from /api/status, and over the map each vehicle (heading and trail)
 // with its sensors' mounts and fields of view ("poses" from /ws, or the status).
 // The view is kept in the URL's hash (#x=..&y=..&z=..: world metres and zoom).
 //
@@ -50,6 +50,8 @@
     statusErrors: 0,
     sensors: 0,
     sensorStates: {},  // sensor id -> live | stale | dead | finished (what the list shows)
+    fusion: null,      // the Fusion panel as shown: [{label, fusion_id, live, fused, ...}], or null
+                       // while /api/status has no fusion_shards (none heard, or an older gateway)
     posesStamp: null,  // fusion stamp of the poses shown
     posesUpdates: 0,   // pose sets drawn (from /ws or from a status poll)
     vehicles: [],      // [{id, x_m, y_m, yaw_rad, sensors, trail}] as drawn
@@ -508,6 +510,82 @@
     });
   }
 
+  // The fusion processes the gateway heard (/api/status fusion_shards, docs/gateway.md):
+  // an unsharded fusion is one entry of count 1; shards are named as on the command
+  // line (`--shard I/N` is "shard I of N"). Everything from the server goes in as text.
+  const fmtCount = (v) => (typeof v === "number" ? v.toLocaleString("en") : "–");
+  function showFusion(s) {
+    const ul = $("fusion");
+    ul.replaceChildren();
+    const note = (text) => {
+      const li = document.createElement("li");
+      li.className = "dim";
+      li.textContent = text;
+      ul.append(li);
+    };
+    if (!Array.isArray(s.fusion_shards)) {
+      stats.fusion = null;
+      $("fusion-count").textContent = "";
+      // A gateway that has heard fusion sends its sensors; one without fusion_shards
+      // then predates the list.
+      note(Array.isArray(s.sensors) ? "this gateway does not list fusion processes (an older version)"
+                                    : "no fusion process heard yet");
+      return;
+    }
+    const procs = s.fusion_shards.filter((f) => f && typeof f === "object").map((f) => {
+      const n = Number.isInteger(f.count) && f.count > 0 ? f.count : 1;
+      return {
+        label: n === 1 ? "fusion" : `shard ${Number.isInteger(f.shard) ? f.shard : "?"} of ${n}`,
+        fusion_id: String(f.fusion_id ?? ""),
+        live: f.live === true,
+        age_s: f.last_status_age_s,
+        received: f.samples_received,
+        fused: f.samples_fused,
+        foreign: f.samples_foreign,
+        chunks: f.chunks_resident,
+        behind: f.map_updates_behind,
+        caught_up: f.map_caught_up === true,
+      };
+    });
+    stats.fusion = procs;
+    const stale = procs.filter((p) => !p.live).length;
+    $("fusion-count").textContent = procs.length ? [`${procs.length}`, ...(stale ? [`${stale} stale`] : [])].join(", ") : "";
+    if (!procs.length) { note("no fusion process heard yet"); return; }
+    for (const p of procs) {
+      const li = document.createElement("li");
+      li.className = `fusion-proc ${p.live ? "live" : "stale"}${p.caught_up ? "" : " behind"}`;
+      li.dataset.state = p.live ? "live" : "stale";
+      li.dataset.fusionId = p.fusion_id;
+      li.title = p.live ? "live: a status within the last 3 s" : "stale: no status for 3 s or more";
+      const dot = document.createElement("span");
+      dot.className = "dot";
+      const name = document.createElement("span");
+      name.className = "name";
+      const label = document.createElement("span");
+      label.className = "label";
+      label.textContent = p.label;
+      name.append(label);
+      if (!p.live || !p.caught_up) {
+        const b = document.createElement("span");
+        b.className = "badge";
+        b.textContent = p.live ? "CATCHING UP" : "STALE";
+        name.append(b);
+      }
+      const age = document.createElement("span");
+      age.className = "age";
+      age.textContent = `${p.live ? "live" : "stale"}, ${ago(p.age_s) ?? "never"}`;
+      const id = document.createElement("span");
+      id.className = "detail";
+      id.textContent = p.fusion_id;
+      const counts = document.createElement("span");
+      counts.className = "detail counts";
+      counts.textContent = [`${fmtCount(p.fused)} fused`, `${fmtCount(p.foreign)} foreign`, `${fmtCount(p.chunks)} chunks`,
+                            `${fmtCount(p.behind)} updates behind`, p.caught_up ? "caught up" : "not caught up"].join(" · ");
+      li.append(dot, name, age, id, counts);
+      ul.append(li);
+    }
+  }
+
   function showMapInfo(s) {
     const rows = [];
     const m = s.map || {};
@@ -552,6 +630,7 @@
       if (s.pyramid && !(ws && ws.readyState === WebSocket.OPEN && stats.messages.hello)) setPyramid(s.pyramid);
       if (!hadBounds && mapBounds && !userView) fitMap();  // first data: frame it
       showSensors(s.sensors);
+      showFusion(s);
       // Without /ws the status brings the poses (the same fields as "poses").
       if (!(ws && ws.readyState === WebSocket.OPEN)) onPoses(s.fusion_stamp_ns, s.vehicles, s.sensors);
       showMapInfo(s);

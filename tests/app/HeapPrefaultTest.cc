@@ -20,16 +20,10 @@
 namespace tessera {
 namespace {
 
-long MinorFaults() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_minflt;
-}
-
 // Faults taken to allocate 32 MB in 2 MB blocks (a decoded SICK model is 2.4 MB),
 // write every byte and free them again.
 long FaultsOfA32MbWorkingSet() {
-  const long f0 = MinorFaults();
+  const long f0 = ProcessMinorFaults();
   std::vector<char*> blocks;
   for (int i = 0; i < 16; ++i) {
     auto* b = static_cast<char*>(std::malloc(size_t{2} << 20));
@@ -37,7 +31,7 @@ long FaultsOfA32MbWorkingSet() {
     blocks.push_back(b);
   }
   for (char* b : blocks) std::free(b);
-  return MinorFaults() - f0;
+  return ProcessMinorFaults() - f0;
 }
 
 // One test, in this order, in its own process (mallopt settings are global): the

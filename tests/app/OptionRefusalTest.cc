@@ -64,16 +64,18 @@ const std::vector<NumericOption> kNumericOptions = {
     {"fusion", "--prefault-mb"},
     {"laser", "--pose"}, {"laser", "--mount"}, {"laser", "--corner"}, {"laser", "--epoch-ns"}, {"laser", "--rate-hz"},
     {"laser", "--replay-max-hz"}, {"laser", "--max-scans"}, {"laser", "--skip-scans"},
-    {"laser", "--no-return-at-or-above-m"}, {"laser", "--wait-match-s"}, {"laser", "--prior-empty"},
+    {"laser", "--no-return-at-or-above-m"}, {"laser", "--wait-match-s"}, {"laser", "--rehandshake-after-s"},
+    {"laser", "--prior-empty"},
     {"laser", "--p-on"}, {"laser", "--range-cell-m"}, {"laser", "--sigma-m"}, {"laser", "--tf-wait-s"},
     {"laser", "--tf-history-s"}, {"laser", "--max-tilt-deg"},
-    {"depth", "--rate-hz"}, {"depth", "--max-frames"}, {"depth", "--wait-match-s"}, {"depth", "--band-rows"},
+    {"depth", "--rate-hz"}, {"depth", "--max-frames"}, {"depth", "--wait-match-s"}, {"depth", "--rehandshake-after-s"},
+    {"depth", "--band-rows"},
     {"depth", "--null-band-px"}, {"depth", "--min-range-m"}, {"depth", "--max-range-m"}, {"depth", "--p-occ"},
     {"depth", "--p-free"}, {"depth", "--prior"}, {"depth", "--range-cell-m"}, {"depth", "--grid-cell-m"},
     {"depth", "--tf-wait-s"}, {"depth", "--tf-history-s"}, {"depth", "--max-tilt-deg"}, {"depth", "--pose"},
     {"depth", "--mount"},
     {"demo", "--port"}, {"demo", "--duration"}, {"demo", "--domain"}, {"demo", "--rate-hz"}, {"demo", "--replay-max-hz"},
-    {"demo", "--no-return-at-or-above-m"},
+    {"demo", "--no-return-at-or-above-m"}, {"demo", "--shards"},
     {"model", "--sigma-m"}, {"model", "--prior-empty"}, {"model", "--p-on"}, {"model", "--cell-m"}, {"model", "--cells"},
     {"bench warp", "--scans"}, {"bench warp", "--cell-m"},
     {"bench wavelet", "--cell-m"}, {"bench wavelet", "--compress"}, {"bench wavelet", "--replay-hz"},
@@ -212,10 +214,12 @@ INSTANTIATE_TEST_SUITE_P(
                       OutOfRange{"laser", "--p-on", "2"},
                       OutOfRange{"laser", "--prior-empty", "1"}, OutOfRange{"laser", "--range-cell-m", "0"},
                       OutOfRange{"laser", "--sigma-m", "-1"}, OutOfRange{"laser", "--wait-match-s", "-1"},
+                      OutOfRange{"laser", "--rehandshake-after-s", "0"},
                       OutOfRange{"laser", "--max-scans", "-1"}, OutOfRange{"laser", "--skip-scans", "-1"},
                       OutOfRange{"depth", "--p-occ", "1"}, OutOfRange{"depth", "--range-cell-m", "0"},
                       OutOfRange{"depth", "--min-range-m", "-1"}, OutOfRange{"depth", "--null-band-px", "-1"},
-                      OutOfRange{"depth", "--wait-match-s", "-1"}, OutOfRange{"model", "--cells", "0"},
+                      OutOfRange{"depth", "--wait-match-s", "-1"},
+                      OutOfRange{"depth", "--rehandshake-after-s", "0"}, OutOfRange{"model", "--cells", "0"},
                       OutOfRange{"model", "--cell-m", "0"}, OutOfRange{"bench warp", "--cell-m", "0"},
                       OutOfRange{"bench warp", "--scans", "0"}, OutOfRange{"bench wavelet", "--cell-m", "0"},
                       OutOfRange{"bench wavelet", "--replay-hz", "-1"},
@@ -243,6 +247,24 @@ TEST_F(OptionRefusal, ASensorIdWithAControlCharacterIsRefused) {
       EXPECT_LT(status, 128) << command;
       EXPECT_NE(p.err().find("--sensor-id must not contain control characters"), std::string::npos)
           << command << ": " << p.err();
+    }
+}
+
+// --vehicle names ROS 2 topics (rt/NAME/map): anything but a name token is refused
+// before DDS, naming the option.
+TEST_F(OptionRefusal, AVehicleThatIsNotARos2NameTokenIsRefused) {
+  const std::string too_long(64, 'v');
+  for (const char* command : {"laser", "depth"})
+    for (const std::string& name : std::vector<std::string>{"", "9lives", "a-b", "a/b", "_a", "caf\xc3\xa9", too_long}) {
+      std::vector<std::string> args;
+      for (const std::string& a : BaseArgs(command)) args.push_back(Substitute(a, dir_));
+      args.insert(args.end(), {"--domain", domain_, "--vehicle", name});
+      TesseraProcess p("vehicle", args, dir_);
+      const int status = p.waitExit(15.0);
+      EXPECT_GT(status, 0) << command << " --vehicle '" << name << "'";
+      EXPECT_LT(status, 128) << command;
+      EXPECT_NE(p.err().find("--vehicle"), std::string::npos) << command << ": " << p.err();
+      EXPECT_NE(p.err().find("ROS 2 name token"), std::string::npos) << command << ": " << p.err();
     }
 }
 

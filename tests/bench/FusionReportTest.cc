@@ -104,6 +104,8 @@ TEST(FusionReport, ForeignModelsAreAccountedForAndEachShardIsReported) {
   shard.shard = 1;
   shard.foreign_share = 0.25;
   shard.filtered_received_share = 0.75;
+  shard.delivery = "shard-filtered";
+  shard.received_share = 0.8;
   r.shards = {FusionShardResult{}, shard};
   const nlohmann::ordered_json j = FusionReportJson(r);
   ASSERT_EQ(j["shards"].size(), 2u);
@@ -111,11 +113,13 @@ TEST(FusionReport, ForeignModelsAreAccountedForAndEachShardIsReported) {
   for (const auto& [k, v] : j["shards"][1].items()) keys.push_back(k);
   const std::vector<std::string> expected = {"shard",        "received_per_s",         "fused_per_s",
                                              "cpu_ms_per_model", "foreign_share", "cells_warped_per_model",
-                                             "filtered"};
+                                             "delivery",         "received_share", "filtered"};
   EXPECT_EQ(keys, expected);
   EXPECT_EQ(j["shards"][1]["shard"].get<int>(), 1);
   EXPECT_DOUBLE_EQ(j["shards"][1]["foreign_share"].get<double>(), 0.25);
   EXPECT_DOUBLE_EQ(j["shards"][1]["filtered"]["received_share"].get<double>(), 0.75);
+  EXPECT_EQ(j["shards"][1]["delivery"], "shard-filtered");
+  EXPECT_DOUBLE_EQ(j["shards"][1]["received_share"].get<double>(), 0.8);
   EXPECT_TRUE(j["super_tile_study"].is_null());
 }
 

@@ -13,7 +13,7 @@
 namespace tessera {
 namespace {
 
-LaserModelBuilder Dirac() {
+LaserModelBuilder DiracBuilder() {
   auto b = LaserModelBuilder::Create({});
   return std::move(*b);
 }
@@ -29,7 +29,7 @@ std::string FiveScans() {
 TEST(CarmenLogReplay, SkipsThenPublishesUpToMaxScans) {
   TempLog log(FiveScans(), Compression::kGzip);
   FakeSensorModelSink sink;
-  LaserPipeline p("log0", Dirac(), sink);
+  LaserPipeline p("log0", DiracBuilder(), sink);
   CarmenLogReplayOptions o;
   o.log_path = log.path();
   o.replay = ReplayMode::kFast;
@@ -44,7 +44,7 @@ TEST(CarmenLogReplay, SkipsThenPublishesUpToMaxScans) {
 TEST(CarmenLogReplay, RecordedReplayWaitsForEachScansStamp) {
   TempLog log(FiveScans(), Compression::kPlain);
   FakeSensorModelSink sink;
-  LaserPipeline p("log0", Dirac(), sink);
+  LaserPipeline p("log0", DiracBuilder(), sink);
   CarmenLogReplayOptions o;
   o.log_path = log.path();
   const auto before = std::chrono::steady_clock::now();
@@ -58,7 +58,7 @@ TEST(CarmenLogReplay, RecordedReplayWaitsForEachScansStamp) {
 
 TEST(CarmenLogReplay, AMissingLogIsAnError) {
   FakeSensorModelSink sink;
-  LaserPipeline p("log0", Dirac(), sink);
+  LaserPipeline p("log0", DiracBuilder(), sink);
   CarmenLogReplayOptions o;
   o.log_path = "/nonexistent/carmen.log";
   std::stop_source stop;
@@ -75,7 +75,7 @@ TEST(CarmenLogReplay, AStopDuringALongLineStopsTheReadPromptly) {
   TempDir dir;
   const std::string path = dir.sparse("endless.log", int64_t{8} << 30);
   FakeSensorModelSink sink;
-  LaserPipeline p("log0", Dirac(), sink);
+  LaserPipeline p("log0", DiracBuilder(), sink);
   CarmenLogReplayOptions o;
   o.log_path = path;
   o.replay = ReplayMode::kFast;

@@ -15,7 +15,7 @@ namespace {
 using Eigen::Vector2d;
 constexpr double kPi = std::numbers::pi;
 
-SimWorld Box(double x0, double y0, double x1, double y1) {
+SimWorld BoxRoom(double x0, double y0, double x1, double y1) {
   SimWorld w;
   EXPECT_TRUE(w.addPolygon({{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}).ok());
   return w;
@@ -79,7 +79,7 @@ TEST(SimulatedLaserOptions, ValidationNamesTheBadField) {
 }
 
 TEST(SimulatedLaser, CreateReturnsErrors) {
-  const SimWorld w = Box(0, 0, 10, 10);
+  const SimWorld w = BoxRoom(0, 0, 10, 10);
   SimulatedLaserOptions o;
   o.beam_count = -3;
   Expected<SimulatedLaser> laser = SimulatedLaser::Create(w, o, {});
@@ -90,7 +90,7 @@ TEST(SimulatedLaser, CreateReturnsErrors) {
 }
 
 TEST(SimulatedLaser, ScanCarriesItsGeometryAndPoses) {
-  const SimWorld w = Box(0, 0, 10, 10);
+  const SimWorld w = BoxRoom(0, 0, 10, 10);
   SimulatedLaserOptions o;
   o.min_range_m = 0.2;
   const Pose2 T_vehicle_sensor{0.5, -0.2, 0.1};
@@ -112,7 +112,7 @@ TEST(SimulatedLaser, ScanCarriesItsGeometryAndPoses) {
 }
 
 TEST(SimulatedLaser, BeamAnglesComposeVehicleAndMount) {
-  const SimWorld w = Box(0, 0, 10, 4);
+  const SimWorld w = BoxRoom(0, 0, 10, 4);
   // Sensor turned left by 90 degrees on a vehicle at (2, 1) heading +x.
   SimulatedLaser up(w, Exact(), {0, 0, kPi / 2});
   LaserScan s = up.scan({2, 1, 0}, 0);
@@ -160,7 +160,7 @@ TEST(SimulatedLaser, SigmaZeroIsExactRayCastingRoundedToOneCentimetre) {
 
 TEST(SimulatedLaser, NoiseStatistics) {
   // All true ranges are 20..28.3 m, far from 0 and the maximum, so no clamping.
-  const SimWorld w = Box(-20, -20, 20, 20);
+  const SimWorld w = BoxRoom(-20, -20, 20, 20);
   SimulatedLaser laser(w, SimulatedLaserOptions{}, {});
   const Pose2 T_world_vehicle{0, 0, 0.123};
   std::vector<double> exact(361);

@@ -50,7 +50,8 @@
 # inside its eviction radius); a cell both observed can differ, and the partition makes the bound the
 # whole clamp range here: about 6 models of each sensor (3 s at 2 Hz) queue behind
 # it and arrive interleaved in any order, up to 36 pairs per cell. The check
-# (map_compare below, on /map.png: one palette index per cell, docs/tiles.md):
+# (map_compare, multihost_lib.sh and multihost_maps.py, on /map.png: one palette
+# index per cell, docs/tiles.md):
 #   - the cells observed are exactly those either reference observed;
 #   - a cell only one reference observed has that reference's index, or one step
 #     beside it: the gateway's copy is rebuilt from per-publication deltas
@@ -70,22 +71,8 @@
 #        --profiles deploy/profiles --data ../shared/data [--scans 40] [--keep-logs]
 set -euo pipefail
 
-TESSERA="" PROFILES="" DATA="" SCANS=40 RATE_HZ=2 KEEP_LOGS=0
-while [ $# -gt 0 ]; do
-  case "$1" in
-    --tessera) TESSERA="$2"; shift 2 ;;
-    --profiles) PROFILES="$2"; shift 2 ;;
-    --data) DATA="$2"; shift 2 ;;
-    --scans) SCANS="$2"; shift 2 ;;
-    --keep-logs) KEEP_LOGS=1; shift ;;
-    *) echo "multihost: unknown argument $1" >&2; exit 2 ;;
-  esac
-done
-
-skip() { echo "SKIP: multihost: $*"; exit 77; }
-[ -x "$TESSERA" ] || { echo "multihost: --tessera must name the tessera binary" >&2; exit 2; }
-[ -f "$PROFILES/lan.xml" ] || { echo "multihost: --profiles must name deploy/profiles" >&2; exit 2; }
-[ "$(id -u)" -eq 0 ] || skip "needs root for network namespaces (run as root, e.g. in CI)"
+source "$(dirname "${BASH_SOURCE[0]}")/multihost_lib.sh"
+multihost_args multihost "$@"
 for tool in ip nft curl python3 sha256sum; do
   command -v "$tool" >/dev/null || skip "needs $tool (deploy/install-deps.sh installs it)"
 done
@@ -101,102 +88,13 @@ WORK="$(mktemp -d "/tmp/tessera-multihost-$$-XXXX")"
 DOMAIN=6
 source "$(dirname "${BASH_SOURCE[0]}")/checks.sh"
 
-ns() { echo "$P-$1"; }
-
-kill_host_processes() {  # every process in one namespace, by PID: TERM, then KILL
-  local n; n="$(ns "$1")"
-  ip netns list 2>/dev/null | grep -qw "$n" || return 0
-  local pids; pids="$(ip netns pids "$n" 2>/dev/null || true)"
-  [ -n "$pids" ] || return 0
-  kill $pids 2>/dev/null || true
-  for _ in $(seq 50); do
-    pids="$(ip netns pids "$n" 2>/dev/null || true)"
-    [ -z "$pids" ] && return 0
-    sleep 0.1
-  done
-  kill -9 $pids 2>/dev/null || true
-}
-
-TRACER=""  # the running run's status tracer
-teardown() {
-  local rc=$?
-  set +e
-  [ -n "$TRACER" ] && kill "$TRACER" 2>/dev/null
-  for h in "${NS[@]}"; do kill_host_processes "$h"; done
-  sleep 0.2
-  for h in "${NS[@]}"; do
-    ip netns list 2>/dev/null | grep -qw "$(ns "$h")" && ip netns del "$(ns "$h")"
-  done
-  # The hosts' /dev/shm were folders under $WORK (bind-mounted in their own mount
-  # namespaces): Fast DDS's segments and locks go with them.
-  if [ "$rc" -ne 0 ]; then
-    for f in "$WORK"/*.log; do [ -f "$f" ] && { echo "== ${f##*/}"; tail -n 8 "$f"; }; done
-  fi
-  if [ "$KEEP_LOGS" -eq 1 ] || [ "$rc" -ne 0 ]; then
-    rm -rf "$WORK"/shm
-    log "logs kept in $WORK"
-  else
-    rm -rf "$WORK"
-  fi
-  local left; left="$(ip netns list 2>/dev/null | grep -c "^$P-" || true)"
-  [ "$left" -eq 0 ] || echo "multihost: WARNING: $left namespaces left behind" >&2
-  exit "$rc"
-}
 trap teardown EXIT
 trap 'exit 130' INT TERM
 
 # The probe doubles as the check that ip netns works here at all (containers without CAP_SYS_ADMIN: no).
 ip netns add "$(ns sw)" 2>/dev/null || skip "ip netns add failed (no CAP_SYS_ADMIN or no netns support)"
 
-# ---------------------------------------------------------------- topology
-setup_hosts() {
-  local sw; sw="$(ns sw)"
-  ip -n "$sw" link set lo up
-  ip -n "$sw" link add br0 type bridge
-  ip -n "$sw" link set br0 up
-  local h addr
-  for spec in s1:10.77.0.11 s2:10.77.0.12 fu:10.77.0.21 gw:10.77.0.31 ds:10.77.0.2; do
-    h="${spec%%:*}" addr="${spec#*:}"
-    ip netns add "$(ns "$h")"
-    ip -n "$(ns "$h")" link set lo up
-    ip link add eth0 netns "$(ns "$h")" type veth peer name "p-$h" netns "$sw"
-    ip -n "$sw" link set "p-$h" master br0 up
-    ip -n "$(ns "$h")" addr add "$addr/24" dev eth0
-    ip -n "$(ns "$h")" link set eth0 up
-    ip -n "$(ns "$h")" route add 224.0.0.0/4 dev eth0
-    mkdir -p "$WORK/shm/$h"
-  done
-}
-
-# run_on HOST NAME CMD...: starts CMD on HOST in the background, output in $WORK/NAME.log,
-# with the host's own /dev/shm. Prints nothing; the PID is in $WORK/NAME.pid.
-run_on() {
-  local h="$1" name="$2"; shift 2
-  # ip netns exec gives every command a mount namespace of its own: the bind mount stays in it.
-  ip netns exec "$(ns "$h")" sh -c 'mount --bind "$0" /dev/shm && exec "$@"' "$WORK/shm/$h" "$@" \
-    >"$WORK/$name.log" 2>&1 &
-  echo $! >"$WORK/$name.pid"
-}
-
-GW_PORT=8080  # the gateway http_get and json read (the reference run has two)
-http_get() {  # http_get PATH: from the gateway host's loopback
-  ip netns exec "$(ns gw)" curl -sf --max-time 5 "http://127.0.0.1:$GW_PORT$1"
-}
-json() {  # json EXPR: evaluates EXPR on the /api/status object j; empty if unreachable
-  local body; body="$(http_get /api/status 2>/dev/null)" || return 0
-  python3 -c 'import json,sys; j=json.loads(sys.argv[1]); v=eval(sys.argv[2]); print(json.dumps(v) if isinstance(v,(dict,list,bool)) else v)' \
-    "$body" "$1" 2>/dev/null || true
-}
-wait_for() {  # wait_for TIMEOUT_S CONDITION...: polls every 0.2 s
-  local timeout="$1"; shift
-  local end=$(( $(date +%s) + timeout ))
-  while [ "$(date +%s)" -lt "$end" ]; do "$@" && return 0; sleep 0.2; done
-  return 1
-}
-exited() {  # exited PID: gone or a zombie (our child, not reaped until `wait`)
-  local st; st="$(awk '{print $3}' "/proc/$1/stat" 2>/dev/null || true)"
-  [ -z "$st" ] || [ "$st" = Z ]
-}
+# ---------------------------------------------------------------- status
 sensor_fused() { json "sum(s['samples_fused'] for s in j.get('sensors',[]) if s['sensor_id']=='$1')"; }
 sensor_fused_is() { [ "$(sensor_fused "$1")" = "$2" ]; }
 each_fused_at_least() {  # each_fused_at_least N: laser-a and laser-b N samples each
@@ -205,124 +103,6 @@ each_fused_at_least() {  # each_fused_at_least N: laser-a and laser-b N samples 
 }
 sensor_stale() { [ "$(json "[s.get('stale') for s in j.get('sensors',[]) if s['sensor_id']=='$1']")" = "[true]" ]; }
 sensor_fresh() { [ "$(json "[s.get('stale') for s in j.get('sensors',[]) if s['sensor_id']=='$1']")" = "[false]" ]; }
-
-# The first $SCANS scans of a CARMEN log with their stamps rewritten to $RATE_HZ, so
-# that `--replay recorded` publishes at a steady rate whatever the log's own stamps
-# (the Intel log keeps one scan every ~3 s). Derived data, in $WORK only. A
-# recorded-rate laser is a live sensor: it drops a scan it cannot write within its
-# writer history; why 2 Hz is enough to lose none is in the header.
-paced_log() {
-  python3 - "$1" "$2" "$SCANS" "$RATE_HZ" <<'EOF'
-import gzip, sys
-src, dst, scans, rate = sys.argv[1], sys.argv[2], int(sys.argv[3]), float(sys.argv[4])
-n = 0
-with gzip.open(src, "rt", errors="replace") as f, open(dst, "w") as out:
-    for line in f:
-        if not line.startswith("FLASER"):
-            continue
-        t = line.split()
-        k = int(t[1])
-        stamp = "%.3f" % (n / rate)
-        t[2 + k + 6] = stamp   # ipc_timestamp
-        t[2 + k + 8] = stamp   # logger_timestamp
-        out.write(" ".join(t) + "\n")
-        n += 1
-        if n == scans:
-            break
-EOF
-}
-
-# save_map FILE: the whole map as one palette PNG (one index per cell, row 0 north)
-# in FILE and its map.yaml (origin) in FILE.yaml. Fails when the gateway has none.
-save_map() {
-  http_get /map.png >"$1" && http_get /map.yaml >"$1.yaml" && [ -s "$1" ]
-}
-# settle_map FILE: waits until two reads of the map 1 s apart are equal (the last
-# chunks go out at fusion's next publication, 4 Hz), leaves the last read in FILE.
-settle_map() {
-  local before="" after=""
-  sleep 1
-  for _ in $(seq 10); do
-    save_map "$1" && before="$(sha256sum <"$1")"
-    sleep 1
-    save_map "$1" && after="$(sha256sum <"$1")"
-    [ -n "$before" ] && [ "$before" = "$after" ] && return 0
-  done
-  return 1
-}
-
-# map_compare A B RUN [BASE]: RUN's map against the references A (laser A alone) and
-# B (laser B alone), as the header says; BASE, when given, the fault-free run,
-# only for the count of shared cells whose index differs from it. Prints one line
-# of counts; fails on any cell outside the bound.
-map_compare() {
-  python3 - "$@" <<'EOF_PY'
-import re, struct, sys, zlib
-
-UNKNOWN = 250  # palette index of a never observed cell (docs/tiles.md)
-
-def load(path):
-    """{(ix, iy): palette index} of the observed cells of a /map.png + map.yaml."""
-    data = open(path, "rb").read()
-    assert data[:8] == b"\x89PNG\r\n\x1a\n", path + ": not a PNG"
-    pos, idat, w = 8, b"", 0
-    while pos < len(data):
-        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
-        body = data[pos + 8:pos + 8 + n]
-        if kind == b"IHDR":
-            w, h, depth, colour = struct.unpack(">IIBB", body[:10])
-            assert depth == 8 and colour == 3, path + ": not an 8-bit palette PNG"
-        elif kind == b"IDAT":
-            idat += body
-        pos += 12 + n
-    raw, rows, prev = zlib.decompress(idat), [], bytearray(w)
-    for y in range(h):
-        f, line = raw[y * (w + 1)], bytearray(raw[y * (w + 1) + 1:(y + 1) * (w + 1)])
-        for x in range(w):
-            a, b = (line[x - 1] if x else 0), prev[x]
-            c = prev[x - 1] if x else 0
-            if f == 1: line[x] = (line[x] + a) & 255
-            elif f == 2: line[x] = (line[x] + b) & 255
-            elif f == 3: line[x] = (line[x] + (a + b) // 2) & 255
-            elif f == 4:
-                p = a + b - c
-                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
-                line[x] = (line[x] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
-        rows.append(line)
-        prev = line
-    yaml = open(path + ".yaml").read()
-    res = float(re.search(r"resolution: *([-0-9.e+]+)", yaml).group(1))
-    ox, oy = (float(v) for v in re.search(r"origin: *\[([^,]+), *([^,]+),", yaml).groups())
-    x0, y0 = round(ox / res), round(oy / res)
-    return {(x0 + x, y0 + (h - 1 - y)): rows[y][x]
-            for y in range(h) for x in range(w) if rows[y][x] != UNKNOWN}
-
-a, b, run = load(sys.argv[1]), load(sys.argv[2]), load(sys.argv[3])
-base = load(sys.argv[4]) if len(sys.argv) > 4 else None
-bad, only_a, only_b, shared, moved, step = [], 0, 0, 0, 0, 0
-for cell in set(a) | set(b) | set(run):
-    ia, ib, ir = a.get(cell), b.get(cell), run.get(cell)
-    if ir is None:
-        bad.append((cell, "observed by a reference, unknown here"))
-    elif ia is None and ib is None:
-        bad.append((cell, "observed here, by no reference"))
-    elif ia is not None and ib is not None:
-        shared += 1  # within the bound: any index of an observed cell
-        if base is not None and base.get(cell) != ir: moved += 1
-    else:
-        ref, who = (ia, "A") if ia is not None else (ib, "B")
-        if who == "A": only_a += 1
-        else: only_b += 1
-        step += abs(ir - ref) == 1
-        if abs(ir - ref) > 1: bad.append((cell, "%s alone saw it: index %d, reference %d" % (who, ir, ref)))
-print("cells: %d laser A's alone, %d laser B's alone (%d of them one step off, float rounding), "
-      "%d both (bound 2c)%s; %d outside"
-      % (only_a, only_b, step, shared, "" if base is None else ", %d of them not as in the fault-free run" % moved,
-         len(bad)))
-for cell, why in sorted(bad)[:10]: print("  cell %s: %s" % (cell, why))
-sys.exit(1 if bad or only_a == 0 or only_b == 0 else 0)
-EOF_PY
-}
 
 # ---------------------------------------------------------------- faults
 loss_on() {  # 20% of packets dropped each way on a host's eth0
@@ -546,13 +326,13 @@ run() {
 
 within_bound() {  # within_bound TAG: its map against the references (the header's rule)
   local out rc=0
-  out="$(map_compare "$WORK/map-ref-a.png" "$WORK/map-ref-b.png" "$WORK/map-$1.png" \
-    ${2:+"$WORK/map-$2.png"})" || rc=$?
+  out="$(map_compare ${2:+--base "$WORK/map-$2.png"} "$WORK/map-$1.png" \
+    "$WORK/map-ref-a.png" "$WORK/map-ref-b.png")" || rc=$?
   log "$1: $out"
   return "$rc"
 }
 
-setup_hosts
+setup_hosts s1:10.77.0.11 s2:10.77.0.12 fu:10.77.0.21 gw:10.77.0.31 ds:10.77.0.2
 paced_log "$LOG_A" "$WORK/a.log"
 paced_log "$LOG_B" "$WORK/b.log"
 log "hosts up: $(ip netns list | grep -c "^$P-") namespaces; $SCANS scans per laser at $RATE_HZ Hz, both at once"

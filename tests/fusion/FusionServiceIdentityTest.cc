@@ -10,16 +10,12 @@
 #include "fusion/FusionService.h"
 #include "fusion/SamplingWarp.h"
 #include "tests/fusion/NoteRecordingSink.h"
+#include "support/FusionTestModels.h"
 
 namespace tessera {
 namespace {
 
-class NoDecoder final : public FusionModelDecoder {
- public:
-  Expected<const SensorModelSample*> decode(size_t, const EncodedModel&) override {
-    return MakeError(ErrorKind::kInvalidArgument, "not used");
-  }
-};
+using testing_models::NoDecoder;
 
 TEST(FusionServiceIdentity, AMismatchIsRejectedCountedAndLeavesTheClaimedSensorAlone) {
   FusionServiceOptions o;

@@ -11,20 +11,14 @@
 
 #include "fusion/FusionService.h"
 #include "fusion/SamplingWarp.h"
+#include "support/FusionTestModels.h"
 
 namespace tessera {
 namespace {
 
-struct TestModel final : EncodedModel {
-  SensorModelSample sample;
-};
-
-class TestDecoder final : public FusionModelDecoder {
- public:
-  Expected<const SensorModelSample*> decode(size_t, const EncodedModel& model) override {
-    return &static_cast<const TestModel&>(model).sample;
-  }
-};
+using testing_models::OneBeamModel;
+using testing_models::TestDecoder;
+using testing_models::TestModel;
 
 // Keeps the log lines; publishes nowhere.
 class NoteSink final : public FusionSink {
@@ -42,15 +36,6 @@ class NoteSink final : public FusionSink {
 
 const std::string kForgingId = "a\nfusion: sensor 'b' is live\x1b[31m";
 const std::string kEscapedId = "a\\nfusion: sensor 'b' is live\\x1b[31m";
-
-std::unique_ptr<TestModel> Model(const std::string& id, uint64_t seq) {
-  auto m = std::make_unique<TestModel>();
-  m->sample.sensor_id = id;
-  m->sample.sequence = seq;
-  m->sample.model = PolarModel({0.0, 0.0, 1, M_PI / 2}, {0.0, 1.0, 4});
-  for (int i = 0; i < 4; ++i) m->sample.model.at(0, i) = 1.0f;
-  return m;
-}
 
 class FusionServiceLog : public ::testing::Test {
  protected:
@@ -79,8 +64,8 @@ class FusionServiceLog : public ::testing::Test {
 // The line about a sensor that drops models itself names it.
 TEST_F(FusionServiceLog, ASensorIdWithANewlineAndAnEscapeSequenceIsEscapedInTheLog) {
   auto s = Make();
-  s->accept(kForgingId, 1, WriterKey{1}, Model(kForgingId, 1), wall_ns_, mono_ns_);
-  s->accept(kForgingId, 5, WriterKey{1}, Model(kForgingId, 5), wall_ns_, mono_ns_);
+  s->accept(kForgingId, 1, WriterKey{1}, OneBeamModel(kForgingId, 1), wall_ns_, mono_ns_);
+  s->accept(kForgingId, 5, WriterKey{1}, OneBeamModel(kForgingId, 5), wall_ns_, mono_ns_);
   ASSERT_EQ(sink_.notes.size(), 1u);
   EXPECT_EQ(sink_.notes[0], "sensor '" + kEscapedId + "' drops models itself (sequence 5 after 1): newest-wins");
   ExpectEveryNoteEscaped();
@@ -89,7 +74,7 @@ TEST_F(FusionServiceLog, ASensorIdWithANewlineAndAnEscapeSequenceIsEscapedInTheL
 // A rejected sample's line quotes the fuser's error, which quotes the id.
 TEST_F(FusionServiceLog, ARejectionThatQuotesTheIdIsEscapedInTheLog) {
   auto s = Make();
-  auto m = Model(kForgingId, 1);
+  auto m = OneBeamModel(kForgingId, 1);
   m->sample.T_world_vehicle.x_m = std::nan("");
   s->accept(kForgingId, 1, WriterKey{1}, std::move(m), wall_ns_, mono_ns_);
   s->fuseBatch();

@@ -25,22 +25,15 @@
 #include "fusion/ShardPartition.h"
 #include "fusion/cpu/SimdLevel.h"
 #include "tests/fusion/NoteRecordingSink.h"
+#include "support/FusionTestModels.h"
 
 namespace tessera {
 namespace {
 
+using testing_models::TestDecoder;
+using testing_models::TestModel;
+
 constexpr double kCellM = 0.5;  // chunks of 32 m
-
-struct TestModel final : EncodedModel {
-  SensorModelSample sample;
-};
-
-class TestDecoder final : public FusionModelDecoder {
- public:
-  Expected<const SensorModelSample*> decode(size_t, const EncodedModel& model) override {
-    return &static_cast<const TestModel&>(model).sample;
-  }
-};
 
 // A scan: free up to each beam's hit, occupied at it, nothing beyond. Wide ones span
 // several chunks (and shards), narrow short ones lie inside one chunk.

@@ -13,16 +13,12 @@
 #include "fusion/FusionService.h"
 #include "fusion/SamplingWarp.h"
 #include "tests/fusion/NoteRecordingSink.h"
+#include "support/FusionTestModels.h"
 
 namespace tessera {
 namespace {
 
-class NoDecoder final : public FusionModelDecoder {
- public:
-  Expected<const SensorModelSample*> decode(size_t, const EncodedModel&) override {
-    return MakeError(ErrorKind::kInvalidArgument, "not used");
-  }
-};
+using testing_models::NoDecoder;
 
 using ReportSink = NoteRecordingSink;  // keeps the fusion and sensor status reports and the log lines
 

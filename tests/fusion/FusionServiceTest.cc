@@ -4,29 +4,19 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "fusion/SamplingWarp.h"
+#include "support/FusionTestModels.h"
 
 namespace tessera {
 namespace {
 
-// A queued model that is already decoded (the DDS adapter's is the wire message).
-struct TestModel final : EncodedModel {
-  SensorModelSample sample;
-  bool malformed = false;
-};
-
-class TestDecoder final : public FusionModelDecoder {
- public:
-  Expected<const SensorModelSample*> decode(size_t, const EncodedModel& model) override {
-    const auto& m = static_cast<const TestModel&>(model);
-    if (m.malformed) return MakeError(ErrorKind::kInvalidArgument, "test: malformed");
-    return &m.sample;
-  }
-};
+using testing_models::TestDecoder;
+using testing_models::TestModel;
 
 // Records what the service publishes.
 class RecordingSink final : public FusionSink {
@@ -44,8 +34,10 @@ class RecordingSink final : public FusionSink {
     map_updates.push_back(u);
     return {100, true};
   }
-  bool publishWindow(const std::vector<int8_t>&, const RollingWindow&, int64_t, int64_t) override {
+  bool publishWindow(const std::vector<int8_t>& raster, const RollingWindow& w, int64_t, int64_t) override {
     ++windows;
+    window_bounds.push_back(w.bounds());
+    last_window_raster = raster;
     return true;
   }
   bool publishWindowUpdate(const std::vector<int8_t>&, const RasterRect&, int64_t) override {
@@ -57,6 +49,31 @@ class RecordingSink final : public FusionSink {
   }
   void publishFusionStatus(const FusionStatusReport& s) override { fusion_status.push_back(s); }
   void note(const std::string& line) override { notes.push_back(line); }
+  // One vehicle's rt/<vehicle>/map publications, newest last.
+  struct VehicleMaps {
+    std::vector<CellBounds> bounds;
+    std::vector<int8_t> raster;  // the newest
+    int updates = 0;
+  };
+  bool openVehicleWindow(const std::string& vehicle) override {
+    opened.push_back(vehicle);
+    return true;
+  }
+  bool publishVehicleWindow(const std::string& vehicle, const std::vector<int8_t>& raster, const RollingWindow& w,
+                            int64_t, int64_t) override {
+    vehicle_maps[vehicle].bounds.push_back(w.bounds());
+    vehicle_maps[vehicle].raster = raster;
+    return true;
+  }
+  bool publishVehicleWindowUpdate(const std::string& vehicle, const std::vector<int8_t>&, const RasterRect&,
+                                  int64_t) override {
+    ++vehicle_maps[vehicle].updates;
+    return true;
+  }
+  std::vector<std::string> opened;
+  std::map<std::string, VehicleMaps> vehicle_maps;
+  std::vector<CellBounds> window_bounds;
+  std::vector<int8_t> last_window_raster;
 
   std::vector<Chunk> chunks;
   std::vector<ChunkKey> retired;
@@ -431,6 +448,130 @@ TEST_F(FusionServiceTest, StatusCarriesTheLastFusedPosesAndFieldOfView) {
   EXPECT_NEAR(a.fov_first_angle_rad, -0.55, 1e-12);
   EXPECT_NEAR(a.fov_span_rad, 1.1, 1e-12);
   EXPECT_DOUBLE_EQ(a.max_range_m, 4.0);
+}
+
+std::vector<int64_t> Flat(const std::vector<CellBounds>& v) {
+  std::vector<int64_t> out;
+  for (const CellBounds& b : v) out.insert(out.end(), {b.min_x, b.min_y, b.max_x, b.max_y});
+  return out;
+}
+
+// The value rt/<vehicle>/map holds for world cell (ix, iy), or -2 outside its window.
+int CellOf(const RecordingSink::VehicleMaps& m, int64_t ix, int64_t iy) {
+  const CellBounds& b = m.bounds.back();
+  if (ix < b.min_x || ix >= b.max_x || iy < b.min_y || iy >= b.max_y) return -2;
+  return m.raster.at(static_cast<size_t>((iy - b.min_y) * (b.max_x - b.min_x) + (ix - b.min_x)));
+}
+
+TEST_F(FusionServiceTest, EachNamedVehicleGetsAWindowFollowingItsOwnPoses) {
+  constexpr WriterKey kWriterC{3}, kWriterD{4};
+  // Runs the same models through a service; with `named`, the writers name their vehicles.
+  auto run = [&](RecordingSink& sink, bool named) {
+    FusionServiceOptions o;
+    o.fuser.cell_m = 0.5;  // the default 60 m x 30 m window: 120 x 60 cells
+    EXPECT_TRUE(o.validate().ok());
+    std::vector<std::unique_ptr<WarpBackend>> lanes;
+    lanes.push_back(std::make_unique<SamplingWarp>());
+    FusionClock clock{[this] { return wall_ns_; }, [this] { return mono_ns_; }};
+    auto s = std::make_unique<FusionService>(o, std::move(lanes), decoder_, sink, clock);
+    if (named) {
+      s->onWriterUserData(kWriterA, "tessera.vehicle=a");
+      s->onWriterUserData(kWriterB, "tessera.vehicle=b");
+      s->onWriterUserData(kWriterC, "tessera.vehicle=9lives");  // not a name token: malformed
+      s->onWriterUserData(kWriterD, "another program's user data");  // no vehicle, not malformed
+    }
+    auto at = [&](const std::string& id, const WriterKey& w, uint64_t seq, double x_m, double y_m) {
+      auto m = Model(id, seq, 2.0f);
+      m->sample.T_world_vehicle = {x_m, y_m, 0.0};
+      s->accept(id, seq, w, std::move(m), wall_ns_, mono_ns_);
+      while (s->fuseBatch() > 0) {
+      }
+    };
+    at("a1", kWriterA, 1, 0.0, 0.0);        // vehicle a at the origin
+    at("b1", kWriterB, 1, 1000.0, 500.0);   // vehicle b, far away
+    at("c1", kWriterC, 1, -500.0, 0.0);     // malformed: follows no vehicle
+    at("d1", kWriterD, 1, 500.0, -500.0);   // no vehicle
+    s->publishGrid();
+    s->publishMap(wall_ns_);
+    return s;
+  };
+  RecordingSink plain;
+  run(plain, false);
+  auto s = run(sink_, true);
+
+  EXPECT_EQ(sink_.opened, (std::vector<std::string>{"a", "b"}));
+  EXPECT_EQ(s->vehicleCount(), 2u);
+  EXPECT_EQ(s->vehicleTagsMalformed(), 1u);
+  ASSERT_EQ(sink_.vehicle_maps.size(), 2u);
+  // The model's cells lie 2-4 m east of the vehicle: world cell (x/0.5 + 4, y/0.5).
+  const RecordingSink::VehicleMaps& a = sink_.vehicle_maps.at("a");
+  const RecordingSink::VehicleMaps& b = sink_.vehicle_maps.at("b");
+  EXPECT_EQ(a.bounds.back().max_x - a.bounds.back().min_x, 120);
+  EXPECT_GT(CellOf(a, 4, 0), 50);       // a's own observed cell, occupied
+  EXPECT_EQ(CellOf(a, 2004, 1000), -2);  // b's lies outside a's window
+  EXPECT_GT(CellOf(b, 2004, 1000), 50);
+  EXPECT_EQ(CellOf(b, 4, 0), -2);
+  EXPECT_EQ(Flat({s->vehicleWindow("a")->bounds()}), Flat({a.bounds.back()}));
+  EXPECT_EQ(s->vehicleWindow("c"), nullptr);
+
+  // rt/map is what it was without vehicle names: the newest pose of any sensor (d's).
+  EXPECT_EQ(sink_.windows, plain.windows);
+  ASSERT_FALSE(sink_.window_bounds.empty());
+  EXPECT_EQ(Flat(sink_.window_bounds), Flat(plain.window_bounds));
+  EXPECT_EQ(sink_.last_window_raster, plain.last_window_raster);
+  EXPECT_TRUE(plain.opened.empty());
+  const CellBounds& main = sink_.window_bounds.back();
+  EXPECT_TRUE(main.min_x <= 1004 && 1004 < main.max_x && main.min_y <= -1000 && -1000 < main.max_y);
+
+  // Vehicle a drives 100 m east: its window moves (a whole map again), b's stays.
+  const size_t b_maps = b.bounds.size();
+  auto m = Model("a1", 2, 2.0f);
+  m->sample.T_world_vehicle = {100.0, 0.0, 0.0};
+  s->accept("a1", 2, kWriterA, std::move(m), wall_ns_, mono_ns_);
+  s->fuseBatch();
+  s->publishGrid();
+  const RecordingSink::VehicleMaps& a2 = sink_.vehicle_maps.at("a");
+  EXPECT_GT(CellOf(a2, 204, 0), 50);
+  EXPECT_EQ(CellOf(a2, 4, 0), -2);
+  EXPECT_EQ(sink_.vehicle_maps.at("b").bounds.size(), b_maps);
+}
+
+TEST_F(FusionServiceTest, VehiclesBeyondTheBoundAreFusedWithoutAWindow) {
+  auto s = Make();
+  for (size_t k = 0; k <= FusionService::kMaxVehicles; ++k) {
+    WriterKey w{};
+    w[0] = 7;
+    w[1] = static_cast<uint8_t>(k);
+    const std::string id = "s" + std::to_string(k);
+    s->onWriterUserData(w, "tessera.vehicle=v" + std::to_string(k));
+    s->accept(id, 1, w, Model(id, 1, 1.0f), wall_ns_, mono_ns_);
+    while (s->fuseBatch() > 0) {
+    }
+  }
+  EXPECT_EQ(s->vehicleCount(), FusionService::kMaxVehicles);
+  EXPECT_EQ(s->vehicleSamplesRefused(), 1u);
+  EXPECT_EQ(s->vehicleWindow("v64"), nullptr);
+  EXPECT_NE(s->vehicleWindow("v63"), nullptr);
+  EXPECT_EQ(s->stats().fused, FusionService::kMaxVehicles + 1);
+  const auto refused = std::count_if(sink_.notes.begin(), sink_.notes.end(), [](const std::string& n) {
+    return n.find("more than 64 vehicles: vehicle 'v64'") != std::string::npos;
+  });
+  EXPECT_EQ(refused, 1);
+}
+
+TEST_F(FusionServiceTest, AWriterThatLeftKeepsItsVehicleForTheModelsStillOnTheirWay) {
+  auto s = Make();
+  s->onWriterUserData(kWriterA, "tessera.vehicle=a");
+  s->onWriterRemoved(kWriterA);
+  Accept(*s, "a1", 1);
+  s->fuseBatch();
+  EXPECT_NE(s->vehicleWindow("a"), nullptr);
+  // A writer that announces other user data later follows no vehicle any more.
+  s->onWriterUserData(kWriterB, "tessera.vehicle=b");
+  s->onWriterUserData(kWriterB, "");
+  Accept(*s, "b1", 1, 1.0f, kWriterB);
+  s->fuseBatch();
+  EXPECT_EQ(s->vehicleWindow("b"), nullptr);
 }
 
 TEST(FusionStats, JsonKeepsItsFieldNames) {

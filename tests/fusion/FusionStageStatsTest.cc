@@ -12,29 +12,14 @@
 #include "fusion/FusionStats.h"
 #include "tests/fusion/NoteRecordingSink.h"
 #include "fusion/SamplingWarp.h"
+#include "support/FusionTestModels.h"
 
 namespace tessera {
 namespace {
 
-struct TestModel final : EncodedModel {
-  SensorModelSample sample;
-};
-
-class TestDecoder final : public FusionModelDecoder {
- public:
-  Expected<const SensorModelSample*> decode(size_t, const EncodedModel& model) override {
-    return &static_cast<const TestModel&>(model).sample;
-  }
-};
-
-std::unique_ptr<TestModel> Model(const std::string& id, uint64_t seq) {
-  auto m = std::make_unique<TestModel>();
-  m->sample.sensor_id = id;
-  m->sample.sequence = seq;
-  m->sample.model = PolarModel({0.0, 0.0, 1, M_PI / 2}, {0.0, 1.0, 4});
-  for (int i = 0; i < 4; ++i) m->sample.model.at(0, i) = 1.0f;
-  return m;
-}
+using testing_models::OneBeamModel;
+using testing_models::TestDecoder;
+using testing_models::TestModel;
 
 TEST(FusionStageStats, StagesCoverTheLoopsTimeAndEveryWarpIsTimed) {
   FusionServiceOptions o;
@@ -48,7 +33,7 @@ TEST(FusionStageStats, StagesCoverTheLoopsTimeAndEveryWarpIsTimed) {
   const int64_t t0 = MonotonicClockNs();
   s.start(MonotonicClockNs());
   for (uint64_t seq = 1; seq <= 6; ++seq)
-    for (const char* id : {"a", "b"}) s.accept(id, seq, WriterKey{1}, Model(id, seq), WallClockNs(), MonotonicClockNs());
+    for (const char* id : {"a", "b"}) s.accept(id, seq, WriterKey{1}, OneBeamModel(id, seq), WallClockNs(), MonotonicClockNs());
   s.lap(FusionStage::kTake);
   EXPECT_EQ(s.fuseBatch(), FusionService::kMaxBatch);
   s.publishDue(MonotonicClockNs());  // the first status and health check are due

@@ -10,10 +10,10 @@
 namespace tessera {
 namespace {
 
-constexpr int kN = BlockMaxPyramid::kChunkCells;
+constexpr int kCells = BlockMaxPyramid::kChunkCells;
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-std::vector<float> Chunk(float fill) { return std::vector<float>(kN * kN, fill); }
+std::vector<float> Chunk(float fill) { return std::vector<float>(kCells * kCells, fill); }
 
 float Read(const BlockMaxPyramid& p, int level, int64_t bx, int64_t by) {
   float v = 0.0f;
@@ -24,7 +24,7 @@ float Read(const BlockMaxPyramid& p, int level, int64_t bx, int64_t by) {
 TEST(BlockMaxPyramid, AWallCellIsTheMaximumOfEveryBlockAboveIt) {
   BlockMaxPyramid p;
   std::vector<float> c = Chunk(-2.0f);
-  c[37 * kN + 21] = 3.5f;  // cell (21, 37) of chunk (0, 0)
+  c[37 * kCells + 21] = 3.5f;  // cell (21, 37) of chunk (0, 0)
   p.setChunk({0, 0}, c.data());
   // Level l's block holding it: (21 >> l, 37 >> l); its neighbours stay free.
   for (int level = 2; level <= 6; ++level) {
@@ -44,14 +44,14 @@ TEST(BlockMaxPyramid, UnobservedCellsDoNotCountAndAClearedWallLowersTheMaximum) 
   BlockMaxPyramid p;
   std::vector<float> c = Chunk(kNaN);
   c[0] = -1.0f;
-  c[5 * kN + 5] = 2.0f;
+  c[5 * kCells + 5] = 2.0f;
   p.setChunk({-1, -1}, c.data());
   EXPECT_EQ(Read(p, 2, -16, -16), -1.0f);  // cells 0..3 x 0..3 of chunk (-1, -1): only cell 0
   EXPECT_EQ(Read(p, 3, -8, -8), 2.0f);      // cells 0..7: both
   EXPECT_TRUE(std::isnan(Read(p, 2, -15, -16)));
   EXPECT_EQ(Read(p, 6, -1, -1), 2.0f);
   EXPECT_EQ(Read(p, 9, -1, -1), 2.0f);  // floor(-1 / 8) = -1
-  c[5 * kN + 5] = -0.5f;                 // the wall is cleared: recomputed from the cells
+  c[5 * kCells + 5] = -0.5f;                 // the wall is cleared: recomputed from the cells
   p.setChunk({-1, -1}, c.data());
   EXPECT_EQ(Read(p, 3, -8, -8), -0.5f);
   EXPECT_EQ(Read(p, 9, -1, -1), -0.5f);

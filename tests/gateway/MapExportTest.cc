@@ -68,12 +68,12 @@ Pgm ParsePgm(const std::string& data) {
   return p;
 }
 
-constexpr float kClamp = 50.0f;
+constexpr float kExportClamp = 50.0f;
 
 void SetCell(WorldGridMapSource& s, int64_t x, int64_t y, float l) {
   s.apply({x, y, x + 1, y + 1}, [&](WorldGrid& g) {
-    g.add(x, y, 1.0f, kClamp);  // observe, then set the exact value
-    g.add(x, y, l - g.get(x, y), kClamp);
+    g.add(x, y, 1.0f, kExportClamp);  // observe, then set the exact value
+    g.add(x, y, l - g.get(x, y), kExportClamp);
   });
 }
 

@@ -195,7 +195,7 @@ TEST(MapFeedShards, TheTopLevelTotalsStayTheLowestLiveShards) {
 
 // A new session of a shard already seeding (that shard restarted) is a restart: its
 // absolute chunks know less than the map, so seeding ends, as for an unsharded fusion.
-// So does a shard's delta that comes before any status naming its session.
+// So does a shard's delta that no status names within shard_status_wait_s.
 TEST(MapFeedShards, ARestartedShardOrAnUnannouncedSessionEndsSeeding) {
   {
     Gateway g;
@@ -216,10 +216,18 @@ TEST(MapFeedShards, ARestartedShardOrAnUnannouncedSessionEndsSeeding) {
     Shard a{0, 2, 0x11, ChunkKey{0, 0}};
     Shard b{1, 2, 0x22, ChunkKey{1, 0}};
     g.feed.onFusionStatus(a.status(), 0);
-    ASSERT_TRUE(g.feed.onMapUpdate(a.delta()).ok());
-    ASSERT_TRUE(g.feed.onMapUpdate(b.delta()).ok());  // no status of b yet
+    ASSERT_TRUE(g.feed.onMapUpdate(a.delta(), 0).ok());
+    EXPECT_EQ(*g.feed.onMapUpdate(b.delta(), kSecondNs), ApplyOutcome::kHeld);  // no status of b yet
+    EXPECT_TRUE(g.map.seeding());
+    EXPECT_FALSE(g.holds(b, 1));
+    g.status(kSecondNs + MapFeedOptions{}.shard_status_wait_s * kSecondNs - 1);  // not yet
+    EXPECT_TRUE(g.map.seeding());
+    EXPECT_EQ(g.feed.held(), 1u);
+    const nlohmann::json st = g.status(kSecondNs + static_cast<int64_t>(MapFeedOptions{}.shard_status_wait_s * kSecondNs));
     EXPECT_FALSE(g.map.seeding());
     EXPECT_TRUE(g.holds(b, 1));
+    EXPECT_EQ(g.feed.held(), 0u);
+    EXPECT_EQ(st["map_updates_held"], 1) << st.dump();
   }
   {
     // Two unsharded fusions (count 1) are never peers.
@@ -237,6 +245,116 @@ TEST(MapFeedShards, ARestartedShardOrAnUnannouncedSessionEndsSeeding) {
 }
 
 // An unsharded fusion shows as the one shard of one.
+// DDS keeps no order between tessera/fusion_status and tessera/map_update: a shard's
+// first deltas may come before the status naming its session, or before the seeding
+// shard's own status. They wait, in order, and the status makes them a concurrent
+// shard's: seeding goes on, nothing is lost, nothing applied twice.
+TEST(MapFeedShards, DeltasBeforeTheirShardsStatusWaitForItAndSeedingGoesOn) {
+  Gateway g;
+  Shard a{0, 2, 0x11, ChunkKey{0, 0}};
+  Shard b{1, 2, 0x22, ChunkKey{1, 0}};
+  const int64_t t0 = 50 * kSecondNs;
+  // a's delta first of all, with no status at all: the first session seeds.
+  ASSERT_EQ(*g.feed.onMapUpdate(a.delta(), t0), ApplyOutcome::kApplied);
+  // b's, before any status: held, behind each other.
+  EXPECT_EQ(*g.feed.onMapUpdate(b.delta(), t0), ApplyOutcome::kHeld);
+  EXPECT_EQ(*g.feed.onMapUpdate(b.delta(), t0 + 1), ApplyOutcome::kHeld);
+  // b's status, but the seeding session a has none yet: still held.
+  g.feed.onFusionStatus(b.status(), t0 + 2);
+  EXPECT_EQ(g.feed.held(), 2u);
+  EXPECT_EQ(*g.feed.onMapUpdate(b.delta(), t0 + 3), ApplyOutcome::kHeld) << "in order behind the held ones";
+  // a's status: b is a's concurrent shard; its three deltas are applied in order.
+  g.feed.onFusionStatus(a.status(), t0 + 4);
+  EXPECT_EQ(g.feed.held(), 0u);
+  EXPECT_TRUE(g.map.seeding());
+  EXPECT_TRUE(g.holds(a, 1));
+  EXPECT_TRUE(g.holds(b, 3));
+  ASSERT_EQ(*g.feed.onMapUpdate(b.delta(), t0 + 5), ApplyOutcome::kApplied);
+  const nlohmann::json st = g.status(t0 + 6);
+  EXPECT_EQ(st["map"]["sequence_gaps"], 0) << st.dump();
+  EXPECT_EQ(st["map"]["duplicates"], 0) << st.dump();
+  EXPECT_EQ(st["map_updates_held"], 3) << st.dump();
+  EXPECT_EQ(g.map.sessions().size(), 2u);
+}
+
+// A restarted shard (a new session with a seeding shard's index): its status ends
+// seeding, so its absolute chunk, whichever of its chunk and its first delta comes
+// first, is not taken and then added to by that delta. Both orders give the map the
+// old value plus the new session's delta.
+TEST(MapFeedShards, ARestartedShardsStatusEndsSeedingBeforeItsChunksCanBeTaken) {
+  for (const bool chunk_first : {true, false}) {
+    Gateway g;
+    Shard a{0, 2, 0x11, ChunkKey{0, 0}};
+    Shard b{1, 2, 0x22, ChunkKey{1, 0}};
+    Shard b_again{1, 2, 0x33, ChunkKey{2, 0}};  // a chunk nobody wrote before
+    g.feed.onFusionStatus(a.status(), 0);
+    g.feed.onFusionStatus(b.status(), 0);
+    ASSERT_EQ(*g.feed.onMapUpdate(a.delta(), 0), ApplyOutcome::kApplied);
+    ASSERT_EQ(*g.feed.onMapUpdate(b.delta(), 0), ApplyOutcome::kApplied);
+    ASSERT_TRUE(g.map.seeding());
+    g.feed.onFusionStatus(b_again.status(), kSecondNs);
+    EXPECT_FALSE(g.map.seeding()) << "the restart is known from its status";
+    // What the restarted shard fused since: 2.0 in cell 1 of a new chunk, as its
+    // absolute chunk and as its first delta, from unknown.
+    std::vector<float> absolute(ChunkDelta::kCells, NAN);
+    absolute[1] = 2.0f;
+    MapUpdate u;
+    u.session_id = b_again.session;
+    u.sequence = 1;
+    u.stamp_ns = 1'700'000'000'000'000'000;
+    u.cell_m = 0.05;
+    u.clamp_log_odds = 7.0f;
+    ChunkDelta d;
+    d.key = b_again.chunk;
+    d.revision = 1;
+    d.previous_revision = 0;
+    d.delta.assign(ChunkDelta::kCells, 0.0f);
+    d.delta[1] = 2.0f;
+    u.chunks.push_back(std::move(d));
+    msg::MapUpdate delta;
+    EncodeMapUpdate(u, delta);
+    if (chunk_first) {
+      EXPECT_FALSE(g.map.seedChunk(b_again.chunk, 1, absolute.data()));
+    }
+    ASSERT_TRUE(g.feed.onMapUpdate(delta, kSecondNs).ok());
+    if (!chunk_first) {
+      EXPECT_FALSE(g.map.seedChunk(b_again.chunk, 1, absolute.data()));
+    }
+    // Taking the chunk and then adding the delta gave 4.0.
+    EXPECT_NEAR(g.map.cell(2 * 64 + 1, 0), 2.0f, 1e-3f) << (chunk_first ? "chunk first" : "delta first");
+  }
+}
+
+// Held deltas are applied, none lost, when the gateway stops or too many wait.
+TEST(MapFeedShards, HeldDeltasAreAppliedAtStopAndBeyondTheBound) {
+  {
+    Gateway g;
+    Shard a{0, 2, 0x11, ChunkKey{0, 0}};
+    Shard b{1, 2, 0x22, ChunkKey{1, 0}};
+    g.feed.onFusionStatus(a.status(), 0);
+    ASSERT_TRUE(g.feed.onMapUpdate(a.delta(), 0).ok());
+    EXPECT_EQ(*g.feed.onMapUpdate(b.delta(), 0), ApplyOutcome::kHeld);
+    g.feed.releaseAllHeld(1);
+    EXPECT_TRUE(g.holds(b, 1));
+    EXPECT_EQ(g.feed.held(), 0u);
+  }
+  {
+    Gateway g;
+    Shard a{0, 2, 0x11, ChunkKey{0, 0}};
+    Shard b{1, 2, 0x22, ChunkKey{1, 0}};
+    g.feed.onFusionStatus(a.status(), 0);
+    ASSERT_TRUE(g.feed.onMapUpdate(a.delta(), 0).ok());
+    for (size_t i = 0; i < MapFeed::kMaxHeld; ++i) ASSERT_EQ(*g.feed.onMapUpdate(b.delta(), 0), ApplyOutcome::kHeld);
+    EXPECT_EQ(g.feed.held(), MapFeed::kMaxHeld);
+    // One more: the held ones go first (ending seeding, as no status came), then it.
+    EXPECT_EQ(*g.feed.onMapUpdate(b.delta(), 0), ApplyOutcome::kApplied);
+    EXPECT_EQ(g.feed.held(), 0u);
+    EXPECT_FALSE(g.map.seeding());
+    EXPECT_EQ(g.map.sessions().size(), 2u);
+    EXPECT_EQ(g.status(0)["map"]["sequence_gaps"], 0);
+  }
+}
+
 TEST(MapFeedShards, AnUnshardedFusionIsShardZeroOfOne) {
   Gateway g;
   msg::FusionStatus s;

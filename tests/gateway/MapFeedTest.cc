@@ -32,7 +32,7 @@ msg::MapUpdate Wire(uint64_t sequence, uint64_t session = kSession) {
   return m;
 }
 
-msg::FusionStatus Status(uint64_t session, uint64_t written, uint64_t fused, uint64_t fused_published) {
+msg::FusionStatus StatusMessage(uint64_t session, uint64_t written, uint64_t fused, uint64_t fused_published) {
   msg::FusionStatus s;
   s.fusion_id("fusion");
   s.session_id(session);
@@ -59,7 +59,7 @@ TEST(MapFeed, NotCaughtUpBeforeAnyFusionStatus) {
 
 TEST(MapFeed, CaughtUpOnceTheLastWrittenUpdateIsApplied) {
   Gateway g;
-  g.feed.onFusionStatus(Status(kSession, 2, 10, 10));
+  g.feed.onFusionStatus(StatusMessage(kSession, 2, 10, 10));
   nlohmann::json st = g.status();
   EXPECT_EQ(st["map_caught_up"], false) << st.dump();
   EXPECT_EQ(st["map_updates_behind"], 2) << st.dump();
@@ -76,21 +76,21 @@ TEST(MapFeed, CaughtUpOnceTheLastWrittenUpdateIsApplied) {
 TEST(MapFeed, NotCaughtUpWhileFusedSamplesAwaitPublication) {
   Gateway g;
   ASSERT_TRUE(g.feed.onMapUpdate(Wire(1)).ok());
-  g.feed.onFusionStatus(Status(kSession, 1, 12, 11));  // the 12th is not published yet
+  g.feed.onFusionStatus(StatusMessage(kSession, 1, 12, 11));  // the 12th is not published yet
   EXPECT_EQ(g.status()["map_caught_up"], false);
-  g.feed.onFusionStatus(Status(kSession, 1, 12, 12));  // published, with no change to the map
+  g.feed.onFusionStatus(StatusMessage(kSession, 1, 12, 12));  // published, with no change to the map
   EXPECT_EQ(g.status()["map_caught_up"], true);
 }
 
 TEST(MapFeed, AnotherSessionsUpdatesDoNotCount) {
   Gateway g;
   ASSERT_TRUE(g.feed.onMapUpdate(Wire(1, kSession + 1)).ok());  // an earlier fusion process
-  g.feed.onFusionStatus(Status(kSession, 1, 5, 5));
+  g.feed.onFusionStatus(StatusMessage(kSession, 1, 5, 5));
   nlohmann::json st = g.status();
   EXPECT_EQ(st["map_caught_up"], false) << st.dump();
   EXPECT_EQ(st["map_updates_behind"], 1) << st.dump();
   // A fusion that has written nothing yet (it fused nothing) is caught up with.
-  g.feed.onFusionStatus(Status(kSession + 2, 0, 0, 0));
+  g.feed.onFusionStatus(StatusMessage(kSession + 2, 0, 0, 0));
   EXPECT_EQ(g.status()["map_caught_up"], true);
 }
 
@@ -98,7 +98,7 @@ TEST(MapFeed, AnotherSessionsUpdatesDoNotCount) {
 // in /api/status as the sensor's "source" object; a sensor without one shows null.
 TEST(MapFeed, ASensorsSourceCountersReachTheStatus) {
   Gateway g;
-  msg::FusionStatus st = Status(kSession, 0, 0, 0);
+  msg::FusionStatus st = StatusMessage(kSession, 0, 0, 0);
   msg::SensorStat front;
   front.sensor_id("front");
   front.source_reported(true);
@@ -143,7 +143,7 @@ TEST(MapFeed, ASensorsSourceCountersReachTheStatus) {
 // gateway/http/MetricsEndpoint.cc); before fusion sends histograms they are null.
 TEST(MapFeed, FusionsCountersByReasonAndHistogramsReachTheStatus) {
   Gateway g;
-  msg::FusionStatus st = Status(kSession, 0, 0, 0);
+  msg::FusionStatus st = StatusMessage(kSession, 0, 0, 0);
   g.feed.onFusionStatus(st);
   nlohmann::json j = g.status();
   EXPECT_TRUE(j["latency_histogram_ms"].is_null()) << j.dump();
@@ -203,7 +203,7 @@ msg::SensorStat Posed(const std::string& id, int64_t received_ns, double x_m, do
 
 TEST(MapFeed, SensorsPosesAndTheirVehiclesReachTheStatus) {
   Gateway g;
-  msg::FusionStatus st = Status(kSession, 0, 0, 0);
+  msg::FusionStatus st = StatusMessage(kSession, 0, 0, 0);
   st.stamp_ns(1'700'000'000'500'000'000);
   // Two sensors on one car a scan apart, one on a robot 40 m away, one never fused.
   st.sensors().push_back(Posed("car-front", 1'700'000'000'100'000'000, 5.0, 6.0, 0.5));

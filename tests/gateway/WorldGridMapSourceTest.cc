@@ -9,14 +9,14 @@
 namespace tessera {
 namespace {
 
-constexpr float kClamp = 50.0f;
+constexpr float kSourceClamp = 50.0f;
 
 TEST(WorldGridMapSource, ReadLevelIsTheMeanOfObservedCells) {
   WorldGridMapSource s(0.05);
-  s.add(0, 0, 1.0f, kClamp);
-  s.add(1, 0, 3.0f, kClamp);
-  s.add(1, 1, -2.0f, kClamp);  // block (0, 0) of level 1: mean of 1, 3, -2 (one unknown)
-  s.add(-1, -1, 4.0f, kClamp);  // block (-1, -1) of level 1 (floor), alone
+  s.add(0, 0, 1.0f, kSourceClamp);
+  s.add(1, 0, 3.0f, kSourceClamp);
+  s.add(1, 1, -2.0f, kSourceClamp);  // block (0, 0) of level 1: mean of 1, 3, -2 (one unknown)
+  s.add(-1, -1, 4.0f, kSourceClamp);  // block (-1, -1) of level 1 (floor), alone
   std::vector<float> out(4);
   ASSERT_TRUE(s.readLevel(1, {-1, -1, 1, 1}, out.data()).ok());
   // Row 0 is the south row (block y = -1).
@@ -52,15 +52,15 @@ TEST(WorldGridMapSource, ReadLevelErrors) {
 TEST(WorldGridMapSource, BoundsAreObservedCells) {
   WorldGridMapSource s(0.1);
   EXPECT_TRUE(s.bounds().empty());
-  s.add(5, -3, 1.0f, kClamp);
+  s.add(5, -3, 1.0f, kSourceClamp);
   CellBounds b = s.bounds();
   EXPECT_EQ(b.min_x, 5);
   EXPECT_EQ(b.max_x, 6);
   EXPECT_EQ(b.min_y, -3);
   EXPECT_EQ(b.max_y, -2);
-  s.add(-10, 7, 0.0f, kClamp);  // a zero delta observes nothing
+  s.add(-10, 7, 0.0f, kSourceClamp);  // a zero delta observes nothing
   EXPECT_EQ(s.bounds().min_x, 5);
-  s.apply({-10, 0, 100, 20}, [](WorldGrid& g) { g.add(99, 19, 1.0f, kClamp); });
+  s.apply({-10, 0, 100, 20}, [](WorldGrid& g) { g.add(99, 19, 1.0f, kSourceClamp); });
   b = s.bounds();
   EXPECT_EQ(b.max_x, 100);
   EXPECT_EQ(b.max_y, 20);
@@ -74,8 +74,8 @@ TEST(WorldGridMapSource, VersionsAndChangeLog) {
   EXPECT_EQ(s.version(), 0u);
   EXPECT_TRUE(s.changesSince(0).regions.empty());
   EXPECT_FALSE(s.changesSince(0).everything);
-  s.add(1, 2, 1.0f, kClamp);                                // v1
-  s.apply({10, 10, 20, 30}, [](WorldGrid& g) { g.add(12, 12, 1.0f, kClamp); });  // v2
+  s.add(1, 2, 1.0f, kSourceClamp);                                // v1
+  s.apply({10, 10, 20, 30}, [](WorldGrid& g) { g.add(12, 12, 1.0f, kSourceClamp); });  // v2
   std::vector<float> chunk(WorldGrid::kChunkCells * WorldGrid::kChunkCells, 0.5f);
   s.setChunk({1, -1}, chunk.data());  // v3: cells [64, 128) x [-64, 0)
   EXPECT_EQ(s.version(), 3u);
@@ -91,7 +91,7 @@ TEST(WorldGridMapSource, VersionsAndChangeLog) {
   EXPECT_TRUE(saw_chunk);
   EXPECT_TRUE(saw_rect);
   EXPECT_EQ(s.changesSince(0).regions.size(), 3u);  // the log still holds v1
-  s.add(0, 0, 1.0f, kClamp);  // v4: v1 falls out of the log
+  s.add(0, 0, 1.0f, kSourceClamp);  // v4: v1 falls out of the log
   EXPECT_TRUE(s.changesSince(0).everything);
   EXPECT_FALSE(s.changesSince(1).everything);  // v2..v4 are kept
   EXPECT_EQ(s.changesSince(1).regions.size(), 3u);
@@ -113,9 +113,9 @@ TEST(WorldGridMapSource, EveryLevelMatchesBruteForce) {
   std::mt19937 rng(11);
   std::uniform_int_distribution<int> pos(-300, 300);
   std::uniform_real_distribution<float> val(-5.0f, 5.0f);
-  for (int i = 0; i < 3000; ++i) s.add(pos(rng), pos(rng), val(rng), kClamp);
+  for (int i = 0; i < 3000; ++i) s.add(pos(rng), pos(rng), val(rng), kSourceClamp);
   s.apply({-40, -40, 40, 40}, [&](WorldGrid& g) {
-    for (int y = -40; y < 40; y += 3) g.add(y, -y, val(rng), kClamp);
+    for (int y = -40; y < 40; y += 3) g.add(y, -y, val(rng), kSourceClamp);
   });
   for (int level = 0; level <= 9; ++level) {
     const int64_t b = int64_t{1} << level;

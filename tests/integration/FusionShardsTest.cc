@@ -264,17 +264,25 @@ TEST_F(FusionShards, KilledShardLeavesItsChunksInTheMapAndRejoinsAfterRestart) {
 
   shard1->kill9();
   const auto t_kill = std::chrono::steady_clock::now();
-  // The map as the killed shard left it: a /map.pgm between two statuses that show
-  // the same last sequence of its session (a delta it sent may still be on its way).
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // The map as the killed shard left it: a /map.pgm once the last sequence of its
+  // session has stood still for a second, between two statuses that still show it. A
+  // delta it sent before it died can wait in the gateway's reader while the gateway
+  // is busy (two statuses a few milliseconds apart missed one under ASan).
   Pgm before;
   uint64_t last_sequence1 = 0;
-  ASSERT_TRUE(WaitUntil(10.0, [&] {
-    const uint64_t first = AppliedSequence(Status(port), old_session1);
-    before = GetPgm(port, cell_m);
-    last_sequence1 = AppliedSequence(Status(port), old_session1);
-    return first == last_sequence1 && first > 0;
-  }));
+  auto still_since = std::chrono::steady_clock::now();
+  ASSERT_TRUE(WaitUntil(15.0, [&] {
+    const uint64_t now_applied = AppliedSequence(Status(port), old_session1);
+    if (now_applied != last_sequence1 || now_applied == 0) {
+      last_sequence1 = now_applied;
+      still_since = std::chrono::steady_clock::now();
+    } else if (SecondsSince(still_since) >= 1.0) {
+      before = GetPgm(port, cell_m);
+      if (AppliedSequence(Status(port), old_session1) == last_sequence1) return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    return false;
+  })) << "the killed shard's applied sequence kept changing: " << last_sequence1;
   ASSERT_GT(before.width, 0) << "no /map.pgm";
   const ShardCells held = CompareShardCells(before, before, 1);
   ASSERT_GT(held.classified, 0) << "no classified cell in shard 1's chunks";

@@ -8,8 +8,10 @@
 // fields of view, a trail) and moves between two reads seconds apart, the view is in
 // the URL's hash and a page opened on that URL shows the same view, the exports are
 // offered, zooming reaches single cells (no tile request past the pyramid's max
-// zoom) and the cursor read-out is in world metres. Saves screenshots (the overview,
-// the vehicle, single cells) and prints their paths.
+// zoom) and the cursor read-out is in world metres, and the Fusion panel lists the one
+// fusion live. Then a second demo with `--shards 2`: the Fusion panel lists both
+// shards live, their fused counts grow, and the map's tiles appear. Saves screenshots
+// (the overview, the vehicle, single cells, the sharded demo) and prints their paths.
 //
 // Usage: node viewer_test.mjs --tessera BIN --web-dir DIR --out PNG [--chromium PATH]
 //   DIR: <build>/gateway/web, where the build ran npm ci (node_modules).
@@ -22,7 +24,8 @@ import { createRequire } from "node:module";
 
 const kSkip = 77;
 const kUnknownRgb = [196, 214, 236];  // docs/tiles.md: never observed
-const kDeadlineMs = 60000;            // everything, demo start to screenshots
+const kDeadlineMs = 60000;            // the first demo, its start to its screenshots
+const kShardsDeadlineMs = 30000;      // the sharded demo, the same
 
 function parseArgs(argv) {
   const a = { chromium: "/usr/bin/chromium" };
@@ -52,7 +55,8 @@ const require = createRequire(path.resolve(args.webDir, "package.json"));
 const { chromium } = require("playwright-core");
 
 const started = Date.now();
-const remaining = () => Math.max(1000, kDeadlineMs - (Date.now() - started));
+let deadline = started + kDeadlineMs;  // of the scenario running
+const remaining = () => Math.max(1000, deadline - Date.now());
 const log = (m) => console.log(`[${((Date.now() - started) / 1000).toFixed(1)} s] ${m}`);
 
 const results = [];
@@ -72,14 +76,15 @@ function freePort() {
 
 // The demo: a child with its output kept for the report; stopped with SIGTERM (it
 // stops its own children) and SIGKILL after 15 s. --duration bounds its life even
-// if this script is killed.
+// if this script is killed. Its logs: LOGDIR/NAME.{out,err}.
 class Demo {
-  constructor(bin, port, domain, logDir) {
+  constructor(bin, port, domain, logDir, extraArgs = [], name = "viewer_demo") {
     this.out = "";
     this.err = "";
     this.exited = null;
     this.exitPromise = new Promise((resolve) => { this.resolveExit = resolve; });
-    this.proc = spawn(bin, ["demo", "--port", `${port}`, "--domain", `${domain}`, "--duration", "120"],
+    this.name = name;
+    this.proc = spawn(bin, ["demo", "--port", `${port}`, "--domain", `${domain}`, "--duration", "120", ...extraArgs],
                       { stdio: ["ignore", "pipe", "pipe"] });
     this.proc.on("error", (e) => {  // could not start: no exit event follows
       this.err += `\ncannot run ${bin}: ${e.message}`;
@@ -110,8 +115,8 @@ class Demo {
       await this.exitPromise;
       clearTimeout(t);
     }
-    fs.writeFileSync(path.join(this.logDir, "viewer_demo.out"), this.out);
-    fs.writeFileSync(path.join(this.logDir, "viewer_demo.err"), this.err);
+    fs.writeFileSync(path.join(this.logDir, `${this.name}.out`), this.out);
+    fs.writeFileSync(path.join(this.logDir, `${this.name}.err`), this.err);
     return this.exited;
   }
 }
@@ -147,7 +152,38 @@ function knownPixelsOfTiles(unknown) {
   return out;
 }
 
+// The Fusion panel as the page shows it: each entry's label, state and counters.
+function fusionPanel() {
+  return [...document.querySelectorAll("#fusion .fusion-proc")].map((li, i) => ({
+    label: li.querySelector(".label").textContent,
+    state: li.dataset.state,
+    stale: li.classList.contains("stale"),
+    fusionId: li.dataset.fusionId,
+    fused: (window.tesseraStats.fusion || [])[i]?.fused,
+    text: li.textContent,
+  }));
+}
+
+const launchBrowser = () => chromium.launch({
+  executablePath: args.chromium,
+  headless: true,
+  args: ["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"],
+});
+
 async function main() {
+  await singleFusion();
+  // Under a sanitizer (tests/sanitizers/sanitizer_tests.sh sets TESSERA_SANITIZER) the
+  // sharded scenario is left out: eight instrumented processes beside Chromium are
+  // more than two cores carry, and what it adds is the page's panel, which no
+  // sanitizer checks; sharded fusion itself runs under both (FusionShards.*).
+  if (process.env.TESSERA_SANITIZER) {
+    console.log(`SKIP the sharded scenario under the ${process.env.TESSERA_SANITIZER} sanitizer (the plain suite runs it)`);
+    return;
+  }
+  await shardedFusion();
+}
+
+async function singleFusion() {
   const outPng = path.resolve(args.out);
   const outDir = path.dirname(outPng);
   fs.mkdirSync(outDir, { recursive: true });
@@ -167,11 +203,7 @@ async function main() {
     const printed = await demo.waitFor(`${url}\n`, 20000);
     if (!check("demo prints the viewer URL", printed, printed ? url : `stderr:\n${demo.err}`)) return;
 
-    browser = await chromium.launch({
-      executablePath: args.chromium,
-      headless: true,
-      args: ["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"],
-    });
+    browser = await launchBrowser();
     const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
     const consoleErrors = [];
     page.on("console", (m) => { if (m.type() === "error") consoleErrors.push(m.text()); });
@@ -235,6 +267,15 @@ async function main() {
           `ws ${stats.ws}, messages ${JSON.stringify(stats.messages)}, refetched after a change ` +
           `${stats.liveRefetches} (${refetched.length} answered 200 with a "tiles" version)`);
 
+    // One unsharded fusion: one entry, "fusion", live.
+    const oneOk = await waitFn(() => {
+      const li = document.querySelectorAll("#fusion .fusion-proc");
+      return li.length === 1 && li[0].dataset.state === "live";
+    }, null, 10000);
+    const one = await page.evaluate(fusionPanel);
+    check("the Fusion panel lists the one fusion, live", oneOk && one.length === 1 && one[0].label === "fusion" &&
+          one[0].fusionId === "fusion" && !one[0].stale && one[0].fused > 0, JSON.stringify(one));
+
     // Every sensor says when it was last heard of.
     const details = await page.evaluate(() =>
       [...document.querySelectorAll("#sensors .sensor .detail")].map((d) => d.textContent));
@@ -282,7 +323,10 @@ async function main() {
     const va = fa.vehicles[0], vb = fbb.vehicles[0];
     const moved = va && vb ? Math.hypot(vb.x_m - va.x_m, vb.y_m - va.y_m) : 0;
     const movedPx = fa.screen && fbb.screen ? Math.hypot(fbb.screen[0] - fa.screen[0], fbb.screen[1] - fa.screen[1]) : 0;
-    check("the vehicle marker moves (poses over /ws)", moved > 2 && movedPx > 1 && fbb.poses > fa.poses &&
+    // More than half a metre: the car drives 8 m in 4 s, but under a sanitizer fusion
+    // falls behind the four lasers and the poses it sends lag (one new pose in 4 s,
+    // 1.8 m, seen under TSan); any such step is a move, not jitter.
+    check("the vehicle marker moves (poses over /ws)", moved > 0.5 && movedPx > 1 && fbb.poses > fa.poses &&
           vb.trail >= 2,
           `moved ${moved.toFixed(2)} m, ${movedPx.toFixed(1)} px on screen in 4 s; poses messages ` +
           `${fa.poses} -> ${fbb.poses}; trail ${vb ? vb.trail : 0} points`);
@@ -413,12 +457,121 @@ async function main() {
   }
 }
 
+// `tessera demo --shards 2`: two fusion processes, each its own entry of the panel.
+async function shardedFusion() {
+  deadline = Date.now() + kShardsDeadlineMs;
+  const outDir = path.dirname(path.resolve(args.out));
+  const shot = path.resolve(args.out).replace(/\.png$/, "") + "_shards.png";
+  fs.rmSync(shot, { force: true });
+  const port = await freePort();
+  const domain = 215 + ((process.pid + 9) % 18);  // not the first demo's
+  log(`tessera demo --shards 2 on port ${port}, DDS domain ${domain}`);
+  const demo = new Demo(args.tessera, port, domain, outDir, ["--shards", "2"], "viewer_demo_shards");
+  let browser = null;
+  try {
+    const url = `http://127.0.0.1:${port}/`;
+    const printed = await demo.waitFor(`${url}\n`, 20000);
+    if (!check("the sharded demo prints the viewer URL", printed, printed ? url : `stderr:\n${demo.err}`)) return;
+    browser = await launchBrowser();
+    const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+    const consoleErrors = [];
+    page.on("console", (m) => { if (m.type() === "error") consoleErrors.push(m.text()); });
+    page.on("pageerror", (e) => consoleErrors.push(`page error: ${e.message}`));
+    await page.goto(url, { waitUntil: "load", timeout: Math.min(20000, remaining()) });
+
+    const bothLive = (want) => {
+      const p = [...document.querySelectorAll("#fusion .fusion-proc")];
+      const f = window.tesseraStats.fusion || [];
+      return p.length === 2 && p.every((li) => li.dataset.state === "live") &&
+        f.length === 2 && f.every((x, i) => x.fused > (want ? want[i] : 0));
+    };
+    let ok = false;
+    try {
+      await page.waitForFunction(bothLive, null, { timeout: Math.min(20000, remaining()), polling: 250 });
+      ok = true;
+    } catch { /* reported below */ }
+    const first = await page.evaluate(fusionPanel);
+    check("the Fusion panel lists shard 0 of 2 and shard 1 of 2, both live and fusing",
+          ok && first.map((p) => p.label).join(",") === "shard 0 of 2,shard 1 of 2" &&
+          first.map((p) => p.fusionId).join(",") === "fusion-0-of-2,fusion-1-of-2" && first.every((p) => !p.stale),
+          JSON.stringify(first));
+    let grew = false;
+    try {
+      await page.waitForFunction(bothLive, first.map((p) => p.fused ?? Infinity),
+                                 { timeout: Math.min(8000, remaining()), polling: 250 });
+      grew = true;
+    } catch { /* reported below */ }
+    const later = await page.evaluate(fusionPanel);
+    check("both shards' fused counts grow", grew,
+          `${first.map((p) => p.fused).join(", ")} -> ${later.map((p) => p.fused).join(", ")}`);
+
+    let tiles = [];
+    const tilesOk = await until(async () => {
+      tiles = await page.evaluate(knownPixelsOfTiles, kUnknownRgb);
+      return tiles.some((t) => t.known > 0);
+    }, 15000);
+    check("the sharded map's tiles appear with observed cells", tilesOk,
+          tiles.map((t) => `${t.src}: ${t.known} known px`).join(", "));
+    await page.screenshot({ path: shot });
+    log(`screenshot: ${shot}`);
+
+    // What the page makes of other answers, the status rewritten on its way in: a
+    // shard gone stale (marked by class and badge, not colour alone), then a gateway
+    // older than fusion_shards (the panel says so, the page goes on).
+    let rewrite = (st) => {
+      st.fusion_shards[1].live = false;
+      st.fusion_shards[1].last_status_age_s = 12;
+      return st;
+    };
+    await page.route("**/api/status*", async (route) => {
+      // A poll in flight when the page closes has no context left to answer in.
+      try {
+        const r = await route.fetch();
+        const st = await r.json();
+        await route.fulfill({ response: r, json: rewrite(st) });
+      } catch { /* the page is closing */ }
+    });
+    let staleOk = false;
+    try {
+      await page.waitForFunction(() => document.querySelector("#fusion .fusion-proc.stale") !== null, null,
+                                 { timeout: Math.min(5000, remaining()), polling: 100 });
+      staleOk = true;
+    } catch { /* reported below */ }
+    const stale = await page.evaluate(fusionPanel);
+    check("a stale shard is marked (class stale, a STALE badge, its age)",
+          staleOk && stale.length === 2 && !stale[0].stale && stale[1].stale && stale[1].state === "stale" &&
+          /STALE/.test(stale[1].text) && /stale, 12 s ago/.test(stale[1].text), JSON.stringify(stale));
+    rewrite = (st) => {
+      delete st.fusion_shards;
+      return st;
+    };
+    let olderOk = false;
+    try {
+      await page.waitForFunction(() => /older version/.test(document.getElementById("fusion").textContent), null,
+                                 { timeout: Math.min(5000, remaining()), polling: 100 });
+      olderOk = true;
+    } catch { /* reported below */ }
+    const sensorsStill = await page.evaluate(() => document.querySelectorAll("#sensors .sensor").length);
+    check("without fusion_shards (an older gateway) the panel says so and the page goes on",
+          olderOk && sensorsStill === 4, await page.textContent("#fusion"));
+    await page.unrouteAll({ behavior: "ignoreErrors" });
+    check("no console errors (sharded)", consoleErrors.length === 0, consoleErrors.join(" | "));
+  } finally {
+    if (browser) await browser.close().catch(() => {});
+    const code = await demo.stop();
+    check("the sharded demo stops cleanly, every process", code === 0 && demo.err.includes("all processes exited cleanly"),
+          `exit ${code}; logs in ${outDir}/viewer_demo_shards.{out,err}`);
+  }
+}
+
 main().catch((e) => check("no exception in the test", false, e.stack || `${e}`)).finally(() => {
   const failed = results.filter((r) => !r.ok).length;
   const shot = path.resolve(args.out);
   console.log(fs.existsSync(shot) ? `screenshot: ${shot}` : "no screenshot saved");
   const vehicleShot = shot.replace(/\.png$/, "") + "_vehicle.png";
   if (fs.existsSync(vehicleShot)) console.log(`screenshot: ${vehicleShot}`);
+  const shardsShot = shot.replace(/\.png$/, "") + "_shards.png";
+  if (fs.existsSync(shardsShot)) console.log(`screenshot: ${shardsShot}`);
   console.log(`${results.length - failed} passed, ${failed} failed`);
   process.exit(failed ? 1 : 0);
 });

@@ -23,7 +23,7 @@ using reliability::ExpectTruncatedPayloadsRefused;
 using reliability::FailsWith;
 using Ros2Scan = sensor_msgs::msg::dds_::LaserScan_;
 
-Ros2Scan GoodScan(size_t n = 181) {
+Ros2Scan GoodRos2Scan(size_t n = 181) {
   Ros2Scan s;
   s.header().stamp().sec(1'700'000'000);
   s.header().stamp().nanosec(5);
@@ -54,7 +54,7 @@ void ExpectReadingsDropped(const Ros2Scan& bad, const std::vector<int>& beams, i
   ASSERT_TRUE(model.ok()) << model.error().ToString();
   EXPECT_EQ(stats.beams_invalid, invalid);
   EXPECT_EQ(stats.beams_no_return, no_return);
-  auto good = BuildDiracModel(*LaserScanFromRos2(GoodScan(bad.ranges().size())), DiracModelOptions{});
+  auto good = BuildDiracModel(*LaserScanFromRos2(GoodRos2Scan(bad.ranges().size())), DiracModelOptions{});
   ASSERT_TRUE(good.ok());
   for (int b = 0; b < model->beams().beam_count; ++b) {
     const bool bad_beam = std::find(beams.begin(), beams.end(), b) != beams.end();
@@ -67,43 +67,43 @@ void ExpectReadingsDropped(const Ros2Scan& bad, const std::vector<int>& beams, i
 }
 
 TEST(BadInput, Ros2Scan_Truncated) {
-  ExpectTruncatedPayloadsRefused<sensor_msgs::msg::dds_::LaserScan_PubSubType>(GoodScan(), {6u});
-  Ros2Scan empty = GoodScan();
+  ExpectTruncatedPayloadsRefused<sensor_msgs::msg::dds_::LaserScan_PubSubType>(GoodRos2Scan(), {6u});
+  Ros2Scan empty = GoodRos2Scan();
   empty.ranges().clear();
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(empty), ErrorKind::kInconsistent, "0 ranges (need 1..65535)"));
-  Ros2Scan cut = GoodScan();
+  Ros2Scan cut = GoodRos2Scan();
   cut.ranges().resize(100);  // the angles still declare 181
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(cut), ErrorKind::kInconsistent, "declare 181 beams but 100 ranges"));
 }
 
 TEST(BadInput, Ros2Scan_Oversized) {
-  Ros2Scan many = GoodScan();
+  Ros2Scan many = GoodRos2Scan();
   many.ranges().assign(70000, 4.0f);
   many.angle_increment(1e-5f);
   many.angle_max(many.angle_min() + 1e-5f * 69999);
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(many), ErrorKind::kInconsistent, "70000 ranges (need 1..65535)"));
-  Ros2Scan far = GoodScan();
+  Ros2Scan far = GoodRos2Scan();
   far.range_max(1e7f);  // would size a model of 2e8 radial cells
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(far), ErrorKind::kOutOfRange, "range_max"));
   // A reading above range_max is a no-return (REP 117): kept, counted, no information.
-  Ros2Scan above = GoodScan();
+  Ros2Scan above = GoodRos2Scan();
   above.ranges()[10] = 1e30f;
   ExpectReadingsDropped(above, {10}, 0, 1);
 }
 
 TEST(BadInput, Ros2Scan_NaN) {
   const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
-  Ros2Scan angle = GoodScan();
+  Ros2Scan angle = GoodRos2Scan();
   angle.angle_min(nan);
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(angle), ErrorKind::kInvalidArgument, "angles must be finite"));
-  Ros2Scan inc = GoodScan();
+  Ros2Scan inc = GoodRos2Scan();
   inc.angle_increment(inf);
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(inc), ErrorKind::kInvalidArgument, "angles must be finite"));
-  Ros2Scan rmax = GoodScan();
+  Ros2Scan rmax = GoodRos2Scan();
   rmax.range_max(nan);
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(rmax), ErrorKind::kInvalidArgument, "range_min/range_max"));
   // NaN readings are "invalid" (REP 117), -inf too; +inf is "no return".
-  Ros2Scan readings = GoodScan();
+  Ros2Scan readings = GoodRos2Scan();
   readings.ranges()[3] = nan;
   readings.ranges()[4] = -inf;
   readings.ranges()[5] = inf;
@@ -111,50 +111,50 @@ TEST(BadInput, Ros2Scan_NaN) {
 }
 
 TEST(BadInput, Ros2Scan_Negative) {
-  Ros2Scan rmin = GoodScan();
+  Ros2Scan rmin = GoodRos2Scan();
   rmin.range_min(-1.0f);
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(rmin), ErrorKind::kInvalidArgument, "0 <= range_min < range_max"));
-  Ros2Scan rmax = GoodScan();
+  Ros2Scan rmax = GoodRos2Scan();
   rmax.range_max(-30.0f);
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(rmax), ErrorKind::kInvalidArgument, "0 <= range_min < range_max"));
-  Ros2Scan sec = GoodScan();
+  Ros2Scan sec = GoodRos2Scan();
   sec.header().stamp().sec(-1);
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(sec), ErrorKind::kOutOfRange, "header stamp -1 s"));
   // Negative readings and readings below range_min are invalid readings, not a bad scan.
-  Ros2Scan readings = GoodScan();
+  Ros2Scan readings = GoodRos2Scan();
   readings.ranges()[0] = -4.0f;
   readings.ranges()[1] = 0.05f;  // below range_min 0.1
   ExpectReadingsDropped(readings, {0, 1}, 2, 0);
 }
 
 TEST(BadInput, Ros2Scan_InconsistentSizes) {
-  Ros2Scan span = GoodScan();
+  Ros2Scan span = GoodRos2Scan();
   span.angle_max(static_cast<float>(M_PI));  // declares 271 beams, 181 present
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(span), ErrorKind::kInconsistent, "beams but 181 ranges are present"));
-  Ros2Scan intensities = GoodScan();
+  Ros2Scan intensities = GoodRos2Scan();
   intensities.intensities().assign(180, 1.0f);
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(intensities), ErrorKind::kInconsistent, "180 intensities for 181 ranges"));
-  Ros2Scan with = GoodScan();
+  Ros2Scan with = GoodRos2Scan();
   with.intensities().assign(181, 1.0f);  // one per range: fine
   EXPECT_TRUE(LaserScanFromRos2(with).ok());
-  Ros2Scan order = GoodScan();
+  Ros2Scan order = GoodRos2Scan();
   order.range_min(40.0f);  // above range_max
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(order), ErrorKind::kInvalidArgument, "range_min < range_max"));
 }
 
 TEST(BadInput, Ros2Scan_Timestamps) {
   // builtin_interfaces/Time: nanosec must be < 1e9.
-  Ros2Scan ns = GoodScan();
+  Ros2Scan ns = GoodRos2Scan();
   ns.header().stamp().nanosec(1'500'000'000u);
   EXPECT_TRUE(FailsWith(LaserScanFromRos2(ns), ErrorKind::kOutOfRange, "nanosec < 1e9"));
   // A valid stamp far in the future or past is converted as it is: it is not used
   // downstream (the model is stamped with the laser's clock, which fusion checks).
-  Ros2Scan future = GoodScan();
+  Ros2Scan future = GoodRos2Scan();
   future.header().stamp().sec(2'000'000'000);
   auto f = LaserScanFromRos2(future);
   ASSERT_TRUE(f.ok());
   EXPECT_DOUBLE_EQ(f->stamp_s, 2e9 + 5e-9);
-  Ros2Scan past = GoodScan();
+  Ros2Scan past = GoodRos2Scan();
   past.header().stamp().sec(0);
   EXPECT_TRUE(LaserScanFromRos2(past).ok());
 }

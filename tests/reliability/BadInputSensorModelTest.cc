@@ -276,6 +276,23 @@ TEST(BadInput, SensorModel_FarTimestamps) {
   EXPECT_TRUE(f.feed(GoodWire(6 + rebase, kT0 + 2 * kHourNs + rebase * kPeriodNs)).ok());
 }
 
+TEST(BadInput, SensorModel_StampStepGrowsWithTheSequenceNumbersBetween) {
+  // A fusion shard sees a sensor again after its drive through other shards' regions
+  // (dds/ShardModelFilter.h): the sequence numbers in between are the time it was
+  // away. The allowance is max_stamp_step_s per sequence number since the last
+  // sample judged, so a wild stamp right after a gap is still refused.
+  constexpr int64_t kHourNs = 3600LL * 1'000'000'000LL;
+  Fusion f;
+  ASSERT_TRUE(f.feed(GoodWire(1, kT0)).ok());
+  EXPECT_TRUE(f.feed(GoodWire(4, kT0 + 5 * kHourNs / 2)).ok()) << "3 sequence numbers: up to 3 h";
+  EXPECT_TRUE(FailsWith(f.feed(GoodWire(5, kT0 + 4 * kHourNs)), ErrorKind::kOutOfRange, "more than max_stamp_step_s"));
+  // Refused samples count as judged: the next one's allowance starts from them.
+  EXPECT_TRUE(FailsWith(f.feed(GoodWire(6, kT0 + 4 * kHourNs + kPeriodNs)), ErrorKind::kOutOfRange,
+                        "more than max_stamp_step_s"));
+  EXPECT_TRUE(f.feed(GoodWire(7, kT0 + 5 * kHourNs / 2 + kPeriodNs)).ok());
+  EXPECT_EQ(f.fuser.sensors().at("lms-front").bad_stamp, 2u);
+}
+
 // Fusion-side liveliness inputs (fusion/SensorHealth): DDS events, not payloads. They
 // can arrive duplicated or out of order (lost before any sample, for a writer or
 // instance fusion never saw): no sensor is invented, and a new sample revives.

@@ -68,6 +68,8 @@ if [ -n "$COSTS" ] && [ -f "$COSTS" ] && [ ! -f "$costs_here" ]; then
   cp "$COSTS" "$costs_here"
 fi
 
+# Tests that leave out a scenario too heavy for two cores when instrumented read this.
+export TESSERA_SANITIZER="$KIND"
 logs="$BUILD/sanitizer-logs"
 rm -rf "$logs"
 mkdir -p "$logs"

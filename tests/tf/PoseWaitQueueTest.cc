@@ -1,4 +1,5 @@
 #include "tf/PoseWaitQueue.h"
+#include "tests/tf/TfTestSupport.h"
 
 #include <gtest/gtest.h>
 
@@ -7,8 +8,9 @@
 namespace tessera {
 namespace {
 
+using tf_test::kS;
+
 using Clock = std::chrono::steady_clock;
-constexpr int64_t kS = 1000000000;
 
 // A fake lookup: every stamp up to `known_until_ns` is posed; later ones are in the
 // future (may arrive); stamps in `gaps` are refused for good.

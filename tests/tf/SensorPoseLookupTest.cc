@@ -1,4 +1,5 @@
 #include "tf/SensorPoseLookup.h"
+#include "tests/tf/TfTestSupport.h"
 
 #include <gtest/gtest.h>
 
@@ -7,20 +8,15 @@
 namespace tessera {
 namespace {
 
-constexpr int64_t kS = 1000000000;  // ns per second
-// Hand-computed planar chains: a few compositions of order-1 values, each a few 1e-16
-// off; 1e-12 catches a wrong order, sign or frame with a wide margin.
-constexpr double kTol = 1e-12;
-
-Transform3 Planar(double x_m, double y_m, double z_m, double yaw_rad) {
-  return {Eigen::Quaterniond(Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ())), {x_m, y_m, z_m}};
-}
+using tf_test::kS;
+using tf_test::kTol;
+using tf_test::Planar;
 
 // map -> odom (1, 2, +90 deg), odom -> base_link (0.5, 0, -30 deg) at 1 s and 1.4 s
 // (moving 0.4 m along odom's x in between, within the 0.5 s gap limit), base_link ->
 // laser static (0.2, 0.1, 0.3 m up, 180 deg). Looked up at kAt (1.2 s).
 constexpr int64_t kAt = 12 * kS / 10;
-void BuildRobot(TransformBuffer& b, const Transform3& T_base_laser = Planar(0.2, 0.1, 0.3, M_PI)) {
+void BuildMovingRobot(TransformBuffer& b, const Transform3& T_base_laser = Planar(0.2, 0.1, 0.3, M_PI)) {
   ASSERT_TRUE(b.insert({"map", "odom", 1 * kS, Planar(1, 2, 0, M_PI / 2)}, LinkKind::kDynamic).ok());
   ASSERT_TRUE(b.insert({"map", "odom", 14 * kS / 10, Planar(1, 2, 0, M_PI / 2)}, LinkKind::kDynamic).ok());
   ASSERT_TRUE(b.insert({"odom", "base_link", 1 * kS, Planar(0.5, 0, 0, -M_PI / 6)}, LinkKind::kDynamic).ok());
@@ -46,7 +42,7 @@ TEST(SensorPoseLookupOptions, DefaultsAreValidAndBadValuesAreRefused) {
 
 TEST(SensorPoseLookup, ChainsMapOdomBaseAndTheMountAtTheStamp) {
   TransformBuffer b;
-  BuildRobot(b);
+  BuildMovingRobot(b);
   const SensorPoseResult r = LookupSensorPose(b, {}, "laser", kAt);
   ASSERT_EQ(r.outcome, PoseOutcome::kPosed) << r.message;
   // At 1.2 s base_link is at (0.7, 0) in odom, yaw -30 deg; odom (turned 90 deg) puts
@@ -68,7 +64,7 @@ TEST(SensorPoseLookup, ChainsMapOdomBaseAndTheMountAtTheStamp) {
 
 TEST(SensorPoseLookup, AFixedMountTakesTheVehiclePoseOnly) {
   TransformBuffer b;
-  BuildRobot(b);
+  BuildMovingRobot(b);
   SensorPoseLookupOptions o;
   o.mount = MountSource::kFixed;
   o.T_vehicle_sensor = {0.7, -0.2, 0.25};
@@ -84,7 +80,7 @@ TEST(SensorPoseLookup, ASensorTiltedBeyondTheLimitIsRefusedWithItsAngle) {
   TransformBuffer b;
   // Pitched 3 degrees down: beyond the default 2.
   const Transform3 pitched{Eigen::Quaterniond(Eigen::AngleAxisd(3.0 * M_PI / 180, Eigen::Vector3d::UnitY())), {0, 0, 0.3}};
-  BuildRobot(b, pitched);
+  BuildMovingRobot(b, pitched);
   const SensorPoseResult r = LookupSensorPose(b, {}, "laser", kAt);
   EXPECT_EQ(r.outcome, PoseOutcome::kTilted);
   EXPECT_NEAR(r.tilt_rad, 3.0 * M_PI / 180, 1e-12);
@@ -92,13 +88,13 @@ TEST(SensorPoseLookup, ASensorTiltedBeyondTheLimitIsRefusedWithItsAngle) {
   EXPECT_FALSE(MayResolveLater(r));
   // One degree is within the limit, and posed.
   TransformBuffer level;
-  BuildRobot(level, {Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 180, Eigen::Vector3d::UnitY())), {0, 0, 0.3}});
+  BuildMovingRobot(level, {Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 180, Eigen::Vector3d::UnitY())), {0, 0, 0.3}});
   EXPECT_EQ(LookupSensorPose(level, {}, "laser", kAt).outcome, PoseOutcome::kPosed);
 }
 
 TEST(SensorPoseLookup, EachMissingPieceSaysWhyAndWhetherWaitingHelps) {
   TransformBuffer b;
-  BuildRobot(b);
+  BuildMovingRobot(b);
   struct Case {
     std::string frame;
     int64_t stamp_ns;
@@ -137,7 +133,7 @@ namespace {
 
 TEST(SensorPoseLookup, AnOpticalFrameIsTurnedToBodyAxesWhenTheOptionsSaySo) {
   TransformBuffer b;
-  BuildRobot(b, Planar(0.2, 0.0, 0.3, 0.25));  // "laser" here: the camera's body, turned 0.25 rad
+  BuildMovingRobot(b, Planar(0.2, 0.0, 0.3, 0.25));  // "laser" here: the camera's body, turned 0.25 rad
   // The optical frame as ROS 2 cameras publish it on the body: roll -90, yaw -90 degrees.
   ASSERT_TRUE(b.insert({"laser", "optical", 0, {Eigen::Quaterniond(0.5, -0.5, 0.5, -0.5), {0, 0, 0}}},
                        LinkKind::kStatic)

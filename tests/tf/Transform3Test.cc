@@ -3,9 +3,12 @@
 #include <cmath>
 
 #include "tf/Transform3.h"
+#include "tests/tf/TfTestSupport.h"
 
 namespace tessera {
 namespace {
+
+using tf_test::kTol;
 
 Eigen::Quaterniond Yaw(double yaw_rad) {
   return Eigen::Quaterniond(Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()));
@@ -15,10 +18,6 @@ double YawOf(const Eigen::Quaterniond& q) {
   const Eigen::Matrix3d R = q.toRotationMatrix();
   return std::atan2(R(1, 0), R(0, 0));
 }
-
-// Order-1 values through a handful of double operations: errors of a few 1e-16; 1e-12
-// leaves a wide margin and still catches any wrong sign or order of composition.
-constexpr double kTol = 1e-12;
 
 TEST(Transform3, ComposeAndInverseAreConsistent) {
   const Transform3 T_a_b{Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),

@@ -4,24 +4,15 @@
 #include <thread>
 
 #include "tf/TransformBuffer.h"
+#include "tests/tf/TfTestSupport.h"
 
 namespace tessera {
 namespace {
 
-constexpr int64_t kS = 1000000000;  // ns per second
-// Hand-computed chains: order-1 values through a few compositions and one quaternion to
-// matrix conversion, each a few 1e-16 off; 1e-12 leaves a wide margin and still catches
-// a wrong order, sign or frame.
-constexpr double kTol = 1e-12;
-
-Transform3 Planar(double x_m, double y_m, double z_m, double yaw_rad) {
-  return {Eigen::Quaterniond(Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ())), {x_m, y_m, z_m}};
-}
-
-double YawOf(const Transform3& T) {
-  const Eigen::Matrix3d R = T.rotation.toRotationMatrix();
-  return std::atan2(R(1, 0), R(0, 0));
-}
+using tf_test::kS;
+using tf_test::kTol;
+using tf_test::Planar;
+using tf_test::YawOf;
 
 Status Insert(TransformBuffer& b, const std::string& parent, const std::string& child, int64_t stamp_ns,
               const Transform3& T, LinkKind kind = LinkKind::kDynamic) {

@@ -3,20 +3,17 @@
 #include <cmath>
 
 #include "tf/TransformHistory.h"
+#include "tests/tf/TfTestSupport.h"
 
 namespace tessera {
 namespace {
 
-constexpr int64_t kS = 1000000000;  // ns per second
-constexpr double kTol = 1e-12;      // order-1 values through a few double operations
+using tf_test::kS;
+using tf_test::kTol;
+using tf_test::YawOf;
 
 Transform3 Planar(double x_m, double y_m, double yaw_rad) {
   return {Eigen::Quaterniond(Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ())), {x_m, y_m, 0}};
-}
-
-double YawOf(const Transform3& T) {
-  const Eigen::Matrix3d R = T.rotation.toRotationMatrix();
-  return std::atan2(R(1, 0), R(0, 0));
 }
 
 TransformHistory Dynamic(double history_s = 10.0, double max_gap_s = 0.5) {

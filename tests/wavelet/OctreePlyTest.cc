@@ -24,7 +24,7 @@ using namespace tessera::testing;
 
 constexpr double kVoxelM = 0.1;
 
-WaveletOctree MakeOctree() {
+WaveletOctree MakePlyOctree() {
   WaveletOctreeOptions o;
   o.voxel_m = kVoxelM;
   return WaveletOctree(o);
@@ -133,7 +133,7 @@ void ExpectVertex(const Vertex& v, int64_t x, int64_t y, int64_t z, float value,
 // --- Hand-built octrees ---------------------------------------------------------------
 
 TEST(OctreePlyTest, EmptyOctreeGivesZeroVertices) {
-  const WaveletOctree t = MakeOctree();
+  const WaveletOctree t = MakePlyOctree();
   for (PlyFormat f : {PlyFormat::kAscii, PlyFormat::kBinaryLittleEndian}) {
     const ParsedPly p = Export(t, {}, f);
     ASSERT_TRUE(p.ok) << p.why;
@@ -155,7 +155,7 @@ void AddHandBuilt(WaveletOctree& t) {
 }
 
 TEST(OctreePlyTest, OccupiedVoxelsAtTheirCentresInBothFormats) {
-  WaveletOctree t = MakeOctree();
+  WaveletOctree t = MakePlyOctree();
   AddHandBuilt(t);
   const ParsedPly a = Export(t, {}, PlyFormat::kAscii);
   const ParsedPly b = Export(t, {}, PlyFormat::kBinaryLittleEndian);
@@ -185,7 +185,7 @@ TEST(OctreePlyTest, OccupiedVoxelsAtTheirCentresInBothFormats) {
 }
 
 TEST(OctreePlyTest, BoxKeepsVoxelsWhoseCentreLiesInIt) {
-  WaveletOctree t = MakeOctree();
+  WaveletOctree t = MakePlyOctree();
   AddHandBuilt(t);
   OctreePlyOptions o;
   o.box_m = OctreeExportBox{-1.0, -1.0, -1.0, 0.1, 0.1, 0.1};
@@ -211,7 +211,7 @@ TEST(OctreePlyTest, BoxKeepsVoxelsWhoseCentreLiesInIt) {
 }
 
 TEST(OctreePlyTest, LevelExportsBlockMaxima) {
-  WaveletOctree t = MakeOctree();
+  WaveletOctree t = MakePlyOctree();
   ASSERT_TRUE(t.addDelta({0, 0, 0}, 2.0f).ok());
   ASSERT_TRUE(t.addDelta({1, 1, 1}, 3.0f).ok());
   ASSERT_TRUE(t.addDelta({1, 0, 0}, -6.0f).ok());  // the block's mean over observed voxels is below 0
@@ -248,7 +248,7 @@ TEST(OctreePlyTest, LevelExportsBlockMaxima) {
 }
 
 TEST(OctreePlyTest, MoreThanMaxVerticesIsRefusedAndWritesNothing) {
-  WaveletOctree t = MakeOctree();
+  WaveletOctree t = MakePlyOctree();
   ASSERT_TRUE(t.addBlock({3, 0, 0, 0}, 1.0f).ok());  // 512 voxels
   OctreePlyOptions o;
   o.max_vertices = 511;
@@ -260,14 +260,14 @@ TEST(OctreePlyTest, MoreThanMaxVerticesIsRefusedAndWritesNothing) {
   o.max_vertices = 512;
   EXPECT_TRUE(WriteOctreePly(t, o, out).ok());
   // Voxels one by one (not a whole block) are counted as well.
-  WaveletOctree u = MakeOctree();
+  WaveletOctree u = MakePlyOctree();
   for (int x = 0; x < 10; ++x) ASSERT_TRUE(u.addDelta({x * 3, 0, 0}, 1.0f).ok());
   o.max_vertices = 9;
   EXPECT_FALSE(OctreePlyString(u, o).ok());
 }
 
 TEST(OctreePlyTest, FailingStreamIsAnIoError) {
-  WaveletOctree t = MakeOctree();
+  WaveletOctree t = MakePlyOctree();
   ASSERT_TRUE(t.addDelta({0, 0, 0}, 1.0f).ok());
   std::ostringstream out;
   out.setstate(std::ios::badbit);
@@ -277,7 +277,7 @@ TEST(OctreePlyTest, FailingStreamIsAnIoError) {
 }
 
 TEST(OctreePlyTest, BadOptionsAreRefused) {
-  const WaveletOctree t = MakeOctree();
+  const WaveletOctree t = MakePlyOctree();
   const double nan = std::numeric_limits<double>::quiet_NaN();
   struct Case {
     OctreePlyOptions o;

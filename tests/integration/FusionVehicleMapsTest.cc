@@ -1,0 +1,125 @@
+// Map windows per vehicle, end to end: two `tessera laser --source sim --vehicle a|b`
+// and one `tessera fusion`, no gateway. Fusion learns each sensor's vehicle from its
+// writer's USER_DATA (the tessera/sensor_model type unchanged) and publishes
+// rt/a/map, rt/b/map (transient local, read here by late joiners) and their
+// rt/<vehicle>/map_updates beside rt/map. Both simulated cars drive the same car-park
+// loop; b's clock starts 11 s earlier (--epoch-ns), so b is 22 m further along it and
+// each window must be centred on its own car.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "Ros2OccupancyGridPubSubTypes.h"
+#include "dds/DdsContext.h"
+#include "dds/OccupancyGridCodec.h"
+#include "integration/IntegrationTest.h"
+#include "integration/TesseraProcess.h"
+#include "support/WaitUntil.h"
+
+namespace tessera {
+namespace {
+
+class FusionVehicleMaps : public IntegrationTest {
+ protected:
+  FusionVehicleMaps() : IntegrationTest("vehicle-maps") {}
+};
+
+// The newest map on `reader`, if one arrives within timeout_s.
+bool TakeNewestMap(dds::DataReader* reader, nav_msgs::msg::dds_::OccupancyGrid_& map, double timeout_s) {
+  return WaitUntil(timeout_s, [&] {
+    nav_msgs::msg::dds_::OccupancyGrid_ m;
+    dds::SampleInfo info;
+    bool any = false;
+    while (TakeNext(reader, m, info) == TakeResult::kSample) {
+      map = m;
+      any = true;
+    }
+    if (!any) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return any;
+  });
+}
+
+size_t Observed(const nav_msgs::msg::dds_::OccupancyGrid_& map) {
+  size_t n = 0;
+  for (const int8_t v : map.data()) n += v >= 0 ? 1 : 0;
+  return n;
+}
+
+TEST_F(FusionVehicleMaps, EachVehicleGetsItsOwnMapWindowBesideRtMap) {
+  const std::string& d = domain_;
+  DdsOptions o;
+  o.domain_id = domain_id_;
+  o.participant_name = "vehicle-maps-test";
+  auto ctx = DdsContext::Create(o);
+  ASSERT_TRUE(ctx.ok()) << ctx.error().ToString();
+  // Volatile: made before fusion, so that it hears a's updates from the start.
+  auto a_updates = (*ctx)->createReaderOn(TopicKind::kRos2MapUpdates, "rt/a/map_updates",
+                                          dds::TypeSupport(new map_msgs::msg::dds_::OccupancyGridUpdate_PubSubType()));
+  ASSERT_TRUE(a_updates.ok());
+
+  TesseraProcess fusion("fusion", {"fusion", "--domain", d, "--map-hz", "2"}, dir_);
+  const int64_t now_ns =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  TesseraProcess laser_a("laser-a", {"laser", "--source", "sim", "--corner", "0", "--sensor-id", "a-front", "--vehicle",
+                                     "a", "--rate-hz", "5", "--max-scans", "10", "--domain", d},
+                         dir_);
+  TesseraProcess laser_b("laser-b", {"laser", "--source", "sim", "--corner", "3", "--sensor-id", "b-front", "--vehicle",
+                                     "b", "--rate-hz", "5", "--max-scans", "10", "--epoch-ns",
+                                     std::to_string(now_ns - 11'000'000'000), "--domain", d},
+                         dir_);
+  ASSERT_EQ(laser_a.waitExit(90.0), 0) << laser_a.err();
+  ASSERT_EQ(laser_b.waitExit(90.0), 0) << laser_b.err();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the last maps (2 Hz) and updates (4 Hz)
+
+  // Late joiners: transient local hands each the vehicle's current map.
+  nav_msgs::msg::dds_::OccupancyGrid_ map_a, map_b, map_any;
+  for (auto [topic, map] : {std::pair{"rt/a/map", &map_a}, std::pair{"rt/b/map", &map_b}, std::pair{"rt/map", &map_any}}) {
+    auto reader = (*ctx)->createReaderOn(TopicKind::kRos2Map, topic,
+                                         dds::TypeSupport(new nav_msgs::msg::dds_::OccupancyGrid_PubSubType()));
+    ASSERT_TRUE(reader.ok()) << topic;
+    ASSERT_TRUE(TakeNewestMap(*reader, *map, 20.0)) << "no " << topic << "; fusion stderr:\n" << fusion.err();
+    EXPECT_TRUE(ValidateOccupancyGrid(*map).ok()) << topic;
+    // rt/map's geometry and frame.
+    EXPECT_EQ(map->info().width(), 1200u) << topic;
+    EXPECT_EQ(map->info().height(), 600u) << topic;
+    EXPECT_EQ(map->header().frame_id(), "map") << topic;
+    EXPECT_GT(Observed(*map), 10000u) << topic;  // the aisles in front of the sensor
+  }
+  // Car a starts at (9, 7.5) (VehiclePath::DefaultLoop) and drives east at 2 m/s for
+  // 2 s; b starts 22 m further, at (31, 7.5). A window is centred on its car to within
+  // a step (3.2 m) plus the drive.
+  const auto centre_x = [](const nav_msgs::msg::dds_::OccupancyGrid_& m) {
+    return m.info().origin().position().x() + 30.0;
+  };
+  const auto centre_y = [](const nav_msgs::msg::dds_::OccupancyGrid_& m) {
+    return m.info().origin().position().y() + 15.0;
+  };
+  std::printf("rt/a/map centre (%.1f, %.1f), rt/b/map centre (%.1f, %.1f), rt/map centre (%.1f, %.1f)\n",
+              centre_x(map_a), centre_y(map_a), centre_x(map_b), centre_y(map_b), centre_x(map_any),
+              centre_y(map_any));
+  EXPECT_NEAR(centre_x(map_a), 11.0, 3.2 + 3.0);
+  EXPECT_NEAR(centre_x(map_b), 33.0, 3.2 + 3.0);
+  EXPECT_NEAR(centre_y(map_a), 7.5, 3.2 + 3.0);
+  EXPECT_NEAR(centre_y(map_b), 7.5, 3.2 + 3.5);  // b may have turned into the east arc
+  EXPECT_GT(centre_x(map_b) - centre_x(map_a), 12.0);  // two windows, each on its own car
+
+  int updates = 0;
+  map_msgs::msg::dds_::OccupancyGridUpdate_ u;
+  dds::SampleInfo info;
+  while (TakeNext(*a_updates, u, info) == TakeResult::kSample) {
+    ++updates;
+    EXPECT_LE(u.x() + static_cast<int64_t>(u.width()), 1200);
+    EXPECT_LE(u.y() + static_cast<int64_t>(u.height()), 600);
+    EXPECT_EQ(u.data().size(), static_cast<size_t>(u.width()) * u.height());
+  }
+  EXPECT_GT(updates, 0) << "no rt/a/map_updates; fusion stderr:\n" << fusion.err();
+  EXPECT_EQ(fusion.stop(), 0) << fusion.err();
+}
+
+}  // namespace
+}  // namespace tessera
