@@ -27,6 +27,7 @@ struct BenchWarpCliOptions {
   std::string grid_m = "60x30";
   double cell_m = 0.05;
   std::string cpu_simd = "best";
+  int batch = 0;
   std::string json;
 };
 
@@ -37,6 +38,7 @@ void RunBenchWarp(const BenchWarpCliOptions& cli, const std::vector<WarpComparat
   o.log_path = cli.log;
   o.scans = cli.scans;
   o.cell_m = cli.cell_m;
+  o.batch = cli.batch;
   if (cli.scans < 1) throw CLI::ValidationError("--scans", "must be >= 1");
   if (!(cli.cell_m >= 0.005 && cli.cell_m <= 10.0)) throw CLI::ValidationError("--cell-m", "must be in [0.005, 10] m");
   if (auto s = ParseGridExtent(cli.grid_m, o); !s) throw CLI::ValidationError("--grid-m", s.error().message);
@@ -64,8 +66,9 @@ void RunBenchWarp(const BenchWarpCliOptions& cli, const std::vector<WarpComparat
 void AddBenchWarpOptions(CLI::App& cmd, std::vector<WarpComparatorFactory> extra_comparators) {
   auto o = std::make_shared<BenchWarpCliOptions>();
   cmd.add_option("--log", o->log, "CARMEN log (.log or .log.gz)")->required();
-  cmd.add_option("--backend", o->backends, "backends, comma-separated (exact,sampling,line,cpu,gl) or 'all'")
-      ->type_name("exact|sampling|line|cpu|gl[,...]|all")
+  cmd.add_option("--backend", o->backends,
+                 "backends, comma-separated (exact,sampling,line,cpu,gl,gl-texture) or 'all'")
+      ->type_name("exact|sampling|line|cpu|gl|gl-texture[,...]|all")
       ->required();
   cmd.add_option("--scans", o->scans, "number of scans to replay from the start of the log")
       ->check(FiniteIn(1, 1000000));
@@ -73,6 +76,10 @@ void AddBenchWarpOptions(CLI::App& cmd, std::vector<WarpComparatorFactory> extra
   cmd.add_option("--cell-m", o->cell_m, "cell size (m)")->check(FiniteIn(0.005, 10.0));
   AddChoiceOption(cmd, "--cpu-simd", o->cpu_simd, {"best", "sse2", "avx2", "avx512"},
                   "instruction set of the cpu backend's row kernels (best: the widest this CPU runs)");
+  cmd.add_option("--batch", o->batch,
+                 "also the cost of one model in batches of N (gl kinds: into the grid kept on the GPU, the changed "
+                 "chunks read back; docs/gpu.md); 0: off")
+      ->check(FiniteIn(0, 10000));
   cmd.add_option("--json", o->json, "output JSON file")->required();
   cmd.callback([o, extra = std::move(extra_comparators)] { RunBenchWarp(*o, extra); });
 }

@@ -16,10 +16,11 @@
 #include "app/OptionChecks.h"
 #include "app/ShutdownSignal.h"
 #include "dds/FusionNode.h"
-#include "fusion/FusionLanes.h"
 #include "dds/ShardModelFilter.h"
+#include "fusion/FusionLanes.h"
 #include "fusion/FusionService.h"
 #include "fusion/FusionStats.h"
+#include "fusion/GlWarp.h"
 #include "fusion/ShardPartition.h"
 #include "fusion/WarpBackendFactory.h"
 #include "fusion/cpu/SimdLevel.h"
@@ -37,6 +38,7 @@ struct FusionCliOptions {
   std::string backend = "cpu";  // its accuracy and cost against exact: docs/warp.md
   int lanes = 0;                // samples decoded and warped at once; 0: one per hardware thread (gl: 1)
   std::string cpu_simd = "best";  // the cpu backend's row kernels (fusion/cpu/SimdLevel.h)
+  GlFilter gl_filter = GlFilter::kBox;  // the gl backend's filter (fusion/GlWarp.h)
   std::string stats_json;       // written at exit (the benchmark reads it)
   // Heap faulted in at start (app/HeapPrefault.h), sized to fusion's anonymous
   // memory at many sensors (docs/fusion.md, "Heap prefault"). 0: none, malloc as glibc sets it.
@@ -61,6 +63,11 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   if (auto s = service.validate(); !s) Fail(role, s.error());
   auto kind = ParseWarpBackendKind(o.backend);
   if (!kind) Fail(role, kind.error());
+  if (o.gl_filter == GlFilter::kTexture) {
+    if (*kind != WarpBackendKind::kGl)
+      Fail(role, MakeError(ErrorKind::kInvalidArgument, "--gl-filter texture: needs --backend gl (it is the gl backend's filter)"));
+    kind = WarpBackendKind::kGlTexture;
+  }
   WarpBackendSettings settings;
   settings.cpu_simd = *cpu::ParseSimdLevel(o.cpu_simd);  // checked by the option's choices
   if (*kind == WarpBackendKind::kCpu && !cpu::SimdLevelSupported(settings.cpu_simd))
@@ -122,6 +129,10 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->check(FiniteIn(0.0, 100.0));
   AddChoiceOption(*cmd, "--backend", o->backend, {"exact", "sampling", "line", "cpu", "gl"},
                   "warp backend: exact (the map overlay), sampling, line, cpu or gl (docs/warp.md)");
+  AddChoiceOption(*cmd, "--gl-filter", o->gl_filter,
+                  Choices<GlFilter>{{"box", GlFilter::kBox}, {"texture", GlFilter::kTexture}},
+                  "with --backend gl: box (each cell's footprint integrated, as the cpu backend) or texture (the "
+                  "paper's trilinear mipmapped texture mapping, anisotropic where the GPU has it; docs/gpu.md)");
   cmd->add_option("--lanes", o->lanes,
                   "samples decoded and warped at once, one per thread (0: one per hardware thread; gl: always 1)")
       ->check(FiniteIn(0, 64));

@@ -5,6 +5,7 @@ add_library(tessera_bench
   JsonReportFile.cc
   RemapComparator.cc
   WarpBenchmark.cc
+  ResidentBatchBenchmark.cc
   WarpReport.cc
   WaveletBenchmark.cc
   WaveletReport.cc

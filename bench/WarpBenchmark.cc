@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "bench/BenchClock.h"
+#include "bench/ResidentBatchBenchmark.h"
 #include "bench/SampleStatistics.h"
 #include "components/CarmenLogReader.h"
 #include "components/DiracModel.h"
@@ -56,6 +57,16 @@ WarpMethodRow Summarise(const MethodAccumulator& a) {
   r.median_cpu_ms = Percentile(a.cpu_ms, 0.5);
   r.far_mean_abs_err = a.far_err_cells > 0 ? a.far_err_sum / static_cast<double>(a.far_err_cells) : 0.0;
   return r;
+}
+
+// The mean of the samples of whole groups of `n` (a last, shorter group left out), as
+// the resident batches amortise theirs.
+double WholeGroupsMean(const std::vector<double>& v, size_t n) {
+  const size_t whole = v.size() / n * n;
+  if (whole == 0) return 0.0;
+  double sum = 0.0;
+  for (size_t k = 0; k < whole; ++k) sum += v[k];
+  return sum / static_cast<double>(whole);
 }
 
 // Errors against the reference over the cells any method touched.
@@ -123,6 +134,8 @@ Status WarpBenchmarkOptions::validate() const {
   const int64_t gw = widthCells(), gh = heightCells();
   if (gw < 1 || gh < 1 || static_cast<double>(gw) * static_cast<double>(gh) > 64e6)
     return InvalidWarpOption("--grid-m: the grid must have between 1 and 64 million cells");
+  if (batch < 0 || batch > 10000) return InvalidWarpOption("--batch: must be in 0..10000");
+  if (batch > scans) return InvalidWarpOption("--batch: must be at most --scans");
   return OkStatus();
 }
 
@@ -228,8 +241,27 @@ Expected<WarpBenchmarkResult> RunWarpBenchmark(const WarpBenchmarkOptions& o,
   }
   if (result.scans == 0) return result;
 
-  for (size_t m = 0; m < methods.size(); ++m)
-    if (m != 0 || exact_listed) result.rows.push_back(Summarise(methods[m]));
+  for (size_t m = 0; m < methods.size(); ++m) {
+    if (m == 0 && !exact_listed) continue;
+    WarpMethodRow row = Summarise(methods[m]);
+    if (o.batch > 0) {
+      row.batch = o.batch;
+      auto kind = ParseWarpBackendKind(row.name);
+      if (kind && IsGlBackend(*kind)) {
+        auto batches = RunResidentBatches(o, *kind, GlGridClamp::kPerModel);
+        if (!batches) return batches.error();
+        auto unclamped = RunResidentBatches(o, *kind, GlGridClamp::kNone);
+        if (!unclamped) return unclamped.error();
+        row.per_model_ms = batches->per_model_ms;
+        row.per_model_ms_unclamped = unclamped->per_model_ms;
+        row.readback_chunks_per_batch = batches->chunks_per_batch_mean;
+      } else {
+        row.per_model_ms = WholeGroupsMean(methods[m].times_ms, static_cast<size_t>(o.batch));
+        row.per_model_ms_unclamped = row.per_model_ms;  // the cpu path's add clamps as it goes
+      }
+    }
+    result.rows.push_back(row);
+  }
   result.error_cells = methods[0].err_cells;
   result.far_error_cells = methods[0].far_err_cells;
   result.exact_cached_median_ms = Percentile(exact_warm_ms, 0.5);

@@ -40,6 +40,11 @@ struct WarpBenchmarkOptions {
   double width_m = 60.0, height_m = 30.0;
   double cell_m = 0.05;
   cpu::SimdLevel cpu_simd = cpu::SimdLevel::kBest;  // the cpu backend's row kernels
+  // 0: off. N: every row also gets per_model_ms, the amortised cost of one model in
+  // batches of N: for gl and gl-texture into the grid kept on the GPU with the changed
+  // chunks read back (bench/ResidentBatchBenchmark.h); for the others, which add each
+  // model as they warp it, the mean time a scan over whole groups of N scans.
+  int batch = 0;
   int64_t widthCells() const;
   int64_t heightCells() const;
   Status validate() const;  // message names the option: "--scans: ..."
@@ -55,6 +60,11 @@ struct WarpMethodRow {
   double mean_abs_err = 0.0, max_abs_err = 0.0;
   double median_ms = 0.0, p90_ms = 0.0, median_cpu_ms = 0.0;
   double far_mean_abs_err = 0.0;  // cells at least 3 m from the sensor
+  // With WarpBenchmarkOptions::batch > 0 (0 otherwise):
+  int batch = 0;
+  double per_model_ms = 0.0;               // gl kinds: clamped after every model, as fusion
+  double per_model_ms_unclamped = 0.0;     // gl kinds: the same without the clamp's draws (else per_model_ms)
+  double readback_chunks_per_batch = 0.0;  // gl kinds: chunks read back per batch (else 0)
 };
 
 struct WarpBenchmarkResult {

@@ -18,6 +18,14 @@ void PrintWarpReport(const WarpBenchmarkOptions& o, const std::string& grid_text
   for (const WarpMethodRow& m : r.rows)
     std::printf("%-14s %23.4f %22.3f %11.3f %11.3f %24.4f %15.3f\n", m.name.c_str(), m.mean_abs_err, m.max_abs_err,
                 m.median_ms, m.p90_ms, m.far_mean_abs_err, m.median_cpu_ms);
+  if (o.batch > 0) {
+    std::printf("in batches of %d (gl kinds: into the grid kept on the GPU, changed chunks read back):\n", o.batch);
+    for (const WarpMethodRow& m : r.rows) {
+      std::printf("  %-14s per_model_ms %.3f (unclamped %.3f)", m.name.c_str(), m.per_model_ms, m.per_model_ms_unclamped);
+      if (m.readback_chunks_per_batch > 0.0) std::printf(", %.0f chunks read back per batch", m.readback_chunks_per_batch);
+      std::printf("\n");
+    }
+  }
   std::printf("error cells (touched by any method, all scans): %lld, of which %lld at 3 m or more\n",
               static_cast<long long>(r.error_cells), static_cast<long long>(r.far_error_cells));
   std::printf("exact with its weights cached (same pose again): median %.3f ms, p90 %.3f ms\n",
@@ -34,13 +42,21 @@ nlohmann::json WarpReportJson(const WarpBenchmarkOptions& o, const WarpBenchmark
   j["grid"] = {{"width_m", o.width_m},         {"height_m", o.height_m},          {"cell_m", o.cell_m},
                {"width_cells", o.widthCells()}, {"height_cells", o.heightCells()}};
   j["results"] = nlohmann::json::array();
-  for (const WarpMethodRow& m : r.rows)
-    j["results"].push_back({{"name", m.name},
-                            {"mean_abs_err", m.mean_abs_err},
-                            {"max_abs_err", m.max_abs_err},
-                            {"median_ms", m.median_ms},
-                            {"p90_ms", m.p90_ms},
-                            {"median_cpu_ms", m.median_cpu_ms}});
+  for (const WarpMethodRow& m : r.rows) {
+    nlohmann::json e = {{"name", m.name},
+                        {"mean_abs_err", m.mean_abs_err},
+                        {"max_abs_err", m.max_abs_err},
+                        {"median_ms", m.median_ms},
+                        {"p90_ms", m.p90_ms},
+                        {"median_cpu_ms", m.median_cpu_ms}};
+    if (o.batch > 0) {
+      e["batch"] = m.batch;
+      e["per_model_ms"] = m.per_model_ms;
+      e["per_model_ms_unclamped"] = m.per_model_ms_unclamped;
+      e["readback_chunks_per_batch"] = m.readback_chunks_per_batch;
+    }
+    j["results"].push_back(std::move(e));
+  }
   return j;
 }
 

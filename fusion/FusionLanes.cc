@@ -9,7 +9,7 @@ namespace tessera {
 
 Expected<std::vector<std::unique_ptr<WarpBackend>>> MakeFusionLanes(WarpBackendKind kind, int lanes, const WarpBackendSettings& settings) {
   const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  const int n = kind == WarpBackendKind::kGl ? 1 : (lanes > 0 ? lanes : hw);
+  const int n = IsGlBackend(kind) ? 1 : (lanes > 0 ? lanes : hw);
   std::vector<std::unique_ptr<WarpBackend>> backends;
   // One set of direction tables per beam geometry for every lane.
   const auto directions = std::make_shared<cpu::BeamDirectionCache>();

@@ -623,6 +623,10 @@ FusionStats FusionService::stats() const {
   s.source_status_received = source_status_received_;
   s.source_status_rejected = source_status_rejected_;
   s.source_status_evicted = source_status_evicted_;
+  s.vehicles = vehicles_.size();
+  s.vehicle_tags_malformed = vehicle_tags_malformed_;
+  s.vehicle_samples_refused = vehicle_samples_refused_;
+  s.vehicle_writers_refused = vehicle_writers_refused_;
   s.latency_p50_ms = latency_.quantileMs(0.5);
   s.latency_p99_ms = latency_.quantileMs(0.99);
   s.latency_count = latency_.count();

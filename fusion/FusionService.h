@@ -160,6 +160,7 @@ class FusionService {
   size_t vehicleCount() const { return vehicles_.size(); }
   uint64_t vehicleTagsMalformed() const { return vehicle_tags_malformed_; }
   uint64_t vehicleSamplesRefused() const { return vehicle_samples_refused_; }
+  uint64_t vehicleWritersRefused() const { return vehicle_writers_refused_; }
 
   // --- the loop ---
   // Fuses up to kMaxBatch queued samples, taken round-robin; returns how many were

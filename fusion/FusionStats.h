@@ -59,6 +59,11 @@ struct FusionStats {
   uint64_t source_status_received = 0;
   uint64_t source_status_rejected = 0;
   uint64_t source_status_evicted = 0;
+  // Vehicles (FusionService, "vehicles"): those with a window, writers' USER_DATA
+  // tags with a bad name, samples of vehicles beyond kMaxVehicles, writers beyond
+  // kMaxVehicleWriters.
+  size_t vehicles = 0;
+  uint64_t vehicle_tags_malformed = 0, vehicle_samples_refused = 0, vehicle_writers_refused = 0;
   double latency_p50_ms = 0.0;
   double latency_p99_ms = 0.0;
   uint64_t latency_count = 0;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -53,6 +54,78 @@ int NextPowerOfTwo(int n) {
   return p;
 }
 
+// The world cells the model's sector out to its informative cells can touch.
+CellBounds ModelSectorBounds(const PolarModel& model, const Pose2& T_world_sensor, int informative, double cell_m) {
+  const BeamGeometry& g = model.beams();
+  const RadialGeometry& rg = model.radial();
+  const double inc_abs = g.beam_count > 1 ? std::abs(g.angle_increment_rad) : g.beam_aperture_rad;
+  const double fov = (g.beam_count - 1) * inc_abs + std::min(g.beam_aperture_rad, inc_abs);
+  const double mid = 0.5 * (g.first_angle_rad + g.angleOf(g.beam_count - 1));
+  return SectorBounds(T_world_sensor, mid, 0.5 * fov, rg.first_range_m + informative * rg.cell_m, cell_m);
+}
+
+// Radial cells up to the last non-zero one, over all beams.
+int InformativeCells(const PolarModel& model) {
+  int informative = 0;
+  for (int b = 0; b < model.beams().beam_count; ++b) informative = std::max(informative, model.extent(b));  // cached
+  return informative;
+}
+
+// Per beam C[k] = sum of its first k cells, k = 0..cells (summed in double), rows of w.
+void CumulativeSums(const PolarModel& model, int cells, int w, float* out) {
+  for (int b = 0; b < model.beams().beam_count; ++b) {
+    const float* v = model.beam(b);
+    float* c = out + static_cast<size_t>(b) * w;
+    double acc = 0.0;
+    c[0] = 0.0f;
+    for (int k = 0; k < cells; ++k) c[k + 1] = static_cast<float>(acc += v[k]);
+  }
+}
+
+// What the shaders get for one model drawn into a target whose cell (0, 0) is world
+// cell (min_x, min_y): computed in double on the host, positions relative to the
+// sensor in the field-of-view frame (x axis on the middle of the field of view, so
+// the shader's atan needs no wrapping), small enough for floats.
+struct DrawParams {
+  float p0[2], ex[2], ey[2];
+  float half_cell, r0, inv_dr, r_max, first, inc, fov_half;
+  float hu, ha, inc_abs;  // box filter
+  int beams, wrap;
+};
+
+DrawParams DrawParamsOf(const PolarModel& model, const Pose2& T_world_sensor, int informative, int64_t min_x,
+                        int64_t min_y, double cell_m) {
+  const BeamGeometry& g = model.beams();
+  const RadialGeometry& rg = model.radial();
+  const int count = g.beam_count;
+  const double inc = count > 1 ? g.angle_increment_rad : g.beam_aperture_rad;
+  const double inc_abs = std::abs(inc);
+  const double half_width = 0.5 * std::min(g.beam_aperture_rad, inc_abs);
+  const double fov = (count - 1) * inc_abs + 2.0 * half_width;
+  const double mid = 0.5 * (g.first_angle_rad + g.angleOf(count - 1));
+  const Pose2 T_fov_world = (T_world_sensor * Pose2{0.0, 0.0, mid}).inverse();
+  const Eigen::Matrix2d R = T_fov_world.rotation();
+  const Eigen::Vector2d p0 = R * Eigen::Vector2d((min_x + 0.5) * cell_m, (min_y + 0.5) * cell_m) + T_fov_world.translation();
+  const Eigen::Vector2d ex = R.col(0) * cell_m, ey = R.col(1) * cell_m;
+  DrawParams d;
+  d.p0[0] = static_cast<float>(p0.x()), d.p0[1] = static_cast<float>(p0.y());
+  d.ex[0] = static_cast<float>(ex.x()), d.ex[1] = static_cast<float>(ex.y());
+  d.ey[0] = static_cast<float>(ey.x()), d.ey[1] = static_cast<float>(ey.y());
+  d.half_cell = static_cast<float>(0.5 * cell_m);
+  d.r0 = static_cast<float>(rg.first_range_m);
+  d.inv_dr = static_cast<float>(1.0 / rg.cell_m);
+  d.r_max = static_cast<float>(rg.first_range_m + informative * rg.cell_m);
+  d.first = static_cast<float>(g.first_angle_rad - mid);
+  d.inc = static_cast<float>(inc);
+  d.fov_half = static_cast<float>(0.5 * fov);
+  d.hu = static_cast<float>(0.5 * cell_m / rg.cell_m);
+  d.ha = static_cast<float>(half_width / inc_abs);
+  d.inc_abs = static_cast<float>(inc_abs);
+  d.beams = count;
+  d.wrap = count > 1 && count * inc_abs >= 2.0 * M_PI - 1e-9 ? 1 : 0;
+  return d;
+}
+
 }  // namespace
 
 Status GlWarpOptions::validate() const {
@@ -60,6 +133,8 @@ Status GlWarpOptions::validate() const {
     return MakeError(ErrorKind::kInvalidArgument, "max_anisotropy must be in [1, 64]");
   if (max_tile_cells < 16 || max_tile_cells > 65536)
     return MakeError(ErrorKind::kInvalidArgument, "max_tile_cells must be in 16..65536");
+  if (!(clamp_log_odds > 0.0f) || !std::isfinite(clamp_log_odds))
+    return MakeError(ErrorKind::kInvalidArgument, "clamp_log_odds must be finite and > 0");
   return OkStatus();
 }
 
@@ -81,6 +156,26 @@ struct GlWarp::Gl {
   // warp(): one framebuffer reused for every tile.
   GlName tile_tex, tile_fbo;
   int tile_w = 0, tile_h = 0;
+
+  // Batches (box filter): the instanced program, the models' cumulative sums as layers
+  // of one array texture, their parameters in a uniform buffer, the upload's buffer.
+  GlName batch_program, batch_tex, batch_ubo, batch_pbo;
+  GLint u_grid_size = -1, u_batch_cum = -1, u_first_model = -1;
+  // GlGridClamp::kPerModel: a constant over one model's cells (scissored full-screen
+  // triangle; the batch's quad).
+  GlName clamp_program, batch_clamp_program;
+  GLint u_clamp_value = -1, u_batch_clamp_value = -1, u_batch_clamp_first = -1, u_batch_clamp_grid = -1;
+  int batch_w = 0, batch_h = 0, batch_layers = 0;  // allocated size
+  GLint max_layers = 0;
+  std::vector<float> batch_params;
+
+  // The pending read-back: its buffer, its fence (0: none pending), its regions.
+  GlName readback_pbo;
+  GLsync readback_fence = nullptr;
+  std::vector<CellBounds> readback_regions;
+  ~Gl() {
+    if (readback_fence != nullptr) glDeleteSync(readback_fence);
+  }
 
   // The persistent grid.
   GlName grid_tex, grid_fbo;
@@ -124,7 +219,10 @@ Status GlWarp::init() {
   if (auto s = context_->makeCurrent(); !s) return s;
   Gl& gl = *gl_;
   const bool box = options_.filter == GlFilter::kBox;
-  auto program = gl::LinkProgram(gl::kVertexShader, std::string(gl::kFragmentCommon) + (box ? gl::kFragmentBox : gl::kFragmentTexture));
+  const std::string one_model = std::string(gl::kFragmentUniforms) + gl::kPolarCell + gl::kCellPolarOfUniforms +
+                                (box ? std::string(gl::kCumOfModel) + gl::kBoxSum + gl::kFragmentBox
+                                     : std::string(gl::kFragmentTexture));
+  auto program = gl::LinkProgram(gl::kVertexShader, one_model);
   if (!program) return program.error();
   gl.program = std::move(*program);
   const GLuint p = gl.program.get();
@@ -147,6 +245,34 @@ Status GlWarp::init() {
     glGetFloatv(kMaxTextureMaxAnisotropy, &most);
     gl.anisotropy = std::min(options_.max_anisotropy, most);
   }
+  {
+    auto clamp = gl::LinkProgram(gl::kVertexShader, gl::kFragmentConstant);
+    if (!clamp) return clamp.error();
+    gl.clamp_program = std::move(*clamp);
+    gl.u_clamp_value = glGetUniformLocation(gl.clamp_program.get(), "u_value");
+  }
+  if (box) {
+    auto batch = gl::LinkProgram(gl::kBatchVertexShader, std::string(gl::kBatchFragmentHead) + gl::kPolarCell +
+                                                             gl::kBoxSum + gl::kBatchFragmentBox);
+    if (!batch) return batch.error();
+    gl.batch_program = std::move(*batch);
+    const GLuint bp = gl.batch_program.get();
+    glUniformBlockBinding(bp, glGetUniformBlockIndex(bp, "Models"), 0);
+    gl.u_grid_size = glGetUniformLocation(bp, "u_grid_size");
+    gl.u_batch_cum = glGetUniformLocation(bp, "u_cum");
+    gl.u_first_model = glGetUniformLocation(bp, "u_first_model");
+    auto batch_clamp = gl::LinkProgram(gl::kBatchVertexShader, gl::kFragmentConstant);
+    if (!batch_clamp) return batch_clamp.error();
+    gl.batch_clamp_program = std::move(*batch_clamp);
+    const GLuint cp = gl.batch_clamp_program.get();
+    glUniformBlockBinding(cp, glGetUniformBlockIndex(cp, "Models"), 0);
+    gl.u_batch_clamp_value = glGetUniformLocation(cp, "u_value");
+    gl.u_batch_clamp_first = glGetUniformLocation(cp, "u_first_model");
+    gl.u_batch_clamp_grid = glGetUniformLocation(cp, "u_grid_size");
+    gl.batch_ubo = gl::MakeBuffer();
+    gl.batch_pbo = gl::MakeBuffer();
+    glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &gl.max_layers);
+  }
   glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
   return GlCheck("GlWarp setup");
@@ -156,8 +282,7 @@ Status GlWarp::upload(const PolarModel& model) {
   Gl& gl = *gl_;
   const BeamGeometry& g = model.beams();
   const RadialGeometry& rg = model.radial();
-  int informative = 0;
-  for (int b = 0; b < g.beam_count; ++b) informative = std::max(informative, model.extent(b));  // cached
+  const int informative = InformativeCells(model);
   gl.informative = informative;
   if (informative == 0) return OkStatus();
   const bool box = options_.filter == GlFilter::kBox;
@@ -192,13 +317,7 @@ Status GlWarp::upload(const PolarModel& model) {
   if (box) {
     // Per beam C[k] = sum of the first k cells, k = 0..cells (summed in double).
     gl.staging.resize(static_cast<size_t>(w) * h);
-    for (int b = 0; b < h; ++b) {
-      const float* v = model.beam(b);
-      float* c = gl.staging.data() + static_cast<size_t>(b) * w;
-      double acc = 0.0;
-      c[0] = 0.0f;
-      for (int k = 0; k < cells; ++k) c[k + 1] = static_cast<float>(acc += v[k]);
-    }
+    CumulativeSums(model, cells, w, gl.staging.data());
     glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
     glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RED, GL_FLOAT, gl.staging.data());
   } else {
@@ -212,53 +331,33 @@ Status GlWarp::upload(const PolarModel& model) {
 }
 
 CellBounds GlWarp::footprint(const PolarModel& model, const Pose2& T_world_sensor, double cell_m) const {
-  const BeamGeometry& g = model.beams();
-  const RadialGeometry& rg = model.radial();
-  const double inc_abs = g.beam_count > 1 ? std::abs(g.angle_increment_rad) : g.beam_aperture_rad;
-  const double fov = (g.beam_count - 1) * inc_abs + std::min(g.beam_aperture_rad, inc_abs);
-  const double mid = 0.5 * (g.first_angle_rad + g.angleOf(g.beam_count - 1));
-  return SectorBounds(T_world_sensor, mid, 0.5 * fov, rg.first_range_m + gl_->informative * rg.cell_m, cell_m);
+  return ModelSectorBounds(model, T_world_sensor, gl_->informative, cell_m);
 }
 
 void GlWarp::draw(const PolarModel& model, const Pose2& T_world_sensor, int64_t min_x, int64_t min_y, double cell_m) {
   Gl& gl = *gl_;
-  const BeamGeometry& g = model.beams();
-  const RadialGeometry& rg = model.radial();
-  const int count = g.beam_count;
-  const double inc = count > 1 ? g.angle_increment_rad : g.beam_aperture_rad;
-  const double inc_abs = std::abs(inc);
-  const double half_width = 0.5 * std::min(g.beam_aperture_rad, inc_abs);
-  const double fov = (count - 1) * inc_abs + 2.0 * half_width;
-  const bool wrap = count > 1 && count * inc_abs >= 2.0 * M_PI - 1e-9;
-  // The field-of-view frame, in double on the host; the shader gets positions
-  // relative to the sensor, small enough for floats.
-  const double mid = 0.5 * (g.first_angle_rad + g.angleOf(count - 1));
-  const Pose2 T_fov_world = (T_world_sensor * Pose2{0.0, 0.0, mid}).inverse();
-  const Eigen::Matrix2d R = T_fov_world.rotation();
-  const Eigen::Vector2d p0 = R * Eigen::Vector2d((min_x + 0.5) * cell_m, (min_y + 0.5) * cell_m) + T_fov_world.translation();
-  const Eigen::Vector2d ex = R.col(0) * cell_m, ey = R.col(1) * cell_m;
-
+  const DrawParams d = DrawParamsOf(model, T_world_sensor, gl.informative, min_x, min_y, cell_m);
   glUseProgram(gl.program.get());
-  glUniform2f(gl.u_p0, static_cast<float>(p0.x()), static_cast<float>(p0.y()));
-  glUniform2f(gl.u_ex, static_cast<float>(ex.x()), static_cast<float>(ex.y()));
-  glUniform2f(gl.u_ey, static_cast<float>(ey.x()), static_cast<float>(ey.y()));
-  glUniform1f(gl.u_half_cell, static_cast<float>(0.5 * cell_m));
-  glUniform1f(gl.u_r0, static_cast<float>(rg.first_range_m));
-  glUniform1f(gl.u_inv_dr, static_cast<float>(1.0 / rg.cell_m));
-  glUniform1f(gl.u_r_max, static_cast<float>(rg.first_range_m + gl.informative * rg.cell_m));
-  glUniform1f(gl.u_first, static_cast<float>(g.first_angle_rad - mid));
-  glUniform1f(gl.u_inc, static_cast<float>(inc));
-  glUniform1f(gl.u_fov_half, static_cast<float>(0.5 * fov));
-  glUniform1i(gl.u_beams, count);
-  glUniform1i(gl.u_wrap, wrap ? 1 : 0);
+  glUniform2f(gl.u_p0, d.p0[0], d.p0[1]);
+  glUniform2f(gl.u_ex, d.ex[0], d.ex[1]);
+  glUniform2f(gl.u_ey, d.ey[0], d.ey[1]);
+  glUniform1f(gl.u_half_cell, d.half_cell);
+  glUniform1f(gl.u_r0, d.r0);
+  glUniform1f(gl.u_inv_dr, d.inv_dr);
+  glUniform1f(gl.u_r_max, d.r_max);
+  glUniform1f(gl.u_first, d.first);
+  glUniform1f(gl.u_inc, d.inc);
+  glUniform1f(gl.u_fov_half, d.fov_half);
+  glUniform1i(gl.u_beams, d.beams);
+  glUniform1i(gl.u_wrap, d.wrap);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, gl.model_tex.get());
   if (options_.filter == GlFilter::kBox) {
     glUniform1i(gl.u_cum, 0);
     glUniform1i(gl.u_cum_last, gl.tex_w - 1);
-    glUniform1f(gl.u_hu, static_cast<float>(0.5 * cell_m / rg.cell_m));
-    glUniform1f(gl.u_ha, static_cast<float>(half_width / inc_abs));
-    glUniform1f(gl.u_inc_abs, static_cast<float>(inc_abs));
+    glUniform1f(gl.u_hu, d.hu);
+    glUniform1f(gl.u_ha, d.ha);
+    glUniform1f(gl.u_inc_abs, d.inc_abs);
   } else {
     glUniform1i(gl.u_model, 0);
     glUniform2f(gl.u_tex_size, static_cast<float>(gl.tex_w), static_cast<float>(gl.tex_h));
@@ -340,6 +439,7 @@ Status GlWarp::setGrid(const CellBounds& region, double cell_m) {
     return MakeError(ErrorKind::kOutOfRange, "grid of " + std::to_string(w) + " x " + std::to_string(h) +
                                                  " cells exceeds the GPU's largest texture (" +
                                                  std::to_string(gl.max_texture) + ")");
+  dropPendingReadBack();
   gl.grid_tex = MakeTexture();
   glBindTexture(GL_TEXTURE_2D, gl.grid_tex.get());
   glTexStorage2D(GL_TEXTURE_2D, 1, GL_R32F, static_cast<GLsizei>(w), static_cast<GLsizei>(h));
@@ -357,6 +457,7 @@ Status GlWarp::clearGrid() {
   if (auto s = context_->makeCurrent(); !s) return s;
   Gl& gl = *gl_;
   if (gl.grid_fbo.get() == 0) return MakeError(ErrorKind::kInvalidArgument, "no grid: call setGrid first");
+  dropPendingReadBack();
   glBindFramebuffer(GL_FRAMEBUFFER, gl.grid_fbo.get());
   glDisable(GL_SCISSOR_TEST);
   const GLfloat zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
@@ -364,19 +465,19 @@ Status GlWarp::clearGrid() {
   return GlCheck("grid clear");
 }
 
-Status GlWarp::accumulate(const PolarModel& model, const Pose2& T_world_sensor) {
-  if (auto s = model.beams().validate(); !s) return s;
-  if (auto s = model.radial().validate(); !s) return s;
+Expected<CellBounds> GlWarp::accumulate(const PolarModel& model, const Pose2& T_world_sensor) {
+  if (auto s = model.beams().validate(); !s) return s.error();
+  if (auto s = model.radial().validate(); !s) return s.error();
   if (!T_world_sensor.isFinite()) return MakeError(ErrorKind::kInvalidArgument, "T_world_sensor is not finite");
-  if (auto s = context_->makeCurrent(); !s) return s;
+  if (auto s = context_->makeCurrent(); !s) return s.error();
   Gl& gl = *gl_;
   if (gl.grid_fbo.get() == 0) return MakeError(ErrorKind::kInvalidArgument, "no grid: call setGrid first");
   const CellBounds& grid = gl.grid_region;
-  if (auto s = upload(model); !s) return s;
-  if (gl.informative == 0) return OkStatus();
+  if (auto s = upload(model); !s) return s.error();
+  if (gl.informative == 0) return CellBounds{};
   const CellBounds fp = footprint(model, T_world_sensor, gl.grid_cell_m);
   const CellBounds clip = Intersect(fp, grid);
-  if (clip.empty()) return OkStatus();
+  if (clip.empty()) return CellBounds{};
   glBindFramebuffer(GL_FRAMEBUFFER, gl.grid_fbo.get());
   glViewport(0, 0, static_cast<GLsizei>(grid.max_x - grid.min_x), static_cast<GLsizei>(grid.max_y - grid.min_y));
   glEnable(GL_SCISSOR_TEST);
@@ -387,9 +488,184 @@ Status GlWarp::accumulate(const PolarModel& model, const Pose2& T_world_sensor) 
   glBlendEquation(GL_FUNC_ADD);
   glBlendFunc(GL_ONE, GL_ONE);
   draw(model, T_world_sensor, grid.min_x, grid.min_y, gl.grid_cell_m);
+  if (options_.grid_clamp == GlGridClamp::kPerModel) {
+    // Over the same scissor: the blending units take min(x, +c), then max(x, -c).
+    glUseProgram(gl.clamp_program.get());
+    glBindVertexArray(gl.vao.get());
+    glBlendEquation(GL_MIN);
+    glUniform1f(gl.u_clamp_value, options_.clamp_log_odds);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glBlendEquation(GL_MAX);
+    glUniform1f(gl.u_clamp_value, -options_.clamp_log_odds);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glBlendEquation(GL_FUNC_ADD);
+  }
   glDisable(GL_BLEND);
   glDisable(GL_SCISSOR_TEST);
-  return GlCheck("accumulate");
+  if (auto s = GlCheck("accumulate"); !s) return s.error();
+  return clip;
+}
+
+Expected<std::vector<CellBounds>> GlWarp::accumulateBatch(std::span<const GlPosedModel> models) {
+  // Every model is checked before anything is drawn: a refused batch leaves the grid as it was.
+  for (const GlPosedModel& m : models) {
+    if (m.model == nullptr) return MakeError(ErrorKind::kInvalidArgument, "batch holds no model");
+    if (auto s = m.model->beams().validate(); !s) return s.error();
+    if (auto s = m.model->radial().validate(); !s) return s.error();
+    if (!m.T_world_sensor.isFinite()) return MakeError(ErrorKind::kInvalidArgument, "T_world_sensor is not finite");
+  }
+  if (auto s = context_->makeCurrent(); !s) return s.error();
+  Gl& gl = *gl_;
+  if (gl.grid_fbo.get() == 0) return MakeError(ErrorKind::kInvalidArgument, "no grid: call setGrid first");
+  std::vector<CellBounds> changed(models.size());
+  if (options_.filter != GlFilter::kBox) {
+    // The texture filter's mip chains are per texture: one draw a model.
+    for (size_t i = 0; i < models.size(); ++i) {
+      auto c = accumulate(*models[i].model, models[i].T_world_sensor);
+      if (!c) return c.error();
+      changed[i] = *c;
+    }
+    return changed;
+  }
+  const CellBounds& grid = gl.grid_region;
+  const int64_t grid_w = grid.max_x - grid.min_x, grid_h = grid.max_y - grid.min_y;
+  struct Drawn {
+    size_t index;
+    int cells, w, h, informative;
+    CellBounds clip;
+  };
+  std::vector<Drawn> group;
+  group.reserve(gl::kBatchMaxModels);
+  size_t next = 0;
+  while (next < models.size()) {
+    // The next group: up to kBatchMaxModels models that touch the grid.
+    group.clear();
+    int W = 0, H = 0;
+    size_t floats = 0;
+    for (; next < models.size() && group.size() < static_cast<size_t>(gl::kBatchMaxModels); ++next) {
+      const PolarModel& model = *models[next].model;
+      const int informative = InformativeCells(model);
+      if (informative == 0) continue;
+      const CellBounds clip =
+          Intersect(ModelSectorBounds(model, models[next].T_world_sensor, informative, gl.grid_cell_m), grid);
+      if (clip.empty()) continue;
+      // The array is as wide as its widest model anyway: no rounding up.
+      const int cells = std::min(model.radial().cell_count, informative);
+      const int w = cells + 1, h = model.beams().beam_count;
+      if (w > gl.max_texture || h > gl.max_texture)
+        return MakeError(ErrorKind::kOutOfRange, "model of " + std::to_string(w) + " x " + std::to_string(h) +
+                                                     " texels exceeds the GPU's largest texture (" +
+                                                     std::to_string(gl.max_texture) + ")");
+      group.push_back({next, cells, w, h, informative, clip});
+      changed[next] = clip;
+      W = std::max(W, w), H = std::max(H, h);
+      floats += static_cast<size_t>(w) * h;
+    }
+    if (group.empty()) continue;
+    const int layers = static_cast<int>(group.size());
+    if (W > gl.batch_w || H > gl.batch_h || layers > gl.batch_layers) {
+      // Grown, never shrunk: widths (a power of two plus one) and layer counts in powers
+      // of two keep this rare.
+      gl.batch_w = std::max(gl.batch_w, W);
+      gl.batch_h = std::max(gl.batch_h, H);
+      gl.batch_layers = std::min(std::max(gl.batch_layers, NextPowerOfTwo(layers)), gl::kBatchMaxModels);
+      if (gl.batch_layers > gl.max_layers)
+        return MakeError(ErrorKind::kOutOfRange, "the GPU holds " + std::to_string(gl.max_layers) + " array layers");
+      gl.batch_tex = MakeTexture();
+      glBindTexture(GL_TEXTURE_2D_ARRAY, gl.batch_tex.get());
+      glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_R32F, gl.batch_w, gl.batch_h, gl.batch_layers);
+      glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    }
+    // One upload for the group: the cumulative sums written straight into a freshly
+    // orphaned pixel buffer (no wait for the draws still reading the last one), then
+    // copied layer by layer on the GPU.
+    glBindBuffer(GL_PIXEL_UNPACK_BUFFER, gl.batch_pbo.get());
+    glBufferData(GL_PIXEL_UNPACK_BUFFER, static_cast<GLsizeiptr>(floats * sizeof(float)), nullptr, GL_STREAM_DRAW);
+    auto* mapped = static_cast<float*>(glMapBufferRange(GL_PIXEL_UNPACK_BUFFER, 0,
+                                                        static_cast<GLsizeiptr>(floats * sizeof(float)),
+                                                        GL_MAP_WRITE_BIT | GL_MAP_INVALIDATE_BUFFER_BIT));
+    if (mapped == nullptr) {
+      glBindBuffer(GL_PIXEL_UNPACK_BUFFER, 0);
+      return MakeError(ErrorKind::kEnvironment, "cannot map the batch's upload buffer");
+    }
+    std::vector<size_t> offsets(group.size());
+    size_t at = 0;
+    for (size_t i = 0; i < group.size(); ++i) {
+      offsets[i] = at;
+      CumulativeSums(*models[group[i].index].model, group[i].cells, group[i].w, mapped + at);
+      at += static_cast<size_t>(group[i].w) * group[i].h;
+    }
+    if (glUnmapBuffer(GL_PIXEL_UNPACK_BUFFER) != GL_TRUE) {
+      glBindBuffer(GL_PIXEL_UNPACK_BUFFER, 0);
+      return MakeError(ErrorKind::kEnvironment, "the batch's upload buffer was lost while mapped");
+    }
+    glBindTexture(GL_TEXTURE_2D_ARRAY, gl.batch_tex.get());
+    glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
+    for (size_t i = 0; i < group.size(); ++i)
+      glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, static_cast<GLint>(i), group[i].w, group[i].h, 1, GL_RED, GL_FLOAT,
+                      reinterpret_cast<const void*>(offsets[i] * sizeof(float)));
+    glBindBuffer(GL_PIXEL_UNPACK_BUFFER, 0);
+    // The parameters, kBatchVec4 vec4 a model (fusion/gl/GlWarpShaders.h).
+    gl.batch_params.assign(static_cast<size_t>(gl::kBatchMaxModels) * gl::kBatchVec4 * 4, 0.0f);
+    for (size_t i = 0; i < group.size(); ++i) {
+      const GlPosedModel& m = models[group[i].index];
+      const DrawParams d = DrawParamsOf(*m.model, m.T_world_sensor, group[i].informative, grid.min_x, grid.min_y,
+                                        gl.grid_cell_m);
+      const CellBounds& c = group[i].clip;
+      const float v[gl::kBatchVec4 * 4] = {d.p0[0], d.p0[1], d.ex[0], d.ex[1],
+                                           d.ey[0], d.ey[1], d.half_cell, d.r0,
+                                           d.inv_dr, d.r_max, d.first, d.inc,
+                                           d.fov_half, d.hu, d.ha, d.inc_abs,
+                                           static_cast<float>(c.min_x - grid.min_x), static_cast<float>(c.min_y - grid.min_y),
+                                           static_cast<float>(c.max_x - grid.min_x), static_cast<float>(c.max_y - grid.min_y),
+                                           static_cast<float>(d.beams), static_cast<float>(d.wrap),
+                                           static_cast<float>(group[i].w - 1), 0.0f};
+      std::copy(std::begin(v), std::end(v), gl.batch_params.begin() + static_cast<long>(i * gl::kBatchVec4 * 4));
+    }
+    glBindBuffer(GL_UNIFORM_BUFFER, gl.batch_ubo.get());
+    glBufferData(GL_UNIFORM_BUFFER, static_cast<GLsizeiptr>(gl.batch_params.size() * sizeof(float)),
+                 gl.batch_params.data(), GL_STREAM_DRAW);
+    glBindBufferBase(GL_UNIFORM_BUFFER, 0, gl.batch_ubo.get());
+    // One instanced draw: a quad per model over its cells; the blending units add.
+    glBindFramebuffer(GL_FRAMEBUFFER, gl.grid_fbo.get());
+    glViewport(0, 0, static_cast<GLsizei>(grid_w), static_cast<GLsizei>(grid_h));
+    glDisable(GL_SCISSOR_TEST);
+    glEnable(GL_BLEND);
+    glBlendEquation(GL_FUNC_ADD);
+    glBlendFunc(GL_ONE, GL_ONE);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D_ARRAY, gl.batch_tex.get());
+    glBindVertexArray(gl.vao.get());
+    glUseProgram(gl.batch_program.get());
+    glUniform2f(gl.u_grid_size, static_cast<float>(grid_w), static_cast<float>(grid_h));
+    glUniform1i(gl.u_batch_cum, 0);
+    if (options_.grid_clamp == GlGridClamp::kNone) {
+      glUniform1i(gl.u_first_model, 0);
+      glDrawArraysInstanced(GL_TRIANGLES, 0, 6, layers);
+    } else {
+      glUseProgram(gl.batch_clamp_program.get());
+      glUniform2f(gl.u_batch_clamp_grid, static_cast<float>(grid_w), static_cast<float>(grid_h));
+      for (int i = 0; i < layers; ++i) {  // a model's clamp comes before the next model
+        glUseProgram(gl.batch_program.get());
+        glBlendEquation(GL_FUNC_ADD);
+        glUniform1i(gl.u_first_model, i);
+        glDrawArraysInstanced(GL_TRIANGLES, 0, 6, 1);
+        glUseProgram(gl.batch_clamp_program.get());
+        glUniform1i(gl.u_batch_clamp_first, i);
+        glBlendEquation(GL_MIN);
+        glUniform1f(gl.u_batch_clamp_value, options_.clamp_log_odds);
+        glDrawArraysInstanced(GL_TRIANGLES, 0, 6, 1);
+        glBlendEquation(GL_MAX);
+        glUniform1f(gl.u_batch_clamp_value, -options_.clamp_log_odds);
+        glDrawArraysInstanced(GL_TRIANGLES, 0, 6, 1);
+      }
+      glBlendEquation(GL_FUNC_ADD);
+    }
+    glDisable(GL_BLEND);
+    if (auto s = GlCheck("batch"); !s) return s.error();
+  }
+  return changed;
 }
 
 Status GlWarp::readBack(GridPatch& out) {
@@ -411,6 +687,93 @@ Status GlWarp::readBack(GridPatch& out) {
                static_cast<GLsizei>(out.width()), static_cast<GLsizei>(out.height()), GL_RED, GL_FLOAT, out.values.data());
   glPixelStorei(GL_PACK_ROW_LENGTH, 0);
   return GlCheck("read-back");
+}
+
+void GlWarp::dropPendingReadBack() {
+  if (gl_->readback_fence != nullptr) glDeleteSync(gl_->readback_fence);
+  gl_->readback_fence = nullptr;
+  gl_->readback_regions.clear();
+}
+
+bool GlWarp::readBackPending() const { return gl_->readback_fence != nullptr; }
+
+Status GlWarp::startReadBack(std::span<const CellBounds> regions) {
+  if (auto s = context_->makeCurrent(); !s) return s;
+  Gl& gl = *gl_;
+  if (gl.grid_fbo.get() == 0) return MakeError(ErrorKind::kInvalidArgument, "no grid: call setGrid first");
+  if (gl.readback_fence != nullptr)
+    return MakeError(ErrorKind::kInvalidArgument, "a read-back is pending: finish it first");
+  const CellBounds& grid = gl.grid_region;
+  size_t floats = 0;
+  for (const CellBounds& r : regions) {
+    if (r.empty()) continue;
+    if (r.min_x < grid.min_x || r.min_y < grid.min_y || r.max_x > grid.max_x || r.max_y > grid.max_y)
+      return MakeError(ErrorKind::kOutOfRange, "read-back region is not inside the grid");
+    floats += static_cast<size_t>((r.max_x - r.min_x) * (r.max_y - r.min_y));
+  }
+  gl.readback_regions.assign(regions.begin(), regions.end());
+  if (gl.readback_pbo.get() == 0) gl.readback_pbo = gl::MakeBuffer();
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, gl.readback_pbo.get());
+  // Orphaned: the driver gives fresh storage, never waiting on the last read-back's.
+  glBufferData(GL_PIXEL_PACK_BUFFER, static_cast<GLsizeiptr>(std::max<size_t>(floats, 1) * sizeof(float)), nullptr,
+               GL_STREAM_READ);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, gl.grid_fbo.get());
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  size_t at = 0;
+  for (const CellBounds& r : regions) {
+    if (r.empty()) continue;
+    const int64_t w = r.max_x - r.min_x, h = r.max_y - r.min_y;
+    glPixelStorei(GL_PACK_ROW_LENGTH, static_cast<GLint>(w));
+    glReadPixels(static_cast<GLint>(r.min_x - grid.min_x), static_cast<GLint>(r.min_y - grid.min_y),
+                 static_cast<GLsizei>(w), static_cast<GLsizei>(h), GL_RED, GL_FLOAT,
+                 reinterpret_cast<void*>(at * sizeof(float)));
+    at += static_cast<size_t>(w * h);
+  }
+  glPixelStorei(GL_PACK_ROW_LENGTH, 0);
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+  gl.readback_fence = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+  glFlush();  // the fence must reach the GPU, or a wait on it in another call could hang
+  if (gl.readback_fence == nullptr) return MakeError(ErrorKind::kEnvironment, "glFenceSync failed");
+  return GlCheck("start read-back");
+}
+
+Expected<std::vector<GridPatch>> GlWarp::finishReadBack() {
+  if (auto s = context_->makeCurrent(); !s) return s.error();
+  Gl& gl = *gl_;
+  if (gl.readback_fence == nullptr) return MakeError(ErrorKind::kInvalidArgument, "no read-back is pending");
+  // A bounded wait: a GPU that never signals is an environment failure, not a hang.
+  constexpr GLuint64 kWaitNs = 10'000'000'000ull;
+  const GLenum waited = glClientWaitSync(gl.readback_fence, GL_SYNC_FLUSH_COMMANDS_BIT, kWaitNs);
+  glDeleteSync(gl.readback_fence);
+  gl.readback_fence = nullptr;
+  if (waited != GL_ALREADY_SIGNALED && waited != GL_CONDITION_SATISFIED)
+    return MakeError(ErrorKind::kEnvironment, waited == GL_TIMEOUT_EXPIRED ? "read-back: the GPU did not finish in 10 s"
+                                                                           : "read-back: glClientWaitSync failed");
+  std::vector<GridPatch> out(gl.readback_regions.size());
+  size_t floats = 0;
+  for (const CellBounds& r : gl.readback_regions)
+    if (!r.empty()) floats += static_cast<size_t>((r.max_x - r.min_x) * (r.max_y - r.min_y));
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, gl.readback_pbo.get());
+  const float* mapped = floats == 0 ? nullptr
+                                    : static_cast<const float*>(glMapBufferRange(
+                                          GL_PIXEL_PACK_BUFFER, 0, static_cast<GLsizeiptr>(floats * sizeof(float)),
+                                          GL_MAP_READ_BIT));
+  if (floats > 0 && mapped == nullptr) {
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+    return MakeError(ErrorKind::kEnvironment, "read-back: cannot map the pixel buffer");
+  }
+  size_t at = 0;
+  for (size_t i = 0; i < out.size(); ++i) {
+    out[i].reset(gl.readback_regions[i], gl.grid_cell_m);
+    if (gl.readback_regions[i].empty()) continue;
+    std::copy(mapped + at, mapped + at + out[i].values.size(), out[i].values.begin());
+    at += out[i].values.size();
+  }
+  const bool intact = floats == 0 || glUnmapBuffer(GL_PIXEL_PACK_BUFFER) == GL_TRUE;
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+  if (!intact) return MakeError(ErrorKind::kEnvironment, "read-back: the pixel buffer was lost while mapped");
+  if (auto s = GlCheck("finish read-back"); !s) return s.error();
+  return out;
 }
 
 Status GlWarp::finish() {

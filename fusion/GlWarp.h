@@ -31,12 +31,16 @@
 // Two ways to use it:
 //   - warp() (WarpBackend): renders into a float framebuffer sized to the patch (tiled
 //     when larger than the GPU allows) and reads it back with glReadPixels.
-//   - setGrid() / accumulate() / readBack(): a persistent R32F grid on the GPU to which
-//     each model is added with additive blending (glBlendFunc(GL_ONE, GL_ONE)); only
-//     readBack() copies to the host. This is the "grid kept on the GPU" path.
+//   - setGrid() / accumulate() / accumulateBatch() / readBack() / startReadBack(): a
+//     persistent R32F grid on the GPU to which each model is added with additive
+//     blending (glBlendFunc(GL_ONE, GL_ONE)), and clamped after it with
+//     GlGridClamp::kPerModel; only the read-backs copy to the host. This is the "grid
+//     kept on the GPU" path (docs/gpu.md, "Batches into the grid kept on the GPU").
 // All calls make the context current on the calling thread first.
 #include <cstdint>
 #include <memory>
+#include <span>
+#include <vector>
 
 #include "fusion/EglContext.h"
 #include "fusion/WarpBackend.h"
@@ -48,8 +52,22 @@ enum class GlFilter {
   kTexture,  // the paper's bilinear + trilinear mipmapping (anisotropic where available)
 };
 
+// One model of a batch and where it was taken (the model must outlive the call).
+struct GlPosedModel {
+  const PolarModel* model = nullptr;
+  Pose2 T_world_sensor;
+};
+
+// What the grid kept on the GPU does after each model it adds.
+enum class GlGridClamp {
+  kNone,      // nothing: the grid is the plain sum
+  kPerModel,  // its cells clamped to +-clamp_log_odds after every model, as WorldGrid::addRuns
+};
+
 struct GlWarpOptions {
   GlFilter filter = GlFilter::kBox;
+  GlGridClamp grid_clamp = GlGridClamp::kNone;
+  float clamp_log_odds = 7.0f;  // kPerModel: the limit (GridFuserOptions' default)
   float max_anisotropy = 16.0f;  // kTexture: cap of anisotropic filtering (1: off)
   int max_tile_cells = 4096;     // warp(): largest framebuffer side; larger patches are tiled
   Status validate() const;
@@ -67,18 +85,36 @@ class GlWarp final : public WarpBackend {
   GlWarp(const GlWarp&) = delete;
   GlWarp& operator=(const GlWarp&) = delete;
 
-  std::string_view name() const override { return "gl"; }
+  // The factory's names (fusion/WarpBackendFactory.h): "gl" (box) or "gl-texture".
+  std::string_view name() const override { return options_.filter == GlFilter::kBox ? "gl" : "gl-texture"; }
   Status warp(const PolarModel& model, const Pose2& T_world_sensor, GridPatch& out) override;
 
   // The persistent grid: `region` at `cell_m`, all 0. At most the GPU's largest texture
   // per side (kOutOfRange otherwise). Replaces any previous grid.
   Status setGrid(const CellBounds& region, double cell_m);
   // Adds the model's update to the grid (cells outside the grid are dropped). Does not
-  // wait for the GPU.
-  Status accumulate(const PolarModel& model, const Pose2& T_world_sensor);
+  // wait for the GPU. Returns the grid cells it may have changed (the model's footprint
+  // within the grid; empty when none): what a caller reads back to publish the change.
+  Expected<CellBounds> accumulate(const PolarModel& model, const Pose2& T_world_sensor);
+  // Adds the models in order, as accumulate() one by one would, and returns per model
+  // the cells it may have changed. Box filter: one upload (the cumulative sums of up to
+  // 64 models as layers of one array texture, through an orphaned pixel buffer) and one
+  // instanced draw per 64 models (with GlGridClamp::kPerModel three draws a model,
+  // its add and its clamp, since a clamp must come between two models). Texture
+  // filter: one draw a model (its mip chain is its own). Every model is checked
+  // first: a refused batch draws nothing.
+  Expected<std::vector<CellBounds>> accumulateBatch(std::span<const GlPosedModel> models);
   // Copies out.region (inside the grid; out sized by the caller, out.cell_m the grid's)
   // to the host. Waits for the GPU.
   Status readBack(GridPatch& out);
+  // Read-back without a stall: queues the copy of each region (inside the grid) into a
+  // pixel buffer behind the draws so far and returns; draws made after it do not reach
+  // what it copies. finishReadBack() waits for the copy (a fence) and returns the
+  // regions' values, in order. One read-back is pending at a time (kInvalidArgument for
+  // a second start, or a finish with none); setGrid and clearGrid drop a pending one.
+  Status startReadBack(std::span<const CellBounds> regions);
+  Expected<std::vector<GridPatch>> finishReadBack();
+  bool readBackPending() const;
   // Zeroes the grid.
   Status clearGrid();
   // Waits until the GPU has done everything asked so far (for timing).
@@ -91,6 +127,7 @@ class GlWarp final : public WarpBackend {
   struct Gl;
   GlWarp(EglContext& context, GlWarpOptions options);
   Status init();
+  void dropPendingReadBack();  // with the context current
   Status upload(const PolarModel& model);
   // Draws the model into the bound framebuffer's viewport, whose cell (0, 0) is world
   // cell (min_x, min_y).

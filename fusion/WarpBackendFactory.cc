@@ -12,7 +12,8 @@ namespace tessera {
 
 namespace {
 constexpr WarpBackendKind kAllKinds[] = {WarpBackendKind::kExact, WarpBackendKind::kSampling, WarpBackendKind::kLine,
-                                         WarpBackendKind::kCpu, WarpBackendKind::kGl};
+                                         WarpBackendKind::kCpu, WarpBackendKind::kGl,
+                                         WarpBackendKind::kGlTexture};
 }  // namespace
 
 std::string_view ToString(WarpBackendKind kind) {
@@ -22,6 +23,7 @@ std::string_view ToString(WarpBackendKind kind) {
     case WarpBackendKind::kLine: return "line";
     case WarpBackendKind::kCpu: return "cpu";
     case WarpBackendKind::kGl: return "gl";
+    case WarpBackendKind::kGlTexture: return "gl-texture";
   }
   return "unknown";
 }
@@ -30,10 +32,12 @@ Expected<WarpBackendKind> ParseWarpBackendKind(std::string_view name) {
   for (WarpBackendKind k : kAllKinds)
     if (ToString(k) == name) return k;
   return MakeError(ErrorKind::kInvalidArgument,
-                   "unknown warp backend '" + std::string(name) + "' (expected exact, sampling, line, cpu or gl)");
+                   "unknown warp backend '" + std::string(name) + "' (expected exact, sampling, line, cpu, gl or gl-texture)");
 }
 
 std::vector<WarpBackendKind> AllWarpBackendKinds() { return {std::begin(kAllKinds), std::end(kAllKinds)}; }
+
+bool IsGlBackend(WarpBackendKind kind) { return kind == WarpBackendKind::kGl || kind == WarpBackendKind::kGlTexture; }
 
 Expected<std::unique_ptr<WarpBackend>> MakeWarpBackend(WarpBackendKind kind, const WarpBackendSettings& settings) {
   switch (kind) {
@@ -46,10 +50,13 @@ Expected<std::unique_ptr<WarpBackend>> MakeWarpBackend(WarpBackendKind kind, con
       if (auto s = o.validate(); !s) return s.error();
       return std::unique_ptr<WarpBackend>(std::make_unique<CpuWarp>(o));
     }
-    case WarpBackendKind::kGl: {
+    case WarpBackendKind::kGl:
+    case WarpBackendKind::kGlTexture: {
       // Its own EGL context (hardware device first, llvmpipe otherwise); kEnvironment
       // when there is no EGL device at all, which the suite reports as a skip.
-      auto gl = GlWarp::Create(EglContextOptions{});
+      GlWarpOptions o;
+      o.filter = kind == WarpBackendKind::kGl ? GlFilter::kBox : GlFilter::kTexture;
+      auto gl = GlWarp::Create(EglContextOptions{}, o);
       if (!gl) return gl.error();
       return std::unique_ptr<WarpBackend>(std::move(*gl));
     }

@@ -16,14 +16,17 @@ enum class WarpBackendKind {
   kSampling,  // SamplingWarp: adaptive sampling (eq. 21)
   kLine,      // LineWarp: DDA along each beam, summed
   kCpu,       // CpuWarp: the CPU fast path
-  kGl,        // GlWarp: EGL/OpenGL texture mapping
+  kGl,        // GlWarp, GlFilter::kBox: EGL/OpenGL, the footprint-exact box filter
+  kGlTexture, // GlWarp, GlFilter::kTexture: the paper's trilinear mipmapped texture mapping
 };
 
-// "exact", "sampling", "line", "cpu", "gl"; anything else is kInvalidArgument.
+// "exact", "sampling", "line", "cpu", "gl", "gl-texture"; anything else is kInvalidArgument.
 Expected<WarpBackendKind> ParseWarpBackendKind(std::string_view name);
 std::string_view ToString(WarpBackendKind kind);
 // Every kind, in declaration order.
 std::vector<WarpBackendKind> AllWarpBackendKinds();
+// gl and gl-texture: GlWarp, which also keeps a grid on the GPU (fusion/GlWarp.h).
+bool IsGlBackend(WarpBackendKind kind);
 // What a backend is built with beyond its kind.
 struct WarpBackendSettings {
   cpu::SimdLevel cpu_simd = cpu::SimdLevel::kBest;  // cpu: its row kernels' instruction set

@@ -263,6 +263,11 @@ tessera_unit_test(wavelet_live_replay_test
 tessera_unit_test(wavelet_benchmark_test
   SOURCES bench/WaveletBenchmarkTest.cc
   LIBS tessera_bench)
+# bench warp --batch: the gl kinds' batches into the grid kept on the GPU.
+tessera_unit_test(resident_batch_test
+  SOURCES bench/ResidentBatchBenchmarkTest.cc
+  LIBS tessera_bench
+  LABELS gl)
 
 # Fusion service end to end: health (SIGKILL, join/leave) and the ROS 2 map.
 foreach(t fusion_health_test:FusionHealthTest fusion_ros2_map_test:FusionRos2MapTest)

@@ -23,6 +23,12 @@ GlName MakeVertexArray() {
   return GlName(n, [](GLuint x) { glDeleteVertexArrays(1, &x); });
 }
 
+GlName MakeBuffer() {
+  GLuint n = 0;
+  glGenBuffers(1, &n);
+  return GlName(n, [](GLuint x) { glDeleteBuffers(1, &x); });
+}
+
 Status GlCheck(const char* what) {
   const GLenum e = glGetError();
   if (e == GL_NO_ERROR) return OkStatus();

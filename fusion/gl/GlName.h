@@ -43,6 +43,7 @@ class GlName {
 GlName MakeTexture();
 GlName MakeFramebuffer();
 GlName MakeVertexArray();
+GlName MakeBuffer();
 
 // OK, or kEnvironment naming `what` and the GL error (all pending errors are cleared).
 Status GlCheck(const char* what);

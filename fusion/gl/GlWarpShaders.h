@@ -1,6 +1,11 @@
 #pragma once
-// GlWarp's GLSL: a full-screen triangle, and per cell one of two fragment shaders, each
-// appended to the common part (kFragmentCommon + kFragmentBox or kFragmentTexture).
+// GlWarp's GLSL. Programs are put together from parts, so that every program computes a
+// cell the same way, term for term:
+//   - one model (warp(), accumulate()): kVertexShader, a full-screen triangle, with
+//     kFragmentUniforms + kPolarCell + kCellPolarOfUniforms + either kCumOfModel +
+//     kBoxSum + kFragmentBox, or kFragmentTexture;
+//   - a batch (accumulateBatch(), box filter): kBatchVertexShader, a quad per model,
+//     with kBatchFragmentHead + kPolarCell + kBoxSum + kBatchFragmentBox.
 
 namespace tessera::gl {
 
@@ -12,10 +17,8 @@ void main() {
 }
 )glsl";
 
-// What both filters share: the cell centre in the field-of-view frame (x axis on the
-// middle of the field of view, so theta in ]-pi, pi] needs no wrapping) and the test
-// that makes cells outside the field of view or the informative ring exactly 0.
-inline constexpr const char* kFragmentCommon = R"glsl(#version 330 core
+// One model's uniforms.
+inline constexpr const char* kFragmentUniforms = R"glsl(#version 330 core
 uniform vec2 u_p0;          // FOV-frame centre of framebuffer cell (0, 0), m
 uniform vec2 u_ex;          // FOV-frame step of one cell east, m
 uniform vec2 u_ey;          // FOV-frame step of one cell north, m
@@ -29,16 +32,28 @@ uniform float u_fov_half;   // half the field of view, edge to edge, rad
 uniform int u_beams;        // beam count
 uniform int u_wrap;         // 1: the beams tile a full turn (the last borders the first)
 layout(location = 0) out float o_value;
+)glsl";
 
-bool CellPolar(out vec2 p, out float rho, out float theta) {
+// The cell centre in the field-of-view frame (x axis on the middle of the field of
+// view, so theta in ]-pi, pi] needs no wrapping), and the test that makes cells
+// outside the field of view or the informative ring exactly 0 (false).
+inline constexpr const char* kPolarCell = R"glsl(
+bool PolarCell(vec2 p0, vec2 ex, vec2 ey, float half_cell, float r0, float r_max, float fov_half, int wrap,
+               out vec2 p, out float rho, out float theta) {
   vec2 cell = gl_FragCoord.xy - 0.5;
-  p = u_p0 + cell.x * u_ex + cell.y * u_ey;
+  p = p0 + cell.x * ex + cell.y * ey;
   rho = length(p);
   theta = rho > 0.0 ? atan(p.y, p.x) : 0.0;
-  float reach = u_half_cell * 1.41421356;  // centre to corner
-  if (rho - reach >= u_r_max || rho + reach <= u_r0) return false;
-  if (u_wrap == 0 && rho > reach && abs(theta) - asin(reach / rho) >= u_fov_half) return false;
+  float reach = half_cell * 1.41421356;  // centre to corner
+  if (rho - reach >= r_max || rho + reach <= r0) return false;
+  if (wrap == 0 && rho > reach && abs(theta) - asin(reach / rho) >= fov_half) return false;
   return true;
+}
+)glsl";
+
+inline constexpr const char* kCellPolarOfUniforms = R"glsl(
+bool CellPolar(out vec2 p, out float rho, out float theta) {
+  return PolarCell(u_p0, u_ex, u_ey, u_half_cell, u_r0, u_r_max, u_fov_half, u_wrap, p, rho, theta);
 }
 )glsl";
 
@@ -65,21 +80,53 @@ void main() {
 }
 )glsl";
 
+// One model's cumulative sums: per model beam (row), C[k] = sum of its first k cells.
+inline constexpr const char* kCumOfModel = R"glsl(
+uniform sampler2D u_cum;
+float CumTexel(int row, int k) { return texelFetch(u_cum, ivec2(k, row), 0).r; }
+)glsl";
+
 // The footprint box filter (as CpuWarp): angular overlap of [b - hb, b + hb] with each
-// beam's [j - ha, j + ha], times the exact radial integral from cumulative sums.
-inline constexpr const char* kFragmentBox = R"glsl(
-uniform sampler2D u_cum;   // per model beam (row): C[k] = sum of its first k cells, k = 0..u_cum_last
-uniform int u_cum_last;
-uniform float u_hu;        // half a cell, in radial cells
-uniform float u_ha;        // half a beam's footprint, in angle steps (<= 0.5)
-uniform float u_inc_abs;
-float Cum(int j, float x) {
-  x = clamp(x, 0.0, float(u_cum_last));
-  int k = min(int(x), u_cum_last - 1);
-  float c0 = texelFetch(u_cum, ivec2(k, j), 0).r;
-  float c1 = texelFetch(u_cum, ivec2(k + 1, j), 0).r;
+// beam's [j - ha, j + ha], times the exact radial integral from the cumulative sums,
+// read through CumTexel(row, k), k = 0..last, defined before it.
+inline constexpr const char* kBoxSum = R"glsl(
+float Cum(int row, float x, int last) {
+  x = clamp(x, 0.0, float(last));
+  int k = min(int(x), last - 1);
+  float c0 = CumTexel(row, k);
+  float c1 = CumTexel(row, k + 1);
   return c0 + (x - float(k)) * (c1 - c0);
 }
+// hu: half a cell in radial cells; ha: half a beam's footprint in angle steps (<= 0.5).
+float BoxSum(float rho, float theta, float half_cell, float r0, float inv_dr, float first, float inc, float inc_abs,
+             float hu, float ha, int beams, int wrap, int last) {
+  float u = (rho - r0) * inv_dr;
+  float b = (theta - first) / inc;  // model beam coordinate: beam j centred at j
+  float hb = half_cell / (max(rho, 0.5 * half_cell) * inc_abs);
+  int j0 = int(ceil(b - hb - ha));
+  int j1 = min(int(floor(b + hb + ha)), j0 + 1023);
+  float sum = 0.0;
+  for (int j = j0; j <= j1; ++j) {
+    float w = min(b + hb, float(j) + ha) - max(b - hb, float(j) - ha);
+    if (w <= 0.0) continue;
+    int row = j;
+    if (wrap != 0) {
+      row = j % beams;
+      if (row < 0) row += beams;
+    } else if (j < 0 || j >= beams) {
+      continue;
+    }
+    sum += w * (Cum(row, u + hu, last) - Cum(row, u - hu, last));
+  }
+  return sum / (2.0 * hb * 2.0 * hu);
+}
+)glsl";
+
+inline constexpr const char* kFragmentBox = R"glsl(
+uniform int u_cum_last;
+uniform float u_hu;
+uniform float u_ha;
+uniform float u_inc_abs;
 void main() {
   vec2 p;
   float rho, theta;
@@ -87,26 +134,77 @@ void main() {
     o_value = 0.0;
     return;
   }
-  float u = (rho - u_r0) * u_inv_dr;
-  float b = (theta - u_first) / u_inc;  // model beam coordinate: beam j centred at j
-  float hb = u_half_cell / (max(rho, 0.5 * u_half_cell) * u_inc_abs);
-  int j0 = int(ceil(b - hb - u_ha));
-  int j1 = min(int(floor(b + hb + u_ha)), j0 + 1023);
-  float sum = 0.0;
-  for (int j = j0; j <= j1; ++j) {
-    float w = min(b + hb, float(j) + u_ha) - max(b - hb, float(j) - u_ha);
-    if (w <= 0.0) continue;
-    int row = j;
-    if (u_wrap != 0) {
-      row = j % u_beams;
-      if (row < 0) row += u_beams;
-    } else if (j < 0 || j >= u_beams) {
-      continue;
-    }
-    sum += w * (Cum(row, u + u_hu) - Cum(row, u - u_hu));
-  }
-  o_value = sum / (2.0 * hb * 2.0 * u_hu);
+  o_value = BoxSum(rho, theta, u_half_cell, u_r0, u_inv_dr, u_first, u_inc, u_inc_abs, u_hu, u_ha, u_beams, u_wrap,
+                   u_cum_last);
 }
+)glsl";
+
+// Batches (GlWarp::accumulateBatch, box filter): one instanced draw, a quad per model
+// covering its cells in the grid, the models' cumulative sums in the layers of one
+// texture array and their parameters in one uniform block, kBatchVec4 vec4 a model
+// (the values of the one-model uniforms):
+//   [0] p0.xy, ex.xy   [1] ey.xy, half_cell, r0   [2] inv_dr, r_max, first, inc
+//   [3] fov_half, hu, ha, inc_abs   [4] the quad: grid cells x0, y0, x1, y1
+//   [5] beams, wrap, cum_last, 0 (small integers, exact in float)
+// Blending adds the instances in order, which is draw order.
+inline constexpr int kBatchVec4 = 6;
+inline constexpr int kBatchMaxModels = 64;  // 64 x 6 x 16 B = 6 KiB, within GL's 16 KiB minimum block
+
+// The vertex shader reads the model's parameters and hands them on as flat varyings:
+// read per fragment from the uniform block by the (per-primitive) model index, they cost
+// a gather per fragment on a software renderer.
+inline constexpr const char* kBatchVertexShader = R"glsl(#version 330 core
+layout(std140) uniform Models { vec4 u_m[64 * 6]; };
+uniform vec2 u_grid_size;  // cells
+uniform int u_first_model;  // instance i draws model u_first_model + i
+flat out vec4 v_a, v_b, v_c, v_d;
+flat out ivec4 v_e;  // beams, wrap, cum_last, model
+void main() {
+  int model = u_first_model + gl_InstanceID;
+  int base = model * 6;
+  vec4 q = u_m[base + 4];
+  // Two triangles: (x0, y0) (x1, y0) (x1, y1) / (x0, y0) (x1, y1) (x0, y1).
+  int k = gl_VertexID;
+  bool right = k == 1 || k == 2 || k == 4;
+  bool top = k == 2 || k == 4 || k == 5;
+  vec2 c = vec2(right ? q.z : q.x, top ? q.w : q.y);
+  gl_Position = vec4(c / u_grid_size * 2.0 - 1.0, 0.0, 1.0);
+  v_a = u_m[base];
+  v_b = u_m[base + 1];
+  v_c = u_m[base + 2];
+  v_d = u_m[base + 3];
+  vec4 e = u_m[base + 5];
+  v_e = ivec4(int(e.x), int(e.y), int(e.z), model);
+}
+)glsl";
+
+inline constexpr const char* kBatchFragmentHead = R"glsl(#version 330 core
+uniform sampler2DArray u_cum;  // layer i: model i's C[k] per beam (row)
+flat in vec4 v_a, v_b, v_c, v_d;
+flat in ivec4 v_e;
+layout(location = 0) out float o_value;
+float CumTexel(int row, int k) { return texelFetch(u_cum, ivec3(k, row, v_e.w), 0).r; }
+)glsl";
+
+inline constexpr const char* kBatchFragmentBox = R"glsl(
+void main() {
+  vec2 p;
+  float rho, theta;
+  if (!PolarCell(v_a.xy, v_a.zw, v_b.xy, v_b.z, v_b.w, v_c.y, v_d.x, v_e.y, p, rho, theta)) {
+    o_value = 0.0;
+    return;
+  }
+  o_value = BoxSum(rho, theta, v_b.z, v_b.w, v_c.x, v_c.z, v_c.w, v_d.w, v_d.y, v_d.z, v_e.x, v_e.y, v_e.z);
+}
+)glsl";
+
+// The clamp after a model (GlGridClamp::kPerModel): a constant, drawn over the model's
+// cells with GL_MIN (+clamp), then GL_MAX (-clamp): min(max(x, -c), c) as the CPU's
+// WorldGrid::addRuns, in the blending units.
+inline constexpr const char* kFragmentConstant = R"glsl(#version 330 core
+uniform float u_value;
+layout(location = 0) out float o_value;
+void main() { o_value = u_value; }
 )glsl";
 
 }  // namespace tessera::gl

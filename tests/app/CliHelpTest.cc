@@ -148,6 +148,7 @@ TEST_F(TesseraCli, ChoicesShowTheirWords) {
                                                  {"laser --pose-source", "tf|odom|fixed"},
                                                  {"fusion --backend", "exact|sampling|line|cpu|gl"},
                                                  {"fusion --cpu-simd", "best|sse2|avx2|avx512"},
+                                                 {"fusion --gl-filter", "box|texture"},
                                                  {"laser --transport", "udp|shm"}};
   for (const WalkedOption& w : options_) {
     auto it = expected.find(w.command + " " + w.option->get_name());
@@ -163,6 +164,7 @@ TEST_F(TesseraCli, AWrongChoiceIsRefusedNamingTheChoices) {
       {"fusion --overflow sideways", "auto|newest-wins|back-pressure"},
       {"fusion --backend cuda", "exact|sampling|line|cpu|gl"},
       {"fusion --cpu-simd neon", "best|sse2|avx2|avx512"},
+      {"fusion --gl-filter mipmap", "box|texture"},
       {"laser --sensor-id x --pose-source gps", "tf|odom|fixed"},
       {"gateway --transport tcp", "udp|shm"},
       {"depth --sensor-id x --model perfect", "ideal|gaussian|half-gaussian"},

@@ -77,7 +77,7 @@ const std::vector<NumericOption> kNumericOptions = {
     {"demo", "--port"}, {"demo", "--duration"}, {"demo", "--domain"}, {"demo", "--rate-hz"}, {"demo", "--replay-max-hz"},
     {"demo", "--no-return-at-or-above-m"}, {"demo", "--shards"},
     {"model", "--sigma-m"}, {"model", "--prior-empty"}, {"model", "--p-on"}, {"model", "--cell-m"}, {"model", "--cells"},
-    {"bench warp", "--scans"}, {"bench warp", "--cell-m"},
+    {"bench warp", "--scans"}, {"bench warp", "--cell-m"}, {"bench warp", "--batch"},
     {"bench wavelet", "--cell-m"}, {"bench wavelet", "--compress"}, {"bench wavelet", "--replay-hz"},
     {"bench wire", "--scans"}, {"bench wire", "--cell-m"},
     {"bench fusion", "--sensors"}, {"bench fusion", "--rate"}, {"bench fusion", "--duration"},
@@ -211,6 +211,8 @@ INSTANTIATE_TEST_SUITE_P(
                       OutOfRange{"fusion", "--window-step-cells", "0"},
                       OutOfRange{"fusion", "--safety-radius-m", "-1"}, OutOfRange{"fusion", "--shard", "2/2"},
                       OutOfRange{"fusion", "--shard", "0/257"}, OutOfRange{"fusion", "--shard", "1"},
+                      // The texture filter is the gl backend's; the default backend is cpu.
+                      OutOfRange{"fusion", "--gl-filter", "texture"},
                       OutOfRange{"laser", "--p-on", "2"},
                       OutOfRange{"laser", "--prior-empty", "1"}, OutOfRange{"laser", "--range-cell-m", "0"},
                       OutOfRange{"laser", "--sigma-m", "-1"}, OutOfRange{"laser", "--wait-match-s", "-1"},
@@ -221,7 +223,7 @@ INSTANTIATE_TEST_SUITE_P(
                       OutOfRange{"depth", "--wait-match-s", "-1"},
                       OutOfRange{"depth", "--rehandshake-after-s", "0"}, OutOfRange{"model", "--cells", "0"},
                       OutOfRange{"model", "--cell-m", "0"}, OutOfRange{"bench warp", "--cell-m", "0"},
-                      OutOfRange{"bench warp", "--scans", "0"}, OutOfRange{"bench wavelet", "--cell-m", "0"},
+                      OutOfRange{"bench warp", "--scans", "0"}, OutOfRange{"bench warp", "--batch", "-1"}, OutOfRange{"bench wavelet", "--cell-m", "0"},
                       OutOfRange{"bench wavelet", "--replay-hz", "-1"},
                       OutOfRange{"bench wire", "--cell-m", "0"},
                       OutOfRange{"bench octree", "--pixel-stride", "0"}, OutOfRange{"bench octree", "--p-free", "1"}),
@@ -235,7 +237,7 @@ INSTANTIATE_TEST_SUITE_P(
 // A sensor id is written into log lines on every host: one with a newline or an
 // escape sequence is refused where it is given.
 TEST_F(OptionRefusal, ASensorIdWithAControlCharacterIsRefused) {
-  for (const std::string& command : {"laser", "depth"})
+  for (const char* command : {"laser", "depth"})
     for (const std::string id : {"a\nb", "red\x1b[31m", "tab\there"}) {
       std::vector<std::string> args;
       for (const std::string& a : BaseArgs(command))

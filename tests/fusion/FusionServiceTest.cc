@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "fusion/FusionStats.h"
 #include "fusion/SamplingWarp.h"
 #include "support/FusionTestModels.h"
 
@@ -502,6 +503,11 @@ TEST_F(FusionServiceTest, EachNamedVehicleGetsAWindowFollowingItsOwnPoses) {
   EXPECT_EQ(sink_.opened, (std::vector<std::string>{"a", "b"}));
   EXPECT_EQ(s->vehicleCount(), 2u);
   EXPECT_EQ(s->vehicleTagsMalformed(), 1u);
+  // The same counters in the stats fusion writes (--stats-json).
+  const nlohmann::json vehicles = ToJson(s->stats())["vehicles"];
+  EXPECT_EQ(vehicles["count"], 2);
+  EXPECT_EQ(vehicles["tags_malformed"], 1);
+  EXPECT_EQ(vehicles["samples_refused"], 0);
   ASSERT_EQ(sink_.vehicle_maps.size(), 2u);
   // The model's cells lie 2-4 m east of the vehicle: world cell (x/0.5 + 4, y/0.5).
   const RecordingSink::VehicleMaps& a = sink_.vehicle_maps.at("a");
@@ -550,6 +556,7 @@ TEST_F(FusionServiceTest, VehiclesBeyondTheBoundAreFusedWithoutAWindow) {
   }
   EXPECT_EQ(s->vehicleCount(), FusionService::kMaxVehicles);
   EXPECT_EQ(s->vehicleSamplesRefused(), 1u);
+  EXPECT_EQ(ToJson(s->stats())["vehicles"]["samples_refused"], 1);
   EXPECT_EQ(s->vehicleWindow("v64"), nullptr);
   EXPECT_NE(s->vehicleWindow("v63"), nullptr);
   EXPECT_EQ(s->stats().fused, FusionService::kMaxVehicles + 1);

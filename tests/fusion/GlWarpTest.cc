@@ -2,15 +2,19 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <random>
 #include <string>
+#include <vector>
 
 #include "fusion/EglContext.h"
 #include "fusion/ExactOverlayWarp.h"
 #include "fusion/SamplingWarp.h"
-#include "tests/fusion/WarpTestFixtures.h"
+#include "support/GlRequired.h"
 #include "support/KeepGlDriversLoaded.h"
+#include "tests/fusion/WarpTestFixtures.h"
 
 namespace tessera {
 namespace {
@@ -22,7 +26,8 @@ using testing::SyntheticScan;
 using testing::Wedge;
 
 // One context for the suite (creating one is slow on llvmpipe). A machine
-// without any EGL device skips every test with the reason; it never passes silently.
+// without any EGL device skips every test with the reason, or fails it where GL is
+// required (support/GlRequired.h, CI=true); it never passes silently.
 class GlWarpTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -41,7 +46,7 @@ class GlWarpTest : public ::testing::Test {
     skip_reason_ = nullptr;
   }
   void SetUp() override {
-    if (context_ == nullptr) GTEST_SKIP() << "no EGL device for a headless GL context: " << *skip_reason_;
+    if (context_ == nullptr) TESSERA_GL_UNAVAILABLE("no EGL device for a headless GL context: " << *skip_reason_);
   }
   std::unique_ptr<GlWarp> Make(GlFilter filter, int max_tile_cells = 4096, float max_anisotropy = 16.0f) {
     GlWarpOptions o;
@@ -282,6 +287,236 @@ TEST_F(GlWarpTest, AccumulateClipsToTheGridAndReadBackChecksItsRegion) {
   EXPECT_EQ(p.at(20, 20), 0.0f);         // 15 m ahead: beyond the 10 m model
   GridPatch outside = Patch(30, 30, 50, 50, 0.5);
   EXPECT_EQ(warp->readBack(outside).error().kind, ErrorKind::kOutOfRange);
+}
+
+// What accumulate() says it may have changed is what a caller reads back to publish:
+// every cell it changed lies inside, the bounds lie inside the grid, and a model that
+// misses the grid changes nothing and says so.
+TEST_F(GlWarpTest, AccumulateReturnsBoundsHoldingEveryCellItChanged) {
+  const PolarModel m = SyntheticScan();
+  for (GlFilter filter : {GlFilter::kBox, GlFilter::kTexture}) {
+    auto warp = Make(filter);
+    ASSERT_NE(warp, nullptr);
+    GridPatch grid = Patch(-200, -200, 200, 200, 0.05);
+    ASSERT_TRUE(warp->setGrid(grid.region, 0.05).ok());
+    for (const Pose2& pose : {Pose2{0.0, 0.0, 0.3}, Pose2{-8.0, 6.0, -2.4}, Pose2{9.5, -9.0, 1.2}}) {
+      SCOPED_TRACE(pose.yaw_rad);
+      ASSERT_TRUE(warp->clearGrid().ok());
+      auto changed = warp->accumulate(m, pose);
+      ASSERT_TRUE(changed.ok()) << changed.error().ToString();
+      ASSERT_FALSE(changed->empty());
+      EXPECT_GE(changed->min_x, grid.region.min_x);  // inside the grid
+      EXPECT_LE(changed->max_x, grid.region.max_x);
+      EXPECT_GE(changed->min_y, grid.region.min_y);
+      EXPECT_LE(changed->max_y, grid.region.max_y);
+      ASSERT_TRUE(warp->readBack(grid).ok());
+      int64_t outside = 0, inside = 0;
+      for (int64_t y = grid.region.min_y; y < grid.region.max_y; ++y)
+        for (int64_t x = grid.region.min_x; x < grid.region.max_x; ++x) {
+          if (grid.at(x, y) == 0.0f) continue;
+          const bool in = x >= changed->min_x && x < changed->max_x && y >= changed->min_y && y < changed->max_y;
+          (in ? inside : outside) += 1;
+        }
+      EXPECT_EQ(outside, 0);
+      EXPECT_GT(inside, 10000);
+    }
+    // 50 m east of the grid: nothing touched, nothing to read back.
+    auto none = warp->accumulate(m, Pose2{60.0, 0.0, 0.0});
+    ASSERT_TRUE(none.ok());
+    EXPECT_TRUE(none->empty());
+  }
+}
+
+// A batch is the models accumulated one by one: 70 models (two draws of at most 64),
+// of three geometries (a 361-beam scan, a full-turn scanner, a one-beam sonar), poses
+// drawn from a fixed seed, some beyond the grid, one with nothing informative. Box
+// filter: the batch's shader repeats the single draw's arithmetic term for term and
+// blending adds in draw order (bit for bit on llvmpipe); another GLSL compiler may
+// contract or reorder the two shaders differently, hence 1e-5 of the sums' magnitude.
+// The texture filter draws a model at a time and agrees exactly.
+TEST_F(GlWarpTest, ABatchAddsWhatItsModelsAddOneByOne) {
+  PolarModel full({-M_PI, M_PI / 180, 360, M_PI / 180}, {0.2, 0.05, 120});
+  for (int b = 0; b < 360; ++b)
+    for (int i = 0; i < 100 - b % 37; ++i) full.at(b, i) = i == 99 - b % 37 ? 2.5f : -0.75f;
+  PolarModel sonar({0.0, 0.0, 1, 0.3}, {0.0, 0.05, 80});
+  for (int i = 0; i < 60; ++i) sonar.at(0, i) = i == 59 ? 1.5f : -0.5f;
+  const PolarModel empty({-0.5, 0.01, 101, 0.01}, {0.0, 0.05, 50});  // all zero
+  const PolarModel scan = SyntheticScan();
+  const PolarModel* kinds[] = {&scan, &full, &sonar};
+  std::mt19937 rng(20261224);  // fixed: the poses are the same every run
+  std::uniform_real_distribution<double> xy(-14.0, 14.0), yaw(-M_PI, M_PI);
+  std::vector<GlPosedModel> batch;
+  for (int i = 0; i < 70; ++i) batch.push_back({kinds[i % 3], Pose2{xy(rng), xy(rng), yaw(rng)}});
+  batch[17] = {&empty, Pose2{1.0, 1.0, 0.0}};
+  for (GlFilter filter : {GlFilter::kBox, GlFilter::kTexture}) {
+    SCOPED_TRACE(filter == GlFilter::kBox ? "box" : "texture");
+    auto warp = Make(filter);
+    ASSERT_NE(warp, nullptr);
+    const CellBounds region{-200, -200, 200, 200};
+    GridPatch one_by_one, batched;
+    one_by_one.reset(region, 0.05);
+    batched.reset(region, 0.05);
+    ASSERT_TRUE(warp->setGrid(region, 0.05).ok());
+    std::vector<CellBounds> expected_bounds;
+    for (const GlPosedModel& m : batch) {
+      auto c = warp->accumulate(*m.model, m.T_world_sensor);
+      ASSERT_TRUE(c.ok()) << c.error().ToString();
+      expected_bounds.push_back(*c);
+    }
+    ASSERT_TRUE(warp->readBack(one_by_one).ok());
+    ASSERT_TRUE(warp->clearGrid().ok());
+    auto bounds = warp->accumulateBatch(batch);
+    ASSERT_TRUE(bounds.ok()) << bounds.error().ToString();
+    ASSERT_TRUE(warp->readBack(batched).ok());
+    ASSERT_EQ(bounds->size(), batch.size());
+    int outside_grid = 0;
+    for (size_t i = 0; i < batch.size(); ++i) {
+      EXPECT_EQ((*bounds)[i].min_x, expected_bounds[i].min_x) << i;
+      EXPECT_EQ((*bounds)[i].max_y, expected_bounds[i].max_y) << i;
+      outside_grid += (*bounds)[i].empty();
+    }
+    EXPECT_TRUE((*bounds)[17].empty());
+    EXPECT_GE(outside_grid, 1);
+    double worst = 0.0, magnitude = 0.0;
+    int64_t nonzero = 0;
+    for (size_t k = 0; k < batched.values.size(); ++k) {
+      worst = std::max(worst, std::abs(static_cast<double>(batched.values[k]) - one_by_one.values[k]));
+      magnitude = std::max(magnitude, std::abs(static_cast<double>(one_by_one.values[k])));
+      nonzero += one_by_one.values[k] != 0.0f;
+    }
+    EXPECT_GT(nonzero, 50000);
+    EXPECT_LE(worst, filter == GlFilter::kBox ? 1e-5 * magnitude : 0.0) << "magnitude " << magnitude;
+  }
+}
+
+// The read-back without a stall copies what the grid held when it started: a model
+// drawn after the start is not in it, and the next read-back has it. Its regions come
+// back in order and equal what readBack() gives; misuse is refused.
+TEST_F(GlWarpTest, AStartedReadBackHoldsTheGridAsItWasAtTheStart) {
+  auto warp = Make(GlFilter::kBox);
+  ASSERT_NE(warp, nullptr);
+  const PolarModel scan = SyntheticScan();
+  const CellBounds grid{-200, -200, 200, 200};
+  EXPECT_EQ(warp->startReadBack(std::vector<CellBounds>{}).error().kind, ErrorKind::kInvalidArgument);  // no grid
+  ASSERT_TRUE(warp->setGrid(grid, 0.05).ok());
+  EXPECT_EQ(warp->finishReadBack().error().kind, ErrorKind::kInvalidArgument);  // none pending
+  ASSERT_TRUE(warp->accumulate(scan, Pose2{0.0, 0.0, 0.4}).ok());
+  const std::vector<CellBounds> regions = {{-64, -64, 0, 0}, {0, 0, 64, 64}, {}, {100, -200, 200, -100}, {-200, 0, -1, 190}};
+  std::vector<GridPatch> expected(regions.size());
+  for (size_t i = 0; i < regions.size(); ++i) {
+    expected[i].reset(regions[i], 0.05);
+    ASSERT_TRUE(warp->readBack(expected[i]).ok());
+  }
+  ASSERT_TRUE(warp->startReadBack(regions).ok());
+  EXPECT_TRUE(warp->readBackPending());
+  EXPECT_EQ(warp->startReadBack(regions).error().kind, ErrorKind::kInvalidArgument);  // one at a time
+  ASSERT_TRUE(warp->accumulate(scan, Pose2{1.0, -2.0, 2.0}).ok());  // after the start
+  auto got = warp->finishReadBack();
+  ASSERT_TRUE(got.ok()) << got.error().ToString();
+  EXPECT_FALSE(warp->readBackPending());
+  ASSERT_EQ(got->size(), regions.size());
+  int64_t nonzero = 0;
+  for (size_t i = 0; i < regions.size(); ++i) {
+    EXPECT_EQ((*got)[i].region.min_x, regions[i].min_x);
+    ASSERT_EQ((*got)[i].values.size(), expected[i].values.size());
+    for (size_t k = 0; k < expected[i].values.size(); ++k) {
+      ASSERT_EQ((*got)[i].values[k], expected[i].values[k]) << i << " " << k;
+      nonzero += expected[i].values[k] != 0.0f;
+    }
+  }
+  EXPECT_GT(nonzero, 1000);
+  // The next read-back has the second model.
+  ASSERT_TRUE(warp->startReadBack(std::vector<CellBounds>{grid}).ok());
+  auto both = warp->finishReadBack();
+  ASSERT_TRUE(both.ok());
+  GridPatch now;
+  now.reset(grid, 0.05);
+  ASSERT_TRUE(warp->readBack(now).ok());
+  EXPECT_EQ((*both)[0].values, now.values);
+  EXPECT_EQ(warp->startReadBack(std::vector<CellBounds>{{190, 190, 210, 210}}).error().kind, ErrorKind::kOutOfRange);
+  // clearGrid drops a pending read-back.
+  ASSERT_TRUE(warp->startReadBack(std::vector<CellBounds>{grid}).ok());
+  ASSERT_TRUE(warp->clearGrid().ok());
+  EXPECT_FALSE(warp->readBackPending());
+}
+
+// GlGridClamp::kPerModel: the grid kept on the GPU is clamped after every model, as the
+// CPU's WorldGrid::addRuns does: each model's own values (read back alone from a grid
+// that clamps nothing) added on the host one by one with std::clamp give the same grid.
+// Models of +-5 and a scan, at poses where they overlap, so that cells reach the clamp
+// and come back (+7, then -5: 2, not the 7 + 5 - 5 of a clamp at the end). One at a
+// time the GPU's arithmetic is the host's (a float add, then min and max), so the grids
+// are equal bit for bit; in a batch, within the batch's own bound (1e-5 of the clamp).
+TEST_F(GlWarpTest, PerModelClampIsTheCpuGridsClampAfterEveryModel) {
+  const PolarModel scan = SyntheticScan();
+  const PolarModel up = Wedge(5.0f, 8.0, 1.0), down = Wedge(-5.0f, 8.0, 1.0);
+  const std::vector<GlPosedModel> models = {
+      {&up, Pose2{0.0, 0.0, 0.1}},   {&up, Pose2{0.2, 0.1, 0.0}},  {&down, Pose2{0.1, 0.0, 0.05}},
+      {&scan, Pose2{-1.0, 0.5, 0.3}}, {&up, Pose2{0.0, 0.2, 0.2}},  {&down, Pose2{0.3, -0.1, 0.1}},
+      {&down, Pose2{0.0, 0.0, 0.0}}, {&scan, Pose2{1.0, -0.5, 2.0}}, {&down, Pose2{0.2, 0.2, 0.15}}};
+  const CellBounds region{-200, -200, 200, 200};
+  constexpr float kClamp = 7.0f;
+  // The host's reference.
+  auto plain = Make(GlFilter::kBox);
+  ASSERT_NE(plain, nullptr);
+  ASSERT_TRUE(plain->setGrid(region, 0.05).ok());
+  std::vector<float> reference(static_cast<size_t>(400 * 400), 0.0f);
+  GridPatch alone;
+  alone.reset(region, 0.05);
+  for (const GlPosedModel& m : models) {
+    ASSERT_TRUE(plain->clearGrid().ok());
+    ASSERT_TRUE(plain->accumulate(*m.model, m.T_world_sensor).ok());
+    ASSERT_TRUE(plain->readBack(alone).ok());
+    for (size_t k = 0; k < reference.size(); ++k) reference[k] = std::clamp(reference[k] + alone.values[k], -kClamp, kClamp);
+  }
+  const auto at_clamp = std::count_if(reference.begin(), reference.end(), [](float v) { return std::abs(v) == kClamp; });
+  EXPECT_GT(at_clamp, 1000);
+  // A cell that went to +7 and then took -5 in the overlap of the first models.
+  EXPECT_GT(std::count_if(reference.begin(), reference.end(), [](float v) { return std::abs(v - 2.0f) < 0.01f; }), 100);
+
+  GlWarpOptions o;
+  o.grid_clamp = GlGridClamp::kPerModel;
+  o.clamp_log_odds = kClamp;
+  auto clamped = GlWarp::Create(*context_, o);
+  ASSERT_TRUE(clamped.ok()) << clamped.error().ToString();
+  ASSERT_TRUE((*clamped)->setGrid(region, 0.05).ok());
+  for (const GlPosedModel& m : models) ASSERT_TRUE((*clamped)->accumulate(*m.model, m.T_world_sensor).ok());
+  GridPatch one_by_one;
+  one_by_one.reset(region, 0.05);
+  ASSERT_TRUE((*clamped)->readBack(one_by_one).ok());
+  EXPECT_EQ(one_by_one.values, reference);
+
+  ASSERT_TRUE((*clamped)->clearGrid().ok());
+  ASSERT_TRUE((*clamped)->accumulateBatch(models).ok());
+  GridPatch batched;
+  batched.reset(region, 0.05);
+  ASSERT_TRUE((*clamped)->readBack(batched).ok());
+  double worst = 0.0;
+  for (size_t k = 0; k < reference.size(); ++k)
+    worst = std::max(worst, std::abs(static_cast<double>(batched.values[k]) - reference[k]));
+  EXPECT_LE(worst, 1e-5 * kClamp);
+
+  GlWarpOptions bad = o;
+  bad.clamp_log_odds = std::nanf("");
+  EXPECT_EQ(GlWarp::Create(*context_, bad).error().kind, ErrorKind::kInvalidArgument);
+}
+
+// A batch with one bad model is refused whole: nothing of it reaches the grid.
+TEST_F(GlWarpTest, ARefusedBatchLeavesTheGridAsItWas) {
+  auto warp = Make(GlFilter::kBox);
+  ASSERT_NE(warp, nullptr);
+  const PolarModel scan = SyntheticScan();
+  GridPatch grid = Patch(-200, -200, 200, 200, 0.05);
+  ASSERT_TRUE(warp->setGrid(grid.region, 0.05).ok());
+  const std::vector<GlPosedModel> batch = {{&scan, Pose2{}}, {&scan, Pose2{std::nan(""), 0.0, 0.0}}};
+  auto refused = warp->accumulateBatch(batch);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().kind, ErrorKind::kInvalidArgument);
+  const std::vector<GlPosedModel> none = {{nullptr, Pose2{}}};
+  EXPECT_EQ(warp->accumulateBatch(none).error().kind, ErrorKind::kInvalidArgument);
+  ASSERT_TRUE(warp->readBack(grid).ok());
+  EXPECT_EQ(*std::max_element(grid.values.begin(), grid.values.end()), 0.0f);
+  EXPECT_EQ(*std::min_element(grid.values.begin(), grid.values.end()), 0.0f);
 }
 
 TEST_F(GlWarpTest, FullTurnScannerWrapsAround) {

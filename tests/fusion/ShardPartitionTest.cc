@@ -215,7 +215,9 @@ TEST(ShardPartition, OwnedBandsHoldEveryOwnedCellOnceAndStartAtTheLeftEdge) {
         EXPECT_TRUE(band.min_y >= cells.min_y && band.max_x <= cells.max_x && band.max_y <= cells.max_y);
         // One row of super-tiles, bottom to top, ending in an owned one.
         EXPECT_EQ(FloorDiv(band.min_y, tile), FloorDiv(band.max_y - 1, tile));
-        if (b > 0) EXPECT_LE(bands[b - 1].max_y, band.min_y);
+        if (b > 0) {
+          EXPECT_LE(bands[b - 1].max_y, band.min_y);
+        }
         EXPECT_TRUE(p.ownsCell(band.max_x - 1, band.min_y));
       }
       for (int64_t iy = cells.min_y; iy < cells.max_y; ++iy)
@@ -224,7 +226,9 @@ TEST(ShardPartition, OwnedBandsHoldEveryOwnedCellOnceAndStartAtTheLeftEdge) {
           for (const CellBounds& band : bands)
             in += ix >= band.min_x && ix < band.max_x && iy >= band.min_y && iy < band.max_y ? 1 : 0;
           ASSERT_LE(in, 1) << ix << ", " << iy;
-          if (p.ownsCell(ix, iy)) ASSERT_EQ(in, 1) << ix << ", " << iy;
+          if (p.ownsCell(ix, iy)) {
+            ASSERT_EQ(in, 1) << ix << ", " << iy;
+          }
         }
     }
   }

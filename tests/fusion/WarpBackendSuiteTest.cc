@@ -16,6 +16,7 @@
 #include "components/DiracModel.h"
 #include "fusion/ExactOverlayWarp.h"
 #include "fusion/WarpBackendFactory.h"
+#include "support/GlRequired.h"
 #include "support/KeepGlDriversLoaded.h"
 #include "tests/fusion/WarpTestFixtures.h"
 
@@ -77,6 +78,7 @@ Expectations ExpectationsFor(WarpBackendKind kind) {
     case WarpBackendKind::kLine: return {InteriorRule::kCellsOnTheRay, 0.0f, 0.005, 1e-5, 10.0, 361 * 4.0, 2.0};
     case WarpBackendKind::kCpu: return {InteriorRule::kEveryCellInside, 1e-4f, 0.005, 1e-5, 0.05, 5.0, 0.05};
     case WarpBackendKind::kGl: return {InteriorRule::kEveryCellInside, 1e-4f, 0.005, 5e-4, 0.05, 5.0, 0.05};
+    case WarpBackendKind::kGlTexture: break;  // not in this suite (SuiteKinds)
   }
   return {InteriorRule::kEveryCellInside, 0.0f, 0.0, 0.0, 0.0, 0.0, 0.0};
 }
@@ -103,6 +105,8 @@ class WarpBackendSuite : public ::testing::TestWithParam<WarpBackendKind> {
  protected:
   void SetUp() override {
     auto made = MakeWarpBackend(GetParam());
+    if (!made && IsGlBackend(GetParam()))
+      TESSERA_GL_UNAVAILABLE("backend '" << ToString(GetParam()) << "' unavailable: " << made.error().ToString());
     if (!made) GTEST_SKIP() << "backend '" << ToString(GetParam()) << "' unavailable: " << made.error().ToString();
     backend_ = std::move(*made);
     KeepGlDriversLoaded();  // gl: see the header
@@ -304,7 +308,20 @@ TEST_P(WarpBackendSuite, SparseOutputEqualsTheDensePatch) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(AllBackends, WarpBackendSuite, ::testing::ValuesIn(AllWarpBackendKinds()),
+// Every backend but gl-texture, the paper's texture mapping, kept as its method and for
+// comparison: its bilinear tent and isotropic mip levels smear a piecewise-constant
+// model by design (a uniform wedge's edge, a radial cell's hit bleed into their
+// neighbours; mean 0.24 against exact on the CSAIL scan), and the texture units'
+// reduced-precision weights make the same cell differ by up to about 0.01 between two
+// placements, so this suite's interior, symmetry and accuracy rules do not hold for it.
+// Its own checks, with its bounds, are in GlWarpTest.cc (docs/gpu.md).
+std::vector<WarpBackendKind> SuiteKinds() {
+  std::vector<WarpBackendKind> kinds = AllWarpBackendKinds();
+  kinds.erase(std::remove(kinds.begin(), kinds.end(), WarpBackendKind::kGlTexture), kinds.end());
+  return kinds;
+}
+
+INSTANTIATE_TEST_SUITE_P(AllBackends, WarpBackendSuite, ::testing::ValuesIn(SuiteKinds()),
                          [](const ::testing::TestParamInfo<WarpBackendKind>& info) {
                            return std::string(ToString(info.param));
                          });
@@ -440,7 +457,7 @@ TEST(WarpBackendFactory, ParsesEveryNameAndRefusesOthers) {
   auto bad = ParseWarpBackendKind("bresenham");
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.error().kind, ErrorKind::kInvalidArgument);
-  EXPECT_EQ(AllWarpBackendKinds().size(), 5u);
+  EXPECT_EQ(AllWarpBackendKinds().size(), 6u);
 }
 
 }  // namespace

@@ -337,7 +337,12 @@ TEST_F(Ros2TfPosedScan, AClosedLoopFusedThroughTfMatchesTheTruePoseMap) {
 
 TEST_F(Ros2TfPosedScan, AScanWhoseTransformsComeAfterItWaitsAndIsPostedLate) {
   TestRobot robot(domain_);
-  SourceUnderTest source(domain_, Options());
+  // The scan must outwait the 50 ms below plus the next tf's trip through DDS, which on
+  // a loaded machine (the whole suite beside it) has taken longer than the default
+  // 0.2 s: a wait of 5 s tests the same rule without the race.
+  Ros2ScanSourceOptions options = Options();
+  options.pose.wait.wait_s = 5.0;
+  SourceUnderTest source(domain_, options);
   ASSERT_TRUE(robot.waitForSource(robot.tfWriter()));
   robot.tfStatic(MountMsg());
   robot.tf(RobotAt(10 * kS, 0.0));
