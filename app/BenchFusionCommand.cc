@@ -42,6 +42,8 @@ Expected<std::unique_ptr<FusionProcess>> SpawnFusion(const std::vector<std::stri
 
 void RunBenchFusion(const FusionBenchmarkOptions& o, const std::string& json_path) {
   const char* role = "bench fusion";
+  if (o.gl_filter != "box" && o.backend != "gl")
+    throw CLI::ValidationError("--gl-filter", "texture needs --backend gl (it is the gl backend's filter)");
   std::fprintf(stderr,
                "tessera bench fusion: %d vehicles x %d sensors x %.1f Hz for %.0f s, backend %s, %d fusion shards, "
                "domain %d\n",
@@ -76,6 +78,8 @@ void AddBenchFusionCommand(CLI::App& bench) {
   cmd->add_option("--duration", o->duration_s, "time of publishing (s)")->check(FiniteIn(1.0, 3600.0));
   AddChoiceOption(*cmd, "--backend", o->backend, {"exact", "sampling", "line", "cpu", "gl"},
                   "fusion's warp backend (tessera fusion --backend); the default is tessera fusion's own");
+  AddChoiceOption(*cmd, "--gl-filter", o->gl_filter, {"box", "texture"},
+                  "with --backend gl: fusion's filter (tessera fusion --gl-filter)");
   AddChoiceOption(*cmd, "--overflow", o->overflow, {"auto", "newest-wins", "back-pressure"},
                   "fusion's overflow policy (tessera fusion --overflow)");
   cmd->add_option("--prefault-mb", o->prefault_mb,

@@ -50,6 +50,7 @@ struct FusionBenchmarkOptions {
   // fusion's --backend: the default of `tessera fusion --backend`, so the benchmark
   // measures what a plain `tessera fusion` runs.
   std::string backend = "cpu";
+  std::string gl_filter = "box";  // fusion's --gl-filter (with backend gl)
   // The benchmark's sensors are live (they drop a model whose write times out):
   // newest-wins measures the steady state; "auto" adds the switch-over transient.
   std::string overflow = "newest-wins";

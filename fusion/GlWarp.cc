@@ -252,20 +252,23 @@ Status GlWarp::init() {
     gl.u_clamp_value = glGetUniformLocation(gl.clamp_program.get(), "u_value");
   }
   if (box) {
-    auto batch = gl::LinkProgram(gl::kBatchVertexShader, std::string(gl::kBatchFragmentHead) + gl::kPolarCell +
-                                                             gl::kBoxSum + gl::kBatchFragmentBox);
+    // The batch's programs read the models' parameters from uniform block binding 0.
+    const auto link_batch = [](const std::string& fragment) -> Expected<GlName> {
+      auto program = gl::LinkProgram(gl::kBatchVertexShader, fragment);
+      if (program) glUniformBlockBinding(program->get(), glGetUniformBlockIndex(program->get(), "Models"), 0);
+      return program;
+    };
+    auto batch = link_batch(std::string(gl::kBatchFragmentHead) + gl::kPolarCell + gl::kBoxSum + gl::kBatchFragmentBox);
     if (!batch) return batch.error();
     gl.batch_program = std::move(*batch);
     const GLuint bp = gl.batch_program.get();
-    glUniformBlockBinding(bp, glGetUniformBlockIndex(bp, "Models"), 0);
     gl.u_grid_size = glGetUniformLocation(bp, "u_grid_size");
     gl.u_batch_cum = glGetUniformLocation(bp, "u_cum");
     gl.u_first_model = glGetUniformLocation(bp, "u_first_model");
-    auto batch_clamp = gl::LinkProgram(gl::kBatchVertexShader, gl::kFragmentConstant);
+    auto batch_clamp = link_batch(gl::kFragmentConstant);
     if (!batch_clamp) return batch_clamp.error();
     gl.batch_clamp_program = std::move(*batch_clamp);
     const GLuint cp = gl.batch_clamp_program.get();
-    glUniformBlockBinding(cp, glGetUniformBlockIndex(cp, "Models"), 0);
     gl.u_batch_clamp_value = glGetUniformLocation(cp, "u_value");
     gl.u_batch_clamp_first = glGetUniformLocation(cp, "u_first_model");
     gl.u_batch_clamp_grid = glGetUniformLocation(cp, "u_grid_size");

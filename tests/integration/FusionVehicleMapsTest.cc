@@ -3,18 +3,22 @@
 // writer's USER_DATA (the tessera/sensor_model type unchanged) and publishes
 // rt/a/map, rt/b/map (transient local, read here by late joiners) and their
 // rt/<vehicle>/map_updates beside rt/map. Both simulated cars drive the same car-park
-// loop; b's clock starts 11 s earlier (--epoch-ns), so b is 22 m further along it and
-// each window must be centred on its own car.
+// loop; b's clock starts 11 s earlier (--epoch-ns), so b is about 22 m further along it
+// (more when its start is slow: the car's place is a function of the wall clock), and
+// each window must be centred on its own car, where fusion's tessera/sensor_status says
+// that car's sensor last was.
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <string>
 #include <thread>
 
 #include "Ros2OccupancyGridPubSubTypes.h"
+#include "StatusPubSubTypes.h"
 #include "dds/DdsContext.h"
 #include "dds/OccupancyGridCodec.h"
 #include "integration/IntegrationTest.h"
@@ -90,23 +94,45 @@ TEST_F(FusionVehicleMaps, EachVehicleGetsItsOwnMapWindowBesideRtMap) {
     EXPECT_EQ(map->header().frame_id(), "map") << topic;
     EXPECT_GT(Observed(*map), 10000u) << topic;  // the aisles in front of the sensor
   }
-  // Car a starts at (9, 7.5) (VehiclePath::DefaultLoop) and drives east at 2 m/s for
-  // 2 s; b starts 22 m further, at (31, 7.5). A window is centred on its car to within
-  // a step (3.2 m) plus the drive.
+  // Where each car's sensor was at its last fused sample (transient local: the last
+  // status of each sensor).
+  std::map<std::string, msg::SensorStat> last;
+  auto status = (*ctx)->createReader(TopicKind::kSensorStatus, dds::TypeSupport(new msg::SensorStatusPubSubType()));
+  ASSERT_TRUE(status.ok());
+  ASSERT_TRUE(WaitUntil(20.0, [&] {
+    msg::SensorStatus st;
+    dds::SampleInfo info;
+    while (TakeNext(*status, st, info) == TakeResult::kSample) last[st.sensor_id().to_string()] = st.stat();
+    return last.count("a-front") && last.count("b-front") && last["a-front"].pose_known() &&
+           last["b-front"].pose_known() && last["a-front"].samples_fused() == 10 && last["b-front"].samples_fused() == 10;
+  })) << "no final sensor status of both sensors; fusion stderr:\n" << fusion.err();
+  const msg::Pose2D car_a = last["a-front"].T_world_vehicle(), car_b = last["b-front"].T_world_vehicle();
   const auto centre_x = [](const nav_msgs::msg::dds_::OccupancyGrid_& m) {
     return m.info().origin().position().x() + 30.0;
   };
   const auto centre_y = [](const nav_msgs::msg::dds_::OccupancyGrid_& m) {
     return m.info().origin().position().y() + 15.0;
   };
-  std::printf("rt/a/map centre (%.1f, %.1f), rt/b/map centre (%.1f, %.1f), rt/map centre (%.1f, %.1f)\n",
-              centre_x(map_a), centre_y(map_a), centre_x(map_b), centre_y(map_b), centre_x(map_any),
-              centre_y(map_any));
-  EXPECT_NEAR(centre_x(map_a), 11.0, 3.2 + 3.0);
-  EXPECT_NEAR(centre_x(map_b), 33.0, 3.2 + 3.0);
-  EXPECT_NEAR(centre_y(map_a), 7.5, 3.2 + 3.0);
-  EXPECT_NEAR(centre_y(map_b), 7.5, 3.2 + 3.5);  // b may have turned into the east arc
-  EXPECT_GT(centre_x(map_b) - centre_x(map_a), 12.0);  // two windows, each on its own car
+  std::printf("rt/a/map centre (%.1f, %.1f), car a (%.1f, %.1f); rt/b/map centre (%.1f, %.1f), car b (%.1f, %.1f); "
+              "rt/map centre (%.1f, %.1f)\n",
+              centre_x(map_a), centre_y(map_a), car_a.x_m(), car_a.y_m(), centre_x(map_b), centre_y(map_b), car_b.x_m(),
+              car_b.y_m(), centre_x(map_any), centre_y(map_any));
+  // The cars must be far enough apart for the windows to tell them apart: more than two
+  // window steps (3.2 m each).
+  ASSERT_GT(std::hypot(car_a.x_m() - car_b.x_m(), car_a.y_m() - car_b.y_m()), 2 * 3.2 + 1.0);
+  // A window moves by whole steps of 64 cells (3.2 m) once its car is more than a step
+  // from its centre, so it is centred on its car's last pose to within a step per axis
+  // (plus a cell of rounding).
+  constexpr double kStepM = 3.2 + 0.05;
+  EXPECT_NEAR(centre_x(map_a), car_a.x_m(), kStepM);
+  EXPECT_NEAR(centre_y(map_a), car_a.y_m(), kStepM);
+  EXPECT_NEAR(centre_x(map_b), car_b.x_m(), kStepM);
+  EXPECT_NEAR(centre_y(map_b), car_b.y_m(), kStepM);
+  // rt/map follows the newest pose of any sensor: one of the two cars.
+  const auto near = [&](const msg::Pose2D& car) {
+    return std::abs(centre_x(map_any) - car.x_m()) <= kStepM && std::abs(centre_y(map_any) - car.y_m()) <= kStepM;
+  };
+  EXPECT_TRUE(near(car_a) || near(car_b));
 
   int updates = 0;
   map_msgs::msg::dds_::OccupancyGridUpdate_ u;
