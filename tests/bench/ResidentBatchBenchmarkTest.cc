@@ -15,6 +15,7 @@
 #include "bench/RemapComparator.h"
 #include "bench/WarpBenchmark.h"
 #include "bench/WarpReport.h"
+#include "fusion/EglContext.h"
 #include "support/GlRequired.h"
 #include "support/KeepGlDriversLoaded.h"
 #include "support/RoomRange.h"
@@ -27,6 +28,21 @@ constexpr int kScans = 25;  // two batches of 10 and a last, untimed, 5
 
 class ResidentBatchLog : public ::testing::Test {
  protected:
+  // One context held for the whole suite, its drivers pinned while it lives: the
+  // benchmark makes and drops contexts of its own, and the display they share is then
+  // never terminated under them (support/KeepGlDriversLoaded.h says why that matters).
+  static void SetUpTestSuite() {
+    auto context = EglContext::Create({});
+    if (!context) return;  // each test reports GL missing itself
+    held_ = std::move(*context).release();
+    KeepGlDriversLoaded();
+  }
+  static void TearDownTestSuite() {
+    delete held_;
+    held_ = nullptr;
+  }
+  static EglContext* held_;
+
   void SetUp() override {
     path_ = std::filesystem::temp_directory_path() / ("resident_batch_" + std::to_string(getpid()) + ".log");
     std::ofstream f(path_);
@@ -56,6 +72,8 @@ class ResidentBatchLog : public ::testing::Test {
   std::filesystem::path path_;
 };
 
+EglContext* ResidentBatchLog::held_ = nullptr;
+
 TEST_F(ResidentBatchLog, GlBatchesAreTimedAndReadBackTheirChunks) {
   for (auto [kind, clamp] : {std::pair{WarpBackendKind::kGl, GlGridClamp::kPerModel},
                              std::pair{WarpBackendKind::kGl, GlGridClamp::kNone},
@@ -64,7 +82,6 @@ TEST_F(ResidentBatchLog, GlBatchesAreTimedAndReadBackTheirChunks) {
     auto r = RunResidentBatches(Options(10), kind, clamp);
     if (!r && r.error().kind == ErrorKind::kEnvironment) TESSERA_GL_UNAVAILABLE(r.error().ToString());
     ASSERT_TRUE(r.ok()) << r.error().ToString();
-    KeepGlDriversLoaded();
     EXPECT_EQ(r->batches, 2);
     EXPECT_GT(r->per_model_ms, 0.0);
     EXPECT_GT(r->cpu_ms_per_model, 0.0);
@@ -101,7 +118,6 @@ TEST_F(ResidentBatchLog, EveryRowReportsItsCostPerModelInBatches) {
     auto r = RunWarpBenchmark(o, std::move(comparators));
     if (!r && r.error().kind == ErrorKind::kEnvironment) TESSERA_GL_UNAVAILABLE(r.error().ToString());
     ASSERT_TRUE(r.ok()) << r.error().ToString();
-    KeepGlDriversLoaded();
     const nlohmann::json j = WarpReportJson(o, *r);
     ASSERT_EQ(j["results"].size(), 3u);  // cpu, gl, opencv-remap
     for (const auto& e : j["results"]) {
