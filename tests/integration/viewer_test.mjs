@@ -318,17 +318,26 @@ async function singleFusion() {
     // The view stays put between the two reads (nothing reframes it after the first
     // data): the marker moves on screen only if the car does.
     const fa = await readFleet();
-    await page.waitForTimeout(Math.min(4000, remaining()));
+    // Until a new pose has moved the car by more than half a metre, at most 15 s: the
+    // car drives 2 m/s, but under a sanitizer fusion falls behind the four lasers and
+    // the poses it sends lag (no new pose in 4 s, seen under TSan); any such step is a
+    // move, not jitter.
+    const t0 = Date.now();
+    const va0 = fa.vehicles[0];
+    if (va0) {
+      await waitFn(([x0, y0, p0]) => {
+        const s = window.tesseraStats, v = s.vehicles[0];
+        return v && s.messages.poses > p0 && Math.hypot(v.x_m - x0, v.y_m - y0) > 0.5;
+      }, [va0.x_m, va0.y_m, fa.poses], 15000);
+    }
+    const waitedS = (Date.now() - t0) / 1000;
     const fbb = await readFleet();
     const va = fa.vehicles[0], vb = fbb.vehicles[0];
     const moved = va && vb ? Math.hypot(vb.x_m - va.x_m, vb.y_m - va.y_m) : 0;
     const movedPx = fa.screen && fbb.screen ? Math.hypot(fbb.screen[0] - fa.screen[0], fbb.screen[1] - fa.screen[1]) : 0;
-    // More than half a metre: the car drives 8 m in 4 s, but under a sanitizer fusion
-    // falls behind the four lasers and the poses it sends lag (one new pose in 4 s,
-    // 1.8 m, seen under TSan); any such step is a move, not jitter.
     check("the vehicle marker moves (poses over /ws)", moved > 0.5 && movedPx > 1 && fbb.poses > fa.poses &&
           vb.trail >= 2,
-          `moved ${moved.toFixed(2)} m, ${movedPx.toFixed(1)} px on screen in 4 s; poses messages ` +
+          `moved ${moved.toFixed(2)} m, ${movedPx.toFixed(1)} px on screen in ${waitedS.toFixed(1)} s; poses messages ` +
           `${fa.poses} -> ${fbb.poses}; trail ${vb ? vb.trail : 0} points`);
     await page.screenshot({ path: vehiclePng });
     log(`screenshot: ${vehiclePng}`);
