@@ -185,6 +185,10 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
     std::fprintf(stderr, "tessera demo: the gateway did not start (port %d in use?)\n", o.port);
     throw CLI::RuntimeError(2);
   }
+  // Every shard matched before a sensor's first reading: a shard that matches later
+  // never gets the readings written before it.
+  std::vector<std::string> sensor_dds = dds;
+  if (o.shards > 1) sensor_dds.insert(sensor_dds.end(), {"--wait-match-count", std::to_string(o.shards)});
   if (o.log_path.empty()) {
     const char* names[4] = {"front-left", "rear-left", "rear-right", "front-right"};
     const std::string epoch = std::to_string(NowNs());  // one vehicle clock for all four sensors
@@ -192,7 +196,7 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
       spawn(std::string("laser ") + names[i], Role::kSensor,
             with({"laser", "--source", "sim", "--corner", std::to_string(i), "--sensor-id", std::string("sick-") + names[i],
                   "--epoch-ns", epoch, "--rate-hz", std::to_string(o.sim_rate_hz)},
-                 dds),
+                 sensor_dds),
             ChildStdout::kInherit);
   } else {
     std::vector<std::string> laser_args = {"laser", "--source", "log", "--log", o.log_path, "--sensor-id", "log-laser",
@@ -207,13 +211,13 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
       std::snprintf(metres, sizeof metres, "%.17g", *o.no_return_at_or_above_m);
       laser_args.insert(laser_args.end(), {"--no-return-at-or-above-m", metres});
     }
-    spawn("laser log", Role::kSensor, with(laser_args, dds), ChildStdout::kInherit);
+    spawn("laser log", Role::kSensor, with(laser_args, sensor_dds), ChildStdout::kInherit);
   }
   if (!o.depth_path.empty())
     spawn("depth kinect", Role::kSensor,
           with({"depth", "--source", "tum", "--path", o.depth_path, "--sensor-id", "kinect", "--replay", "recorded",
                 "--loop"},
-               dds),
+               sensor_dds),
           ChildStdout::kInherit);
   std::printf("%s\n", url.c_str());
   std::fflush(stdout);

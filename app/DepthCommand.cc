@@ -38,6 +38,7 @@ struct DepthCliOptions {
   std::string vehicle;  // empty: none (core/VehicleName.h)
   double rate_hz = 5.0;     // NYU: frame rate of the repeated frame (recorded replay)
   double wait_match_s = 30.0;
+  uint32_t wait_match_count = 1;
   double rehandshake_after_s = SensorConnectionOptions{}.rehandshake_after_s;
   int band_rows = 0;        // nearest over the principal row ± band_rows
   DepthScanOptions scan;
@@ -65,6 +66,7 @@ SensorConnectionOptions ConnectionOptions(const DepthCliOptions& o, WritePolicy 
   po.policy = policy;
   po.stamp = stamp;
   po.wait_match_s = o.wait_match_s;
+  po.wait_match_count = o.wait_match_count;
   po.codec = o.codec;
   co.rehandshake_after_s = o.rehandshake_after_s;
   return co;
@@ -226,6 +228,10 @@ void AddDepthCommand(CLI::App& app, ShutdownSignal& shutdown) {
                          "start over at the end (tum: the sequence; nyu: the one frame) (default: off)");
   cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing (s)")
       ->check(FiniteIn(0.0, 86400.0));
+  cmd->add_option("--wait-match-count", o->wait_match_count,
+                  "wait for this many fusion processes (a sharded fusion: its shard count, so that every shard "
+                  "gets the first readings); fewer within --wait-match-s: publish anyway, and say so")
+      ->check(FiniteIn(1, 65535));
   cmd->add_option("--rehandshake-after-s", o->rehandshake_after_s,
                   "under DDS Security: when no fusion process matched within this long, make the participant "
                   "again for a fresh authentication handshake, until --wait-match-s is spent (s)")

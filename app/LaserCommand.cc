@@ -45,6 +45,7 @@ struct LaserCliOptions {
   // the known codes and the log's detected one (components/CarmenNoReturnSentinel.h).
   std::optional<double> no_return_at_or_above_m;
   double wait_match_s = 30.0;
+  uint32_t wait_match_count = 1;
   double rehandshake_after_s = SensorConnectionOptions{}.rehandshake_after_s;
   LaserModelOptions model;
   SensorModelCodecOptions codec;
@@ -112,6 +113,7 @@ void RunLaser(LaserCliOptions o, ShutdownSignal& shutdown) {
   // A ROS 2 scan is posed at its header stamp, and its model carries that stamp.
   po.stamp = o.source == SourceKind::kRos2 ? ModelStamp::kFromReading : ModelStamp::kAtPublication;
   po.wait_match_s = o.wait_match_s;
+  po.wait_match_count = o.wait_match_count;
   po.codec = o.codec;
   SensorConnectionOptions co;
   co.publisher = po;
@@ -238,6 +240,10 @@ void AddLaserCommand(CLI::App& app, ShutdownSignal& shutdown) {
       ->check(FiniteIn(0.0, 1e4, IntervalEnds::kOpenLow));
   cmd->add_option("--wait-match-s", o->wait_match_s, "wait this long for a fusion process before publishing (s)")
       ->check(FiniteIn(0.0, 86400.0));
+  cmd->add_option("--wait-match-count", o->wait_match_count,
+                  "wait for this many fusion processes (a sharded fusion: its shard count, so that every shard "
+                  "gets the first readings); fewer within --wait-match-s: publish anyway, and say so")
+      ->check(FiniteIn(1, 65535));
   cmd->add_option("--rehandshake-after-s", o->rehandshake_after_s,
                   "under DDS Security: when no fusion process matched within this long, make the participant "
                   "again for a fresh authentication handshake, until --wait-match-s is spent (s)")

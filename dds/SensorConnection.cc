@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 namespace tessera {
 
@@ -44,10 +45,14 @@ Expected<std::unique_ptr<SensorConnection>> SensorConnection::Create(const Conte
     const bool may_replace = c->context_->secured() && left_s > o.rehandshake_after_s;
     matched = c->publisher_->waitForReader(may_replace ? o.rehandshake_after_s : left_s);
     if (matched || !may_replace || stop.stop_requested()) break;
+    const std::string which = o.publisher.wait_match_count == 1
+                                  ? std::string("no fusion")
+                                  : "fewer than " + std::to_string(o.publisher.wait_match_count) + " fusion processes";
     std::fprintf(stderr,
-                 "tessera %s %s: attempt %d: no fusion matched within %g s under DDS Security: re-creating the "
+                 "tessera %s %s: attempt %d: %s matched within %g s under DDS Security: re-creating the "
                  "participant for a fresh authentication handshake\n",
-                 o.publisher.role.c_str(), o.publisher.sensor_id.c_str(), attempt, o.rehandshake_after_s);
+                 o.publisher.role.c_str(), o.publisher.sensor_id.c_str(), attempt, which.c_str(),
+                 o.rehandshake_after_s);
     ++c->recreations_;
     // The writer goes before its participant, as in the destructor.
     c->publisher_.reset();

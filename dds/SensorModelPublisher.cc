@@ -31,6 +31,8 @@ Expected<std::unique_ptr<SensorModelPublisher>> SensorModelPublisher::Open(DdsCo
     if (!p) return p.error();
     partition = std::move(*p);
   }
+  if (o.wait_match_count < 1)
+    return MakeError(ErrorKind::kInvalidArgument, "wait_match_count must be at least 1 (fusion readers)");
   if (!o.vehicle.empty())
     if (const std::string e = VehicleNameError(o.vehicle); !e.empty())
       return MakeError(ErrorKind::kInvalidArgument, "vehicle '" + o.vehicle + "' " + e);
@@ -44,7 +46,9 @@ bool SensorModelPublisher::waitForReader(double timeout_s) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   for (;;) {
     dds::PublicationMatchedStatus st;
-    if (writer_->get_publication_matched_status(st) == ReturnCode_t::RETCODE_OK && st.current_count >= 1) return true;
+    if (writer_->get_publication_matched_status(st) == ReturnCode_t::RETCODE_OK && st.current_count >= 0 &&
+        static_cast<uint32_t>(st.current_count) >= o_.wait_match_count)
+      return true;
     if (stop_.stop_requested() || std::chrono::steady_clock::now() >= deadline) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
@@ -56,11 +60,18 @@ void SensorModelPublisher::reportStart(bool matched) {
   if (stop_.stop_requested()) return;  // the process is ending, not publishing
   const char* role = o_.role.c_str();
   const char* id = o_.sensor_id.c_str();
-  if (!matched)
+  dds::PublicationMatchedStatus st;
+  const int32_t count = writer_->get_publication_matched_status(st) == ReturnCode_t::RETCODE_OK ? st.current_count : 0;
+  if (!matched && o_.wait_match_count == 1)
     std::fprintf(stderr, "tessera %s %s: no fusion process matched within %.0f s; publishing anyway\n", role, id,
                  o_.wait_match_s);
-  else if (o_.wait_match_s > 0)
+  else if (!matched)
+    std::fprintf(stderr, "tessera %s %s: %d of %u fusion processes matched within %.0f s; publishing anyway\n", role,
+                 id, count, o_.wait_match_count, o_.wait_match_s);
+  else if (o_.wait_match_s > 0 && o_.wait_match_count == 1)
     std::fprintf(stderr, "tessera %s %s: a fusion process matched; publishing\n", role, id);
+  else if (o_.wait_match_s > 0)
+    std::fprintf(stderr, "tessera %s %s: %d fusion processes matched; publishing\n", role, id, count);
   // Discovery is two-sided: the writer may see the reader before the reader has
   // matched the writer, and a volatile reader drops what arrives before that; 300 ms
   // covers the gap on a loaded machine.

@@ -38,21 +38,25 @@ struct SensorModelPublisherOptions {
   WritePolicy policy = WritePolicy::kDropOnTimeout;
   ModelStamp stamp = ModelStamp::kAtPublication;
   double wait_match_s = 30.0;  // how long to wait for a fusion process before publishing
+  // How many fusion readers the wait is for (>= 1): a sharded fusion's shard count, so
+  // that every shard gets the first models (a volatile reader matched after a write
+  // never receives it). Fewer within wait_match_s: published anyway, and said.
+  uint32_t wait_match_count = 1;
   SensorModelCodecOptions codec;
 };
 
 class SensorModelPublisher final : public SensorModelSink {
  public:
-  // Creates the writer on ctx, waits up to wait_match_s for a fusion reader (and
-  // says whether one matched), then lets discovery settle on the reader's side.
+  // Creates the writer on ctx, waits up to wait_match_s for wait_match_count fusion
+  // readers (and says whether they matched), then lets discovery settle on the reader's side.
   // A stop ends the wait. (A sensor process waits through dds/SensorConnection.h,
   // which also replaces a participant whose authentication went nowhere.)
   static Expected<std::unique_ptr<SensorModelPublisher>> Create(DdsContext& ctx,
                                                                 const SensorModelPublisherOptions& options,
                                                                 std::stop_token stop);
   // Create's steps, for a caller that waits in parts: the writer alone (no wait,
-  // nothing printed); the wait, up to timeout_s or a stop (whether a fusion reader
-  // matched); and, once, the line that says whether one matched within wait_match_s
+  // nothing printed); the wait, up to timeout_s or a stop (whether wait_match_count
+  // fusion readers matched); and, once, the line that says whether they matched within wait_match_s
   // and the settling pause (neither after a stop).
   static Expected<std::unique_ptr<SensorModelPublisher>> Open(DdsContext& ctx, const SensorModelPublisherOptions& options,
                                                               std::stop_token stop);

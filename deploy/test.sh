@@ -38,7 +38,12 @@ await_prebuild() {
 trap '[ -z "$background" ] || kill -- "-$background" 2>/dev/null || true' EXIT
 
 [ "${kinds[0]:-}" = thread ] && prebuild thread
-(cd "$build" && ctest --output-on-failure -j "$(nproc)" --timeout 600 "$@")
+# On a failure, what the failed tests said is printed again at the end
+# (deploy/ctest-digest.py), where a log's tail shows it.
+digest() { python3 "$root/deploy/ctest-digest.py" "$1" || true; }
+rc=0
+(cd "$build" && ctest --output-on-failure -j "$(nproc)" --timeout 600 "$@") || rc=$?
+[ "$rc" -eq 0 ] || { digest "$build"; exit "$rc"; }
 
 [ ${#kinds[@]} -eq 0 ] && echo "SKIP: sanitizer suites (TESSERA_SANITIZER_TESTS=0)"
 for i in "${!kinds[@]}"; do
@@ -47,5 +52,6 @@ for i in "${!kinds[@]}"; do
   next="${kinds[$((i + 1))]:-}"
   [ -n "$next" ] && prebuild "$next"
   bash "$root/tests/sanitizers/sanitizer_tests.sh" --kind "$kind" --source "$root" --build "$build/sanitize-$kind" \
-    --costs "$build/Testing/Temporary/CTestCostData.txt" "$@"
+    --costs "$build/Testing/Temporary/CTestCostData.txt" "$@" || rc=$?
+  [ "$rc" -eq 0 ] || { digest "$build/sanitize-$kind"; exit "$rc"; }
 done

@@ -24,7 +24,8 @@
 #   sharded  both shards, both gateways: every shard and gateway live, every laser's
 #            models fused, nothing dropped; the merged map within the bound; each
 #            shard's received and foreign counts; the two gateways' tiles;
-#   restart  the same with shard 1 SIGKILLed mid-run and restarted (same --shard).
+#   restart  the same with shard 1 SIGKILLed mid-run and restarted (same --shard),
+#            the lasers at half the rate (where they are paced, below).
 #
 # The bound. multihost_test.sh's header derives it for two sensors; nothing in it
 # depends on their number: one arrival order turns into another by swapping adjacent
@@ -118,11 +119,14 @@ open(sys.argv[2], "w").write(text.replace(anchor, anchor +
 EOF
 
 # ---------------------------------------------------------------- processes
-# laser TAG ID DOMAIN [NAME]: laser ID on its host, replaying its paced log.
+# laser TAG ID DOMAIN [NAME [FUSIONS [PACE]]]: laser ID on its host, replaying its log
+# paced at RATE_HZ (PACE "slow": at SLOW_RATE_HZ), publishing once FUSIONS fusion
+# processes (default 1) matched.
 laser() {
-  local tag="$1" id="$2" domain="$3" name="${4:-laser-$2}"
-  run_on "${LASER_HOST[$id]}" "$tag-$name" "$TESSERA" laser --source log --log "$WORK/$id.carmen" \
-    --sensor-id "laser-$id" --replay recorded --max-scans "$SCANS" --domain "$domain" --profile "$PROFILE"
+  local tag="$1" id="$2" domain="$3" name="${4:-laser-$2}" fusions="${5:-1}" pace="${6:-}"
+  run_on "${LASER_HOST[$id]}" "$tag-$name" "$TESSERA" laser --source log --log "$WORK/$id$pace.carmen" \
+    --sensor-id "laser-$id" --replay recorded --max-scans "$SCANS" --domain "$domain" --profile "$PROFILE" \
+    --wait-match-count "$fusions"
 }
 # fusion HOST TAG NAME DOMAIN ARGS...: lossless, no eviction (the header); counters at exit in $WORK/TAG-NAME.json.
 fusion() {
@@ -199,22 +203,26 @@ reference_run() {
   log "run $tag: done in $(( $(date +%s) - t0 )) s"
 }
 
-# sharded_start TAG: both shards, both gateways, both shards live at both; then the lasers.
+# sharded_start TAG [PACE]: both shards, both gateways, both shards live at both; then
+# the lasers (PACE: laser's).
 sharded_start() {
-  local tag="$1" g
+  local tag="$1" pace="${2:-}" g
   DOMAIN=$((DOMAIN + 1))
   fusion f0 "$tag" shard0 "$DOMAIN" --shard 0/2
   fusion f1 "$tag" shard1 "$DOMAIN" --shard 1/2
   gateway g0 "$tag" gateway0 "$DOMAIN" 8080
   gateway g1 "$tag" gateway1 "$DOMAIN" 8080
-  # Both shards matched before a laser starts: a laser waits for one fusion reader
-  # only, and a reader matched after the first write misses it (volatile).
   for g in g0 g1; do
     at "$g" 8080
     check "$tag: both shards live at gateway $g before the lasers start" wait_for 20 shards_live
   done
-  sleep 1  # the shards' readers discovered by the lasers' participants within one announcement
-  for id in "${LASERS[@]}"; do laser "$tag" "$id" "$DOMAIN"; done
+  # Each laser publishes once both shards' readers matched its writer: a reader
+  # matched after the first write misses it (volatile).
+  for id in "${LASERS[@]}"; do laser "$tag" "$id" "$DOMAIN" "laser-$id" 2 "$pace"; done
+  for id in "${LASERS[@]}"; do
+    check "$tag: laser $id matched both shards before publishing" \
+      wait_for 30 grep -q "2 fusion processes matched; publishing" "$WORK/$tag-laser-$id.log"
+  done
 }
 
 # sharded_finish TAG: lasers done, maps settled at both gateways, tiles fetched, then
@@ -274,8 +282,8 @@ sharded_run() {
 
 restart_run() {
   local tag=restart t0 g old; t0=$(date +%s)
-  log "run $tag: shards 0/2 and 1/2, shard 1 SIGKILLed mid-run and restarted"
-  sharded_start "$tag"
+  log "run $tag: shards 0/2 and 1/2, shard 1 SIGKILLed mid-run and restarted (lasers at $SLOW_RATE_HZ Hz)"
+  sharded_start "$tag" -slow
   at g0 8080
   check "$tag: shard 1 fused 10 models before the kill" wait_for 30 shard_fused_at_least 1 10
   old="$(shard_field 1 session_id)"; old="${old#[\"}"; old="${old%\"]}"
@@ -323,7 +331,15 @@ compared() {
 }
 
 setup_hosts s1:10.77.0.11 s2:10.77.0.12 s3:10.77.0.13 f0:10.77.0.21 f1:10.77.0.22 g0:10.77.0.31 g1:10.77.0.32
-for id in "${LASERS[@]}"; do paced_log "${LOGS[$id]}" "$WORK/$id.carmen" "${SKIP[$id]}"; done
+# The restart run's lasers go at half the rate: the kill, the lease running out and
+# the restart take a fixed time, and the restarted shard must still find the lasers
+# publishing (on a loaded machine, 2 Hz left it a few seconds); their 16 models of
+# history then cover 16 s of a stall.
+SLOW_RATE_HZ="$(python3 -c "print($RATE_HZ / 2)")"
+for id in "${LASERS[@]}"; do
+  paced_log "${LOGS[$id]}" "$WORK/$id.carmen" "${SKIP[$id]}"
+  RATE_HZ="$SLOW_RATE_HZ" paced_log "${LOGS[$id]}" "$WORK/$id-slow.carmen" "${SKIP[$id]}"
+done
 log "hosts up: $(ip netns list | grep -c "^$P-") namespaces; $SCANS scans per laser at $RATE_HZ Hz, three at once"
 REFS=("$WORK/map-ref-a.png" "$WORK/map-ref-b.png" "$WORK/map-ref-c.png")
 

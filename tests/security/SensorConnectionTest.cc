@@ -3,14 +3,17 @@
 // Security a participant no fusion matched is made again every rehandshake_after_s
 // until the wait is spent, the connection ends matched when a fusion reader appears
 // after a re-creation, and a first participant whose authentication fails (an
-// identity from another CA) is replaced by one that authenticates.
+// identity from another CA) is replaced by one that authenticates. A sensor told to
+// wait for several fusion readers (a sharded fusion) waits for all of them.
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <stop_token>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "core/Clock.h"
 #include "dds/KeyGuardedType.h"
@@ -99,6 +102,63 @@ TEST(SensorConnectionUnsecured, OneParticipantWaitsTheWholeWait) {
   EXPECT_EQ(err.find("re-creating"), std::string::npos) << err;
   EXPECT_NE(err.find("tessera laser sensor-rehandshake: no fusion process matched within 1 s; publishing anyway"),
             std::string::npos)
+      << err;
+}
+
+TEST(SensorConnectionOptions, WaitMatchCountMustBeAtLeastOne) {
+  DdsOptions dds;
+  dds.domain_id = ClaimTestDomain();
+  SensorConnectionOptions o = Options(0.0, 8.0);
+  o.publisher.wait_match_count = 0;
+  auto c = SensorConnection::Create(dds, o, std::stop_token());
+  ASSERT_FALSE(c.ok());
+  EXPECT_EQ(c.error().kind, ErrorKind::kInvalidArgument);
+  EXPECT_NE(c.error().message.find("wait_match_count"), std::string::npos) << c.error().message;
+}
+
+// A sharded fusion: the sensor told to wait for two fusion readers waits on while
+// only one matched (and says how many did), and stops waiting once both did.
+TEST(SensorConnectionUnsecured, WaitsForAsManyFusionReadersAsItIsToldOf) {
+  DdsOptions dds;
+  dds.domain_id = ClaimTestDomain();
+  dds.participant_name = "sensor-connection-count-test";
+  std::vector<std::unique_ptr<DdsContext>> fusions;
+  auto add_fusion = [&] {
+    DdsOptions f = dds;
+    f.participant_name = "fusion-" + std::to_string(fusions.size());
+    auto ctx = DdsContext::Create(f);
+    ASSERT_TRUE(ctx.ok()) << ctx.error().ToString();
+    ASSERT_TRUE((*ctx)->createReader(TopicKind::kSensorModel, SensorModelTypeSupport()).ok());
+    fusions.push_back(std::move(*ctx));
+  };
+  SensorConnectionOptions o = Options(3.0, 8.0);
+  o.publisher.wait_match_count = 2;
+  add_fusion();
+  {
+    // One of two: the whole wait (discovery on one host takes well under its 3 s, under TSan too), then
+    // published anyway.
+    const auto start = Clock::now();
+    testing::internal::CaptureStderr();
+    auto c = SensorConnection::Create(dds, o, std::stop_token());
+    const std::string err = testing::internal::GetCapturedStderr();
+    ASSERT_TRUE(c.ok()) << c.error().ToString();
+    EXPECT_GE(SecondsSince(start), 3.0);
+    EXPECT_EQ(MatchedReaders(**c), 1) << err;
+    EXPECT_NE(err.find("tessera laser sensor-rehandshake: 1 of 2 fusion processes matched within 3 s; publishing "
+                       "anyway"),
+              std::string::npos)
+        << err;
+  }
+  add_fusion();
+  o.publisher.wait_match_s = 30.0;  // a bound only: both are there
+  const auto start = Clock::now();
+  testing::internal::CaptureStderr();
+  auto c = SensorConnection::Create(dds, o, std::stop_token());
+  const std::string err = testing::internal::GetCapturedStderr();
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  EXPECT_LT(SecondsSince(start), 30.0);
+  EXPECT_EQ(MatchedReaders(**c), 2) << err;
+  EXPECT_NE(err.find("tessera laser sensor-rehandshake: 2 fusion processes matched; publishing"), std::string::npos)
       << err;
 }
 
