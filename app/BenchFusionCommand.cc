@@ -80,6 +80,8 @@ void AddBenchFusionCommand(CLI::App& bench) {
                   "fusion's warp backend (tessera fusion --backend); the default is tessera fusion's own");
   AddChoiceOption(*cmd, "--gl-filter", o->gl_filter, {"box", "texture"},
                   "with --backend gl: fusion's filter (tessera fusion --gl-filter)");
+  AddChoiceOption(*cmd, "--gl-grid", o->gl_grid, {"gpu", "host"},
+                  "with --backend gl: where fusion keeps the grid (tessera fusion --gl-grid)");
   AddChoiceOption(*cmd, "--overflow", o->overflow, {"auto", "newest-wins", "back-pressure"},
                   "fusion's overflow policy (tessera fusion --overflow)");
   cmd->add_option("--prefault-mb", o->prefault_mb,

@@ -43,6 +43,7 @@ struct DemoOptions {
   std::string map_file;  // the gateway's --map-file (docs/persistence.md); empty: none
   std::optional<double> no_return_at_or_above_m;  // passed to the log laser; unset: detected
   int shards = 1;  // fusion processes; 1: one unsharded fusion
+  std::string backend = "cpu";  // fusion's --backend
 };
 
 enum class Role { kSensor, kFusion, kGateway };
@@ -170,11 +171,12 @@ void RunDemo(const DemoOptions& o, ShutdownSignal& shutdown) {
     return a;
   };
   if (o.shards == 1) {
-    spawn("fusion", Role::kFusion, with({"fusion"}, dds), ChildStdout::kInherit);
+    spawn("fusion", Role::kFusion, with({"fusion", "--backend", o.backend}, dds), ChildStdout::kInherit);
   } else {
     for (int i = 0; i < o.shards; ++i) {
       const std::string shard = std::to_string(i) + "/" + std::to_string(o.shards);
-      spawn("fusion " + shard, Role::kFusion, with({"fusion", "--shard", shard}, dds), ChildStdout::kInherit);
+      spawn("fusion " + shard, Role::kFusion, with({"fusion", "--backend", o.backend, "--shard", shard}, dds),
+            ChildStdout::kInherit);
     }
   }
   std::vector<std::string> gateway_args = {"gateway", "--port", std::to_string(o.port)};
@@ -297,6 +299,9 @@ void AddDemoCommand(CLI::App& app, ShutdownSignal& shutdown) {
                   "a 2 s DDS participant lease")
       ->check(FiniteIn(1, 16))
       ->capture_default_str();
+  AddChoiceOption(*cmd, "--backend", o->backend, {"cpu", "gl"},
+                  "fusion's warp backend: cpu, or gl (on the GPU through EGL, the grid around the sensors kept "
+                  "there; docs/gpu.md)");
   cmd->callback([o, &shutdown] { RunDemo(*o, shutdown); });
 }
 

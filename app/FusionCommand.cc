@@ -39,6 +39,8 @@ struct FusionCliOptions {
   int lanes = 0;                // samples decoded and warped at once; 0: one per hardware thread (gl: 1)
   std::string cpu_simd = "best";  // the cpu backend's row kernels (fusion/cpu/SimdLevel.h)
   GlFilter gl_filter = GlFilter::kBox;  // the gl backend's filter (fusion/GlWarp.h)
+  // gl: where the grid of the region being observed lives (fusion/GridFuser.h).
+  GridResidence gl_grid = GridResidence::kBackend;
   std::string stats_json;       // written at exit (the benchmark reads it)
   // Heap faulted in at start (app/HeapPrefault.h), sized to fusion's anonymous
   // memory at many sensors (docs/fusion.md, "Heap prefault"). 0: none, malloc as glibc sets it.
@@ -59,8 +61,7 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   const char* role = "fusion";
   // Every option before any start-up work: a refused one costs no prefault and
   // starts no thread.
-  const FusionServiceOptions service = ServiceOptionsOf(o);
-  if (auto s = service.validate(); !s) Fail(role, s.error());
+  FusionServiceOptions service = ServiceOptionsOf(o);
   auto kind = ParseWarpBackendKind(o.backend);
   if (!kind) Fail(role, kind.error());
   if (o.gl_filter == GlFilter::kTexture) {
@@ -69,6 +70,17 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
     kind = WarpBackendKind::kGlTexture;
   }
   WarpBackendSettings settings;
+  // The safety radius's worst case is the host's (fusion/GridFuser.h): every model
+  // would go to the host, so the grid stays there.
+  if (IsGlBackend(*kind) && o.gl_grid == GridResidence::kBackend && service.fuser.safety_radius_m > 0.0)
+    std::fprintf(stderr, "tessera fusion: --safety-radius-m is worked out on the host: the grid stays there "
+                         "(as --gl-grid host)\n");
+  else if (IsGlBackend(*kind) && o.gl_grid == GridResidence::kBackend) {
+    service.fuser.residence = GridResidence::kBackend;
+    settings.gl_grid_clamp = GlGridClamp::kPerModel;
+    settings.gl_clamp_log_odds = service.fuser.clamp_log_odds;
+  }
+  if (auto s = service.validate(); !s) Fail(role, s.error());
   settings.cpu_simd = *cpu::ParseSimdLevel(o.cpu_simd);  // checked by the option's choices
   if (*kind == WarpBackendKind::kCpu && !cpu::SimdLevelSupported(settings.cpu_simd))
     Fail(role, MakeError(ErrorKind::kInvalidArgument, "--cpu-simd: this CPU does not run " + o.cpu_simd));
@@ -85,6 +97,11 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   if (*kind == WarpBackendKind::kCpu)
     std::fprintf(stderr, "tessera fusion: cpu warp on %zu lanes, row kernels %s\n", lanes->size(),
                  std::string(cpu::SimdLevelName(cpu::ResolveSimdLevel(settings.cpu_simd))).c_str());
+  if (IsGlBackend(*kind))
+    std::fprintf(stderr, "tessera fusion: %s warp on the GPU, %s\n", std::string(ToString(*kind)).c_str(),
+                 service.fuser.residence == GridResidence::kBackend
+                     ? "the grid around the sensors kept there (models added in batches, changed chunks read back)"
+                     : "each model read back and added on the host");
   if (const auto& shard = service.fuser.shard; shard && shard->shard_count > 1)
     std::fprintf(stderr,
                  "tessera fusion: shard %d of %d (super-tiles of %d chunks): writes only its own chunks; models "
@@ -133,6 +150,11 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
                   Choices<GlFilter>{{"box", GlFilter::kBox}, {"texture", GlFilter::kTexture}},
                   "with --backend gl: box (each cell's footprint integrated, as the cpu backend) or texture (the "
                   "paper's trilinear mipmapped texture mapping, anisotropic where the GPU has it; docs/gpu.md)");
+  AddChoiceOption(*cmd, "--gl-grid", o->gl_grid,
+                  Choices<GridResidence>{{"gpu", GridResidence::kBackend}, {"host", GridResidence::kHost}},
+                  "with --backend gl: gpu (the grid around the sensors kept on the GPU, models added there in "
+                  "batches, the changed chunks read back) or host (each model warped on the GPU, read back and "
+                  "added on the host; docs/gpu.md)");
   cmd->add_option("--lanes", o->lanes,
                   "samples decoded and warped at once, one per thread (0: one per hardware thread; gl: always 1)")
       ->check(FiniteIn(0, 64));

@@ -299,7 +299,7 @@ Expected<FusionBenchmarkResult> RunFusionBenchmark(const FusionBenchmarkOptions&
                ".json");
     std::vector<std::string> fusion_args = {"tessera", "fusion", "--domain", std::to_string(domain),
                                             "--backend", o.backend, "--overflow", o.overflow,
-                                            "--gl-filter", o.gl_filter,
+                                            "--gl-filter", o.gl_filter, "--gl-grid", o.gl_grid,
                                             "--lanes", std::to_string(o.lanes), "--cpu-simd", o.cpu_simd,
                                             "--status-hz", "4",
                                             "--stats-json", c.stats.string()};

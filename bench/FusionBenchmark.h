@@ -51,6 +51,7 @@ struct FusionBenchmarkOptions {
   // measures what a plain `tessera fusion` runs.
   std::string backend = "cpu";
   std::string gl_filter = "box";  // fusion's --gl-filter (with backend gl)
+  std::string gl_grid = "gpu";    // fusion's --gl-grid (with backend gl): gpu or host
   // The benchmark's sensors are live (they drop a model whose write times out):
   // newest-wins measures the steady state; "auto" adds the switch-over transient.
   std::string overflow = "newest-wins";

@@ -51,7 +51,10 @@ nlohmann::ordered_json FusionReportJson(const FusionBenchmarkResult& r) {
           {"threads_cpu_ms", r.threads_cpu_ms},
           {"vehicles", r.vehicles},
           {"shards", ShardsJson(r.shards)},
-          {"super_tile_study", r.super_tile_study}};
+          {"super_tile_study", r.super_tile_study},
+          // Fusion's own account of its backend and where its grid lived (its --stats-json).
+          {"backend", r.fusion_stats.contains("backend") ? r.fusion_stats["backend"] : nlohmann::json()},
+          {"grid", r.fusion_stats.contains("grid") ? r.fusion_stats["grid"] : nlohmann::json()}};
 }
 
 void PrintFusionDiagnostics(const FusionBenchmarkResult& r, double slow_model_ms) {

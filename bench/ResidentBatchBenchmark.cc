@@ -17,7 +17,7 @@ namespace {
 
 constexpr float kGridClampLogOdds = 7.0f;  // GridFuserOptions' default
 
-struct PosedModel {
+struct OwnedPosedModel {
   PolarModel model;
   Pose2 T_world_sensor;
 };
@@ -59,7 +59,7 @@ Expected<ResidentBatchResult> RunResidentBatches(const WarpBenchmarkOptions& o, 
   int64_t timed_models = 0;
   double chunks_sum = 0.0;
   std::optional<CellBounds> grid;
-  std::vector<PosedModel> batch;
+  std::vector<OwnedPosedModel> batch;
   batch.reserve(static_cast<size_t>(o.batch));
   std::vector<GlPosedModel> posed;
   std::set<std::pair<int64_t, int64_t>> chunks;
@@ -102,7 +102,7 @@ Expected<ResidentBatchResult> RunResidentBatches(const WarpBenchmarkOptions& o, 
       ++result.grid_placements;
     }
     posed.clear();
-    for (const PosedModel& m : batch) posed.push_back({&m.model, m.T_world_sensor});
+    for (const OwnedPosedModel& m : batch) posed.push_back({&m.model, m.T_world_sensor});
     if (result.batches == 0) {
       // Untimed warm-up, the first batch once: drivers compile shaders at their first
       // draw (llvmpipe does) and the batch's array texture is allocated at its first use.

@@ -48,6 +48,11 @@ class WorldGrid {
   double cellSize() const { return cell_m_; }
   int64_t cellIndexOf(double coord_m) const { return static_cast<int64_t>(std::floor(coord_m / cell_m_)); }
   static ChunkKey ChunkOf(int64_t ix, int64_t iy);
+  // The cells of a chunk.
+  static CellBounds BoundsOf(ChunkKey k) {
+    const int64_t x = int64_t{k.cx} * kChunkCells, y = int64_t{k.cy} * kChunkCells;
+    return {x, y, x + kChunkCells, y + kChunkCells};
+  }
 
   // NaN when never observed.
   float get(int64_t ix, int64_t iy) const;

@@ -5,6 +5,7 @@ add_library(tessera_fusion
   WarpBackend.cc
   SamplingWarp.cc
   GridFuser.cc
+  GridFuserResident.cc
   ExactOverlayWarp.cc
   LineWarp.cc
   CpuWarp.cc

@@ -645,6 +645,11 @@ FusionStats FusionService::stats() const {
   s.warp_count = fuser_.warpTimesMs().count();
   s.threads_cpu = threads_cpu_;
   s.backend = std::string(fuser_.backend().name());
+  s.grid_residence = fuser_.options().residence == GridResidence::kBackend ? "backend" : "host";
+  s.resident_models = fuser_.counters().resident_models;
+  s.resident_host_fallbacks = fuser_.counters().resident_host_fallbacks;
+  s.resident_region_loads = fuser_.counters().resident_region_loads;
+  s.resident_batch_failures = fuser_.counters().resident_batch_failures;
   s.lanes = fuser_.laneCount();
   return s;
 }

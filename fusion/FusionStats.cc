@@ -73,6 +73,12 @@ nlohmann::json ToJson(const FusionStats& s) {
           {"warp_ms", {{"p50", s.warp_ms_p50}, {"p99", s.warp_ms_p99}, {"count", s.warp_count}}},
           {"backend", s.backend},
           {"lanes", s.lanes},
+          {"grid",
+           {{"residence", s.grid_residence},
+            {"resident_models", s.resident_models},
+            {"host_fallbacks", s.resident_host_fallbacks},
+            {"region_loads", s.resident_region_loads},
+            {"batch_failures", s.resident_batch_failures}}},
           {"sensors", sensors}};
 }
 

@@ -84,6 +84,11 @@ struct FusionStats {
   FusionThreadsCpu threads_cpu;
   std::string backend;
   int lanes = 0;
+  // Where the grid of the region being observed lives ("host" or "backend", GridResidence)
+  // and, on the backend, FuserCounters' resident_* counters.
+  std::string grid_residence = "host";
+  uint64_t resident_models = 0, resident_host_fallbacks = 0, resident_region_loads = 0,
+           resident_batch_failures = 0;
   std::map<std::string, FusionSensorStats> sensors;
 };
 

@@ -779,6 +779,49 @@ Expected<std::vector<GridPatch>> GlWarp::finishReadBack() {
   return out;
 }
 
+Status GlWarp::loadGrid(const GridPatch& initial) {
+  if (auto s = setGrid(initial.region, initial.cell_m); !s) return s;
+  return writeCells(initial);
+}
+
+CellBounds GlWarp::gridRegion() const { return gl_->grid_fbo.get() == 0 ? CellBounds{} : gl_->grid_region; }
+
+Expected<std::vector<CellBounds>> GlWarp::addModels(std::span<const PosedModel> models) {
+  if (options_.grid_clamp != GlGridClamp::kPerModel)
+    return MakeError(ErrorKind::kInvalidArgument, "a resident grid clamps after every model: GlGridClamp::kPerModel");
+  return accumulateBatch(models);
+}
+
+Status GlWarp::writeCells(const GridPatch& values) {
+  if (auto s = context_->makeCurrent(); !s) return s;
+  Gl& gl = *gl_;
+  if (gl.grid_fbo.get() == 0) return MakeError(ErrorKind::kInvalidArgument, "no grid: call setGrid first");
+  const CellBounds& grid = gl.grid_region;
+  const CellBounds& r = values.region;
+  if (r.empty()) return OkStatus();
+  if (r.min_x < grid.min_x || r.min_y < grid.min_y || r.max_x > grid.max_x || r.max_y > grid.max_y)
+    return MakeError(ErrorKind::kOutOfRange, "written region is not inside the grid");
+  if (values.cell_m != gl.grid_cell_m) return MakeError(ErrorKind::kInconsistent, "written cell size differs from the grid's");
+  if (values.values.size() != static_cast<size_t>(values.width() * values.height()))
+    return MakeError(ErrorKind::kInconsistent, "patch values do not match its region");
+  // Behind the draws so far, like any other command on the texture.
+  glBindBuffer(GL_PIXEL_UNPACK_BUFFER, 0);
+  glBindTexture(GL_TEXTURE_2D, gl.grid_tex.get());
+  glPixelStorei(GL_UNPACK_ROW_LENGTH, static_cast<GLint>(values.width()));
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  glTexSubImage2D(GL_TEXTURE_2D, 0, static_cast<GLint>(r.min_x - grid.min_x), static_cast<GLint>(r.min_y - grid.min_y),
+                  static_cast<GLsizei>(values.width()), static_cast<GLsizei>(values.height()), GL_RED, GL_FLOAT,
+                  values.values.data());
+  glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
+  return GlCheck("grid write");
+}
+
+Expected<std::vector<GridPatch>> GlWarp::readCells(std::span<const CellBounds> regions) {
+  if (gl_->readback_fence != nullptr) return MakeError(ErrorKind::kInvalidArgument, "a read-back is pending");
+  if (auto s = startReadBack(regions); !s) return s.error();
+  return finishReadBack();
+}
+
 Status GlWarp::finish() {
   if (auto s = context_->makeCurrent(); !s) return s;
   glFinish();

@@ -43,6 +43,7 @@
 #include <vector>
 
 #include "fusion/EglContext.h"
+#include "fusion/ResidentGrid.h"
 #include "fusion/WarpBackend.h"
 
 namespace tessera {
@@ -53,10 +54,7 @@ enum class GlFilter {
 };
 
 // One model of a batch and where it was taken (the model must outlive the call).
-struct GlPosedModel {
-  const PolarModel* model = nullptr;
-  Pose2 T_world_sensor;
-};
+using GlPosedModel = PosedModel;
 
 // What the grid kept on the GPU does after each model it adds.
 enum class GlGridClamp {
@@ -73,7 +71,7 @@ struct GlWarpOptions {
   Status validate() const;
 };
 
-class GlWarp final : public WarpBackend {
+class GlWarp final : public WarpBackend, public ResidentGrid {
  public:
   // Compiles the shaders and creates the GL objects in `context` (which must outlive
   // the GlWarp). Failures: kInvalidArgument (options), kEnvironment (GL).
@@ -119,6 +117,17 @@ class GlWarp final : public WarpBackend {
   Status clearGrid();
   // Waits until the GPU has done everything asked so far (for timing).
   Status finish();
+
+  // ResidentGrid (fusion/ResidentGrid.h), over the grid above: loadGrid is setGrid
+  // plus writeCells, addModels is accumulateBatch (kInvalidArgument unless
+  // GlGridClamp::kPerModel), readCells a read-back through a pixel buffer.
+  ResidentGrid* residentGrid() override { return this; }
+  Status loadGrid(const GridPatch& initial) override;
+  CellBounds gridRegion() const override;
+  float clampLogOdds() const override { return options_.clamp_log_odds; }
+  Expected<std::vector<CellBounds>> addModels(std::span<const PosedModel> models) override;
+  Status writeCells(const GridPatch& values) override;
+  Expected<std::vector<GridPatch>> readCells(std::span<const CellBounds> regions) override;
 
   const EglContext& context() const { return *context_; }
   bool anisotropic() const;

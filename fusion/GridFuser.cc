@@ -27,6 +27,11 @@ Status GridFuserOptions::validate() const {
   if (stamp_rebase_samples < 2) return MakeError(ErrorKind::kInvalidArgument, "stamp_rebase_samples must be >= 2");
   if (shard)
     if (auto s = shard->validate(); !s) return s;
+  if (resident_region_cells < WorldGrid::kChunkCells || resident_region_cells > 16384 ||
+      resident_region_cells % WorldGrid::kChunkCells != 0)
+    return MakeError(ErrorKind::kInvalidArgument, "resident_region_cells must be a multiple of 64 in [64, 16384]");
+  if (resident_min_models_between_moves < 0)
+    return MakeError(ErrorKind::kInvalidArgument, "resident_min_models_between_moves must be >= 0");
   return OkStatus();
 }
 
@@ -154,6 +159,13 @@ GridFuser::GridFuser(GridFuserOptions options, std::vector<std::unique_ptr<WarpB
   TESSERA_CHECK(!lanes_.empty());
   for (const auto& b : lanes_) TESSERA_CHECK(b != nullptr && b->name() == lanes_.front()->name());
   if (lanes_.size() > 1) pool_ = std::make_unique<LanePool>(static_cast<int>(lanes_.size()));
+  if (options_.residence == GridResidence::kBackend) {
+    TESSERA_CHECK(lanes_.size() == 1);
+    resident_ = lanes_.front()->residentGrid();
+    TESSERA_CHECK(resident_ != nullptr);
+    TESSERA_CHECK(resident_->clampLogOdds() == options_.clamp_log_odds);
+    models_since_load_ = static_cast<uint64_t>(options_.resident_min_models_between_moves);
+  }
 }
 
 GridFuser::~GridFuser() = default;
@@ -447,6 +459,11 @@ std::optional<int64_t> GridFuser::laneThreadsCpuNs() const {
 
 void GridFuser::fuseBatch(size_t count, const BatchSource& source, const BatchDone& done, StageLaps* caller_laps) {
   if (count == 0) return;
+  if (resident_ != nullptr) {
+    StageLaps untimed;
+    fuseBatchResident(count, source, done, caller_laps != nullptr ? *caller_laps : untimed);
+    return;
+  }
   if (batch_.size() < count) batch_.resize(count);
   if (item_times_.size() < count) item_times_.resize(count);
   StageLaps untimed;  // the caller's time when it does not ask for it
@@ -570,6 +587,21 @@ std::vector<ChunkKey> GridFuser::evictChunksFarFrom(std::span<const EvictAnchor>
   grid_ = std::move(kept);
   counters_.chunks_evicted += evict.size();
   std::sort(evict.begin(), evict.end());
+  // The backend's grid forgets them too, as a host grid does: a later model starts
+  // there from unknown. A failure drops the region (reloaded from the host at the next model).
+  if (resident_ != nullptr && !resident_region_.empty()) {
+    GridPatch zeros;
+    for (const ChunkKey& k : evict) {
+      const CellBounds c = Intersect(WorldGrid::BoundsOf(k), resident_region_);
+      if (c.empty()) continue;
+      zeros.reset(c, options_.cell_m);
+      if (!resident_->writeCells(zeros)) {
+        resident_region_ = CellBounds{};
+        ++counters_.resident_batch_failures;
+        break;
+      }
+    }
+  }
   return evict;
 }
 

@@ -38,6 +38,20 @@
 
 namespace tessera {
 
+// Where the fused grid of the region being observed is kept.
+enum class GridResidence {
+  // The host's WorldGrid only: each model is warped (on any backend), then added there.
+  kHost,
+  // The backend's own grid (fusion/ResidentGrid.h: a GPU's), over a square of
+  // resident_region_cells around the sensors: models are added and clamped there in
+  // batches, and only the chunks a batch changed are read back into the WorldGrid,
+  // which stays the map every output reads. A model reaching outside the region moves
+  // the region (reloaded from the WorldGrid) or, when it cannot, is warped and added
+  // on the host and its cells written back. One lane; the backend must have a
+  // resident grid clamped to clamp_log_odds.
+  kBackend,
+};
+
 struct GridFuserOptions {
   double cell_m = 0.05;
   float clamp_log_odds = 7.0f;        // |L| limit so the map stays responsive (paper 002)
@@ -56,6 +70,14 @@ struct GridFuserOptions {
   // the super-tiles this shard owns are warped (GridFuser::prepare says why not the
   // others). nullopt or a shard count of 1: unsharded, at no cost.
   std::optional<ShardPartitionOptions> shard;
+  GridResidence residence = GridResidence::kHost;
+  // kBackend: side of the resident square (cells, a multiple of 64 in [64, 16384]):
+  // 4096 cells is 204.8 m at 5 cm, room for an 80 m laser's footprint around a
+  // vehicle 20 m from the square's centre.
+  int resident_region_cells = 4096;
+  // kBackend: a model outside the region moves it only when this many models were
+  // added since the last move; sooner (sensors far apart) it goes to the host.
+  int resident_min_models_between_moves = 16;
   Status validate() const;
 };
 
@@ -86,6 +108,13 @@ struct FuserCounters {
   uint64_t cells_updated = 0;
   uint64_t cells_warped = 0;  // cells the warps wrote (SparsePatch values), before a shard's clip
   uint64_t chunks_evicted = 0;
+  // GridResidence::kBackend: models added on the backend's grid, models it could not
+  // take (warped and added on the host instead), region loads, and batch failures
+  // (the backend failed: the batch's models rejected, the region reloaded).
+  uint64_t resident_models = 0;
+  uint64_t resident_host_fallbacks = 0;
+  uint64_t resident_region_loads = 0;
+  uint64_t resident_batch_failures = 0;
   // Samples that passed every rule but whose footprint touches no chunk of this shard
   // (GridFuserOptions::shard): skipped before the warp, not counted as fused. They
   // still advance their sensor's sequence and stamp, as in every other shard, so that
@@ -207,7 +236,18 @@ class GridFuser {
   // `patch`'s runs, appended to `safety` outside them.
   void applySafetyRadius(const SensorModelSample& sample, const Pose2& T_world_sensor, const CellBounds& bounds,
                          SparsePatch& patch, std::vector<PreparedUpdate::SafetyCell>& safety) const;
+  // GridResidence::kBackend (fusion/GridFuserResident.cc).
+  void fuseBatchResident(size_t count, const BatchSource& source, const BatchDone& done, StageLaps& laps);
+  // Loads the square around `around` from the WorldGrid onto the backend.
+  Status loadResidentRegion(const CellBounds& around);
+  // Copies the chunks the models changed (this shard's) back into the WorldGrid.
+  Status readBackResident(std::span<const CellBounds> changed);
+  // Writes the WorldGrid's cells of `bounds` (inside the region) to the backend.
+  Status writeResident(const CellBounds& bounds);
   GridFuserOptions options_;
+  ResidentGrid* resident_ = nullptr;  // kBackend: the lane's grid
+  CellBounds resident_region_;        // empty: nothing loaded (or a failure dropped it)
+  uint64_t models_since_load_ = 0;
   std::optional<ShardPartition> shard_;  // only when sharded: the unsharded path never asks it
   std::vector<std::unique_ptr<WarpBackend>> lanes_;
   std::unique_ptr<LanePool> pool_;   // lanes_.size() - 1 threads; none with one lane

@@ -20,6 +20,7 @@
 #include "core/Pose2.h"
 #include "core/WorldGrid.h"
 #include "fusion/ModelFootprint.h"
+#include "fusion/ResidentGrid.h"
 
 namespace tessera {
 
@@ -79,6 +80,8 @@ class WarpBackend {
   // and never touches the rest of `clip`.
   virtual Status warpSparse(const PolarModel& model, const Pose2& T_world_sensor, const CellBounds& clip, double cell_m,
                             SparsePatch& out);
+  // The grid this backend can keep where it computes (fusion/ResidentGrid.h), or null.
+  virtual ResidentGrid* residentGrid() { return nullptr; }
 
  private:
   GridPatch dense_scratch_;  // the default warpSparse's dense window, kept for its memory

@@ -56,6 +56,8 @@ Expected<std::unique_ptr<WarpBackend>> MakeWarpBackend(WarpBackendKind kind, con
       // when there is no EGL device at all, which the suite reports as a skip.
       GlWarpOptions o;
       o.filter = kind == WarpBackendKind::kGl ? GlFilter::kBox : GlFilter::kTexture;
+      o.grid_clamp = settings.gl_grid_clamp;
+      o.clamp_log_odds = settings.gl_clamp_log_odds;
       auto gl = GlWarp::Create(EglContextOptions{}, o);
       if (!gl) return gl.error();
       return std::unique_ptr<WarpBackend>(std::move(*gl));

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/Expected.h"
+#include "fusion/GlWarp.h"
 #include "fusion/WarpBackend.h"
 #include "fusion/cpu/SimdLevel.h"
 
@@ -30,6 +31,10 @@ bool IsGlBackend(WarpBackendKind kind);
 // What a backend is built with beyond its kind.
 struct WarpBackendSettings {
   cpu::SimdLevel cpu_simd = cpu::SimdLevel::kBest;  // cpu: its row kernels' instruction set
+  // gl, gl-texture: whether the grid kept on the GPU clamps after every model (what a
+  // GridFuser with GridResidence::kBackend needs), and to what.
+  GlGridClamp gl_grid_clamp = GlGridClamp::kNone;
+  float gl_clamp_log_odds = 7.0f;
 };
 
 // Fails with kEnvironment when the backend cannot run here (not built, no EGL device,

@@ -103,6 +103,12 @@ tessera_unit_test(gl_warp_test
   SOURCES fusion/GlWarpTest.cc
   LIBS tessera_gl
   LABELS gl)
+# GridFuser with its grid kept on the GPU against the host grid: 200 CSAIL scans,
+# three simulated sensors, a moving region, a shard.
+tessera_unit_test(grid_fuser_resident_test
+  SOURCES fusion/GridFuserResidentTest.cc
+  LIBS tessera_gl tessera_sensors
+  LABELS gl)
 tessera_unit_test(depth_test
   SOURCES components/DepthScanTest.cc components/KinectModelTest.cc components/DepthImageIoTest.cc
   LIBS tessera_depth_io)
@@ -289,6 +295,13 @@ tessera_unit_test(source_status_test
   LABELS integration)
 # --- end fusion at scale ---
 
+# `tessera fusion --backend gl` with its grid on the GPU, fed by two simulated lasers.
+add_executable(fusion_gl_resident_test integration/FusionGlResidentTest.cc)
+target_link_libraries(fusion_gl_resident_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+target_include_directories(fusion_gl_resident_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(fusion_gl_resident_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
+add_dependencies(fusion_gl_resident_test tessera)
+gtest_discover_tests(fusion_gl_resident_test PROPERTIES LABELS "integration;gl" DISCOVERY_TIMEOUT 60)
 # The laser's fast-replay cap (--replay-max-hz) and the values it refuses.
 add_executable(laser_replay_test integration/LaserReplayTest.cc)
 target_link_libraries(laser_replay_test PRIVATE GTest::gtest GTest::gtest_main)

@@ -15,7 +15,8 @@ nlohmann::json FusionStatsFile() {
     "latency_ms": {"p50": 4.0, "p99": 20.0, "count": 900},
     "warp_ms": {"p50": 1.25, "p99": 3.0, "count": 900},
     "threads_cpu_ms": {"measured": true, "loop": 900.0, "lanes": 700.0, "other": 200.0, "process": 1800.0},
-    "stages": {"warp": {"total_ms": 1125.0, "per_model_us": 1250.0, "loop_ms": 500.0, "lanes_ms": 625.0}}
+    "stages": {"warp": {"total_ms": 1125.0, "per_model_us": 1250.0, "loop_ms": 500.0, "lanes_ms": 625.0}},
+    "backend": "gl", "grid": {"residence": "backend", "resident_models": 880, "host_fallbacks": 20}
   })");
 }
 
@@ -77,7 +78,8 @@ TEST(FusionReport, TheJsonKeepsItsFieldsInOrderAndAddsTheNewOnes) {
       "sensors",  "offered_per_s", "fused_per_s",   "dropped", "latency_ms",   "cpu_percent",
       "rss_mb",   "publishers_cpu_percent",         "fusion_lanes",           "cpu_simd",               "written",
       "write_failures", "fused",   "rejected",      "in_flight_end",          "fusion_cpu_ms_per_model",
-      "warp_ms_median", "stages",  "threads_cpu_ms", "vehicles", "shards", "super_tile_study"};
+      "warp_ms_median", "stages",  "threads_cpu_ms", "vehicles", "shards", "super_tile_study",
+      "backend",        "grid"};
   EXPECT_EQ(keys, expected);
   EXPECT_DOUBLE_EQ(j["offered_per_s"].get<double>(), 990 / 2.2);
   EXPECT_EQ(j["written"].get<uint64_t>(), 990u);
@@ -91,6 +93,9 @@ TEST(FusionReport, TheJsonKeepsItsFieldsInOrderAndAddsTheNewOnes) {
   EXPECT_EQ(j["threads_cpu_ms"]["process"].get<double>(), 1800.0);
   EXPECT_EQ(j["latency_ms"]["p99"].get<double>(), 20.0);
   EXPECT_EQ(j["dropped"].get<uint64_t>(), 40u);
+  EXPECT_EQ(j["backend"], "gl");  // fusion's own, copied
+  EXPECT_EQ(j["grid"]["residence"], "backend");
+  EXPECT_EQ(j["grid"]["host_fallbacks"], 20);
 }
 
 // Sharded, a model skipped as foreign is neither in DDS nor lost; each shard's figures

@@ -12,7 +12,7 @@
 #include "fusion/EglContext.h"
 #include "fusion/ExactOverlayWarp.h"
 #include "fusion/SamplingWarp.h"
-#include "support/GlRequired.h"
+#include "support/GlSuiteContext.h"
 #include "support/KeepGlDriversLoaded.h"
 #include "tests/fusion/WarpTestFixtures.h"
 
@@ -25,51 +25,27 @@ using testing::Patch;
 using testing::SyntheticScan;
 using testing::Wedge;
 
-// One context for the suite (creating one is slow on llvmpipe). A machine
-// without any EGL device skips every test with the reason, or fails it where GL is
-// required (support/GlRequired.h, CI=true); it never passes silently.
-class GlWarpTest : public ::testing::Test {
+// One context for the suite (support/GlSuiteContext.h).
+class GlWarpTest : public testing_gl::GlSuiteContext {
  protected:
-  static void SetUpTestSuite() {
-    auto ctx = EglContext::Create({});
-    if (ctx) {
-      context_ = std::move(*ctx).release();
-      KeepGlDriversLoaded();
-    } else {
-      skip_reason_ = new std::string(ctx.error().ToString());
-    }
-  }
-  static void TearDownTestSuite() {
-    delete context_;
-    context_ = nullptr;
-    delete skip_reason_;
-    skip_reason_ = nullptr;
-  }
-  void SetUp() override {
-    if (context_ == nullptr) TESSERA_GL_UNAVAILABLE("no EGL device for a headless GL context: " << *skip_reason_);
-  }
   std::unique_ptr<GlWarp> Make(GlFilter filter, int max_tile_cells = 4096, float max_anisotropy = 16.0f) {
     GlWarpOptions o;
     o.filter = filter;
     o.max_tile_cells = max_tile_cells;
     o.max_anisotropy = max_anisotropy;
-    auto w = GlWarp::Create(*context_, o);
+    auto w = GlWarp::Create(context(), o);
     EXPECT_TRUE(w.ok()) << (w.ok() ? "" : w.error().ToString());
     return w.ok() ? std::move(*w) : nullptr;
   }
-  static EglContext* context_;
-  static std::string* skip_reason_;
 };
-EglContext* GlWarpTest::context_ = nullptr;
-std::string* GlWarpTest::skip_reason_ = nullptr;
 
 TEST_F(GlWarpTest, ContextReportsItsRenderer) {
-  const EglDeviceInfo& info = context_->info();
+  const EglDeviceInfo& info = context().info();
   EXPECT_FALSE(info.gl_renderer.empty());
   EXPECT_FALSE(info.gl_version.empty());
-  EXPECT_NE(context_->description().find(info.gl_renderer), std::string::npos);
-  RecordProperty("gl_device", context_->description());
-  std::printf("GL: %s\n", context_->description().c_str());
+  EXPECT_NE(context().description().find(info.gl_renderer), std::string::npos);
+  RecordProperty("gl_device", context().description());
+  std::printf("GL: %s\n", context().description().c_str());
   // Where the hardware-first choice fell back to software, asking for software only
   // must find the same renderer (here: llvmpipe).
   if (info.software) {
@@ -80,14 +56,14 @@ TEST_F(GlWarpTest, ContextReportsItsRenderer) {
     KeepGlDriversLoaded();
     EXPECT_TRUE((*soft)->info().software);
     EXPECT_EQ((*soft)->info().gl_renderer, info.gl_renderer);
-    ASSERT_TRUE(context_->makeCurrent().ok());  // Create made the new one current
+    ASSERT_TRUE(context().makeCurrent().ok());  // Create made the new one current
   }
 }
 
 TEST_F(GlWarpTest, RejectsBadOptions) {
   GlWarpOptions o;
   o.max_anisotropy = 0.5f;
-  auto w = GlWarp::Create(*context_, o);
+  auto w = GlWarp::Create(context(), o);
   ASSERT_FALSE(w.ok());
   EXPECT_EQ(w.error().kind, ErrorKind::kInvalidArgument);
   EglContextOptions c;
@@ -477,7 +453,7 @@ TEST_F(GlWarpTest, PerModelClampIsTheCpuGridsClampAfterEveryModel) {
   GlWarpOptions o;
   o.grid_clamp = GlGridClamp::kPerModel;
   o.clamp_log_odds = kClamp;
-  auto clamped = GlWarp::Create(*context_, o);
+  auto clamped = GlWarp::Create(context(), o);
   ASSERT_TRUE(clamped.ok()) << clamped.error().ToString();
   ASSERT_TRUE((*clamped)->setGrid(region, 0.05).ok());
   for (const GlPosedModel& m : models) ASSERT_TRUE((*clamped)->accumulate(*m.model, m.T_world_sensor).ok());
@@ -498,7 +474,7 @@ TEST_F(GlWarpTest, PerModelClampIsTheCpuGridsClampAfterEveryModel) {
 
   GlWarpOptions bad = o;
   bad.clamp_log_odds = std::nanf("");
-  EXPECT_EQ(GlWarp::Create(*context_, bad).error().kind, ErrorKind::kInvalidArgument);
+  EXPECT_EQ(GlWarp::Create(context(), bad).error().kind, ErrorKind::kInvalidArgument);
 }
 
 // A batch with one bad model is refused whole: nothing of it reaches the grid.

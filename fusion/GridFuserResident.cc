@@ -1,0 +1,270 @@
+// GridFuser with GridResidence::kBackend: the grid of the region being observed kept
+// on the backend (fusion/ResidentGrid.h), the WorldGrid fed from its read-backs.
+//
+// Per fuseBatch() call: every item is admitted in order on the host (the sequence,
+// stamp and footprint rules, the shard's ownership), exactly as the host path does;
+// the models that fit the resident region are added there in one addModels() call
+// (one upload and few draws on a GPU), and only the chunks they changed are read back
+// and written into the WorldGrid. A model that does not fit first moves the region
+// (the pending models flushed, the new square loaded from the WorldGrid) or, when it
+// cannot move yet or the footprint is larger than the square, is warped and added on
+// the host after the pending models, and its cells are written back. done(i) comes
+// in item order once item i is in the WorldGrid: at the flush after it.
+//
+// Unknown cells. The backend's grid holds unknown as 0; the WorldGrid keeps NaN for a
+// cell never observed. A read-back cell whose value equals the host's (0 for unknown)
+// is left as it is, so an unknown cell stays unknown until a model changes it. (A
+// cell first observed in a batch whose updates sum to exactly 0 therefore stays
+// unknown, where the host path would make it a known 0.)
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "core/Clock.h"
+#include "fusion/GridFuser.h"
+
+namespace tessera {
+
+namespace {
+bool Inside(const CellBounds& inner, const CellBounds& outer) {
+  return inner.min_x >= outer.min_x && inner.min_y >= outer.min_y && inner.max_x <= outer.max_x &&
+         inner.max_y <= outer.max_y;
+}
+bool AllFinite(const PolarModel& m) {
+  for (int b = 0; b < m.beams().beam_count; ++b)
+    for (int i = 0; i < m.radial().cell_count; ++i)
+      if (!std::isfinite(m.at(b, i))) return false;
+  return true;
+}
+int64_t FloorToChunk(int64_t v) {
+  const int64_t c = WorldGrid::kChunkCells;
+  return (v >= 0 ? v / c : -((-v + c - 1) / c)) * c;
+}
+}  // namespace
+
+Status GridFuser::loadResidentRegion(const CellBounds& around) {
+  const int64_t side = options_.resident_region_cells;
+  const int64_t cx = (around.min_x + around.max_x) / 2, cy = (around.min_y + around.max_y) / 2;
+  CellBounds r;
+  r.min_x = FloorToChunk(cx - side / 2);
+  r.min_y = FloorToChunk(cy - side / 2);
+  r.max_x = r.min_x + side;
+  r.max_y = r.min_y + side;
+  GridPatch p;
+  p.reset(r, options_.cell_m);
+  const int64_t n = WorldGrid::kChunkCells;
+  for (int64_t y0 = r.min_y; y0 < r.max_y; y0 += n)
+    for (int64_t x0 = r.min_x; x0 < r.max_x; x0 += n) {
+      const WorldGrid::Chunk* c = grid_.findChunk(WorldGrid::ChunkOf(x0, y0));
+      if (c == nullptr) continue;
+      for (int64_t ly = 0; ly < n; ++ly) {
+        float* row = p.values.data() + (y0 - r.min_y + ly) * p.width() + (x0 - r.min_x);
+        const float* src = c->data() + ly * n;
+        for (int64_t lx = 0; lx < n; ++lx) row[lx] = std::isnan(src[lx]) ? 0.0f : src[lx];
+      }
+    }
+  resident_region_ = CellBounds{};
+  if (auto s = resident_->loadGrid(p); !s) return s;
+  resident_region_ = r;
+  models_since_load_ = 0;
+  ++counters_.resident_region_loads;
+  return OkStatus();
+}
+
+Status GridFuser::writeResident(const CellBounds& bounds) {
+  const CellBounds b = Intersect(bounds, resident_region_);
+  if (b.empty()) return OkStatus();
+  GridPatch p;
+  p.reset(b, options_.cell_m);
+  for (int64_t iy = b.min_y; iy < b.max_y; ++iy)
+    for (int64_t ix = b.min_x; ix < b.max_x; ++ix) {
+      const float v = grid_.get(ix, iy);
+      p.values[static_cast<size_t>((iy - b.min_y) * p.width() + (ix - b.min_x))] = std::isnan(v) ? 0.0f : v;
+    }
+  return resident_->writeCells(p);
+}
+
+Status GridFuser::readBackResident(std::span<const CellBounds> changed) {
+  std::set<ChunkKey> keys;
+  for (const CellBounds& c : changed) {
+    const CellBounds b = Intersect(c, resident_region_);
+    if (b.empty()) continue;
+    const ChunkKey lo = WorldGrid::ChunkOf(b.min_x, b.min_y), hi = WorldGrid::ChunkOf(b.max_x - 1, b.max_y - 1);
+    for (int32_t cy = lo.cy; cy <= hi.cy; ++cy)
+      for (int32_t cx = lo.cx; cx <= hi.cx; ++cx)
+        if (!shard_ || shard_->ownsChunk({cx, cy})) keys.insert({cx, cy});
+  }
+  if (keys.empty()) return OkStatus();
+  std::vector<CellBounds> regions;
+  regions.reserve(keys.size());
+  for (const ChunkKey& k : keys) regions.push_back(WorldGrid::BoundsOf(k));  // inside: the region is chunk-aligned
+  auto patches = resident_->readCells(regions);
+  if (!patches) return patches.error();
+  const size_t cells = static_cast<size_t>(WorldGrid::kChunkCells) * WorldGrid::kChunkCells;
+  size_t i = 0;
+  for (const ChunkKey& k : keys) {
+    const std::vector<float>& gpu = (*patches)[i++].values;
+    const WorldGrid::Chunk* have = grid_.findChunk(k);
+    WorldGrid::Chunk* c = nullptr;
+    for (size_t j = 0; j < cells; ++j) {
+      const float host = have != nullptr ? (*have)[j] : WorldGrid::kUnknown;
+      if (gpu[j] == (std::isnan(host) ? 0.0f : host)) continue;
+      if (c == nullptr) {
+        c = &grid_.chunk(k);  // created on the first change; marks nothing dirty by itself
+        grid_.markDirty(k);
+      }
+      (*c)[j] = gpu[j];
+      ++counters_.cells_updated;
+    }
+  }
+  return OkStatus();
+}
+
+void GridFuser::fuseBatchResident(size_t count, const BatchSource& source, const BatchDone& done, StageLaps& laps) {
+  struct Pending {
+    size_t item;
+    const SensorModelSample* sample;
+    Status status;
+    SensorCounters* sc;  // on the backend: the sensor whose fused count it raised
+  };
+  std::vector<Pending> pending;
+  std::vector<PosedModel> models;
+  PreparedUpdate& bookkeeping = scratch_;  // apply()'s counters and sensor state, no cells
+  auto flush = [&] {
+    if (!models.empty()) {
+      laps.lap(FusionStage::kQueue, MonotonicClockNs());
+      const int64_t t0 = MonotonicClockNs();
+      Status st = OkStatus();
+      auto changed = resident_->addModels(models);
+      const int64_t t1 = MonotonicClockNs();
+      laps.lap(FusionStage::kWarp, t1);
+      if (!changed) {
+        st = changed.error();
+      } else {
+        for (const CellBounds& c : *changed)
+          if (!c.empty()) counters_.cells_warped += static_cast<uint64_t>((c.max_x - c.min_x) * (c.max_y - c.min_y));
+        st = readBackResident(*changed);
+      }
+      laps.lap(FusionStage::kAdd, MonotonicClockNs());
+      const double per_model_ms = static_cast<double>(t1 - t0) * 1e-6 / static_cast<double>(models.size());
+      for (size_t m = 0; m < models.size(); ++m) warp_ms_.add(per_model_ms);
+      if (st.ok()) {
+        counters_.resident_models += models.size();
+      } else {
+        // The backend failed (an environment failure): what it holds is unknown, so the
+        // batch's models are rejected with its error and the region is loaded afresh
+        // from the WorldGrid at the next model. Their sensors' sequence and stamp stay
+        // advanced, as for any rejected model that passed the rules.
+        ++counters_.resident_batch_failures;
+        resident_region_ = CellBounds{};
+        for (Pending& p : pending) {
+          if (p.sc == nullptr) continue;
+          --p.sc->fused;
+          --counters_.fused;
+          ++p.sc->rejected;
+          ++counters_.rejected;
+          p.status = MakeError(st.error().kind, "the resident grid failed: " + st.error().message);
+        }
+      }
+      models.clear();
+    }
+    for (const Pending& p : pending) done(p.item, p.sample, p.status);
+    pending.clear();
+  };
+  for (size_t i = 0; i < count; ++i) {
+    laps.lap(FusionStage::kQueue, MonotonicClockNs());
+    Expected<const SensorModelSample*> got = source(i);
+    laps.lap(FusionStage::kDecode, MonotonicClockNs());
+    if (!got) {
+      pending.push_back({i, nullptr, got.error(), nullptr});
+      continue;
+    }
+    if (*got == nullptr) {
+      pending.push_back({i, nullptr, OkStatus(), nullptr});
+      continue;
+    }
+    const SensorModelSample& sample = **got;
+    SensorCounters* sc = nullptr;
+    if (auto e = admit(sample, &sc)) {
+      pending.push_back({i, &sample, *e, nullptr});
+      continue;
+    }
+    // prepare()'s checks on the sample alone, without its warp.
+    bookkeeping.warped = true;
+    bookkeeping.empty_footprint = false;
+    bookkeeping.foreign = false;
+    bookkeeping.error.reset();
+    bookkeeping.sparse.clear(options_.cell_m);
+    bookkeeping.band_count = 0;
+    bookkeeping.safety.clear();
+    bookkeeping.cells_warped = 0;
+    const Pose2 T_world_sensor = sample.T_world_sensor();
+    const CellBounds fp = ModelFootprint(sample.model, T_world_sensor, options_.cell_m);
+    const double cells =
+        fp.empty() ? 0.0 : static_cast<double>(fp.max_x - fp.min_x) * static_cast<double>(fp.max_y - fp.min_y);
+    if (fp.empty()) {
+      (shard_ ? bookkeeping.foreign : bookkeeping.empty_footprint) = true;
+    } else if (cells > options_.max_footprint_cells) {
+      bookkeeping.error = MakeError(ErrorKind::kOutOfRange,
+                                    "footprint of " + std::to_string(cells) + " cells exceeds max_footprint_cells");
+    } else if (shard_) {
+      shard_->ownedBands(fp, bookkeeping.band_bounds);
+      bookkeeping.foreign = bookkeeping.band_bounds.empty();
+    }
+    if (!bookkeeping.foreign && !bookkeeping.empty_footprint && !bookkeeping.error && !AllFinite(sample.model))
+      bookkeeping.error = MakeError(ErrorKind::kInvalidArgument,
+                                    "model values must be finite on the resident grid (a probability of 0 or 1?)");
+    if (bookkeeping.foreign || bookkeeping.empty_footprint || bookkeeping.error) {
+      pending.push_back({i, &sample, apply(sample, *sc, bookkeeping), nullptr});
+      continue;
+    }
+    // A square placed on chunk borders around the footprint holds it when it is a
+    // chunk narrower than the square.
+    const int64_t room = options_.resident_region_cells - WorldGrid::kChunkCells;
+    const bool fits = fp.max_x - fp.min_x <= room && fp.max_y - fp.min_y <= room;
+    // Safety radius: the worst case near the sensor is the host's (GridFuser.h); such
+    // a model goes to the host whole.
+    const bool on_backend = fits && options_.safety_radius_m == 0.0;
+    if (on_backend && !Inside(fp, resident_region_) &&
+        (resident_region_.empty() ||
+         models_since_load_ >= static_cast<uint64_t>(options_.resident_min_models_between_moves))) {
+      flush();
+      if (!loadResidentRegion(fp)) ++counters_.resident_batch_failures;  // then to the host, below
+    }
+    if (on_backend && Inside(fp, resident_region_)) {
+      // Its counters and sensor state now, so that the next sample of its sensor is
+      // judged against it; its cells at the flush.
+      bookkeeping.empty_footprint = true;
+      (void)apply(sample, *sc, bookkeeping);
+      models.push_back({&sample.model, T_world_sensor});
+      pending.push_back({i, &sample, OkStatus(), sc});
+      ++models_since_load_;
+      continue;
+    }
+    // On the host, after the pending models (the grid's order is the items' order),
+    // with the lane's own warp; then its cells on the backend too.
+    flush();
+    ++counters_.resident_host_fallbacks;
+    laps.lap(FusionStage::kQueue, MonotonicClockNs());
+    prepare(sample, *lanes_.front(), scratch_);
+    laps.lap(FusionStage::kWarp, MonotonicClockNs());
+    Status st = apply(sample, *sc, scratch_);
+    if (st.ok() && !resident_region_.empty()) {
+      CellBounds touched = scratch_.sparse.bounds();
+      for (size_t b = 0; b < scratch_.band_count; ++b) touched = Union(touched, scratch_.bands[b].bounds());
+      for (const PreparedUpdate::SafetyCell& c : scratch_.safety)
+        touched = Union(touched, CellBounds{c.ix, c.iy, c.ix + 1, c.iy + 1});
+      if (!writeResident(touched)) {
+        ++counters_.resident_batch_failures;
+        resident_region_ = CellBounds{};
+      }
+    }
+    laps.lap(FusionStage::kAdd, MonotonicClockNs());
+    pending.push_back({i, &sample, st, nullptr});
+    flush();
+  }
+  flush();
+  laps.lap(FusionStage::kQueue, MonotonicClockNs());
+}
+
+}  // namespace tessera
