@@ -2,7 +2,8 @@
 // and one `tessera fusion`, no gateway. Fusion learns each sensor's vehicle from its
 // writer's USER_DATA (the tessera/sensor_model type unchanged) and publishes
 // rt/a/map, rt/b/map (transient local, read here by late joiners) and their
-// rt/<vehicle>/map_updates beside rt/map. Both simulated cars drive the same car-park
+// rt/<vehicle>/map_updates beside rt/map (a second sensor of car a, started once the
+// test's reader matched, brings the updates it counts). Both simulated cars drive the same car-park
 // loop; b's clock starts 11 s earlier (--epoch-ns), so b is about 22 m further along it
 // (more when its start is slow: the car's place is a function of the wall clock), and
 // each window must be centred on its own car, where fusion's tessera/sensor_status says
@@ -134,6 +135,22 @@ TEST_F(FusionVehicleMaps, EachVehicleGetsItsOwnMapWindowBesideRtMap) {
   };
   EXPECT_TRUE(near(car_a) || near(car_b));
 
+  // rt/a/map_updates is volatile and its writer is made at a's first sample: what
+  // fusion wrote before this reader matched it is not delivered, and on a loaded
+  // machine all of a's ten scans can come before the match. So, once matched, a second
+  // sensor of car a drives on: its models must bring updates.
+  ASSERT_TRUE(WaitUntil(20.0, [&] {
+    dds::SubscriptionMatchedStatus st;
+    (*a_updates)->get_subscription_matched_status(st);
+    if (st.current_count >= 1) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return false;
+  })) << "rt/a/map_updates never matched; fusion stderr:\n" << fusion.err();
+  TesseraProcess laser_a2("laser-a2", {"laser", "--source", "sim", "--corner", "1", "--sensor-id", "a-rear",
+                                       "--vehicle", "a", "--rate-hz", "5", "--max-scans", "10", "--domain", d},
+                          dir_);
+  ASSERT_EQ(laser_a2.waitExit(90.0), 0) << laser_a2.err();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the last updates (4 Hz)
   int updates = 0;
   map_msgs::msg::dds_::OccupancyGridUpdate_ u;
   dds::SampleInfo info;
