@@ -15,8 +15,10 @@ import os
 import re
 import sys
 
-MARKERS = re.compile(r"Failure|\[  FAILED  \]|FAILED:|FAIL |ERROR: |error:|runtime error|Sanitizer|timed out|Timeout",
-                     re.IGNORECASE)
+# A line that says what failed; gtest's "Failure" is followed by the expectation.
+MARKERS = re.compile(r"Failure$|\[  FAILED  \] [^0-9]|FAILED: |FAIL |ERROR: |error: |runtime error|Sanitizer|"
+                     r"timed out|\*\*\*Timeout")
+AFTER_FAILURE = 3  # lines kept after a gtest "Failure" line
 
 
 def outputs(last_test_log):
@@ -58,7 +60,16 @@ def main():
         if lines is None:
             print("  (no output recorded in LastTest.log)")
             continue
-        marked = [l for l in lines if MARKERS.search(l)]
+        marked, seen, keep = [], set(), 0
+        for l in lines:
+            if MARKERS.search(l):
+                keep = AFTER_FAILURE if l.endswith("Failure") else 0
+                if l not in seen:
+                    seen.add(l)
+                    marked.append(l)
+            elif keep > 0:
+                keep -= 1
+                marked.append(l)
         tail = lines[-8:]
         shown = marked[: a.max_lines - len(tail)] + ["  ..."] + tail if marked else tail
         for l in shown:
