@@ -6,8 +6,8 @@
 #include <GL/glcorearb.h>
 
 #include <cstdio>
-#include <map>
 #include <mutex>
+#include <set>
 #include <utility>
 
 namespace tessera {
@@ -54,33 +54,34 @@ bool HasWord(const char* list, std::string_view word) {
   return false;
 }
 
-// EGL displays are per device and process-wide: eglTerminate on one would pull the
-// display from under every other context on it. Count our users of each display.
+// EGL displays are per device and process-wide, and EGL 1.4 does not count who
+// initialised one: eglTerminate from here would pull the display from under every
+// other context on it, ours or another library's in the same process. So a display
+// this process initialised stays initialised until the process exits (the OS frees
+// it then); destroying an EglContext destroys its context only. It also spares a
+// process that makes contexts again (a restarted lane, a test suite) the driver's
+// unload and reload, and leaves nothing for LeakSanitizer: Mesa's eglTerminate
+// unloads its driver modules, whose data still pointed at blocks it allocated.
+// (A display initialised here on which no context could be made is terminated again:
+// nothing of ours uses it.)
 std::mutex g_display_mutex;
-std::map<EGLDisplay, int> g_display_users;
+std::set<EGLDisplay> g_displays_kept;  // a context of ours was made on it
 
-bool AcquireDisplay(EGLDisplay display) {
+enum class DisplayAcquired { kFailed, kAlreadyKept, kInitialisedNow };
+
+DisplayAcquired AcquireDisplay(EGLDisplay display) {
   std::lock_guard<std::mutex> lock(g_display_mutex);
-  int& users = g_display_users[display];
-  if (users == 0) {
-    EGLint major = 0, minor = 0;
-    if (!eglInitialize(display, &major, &minor)) {
-      g_display_users.erase(display);
-      return false;
-    }
-  }
-  ++users;
-  return true;
+  if (g_displays_kept.count(display)) return DisplayAcquired::kAlreadyKept;
+  EGLint major = 0, minor = 0;
+  if (!eglInitialize(display, &major, &minor)) return DisplayAcquired::kFailed;
+  return DisplayAcquired::kInitialisedNow;
 }
-
-void ReleaseDisplay(EGLDisplay display) {
+void KeepDisplay(EGLDisplay display) {
   std::lock_guard<std::mutex> lock(g_display_mutex);
-  auto it = g_display_users.find(display);
-  if (it == g_display_users.end()) return;
-  if (--it->second == 0) {
-    eglTerminate(display);
-    g_display_users.erase(it);
-  }
+  g_displays_kept.insert(display);
+}
+void DropUnusedDisplay(EGLDisplay display, DisplayAcquired how) {
+  if (how == DisplayAcquired::kInitialisedNow) eglTerminate(display);
 }
 
 std::string GlString(GLenum name) {
@@ -118,13 +119,14 @@ Expected<std::unique_ptr<EglContext>> EglContext::Create(const EglContextOptions
       tried.push_back(EglFailure(what + ": eglGetPlatformDisplayEXT"));
       return false;
     }
-    if (!AcquireDisplay(display)) {
+    const DisplayAcquired acquired = AcquireDisplay(display);
+    if (acquired == DisplayAcquired::kFailed) {
       tried.push_back(EglFailure(what + ": eglInitialize"));
       return false;
     }
     auto fail = [&](const std::string& step) {
       tried.push_back(EglFailure(what + ": " + step));
-      ReleaseDisplay(display);
+      DropUnusedDisplay(display, acquired);
       return false;
     };
     if (!eglBindAPI(EGL_OPENGL_API)) return fail("eglBindAPI(EGL_OPENGL_API)");
@@ -151,10 +153,11 @@ Expected<std::unique_ptr<EglContext>> EglContext::Create(const EglContextOptions
     if (!eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, context)) {
       const std::string message = EglFailure(what + ": eglMakeCurrent");
       eglDestroyContext(display, context);
-      ReleaseDisplay(display);
+      DropUnusedDisplay(display, acquired);
       tried.push_back(message);
       return false;
     }
+    KeepDisplay(display);
     ctx->display_ = display;
     ctx->context_ = context;
     const char* vendor = eglQueryString(display, EGL_VENDOR);
@@ -236,8 +239,7 @@ EglContext::~EglContext() {
   if (display_ == nullptr) return;
   const bool was_current = eglGetCurrentContext() == context_;
   if (was_current) eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
-  eglDestroyContext(display_, context_);
-  ReleaseDisplay(display_);
+  eglDestroyContext(display_, context_);  // the display stays initialised: AcquireDisplay
   // EGL keeps per-thread state until released; with nothing current any more, free it.
   if (was_current) eglReleaseThread();
 }
