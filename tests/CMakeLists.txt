@@ -295,11 +295,12 @@ tessera_unit_test(source_status_test
   LABELS integration)
 # --- end fusion at scale ---
 
-# `tessera fusion --backend gl` with its grid on the GPU, fed by two simulated lasers.
+# `tessera fusion --backend gl` with its grid on the GPU, fed by two lossless log replays.
 add_executable(fusion_gl_resident_test integration/FusionGlResidentTest.cc)
 target_link_libraries(fusion_gl_resident_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 target_include_directories(fusion_gl_resident_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(fusion_gl_resident_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>")
+target_compile_definitions(fusion_gl_resident_test PRIVATE TESSERA_BIN="$<TARGET_FILE:tessera>"
+  TESSERA_DATA_DIR="${TESSERA_DATA_DIR}")
 add_dependencies(fusion_gl_resident_test tessera)
 gtest_discover_tests(fusion_gl_resident_test PROPERTIES LABELS "integration;gl" DISCOVERY_TIMEOUT 60)
 # The laser's fast-replay cap (--replay-max-hz) and the values it refuses.

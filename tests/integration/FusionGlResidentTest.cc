@@ -1,9 +1,10 @@
 // `tessera fusion --backend gl` as fusion runs it: the grid around the sensors kept on
 // the GPU (fusion/GridFuser.h, GridResidence::kBackend), fed by real processes over
-// DDS. Two simulated lasers at 10 Hz for 40 scans each: every model fused on the GPU,
-// nothing dropped or rejected, the stats JSON saying where the grid lived; and the same
-// with `--gl-grid host` for the host path's counters. Skipped (or failed where GL is
-// required, support/GlRequired.h) without an EGL device.
+// DDS. Two lasers replay the Intel lab log (30 scans each, as two sensors), lossless
+// (a fast replay waits for fusion: every scan gets in however slow fusion is, under a
+// sanitizer too): every model fused on the GPU, nothing dropped or rejected, the stats
+// JSON saying where the grid lived; and the same with `--gl-grid host`. Skipped (or
+// failed where GL is required, support/GlRequired.h) without an EGL device.
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -19,23 +20,28 @@
 namespace tessera {
 namespace {
 
-constexpr int kScans = 40;
+// At 3 Hz a laser each: two models every 333 ms, which fusion on llvmpipe keeps up with
+// even under TSan (about 130 ms a model there), so no backlog is left for the laser's
+// bounded wait for acknowledgements at exit (5 s) to cut short.
+constexpr int kScans = 30;
 
 class FusionGlResident : public IntegrationTest {
  protected:
-  FusionGlResident() : IntegrationTest("fusion-gl-resident") {}
+  FusionGlResident() : IntegrationTest("fusion-gl-resident", IntelLabLog()) {}
   // Fusion with `grid` ("gpu" or "host"), two lasers, then fusion's counters at exit.
   nlohmann::json Run(const std::string& grid) {
     const std::string stats = (dir_ / ("stats-" + grid + ".json")).string();
     TesseraProcess fusion("fusion-" + grid,
-                          {"fusion", "--backend", "gl", "--gl-grid", grid, "--domain", domain_, "--stats-json", stats},
+                          {"fusion", "--backend", "gl", "--gl-grid", grid, "--overflow", "back-pressure", "--domain",
+                           domain_, "--stats-json", stats},
                           dir_);
     std::vector<std::unique_ptr<TesseraProcess>> lasers;
-    for (const std::string corner : {"0", "2"})
+    for (const std::string id : {"a", "b"})
       lasers.push_back(std::make_unique<TesseraProcess>(
-          "laser-" + grid + "-" + corner,
-          std::vector<std::string>{"laser", "--source", "sim", "--corner", corner, "--sensor-id", "sim-" + corner,
-                                   "--rate-hz", "10", "--max-scans", std::to_string(kScans), "--domain", domain_},
+          "laser-" + grid + "-" + id,
+          std::vector<std::string>{"laser", "--source", "log", "--log", IntelLabLog(), "--replay", "fast",
+                                   "--replay-max-hz", "3", "--sensor-id", "intel-" + id, "--max-scans",
+                                   std::to_string(kScans), "--domain", domain_},
           dir_));
     for (auto& l : lasers) EXPECT_EQ(l->waitExit(120.0), 0) << l->err();
     const int status = fusion.stop();
@@ -55,7 +61,7 @@ class FusionGlResident : public IntegrationTest {
   std::string err_;
 };
 
-TEST_F(FusionGlResident, EveryModelOfTwoLasersIsFusedOnTheGpuGrid) {
+TEST_F(FusionGlResident, EveryScanOfTwoLasersIsFusedOnTheGpuGrid) {
   const nlohmann::json j = Run("gpu");
   if (no_gl_) TESSERA_GL_UNAVAILABLE("tessera fusion --backend gl found no GL context: " << err_);
   ASSERT_FALSE(j.empty());
