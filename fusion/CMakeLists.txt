@@ -50,7 +50,7 @@ add_library(tessera_gl
   gl/GlName.cc
   gl/GlProgram.cc
 )
-target_link_libraries(tessera_gl PUBLIC tessera_fusion OpenGL::EGL OpenGL::OpenGL)
+target_link_libraries(tessera_gl PUBLIC tessera_fusion OpenGL::EGL OpenGL::OpenGL ${CMAKE_DL_LIBS})
 
 # Backends by name, for the fusion service, the benchmarks and the shared test suite.
 add_library(tessera_warp_factory

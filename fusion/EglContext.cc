@@ -5,10 +5,15 @@
 #define GL_GLEXT_PROTOTYPES 1
 #include <GL/glcorearb.h>
 
+#include <dlfcn.h>
+#include <link.h>
+
 #include <cstdio>
+#include <map>
 #include <mutex>
-#include <set>
+#include <string>
 #include <utility>
+#include <vector>
 
 namespace tessera {
 namespace {
@@ -54,34 +59,54 @@ bool HasWord(const char* list, std::string_view word) {
   return false;
 }
 
-// EGL displays are per device and process-wide, and EGL 1.4 does not count who
-// initialised one: eglTerminate from here would pull the display from under every
-// other context on it, ours or another library's in the same process. So a display
-// this process initialised stays initialised until the process exits (the OS frees
-// it then); destroying an EglContext destroys its context only. It also spares a
-// process that makes contexts again (a restarted lane, a test suite) the driver's
-// unload and reload, and leaves nothing for LeakSanitizer: Mesa's eglTerminate
-// unloads its driver modules, whose data still pointed at blocks it allocated.
-// (A display initialised here on which no context could be made is terminated again:
-// nothing of ours uses it.)
+// EGL displays are per device and process-wide: eglTerminate on one would pull the
+// display from under every other context on it. Count our users of each display.
 std::mutex g_display_mutex;
-std::set<EGLDisplay> g_displays_kept;  // a context of ours was made on it
+std::map<EGLDisplay, int> g_display_users;
 
-enum class DisplayAcquired { kFailed, kAlreadyKept, kInitialisedNow };
+// Mesa's eglTerminate unloads its driver modules (dlclose), and the next context loads
+// them again; their data still pointed at a few blocks Mesa allocated, which LeakSanitizer
+// then reports from "<unknown module>" at exit (under `tessera fusion --backend gl` as in
+// the tests). Pinned after the first initialise (RTLD_NODELETE, the handle never closed),
+// they stay loaded until the process exits; eglTerminate still ends the display and its
+// threads. Other vendors' modules are left alone.
+void PinMesaDriverModules() {
+  std::vector<std::string> modules;
+  dl_iterate_phdr(
+      [](dl_phdr_info* info, size_t, void* out) {
+        const std::string name = info->dlpi_name != nullptr ? info->dlpi_name : "";
+        if (name.find("_dri.so") != std::string::npos || name.find("libgallium") != std::string::npos ||
+            name.find("libEGL_mesa") != std::string::npos || name.find("libglapi") != std::string::npos)
+          static_cast<std::vector<std::string>*>(out)->push_back(name);
+        return 0;
+      },
+      &modules);
+  for (const std::string& name : modules) (void)dlopen(name.c_str(), RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+}
 
-DisplayAcquired AcquireDisplay(EGLDisplay display) {
+bool AcquireDisplay(EGLDisplay display) {
   std::lock_guard<std::mutex> lock(g_display_mutex);
-  if (g_displays_kept.count(display)) return DisplayAcquired::kAlreadyKept;
-  EGLint major = 0, minor = 0;
-  if (!eglInitialize(display, &major, &minor)) return DisplayAcquired::kFailed;
-  return DisplayAcquired::kInitialisedNow;
+  int& users = g_display_users[display];
+  if (users == 0) {
+    EGLint major = 0, minor = 0;
+    if (!eglInitialize(display, &major, &minor)) {
+      g_display_users.erase(display);
+      return false;
+    }
+    PinMesaDriverModules();
+  }
+  ++users;
+  return true;
 }
-void KeepDisplay(EGLDisplay display) {
+
+void ReleaseDisplay(EGLDisplay display) {
   std::lock_guard<std::mutex> lock(g_display_mutex);
-  g_displays_kept.insert(display);
-}
-void DropUnusedDisplay(EGLDisplay display, DisplayAcquired how) {
-  if (how == DisplayAcquired::kInitialisedNow) eglTerminate(display);
+  auto it = g_display_users.find(display);
+  if (it == g_display_users.end()) return;
+  if (--it->second == 0) {
+    eglTerminate(display);
+    g_display_users.erase(it);
+  }
 }
 
 std::string GlString(GLenum name) {
@@ -119,14 +144,13 @@ Expected<std::unique_ptr<EglContext>> EglContext::Create(const EglContextOptions
       tried.push_back(EglFailure(what + ": eglGetPlatformDisplayEXT"));
       return false;
     }
-    const DisplayAcquired acquired = AcquireDisplay(display);
-    if (acquired == DisplayAcquired::kFailed) {
+    if (!AcquireDisplay(display)) {
       tried.push_back(EglFailure(what + ": eglInitialize"));
       return false;
     }
     auto fail = [&](const std::string& step) {
       tried.push_back(EglFailure(what + ": " + step));
-      DropUnusedDisplay(display, acquired);
+      ReleaseDisplay(display);
       return false;
     };
     if (!eglBindAPI(EGL_OPENGL_API)) return fail("eglBindAPI(EGL_OPENGL_API)");
@@ -153,11 +177,10 @@ Expected<std::unique_ptr<EglContext>> EglContext::Create(const EglContextOptions
     if (!eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, context)) {
       const std::string message = EglFailure(what + ": eglMakeCurrent");
       eglDestroyContext(display, context);
-      DropUnusedDisplay(display, acquired);
+      ReleaseDisplay(display);
       tried.push_back(message);
       return false;
     }
-    KeepDisplay(display);
     ctx->display_ = display;
     ctx->context_ = context;
     const char* vendor = eglQueryString(display, EGL_VENDOR);
@@ -239,7 +262,8 @@ EglContext::~EglContext() {
   if (display_ == nullptr) return;
   const bool was_current = eglGetCurrentContext() == context_;
   if (was_current) eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
-  eglDestroyContext(display_, context_);  // the display stays initialised: AcquireDisplay
+  eglDestroyContext(display_, context_);
+  ReleaseDisplay(display_);
   // EGL keeps per-thread state until released; with nothing current any more, free it.
   if (was_current) eglReleaseThread();
 }
