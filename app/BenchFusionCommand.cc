@@ -40,10 +40,12 @@ Expected<std::unique_ptr<FusionProcess>> SpawnFusion(const std::vector<std::stri
   return std::unique_ptr<FusionProcess>(std::make_unique<FusionChild>(std::move(*child)));
 }
 
-void RunBenchFusion(const FusionBenchmarkOptions& o, const std::string& json_path) {
+void RunBenchFusion(const FusionBenchmarkOptions& o, const std::string& json_path, const CLI::Option& gl_grid) {
   const char* role = "bench fusion";
   if (o.gl_filter != "box" && o.backend != "gl")
     throw CLI::ValidationError("--gl-filter", "texture needs --backend gl (it is the gl backend's filter)");
+  if (gl_grid.count() > 0 && o.backend != "gl")
+    throw CLI::ValidationError("--gl-grid", "needs --backend gl (it says where the gl backend keeps the grid)");
   std::fprintf(stderr,
                "tessera bench fusion: %d vehicles x %d sensors x %.1f Hz for %.0f s, backend %s, %d fusion shards, "
                "domain %d\n",
@@ -80,7 +82,7 @@ void AddBenchFusionCommand(CLI::App& bench) {
                   "fusion's warp backend (tessera fusion --backend); the default is tessera fusion's own");
   AddChoiceOption(*cmd, "--gl-filter", o->gl_filter, {"box", "texture"},
                   "with --backend gl: fusion's filter (tessera fusion --gl-filter)");
-  AddChoiceOption(*cmd, "--gl-grid", o->gl_grid, {"gpu", "host"},
+  CLI::Option* gl_grid = AddChoiceOption(*cmd, "--gl-grid", o->gl_grid, {"gpu", "host"},
                   "with --backend gl: where fusion keeps the grid (tessera fusion --gl-grid)");
   AddChoiceOption(*cmd, "--overflow", o->overflow, {"auto", "newest-wins", "back-pressure"},
                   "fusion's overflow policy (tessera fusion --overflow)");
@@ -94,7 +96,7 @@ void AddBenchFusionCommand(CLI::App& bench) {
   cmd->add_option("--domain", o->domain_id, "DDS domain (0: 200 + pid % 30, apart from demos and tests)")
       ->check(FiniteIn(0, 232));
   cmd->add_option("--json", *json_path, "write the result here too (default: stdout only)");
-  cmd->callback([o, json_path] { RunBenchFusion(*o, *json_path); });
+  cmd->callback([o, json_path, gl_grid] { RunBenchFusion(*o, *json_path, *gl_grid); });
 }
 
 }  // namespace tessera

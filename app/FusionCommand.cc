@@ -41,6 +41,7 @@ struct FusionCliOptions {
   GlFilter gl_filter = GlFilter::kBox;  // the gl backend's filter (fusion/GlWarp.h)
   // gl: where the grid of the region being observed lives (fusion/GridFuser.h).
   GridResidence gl_grid = GridResidence::kBackend;
+  bool gl_grid_given = false;   // --gl-grid on the command line: refused without a gl backend
   std::string stats_json;       // written at exit (the benchmark reads it)
   // Heap faulted in at start (app/HeapPrefault.h), sized to fusion's anonymous
   // memory at many sensors (docs/fusion.md, "Heap prefault"). 0: none, malloc as glibc sets it.
@@ -69,6 +70,9 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
       Fail(role, MakeError(ErrorKind::kInvalidArgument, "--gl-filter texture: needs --backend gl (it is the gl backend's filter)"));
     kind = WarpBackendKind::kGlTexture;
   }
+  if (o.gl_grid_given && !IsGlBackend(*kind))
+    Fail(role, MakeError(ErrorKind::kInvalidArgument,
+                         "--gl-grid: needs --backend gl (it says where the gl backend keeps the grid)"));
   WarpBackendSettings settings;
   // The safety radius's worst case is the host's (fusion/GridFuser.h): every model
   // would go to the host, so the grid stays there.
@@ -150,7 +154,7 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
                   Choices<GlFilter>{{"box", GlFilter::kBox}, {"texture", GlFilter::kTexture}},
                   "with --backend gl: box (each cell's footprint integrated, as the cpu backend) or texture (the "
                   "paper's trilinear mipmapped texture mapping, anisotropic where the GPU has it; docs/gpu.md)");
-  AddChoiceOption(*cmd, "--gl-grid", o->gl_grid,
+  CLI::Option* gl_grid = AddChoiceOption(*cmd, "--gl-grid", o->gl_grid,
                   Choices<GridResidence>{{"gpu", GridResidence::kBackend}, {"host", GridResidence::kHost}},
                   "with --backend gl: gpu (the grid around the sensors kept on the GPU, models added there in "
                   "batches, the changed chunks read back) or host (each model warped on the GPU, read back and "
@@ -220,7 +224,10 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
                   "heap faulted in at start, so the first samples do not pay first-touch page faults (MB; 0: none)")
       ->check(FiniteIn(0, 1024));
   cmd->add_option("--stats-json", o->stats_json, "write counters and latency percentiles here at exit (default: none)");
-  cmd->callback([o, &shutdown] { RunFusion(*o, shutdown); });
+  cmd->callback([o, gl_grid, &shutdown] {
+    o->gl_grid_given = gl_grid->count() > 0;
+    RunFusion(*o, shutdown);
+  });
 }
 
 }  // namespace tessera

@@ -299,11 +299,12 @@ Expected<FusionBenchmarkResult> RunFusionBenchmark(const FusionBenchmarkOptions&
                ".json");
     std::vector<std::string> fusion_args = {"tessera", "fusion", "--domain", std::to_string(domain),
                                             "--backend", o.backend, "--overflow", o.overflow,
-                                            "--gl-filter", o.gl_filter, "--gl-grid", o.gl_grid,
                                             "--lanes", std::to_string(o.lanes), "--cpu-simd", o.cpu_simd,
                                             "--status-hz", "4",
                                             "--stats-json", c.stats.string()};
     if (o.prefault_mb) fusion_args.insert(fusion_args.end(), {"--prefault-mb", std::to_string(*o.prefault_mb)});
+    // fusion refuses the gl backend's options with another backend.
+    if (o.backend == "gl") fusion_args.insert(fusion_args.end(), {"--gl-filter", o.gl_filter, "--gl-grid", o.gl_grid});
     if (o.shards > 1) {
       const std::string shard = std::to_string(i) + "/" + std::to_string(o.shards);
       fusion_args.insert(fusion_args.end(), {"--shard", shard, "--shard-delivery", o.shard_delivery});

@@ -362,7 +362,15 @@ void FusionService::finish() {
   threads_cpu_.process_ms = end.process_ms - cpu_at_start_.process_ms;
 }
 
+void FusionService::syncGrid() {
+  if (auto s = fuser_.syncResident(); !s) {
+    last_error_ = s.error().ToString();
+    sink_.note(EscapeForLog(last_error_));
+  }
+}
+
 void FusionService::publishGrid() {
+  syncGrid();  // every model fused so far in the WorldGrid, which everything below reads
   const int64_t stamp = clock_.wall_ns();
   const std::vector<ChunkKey> dirty = fuser_.grid().takeDirty();
   fused_published_ = fuser_.counters().fused;  // every change they made is in `dirty`
@@ -650,6 +658,7 @@ FusionStats FusionService::stats() const {
   s.resident_host_fallbacks = fuser_.counters().resident_host_fallbacks;
   s.resident_region_loads = fuser_.counters().resident_region_loads;
   s.resident_batch_failures = fuser_.counters().resident_batch_failures;
+  s.resident_models_unread = fuser_.counters().resident_models_unread;
   s.lanes = fuser_.laneCount();
   return s;
 }

@@ -185,6 +185,8 @@ class FusionService {
   void lap(FusionStage stage) { loop_laps_.lap(stage, MonotonicClockNs()); }
 
   // --- the publications, one by one ---
+  // The fuser's pending read-back (a GPU-resident grid) into the WorldGrid; a failure noted.
+  void syncGrid();
   void publishGrid();
   void publishMap(int64_t stamp_ns);
   void checkHealth(int64_t now_mono_ns);

@@ -128,6 +128,8 @@ class GlWarp final : public WarpBackend, public ResidentGrid {
   Expected<std::vector<CellBounds>> addModels(std::span<const PosedModel> models) override;
   Status writeCells(const GridPatch& values) override;
   Expected<std::vector<GridPatch>> readCells(std::span<const CellBounds> regions) override;
+  Status startReadCells(std::span<const CellBounds> regions) override { return startReadBack(regions); }
+  Expected<std::vector<GridPatch>> finishReadCells() override { return finishReadBack(); }
 
   const EglContext& context() const { return *context_; }
   bool anisotropic() const;

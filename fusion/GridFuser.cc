@@ -440,6 +440,14 @@ Status GridFuser::apply(const SensorModelSample& sample, SensorCounters& sc, con
 }
 
 Status GridFuser::fuse(const SensorModelSample& sample) {
+  if (resident_ != nullptr) {
+    // One item through the backend's grid, so that the two copies stay one map.
+    Status st = OkStatus();
+    fuseBatch(
+        1, [&](size_t) -> Expected<const SensorModelSample*> { return &sample; },
+        [&](size_t, const SensorModelSample*, const Status& s) { st = s; });
+    return st;
+  }
   SensorCounters* sc = nullptr;
   if (auto e = admit(sample, &sc)) return *e;
   prepare(sample, *lanes_.front(), scratch_);
@@ -558,6 +566,9 @@ void GridFuser::fuseBatch(size_t count, const BatchSource& source, const BatchDo
 std::vector<ChunkKey> GridFuser::evictChunksFarFrom(std::span<const EvictAnchor> anchors, double radius_m,
                                                    size_t min_evictable) {
   if (anchors.empty()) return {};
+  // A read-back in flight would bring evicted chunks back: it goes in first (a failure
+  // is counted and drops the region, which is then not written below).
+  if (resident_ != nullptr) (void)syncResident();
   const std::vector<ChunkKey> dirty = grid_.takeDirty();
   const std::unordered_set<ChunkKey, ChunkKeyHash> dirty_set(dirty.begin(), dirty.end());
   const double chunk_m = WorldGrid::kChunkCells * options_.cell_m;

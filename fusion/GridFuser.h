@@ -52,6 +52,17 @@ enum class GridResidence {
   kBackend,
 };
 
+// GridResidence::kBackend: when a batch's changed chunks come back to the WorldGrid.
+enum class ResidentReadBack {
+  // The copy is queued after the batch's draws and collected at the next batch (after
+  // its draws are queued) or at syncResident(), whichever comes first: the backend
+  // draws while the last batch is read and the caller goes on. The WorldGrid lags the
+  // backend's grid by at most one batch until syncResident().
+  kPipelined,
+  // Each batch waits for its own copy: the WorldGrid holds every batch on return.
+  kSynchronous,
+};
+
 struct GridFuserOptions {
   double cell_m = 0.05;
   float clamp_log_odds = 7.0f;        // |L| limit so the map stays responsive (paper 002)
@@ -78,6 +89,7 @@ struct GridFuserOptions {
   // kBackend: a model outside the region moves it only when this many models were
   // added since the last move; sooner (sensors far apart) it goes to the host.
   int resident_min_models_between_moves = 16;
+  ResidentReadBack resident_read_back = ResidentReadBack::kPipelined;
   Status validate() const;
 };
 
@@ -115,6 +127,9 @@ struct FuserCounters {
   uint64_t resident_host_fallbacks = 0;
   uint64_t resident_region_loads = 0;
   uint64_t resident_batch_failures = 0;
+  // Pipelined read-back (ResidentReadBack::kPipelined): models reported fused whose
+  // cells a failed read-back kept from the WorldGrid (the backend failed after done()).
+  uint64_t resident_models_unread = 0;
   // Samples that passed every rule but whose footprint touches no chunk of this shard
   // (GridFuserOptions::shard): skipped before the warp, not counted as fused. They
   // still advance their sensor's sequence and stamp, as in every other shard, so that
@@ -209,6 +224,14 @@ class GridFuser {
     return evictChunksFarFrom(std::span<const EvictAnchor>(&a, 1), radius_m, min_evictable);
   }
 
+  // GridResidence::kBackend with ResidentReadBack::kPipelined: the last batch's
+  // changed chunks may still be on their way to the WorldGrid. syncResident() waits
+  // for them and writes them in (marking their chunks dirty), so that grid() holds
+  // every model done() reported; call it before reading grid() to publish. A no-op
+  // otherwise. An error: the backend failed; those models' cells are not in the
+  // WorldGrid (counted in resident_models_unread) and the region is loaded afresh.
+  Status syncResident();
+
   WorldGrid& grid() { return grid_; }
   const WorldGrid& grid() const { return grid_; }
   const FuserCounters& counters() const { return counters_; }
@@ -240,14 +263,21 @@ class GridFuser {
   void fuseBatchResident(size_t count, const BatchSource& source, const BatchDone& done, StageLaps& laps);
   // Loads the square around `around` from the WorldGrid onto the backend.
   Status loadResidentRegion(const CellBounds& around);
-  // Copies the chunks the models changed (this shard's) back into the WorldGrid.
-  Status readBackResident(std::span<const CellBounds> changed);
+  // Copies the chunks the models changed (this shard's) back into the WorldGrid: at
+  // once (kSynchronous), or started here and written at syncResident() (kPipelined).
+  Status readBackResident(std::span<const CellBounds> changed, size_t models);
+  // Writes read-back chunk values into the WorldGrid where they differ from it.
+  void writeReadBack(const std::vector<ChunkKey>& keys, const std::vector<GridPatch>& patches);
   // Writes the WorldGrid's cells of `bounds` (inside the region) to the backend.
   Status writeResident(const CellBounds& bounds);
   GridFuserOptions options_;
   ResidentGrid* resident_ = nullptr;  // kBackend: the lane's grid
   CellBounds resident_region_;        // empty: nothing loaded (or a failure dropped it)
   uint64_t models_since_load_ = 0;
+  // kPipelined: the chunks of the read-back in flight and how many models it holds.
+  std::vector<ChunkKey> readback_keys_;
+  size_t readback_models_ = 0;
+  bool readback_pending_ = false;
   std::optional<ShardPartition> shard_;  // only when sharded: the unsharded path never asks it
   std::vector<std::unique_ptr<WarpBackend>> lanes_;
   std::unique_ptr<LanePool> pool_;   // lanes_.size() - 1 threads; none with one lane

@@ -9,7 +9,11 @@
 // (the pending models flushed, the new square loaded from the WorldGrid) or, when it
 // cannot move yet or the footprint is larger than the square, is warped and added on
 // the host after the pending models, and its cells are written back. done(i) comes
-// in item order once item i is in the WorldGrid: at the flush after it.
+// in item order once item i is in the grid: at the flush after it. With
+// ResidentReadBack::kPipelined the read-back of a flush is only queued there and is
+// written into the WorldGrid at the next flush (after that flush's draws are queued)
+// or at syncResident(), and before anything else reads or changes the WorldGrid or
+// the square (a move, a model on the host, eviction).
 //
 // Unknown cells. The backend's grid holds unknown as 0; the WorldGrid keeps NaN for a
 // cell never observed. A read-back cell whose value equals the host's (0 for unknown)
@@ -20,6 +24,7 @@
 #include <cmath>
 #include <set>
 
+#include "core/Check.h"
 #include "core/Clock.h"
 #include "fusion/GridFuser.h"
 
@@ -84,26 +89,42 @@ Status GridFuser::writeResident(const CellBounds& bounds) {
   return resident_->writeCells(p);
 }
 
-Status GridFuser::readBackResident(std::span<const CellBounds> changed) {
-  std::set<ChunkKey> keys;
+Status GridFuser::readBackResident(std::span<const CellBounds> changed, size_t models) {
+  std::set<ChunkKey> key_set;
   for (const CellBounds& c : changed) {
     const CellBounds b = Intersect(c, resident_region_);
     if (b.empty()) continue;
     const ChunkKey lo = WorldGrid::ChunkOf(b.min_x, b.min_y), hi = WorldGrid::ChunkOf(b.max_x - 1, b.max_y - 1);
     for (int32_t cy = lo.cy; cy <= hi.cy; ++cy)
       for (int32_t cx = lo.cx; cx <= hi.cx; ++cx)
-        if (!shard_ || shard_->ownsChunk({cx, cy})) keys.insert({cx, cy});
+        if (!shard_ || shard_->ownsChunk({cx, cy})) key_set.insert({cx, cy});
   }
-  if (keys.empty()) return OkStatus();
+  if (key_set.empty()) return OkStatus();
+  std::vector<ChunkKey> keys(key_set.begin(), key_set.end());
   std::vector<CellBounds> regions;
   regions.reserve(keys.size());
   for (const ChunkKey& k : keys) regions.push_back(WorldGrid::BoundsOf(k));  // inside: the region is chunk-aligned
-  auto patches = resident_->readCells(regions);
-  if (!patches) return patches.error();
+  if (options_.resident_read_back == ResidentReadBack::kSynchronous) {
+    auto patches = resident_->readCells(regions);
+    if (!patches) return patches.error();
+    writeReadBack(keys, *patches);
+    return OkStatus();
+  }
+  TESSERA_CHECK(!readback_pending_);  // every caller collected the last one first
+  if (auto s = resident_->startReadCells(regions); !s) return s;
+  readback_keys_ = std::move(keys);
+  readback_models_ = models;
+  readback_pending_ = true;
+  return OkStatus();
+}
+
+void GridFuser::writeReadBack(const std::vector<ChunkKey>& keys, const std::vector<GridPatch>& patches) {
+  TESSERA_CHECK(keys.size() == patches.size());
   const size_t cells = static_cast<size_t>(WorldGrid::kChunkCells) * WorldGrid::kChunkCells;
-  size_t i = 0;
-  for (const ChunkKey& k : keys) {
-    const std::vector<float>& gpu = (*patches)[i++].values;
+  for (size_t i = 0; i < keys.size(); ++i) {
+    const ChunkKey& k = keys[i];
+    const std::vector<float>& gpu = patches[i].values;
+    TESSERA_CHECK(gpu.size() == cells);
     const WorldGrid::Chunk* have = grid_.findChunk(k);
     WorldGrid::Chunk* c = nullptr;
     for (size_t j = 0; j < cells; ++j) {
@@ -117,6 +138,25 @@ Status GridFuser::readBackResident(std::span<const CellBounds> changed) {
       ++counters_.cells_updated;
     }
   }
+}
+
+Status GridFuser::syncResident() {
+  if (!readback_pending_) return OkStatus();
+  readback_pending_ = false;
+  auto patches = resident_->finishReadCells();
+  if (!patches) {
+    // Those models were reported fused: their cells are lost from the WorldGrid, and
+    // counted. The backend's grid is no longer trusted: loaded afresh at the next model.
+    ++counters_.resident_batch_failures;
+    counters_.resident_models_unread += readback_models_;
+    resident_region_ = CellBounds{};
+    readback_keys_.clear();
+    return MakeError(patches.error().kind, "the resident grid's read-back failed (" + std::to_string(readback_models_) +
+                                               " models fused on the GPU are not in the map): " +
+                                               patches.error().message);
+  }
+  writeReadBack(readback_keys_, *patches);
+  readback_keys_.clear();
   return OkStatus();
 }
 
@@ -143,7 +183,10 @@ void GridFuser::fuseBatchResident(size_t count, const BatchSource& source, const
       } else {
         for (const CellBounds& c : *changed)
           if (!c.empty()) counters_.cells_warped += static_cast<uint64_t>((c.max_x - c.min_x) * (c.max_y - c.min_y));
-        st = readBackResident(*changed);
+        // The last batch's copy, queued before these draws, is done or nearly: collected
+        // now, while the backend draws this batch; then this batch's copy is queued.
+        st = syncResident();
+        if (st.ok()) st = readBackResident(*changed, models.size());
       }
       laps.lap(FusionStage::kAdd, MonotonicClockNs());
       const double per_model_ms = static_cast<double>(t1 - t0) * 1e-6 / static_cast<double>(models.size());
@@ -229,6 +272,8 @@ void GridFuser::fuseBatchResident(size_t count, const BatchSource& source, const
         (resident_region_.empty() ||
          models_since_load_ >= static_cast<uint64_t>(options_.resident_min_models_between_moves))) {
       flush();
+      // The WorldGrid must hold every model before the square is loaded from it.
+      (void)syncResident();  // a failure is counted, and the square loaded below anyway
       if (!loadResidentRegion(fp)) ++counters_.resident_batch_failures;  // then to the host, below
     }
     if (on_backend && Inside(fp, resident_region_)) {
@@ -244,6 +289,9 @@ void GridFuser::fuseBatchResident(size_t count, const BatchSource& source, const
     // On the host, after the pending models (the grid's order is the items' order),
     // with the lane's own warp; then its cells on the backend too.
     flush();
+    // The host adds to the WorldGrid and writes its cells back: the read-back in flight,
+    // which holds those cells as they were, goes in first.
+    (void)syncResident();  // a failure is counted; the model is still added on the host
     ++counters_.resident_host_fallbacks;
     laps.lap(FusionStage::kQueue, MonotonicClockNs());
     prepare(sample, *lanes_.front(), scratch_);

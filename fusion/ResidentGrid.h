@@ -44,6 +44,12 @@ class ResidentGrid {
   virtual Status writeCells(const GridPatch& values) = 0;
   // Copies the regions (inside the grid) to the host, in order, after every model added so far.
   virtual Expected<std::vector<GridPatch>> readCells(std::span<const CellBounds> regions) = 0;
+  // readCells() in two halves, so that the caller works (and the backend draws the next
+  // models) while the copy runs: startReadCells() queues the copy of the regions as the
+  // grid is now and returns; finishReadCells() waits for it and returns the values. One
+  // read is pending at a time (kInvalidArgument otherwise); loadGrid drops a pending one.
+  virtual Status startReadCells(std::span<const CellBounds> regions) = 0;
+  virtual Expected<std::vector<GridPatch>> finishReadCells() = 0;
 };
 
 }  // namespace tessera

@@ -17,7 +17,6 @@
 #include "bench/WarpReport.h"
 #include "fusion/EglContext.h"
 #include "support/GlRequired.h"
-#include "support/KeepGlDriversLoaded.h"
 #include "support/RoomRange.h"
 
 namespace tessera {
@@ -28,14 +27,13 @@ constexpr int kScans = 25;  // two batches of 10 and a last, untimed, 5
 
 class ResidentBatchLog : public ::testing::Test {
  protected:
-  // One context held for the whole suite, its drivers pinned while it lives: the
-  // benchmark makes and drops contexts of its own, and the display they share is then
-  // never terminated under them (support/KeepGlDriversLoaded.h says why that matters).
+  // One context held for the whole suite: the benchmark makes and drops contexts of
+  // its own, and the display they share is then not initialised and terminated again
+  // for each.
   static void SetUpTestSuite() {
     auto context = EglContext::Create({});
     if (!context) return;  // each test reports GL missing itself
     held_ = std::move(*context).release();
-    KeepGlDriversLoaded();
   }
   static void TearDownTestSuite() {
     delete held_;

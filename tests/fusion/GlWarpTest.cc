@@ -13,7 +13,6 @@
 #include "fusion/ExactOverlayWarp.h"
 #include "fusion/SamplingWarp.h"
 #include "support/GlSuiteContext.h"
-#include "support/KeepGlDriversLoaded.h"
 #include "tests/fusion/WarpTestFixtures.h"
 
 namespace tessera {
@@ -53,7 +52,6 @@ TEST_F(GlWarpTest, ContextReportsItsRenderer) {
     o.device = EglDevicePreference::kSoftwareOnly;
     auto soft = EglContext::Create(o);
     ASSERT_TRUE(soft.ok()) << soft.error().ToString();
-    KeepGlDriversLoaded();
     EXPECT_TRUE((*soft)->info().software);
     EXPECT_EQ((*soft)->info().gl_renderer, info.gl_renderer);
     ASSERT_TRUE(context().makeCurrent().ok());  // Create made the new one current

@@ -39,7 +39,6 @@
 #include "fusion/GlWarp.h"
 #include "fusion/GridFuser.h"
 #include "support/GlSuiteContext.h"
-#include "support/KeepGlDriversLoaded.h"
 #include "tests/fusion/WarpTestFixtures.h"
 
 namespace tessera {
@@ -91,9 +90,13 @@ struct Fused {
   std::vector<ChunkKey> dirty;
 };
 
-// Fuses the samples in batches of `batch`, as FusionService drains its queues.
-Fused FuseAll(GridFuser& fuser, const std::vector<SensorModelSample>& samples, size_t batch) {
+// Fuses the samples in batches of `batch`, as FusionService drains its queues, and
+// publishes (syncResident, then the dirty chunks) after every `publish_every` batches
+// and at the end, so that a pipelined read-back spans batches as in fusion.
+Fused FuseAll(GridFuser& fuser, const std::vector<SensorModelSample>& samples, size_t batch,
+              size_t publish_every = 3) {
   Fused f;
+  size_t batches = 0;
   for (size_t at = 0; at < samples.size(); at += batch) {
     const size_t n = std::min(batch, samples.size() - at);
     size_t expected = 0;
@@ -105,6 +108,9 @@ Fused FuseAll(GridFuser& fuser, const std::vector<SensorModelSample>& samples, s
           EXPECT_TRUE(st.ok()) << st.error().ToString();
         });
     EXPECT_EQ(expected, n);
+    if (++batches % publish_every != 0 && at + n < samples.size()) continue;
+    const Status synced = fuser.syncResident();
+    EXPECT_TRUE(synced.ok()) << synced.error().ToString();
     for (const ChunkKey& k : fuser.grid().takeDirty()) f.dirty.push_back(k);
   }
   f.counters = fuser.counters();
@@ -270,6 +276,7 @@ TEST_F(GridFuserResidentTest, RefusedSamplesAreCountedInOrderAndLeaveTheGridAlon
         statuses.push_back(st.ok() ? "ok" : st.error().message);
       });
   ASSERT_EQ(statuses.size(), mixed.size());
+  ASSERT_TRUE(resident.syncResident().ok());
   EXPECT_NE(statuses[6].find("duplicate or out of order"), std::string::npos) << statuses[6];
   EXPECT_NE(statuses[7].find("finite on the resident grid"), std::string::npos) << statuses[7];
   EXPECT_NE(statuses[8], "ok");
@@ -307,6 +314,66 @@ TEST_F(GridFuserResidentTest, EvictedChunksStartAgainFromUnknownOnTheGpu) {
   const Agreement a = Compare(host.grid(), resident.grid(), 7.0f);
   EXPECT_GT(a.cells_known, 10000u);
   ExpectWithinRounding(a);
+}
+
+// The pipelined read-back (each batch's copy collected at the next batch) gives the
+// map of the synchronous one bit for bit, with the square moving, models falling back
+// to the host and an eviction in between: every path that reads or changes the
+// WorldGrid collects the copy in flight first. And it is pipelined: after the first
+// batch the WorldGrid is still empty, until syncResident().
+TEST_F(GridFuserResidentTest, PipelinedReadBackGivesTheSynchronousMapBitForBit) {
+  const auto samples = CsailSamples(200);
+  if (samples.size() < 200) GTEST_SKIP() << "needs " << testing::CsailLogPath();
+  GridFuserOptions o;
+  o.resident_region_cells = 1024;
+  o.resident_min_models_between_moves = 8;
+  const std::vector<SensorModelSample> first(samples.begin(), samples.begin() + 100),
+      rest(samples.begin() + 100, samples.end());
+  Fused fused[2];
+  std::vector<GridFuser> fusers;
+  for (ResidentReadBack mode : {ResidentReadBack::kPipelined, ResidentReadBack::kSynchronous}) {
+    o.resident_read_back = mode;
+    fusers.push_back(Resident(o));
+  }
+  for (size_t m = 0; m < 2; ++m) {
+    GridFuser& f = fusers[m];
+    // One batch alone: the pipelined copy is still in flight.
+    const std::vector<SensorModelSample> one(first.begin(), first.begin() + 10);
+    f.fuseBatch(
+        one.size(), [&](size_t i) -> Expected<const SensorModelSample*> { return &one[i]; },
+        [&](size_t, const SensorModelSample*, const Status& st) { EXPECT_TRUE(st.ok()); });
+    if (m == 0) {
+      EXPECT_EQ(f.grid().chunkCount(), 0u) << "the pipelined read-back was collected at once";
+    } else {
+      EXPECT_GT(f.grid().chunkCount(), 0u);
+    }
+    ASSERT_TRUE(f.syncResident().ok());
+    EXPECT_GT(f.grid().chunkCount(), 0u);
+    const std::vector<SensorModelSample> tail(first.begin() + 10, first.end());
+    fused[m] = FuseAll(f, tail, 7, 4);
+    const GridFuser::EvictAnchor near_start{samples[20].T_world_vehicle.x_m, samples[20].T_world_vehicle.y_m};
+    EXPECT_GT(f.evictChunksFarFrom(std::span<const GridFuser::EvictAnchor>(&near_start, 1), 15.0).size(), 0u);
+    const Fused more = FuseAll(f, rest, 7, 4);
+    fused[m].dirty.insert(fused[m].dirty.end(), more.dirty.begin(), more.dirty.end());
+    fused[m].counters = more.counters;
+  }
+  const FuserCounters &p = fused[0].counters, &sy = fused[1].counters;
+  EXPECT_GT(p.resident_region_loads, 1u);
+  EXPECT_GT(p.resident_host_fallbacks, 0u);
+  EXPECT_EQ(p.resident_batch_failures, 0u);
+  EXPECT_EQ(p.resident_models_unread, 0u);
+  EXPECT_EQ(p.fused, sy.fused);
+  EXPECT_EQ(p.resident_models, sy.resident_models);
+  EXPECT_EQ(p.resident_host_fallbacks, sy.resident_host_fallbacks);
+  EXPECT_EQ(p.resident_region_loads, sy.resident_region_loads);
+  EXPECT_EQ(p.cells_updated, sy.cells_updated);
+  EXPECT_EQ(p.chunks_evicted, sy.chunks_evicted);
+  const Agreement a = Compare(fusers[0].grid(), fusers[1].grid(), o.clamp_log_odds);
+  EXPECT_GT(a.cells_known, 10000u);
+  EXPECT_EQ(a.cells_differ, 0u);
+  EXPECT_EQ(a.known_differ, 0u);
+  EXPECT_EQ(std::set<ChunkKey>(fused[0].dirty.begin(), fused[0].dirty.end()),
+            std::set<ChunkKey>(fused[1].dirty.begin(), fused[1].dirty.end()));
 }
 
 // What the two warps make of the same 200 scans, each clamped after every model: the

@@ -17,7 +17,6 @@
 #include "fusion/ExactOverlayWarp.h"
 #include "fusion/WarpBackendFactory.h"
 #include "support/GlRequired.h"
-#include "support/KeepGlDriversLoaded.h"
 #include "tests/fusion/WarpTestFixtures.h"
 
 namespace tessera {
@@ -109,7 +108,6 @@ class WarpBackendSuite : public ::testing::TestWithParam<WarpBackendKind> {
       TESSERA_GL_UNAVAILABLE("backend '" << ToString(GetParam()) << "' unavailable: " << made.error().ToString());
     if (!made) GTEST_SKIP() << "backend '" << ToString(GetParam()) << "' unavailable: " << made.error().ToString();
     backend_ = std::move(*made);
-    KeepGlDriversLoaded();  // gl: see the header
     expect_ = ExpectationsFor(GetParam());
   }
   std::unique_ptr<WarpBackend> backend_;

@@ -1,6 +1,6 @@
 #pragma once
 // One headless GL context for a whole test suite (creating one is slow on llvmpipe,
-// and each eglTerminate leaves Mesa's blocks for LeakSanitizer: support/KeepGlDriversLoaded.h).
+// and its display is initialised once for the suite).
 // A machine without any EGL device skips every test of the suite with the reason, or
 // fails it where GL is required (support/GlRequired.h, CI=true); it never passes silently.
 //
@@ -12,7 +12,6 @@
 
 #include "fusion/EglContext.h"
 #include "support/GlRequired.h"
-#include "support/KeepGlDriversLoaded.h"
 
 namespace tessera::testing_gl {
 
@@ -22,7 +21,6 @@ class GlSuiteContext : public ::testing::Test {
     auto ctx = EglContext::Create({});
     if (ctx) {
       Context() = std::move(*ctx);
-      KeepGlDriversLoaded();
     } else {
       SkipReason() = ctx.error().ToString();
     }
