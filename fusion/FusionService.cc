@@ -657,6 +657,7 @@ FusionStats FusionService::stats() const {
   s.resident_models = fuser_.counters().resident_models;
   s.resident_host_fallbacks = fuser_.counters().resident_host_fallbacks;
   s.resident_region_loads = fuser_.counters().resident_region_loads;
+  s.resident_region_moves = fuser_.counters().resident_region_moves;
   s.resident_batch_failures = fuser_.counters().resident_batch_failures;
   s.resident_models_unread = fuser_.counters().resident_models_unread;
   s.lanes = fuser_.laneCount();

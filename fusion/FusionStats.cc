@@ -78,6 +78,7 @@ nlohmann::json ToJson(const FusionStats& s) {
             {"resident_models", s.resident_models},
             {"host_fallbacks", s.resident_host_fallbacks},
             {"region_loads", s.resident_region_loads},
+            {"region_moves", s.resident_region_moves},
             {"batch_failures", s.resident_batch_failures},
             {"unread_models", s.resident_models_unread}}},
           {"sensors", sensors}};

@@ -88,7 +88,8 @@ struct FusionStats {
   // and, on the backend, FuserCounters' resident_* counters.
   std::string grid_residence = "host";
   uint64_t resident_models = 0, resident_host_fallbacks = 0, resident_region_loads = 0,
-           resident_batch_failures = 0, resident_models_unread = 0;
+           resident_batch_failures = 0, resident_models_unread = 0,
+           resident_region_moves = 0;
   std::map<std::string, FusionSensorStats> sensors;
 };
 

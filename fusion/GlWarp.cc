@@ -179,6 +179,7 @@ struct GlWarp::Gl {
 
   // The persistent grid.
   GlName grid_tex, grid_fbo;
+  GlName spare_tex, spare_fbo;  // moveGrid's target, then swapped with the grid's
   CellBounds grid_region;
   double grid_cell_m = 0.0;
 };
@@ -443,6 +444,8 @@ Status GlWarp::setGrid(const CellBounds& region, double cell_m) {
                                                  " cells exceeds the GPU's largest texture (" +
                                                  std::to_string(gl.max_texture) + ")");
   dropPendingReadBack();
+  gl.spare_fbo.reset();  // moveGrid's, of the old size
+  gl.spare_tex.reset();
   gl.grid_tex = MakeTexture();
   glBindTexture(GL_TEXTURE_2D, gl.grid_tex.get());
   glTexStorage2D(GL_TEXTURE_2D, 1, GL_R32F, static_cast<GLsizei>(w), static_cast<GLsizei>(h));
@@ -782,6 +785,46 @@ Expected<std::vector<GridPatch>> GlWarp::finishReadBack() {
 Status GlWarp::loadGrid(const GridPatch& initial) {
   if (auto s = setGrid(initial.region, initial.cell_m); !s) return s;
   return writeCells(initial);
+}
+
+Status GlWarp::moveGrid(const CellBounds& region) {
+  if (auto s = context_->makeCurrent(); !s) return s;
+  Gl& gl = *gl_;
+  if (gl.grid_fbo.get() == 0) return MakeError(ErrorKind::kInvalidArgument, "no grid: call setGrid first");
+  const CellBounds old = gl.grid_region;
+  const int64_t w = old.max_x - old.min_x, h = old.max_y - old.min_y;
+  if (region.max_x - region.min_x != w || region.max_y - region.min_y != h)
+    return MakeError(ErrorKind::kInvalidArgument, "a grid moves to a region of its own size");
+  dropPendingReadBack();
+  if (gl.spare_fbo.get() == 0) {
+    gl.spare_tex = MakeTexture();
+    glBindTexture(GL_TEXTURE_2D, gl.spare_tex.get());
+    glTexStorage2D(GL_TEXTURE_2D, 1, GL_R32F, static_cast<GLsizei>(w), static_cast<GLsizei>(h));
+    gl.spare_fbo = MakeFramebuffer();
+    glBindFramebuffer(GL_FRAMEBUFFER, gl.spare_fbo.get());
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, gl.spare_tex.get(), 0);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      return MakeError(ErrorKind::kEnvironment, "R32F grid framebuffer is not complete");
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, gl.spare_fbo.get());
+  glDisable(GL_SCISSOR_TEST);
+  const GLfloat zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+  glClearBufferfv(GL_COLOR, 0, zero);
+  const CellBounds both = Intersect(old, region);
+  if (!both.empty()) {
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, gl.grid_fbo.get());
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, gl.spare_fbo.get());
+    glReadBuffer(GL_COLOR_ATTACHMENT0);
+    const auto sx = static_cast<GLint>(both.min_x - old.min_x), sy = static_cast<GLint>(both.min_y - old.min_y);
+    const auto dx = static_cast<GLint>(both.min_x - region.min_x), dy = static_cast<GLint>(both.min_y - region.min_y);
+    const auto bw = static_cast<GLint>(both.max_x - both.min_x), bh = static_cast<GLint>(both.max_y - both.min_y);
+    glBlitFramebuffer(sx, sy, sx + bw, sy + bh, dx, dy, dx + bw, dy + bh, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  }
+  std::swap(gl.grid_tex, gl.spare_tex);
+  std::swap(gl.grid_fbo, gl.spare_fbo);
+  gl.grid_region = region;
+  return GlCheck("grid move");
 }
 
 CellBounds GlWarp::gridRegion() const { return gl_->grid_fbo.get() == 0 ? CellBounds{} : gl_->grid_region; }

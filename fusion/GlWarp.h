@@ -123,6 +123,9 @@ class GlWarp final : public WarpBackend, public ResidentGrid {
   // GlGridClamp::kPerModel), readCells a read-back through a pixel buffer.
   ResidentGrid* residentGrid() override { return this; }
   Status loadGrid(const GridPatch& initial) override;
+  // A copy on the GPU between two textures (glBlitFramebuffer, same size, nearest: the
+  // values unchanged), the second allocated at the first move and kept.
+  Status moveGrid(const CellBounds& region) override;
   CellBounds gridRegion() const override;
   float clampLogOdds() const override { return options_.clamp_log_odds; }
   Expected<std::vector<CellBounds>> addModels(std::span<const PosedModel> models) override;

@@ -127,6 +127,9 @@ struct FuserCounters {
   uint64_t resident_host_fallbacks = 0;
   uint64_t resident_region_loads = 0;
   uint64_t resident_batch_failures = 0;
+  // Region loads that kept the overlap with the last square on the backend (moveGrid)
+  // and wrote only the rest from the WorldGrid.
+  uint64_t resident_region_moves = 0;
   // Pipelined read-back (ResidentReadBack::kPipelined): models reported fused whose
   // cells a failed read-back kept from the WorldGrid (the backend failed after done()).
   uint64_t resident_models_unread = 0;

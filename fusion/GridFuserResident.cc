@@ -55,6 +55,28 @@ Status GridFuser::loadResidentRegion(const CellBounds& around) {
   r.min_y = FloorToChunk(cy - side / 2);
   r.max_x = r.min_x + side;
   r.max_y = r.min_y + side;
+  const CellBounds old = resident_region_;
+  const CellBounds kept = Intersect(old, r);
+  resident_region_ = CellBounds{};
+  if (!kept.empty()) {
+    // The overlap stays where it is (equal to the WorldGrid's: every read-back was
+    // collected before a move); only the strips around it come from the host.
+    if (auto s = resident_->moveGrid(r); !s) return s;
+    resident_region_ = r;
+    const CellBounds strips[4] = {{r.min_x, r.min_y, r.max_x, kept.min_y},
+                                  {r.min_x, kept.max_y, r.max_x, r.max_y},
+                                  {r.min_x, kept.min_y, kept.min_x, kept.max_y},
+                                  {kept.max_x, kept.min_y, r.max_x, kept.max_y}};
+    for (const CellBounds& strip : strips)
+      if (auto s = writeResident(strip); !s) {
+        resident_region_ = CellBounds{};
+        return s;
+      }
+    models_since_load_ = 0;
+    ++counters_.resident_region_loads;
+    ++counters_.resident_region_moves;
+    return OkStatus();
+  }
   GridPatch p;
   p.reset(r, options_.cell_m);
   const int64_t n = WorldGrid::kChunkCells;
@@ -68,7 +90,6 @@ Status GridFuser::loadResidentRegion(const CellBounds& around) {
         for (int64_t lx = 0; lx < n; ++lx) row[lx] = std::isnan(src[lx]) ? 0.0f : src[lx];
       }
     }
-  resident_region_ = CellBounds{};
   if (auto s = resident_->loadGrid(p); !s) return s;
   resident_region_ = r;
   models_since_load_ = 0;
@@ -80,11 +101,20 @@ Status GridFuser::writeResident(const CellBounds& bounds) {
   const CellBounds b = Intersect(bounds, resident_region_);
   if (b.empty()) return OkStatus();
   GridPatch p;
-  p.reset(b, options_.cell_m);
-  for (int64_t iy = b.min_y; iy < b.max_y; ++iy)
-    for (int64_t ix = b.min_x; ix < b.max_x; ++ix) {
-      const float v = grid_.get(ix, iy);
-      p.values[static_cast<size_t>((iy - b.min_y) * p.width() + (ix - b.min_x))] = std::isnan(v) ? 0.0f : v;
+  p.reset(b, options_.cell_m);  // zeros: unknown, and chunks the host does not hold
+  const int64_t n = WorldGrid::kChunkCells;
+  const ChunkKey lo = WorldGrid::ChunkOf(b.min_x, b.min_y), hi = WorldGrid::ChunkOf(b.max_x - 1, b.max_y - 1);
+  for (int32_t ky = lo.cy; ky <= hi.cy; ++ky)
+    for (int32_t kx = lo.cx; kx <= hi.cx; ++kx) {
+      const WorldGrid::Chunk* c = grid_.findChunk({kx, ky});
+      if (c == nullptr) continue;
+      const CellBounds part = Intersect(WorldGrid::BoundsOf({kx, ky}), b);
+      const int64_t x0 = int64_t{kx} * n, y0 = int64_t{ky} * n;
+      for (int64_t iy = part.min_y; iy < part.max_y; ++iy) {
+        const float* src = c->data() + (iy - y0) * n;
+        float* dst = p.values.data() + (iy - b.min_y) * p.width() + (part.min_x - b.min_x);
+        for (int64_t ix = part.min_x; ix < part.max_x; ++ix, ++dst) *dst = std::isnan(src[ix - x0]) ? 0.0f : src[ix - x0];
+      }
     }
   return resident_->writeCells(p);
 }

@@ -31,6 +31,10 @@ class ResidentGrid {
   // Replaces the grid by initial.region with initial's values (finite; unknown as 0).
   // kOutOfRange when the backend cannot hold a region that large.
   virtual Status loadGrid(const GridPatch& initial) = 0;
+  // Moves the grid to `region`, of the same size: the cells in both keep their values
+  // (copied where the grid is, not through the host), the others are 0 for the caller
+  // to write. kInvalidArgument before a loadGrid or for another size. Drops a pending read.
+  virtual Status moveGrid(const CellBounds& region) = 0;
   // The region loaded last; empty before the first loadGrid.
   virtual CellBounds gridRegion() const = 0;
   // The limit every cell is clamped to after each model (|L| <= clamp).

@@ -414,6 +414,59 @@ TEST_F(GlWarpTest, AStartedReadBackHoldsTheGridAsItWasAtTheStart) {
   EXPECT_FALSE(warp->readBackPending());
 }
 
+// moveGrid: the cells of both regions keep their values bit for bit, the others are 0,
+// and later models land at their new place; a region of another size is refused.
+TEST_F(GlWarpTest, AMovedGridKeepsTheOverlapAndZeroesTheRest) {
+  auto warp = Make(GlFilter::kBox);
+  ASSERT_NE(warp, nullptr);
+  const PolarModel scan = SyntheticScan();
+  const CellBounds first{-256, -256, 256, 256};
+  EXPECT_EQ(warp->moveGrid(first).error().kind, ErrorKind::kInvalidArgument);  // no grid yet
+  ASSERT_TRUE(warp->setGrid(first, 0.05).ok());
+  ASSERT_TRUE(warp->accumulate(scan, Pose2{0.0, 0.0, 0.4}).ok());
+  ASSERT_TRUE(warp->accumulate(scan, Pose2{1.0, -2.0, 2.0}).ok());
+  GridPatch before;
+  before.reset(first, 0.05);
+  ASSERT_TRUE(warp->readBack(before).ok());
+  EXPECT_EQ(warp->moveGrid({0, 0, 100, 100}).error().kind, ErrorKind::kInvalidArgument);  // another size
+  const CellBounds second{-64, -320, 448, 192};  // 192 cells east, 64 south
+  for (int step = 0; step < 2; ++step) {  // the second move reuses the spare texture
+    const CellBounds to = step == 0 ? second : first;
+    const CellBounds from = step == 0 ? first : second;
+    ASSERT_TRUE(warp->moveGrid(to).ok());
+    EXPECT_EQ(warp->gridRegion().min_x, to.min_x);
+    GridPatch after;
+    after.reset(to, 0.05);
+    ASSERT_TRUE(warp->readBack(after).ok());
+    const CellBounds both = Intersect(first, second);
+    int64_t kept_nonzero = 0;
+    for (int64_t iy = to.min_y; iy < to.max_y; ++iy)
+      for (int64_t ix = to.min_x; ix < to.max_x; ++ix) {
+        const bool in_both = ix >= both.min_x && ix < both.max_x && iy >= both.min_y && iy < both.max_y;
+        const float want = in_both ? before.at(ix, iy) : 0.0f;
+        ASSERT_EQ(after.at(ix, iy), want) << "step " << step << " cell " << ix << "," << iy;
+        kept_nonzero += in_both && want != 0.0f;
+      }
+    EXPECT_GT(kept_nonzero, 1000) << "from " << from.min_x;
+    before.reset(to, 0.05);
+    ASSERT_TRUE(warp->readBack(before).ok());
+  }
+  // A model after the move lands where a fresh grid of that region puts it.
+  ASSERT_TRUE(warp->clearGrid().ok());
+  ASSERT_TRUE(warp->moveGrid(second).ok());
+  ASSERT_TRUE(warp->accumulate(scan, Pose2{3.0, -1.0, -0.7}).ok());
+  GridPatch moved, fresh;
+  moved.reset(second, 0.05);
+  ASSERT_TRUE(warp->readBack(moved).ok());
+  auto other = Make(GlFilter::kBox);
+  ASSERT_NE(other, nullptr);
+  ASSERT_TRUE(other->setGrid(second, 0.05).ok());
+  ASSERT_TRUE(other->accumulate(scan, Pose2{3.0, -1.0, -0.7}).ok());
+  fresh.reset(second, 0.05);
+  ASSERT_TRUE(other->readBack(fresh).ok());
+  EXPECT_EQ(moved.values, fresh.values);
+}
+
 // GlGridClamp::kPerModel: the grid kept on the GPU is clamped after every model, as the
 // CPU's WorldGrid::addRuns does: each model's own values (read back alone from a grid
 // that clamps nothing) added on the host one by one with std::clamp give the same grid.

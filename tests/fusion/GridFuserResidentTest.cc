@@ -195,11 +195,12 @@ class GridFuserResidentTest : public testing_gl::GlSuiteContext {
     const Fused r = FuseAll(resident, samples, batch);
     const Agreement a = Compare(host.grid(), resident.grid(), o.clamp_log_odds);
     std::printf("resident vs host (gl warp): %zu chunks, %zu known cells, %zu differ (max %.3g, mean %.3g), %zu known in one only; "
-                "resident: %llu models on the GPU, %llu on the host, %llu region loads\n",
+                "resident: %llu models on the GPU, %llu on the host, %llu region loads (%llu moves on the GPU)\n",
                 a.chunks, a.cells_known, a.cells_differ, a.max_abs, a.sum_abs / std::max<size_t>(1, a.cells_known), a.known_differ,
                 static_cast<unsigned long long>(r.counters.resident_models),
                 static_cast<unsigned long long>(r.counters.resident_host_fallbacks),
-                static_cast<unsigned long long>(r.counters.resident_region_loads));
+                static_cast<unsigned long long>(r.counters.resident_region_loads),
+                static_cast<unsigned long long>(r.counters.resident_region_moves));
     EXPECT_GT(a.cells_known, 10000u);
     ExpectWithinRounding(a);
     EXPECT_EQ(host.grid().chunkCount(), resident.grid().chunkCount());
@@ -232,6 +233,7 @@ TEST_F(GridFuserResidentTest, ASmallRegionMovesAndFallsBackToTheHostAndStillMatc
   FuserCounters c;
   ExpectSameAsHost(samples, o, 25, &c);
   EXPECT_GT(c.resident_region_loads, 1u);
+  EXPECT_GT(c.resident_region_moves, 0u);  // moves that kept the overlap on the GPU
   EXPECT_GT(c.resident_host_fallbacks, 0u);
   EXPECT_GT(c.resident_models, 0u);
 }
@@ -366,6 +368,7 @@ TEST_F(GridFuserResidentTest, PipelinedReadBackGivesTheSynchronousMapBitForBit) 
   EXPECT_EQ(p.resident_models, sy.resident_models);
   EXPECT_EQ(p.resident_host_fallbacks, sy.resident_host_fallbacks);
   EXPECT_EQ(p.resident_region_loads, sy.resident_region_loads);
+  EXPECT_EQ(p.resident_region_moves, sy.resident_region_moves);
   EXPECT_EQ(p.cells_updated, sy.cells_updated);
   EXPECT_EQ(p.chunks_evicted, sy.chunks_evicted);
   const Agreement a = Compare(fusers[0].grid(), fusers[1].grid(), o.clamp_log_odds);
