@@ -89,6 +89,9 @@ void AddBenchFusionCommand(CLI::App& bench) {
   cmd->add_option("--prefault-mb", o->prefault_mb,
                   "fusion's heap prefault, tessera fusion --prefault-mb (MB) (default: fusion's own)")
       ->check(FiniteIn(0, 1024));
+  cmd->add_option("--max-batch", o->max_batch,
+                  "models fusion takes per drain, tessera fusion --max-batch (default: fusion's own)")
+      ->check(FiniteIn(1, 64));
   cmd->add_option("--lanes", o->lanes, "samples fusion warps at once (tessera fusion --lanes; 0: its default)")
       ->check(FiniteIn(0, 64));
   AddChoiceOption(*cmd, "--cpu-simd", o->cpu_simd, {"best", "sse2", "avx2", "avx512"},

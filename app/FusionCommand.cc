@@ -159,6 +159,10 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
                   "with --backend gl: gpu (the grid around the sensors kept on the GPU, models added there in "
                   "batches, the changed chunks read back) or host (each model warped on the GPU, read back and "
                   "added on the host; docs/gpu.md)");
+  cmd->add_option("--max-batch", s.max_batch,
+                  "models fused per drain of the queues (with --backend gl: one GPU submission); each holds a "
+                  "decoded dense model in memory (MBs)")
+      ->check(FiniteIn(1, 64));
   cmd->add_option("--lanes", o->lanes,
                   "samples decoded and warped at once, one per thread (0: one per hardware thread; gl: always 1)")
       ->check(FiniteIn(0, 64));

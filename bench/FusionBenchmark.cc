@@ -303,6 +303,7 @@ Expected<FusionBenchmarkResult> RunFusionBenchmark(const FusionBenchmarkOptions&
                                             "--status-hz", "4",
                                             "--stats-json", c.stats.string()};
     if (o.prefault_mb) fusion_args.insert(fusion_args.end(), {"--prefault-mb", std::to_string(*o.prefault_mb)});
+    if (o.max_batch) fusion_args.insert(fusion_args.end(), {"--max-batch", std::to_string(*o.max_batch)});
     // fusion refuses the gl backend's options with another backend.
     if (o.backend == "gl") fusion_args.insert(fusion_args.end(), {"--gl-filter", o.gl_filter, "--gl-grid", o.gl_grid});
     if (o.shards > 1) {

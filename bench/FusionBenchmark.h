@@ -58,6 +58,7 @@ struct FusionBenchmarkOptions {
   int lanes = 0;                   // fusion's --lanes (0: its default, one per hardware thread)
   std::string cpu_simd = "best";   // fusion's --cpu-simd
   std::optional<int> prefault_mb;  // fusion's --prefault-mb (unset: its default)
+  std::optional<int> max_batch;    // fusion's --max-batch (unset: its default)
   int domain_id = 0;               // 0: 200 + pid % 30, apart from demos and tests
   int ticks = 50;                  // distinct precomputed scans per corner (5 s of the loop at 10 Hz)
   int resolvedDomain() const;

@@ -42,7 +42,7 @@ struct WaveletLiveReplay::Impl final : SensorModelSink, FusionSink {
       : replay_hz(o.replay_hz),
         world(WorldMapOptions{o.cell_m}, SeedMode::kFromGrid),
         feed(world, MapFeedOptions{o.cell_m}),
-        decoder(FusionService::kMaxBatch),
+        decoder(FusionService::kDefaultMaxBatch),
         published_grid(o.cell_m) {}
 
   // --- The laser process's writer (SensorModelPublisher without the DataWriter) ---

@@ -66,7 +66,7 @@ Expected<std::unique_ptr<FusionNode>> FusionNode::Create(const FusionNodeOptions
   auto publisher = FusionPublisher::Create(*n->ctx_, options.map_frame);
   if (!publisher) return publisher.error();
   n->publisher_ = std::move(*publisher);
-  n->decoder_ = std::make_unique<FusionWireDecoder>(FusionService::kMaxBatch);
+  n->decoder_ = std::make_unique<FusionWireDecoder>(service_options.max_batch);
   n->service_ =
       std::make_unique<FusionService>(std::move(service_options), std::move(lanes), *n->decoder_, *n->publisher_);
   n->model_reader_ = std::make_unique<FusionModelReader>(*n->reader_, n->bindings_.get());

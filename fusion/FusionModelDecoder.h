@@ -17,7 +17,7 @@ class EncodedModel {
   virtual ~EncodedModel() = default;
 };
 
-// Decodes queued models, one slot per item of a batch (FusionService::kMaxBatch).
+// Decodes queued models, one slot per item of a batch (FusionServiceOptions::max_batch).
 class FusionModelDecoder {
  public:
   virtual ~FusionModelDecoder() = default;

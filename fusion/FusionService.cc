@@ -20,6 +20,9 @@ Status FusionServiceOptions::validate() const {
     return MakeError(ErrorKind::kInvalidArgument, "evict_radius_m must be in [0, 1e6] m");
   if (!(evict_anchor_idle_s > 0.0 && evict_anchor_idle_s <= 1e6))
     return MakeError(ErrorKind::kInvalidArgument, "evict_anchor_idle_s must be in ]0, 1e6] s");
+  if (max_batch < 1 || max_batch > FusionService::kMaxBatchLimit)
+    return MakeError(ErrorKind::kInvalidArgument,
+                     "max_batch must be in 1.." + std::to_string(FusionService::kMaxBatchLimit));
   if (delivery == ModelDelivery::kShardFiltered && !(fuser.shard && fuser.shard->shard_count > 1))
     return MakeError(ErrorKind::kInvalidArgument, "filtered model delivery needs a shard of two or more (--shard I/N)");
   return OkStatus();
@@ -177,7 +180,7 @@ void FusionService::reject(const std::string& error) {
 
 size_t FusionService::fuseBatch() {
   batch_.clear();
-  while (batch_.size() < kMaxBatch) {
+  while (batch_.size() < o_.max_batch) {
     auto p = queues_.popRoundRobin();
     if (!p) break;
     batch_.push_back(std::move(*p));

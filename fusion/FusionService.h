@@ -7,7 +7,7 @@
 // describes the service.
 //
 // One thread accepts, fuses and publishes, so nothing here takes a lock. A batch is
-// at most kMaxBatch samples, taken round-robin from the queues: GridFuser::fuseBatch
+// at most max_batch samples, taken round-robin from the queues: GridFuser::fuseBatch
 // decodes and warps them on its lanes and adds them in order on this thread, so a
 // sample waits behind at most one batch before the next drain.
 #include <array>
@@ -89,16 +89,22 @@ struct FusionServiceOptions {
   double map_hz = 1.0;            // the full rt/map
   double status_hz = 1.0;
   std::string fusion_id = "fusion";
+  // Samples fused between two drains (FusionService::kDefaultMaxBatch says why 8): on
+  // a GPU-resident grid one submission. Each costs the decoder a dense model of memory
+  // (megabytes); the decoder must have this many slots. 1..kMaxBatchLimit.
+  size_t max_batch = 8;
   // The fuser's, the queues', the health's and the window's, in that order.
   Status validate() const;
 };
 
 class FusionService {
  public:
-  // Samples fused between two drains: enough to keep the lanes busy and make the
-  // drain's cost per sample small, few enough that a sample arriving during a batch
-  // waits little and that the decoders' dense models stay few (docs/fusion.md).
-  static constexpr size_t kMaxBatch = 8;
+  // Samples fused between two drains by default: enough to keep the lanes busy and make
+  // the drain's cost per sample small, few enough that a sample arriving during a batch
+  // waits little and that the decoders' dense models stay few (docs/fusion.md). A GPU
+  // takes larger batches (FusionServiceOptions::max_batch), up to the limit.
+  static constexpr size_t kDefaultMaxBatch = 8;
+  static constexpr size_t kMaxBatchLimit = 64;
   // Samples a drain takes at most from one newest-wins sensor (fairness).
   static constexpr size_t kNewestWinsPerPass = 256;
 
@@ -163,7 +169,7 @@ class FusionService {
   uint64_t vehicleWritersRefused() const { return vehicle_writers_refused_; }
 
   // --- the loop ---
-  // Fuses up to kMaxBatch queued samples, taken round-robin; returns how many were
+  // Fuses up to max_batch queued samples, taken round-robin; returns how many were
   // taken from the queues.
   size_t fuseBatch();
   size_t queued() const { return queues_.totalDepth(); }

@@ -54,7 +54,7 @@ TEST(FusionModelReaderIdentity, AnotherWritersModelsAndDisposeAreRefused) {
   ASSERT_TRUE(so.validate().ok());
   std::vector<std::unique_ptr<WarpBackend>> lanes;
   lanes.push_back(std::make_unique<SamplingWarp>());
-  FusionWireDecoder decoder(FusionService::kMaxBatch);
+  FusionWireDecoder decoder(FusionService::kDefaultMaxBatch);
   NoteRecordingSink sink;
   FusionService service(so, std::move(lanes), decoder, sink);
   FusionModelReader model_reader(**reader, &bindings);

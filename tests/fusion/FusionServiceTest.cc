@@ -120,6 +120,7 @@ class FusionServiceTest : public ::testing::Test {
     FusionServiceOptions o;
     o.fuser.cell_m = 0.5;
     o.overflow = overflow;
+    o.max_batch = max_batch_;
     EXPECT_TRUE(o.validate().ok());
     std::vector<std::unique_ptr<WarpBackend>> lanes;
     lanes.push_back(lane ? std::move(lane) : std::make_unique<SamplingWarp>());
@@ -132,6 +133,7 @@ class FusionServiceTest : public ::testing::Test {
   }
 
   int64_t wall_ns_ = 1'000'000'000'000, mono_ns_ = 5'000'000'000;
+  size_t max_batch_ = FusionService::kDefaultMaxBatch;
   TestDecoder decoder_;
   RecordingSink sink_;
 };
@@ -176,7 +178,7 @@ TEST_F(FusionServiceTest, WaitingModelsAreFusedInBatchesOfAtMostEightRoundRobin)
   for (uint64_t seq = 1; seq <= 6; ++seq) Accept(*s, "a", seq);
   for (uint64_t seq = 1; seq <= 5; ++seq) Accept(*s, "b", seq);
   EXPECT_EQ(s->queued(), 11u);
-  EXPECT_EQ(s->fuseBatch(), FusionService::kMaxBatch);
+  EXPECT_EQ(s->fuseBatch(), FusionService::kDefaultMaxBatch);
   EXPECT_EQ(s->queued(), 3u);
   EXPECT_EQ(s->stats().fused, 8u);
   EXPECT_EQ(s->stats().sensors.at("a").fused, 4u);  // round robin: a, b, a, b, ...
@@ -187,6 +189,26 @@ TEST_F(FusionServiceTest, WaitingModelsAreFusedInBatchesOfAtMostEightRoundRobin)
   EXPECT_EQ(st.fused, 11u);
   EXPECT_EQ(st.rejected, 0u);
   EXPECT_EQ(st.sensors.at("a").max_queue_depth, 6u);
+}
+
+// A GPU takes larger batches (--max-batch): that many at once, round robin, in order.
+TEST_F(FusionServiceTest, ALargerMaxBatchTakesThatManyModelsAtOnce) {
+  max_batch_ = 24;
+  auto s = Make();
+  for (uint64_t seq = 1; seq <= 8; ++seq)  // each sensor's queue full (capacity 8)
+    for (const char* id : {"a", "b", "c", "d"}) Accept(*s, id, seq);
+  EXPECT_EQ(s->fuseBatch(), 24u);
+  for (const char* id : {"a", "b", "c", "d"}) EXPECT_EQ(s->stats().sensors.at(id).fused, 6u) << id;
+  EXPECT_EQ(s->fuseBatch(), 8u);
+  EXPECT_EQ(s->stats().fused, 32u);
+  EXPECT_EQ(s->stats().rejected, 0u);
+  FusionServiceOptions o;
+  for (size_t bad : {size_t{0}, FusionService::kMaxBatchLimit + 1}) {
+    o.max_batch = bad;
+    const Status st = o.validate();
+    ASSERT_FALSE(st.ok()) << bad;
+    EXPECT_NE(st.error().message.find("max_batch"), std::string::npos);
+  }
 }
 
 TEST_F(FusionServiceTest, AModelReachesTheGridAndItsDeltaIsPublished) {

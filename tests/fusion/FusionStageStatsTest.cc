@@ -35,7 +35,7 @@ TEST(FusionStageStats, StagesCoverTheLoopsTimeAndEveryWarpIsTimed) {
   for (uint64_t seq = 1; seq <= 6; ++seq)
     for (const char* id : {"a", "b"}) s.accept(id, seq, WriterKey{1}, OneBeamModel(id, seq), WallClockNs(), MonotonicClockNs());
   s.lap(FusionStage::kTake);
-  EXPECT_EQ(s.fuseBatch(), FusionService::kMaxBatch);
+  EXPECT_EQ(s.fuseBatch(), FusionService::kDefaultMaxBatch);
   s.publishDue(MonotonicClockNs());  // the first status and health check are due
   s.finish();
   const int64_t t1 = MonotonicClockNs();

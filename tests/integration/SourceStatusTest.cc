@@ -116,7 +116,7 @@ TEST(SourceStatus, AWriterBoundToAnotherSensorIsRefusedAsAnIdentityMismatch) {
   FusionServiceOptions so;
   so.fuser.cell_m = 0.5;
   ASSERT_TRUE(so.validate().ok());
-  FusionWireDecoder decoder(FusionService::kMaxBatch);
+  FusionWireDecoder decoder(FusionService::kDefaultMaxBatch);
   NoteRecordingSink sink;
   FusionService service(so, OneLane(), decoder, sink);
   FusionSourceStatusReader source_reader(**reader, &bindings);
