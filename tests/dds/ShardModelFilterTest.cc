@@ -376,7 +376,15 @@ TEST(ShardContentFilter, AShardsReaderTakesOnlyTheModelsThatCanTouchItsChunks) {
   take();
   EXPECT_EQ(got, expected);
   EXPECT_EQ(ShardModelFilterFactory::Instance().counters().withheld - withheld_before, withheld);
-  // A filter the factory cannot make (another expression) is refused, as an error.
+}
+
+// A filter the factory cannot make (another expression) is refused, as an error. Apart
+// from the test above: a third participant deleted just before the others made Fast
+// DDS 2.9 crash in their teardown (an intraprocess GAP to the deleted participant's
+// discovery reader, StatefulWriter::intraprocess_gap), one run in a few dozen under load.
+TEST(ShardContentFilter, AFilterOfAnotherExpressionIsRefused) {
+  DdsOptions o;
+  o.domain_id = ClaimTestDomain();
   auto other = DdsContext::Create(o);
   ASSERT_TRUE(other.ok());
   ASSERT_TRUE(ShardModelFilterFactory::Instance().registerWith(*(*other)->participant()).ok());
