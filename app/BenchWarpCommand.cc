@@ -28,6 +28,7 @@ struct BenchWarpCliOptions {
   double cell_m = 0.05;
   std::string cpu_simd = "best";
   int batch = 0;
+  GlBatchKernel gl_batch_kernel = GlBatchKernel::kAuto;
   std::string json;
 };
 
@@ -39,6 +40,7 @@ void RunBenchWarp(const BenchWarpCliOptions& cli, const std::vector<WarpComparat
   o.scans = cli.scans;
   o.cell_m = cli.cell_m;
   o.batch = cli.batch;
+  o.gl_batch_kernel = cli.gl_batch_kernel;
   if (cli.scans < 1) throw CLI::ValidationError("--scans", "must be >= 1");
   if (!(cli.cell_m >= 0.005 && cli.cell_m <= 10.0)) throw CLI::ValidationError("--cell-m", "must be in [0.005, 10] m");
   if (auto s = ParseGridExtent(cli.grid_m, o); !s) throw CLI::ValidationError("--grid-m", s.error().message);
@@ -80,6 +82,12 @@ void AddBenchWarpOptions(CLI::App& cmd, std::vector<WarpComparatorFactory> extra
                  "also the cost of one model in batches of N (gl kinds: into the grid kept on the GPU, the changed "
                  "chunks read back; docs/gpu.md); 0: off")
       ->check(FiniteIn(0, 10000));
+  AddChoiceOption(cmd, "--gl-batch-kernel", o->gl_batch_kernel,
+                  Choices<GlBatchKernel>{{"auto", GlBatchKernel::kAuto},
+                                         {"fragment", GlBatchKernel::kFragment},
+                                         {"compute", GlBatchKernel::kCompute}},
+                  "with --batch, gl: how a batch clamped after every model is drawn: fragment (three draws a "
+                  "model), compute (one dispatch a batch, GL 4.3) or auto (compute where the GPU has it)");
   cmd.add_option("--json", o->json, "output JSON file")->required();
   cmd.callback([o, extra = std::move(extra_comparators)] { RunBenchWarp(*o, extra); });
 }

@@ -41,7 +41,9 @@ struct FusionCliOptions {
   GlFilter gl_filter = GlFilter::kBox;  // the gl backend's filter (fusion/GlWarp.h)
   // gl: where the grid of the region being observed lives (fusion/GridFuser.h).
   GridResidence gl_grid = GridResidence::kBackend;
-  bool gl_grid_given = false;   // --gl-grid on the command line: refused without a gl backend
+  bool gl_grid_given = false;
+  GlBatchKernel gl_batch_kernel = GlBatchKernel::kAuto;  // gl: a batch clamped after every model (fusion/GlWarp.h)
+  bool gl_batch_kernel_given = false;   // --gl-grid on the command line: refused without a gl backend
   std::string stats_json;       // written at exit (the benchmark reads it)
   // Heap faulted in at start (app/HeapPrefault.h), sized to fusion's anonymous
   // memory at many sensors (docs/fusion.md, "Heap prefault"). 0: none, malloc as glibc sets it.
@@ -73,6 +75,9 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
   if (o.gl_grid_given && !IsGlBackend(*kind))
     Fail(role, MakeError(ErrorKind::kInvalidArgument,
                          "--gl-grid: needs --backend gl (it says where the gl backend keeps the grid)"));
+  if (o.gl_batch_kernel_given && !IsGlBackend(*kind))
+    Fail(role, MakeError(ErrorKind::kInvalidArgument,
+                         "--gl-batch-kernel: needs --backend gl (it says how the gl backend draws a batch)"));
   WarpBackendSettings settings;
   // The safety radius's worst case is the host's (fusion/GridFuser.h): every model
   // would go to the host, so the grid stays there.
@@ -83,6 +88,7 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
     service.fuser.residence = GridResidence::kBackend;
     settings.gl_grid_clamp = GlGridClamp::kPerModel;
     settings.gl_clamp_log_odds = service.fuser.clamp_log_odds;
+    settings.gl_batch_kernel = o.gl_batch_kernel;
   }
   if (auto s = service.validate(); !s) Fail(role, s.error());
   settings.cpu_simd = *cpu::ParseSimdLevel(o.cpu_simd);  // checked by the option's choices
@@ -159,6 +165,12 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
                   "with --backend gl: gpu (the grid around the sensors kept on the GPU, models added there in "
                   "batches, the changed chunks read back) or host (each model warped on the GPU, read back and "
                   "added on the host; docs/gpu.md)");
+  CLI::Option* gl_batch_kernel = AddChoiceOption(*cmd, "--gl-batch-kernel", o->gl_batch_kernel,
+                  Choices<GlBatchKernel>{{"auto", GlBatchKernel::kAuto},
+                                         {"fragment", GlBatchKernel::kFragment},
+                                         {"compute", GlBatchKernel::kCompute}},
+                  "with --backend gl and the grid on the GPU: fragment (three draws a model), compute (one dispatch "
+                  "a batch, GL 4.3) or auto (compute on a GPU, fragment on Mesa's software renderer)");
   cmd->add_option("--max-batch", s.max_batch,
                   "models fused per drain of the queues (with --backend gl: one GPU submission); each holds a "
                   "decoded dense model in memory (MBs)")
@@ -228,8 +240,9 @@ void AddFusionCommand(CLI::App& app, ShutdownSignal& shutdown) {
                   "heap faulted in at start, so the first samples do not pay first-touch page faults (MB; 0: none)")
       ->check(FiniteIn(0, 1024));
   cmd->add_option("--stats-json", o->stats_json, "write counters and latency percentiles here at exit (default: none)");
-  cmd->callback([o, gl_grid, &shutdown] {
+  cmd->callback([o, gl_grid, gl_batch_kernel, &shutdown] {
     o->gl_grid_given = gl_grid->count() > 0;
+    o->gl_batch_kernel_given = gl_batch_kernel->count() > 0;
     RunFusion(*o, shutdown);
   });
 }

@@ -48,9 +48,11 @@ Expected<ResidentBatchResult> RunResidentBatches(const WarpBenchmarkOptions& o, 
   gl_options.filter = kind == WarpBackendKind::kGl ? GlFilter::kBox : GlFilter::kTexture;
   gl_options.grid_clamp = clamp;
   gl_options.clamp_log_odds = kGridClampLogOdds;
+  gl_options.batch_kernel = o.gl_batch_kernel;
   auto gl = GlWarp::Create(EglContextOptions{}, gl_options);
   if (!gl) return MakeError(ErrorKind::kEnvironment, std::string(ToString(kind)) + ": " + gl.error().ToString());
   GlWarp& warp = **gl;
+  const GlBatchKernel kernel = warp.batchKernel();
   auto reader = CarmenLogReader::Open(o.log_path);
   if (!reader) return MakeError(ErrorKind::kInvalidArgument, "--log: " + reader.error().ToString());
 
@@ -140,6 +142,7 @@ Expected<ResidentBatchResult> RunResidentBatches(const WarpBenchmarkOptions& o, 
     if (auto s = collect(); !s) return fail(s.error());
     timed_ns += BenchMonotonicNs() - t0, timed_cpu_ns += ProcessCpuNs() - c0;
   }
+  result.kernel = kernel;
   if (result.batches == 0) return result;
   result.per_model_ms = static_cast<double>(timed_ns) * 1e-6 / static_cast<double>(timed_models);
   result.cpu_ms_per_model = static_cast<double>(timed_cpu_ns) * 1e-6 / static_cast<double>(timed_models);

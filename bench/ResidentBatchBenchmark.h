@@ -37,6 +37,7 @@ struct ResidentBatchResult {
   double cpu_ms_per_model = 0.0;      // amortised process CPU time a model
   double chunks_per_batch_mean = 0.0; // 64 x 64 chunks read back per batch
   int grid_placements = 0;            // setGrid calls (the first included)
+  GlBatchKernel kernel = GlBatchKernel::kFragment;  // what the clamped batches ran on
 };
 
 // `kind` must be gl or gl-texture (kInvalidArgument otherwise); kEnvironment when GL

@@ -255,6 +255,8 @@ Expected<WarpBenchmarkResult> RunWarpBenchmark(const WarpBenchmarkOptions& o,
         row.per_model_ms = batches->per_model_ms;
         row.per_model_ms_unclamped = unclamped->per_model_ms;
         row.readback_chunks_per_batch = batches->chunks_per_batch_mean;
+        if (*kind == WarpBackendKind::kGl)  // gl-texture draws a model at a time, either kernel
+          row.batch_kernel = batches->kernel == GlBatchKernel::kCompute ? "compute" : "fragment";
       } else {
         row.per_model_ms = WholeGroupsMean(methods[m].times_ms, static_cast<size_t>(o.batch));
         row.per_model_ms_unclamped = row.per_model_ms;  // the cpu path's add clamps as it goes

@@ -27,6 +27,7 @@
 
 #include "bench/WarpComparator.h"
 #include "core/Expected.h"
+#include "fusion/GlWarp.h"
 #include "fusion/WarpBackendFactory.h"
 #include "fusion/cpu/SimdLevel.h"
 
@@ -45,6 +46,8 @@ struct WarpBenchmarkOptions {
   // chunks read back (bench/ResidentBatchBenchmark.h); for the others, which add each
   // model as they warp it, the mean time a scan over whole groups of N scans.
   int batch = 0;
+  // With batch > 0, the gl kinds' kernel for batches clamped after every model.
+  GlBatchKernel gl_batch_kernel = GlBatchKernel::kAuto;
   int64_t widthCells() const;
   int64_t heightCells() const;
   Status validate() const;  // message names the option: "--scans: ..."
@@ -65,6 +68,7 @@ struct WarpMethodRow {
   double per_model_ms = 0.0;               // gl kinds: clamped after every model, as fusion
   double per_model_ms_unclamped = 0.0;     // gl kinds: the same without the clamp's draws (else per_model_ms)
   double readback_chunks_per_batch = 0.0;  // gl kinds: chunks read back per batch (else 0)
+  std::string batch_kernel;                // gl: "fragment" or "compute" (GlBatchKernel, resolved); else empty
 };
 
 struct WarpBenchmarkResult {

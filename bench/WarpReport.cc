@@ -23,6 +23,7 @@ void PrintWarpReport(const WarpBenchmarkOptions& o, const std::string& grid_text
     for (const WarpMethodRow& m : r.rows) {
       std::printf("  %-14s per_model_ms %.3f (unclamped %.3f)", m.name.c_str(), m.per_model_ms, m.per_model_ms_unclamped);
       if (m.readback_chunks_per_batch > 0.0) std::printf(", %.0f chunks read back per batch", m.readback_chunks_per_batch);
+      if (!m.batch_kernel.empty()) std::printf(", %s kernel", m.batch_kernel.c_str());
       std::printf("\n");
     }
   }
@@ -54,6 +55,7 @@ nlohmann::json WarpReportJson(const WarpBenchmarkOptions& o, const WarpBenchmark
       e["per_model_ms"] = m.per_model_ms;
       e["per_model_ms_unclamped"] = m.per_model_ms_unclamped;
       e["readback_chunks_per_batch"] = m.readback_chunks_per_batch;
+      if (!m.batch_kernel.empty()) e["batch_kernel"] = m.batch_kernel;
     }
     j["results"].push_back(std::move(e));
   }

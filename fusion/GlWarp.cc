@@ -165,6 +165,9 @@ struct GlWarp::Gl {
   // triangle; the batch's quad).
   GlName clamp_program, batch_clamp_program;
   GLint u_clamp_value = -1, u_batch_clamp_value = -1, u_batch_clamp_first = -1, u_batch_clamp_grid = -1;
+  // GlBatchKernel::kCompute: the whole batch in one dispatch (0: the fragment kernel).
+  GlName compute_program;
+  GLint u_compute_cum = -1, u_compute_origin = -1, u_compute_size = -1, u_compute_models = -1, u_compute_clamp = -1;
   int batch_w = 0, batch_h = 0, batch_layers = 0;  // allocated size
   GLint max_layers = 0;
   std::vector<float> batch_params;
@@ -216,11 +219,16 @@ Expected<std::unique_ptr<GlWarp>> GlWarp::Create(const EglContextOptions& contex
 
 bool GlWarp::anisotropic() const { return gl_->anisotropy > 1.0f; }
 
+GlBatchKernel GlWarp::batchKernel() const {
+  return gl_->compute_program.get() != 0 ? GlBatchKernel::kCompute : GlBatchKernel::kFragment;
+}
+
 Status GlWarp::init() {
   if (auto s = context_->makeCurrent(); !s) return s;
   Gl& gl = *gl_;
   const bool box = options_.filter == GlFilter::kBox;
-  const std::string one_model = std::string(gl::kFragmentUniforms) + gl::kPolarCell + gl::kCellPolarOfUniforms +
+  const std::string one_model = std::string(gl::kFragmentUniforms) + gl::kPolarCellAt + gl::kPolarCellFragment +
+                                gl::kCellPolarOfUniforms +
                                 (box ? std::string(gl::kCumOfModel) + gl::kBoxSum + gl::kFragmentBox
                                      : std::string(gl::kFragmentTexture));
   auto program = gl::LinkProgram(gl::kVertexShader, one_model);
@@ -259,7 +267,8 @@ Status GlWarp::init() {
       if (program) glUniformBlockBinding(program->get(), glGetUniformBlockIndex(program->get(), "Models"), 0);
       return program;
     };
-    auto batch = link_batch(std::string(gl::kBatchFragmentHead) + gl::kPolarCell + gl::kBoxSum + gl::kBatchFragmentBox);
+    auto batch = link_batch(std::string(gl::kBatchFragmentHead) + gl::kPolarCellAt + gl::kPolarCellFragment +
+                            gl::kBoxSum + gl::kBatchFragmentBox);
     if (!batch) return batch.error();
     gl.batch_program = std::move(*batch);
     const GLuint bp = gl.batch_program.get();
@@ -276,6 +285,28 @@ Status GlWarp::init() {
     gl.batch_ubo = gl::MakeBuffer();
     gl.batch_pbo = gl::MakeBuffer();
     glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &gl.max_layers);
+    GLint major = 0, minor = 0;
+    glGetIntegerv(GL_MAJOR_VERSION, &major);
+    glGetIntegerv(GL_MINOR_VERSION, &minor);
+    const bool has_compute = major > 4 || (major == 4 && minor >= 3);
+    if (options_.batch_kernel == GlBatchKernel::kCompute && !has_compute)
+      return MakeError(ErrorKind::kEnvironment, "the compute batch kernel needs GL 4.3; this context has " +
+                                                    std::to_string(major) + "." + std::to_string(minor));
+    const bool want_compute = options_.batch_kernel == GlBatchKernel::kCompute ||
+                              (options_.batch_kernel == GlBatchKernel::kAuto && !context_->info().software);
+    if (want_compute && has_compute) {
+      auto compute = gl::LinkComputeProgram(std::string(gl::kBatchComputeHead) + gl::kPolarCellAt + gl::kBoxSum +
+                                            gl::kBatchComputeMain);
+      if (!compute) return compute.error();
+      gl.compute_program = std::move(*compute);
+      const GLuint cp = gl.compute_program.get();
+      glUniformBlockBinding(cp, glGetUniformBlockIndex(cp, "Models"), 0);
+      gl.u_compute_cum = glGetUniformLocation(cp, "u_cum");
+      gl.u_compute_origin = glGetUniformLocation(cp, "u_origin");
+      gl.u_compute_size = glGetUniformLocation(cp, "u_size");
+      gl.u_compute_models = glGetUniformLocation(cp, "u_models");
+      gl.u_compute_clamp = glGetUniformLocation(cp, "u_clamp");
+    }
   }
   glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
@@ -649,6 +680,23 @@ Expected<std::vector<CellBounds>> GlWarp::accumulateBatch(std::span<const GlPose
     if (options_.grid_clamp == GlGridClamp::kNone) {
       glUniform1i(gl.u_first_model, 0);
       glDrawArraysInstanced(GL_TRIANGLES, 0, 6, layers);
+    } else if (gl.compute_program.get() != 0) {
+      // One dispatch over the union of the models' quads; each cell adds and clamps the
+      // models that hold it, in order, between one load and one store.
+      CellBounds all;
+      for (const Drawn& g : group) all = Union(all, g.clip);
+      glDisable(GL_BLEND);
+      glUseProgram(gl.compute_program.get());
+      glBindImageTexture(0, gl.grid_tex.get(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
+      glUniform1i(gl.u_compute_cum, 0);
+      glUniform2i(gl.u_compute_origin, static_cast<GLint>(all.min_x - grid.min_x), static_cast<GLint>(all.min_y - grid.min_y));
+      const auto w = static_cast<GLint>(all.max_x - all.min_x), h = static_cast<GLint>(all.max_y - all.min_y);
+      glUniform2i(gl.u_compute_size, w, h);
+      glUniform1i(gl.u_compute_models, layers);
+      glUniform1f(gl.u_compute_clamp, options_.clamp_log_odds);
+      glDispatchCompute(static_cast<GLuint>((w + 7) / 8), static_cast<GLuint>((h + 7) / 8), 1);
+      // Whatever reads or writes the grid next (a draw, a read-back, an upload) sees the stores.
+      glMemoryBarrier(GL_ALL_BARRIER_BITS);
     } else {
       glUseProgram(gl.batch_clamp_program.get());
       glUniform2f(gl.u_batch_clamp_grid, static_cast<float>(grid_w), static_cast<float>(grid_h));

@@ -62,9 +62,19 @@ enum class GlGridClamp {
   kPerModel,  // its cells clamped to +-clamp_log_odds after every model, as WorldGrid::addRuns
 };
 
+// How a batch clamped after every model (GlGridClamp::kPerModel, box filter) is drawn.
+enum class GlBatchKernel {
+  // kCompute on a GPU whose context has GL 4.3, else kFragment. On Mesa's software
+  // renderer kFragment: there the dispatch is slower (docs/gpu.md, "Batches").
+  kAuto,
+  kFragment,  // three draws a model: its quad added by blending, then GL_MIN and GL_MAX
+  kCompute,   // one dispatch a batch: each cell loaded once, every model added and clamped, stored once
+};
+
 struct GlWarpOptions {
   GlFilter filter = GlFilter::kBox;
   GlGridClamp grid_clamp = GlGridClamp::kNone;
+  GlBatchKernel batch_kernel = GlBatchKernel::kAuto;
   float clamp_log_odds = 7.0f;  // kPerModel: the limit (GridFuserOptions' default)
   float max_anisotropy = 16.0f;  // kTexture: cap of anisotropic filtering (1: off)
   int max_tile_cells = 4096;     // warp(): largest framebuffer side; larger patches are tiled
@@ -136,6 +146,8 @@ class GlWarp final : public WarpBackend, public ResidentGrid {
 
   const EglContext& context() const { return *context_; }
   bool anisotropic() const;
+  // The kernel batches clamped after every model take (kAuto resolved).
+  GlBatchKernel batchKernel() const;
 
  private:
   struct Gl;

@@ -57,6 +57,7 @@ Expected<std::unique_ptr<WarpBackend>> MakeWarpBackend(WarpBackendKind kind, con
       GlWarpOptions o;
       o.filter = kind == WarpBackendKind::kGl ? GlFilter::kBox : GlFilter::kTexture;
       o.grid_clamp = settings.gl_grid_clamp;
+      o.batch_kernel = settings.gl_batch_kernel;
       o.clamp_log_odds = settings.gl_clamp_log_odds;
       auto gl = GlWarp::Create(EglContextOptions{}, o);
       if (!gl) return gl.error();

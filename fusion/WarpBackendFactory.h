@@ -35,6 +35,7 @@ struct WarpBackendSettings {
   // GridFuser with GridResidence::kBackend needs), and to what.
   GlGridClamp gl_grid_clamp = GlGridClamp::kNone;
   float gl_clamp_log_odds = 7.0f;
+  GlBatchKernel gl_batch_kernel = GlBatchKernel::kAuto;  // gl: batches clamped after every model
 };
 
 // Fails with kEnvironment when the backend cannot run here (not built, no EGL device,

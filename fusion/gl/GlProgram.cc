@@ -1,5 +1,7 @@
 #include "fusion/gl/GlProgram.h"
 
+#include <initializer_list>
+
 namespace tessera::gl {
 namespace {
 
@@ -19,17 +21,10 @@ Expected<GlName> Compile(GLenum type, const std::string& source) {
   return name;
 }
 
-}  // namespace
-
-Expected<GlName> LinkProgram(const std::string& vertex, const std::string& fragment) {
-  auto vs = Compile(GL_VERTEX_SHADER, vertex);
-  if (!vs) return vs.error();
-  auto fs = Compile(GL_FRAGMENT_SHADER, fragment);
-  if (!fs) return fs.error();
+Expected<GlName> Link(std::initializer_list<const GlName*> shaders) {
   GLuint p = glCreateProgram();
   GlName program(p, [](GLuint x) { glDeleteProgram(x); });
-  glAttachShader(p, vs->get());
-  glAttachShader(p, fs->get());
+  for (const GlName* s : shaders) glAttachShader(p, s->get());
   glLinkProgram(p);
   GLint ok = 0;
   glGetProgramiv(p, GL_LINK_STATUS, &ok);
@@ -39,6 +34,22 @@ Expected<GlName> LinkProgram(const std::string& vertex, const std::string& fragm
     return MakeError(ErrorKind::kEnvironment, std::string("shader program does not link: ") + log);
   }
   return program;
+}
+
+}  // namespace
+
+Expected<GlName> LinkProgram(const std::string& vertex, const std::string& fragment) {
+  auto vs = Compile(GL_VERTEX_SHADER, vertex);
+  if (!vs) return vs.error();
+  auto fs = Compile(GL_FRAGMENT_SHADER, fragment);
+  if (!fs) return fs.error();
+  return Link({&*vs, &*fs});
+}
+
+Expected<GlName> LinkComputeProgram(const std::string& compute) {
+  auto cs = Compile(GL_COMPUTE_SHADER, compute);
+  if (!cs) return cs.error();
+  return Link({&*cs});
 }
 
 }  // namespace tessera::gl

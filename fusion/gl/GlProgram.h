@@ -9,5 +9,7 @@
 namespace tessera::gl {
 
 Expected<GlName> LinkProgram(const std::string& vertex, const std::string& fragment);
+// A linked compute program (GL 4.3).
+Expected<GlName> LinkComputeProgram(const std::string& compute);
 
 }  // namespace tessera::gl

@@ -2,10 +2,12 @@
 // GlWarp's GLSL. Programs are put together from parts, so that every program computes a
 // cell the same way, term for term:
 //   - one model (warp(), accumulate()): kVertexShader, a full-screen triangle, with
-//     kFragmentUniforms + kPolarCell + kCellPolarOfUniforms + either kCumOfModel +
+//     kFragmentUniforms + kPolarCellAt + kPolarCellFragment + kCellPolarOfUniforms + either kCumOfModel +
 //     kBoxSum + kFragmentBox, or kFragmentTexture;
 //   - a batch (accumulateBatch(), box filter): kBatchVertexShader, a quad per model,
-//     with kBatchFragmentHead + kPolarCell + kBoxSum + kBatchFragmentBox.
+//     with kBatchFragmentHead + kPolarCellAt + kPolarCellFragment + kBoxSum + kBatchFragmentBox;
+//   - a batch clamped after every model as one dispatch (GlBatchKernel::kCompute):
+//     kBatchComputeHead + kPolarCellAt + kBoxSum + kBatchComputeMain.
 
 namespace tessera::gl {
 
@@ -34,13 +36,12 @@ uniform int u_wrap;         // 1: the beams tile a full turn (the last borders t
 layout(location = 0) out float o_value;
 )glsl";
 
-// The cell centre in the field-of-view frame (x axis on the middle of the field of
-// view, so theta in ]-pi, pi] needs no wrapping), and the test that makes cells
-// outside the field of view or the informative ring exactly 0 (false).
-inline constexpr const char* kPolarCell = R"glsl(
-bool PolarCell(vec2 p0, vec2 ex, vec2 ey, float half_cell, float r0, float r_max, float fov_half, int wrap,
-               out vec2 p, out float rho, out float theta) {
-  vec2 cell = gl_FragCoord.xy - 0.5;
+// The centre of target cell `cell` in the field-of-view frame (x axis on the middle of
+// the field of view, so theta in ]-pi, pi] needs no wrapping), and the test that makes
+// cells outside the field of view or the informative ring exactly 0 (false).
+inline constexpr const char* kPolarCellAt = R"glsl(
+bool PolarCellAt(vec2 cell, vec2 p0, vec2 ex, vec2 ey, float half_cell, float r0, float r_max, float fov_half,
+                 int wrap, out vec2 p, out float rho, out float theta) {
   p = p0 + cell.x * ex + cell.y * ey;
   rho = length(p);
   theta = rho > 0.0 ? atan(p.y, p.x) : 0.0;
@@ -48,6 +49,14 @@ bool PolarCell(vec2 p0, vec2 ex, vec2 ey, float half_cell, float r0, float r_max
   if (rho - reach >= r_max || rho + reach <= r0) return false;
   if (wrap == 0 && rho > reach && abs(theta) - asin(reach / rho) >= fov_half) return false;
   return true;
+}
+)glsl";
+
+// The same for the fragment being shaded.
+inline constexpr const char* kPolarCellFragment = R"glsl(
+bool PolarCell(vec2 p0, vec2 ex, vec2 ey, float half_cell, float r0, float r_max, float fov_half, int wrap,
+               out vec2 p, out float rho, out float theta) {
+  return PolarCellAt(gl_FragCoord.xy - 0.5, p0, ex, ey, half_cell, r0, r_max, fov_half, wrap, p, rho, theta);
 }
 )glsl";
 
@@ -195,6 +204,51 @@ void main() {
     return;
   }
   o_value = BoxSum(rho, theta, v_b.z, v_b.w, v_c.x, v_c.z, v_c.w, v_d.w, v_d.y, v_d.z, v_e.x, v_e.y, v_e.z);
+}
+)glsl";
+
+// Batches clamped after every model as one compute dispatch (GlBatchKernel::kCompute,
+// GL 4.3): one invocation a grid cell of the batch's quads, which loads the cell once,
+// adds each model whose quad holds it in order, clamping after each as the blending
+// units do with GL_MIN and GL_MAX, and stores it once. The models' parameters and sums
+// are the instanced draw's (Models, u_cum); each model's value is kBatchFragmentBox's,
+// term for term.
+inline constexpr const char* kBatchComputeHead = R"glsl(#version 430 core
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(r32f, binding = 0) uniform image2D u_grid;
+layout(std140) uniform Models { vec4 u_m[64 * 6]; };
+uniform sampler2DArray u_cum;
+uniform ivec2 u_origin;  // grid cell of invocation (0, 0)
+uniform ivec2 u_size;    // cells covered by the dispatch
+uniform int u_models;
+uniform float u_clamp;
+int g_model;  // the model whose sums CumTexel reads
+float CumTexel(int row, int k) { return texelFetch(u_cum, ivec3(k, row, g_model), 0).r; }
+)glsl";
+
+inline constexpr const char* kBatchComputeMain = R"glsl(
+void main() {
+  ivec2 at = ivec2(gl_GlobalInvocationID.xy);
+  if (at.x >= u_size.x || at.y >= u_size.y) return;
+  ivec2 cell = u_origin + at;
+  vec2 c = vec2(cell);
+  float v = imageLoad(u_grid, cell).r;
+  bool touched = false;
+  for (int i = 0; i < u_models; ++i) {
+    int base = i * 6;
+    vec4 q = u_m[base + 4];
+    if (c.x < q.x || c.x >= q.z || c.y < q.y || c.y >= q.w) continue;
+    vec4 a = u_m[base], b = u_m[base + 1], m = u_m[base + 2], d = u_m[base + 3], e = u_m[base + 5];
+    g_model = i;
+    vec2 p;
+    float rho, theta;
+    float value = 0.0;
+    if (PolarCellAt(c, a.xy, a.zw, b.xy, b.z, b.w, m.y, d.x, int(e.y), p, rho, theta))
+      value = BoxSum(rho, theta, b.z, b.w, m.x, m.z, m.w, d.w, d.y, d.z, int(e.x), int(e.y), int(e.z));
+    v = max(min(v + value, u_clamp), -u_clamp);
+    touched = true;
+  }
+  if (touched) imageStore(u_grid, cell, vec4(v, 0.0, 0.0, 0.0));
 }
 )glsl";
 

@@ -213,7 +213,7 @@ INSTANTIATE_TEST_SUITE_P(
                       OutOfRange{"fusion", "--shard", "0/257"}, OutOfRange{"fusion", "--shard", "1"},
                       // The texture filter is the gl backend's; the default backend is cpu.
                       OutOfRange{"fusion", "--gl-filter", "texture"}, OutOfRange{"bench fusion", "--gl-filter", "texture"},
-                      OutOfRange{"fusion", "--gl-grid", "host"}, OutOfRange{"fusion", "--max-batch", "65"}, OutOfRange{"bench fusion", "--gl-grid", "gpu"},
+                      OutOfRange{"fusion", "--gl-grid", "host"}, OutOfRange{"fusion", "--max-batch", "65"}, OutOfRange{"fusion", "--gl-batch-kernel", "compute"}, OutOfRange{"bench fusion", "--gl-grid", "gpu"},
                       OutOfRange{"laser", "--p-on", "2"},
                       OutOfRange{"laser", "--prior-empty", "1"}, OutOfRange{"laser", "--range-cell-m", "0"},
                       OutOfRange{"laser", "--sigma-m", "-1"}, OutOfRange{"laser", "--wait-match-s", "-1"}, OutOfRange{"laser", "--wait-match-count", "0"},

@@ -529,6 +529,66 @@ TEST_F(GlWarpTest, PerModelClampIsTheCpuGridsClampAfterEveryModel) {
 }
 
 // A batch with one bad model is refused whole: nothing of it reaches the grid.
+// The two kernels of a batch clamped after every model: three draws a model (blending)
+// against one dispatch (each cell loaded once, every model added and clamped in order,
+// stored once). They compute a model's value in the same GLSL, term for term, and clamp
+// alike; only the compilers of the two stages may contract differently, so they are held
+// to the batch's bound above (1e-5 of the clamp). Two batches in a row, the second over
+// what the first stored. Skipped, with the reason, where the context has no GL 4.3.
+TEST_F(GlWarpTest, TheComputeBatchKernelGivesTheFragmentKernelsGrid) {
+  const PolarModel scan = SyntheticScan();
+  const PolarModel up = Wedge(5.0f, 8.0, 1.0), down = Wedge(-5.0f, 8.0, 1.0);
+  const std::vector<GlPosedModel> first = {
+      {&up, Pose2{0.0, 0.0, 0.1}},   {&up, Pose2{0.2, 0.1, 0.0}},  {&down, Pose2{0.1, 0.0, 0.05}},
+      {&scan, Pose2{-1.0, 0.5, 0.3}}, {&up, Pose2{0.0, 0.2, 0.2}}};
+  const std::vector<GlPosedModel> second = {
+      {&down, Pose2{0.3, -0.1, 0.1}}, {&down, Pose2{0.0, 0.0, 0.0}}, {&scan, Pose2{1.0, -0.5, 2.0}},
+      {&down, Pose2{0.2, 0.2, 0.15}}, {&scan, Pose2{6.0, 4.0, -2.5}}};
+  const CellBounds region{-200, -200, 200, 200};
+  constexpr float kClamp = 7.0f;
+  std::vector<std::vector<float>> grids;
+  for (GlBatchKernel kernel : {GlBatchKernel::kFragment, GlBatchKernel::kCompute}) {
+    GlWarpOptions o;
+    o.grid_clamp = GlGridClamp::kPerModel;
+    o.clamp_log_odds = kClamp;
+    o.batch_kernel = kernel;
+    auto w = GlWarp::Create(context(), o);
+    if (!w && kernel == GlBatchKernel::kCompute) GTEST_SKIP() << w.error().ToString();
+    ASSERT_TRUE(w.ok()) << w.error().ToString();
+    EXPECT_EQ((*w)->batchKernel(), kernel);
+    ASSERT_TRUE((*w)->setGrid(region, 0.05).ok());
+    auto a = (*w)->accumulateBatch(first);
+    ASSERT_TRUE(a.ok()) << a.error().ToString();
+    auto b = (*w)->accumulateBatch(second);
+    ASSERT_TRUE(b.ok()) << b.error().ToString();
+    GridPatch out;
+    out.reset(region, 0.05);
+    ASSERT_TRUE((*w)->readBack(out).ok());
+    grids.push_back(out.values);
+  }
+  ASSERT_EQ(grids.size(), 2u);
+  // kAuto: the dispatch on a GPU, the draws on Mesa's software renderer (slower there).
+  GlWarpOptions automatic;
+  automatic.grid_clamp = GlGridClamp::kPerModel;
+  auto chosen = GlWarp::Create(context(), automatic);
+  ASSERT_TRUE(chosen.ok());
+  if (context().info().software) EXPECT_EQ((*chosen)->batchKernel(), GlBatchKernel::kFragment);
+  double worst = 0.0;
+  size_t differ = 0, nonzero = 0, clamped = 0;
+  for (size_t k = 0; k < grids[0].size(); ++k) {
+    const double d = std::abs(static_cast<double>(grids[1][k]) - grids[0][k]);
+    worst = std::max(worst, d);
+    differ += d > 0.0;
+    nonzero += grids[0][k] != 0.0f;
+    clamped += std::abs(grids[0][k]) == kClamp;
+  }
+  std::printf("compute vs fragment kernel: %zu of %zu non-zero cells differ, at most %.3g; %zu at the clamp\n", differ,
+              nonzero, worst, clamped);
+  EXPECT_GT(nonzero, 10000u);
+  EXPECT_GT(clamped, 1000u);
+  EXPECT_LE(worst, 1e-5 * kClamp);
+}
+
 TEST_F(GlWarpTest, ARefusedBatchLeavesTheGridAsItWas) {
   auto warp = Make(GlFilter::kBox);
   ASSERT_NE(warp, nullptr);

@@ -169,9 +169,11 @@ void ExpectWithinRounding(const Agreement& a) {
 
 class GridFuserResidentTest : public testing_gl::GlSuiteContext {
  protected:
-  static std::unique_ptr<WarpBackend> Gl(GlGridClamp clamp, float clamp_log_odds) {
+  static std::unique_ptr<WarpBackend> Gl(GlGridClamp clamp, float clamp_log_odds,
+                                         GlBatchKernel kernel = GlBatchKernel::kAuto) {
     GlWarpOptions o;
     o.grid_clamp = clamp;
+    o.batch_kernel = kernel;
     o.clamp_log_odds = clamp_log_odds;
     auto w = GlWarp::Create(context(), o);
     EXPECT_TRUE(w.ok()) << (w.ok() ? "" : w.error().ToString());
@@ -182,15 +184,16 @@ class GridFuserResidentTest : public testing_gl::GlSuiteContext {
     o.residence = GridResidence::kHost;
     return GridFuser(o, Gl(GlGridClamp::kNone, o.clamp_log_odds));
   }
-  static GridFuser Resident(GridFuserOptions o) {
+  static GridFuser Resident(GridFuserOptions o, GlBatchKernel kernel = GlBatchKernel::kAuto) {
     o.residence = GridResidence::kBackend;
-    return GridFuser(o, Gl(GlGridClamp::kPerModel, o.clamp_log_odds));
+    return GridFuser(o, Gl(GlGridClamp::kPerModel, o.clamp_log_odds, kernel));
   }
   // The resident fuser against the host one on `samples`: the same map bit for bit,
   // the same counters, every changed chunk published.
   static void ExpectSameAsHost(const std::vector<SensorModelSample>& samples, const GridFuserOptions& o,
-                               size_t batch, FuserCounters* resident_counters = nullptr) {
-    GridFuser host = Host(o), resident = Resident(o);
+                               size_t batch, FuserCounters* resident_counters = nullptr,
+                               GlBatchKernel kernel = GlBatchKernel::kAuto) {
+    GridFuser host = Host(o), resident = Resident(o, kernel);
     const Fused h = FuseAll(host, samples, batch);
     const Fused r = FuseAll(resident, samples, batch);
     const Agreement a = Compare(host.grid(), resident.grid(), o.clamp_log_odds);
@@ -235,6 +238,24 @@ TEST_F(GridFuserResidentTest, ASmallRegionMovesAndFallsBackToTheHostAndStillMatc
   EXPECT_GT(c.resident_region_loads, 1u);
   EXPECT_GT(c.resident_region_moves, 0u);  // moves that kept the overlap on the GPU
   EXPECT_GT(c.resident_host_fallbacks, 0u);
+  EXPECT_GT(c.resident_models, 0u);
+}
+
+// The same with every batch in one compute dispatch (GlBatchKernel::kCompute), the
+// square moving and falling back; skipped, with the reason, without GL 4.3.
+TEST_F(GridFuserResidentTest, TheComputeKernelMatchesTheHostGridToo) {
+  const auto samples = CsailSamples(200);
+  if (samples.size() < 200) GTEST_SKIP() << "needs " << testing::CsailLogPath();
+  GlWarpOptions probe;
+  probe.grid_clamp = GlGridClamp::kPerModel;
+  probe.batch_kernel = GlBatchKernel::kCompute;
+  if (auto w = GlWarp::Create(context(), probe); !w) GTEST_SKIP() << w.error().ToString();
+  GridFuserOptions o;
+  o.resident_region_cells = 1024;
+  o.resident_min_models_between_moves = 8;
+  FuserCounters c;
+  ExpectSameAsHost(samples, o, 25, &c, GlBatchKernel::kCompute);
+  EXPECT_GT(c.resident_region_moves, 0u);
   EXPECT_GT(c.resident_models, 0u);
 }
 
