@@ -27,6 +27,8 @@ add_library(tessera_fusion
   RollingWindow.cc
   OccupancyRaster.cc
   FieldOfView.cc
+  # The triangles a GPU batch draws (GlWarp).
+  ModelCoverage.cc
 )
 target_link_libraries(tessera_fusion PUBLIC tessera_core Threads::Threads)
 # The row kernels of each instruction set, chosen at run time (fusion/cpu/SimdLevel.h),

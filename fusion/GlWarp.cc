@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <span>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "fusion/ModelCoverage.h"
 #include "fusion/gl/GlName.h"
 #include "fusion/gl/GlProgram.h"
 #include "fusion/gl/GlWarpShaders.h"
@@ -160,11 +163,20 @@ struct GlWarp::Gl {
   // Batches (box filter): the instanced program, the models' cumulative sums as layers
   // of one array texture, their parameters in a uniform buffer, the upload's buffer.
   GlName batch_program, batch_tex, batch_ubo, batch_pbo;
-  GLint u_grid_size = -1, u_batch_cum = -1, u_first_model = -1;
+  GLint u_grid_size = -1, u_batch_cum = -1;
+  // The batch's triangles (fusion/ModelCoverage.h): x, y in grid pixels and the model's
+  // index, per vertex; model i's are vertices [first[i], first[i] + count[i]).
+  GlName batch_vao, batch_vbo;
+  struct CoverageVertex {
+    float x, y;
+    int32_t model;
+  };
+  std::vector<float> coverage_xy;
+  std::vector<CoverageVertex> coverage;
   // GlGridClamp::kPerModel: a constant over one model's cells (scissored full-screen
   // triangle; the batch's quad).
   GlName clamp_program, batch_clamp_program;
-  GLint u_clamp_value = -1, u_batch_clamp_value = -1, u_batch_clamp_first = -1, u_batch_clamp_grid = -1;
+  GLint u_clamp_value = -1, u_batch_clamp_value = -1, u_batch_clamp_grid = -1;
   // GlBatchKernel::kCompute: the whole batch in one dispatch (0: the fragment kernel).
   GlName compute_program;
   GLint u_compute_cum = -1, u_compute_origin = -1, u_compute_size = -1, u_compute_models = -1, u_compute_clamp = -1;
@@ -274,16 +286,25 @@ Status GlWarp::init() {
     const GLuint bp = gl.batch_program.get();
     gl.u_grid_size = glGetUniformLocation(bp, "u_grid_size");
     gl.u_batch_cum = glGetUniformLocation(bp, "u_cum");
-    gl.u_first_model = glGetUniformLocation(bp, "u_first_model");
     auto batch_clamp = link_batch(gl::kFragmentConstant);
     if (!batch_clamp) return batch_clamp.error();
     gl.batch_clamp_program = std::move(*batch_clamp);
     const GLuint cp = gl.batch_clamp_program.get();
     gl.u_batch_clamp_value = glGetUniformLocation(cp, "u_value");
-    gl.u_batch_clamp_first = glGetUniformLocation(cp, "u_first_model");
     gl.u_batch_clamp_grid = glGetUniformLocation(cp, "u_grid_size");
     gl.batch_ubo = gl::MakeBuffer();
     gl.batch_pbo = gl::MakeBuffer();
+    gl.batch_vbo = gl::MakeBuffer();
+    gl.batch_vao = MakeVertexArray();
+    glBindVertexArray(gl.batch_vao.get());
+    glBindBuffer(GL_ARRAY_BUFFER, gl.batch_vbo.get());
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, sizeof(Gl::CoverageVertex), nullptr);
+    glEnableVertexAttribArray(1);
+    glVertexAttribIPointer(1, 1, GL_INT, sizeof(Gl::CoverageVertex),
+                           reinterpret_cast<const void*>(offsetof(Gl::CoverageVertex, model)));
+    glBindVertexArray(0);
+    glBindBuffer(GL_ARRAY_BUFFER, 0);
     glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &gl.max_layers);
     GLint major = 0, minor = 0;
     glGetIntegerv(GL_MAJOR_VERSION, &major);
@@ -664,7 +685,28 @@ Expected<std::vector<CellBounds>> GlWarp::accumulateBatch(std::span<const GlPose
     glBufferData(GL_UNIFORM_BUFFER, static_cast<GLsizeiptr>(gl.batch_params.size() * sizeof(float)),
                  gl.batch_params.data(), GL_STREAM_DRAW);
     glBindBufferBase(GL_UNIFORM_BUFFER, 0, gl.batch_ubo.get());
-    // One instanced draw: a quad per model over its cells; the blending units add.
+    // The models' coverage triangles, tagged with their index (fusion/ModelCoverage.h):
+    // the cells each model can change, not its bounding box, for the draws below.
+    std::vector<GLint> first(group.size()), counts(group.size());
+    gl.coverage.clear();
+    if (options_.grid_clamp == GlGridClamp::kNone || gl.compute_program.get() == 0) {
+      for (size_t i = 0; i < group.size(); ++i) {
+        const GlPosedModel& m = models[group[i].index];
+        gl.coverage_xy.clear();
+        const int64_t n = AppendModelCoverage(*m.model, m.T_world_sensor, grid.min_x, grid.min_y, gl.grid_cell_m,
+                                              gl.coverage_xy);
+        first[i] = static_cast<GLint>(gl.coverage.size());
+        counts[i] = static_cast<GLint>(n);
+        for (int64_t v = 0; v < n; ++v)
+          gl.coverage.push_back({gl.coverage_xy[static_cast<size_t>(2 * v)], gl.coverage_xy[static_cast<size_t>(2 * v + 1)],
+                                 static_cast<int32_t>(i)});
+      }
+      glBindBuffer(GL_ARRAY_BUFFER, gl.batch_vbo.get());
+      glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(gl.coverage.size() * sizeof(Gl::CoverageVertex)),
+                   gl.coverage.data(), GL_STREAM_DRAW);
+      glBindBuffer(GL_ARRAY_BUFFER, 0);
+    }
+    // The draws: each model's triangles; the blending units add.
     glBindFramebuffer(GL_FRAMEBUFFER, gl.grid_fbo.get());
     glViewport(0, 0, static_cast<GLsizei>(grid_w), static_cast<GLsizei>(grid_h));
     glDisable(GL_SCISSOR_TEST);
@@ -673,13 +715,13 @@ Expected<std::vector<CellBounds>> GlWarp::accumulateBatch(std::span<const GlPose
     glBlendFunc(GL_ONE, GL_ONE);
     glActiveTexture(GL_TEXTURE0);
     glBindTexture(GL_TEXTURE_2D_ARRAY, gl.batch_tex.get());
-    glBindVertexArray(gl.vao.get());
+    glBindVertexArray(gl.batch_vao.get());
     glUseProgram(gl.batch_program.get());
     glUniform2f(gl.u_grid_size, static_cast<float>(grid_w), static_cast<float>(grid_h));
     glUniform1i(gl.u_batch_cum, 0);
     if (options_.grid_clamp == GlGridClamp::kNone) {
-      glUniform1i(gl.u_first_model, 0);
-      glDrawArraysInstanced(GL_TRIANGLES, 0, 6, layers);
+      // One draw: models in order, which is draw order.
+      glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(gl.coverage.size()));
     } else if (gl.compute_program.get() != 0) {
       // One dispatch over the union of the models' quads; each cell adds and clamps the
       // models that hold it, in order, between one load and one store.
@@ -700,22 +742,23 @@ Expected<std::vector<CellBounds>> GlWarp::accumulateBatch(std::span<const GlPose
     } else {
       glUseProgram(gl.batch_clamp_program.get());
       glUniform2f(gl.u_batch_clamp_grid, static_cast<float>(grid_w), static_cast<float>(grid_h));
-      for (int i = 0; i < layers; ++i) {  // a model's clamp comes before the next model
+      for (size_t i = 0; i < group.size(); ++i) {  // a model's clamp comes before the next model
+        if (counts[i] == 0) continue;
         glUseProgram(gl.batch_program.get());
         glBlendEquation(GL_FUNC_ADD);
-        glUniform1i(gl.u_first_model, i);
-        glDrawArraysInstanced(GL_TRIANGLES, 0, 6, 1);
+        glDrawArrays(GL_TRIANGLES, first[i], counts[i]);
+        // Over the same triangles: a cell outside them is unchanged, and already clamped.
         glUseProgram(gl.batch_clamp_program.get());
-        glUniform1i(gl.u_batch_clamp_first, i);
         glBlendEquation(GL_MIN);
         glUniform1f(gl.u_batch_clamp_value, options_.clamp_log_odds);
-        glDrawArraysInstanced(GL_TRIANGLES, 0, 6, 1);
+        glDrawArrays(GL_TRIANGLES, first[i], counts[i]);
         glBlendEquation(GL_MAX);
         glUniform1f(gl.u_batch_clamp_value, -options_.clamp_log_odds);
-        glDrawArraysInstanced(GL_TRIANGLES, 0, 6, 1);
+        glDrawArrays(GL_TRIANGLES, first[i], counts[i]);
       }
       glBlendEquation(GL_FUNC_ADD);
     }
+    glBindVertexArray(0);
     glDisable(GL_BLEND);
     if (auto s = GlCheck("batch"); !s) return s.error();
   }

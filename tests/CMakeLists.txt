@@ -103,6 +103,11 @@ tessera_unit_test(gl_warp_test
   SOURCES fusion/GlWarpTest.cc
   LIBS tessera_gl
   LABELS gl)
+# The triangles a batch draws hold every cell the box filter changes.
+tessera_unit_test(model_coverage_test
+  SOURCES fusion/ModelCoverageTest.cc
+  LIBS tessera_gl
+  LABELS gl)
 # GridFuser with its grid kept on the GPU against the host grid: 200 CSAIL scans,
 # three simulated sensors, a moving region, a shard.
 tessera_unit_test(grid_fuser_resident_test

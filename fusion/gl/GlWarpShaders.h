@@ -161,23 +161,19 @@ inline constexpr int kBatchMaxModels = 64;  // 64 x 6 x 16 B = 6 KiB, within GL'
 
 // The vertex shader reads the model's parameters and hands them on as flat varyings:
 // read per fragment from the uniform block by the (per-primitive) model index, they cost
-// a gather per fragment on a software renderer.
+// a gather per fragment on a software renderer. The triangles are each model's coverage
+// (fusion/ModelCoverage.h) in grid pixels, tagged with the model's index in the block.
 inline constexpr const char* kBatchVertexShader = R"glsl(#version 330 core
 layout(std140) uniform Models { vec4 u_m[64 * 6]; };
 uniform vec2 u_grid_size;  // cells
-uniform int u_first_model;  // instance i draws model u_first_model + i
+layout(location = 0) in vec2 a_pos;   // grid pixels
+layout(location = 1) in int a_model;  // index in Models
 flat out vec4 v_a, v_b, v_c, v_d;
 flat out ivec4 v_e;  // beams, wrap, cum_last, model
 void main() {
-  int model = u_first_model + gl_InstanceID;
+  int model = a_model;
   int base = model * 6;
-  vec4 q = u_m[base + 4];
-  // Two triangles: (x0, y0) (x1, y0) (x1, y1) / (x0, y0) (x1, y1) (x0, y1).
-  int k = gl_VertexID;
-  bool right = k == 1 || k == 2 || k == 4;
-  bool top = k == 2 || k == 4 || k == 5;
-  vec2 c = vec2(right ? q.z : q.x, top ? q.w : q.y);
-  gl_Position = vec4(c / u_grid_size * 2.0 - 1.0, 0.0, 1.0);
+  gl_Position = vec4(a_pos / u_grid_size * 2.0 - 1.0, 0.0, 1.0);
   v_a = u_m[base];
   v_b = u_m[base + 1];
   v_c = u_m[base + 2];
