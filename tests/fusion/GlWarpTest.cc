@@ -309,11 +309,7 @@ TEST_F(GlWarpTest, AccumulateReturnsBoundsHoldingEveryCellItChanged) {
 // contract or reorder the two shaders differently, hence 1e-5 of the sums' magnitude.
 // The texture filter draws a model at a time and agrees exactly.
 TEST_F(GlWarpTest, ABatchAddsWhatItsModelsAddOneByOne) {
-  PolarModel full({-M_PI, M_PI / 180, 360, M_PI / 180}, {0.2, 0.05, 120});
-  for (int b = 0; b < 360; ++b)
-    for (int i = 0; i < 100 - b % 37; ++i) full.at(b, i) = i == 99 - b % 37 ? 2.5f : -0.75f;
-  PolarModel sonar({0.0, 0.0, 1, 0.3}, {0.0, 0.05, 80});
-  for (int i = 0; i < 60; ++i) sonar.at(0, i) = i == 59 ? 1.5f : -0.5f;
+  const PolarModel full = testing::FullTurnScanner(), sonar = testing::OneBeamSonar();
   const PolarModel empty({-0.5, 0.01, 101, 0.01}, {0.0, 0.05, 50});  // all zero
   const PolarModel scan = SyntheticScan();
   const PolarModel* kinds[] = {&scan, &full, &sonar};

@@ -30,11 +30,7 @@ bool InTriangle(double px, double py, const float* t) {
 class ModelCoverageTest : public testing_gl::GlSuiteContext {};
 
 TEST_F(ModelCoverageTest, HoldsEveryCellTheBoxFilterChanges) {
-  PolarModel full({-M_PI, M_PI / 180, 360, M_PI / 180}, {0.2, 0.05, 120});
-  for (int b = 0; b < 360; ++b)
-    for (int i = 0; i < 100 - b % 37; ++i) full.at(b, i) = i == 99 - b % 37 ? 2.5f : -0.75f;
-  PolarModel sonar({0.0, 0.0, 1, 0.3}, {0.0, 0.05, 80});
-  for (int i = 0; i < 60; ++i) sonar.at(0, i) = i == 59 ? 1.5f : -0.5f;
+  const PolarModel full = testing::FullTurnScanner(), sonar = testing::OneBeamSonar();
   // Short beams beside long ones: every fifth beam to 9 m, the others to 1 m.
   PolarModel spikes({-1.0, 0.01, 201, 0.01}, {0.1, 0.05, 180});
   for (int b = 0; b < 201; ++b)

@@ -65,6 +65,22 @@ inline PolarModel SyntheticScan() {
   return m;
 }
 
+// A full-turn scanner: 360 beams 1° apart from 0.2 m, beam b empty to a hit at cell
+// 99 - b % 37 (beams of different lengths side by side).
+inline PolarModel FullTurnScanner() {
+  PolarModel full({-M_PI, M_PI / 180, 360, M_PI / 180}, {0.2, 0.05, 120});
+  for (int b = 0; b < 360; ++b)
+    for (int i = 0; i < 100 - b % 37; ++i) full.at(b, i) = i == 99 - b % 37 ? 2.5f : -0.75f;
+  return full;
+}
+
+// A one-beam sonar of 0.3 rad aperture, empty to a hit at 3 m.
+inline PolarModel OneBeamSonar() {
+  PolarModel sonar({0.0, 0.0, 1, 0.3}, {0.0, 0.05, 80});
+  for (int i = 0; i < 60; ++i) sonar.at(0, i) = i == 59 ? 1.5f : -0.5f;
+  return sonar;
+}
+
 struct Diff {
   double mean = 0.0;  // mean |a - b| over the patch
   double max = 0.0;
