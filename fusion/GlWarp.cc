@@ -160,7 +160,7 @@ struct GlWarp::Gl {
   GlName tile_tex, tile_fbo;
   int tile_w = 0, tile_h = 0;
 
-  // Batches (box filter): the instanced program, the models' cumulative sums as layers
+  // Batches (box filter): the batch program, the models' cumulative sums as layers
   // of one array texture, their parameters in a uniform buffer, the upload's buffer.
   GlName batch_program, batch_tex, batch_ubo, batch_pbo;
   GLint u_grid_size = -1, u_batch_cum = -1;

@@ -107,8 +107,9 @@ class GlWarp final : public WarpBackend, public ResidentGrid {
   // Adds the models in order, as accumulate() one by one would, and returns per model
   // the cells it may have changed. Box filter: one upload (the cumulative sums of up to
   // 64 models as layers of one array texture, through an orphaned pixel buffer) and one
-  // instanced draw per 64 models (with GlGridClamp::kPerModel three draws a model,
-  // its add and its clamp, since a clamp must come between two models). Texture
+  // draw of their coverage triangles per 64 models (with GlGridClamp::kPerModel three
+  // draws a model, its add and its clamp, since a clamp must come between two models,
+  // or one compute dispatch: GlBatchKernel). Texture
   // filter: one draw a model (its mip chain is its own). Every model is checked
   // first: a refused batch draws nothing.
   Expected<std::vector<CellBounds>> accumulateBatch(std::span<const GlPosedModel> models);

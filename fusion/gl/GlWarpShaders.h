@@ -4,7 +4,7 @@
 //   - one model (warp(), accumulate()): kVertexShader, a full-screen triangle, with
 //     kFragmentUniforms + kPolarCellAt + kPolarCellFragment + kCellPolarOfUniforms + either kCumOfModel +
 //     kBoxSum + kFragmentBox, or kFragmentTexture;
-//   - a batch (accumulateBatch(), box filter): kBatchVertexShader, a quad per model,
+//   - a batch (accumulateBatch(), box filter): kBatchVertexShader, each model's coverage triangles,
 //     with kBatchFragmentHead + kPolarCellAt + kPolarCellFragment + kBoxSum + kBatchFragmentBox;
 //   - a batch clamped after every model as one dispatch (GlBatchKernel::kCompute):
 //     kBatchComputeHead + kPolarCellAt + kBoxSum + kBatchComputeMain.
@@ -148,14 +148,14 @@ void main() {
 }
 )glsl";
 
-// Batches (GlWarp::accumulateBatch, box filter): one instanced draw, a quad per model
-// covering its cells in the grid, the models' cumulative sums in the layers of one
+// Batches (GlWarp::accumulateBatch, box filter): one draw of every model's coverage
+// triangles (fusion/ModelCoverage.h), tagged with its index, the models' cumulative sums in the layers of one
 // texture array and their parameters in one uniform block, kBatchVec4 vec4 a model
 // (the values of the one-model uniforms):
 //   [0] p0.xy, ex.xy   [1] ey.xy, half_cell, r0   [2] inv_dr, r_max, first, inc
-//   [3] fov_half, hu, ha, inc_abs   [4] the quad: grid cells x0, y0, x1, y1
+//   [3] fov_half, hu, ha, inc_abs   [4] its bounding box: grid cells x0, y0, x1, y1 (the dispatch's)
 //   [5] beams, wrap, cum_last, 0 (small integers, exact in float)
-// Blending adds the instances in order, which is draw order.
+// Blending adds the triangles in vertex order, which is model order.
 inline constexpr int kBatchVec4 = 6;
 inline constexpr int kBatchMaxModels = 64;  // 64 x 6 x 16 B = 6 KiB, within GL's 16 KiB minimum block
 
@@ -207,7 +207,7 @@ void main() {
 // GL 4.3): one invocation a grid cell of the batch's quads, which loads the cell once,
 // adds each model whose quad holds it in order, clamping after each as the blending
 // units do with GL_MIN and GL_MAX, and stores it once. The models' parameters and sums
-// are the instanced draw's (Models, u_cum); each model's value is kBatchFragmentBox's,
+// are the draw's (Models, u_cum); each model's value is kBatchFragmentBox's,
 // term for term.
 inline constexpr const char* kBatchComputeHead = R"glsl(#version 430 core
 layout(local_size_x = 8, local_size_y = 8) in;
