@@ -96,6 +96,20 @@ struct DrawParams {
   int beams, wrap;
 };
 
+// An R32F w x h texture and the framebuffer that draws into it (the grid's, and
+// moveGrid's spare), with the context current.
+Status MakeGridTarget(int64_t w, int64_t h, GlName& tex, GlName& fbo) {
+  tex = MakeTexture();
+  glBindTexture(GL_TEXTURE_2D, tex.get());
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_R32F, static_cast<GLsizei>(w), static_cast<GLsizei>(h));
+  fbo = MakeFramebuffer();
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo.get());
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, tex.get(), 0);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+    return MakeError(ErrorKind::kEnvironment, "R32F grid framebuffer is not complete");
+  return OkStatus();
+}
+
 DrawParams DrawParamsOf(const PolarModel& model, const Pose2& T_world_sensor, int informative, int64_t min_x,
                         int64_t min_y, double cell_m) {
   const BeamGeometry& g = model.beams();
@@ -498,14 +512,7 @@ Status GlWarp::setGrid(const CellBounds& region, double cell_m) {
   dropPendingReadBack();
   gl.spare_fbo.reset();  // moveGrid's, of the old size
   gl.spare_tex.reset();
-  gl.grid_tex = MakeTexture();
-  glBindTexture(GL_TEXTURE_2D, gl.grid_tex.get());
-  glTexStorage2D(GL_TEXTURE_2D, 1, GL_R32F, static_cast<GLsizei>(w), static_cast<GLsizei>(h));
-  gl.grid_fbo = MakeFramebuffer();
-  glBindFramebuffer(GL_FRAMEBUFFER, gl.grid_fbo.get());
-  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, gl.grid_tex.get(), 0);
-  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
-    return MakeError(ErrorKind::kEnvironment, "R32F grid framebuffer is not complete");
+  if (auto s = MakeGridTarget(w, h, gl.grid_tex, gl.grid_fbo); !s) return s;
   gl.grid_region = region;
   gl.grid_cell_m = cell_m;
   return clearGrid();
@@ -887,16 +894,8 @@ Status GlWarp::moveGrid(const CellBounds& region) {
   if (region.max_x - region.min_x != w || region.max_y - region.min_y != h)
     return MakeError(ErrorKind::kInvalidArgument, "a grid moves to a region of its own size");
   dropPendingReadBack();
-  if (gl.spare_fbo.get() == 0) {
-    gl.spare_tex = MakeTexture();
-    glBindTexture(GL_TEXTURE_2D, gl.spare_tex.get());
-    glTexStorage2D(GL_TEXTURE_2D, 1, GL_R32F, static_cast<GLsizei>(w), static_cast<GLsizei>(h));
-    gl.spare_fbo = MakeFramebuffer();
-    glBindFramebuffer(GL_FRAMEBUFFER, gl.spare_fbo.get());
-    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, gl.spare_tex.get(), 0);
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
-      return MakeError(ErrorKind::kEnvironment, "R32F grid framebuffer is not complete");
-  }
+  if (gl.spare_fbo.get() == 0)
+    if (auto s = MakeGridTarget(w, h, gl.spare_tex, gl.spare_fbo); !s) return s;
   glBindFramebuffer(GL_FRAMEBUFFER, gl.spare_fbo.get());
   glDisable(GL_SCISSOR_TEST);
   const GLfloat zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
