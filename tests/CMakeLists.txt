@@ -486,7 +486,7 @@ add_test(NAME viewer_chromium
   COMMAND "${TESSERA_NODE}" "${CMAKE_CURRENT_SOURCE_DIR}/integration/viewer_test.mjs"
     --tessera "$<TARGET_FILE:tessera>" --web-dir "${TESSERA_WEB_BIN}"
     --out "${CMAKE_CURRENT_BINARY_DIR}/viewer_screenshot.png")
-set_tests_properties(viewer_chromium PROPERTIES LABELS "viewer" SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL TRUE)
+set_tests_properties(viewer_chromium PROPERTIES LABELS "viewer" SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
 # The gateway's /foxglove endpoint with Foxglove's own client libraries (docs/gateway.md
 # "Foxglove"): fusion, gateway and a simulated laser, FoxgloveClient over ws, the map
 # decoded by @foxglove/rosmsg2-serialization against /map.pgm. gateway/web/viewer.cmake

@@ -24,7 +24,11 @@ import { createRequire } from "node:module";
 
 const kSkip = 77;
 const kUnknownRgb = [196, 214, 236];  // docs/tiles.md: never observed
-const kDeadlineMs = 60000;            // the first demo, its start to its screenshots
+// Under a sanitizer (tests/sanitizers/sanitizer_tests.sh sets TESSERA_SANITIZER) every
+// process runs several times slower, and a loaded CI machine slower again: the waits
+// for what the demo does (not for what the page does) stretch by this factor.
+const kSlow = process.env.TESSERA_SANITIZER ? 2 : 1;
+const kDeadlineMs = 60000 * kSlow;    // the first demo, its start to its screenshots
 const kShardsDeadlineMs = 30000;      // the sharded demo, the same
 
 function parseArgs(argv) {
@@ -200,7 +204,7 @@ async function singleFusion() {
   let browser = null;
   try {
     const url = `http://127.0.0.1:${port}/`;
-    const printed = await demo.waitFor(`${url}\n`, 20000);
+    const printed = await demo.waitFor(`${url}\n`, 20000 * kSlow);
     if (!check("demo prints the viewer URL", printed, printed ? url : `stderr:\n${demo.err}`)) return;
 
     browser = await launchBrowser();
@@ -240,7 +244,7 @@ async function singleFusion() {
       }
     };
 
-    const sensorsOk = await waitFn(() => document.querySelectorAll("#sensors .sensor").length === 4, null, 25000);
+    const sensorsOk = await waitFn(() => document.querySelectorAll("#sensors .sensor").length === 4, null, 25000 * kSlow);
     check("the sensor list shows the 4 lasers", sensorsOk,
           `${await page.evaluate(() => document.querySelectorAll("#sensors .sensor").length)} shown`);
 
@@ -249,7 +253,7 @@ async function singleFusion() {
     const tilesOk = await until(async () => {
       tiles = await page.evaluate(knownPixelsOfTiles, kUnknownRgb);
       return tiles.some((t) => t.known > 0);
-    }, 25000);
+    }, 25000 * kSlow);
     check("tiles appear with observed cells (HTTP 200, pixels not unknown)",
           tilesOk && tileResponses.some((t) => t.status === 200),
           tiles.map((t) => `${t.src}: ${t.known} known px`).join(", "));
@@ -259,7 +263,7 @@ async function singleFusion() {
     const liveOk = await waitFn(() => {
       const s = window.tesseraStats;
       return s.ws === "open" && s.messages.hello >= 1 && s.messages.tiles >= 1 && s.liveRefetches >= 1;
-    }, null, 20000);
+    }, null, 20000 * kSlow);
     const stats = await page.evaluate(() => window.tesseraStats);
     const liveVersions = new Set(stats.tilesVersions.map(String));
     const refetched = tileResponses.filter((t) => t.status === 200 && liveVersions.has(t.v ?? ""));
@@ -271,10 +275,15 @@ async function singleFusion() {
     const oneOk = await waitFn(() => {
       const li = document.querySelectorAll("#fusion .fusion-proc");
       return li.length === 1 && li[0].dataset.state === "live";
-    }, null, 10000);
+    }, null, 10000 * kSlow);
     const one = await page.evaluate(fusionPanel);
-    check("the Fusion panel lists the one fusion, live", oneOk && one.length === 1 && one[0].label === "fusion" &&
-          one[0].fusionId === "fusion" && !one[0].stale && one[0].fused > 0, JSON.stringify(one));
+    const oneGood = oneOk && one.length === 1 && one[0].label === "fusion" && one[0].fusionId === "fusion" &&
+                    !one[0].stale && one[0].fused > 0;
+    // On a failure, what the gateway itself says of fusion: whether the page or the
+    // processes are behind.
+    const gatewaySays = oneGood ? "" : ` (the gateway's /api/status: ${JSON.stringify(await page.evaluate(async () =>
+      (await (await fetch("/api/status")).json()).fusion_shards).catch((e) => `${e}`))})`;
+    check("the Fusion panel lists the one fusion, live", oneGood, JSON.stringify(one) + gatewaySays);
 
     // Every sensor says when it was last heard of.
     const details = await page.evaluate(() =>
@@ -471,6 +480,8 @@ async function singleFusion() {
     if (browser) await browser.close().catch(() => {});
     const code = await demo.stop();
     check("the demo stops cleanly", code === 0, `exit ${code}; logs in ${outDir}/viewer_demo.{out,err}`);
+    // CI keeps only this output: the processes' own account of a failed run goes with it.
+    if (results.some((r) => !r.ok)) console.log(`the demo's stderr, last 40 lines:\n${demo.err.split("\n").slice(-40).join("\n")}`);
   }
 }
 
