@@ -108,7 +108,7 @@ void RunFusion(const FusionCliOptions& o, ShutdownSignal& shutdown) {
     std::fprintf(stderr, "tessera fusion: cpu warp on %zu lanes, row kernels %s\n", lanes->size(),
                  std::string(cpu::SimdLevelName(cpu::ResolveSimdLevel(settings.cpu_simd))).c_str());
   if (IsGlBackend(*kind))
-    std::fprintf(stderr, "tessera fusion: %s warp on the GPU, %s\n", std::string(ToString(*kind)).c_str(),
+    std::fprintf(stderr, "tessera fusion: %s; %s\n", lanes->front()->description().c_str(),
                  service.fuser.residence == GridResidence::kBackend
                      ? "the grid around the sensors kept there (models added in batches, changed chunks read back)"
                      : "each model read back and added on the host");

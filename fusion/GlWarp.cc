@@ -249,6 +249,11 @@ GlBatchKernel GlWarp::batchKernel() const {
   return gl_->compute_program.get() != 0 ? GlBatchKernel::kCompute : GlBatchKernel::kFragment;
 }
 
+std::string GlWarp::description() const {
+  return std::string(name()) + " on " + context_->description() + "; batches: " +
+         (batchKernel() == GlBatchKernel::kCompute ? "one compute dispatch" : "three fragment draws a model");
+}
+
 Status GlWarp::init() {
   if (auto s = context_->makeCurrent(); !s) return s;
   Gl& gl = *gl_;

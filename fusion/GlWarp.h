@@ -95,6 +95,8 @@ class GlWarp final : public WarpBackend, public ResidentGrid {
 
   // The factory's names (fusion/WarpBackendFactory.h): "gl" (box) or "gl-texture".
   std::string_view name() const override { return options_.filter == GlFilter::kBox ? "gl" : "gl-texture"; }
+  // The context's device and renderer and the batch kernel in use.
+  std::string description() const override;
   Status warp(const PolarModel& model, const Pose2& T_world_sensor, GridPatch& out) override;
 
   // The persistent grid: `region` at `cell_m`, all 0. At most the GPU's largest texture

@@ -12,6 +12,7 @@
 //     (SparsePatch). This is what the fuser and the benchmark use, so that the cost
 //     of a scan grows with the cells it informs, not with the grid: a large grid
 //     costs what a small one does for the same scan (docs/warp.md).
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -71,6 +72,8 @@ class WarpBackend {
  public:
   virtual ~WarpBackend() = default;
   virtual std::string_view name() const = 0;
+  // What a log should say of the backend as it runs (the device, the kernels chosen).
+  virtual std::string description() const { return std::string(name()); }
   // Fills out.values for out.region (already sized by the caller).
   virtual Status warp(const PolarModel& model, const Pose2& T_world_sensor, GridPatch& out) = 0;
   // Writes into out (cleared first, out.cell_m = cell_m) the update of the cells of

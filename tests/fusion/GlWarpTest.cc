@@ -568,7 +568,9 @@ TEST_F(GlWarpTest, TheComputeBatchKernelGivesTheFragmentKernelsGrid) {
   automatic.grid_clamp = GlGridClamp::kPerModel;
   auto chosen = GlWarp::Create(context(), automatic);
   ASSERT_TRUE(chosen.ok());
-  if (context().info().software) EXPECT_EQ((*chosen)->batchKernel(), GlBatchKernel::kFragment);
+  if (context().info().software) {
+    EXPECT_EQ((*chosen)->batchKernel(), GlBatchKernel::kFragment);
+  }
   double worst = 0.0;
   size_t differ = 0, nonzero = 0, clamped = 0;
   for (size_t k = 0; k < grids[0].size(); ++k) {

@@ -77,6 +77,11 @@ TEST_F(FusionGlResident, EveryScanOfTwoLasersIsFusedOnTheGpuGrid) {
   EXPECT_GT(j["grid"]["resident_models"].get<uint64_t>(), 0u) << j["grid"].dump();
   EXPECT_GT(j["chunks_resident"].get<uint64_t>(), 0u);
   EXPECT_NE(err_.find("the grid around the sensors kept there"), std::string::npos) << err_;
+  // The log says which device and batch kernel fusion runs on.
+  EXPECT_NE(err_.find("GL_RENDERER "), std::string::npos) << err_;
+  EXPECT_TRUE(err_.find("batches: one compute dispatch") != std::string::npos ||
+              err_.find("batches: three fragment draws a model") != std::string::npos)
+      << err_;
 }
 
 TEST_F(FusionGlResident, TheHostGridIsStillThereOnRequest) {
