@@ -212,6 +212,7 @@ Expected<ModelReach> ReadModelReach(const msg::SensorModel& in) {
   }
   ModelReach reach;
   reach.beams = h->beams;
+  reach.T_world_vehicle = h->T_world_vehicle;
   reach.T_world_sensor = h->T_world_vehicle * h->T_vehicle_sensor;
   // As PolarModel::informativeRange computes it, operation for operation.
   reach.informative_range_m = best == 0 ? 0.0 : h->radial.first_range_m + best * h->radial.cell_m;

@@ -54,7 +54,7 @@ class SensorModelDecoder {
 // T_world_sensor, cell_m) is ModelFootprint() of the decoded model, bit for bit.
 struct ModelReach {
   BeamGeometry beams;
-  Pose2 T_world_sensor;
+  Pose2 T_world_vehicle, T_world_sensor;
   double informative_range_m = 0.0;  // PolarModel::informativeRange() of the decoded model
 };
 // An error wherever DecodeSensorModel refuses the sample.

@@ -11,6 +11,7 @@
 
 #include "SensorModelPubSubTypes.h"
 #include "dds/SensorModelCodec.h"
+#include "fusion/GridFuser.h"
 #include "fusion/ModelFootprint.h"
 
 namespace tessera {
@@ -19,7 +20,9 @@ namespace dds = eprosima::fastdds::dds;
 
 Status ShardFilterSpec::validate() const {
   if (auto s = partition.validate(); !s) return s;
-  if (!(cell_m > 0.0 && std::isfinite(cell_m))) return MakeError(ErrorKind::kInvalidArgument, "cell_m must be finite and > 0");
+  // Fusion's own range: a shard's cell size is its fuser's.
+  if (!(cell_m >= kMinGridCellM && cell_m <= kMaxGridCellM))
+    return MakeError(ErrorKind::kInvalidArgument, "cell_m must be in [0.001, 10] m");
   return OkStatus();
 }
 
@@ -67,7 +70,10 @@ Expected<ShardFilterSpec> ParseShardFilter(const std::string& expression, const 
 ShardVerdict JudgeModelForShard(const msg::SensorModel& model, const ShardPartition& partition, double cell_m) {
   if (model.sequence_number() == 1) return ShardVerdict::kFirstModel;
   auto reach = ReadModelReach(model);
-  if (!reach) return ShardVerdict::kInvalid;
+  // What the fuser refuses before its footprint (fusion/GridFuser.cc) every shard
+  // gets, to refuse and count alike.
+  if (!reach || !WithinWorld(reach->T_world_vehicle) || !WithinWorld(reach->T_world_sensor))
+    return ShardVerdict::kInvalid;
   const CellBounds fp = SectorFootprint(reach->beams, reach->informative_range_m, reach->T_world_sensor, cell_m);
   if (fp.empty()) return ShardVerdict::kElsewhere;
   return partition.touches(fp) ? ShardVerdict::kTouches : ShardVerdict::kElsewhere;

@@ -16,7 +16,8 @@
 namespace tessera {
 
 Status GridFuserOptions::validate() const {
-  if (!(cell_m >= 1e-3 && cell_m <= 10.0)) return MakeError(ErrorKind::kInvalidArgument, "cell_m must be in [0.001, 10] m");
+  if (!(cell_m >= kMinGridCellM && cell_m <= kMaxGridCellM))
+    return MakeError(ErrorKind::kInvalidArgument, "cell_m must be in [0.001, 10] m");
   if (!(clamp_log_odds > 0.0f && std::isfinite(clamp_log_odds)))
     return MakeError(ErrorKind::kInvalidArgument, "clamp_log_odds must be finite and > 0");
   if (!(max_footprint_cells >= 1.0)) return MakeError(ErrorKind::kInvalidArgument, "max_footprint_cells must be >= 1");
@@ -253,7 +254,7 @@ std::optional<Error> PoseError(const SensorModelSample& sample) {
     return MakeError(ErrorKind::kInvalidArgument, "non-finite pose");
   // Beyond this the footprint's cell indices overflow (UB) and chunk keys wrap.
   for (const Pose2& p : {sample.T_world_vehicle, sample.T_world_sensor()})
-    if (!(std::abs(p.x_m) <= kMaxWorldCoordinateM && std::abs(p.y_m) <= kMaxWorldCoordinateM))
+    if (!WithinWorld(p))
       return MakeError(ErrorKind::kOutOfRange, "pose (" + std::to_string(p.x_m) + ", " + std::to_string(p.y_m) +
                                                    ") m is more than 1e7 m from the world origin");
   return std::nullopt;

@@ -20,6 +20,7 @@
 // Memory: the grid holds only chunks something was seen in. evictChunksFarFrom()
 // drops published chunks far from the vehicle (the gateway keeps the world map),
 // which bounds fusion's memory by the eviction disc (docs/fusion.md).
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -98,6 +99,11 @@ inline constexpr size_t kMaxSensorIdChars = 64;
 // Poses farther from the world origin are rejected: 1e7 m holds UTM northings, and
 // beyond it cell indices overflow (UB) and 32-bit chunk keys wrap.
 inline constexpr double kMaxWorldCoordinateM = 1e7;
+inline bool WithinWorld(const Pose2& p) {
+  return std::abs(p.x_m) <= kMaxWorldCoordinateM && std::abs(p.y_m) <= kMaxWorldCoordinateM;
+}
+// The grid's cell sizes fusion takes (GridFuserOptions::cell_m).
+inline constexpr double kMinGridCellM = 1e-3, kMaxGridCellM = 10.0;
 
 struct SensorCounters {
   uint64_t fused = 0;

@@ -31,8 +31,15 @@ CellBounds SectorFootprint(const BeamGeometry& g, double r, const Pose2& T_world
     const double x = T_world_sensor.x_m + r * std::cos(wa), y = T_world_sensor.y_m + r * std::sin(wa);
     min_x = std::min(min_x, x), max_x = std::max(max_x, x), min_y = std::min(min_y, y), max_y = std::max(max_y, y);
   }
-  return {static_cast<int64_t>(std::floor(min_x / cell_m)) - 1, static_cast<int64_t>(std::floor(min_y / cell_m)) - 1,
-          static_cast<int64_t>(std::floor(max_x / cell_m)) + 2, static_cast<int64_t>(std::floor(max_y / cell_m)) + 2};
+  // Any finite input (a model from the wire whose first range is 1e300 m) gives cell
+  // indices that fit int64 with room for the margins and for max - min: clamped before
+  // the conversion, whose overflow is undefined. Such a footprint is too large for
+  // every consumer, which refuses it by its size.
+  constexpr double kLimit = 0x1p61;
+  const auto cell = [&](double v) {
+    return static_cast<int64_t>(std::clamp(std::floor(v / cell_m), -kLimit, kLimit));
+  };
+  return {cell(min_x) - 1, cell(min_y) - 1, cell(max_x) + 2, cell(max_y) + 2};
 }
 
 CellBounds ModelFootprint(const PolarModel& model, const Pose2& T_world_sensor, double cell_m) {

@@ -142,6 +142,11 @@ TEST(ShardFilterExpression, RoundTripsItsParametersAndRefusesAnythingElse) {
   EXPECT_FALSE(ParseShardFilter(e, {" 0", "2", "8", "0.05"}).ok());
   EXPECT_FALSE(ParseShardFilter(e, {"0", "2", "8x", "0.05"}).ok());
   EXPECT_FALSE(ParseShardFilter(e, {"0", "2", "8", ""}).ok());
+  // Only the cell sizes fusion takes: a tiny one would put every footprint beyond int64.
+  EXPECT_FALSE(ParseShardFilter(e, {"0", "2", "8", "1e-18"}).ok());
+  EXPECT_FALSE(ParseShardFilter(e, {"0", "2", "8", "11"}).ok());
+  EXPECT_TRUE(ParseShardFilter(e, {"0", "2", "8", "0.001"}).ok());
+  EXPECT_TRUE(ParseShardFilter(e, {"0", "2", "8", "10"}).ok());
 }
 
 TEST(JudgeModelForShard, FirstModelsAndInvalidOnesGoToEveryShardEmptyOnesToNone) {
@@ -156,6 +161,19 @@ TEST(JudgeModelForShard, FirstModelsAndInvalidOnesGoToEveryShardEmptyOnesToNone)
   invalid.value_quantum(NAN);
   EXPECT_EQ(JudgeModelForShard(invalid, p0, 0.05), ShardVerdict::kInvalid);
   EXPECT_EQ(JudgeModelForShard(invalid, p1, 0.05), ShardVerdict::kInvalid);
+  // A pose the fuser refuses (beyond 1e7 m): every shard gets it to refuse and count.
+  msg::SensorModel far = first;
+  far.sequence_number(2);
+  far.T_world_vehicle().x_m(1e9);
+  EXPECT_EQ(JudgeModelForShard(far, p0, 0.05), ShardVerdict::kInvalid);
+  EXPECT_EQ(JudgeModelForShard(far, p1, 0.05), ShardVerdict::kInvalid);
+  // A first range of 1e300 m: a footprint clamped into int64 (no overflow), over both
+  // shards' chunks, so both get it (and refuse it as too large).
+  msg::SensorModel remote = first;
+  remote.sequence_number(2);
+  remote.first_range_m(1e300);
+  EXPECT_EQ(JudgeModelForShard(remote, p0, 0.05), ShardVerdict::kTouches);
+  EXPECT_EQ(JudgeModelForShard(remote, p1, 0.05), ShardVerdict::kTouches);
   s.sequence = 2;
   s.model = PolarModel(s.model.beams(), s.model.radial());  // nothing informative
   EXPECT_EQ(JudgeModelForShard(Encoded(s), p0, 0.05), ShardVerdict::kElsewhere);

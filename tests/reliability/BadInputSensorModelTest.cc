@@ -152,6 +152,11 @@ TEST(BadInput, SensorModel_Oversized) {
   msg::SensorModel wide = GoodWire(2, kT0 + kPeriodNs);
   wide.range_cell_m(10.0);  // 200 cells of 10 m: a 2 km radius = 1.6e9 cells of 0.1 m
   ExpectRejectedWithoutTrace(wide, RejectedBy::kFuser, ErrorKind::kOutOfRange, "exceeds max_footprint_cells");
+  // A first range of 1e300 m (finite, so the decoder takes it): the footprint's cell
+  // indices are clamped, not overflowed (UBSan in the sanitizer suite), and too many.
+  msg::SensorModel remote = GoodWire(2, kT0 + kPeriodNs);
+  remote.first_range_m(1e300);
+  ExpectRejectedWithoutTrace(remote, RejectedBy::kFuser, ErrorKind::kOutOfRange, "exceeds max_footprint_cells");
   // A sensor id longer than the wire's string<64> (in-process producers).
   ExpectFuserRejects(GoodSample(2, kT0 + kPeriodNs, std::string(65, 'x')), ErrorKind::kInvalidArgument,
                      "sensor id must have 1..64 characters, got 65");
