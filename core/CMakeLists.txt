@@ -2,6 +2,7 @@
 add_library(tessera_core
   Expected.cc
   LogEscape.cc
+  Utf8.cc
   PolarModel.cc
   WorldGrid.cc
 )

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "core/LogEscape.h"
+#include "core/Utf8.h"
 #include "core/VehicleName.h"
 #include "fusion/FieldOfView.h"
 #include "fusion/ThreadCpu.h"
@@ -144,6 +145,8 @@ void FusionService::onSourceStatus(const std::string& id, SourceStatusReport sta
   std::string error;
   if (id.empty() || id.size() > kMaxSensorIdChars)
     error = "source status: sensor id must have 1.." + std::to_string(kMaxSensorIdChars) + " characters";
+  else if (!IsUtf8(id))
+    error = "source status: sensor id '" + id + "' is not UTF-8";
   else if (!std::isfinite(age_s) || age_s < 0.0)
     error = "source status of sensor '" + id + "': newest_transform_age_s must be finite and >= 0";
   if (!error.empty()) {

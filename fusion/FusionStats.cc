@@ -86,7 +86,8 @@ nlohmann::json ToJson(const FusionStats& s) {
 
 void WriteFusionStatsJson(const FusionStats& stats, const std::string& path) {
   if (path.empty()) return;
-  std::ofstream(path) << ToJson(stats).dump(2) << "\n";
+  // Sensor ids are bytes from the wire: any that are not UTF-8 are written as U+FFFD.
+  std::ofstream(path) << ToJson(stats).dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
 }
 
 }  // namespace tessera

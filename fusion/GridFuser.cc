@@ -11,6 +11,7 @@
 
 #include "core/Check.h"
 #include "core/Clock.h"
+#include "core/Utf8.h"
 #include "fusion/ThreadCpu.h"
 
 namespace tessera {
@@ -245,7 +246,10 @@ Error Rejected(const SensorModelSample& sample, Error e) {
   return e;
 }
 
-bool IdIsValid(const SensorModelSample& s) { return !s.sensor_id.empty() && s.sensor_id.size() <= kMaxSensorIdChars; }
+// Ids are shown to people and written as JSON: text, not any bytes.
+bool IdIsValid(const SensorModelSample& s) {
+  return !s.sensor_id.empty() && s.sensor_id.size() <= kMaxSensorIdChars && IsUtf8(s.sensor_id);
+}
 
 // The checks on the sample alone, in fuse()'s order (after the sequence rule, which
 // needs the sensor's state); nullopt when it passes them.
@@ -281,8 +285,10 @@ std::optional<Error> GridFuser::admit(const SensorModelSample& sample, SensorCou
   // sensor's sequence and time base as they were; only counters change.
   if (!IdIsValid(sample)) {
     ++counters_.rejected;  // before sensors_[]: a bad id must not become a sensor
-    return MakeError(ErrorKind::kInvalidArgument, "sensor id must have 1.." + std::to_string(kMaxSensorIdChars) +
-                                                      " characters, got " + std::to_string(sample.sensor_id.size()));
+    if (sample.sensor_id.empty() || sample.sensor_id.size() > kMaxSensorIdChars)
+      return MakeError(ErrorKind::kInvalidArgument, "sensor id must have 1.." + std::to_string(kMaxSensorIdChars) +
+                                                        " characters, got " + std::to_string(sample.sensor_id.size()));
+    return MakeError(ErrorKind::kInvalidArgument, "sensor id '" + sample.sensor_id + "' is not UTF-8");
   }
   SensorCounters& sc = sensors_[sample.sensor_id];
   auto reject = [&](Error e) -> std::optional<Error> {

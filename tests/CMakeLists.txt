@@ -26,7 +26,7 @@ endfunction()
 
 tessera_unit_test(core_test
   SOURCES core/Pose2Test.cc core/WorldGridTest.cc core/PolarModelTest.cc core/FastAtan2Test.cc
-    core/IntegerDivisionTest.cc core/LogEscapeTest.cc
+    core/IntegerDivisionTest.cc core/LogEscapeTest.cc core/Utf8Test.cc
   LIBS tessera_core)
 tessera_unit_test(tf_test
   SOURCES tf/Transform3Test.cc tf/PlanarProjectionTest.cc tf/TransformHistoryTest.cc tf/TransformBufferTest.cc

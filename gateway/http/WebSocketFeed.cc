@@ -13,6 +13,12 @@ namespace tessera::http {
 
 using Clock = std::chrono::steady_clock;
 
+namespace {
+// Text for a client: strings from the network (sensor and vehicle ids are bytes on the
+// wire) that are not UTF-8 become U+FFFD instead of throwing in a sender's thread.
+std::string ClientText(const nlohmann::json& j) { return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace); }
+}  // namespace
+
 nlohmann::json PosesMessage(const nlohmann::json& status) {
   using nlohmann::json;
   if (!status.is_object()) return nullptr;
@@ -67,8 +73,7 @@ uint64_t WebSocketFeed::attach(Connection conn, MapSync& sync) {
     sync.sync();
     // Registered with no sync in between: every change after hello's version reaches it.
     sync.withSynced([&](const TilePyramid& cur, uint64_t version) {
-      c->hello = nlohmann::json{{"type", "hello"}, {"version", version}, {"pyramid", PyramidJson(cur, source_.cellSize())}}
-                     .dump();
+      c->hello = ClientText({{"type", "hello"}, {"version", version}, {"pyramid", PyramidJson(cur, source_.cellSize())}});
       std::lock_guard lock(mu_);
       c->sender = std::thread([this, c] { senderLoop(c.get()); });  // keeps its client alive
       id = next_id_++;
@@ -176,7 +181,7 @@ std::pair<int64_t, std::shared_ptr<const std::string>> WebSocketFeed::poses() {
     const int64_t stamp = m.is_null() ? 0 : m["stamp_ns"].get<int64_t>();
     if (stamp != poses_stamp_ns_) {
       poses_stamp_ns_ = stamp;
-      poses_text_ = stamp == 0 ? nullptr : std::make_shared<const std::string>(m.dump());
+      poses_text_ = stamp == 0 ? nullptr : std::make_shared<const std::string>(ClientText(m));
     }
   }
   return {poses_stamp_ns_, poses_text_};
@@ -229,7 +234,7 @@ void WebSocketFeed::senderLoop(Client* c) {
     }
     c->reload = false;
     c->tiles.clear();
-    msg = j.dump();
+    msg = ClientText(j);
   }
 }
 

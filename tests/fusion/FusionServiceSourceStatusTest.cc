@@ -104,7 +104,7 @@ TEST(FusionServiceSourceStatus, TheNewestStatusOfEachSensorIsKept) {
   EXPECT_EQ(sensors[1].source.stat.readings_received, 5u);
 }
 
-TEST(FusionServiceSourceStatus, AnEmptyIdOrABadTransformAgeIsRefusedAndCounted) {
+TEST(FusionServiceSourceStatus, AnEmptyIdAnIdNotUtf8OrABadTransformAgeIsRefusedAndCounted) {
   Fixture f;
   SourceStatusReport nan_age = Laser(1, 0), negative_age = Laser(1, 0), infinite_age = Laser(1, 0);
   nan_age.stat.newest_transform_age_s = std::numeric_limits<double>::quiet_NaN();
@@ -115,12 +115,14 @@ TEST(FusionServiceSourceStatus, AnEmptyIdOrABadTransformAgeIsRefusedAndCounted) 
   f.service->onSourceStatus("a", nan_age);
   f.service->onSourceStatus("b", negative_age);
   f.service->onSourceStatus("c", infinite_age);
-  const FusionStats st = f.service->stats();
-  EXPECT_EQ(st.source_status_received, 5u);
-  EXPECT_EQ(st.source_status_rejected, 5u);
   EXPECT_NE(f.service->lastError().find("newest_transform_age_s"), std::string::npos) << f.service->lastError();
+  f.service->onSourceStatus("d\xff", Laser(1, 0));
+  EXPECT_NE(f.service->lastError().find("is not UTF-8"), std::string::npos) << f.service->lastError();
+  const FusionStats st = f.service->stats();
+  EXPECT_EQ(st.source_status_received, 6u);
+  EXPECT_EQ(st.source_status_rejected, 6u);
   ASSERT_EQ(f.sink.notes.size(), 1u);  // the first refusal; the counter has them all
-  EXPECT_EQ(ToJson(st).at("source_status").at("rejected"), 5);
+  EXPECT_EQ(ToJson(st).at("source_status").at("rejected"), 6);
   f.service->publishStatus(0);
   EXPECT_TRUE(f.sink.status[0].sensors.empty());
 }

@@ -160,6 +160,14 @@ TEST(BadInput, SensorModel_Oversized) {
   // A sensor id longer than the wire's string<64> (in-process producers).
   ExpectFuserRejects(GoodSample(2, kT0 + kPeriodNs, std::string(65, 'x')), ErrorKind::kInvalidArgument,
                      "sensor id must have 1..64 characters, got 65");
+  // An id that is not UTF-8 (ids are shown to people and written as JSON), from the
+  // wire and in process: a stray byte, a sequence cut short, an overlong '/'.
+  for (const std::string id : {"lms\xff", "lms\xc3", "lms\xc0\xaf"}) {
+    msg::SensorModel bytes = GoodWire(2, kT0 + kPeriodNs);
+    bytes.sensor_id(id);
+    ExpectRejectedWithoutTrace(bytes, RejectedBy::kFuser, ErrorKind::kInvalidArgument, "is not UTF-8");
+    ExpectFuserRejects(GoodSample(2, kT0 + kPeriodNs, id), ErrorKind::kInvalidArgument, "is not UTF-8");
+  }
 }
 
 TEST(BadInput, SensorModel_NaN) {

@@ -270,6 +270,30 @@ TEST(HttpServer, WebSocketPushesNewPoses) {
   EXPECT_EQ(third.at("vehicles")[0].at("T_world_vehicle").at("x_m"), 7.0);
 }
 
+// Sensor ids are bytes on the wire, and fusion's status carries them as they came:
+// one that is not UTF-8 reaches the viewers as U+FFFD, and the gateway goes on (the
+// JSON writer's strict default threw in the sender's thread and ended the process).
+TEST(HttpServer, WebSocketPosesOfASensorIdThatIsNotUtf8) {
+  WorldGridMapSource source(0.1);
+  source.add(0, 0, 1.0f, 10.0f);
+  nlohmann::json status = FleetStatus(1'700'000'000'000'000'000, 1.0);
+  status["sensors"][0]["sensor_id"] = "front\xff\xfe";
+  status["vehicles"][0]["vehicle_id"] = "car\xc3";
+  source.setStatus(status);
+  auto server = StartOrDie(source);
+  ASSERT_NE(server, nullptr);
+  WsClient ws(server->port(), "/ws");
+  ASSERT_TRUE(ws.connected) << ws.error;
+  const auto poses = ws.inbox.waitFor("poses", 0, std::chrono::seconds(5));
+  ASSERT_FALSE(poses.is_null());
+  EXPECT_EQ(poses.at("sensors")[0].at("sensor_id"), "front\xef\xbf\xbd\xef\xbf\xbd");
+  EXPECT_EQ(poses.at("vehicles")[0].at("vehicle_id"), "car\xef\xbf\xbd");
+  // The server still answers.
+  WsClient again(server->port(), "/ws");
+  ASSERT_TRUE(again.connected) << again.error;
+  EXPECT_FALSE(again.inbox.waitFor("hello", 0, std::chrono::seconds(5)).is_null());
+}
+
 TEST(HttpServer, WebSocketLimitsAndPlainGet) {
   FakeSource source;
   HttpServerOptions o;
