@@ -11,11 +11,16 @@
 
 namespace tessera {
 
-namespace {
-
+// Named, not anonymous: ExactOverlayWarp::Table (external linkage) holds Vecs.
+namespace exact_overlay {
 struct Vec {
   double x, y;
 };
+}  // namespace exact_overlay
+
+namespace {
+
+using exact_overlay::Vec;
 
 double Coord(const Vec& v, int axis) { return axis == 0 ? v.x : v.y; }
 
@@ -106,6 +111,7 @@ Status ExactOverlayWarpOptions::validate() const {
 // cell. Coordinates are local: relative to the lower-left corner of the world cell
 // holding the sensor, so grid lines are k·cell_m exactly and stay small numbers.
 struct ExactOverlayWarp::Table {
+  using Vec = exact_overlay::Vec;
   struct Span {
     uint32_t begin = 0;
     uint32_t count = kNotComputed;
