@@ -7,6 +7,7 @@
 #include <string>
 
 #include "core/LogEscape.h"
+#include "core/Utf8.h"
 #include "core/VehicleName.h"
 
 namespace tessera {
@@ -50,6 +51,7 @@ std::string SensorIdError(const std::string& id) {
   for (const char c : id)
     if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f)
       return "--sensor-id must not contain control characters (it is written into log lines)";
+  if (!IsUtf8(id)) return "--sensor-id must be UTF-8 text (fusion refuses other ids)";
   return "";
 }
 

@@ -253,6 +253,21 @@ TEST_F(OptionRefusal, ASensorIdWithAControlCharacterIsRefused) {
     }
 }
 
+// An id that is not UTF-8 (fusion would refuse every model of it) is refused up front.
+TEST_F(OptionRefusal, ASensorIdThatIsNotUtf8IsRefused) {
+  for (const char* command : {"laser", "depth"}) {
+    std::vector<std::string> args;
+    for (const std::string& a : BaseArgs(command))
+      if (a != "--sensor-id" && a != "refusal") args.push_back(Substitute(a, dir_));
+    args.insert(args.end(), {"--domain", domain_, "--sensor-id", "lms\xff"});
+    TesseraProcess p("sensor-id", args, dir_);
+    const int status = p.waitExit(15.0);
+    EXPECT_GT(status, 0) << command;
+    EXPECT_LT(status, 128) << command;
+    EXPECT_NE(p.err().find("--sensor-id must be UTF-8 text"), std::string::npos) << command << ": " << p.err();
+  }
+}
+
 // --vehicle names ROS 2 topics (rt/NAME/map): anything but a name token is refused
 // before DDS, naming the option.
 TEST_F(OptionRefusal, AVehicleThatIsNotARos2NameTokenIsRefused) {
