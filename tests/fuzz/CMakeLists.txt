@@ -29,3 +29,4 @@ tessera_fuzz_target(fuzz_grid_chunk SOURCES fuzz_grid_chunk.cc LIBS tessera_dds 
 tessera_fuzz_target(fuzz_shard_filter SOURCES fuzz_shard_filter.cc LIBS tessera_shard_filter TIME_DIVISOR 2)
 tessera_fuzz_target(fuzz_foxglove_client SOURCES fuzz_foxglove_client.cc LIBS tessera_foxglove TIME_DIVISOR 3)
 tessera_fuzz_target(fuzz_fusion_status SOURCES fuzz_fusion_status.cc LIBS tessera_mapfeed tessera_http TIME_DIVISOR 2)
+tessera_fuzz_target(fuzz_fuse_model SOURCES fuzz_fuse_model.cc LIBS tessera_fusion tessera_dds TIME_DIVISOR 2)
