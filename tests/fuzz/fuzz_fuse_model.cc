@@ -13,25 +13,16 @@
 #include <cstdlib>
 #include <cstring>
 
-#include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "SensorModelPubSubTypes.h"
 #include "dds/SensorModelCodec.h"
 #include "fusion/CpuWarp.h"
 #include "fusion/GridFuser.h"
+#include "tests/fuzz/FuzzCdr.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size == 0 || size > (1u << 20)) return 0;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  tessera::msg::SensorModelPubSubType type;
   tessera::msg::SensorModel m;
-  try {
-    if (!type.deserialize(&payload, &m)) return 0;
-  } catch (const std::exception&) {
-    return 0;
-  }
+  if (!tessera::fuzz::FromCdr<tessera::msg::SensorModelPubSubType>(data, size, m)) return 0;
   // Keeps an execution short: the decoder takes models of up to 2^24 cells.
   if (static_cast<uint64_t>(m.beam_count()) * m.cell_count() > (1u << 18)) return 0;
   auto sample = tessera::DecodeSensorModel(m);

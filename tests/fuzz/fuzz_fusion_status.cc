@@ -14,30 +14,21 @@
 #include <set>
 #include <string>
 
-#include <fastdds/rtps/common/SerializedPayload.h>
 #include <nlohmann/json.hpp>
 
 #include "StatusPubSubTypes.h"
 #include "gateway/MapFeed.h"
 #include "gateway/WorldMap.h"
 #include "gateway/http/WebSocketFeed.h"
+#include "tests/fuzz/FuzzCdr.h"
 
 namespace {
 std::string Text(const nlohmann::json& j) { return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace); }
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size == 0 || size > (1u << 20)) return 0;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  tessera::msg::FusionStatusPubSubType type;
   tessera::msg::FusionStatus m;
-  try {
-    if (!type.deserialize(&payload, &m)) return 0;
-  } catch (const std::exception&) {
-    return 0;  // the gateway's TakeNext counts it as malformed
-  }
+  if (!tessera::fuzz::FromCdr<tessera::msg::FusionStatusPubSubType>(data, size, m)) return 0;
   tessera::WorldMap map(tessera::WorldMapOptions{});
   tessera::MapFeed feed(map, tessera::MapFeedOptions{});
   const int64_t t0 = 1'000'000'000;

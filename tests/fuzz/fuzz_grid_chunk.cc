@@ -14,12 +14,12 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
-#include <fastdds/rtps/common/SerializedPayload.h>
 #include <vector>
 
 #include "GridPubSubTypes.h"
 #include "dds/GridCodec.h"
 #include "gateway/WorldMap.h"
+#include "tests/fuzz/FuzzCdr.h"
 
 namespace {
 
@@ -33,18 +33,8 @@ void Require(bool condition) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size == 0 || size > (1u << 20)) return 0;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  tessera::msg::GridChunkPubSubType type;
   tessera::msg::GridChunk in;
-  // Fast CDR throws for some malformed payloads; the gateway's TakeNext catches that.
-  try {
-    if (!type.deserialize(&payload, &in)) return 0;
-  } catch (const std::exception&) {
-    return 0;
-  }
+  if (!tessera::fuzz::FromCdr<tessera::msg::GridChunkPubSubType>(data, size, in)) return 0;
   const auto chunk = tessera::DecodeGridChunk(in, kCellM, kMaxAbsLogOdds);
   if (!chunk) {
     Require(!chunk.error().message.empty());

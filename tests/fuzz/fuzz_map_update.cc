@@ -11,25 +11,15 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
-#include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "MapUpdatePubSubTypes.h"
 #include "dds/MapUpdateCodec.h"
 #include "gateway/WorldMap.h"
+#include "tests/fuzz/FuzzCdr.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size == 0 || size > (1u << 22)) return 0;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  tessera::msg::MapUpdatePubSubType type;
   tessera::msg::MapUpdate m;
-  // Fast CDR throws for some malformed payloads; the gateway's TakeNext catches that.
-  try {
-    if (!type.deserialize(&payload, &m)) return 0;
-  } catch (const std::exception&) {
-    return 0;
-  }
+  if (!tessera::fuzz::FromCdr<tessera::msg::MapUpdatePubSubType>(data, size, m, size_t{1} << 22)) return 0;
   auto u = tessera::DecodeMapUpdate(m, tessera::MapUpdateLimits{});
   if (!u) {
     if (u.error().message.empty()) std::abort();

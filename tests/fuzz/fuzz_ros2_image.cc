@@ -16,30 +16,16 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
-#include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "Ros2ImagePubSubTypes.h"
 #include "components/DepthFramePipeline.h"
 #include "dds/Ros2ImageCodec.h"
+#include "tests/fuzz/FuzzCdr.h"
 
 namespace {
 
 void Require(bool condition) {
   if (!condition) std::abort();
-}
-
-template <class PubSubType, class Message>
-bool Deserialize(const uint8_t* data, size_t size, Message& out) {
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  PubSubType type;
-  // Fast CDR throws for some malformed payloads; the source's TakeNext catches that.
-  try {
-    return type.deserialize(&payload, &out);
-  } catch (const std::exception&) {
-    return false;
-  }
 }
 
 void CheckImage(const sensor_msgs::msg::dds_::Image_& in) {
@@ -99,10 +85,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 2 || size > (1u << 20)) return 0;
   if (data[0] % 2 == 0) {
     sensor_msgs::msg::dds_::Image_ in;
-    if (Deserialize<sensor_msgs::msg::dds_::Image_PubSubType>(data + 1, size - 1, in)) CheckImage(in);
+    if (tessera::fuzz::FromCdr<sensor_msgs::msg::dds_::Image_PubSubType>(data + 1, size - 1, in)) CheckImage(in);
   } else {
     sensor_msgs::msg::dds_::CameraInfo_ in;
-    if (Deserialize<sensor_msgs::msg::dds_::CameraInfo_PubSubType>(data + 1, size - 1, in)) CheckCameraInfo(in);
+    if (tessera::fuzz::FromCdr<sensor_msgs::msg::dds_::CameraInfo_PubSubType>(data + 1, size - 1, in)) CheckCameraInfo(in);
   }
   return 0;
 }

@@ -14,12 +14,12 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
-#include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "Ros2LaserScanPubSubTypes.h"
 #include "components/DiracModel.h"
 #include "dds/Ros2ScanCodec.h"
 #include "dds/SensorModelCodec.h"
+#include "tests/fuzz/FuzzCdr.h"
 
 namespace {
 
@@ -32,18 +32,8 @@ bool SameFloat(float a, float b) { return (std::isnan(a) && std::isnan(b)) || a 
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size == 0 || size > (1u << 20)) return 0;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  sensor_msgs::msg::dds_::LaserScan_PubSubType type;
   sensor_msgs::msg::dds_::LaserScan_ in;
-  // Fast CDR throws for some malformed payloads; the laser's TakeNext catches that.
-  try {
-    if (!type.deserialize(&payload, &in)) return 0;
-  } catch (const std::exception&) {
-    return 0;
-  }
+  if (!tessera::fuzz::FromCdr<sensor_msgs::msg::dds_::LaserScan_PubSubType>(data, size, in)) return 0;
   const auto scan = tessera::LaserScanFromRos2(in);
   if (!scan) {
     Require(!scan.error().message.empty());

@@ -15,30 +15,17 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
-#include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "Ros2OdometryPubSubTypes.h"
 #include "Ros2TfPubSubTypes.h"
 #include "dds/Ros2TfCodec.h"
 #include "tf/SensorPoseLookup.h"
+#include "tests/fuzz/FuzzCdr.h"
 
 namespace {
 
 void Require(bool condition) {
   if (!condition) std::abort();
-}
-
-template <class Type, class Msg>
-bool Deserialize(const uint8_t* data, size_t size, Msg& out) {
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  Type type;
-  try {  // Fast CDR throws for some malformed payloads; the listener's TakeNext catches that
-    return type.deserialize(&payload, &out);
-  } catch (const std::exception&) {
-    return false;
-  }
 }
 
 void RequireFound(const tessera::TransformBuffer& b, const tessera::StampedTransform& t) {
@@ -91,7 +78,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::vector<std::string> frames;
   if (kind == 2) {
     nav_msgs::msg::dds_::Odometry_ in;
-    if (!Deserialize<nav_msgs::msg::dds_::Odometry_PubSubType>(data, size, in)) return 0;
+    if (!tessera::fuzz::FromCdr<nav_msgs::msg::dds_::Odometry_PubSubType>(data, size, in)) return 0;
     auto t = tessera::TransformFromRos2Odometry(in);
     if (!t) {
       Require(!t.error().message.empty());
@@ -108,7 +95,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return 0;
   }
   tf2_msgs::msg::dds_::TFMessage_ in;
-  if (!Deserialize<tf2_msgs::msg::dds_::TFMessage_PubSubType>(data, size, in)) return 0;
+  if (!tessera::fuzz::FromCdr<tf2_msgs::msg::dds_::TFMessage_PubSubType>(data, size, in)) return 0;
   const auto link = kind == 0 ? tessera::LinkKind::kDynamic : tessera::LinkKind::kStatic;
   const tessera::TfIngestResult r = tessera::IngestTfMessage(in, link, buffer);
   Require(r.taken + r.refused == in.transforms().size());

@@ -6,25 +6,14 @@
 // with the decoded model on everything the footprint depends on.
 #include <cstdint>
 #include <cstdlib>
-#include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "SensorModelPubSubTypes.h"
 #include "dds/SensorModelCodec.h"
+#include "tests/fuzz/FuzzCdr.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  if (size == 0 || size > (1u << 20)) return 0;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(size));
-  std::memcpy(payload.data, data, size);
-  payload.length = static_cast<uint32_t>(size);
-  tessera::msg::SensorModelPubSubType type;
   tessera::msg::SensorModel m;
-  // Fast CDR throws for some malformed payloads (bad encapsulation); the readers
-  // catch that (dds/DdsContext.h TakeNext), so the target does too.
-  try {
-    if (!type.deserialize(&payload, &m)) return 0;
-  } catch (const std::exception&) {
-    return 0;
-  }
+  if (!tessera::fuzz::FromCdr<tessera::msg::SensorModelPubSubType>(data, size, m)) return 0;
   auto s = tessera::DecodeSensorModel(m);
   auto reach = tessera::ReadModelReach(m);
   if (s.ok() != reach.ok()) std::abort();

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "StatusPubSubTypes.h"
+#include "tests/fuzz/CorpusCdr.h"
 
 namespace {
 
@@ -38,12 +39,7 @@ tessera::msg::SensorStat Sensor(const std::string& id, bool posed, double x_m) {
 }
 
 bool Write(const std::string& path, tessera::msg::FusionStatus& m) {
-  tessera::msg::FusionStatusPubSubType type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
-  if (!type.serialize(&m, &payload)) return false;
-  std::ofstream out(path, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(payload.data), payload.length);
-  return static_cast<bool>(out);
+  return tessera::fuzz::WriteCdr<tessera::msg::FusionStatusPubSubType>(path, m);
 }
 
 }  // namespace

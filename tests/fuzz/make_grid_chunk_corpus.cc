@@ -14,18 +14,14 @@
 
 #include "GridPubSubTypes.h"
 #include "dds/GridCodec.h"
+#include "tests/fuzz/CorpusCdr.h"
 
 namespace {
 
 bool Write(const std::string& path, tessera::ChunkKey key, const tessera::WorldGrid::Chunk& values, uint64_t revision) {
   tessera::msg::GridChunk m;
   tessera::EncodeGridChunk(key, values, 0.05, revision, 1'700'000'000'000'000'000, m);
-  tessera::msg::GridChunkPubSubType type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
-  if (!type.serialize(&m, &payload)) return false;
-  std::ofstream out(path, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(payload.data), payload.length);
-  return static_cast<bool>(out);
+  return tessera::fuzz::WriteCdr<tessera::msg::GridChunkPubSubType>(path, m);
 }
 
 }  // namespace

@@ -11,17 +11,13 @@
 
 #include "MapUpdatePubSubTypes.h"
 #include "dds/MapUpdateCodec.h"
+#include "tests/fuzz/CorpusCdr.h"
 
 namespace {
 bool Write(const std::string& path, const tessera::MapUpdate& u) {
   tessera::msg::MapUpdate m;
   tessera::EncodeMapUpdate(u, m);
-  tessera::msg::MapUpdatePubSubType type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
-  if (!type.serialize(&m, &payload)) return false;
-  std::ofstream out(path, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(payload.data), payload.length);
-  return static_cast<bool>(out);
+  return tessera::fuzz::WriteCdr<tessera::msg::MapUpdatePubSubType>(path, m);
 }
 tessera::ChunkDelta Chunk(int cx, int cy, uint64_t rev, int stride, float v) {
   tessera::ChunkDelta d;

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "Ros2ImagePubSubTypes.h"
+#include "tests/fuzz/CorpusCdr.h"
 
 namespace {
 
@@ -22,13 +23,7 @@ using sensor_msgs::msg::dds_::Image_;
 
 template <class PubSubType, class Message>
 bool Write(const std::string& path, char type_byte, Message& m) {
-  PubSubType type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
-  if (!type.serialize(&m, &payload)) return false;
-  std::ofstream out(path, std::ios::binary);
-  out.write(&type_byte, 1);
-  out.write(reinterpret_cast<const char*>(payload.data), payload.length);
-  return static_cast<bool>(out);
+  return tessera::fuzz::WriteCdr<PubSubType>(path, m, std::string(1, type_byte));
 }
 
 Image_ Frame(const char* encoding, uint32_t width, uint32_t height, uint32_t bytes_per_pixel, uint32_t padding) {

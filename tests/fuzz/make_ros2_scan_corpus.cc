@@ -12,18 +12,14 @@
 #include <string>
 
 #include "Ros2LaserScanPubSubTypes.h"
+#include "tests/fuzz/CorpusCdr.h"
 
 namespace {
 
 using Scan = sensor_msgs::msg::dds_::LaserScan_;
 
 bool Write(const std::string& path, Scan& s) {
-  sensor_msgs::msg::dds_::LaserScan_PubSubType type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&s)());
-  if (!type.serialize(&s, &payload)) return false;
-  std::ofstream out(path, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(payload.data), payload.length);
-  return static_cast<bool>(out);
+  return tessera::fuzz::WriteCdr<sensor_msgs::msg::dds_::LaserScan_PubSubType>(path, s);
 }
 
 Scan Fan(int n, float first_rad, float increment_rad, float range_max_m) {

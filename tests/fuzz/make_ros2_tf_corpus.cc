@@ -12,18 +12,13 @@
 
 #include "Ros2OdometryPubSubTypes.h"
 #include "Ros2TfPubSubTypes.h"
+#include "tests/fuzz/CorpusCdr.h"
 
 namespace {
 
 template <class Type, class Msg>
 bool Write(const std::string& path, uint8_t kind, Msg& m) {
-  Type type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
-  if (!type.serialize(&m, &payload)) return false;
-  std::ofstream out(path, std::ios::binary);
-  out.put(static_cast<char>(kind));
-  out.write(reinterpret_cast<const char*>(payload.data), payload.length);
-  return static_cast<bool>(out);
+  return tessera::fuzz::WriteCdr<Type>(path, m, std::string(1, static_cast<char>(kind)));
 }
 
 geometry_msgs::msg::dds_::TransformStamped_ T(const std::string& parent, const std::string& child, double x,

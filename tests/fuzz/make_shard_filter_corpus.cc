@@ -13,6 +13,7 @@
 
 #include "SensorModelPubSubTypes.h"
 #include "dds/SensorModelCodec.h"
+#include "tests/fuzz/CorpusCdr.h"
 
 namespace {
 
@@ -36,13 +37,7 @@ bool Write(const std::string& path, const std::string& parameters, uint64_t sequ
     for (int i = 0; i < rg.cell_count; ++i) s.model.at(b, i) = i + 2 < rg.cell_count ? -0.4f : 2.0f;
   tessera::msg::SensorModel m;
   if (!tessera::EncodeSensorModel(s, tessera::SensorModelCodecOptions{}, m).ok()) return false;
-  tessera::msg::SensorModelPubSubType type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&m)());
-  if (!type.serialize(&m, &payload)) return false;
-  std::ofstream out(path, std::ios::binary);
-  out << parameters << '\n';
-  out.write(reinterpret_cast<const char*>(payload.data), payload.length);
-  return static_cast<bool>(out);
+  return tessera::fuzz::WriteCdr<tessera::msg::SensorModelPubSubType>(path, m, parameters + "\n");
 }
 
 }  // namespace
